@@ -1,0 +1,38 @@
+# millbot: the two commands are `make reproduce` (main job) and `make test` (test suite).
+SHELL := /bin/bash
+PYTHON ?= python3.11
+VENV := .venv
+REQ_STAMP := $(VENV)/.requirements-$(shell sha1sum requirements.txt | cut -c1-12)
+SRC_FILES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' | sort)
+BUILD_STAMP := ros2_ws/install/.millbot-built
+ENV := source scripts/env.sh &&
+
+.PHONY: venv build test test-fast reproduce bench clean
+
+venv: $(REQ_STAMP)
+
+$(REQ_STAMP): requirements.txt
+	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found (millbot needs the machine's Python 3.11)"; exit 1; }
+	rm -rf $(VENV)
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --no-deps -r requirements.txt
+	$(VENV)/bin/pip check >/dev/null || { $(VENV)/bin/pip check; exit 1; }
+	touch $@
+
+build: $(BUILD_STAMP)
+
+$(BUILD_STAMP): $(REQ_STAMP) $(SRC_FILES) $(shell find config -type f)
+	cd ros2_ws && source ../scripts/env.sh && colcon --log-base log build --symlink-install --base-paths src --event-handlers console_direct- > build.log 2>&1 || { tail -40 build.log; exit 1; }
+	touch $@
+
+test: build
+	$(ENV) python -m pytest -q test
+
+reproduce: build
+	$(ENV) python -m millbot_bringup.cli reproduce --out results
+
+bench: build
+	$(ENV) for b in bench/bench_*.py; do echo "== $$b"; python $$b || exit 1; done
+
+clean:
+	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log results

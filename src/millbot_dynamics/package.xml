@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>millbot_dynamics</name>
+  <version>0.1.0</version>
+  <description>Robot model (Pinocchio) of the 6-DOF milling robot and the 8-DOF robot+platform, and the plant simulator node.</description>
+  <maintainer email="dev@millbot.invalid">millbot developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>millbot_cutting</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
