@@ -1,0 +1,196 @@
+"""Inverse kinematics of a planned tool motion: {}^dA_E(q) = {}^dA_E(p) point by point (seed 002 Eqs. 9–16).
+
+Positions by warm-started Newton iterations on the 6 kinematic equations (seed 004 Eq. 16); velocities
+q̇ = J⁻¹ ṗ and accelerations q̈ = J⁻¹ (p̈ − J̇ q̇) from the analytic derivatives of the time law (seed 002
+Eqs. 12–16), never by differencing samples.
+
+Redundancy of the 8-DOF robot + platform (seed 000 §2): the platform motion is *prescribed* as a share λ
+of the planned tool motion, carried by the workpiece in the opposite direction,
+
+    y_b(t) = −λ_y (p_y(t) − p_y(0)),   x_d(t) = −λ_x (p_x(t) − p_x(0))   (p in the jig frame),
+
+so the arm moves the tool by only (1 − λ) of the path in the base frame; the six arm joints then solve
+a square 6 × 6 problem with the platform's contribution moved to the right-hand side. This resolution
+is exact at position, velocity and acceleration level (q̇ and q̈ are the true derivatives of q), and
+λ = 0 keeps the platform still. λ is configurable per axis (``RedundancySettings``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from millbot_dynamics import RobotModel
+
+ARM_JOINTS = 6
+
+
+class PlanningError(ValueError):
+    """Planning failed at a path point; the message names the sample, its time and its position."""
+
+
+@dataclass(frozen=True)
+class RedundancySettings:
+    """Prescribed platform share λ = (λ_y for y_b, λ_x for x_d) of the tool path (8-DOF only)."""
+
+    platform_share: tuple[float, float] = (0.5, 0.5)
+
+    def __post_init__(self) -> None:
+        if len(self.platform_share) != 2 or not all(0.0 <= s <= 1.0 for s in self.platform_share):
+            raise ValueError(f"redundancy.platform_share must be two numbers in [0, 1], got {self.platform_share}")
+
+
+@dataclass(frozen=True)
+class IKSettings:
+    """Tolerances and failure bounds of the point-by-point solver."""
+
+    position_tolerance: float = 1e-10
+    orientation_tolerance: float = 1e-10
+    max_iterations: int = 30
+    max_condition: float = 1e3
+    max_joint_step: float = 0.05
+    redundancy: RedundancySettings = field(default_factory=RedundancySettings)
+
+    def __post_init__(self) -> None:
+        for name in ("position_tolerance", "orientation_tolerance", "max_condition", "max_joint_step"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"ik.{name} must be positive and finite, got {value}")
+        if self.max_iterations < 1:
+            raise ValueError(f"ik.max_iterations must be >= 1, got {self.max_iterations}")
+
+
+@dataclass(frozen=True)
+class JointTrajectory:
+    """Joint trajectory q, q̇, q̈ sampled at times t (seed 002 Eqs. 14–16), SI units."""
+
+    joint_names: tuple[str, ...]
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    condition: np.ndarray
+
+    def sample(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q_d, q̇_d, q̈_d) at ``time``: exact at sample times, linear in between, held outside."""
+        index = int(np.clip(np.searchsorted(self.t, time, side="right") - 1, 0, len(self.t) - 1))
+        if index == len(self.t) - 1 or abs(time - self.t[index]) < 1e-12:
+            return self.q[index], self.qd[index], self.qdd[index]
+        w = (time - self.t[index]) / (self.t[index + 1] - self.t[index])
+        return tuple((1 - w) * x[index] + w * x[index + 1] for x in (self.q, self.qd, self.qdd))
+
+
+class _Kinematics:
+    """Reusable Pinocchio workspace for tool-in-jig pose, Jacobian and J̇q̇ (Model/Data split)."""
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.model, self.data, self.frames = robot.model, robot.model.createData(), robot.frames
+        self.zero = np.zeros(robot.n_joints)
+
+    def pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tool rotation and position in the jig frame and the relative Jacobian in the jig frame."""
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        jig, tool = self.data.oMf[self.frames.jig], self.data.oMf[self.frames.tool]
+        frame = pin.LOCAL_WORLD_ALIGNED
+        tool_j = pin.getFrameJacobian(self.model, self.data, self.frames.tool, frame)
+        jig_j = pin.getFrameJacobian(self.model, self.data, self.frames.jig, frame)
+        relative = tool_j - jig_j
+        relative[:3] += pin.skew(tool.translation - jig.translation) @ jig_j[3:]
+        rotation_t = jig.rotation.T
+        jacobian = np.vstack((rotation_t @ relative[:3], rotation_t @ relative[3:]))
+        return rotation_t @ tool.rotation, rotation_t @ (tool.translation - jig.translation), jacobian
+
+    def bias(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """J̇q̇ of the relative motion in the jig frame (the jig only translates)."""
+        pin.forwardKinematics(self.model, self.data, q, qd, self.zero)
+        pin.updateFramePlacements(self.model, self.data)
+        frame = pin.LOCAL_WORLD_ALIGNED
+        tool = pin.getFrameClassicalAcceleration(self.model, self.data, self.frames.tool, frame)
+        jig = pin.getFrameClassicalAcceleration(self.model, self.data, self.frames.jig, frame)
+        rotation_t = self.data.oMf[self.frames.jig].rotation.T
+        return np.concatenate((rotation_t @ (tool.linear - jig.linear), rotation_t @ tool.angular))
+
+
+def _pose_error(rotation: np.ndarray, position: np.ndarray, target_rotation: np.ndarray, target_position: np.ndarray) -> np.ndarray:
+    """[Δp; Δφ] in the jig frame, Δφ = R log(Rᵀ R_target) (the f_1..f_6 of seed 004 Eq. 16 in twist form)."""
+    return np.concatenate((target_position - position, rotation @ pin.log3(rotation.T @ target_rotation)))
+
+
+def _describe(plan, k: int) -> str:
+    return f"path sample {k} (t = {plan.t[k]:.4f} s, position {np.round(plan.position[k] * 1e3, 3).tolist()} mm in the jig frame)"
+
+
+def solve_joint_trajectory(robot: RobotModel, plan, settings: IKSettings = IKSettings(), initial_guess: np.ndarray | None = None) -> JointTrajectory:
+    """q(t), q̇(t), q̈(t) for a planned tool motion ``plan`` (millbot_planner Plan, jig frame, SI)."""
+    n, count = robot.n_joints, len(plan.t)
+    kin = _Kinematics(robot)
+    platform = _platform_motion(robot, plan, settings.redundancy)
+    q_all, qd_all, qdd_all = np.empty((count, n)), np.empty((count, n)), np.empty((count, n))
+    jacobians = np.empty((count, 6, ARM_JOINTS))
+    q = (robot.home if initial_guess is None else np.asarray(initial_guess, float)).copy()
+    lower, upper = robot.lower_limits, robot.upper_limits
+    for k in range(count):
+        twist = np.concatenate((plan.velocity[k], plan.angular_velocity[k]))
+        accel = np.concatenate((plan.acceleration[k], plan.angular_acceleration[k]))
+        if platform is not None:
+            q[ARM_JOINTS:] = platform[0][k]
+        previous = q.copy()
+        iterations = settings.max_iterations if k > 0 else 200
+        for _ in range(iterations):
+            rotation, position, jacobian = kin.pose_and_jacobian(q)
+            error = _pose_error(rotation, position, plan.rotation[k], plan.position[k])
+            if np.abs(error[:3]).max() < settings.position_tolerance and np.abs(error[3:]).max() < settings.orientation_tolerance:
+                break
+            step = np.linalg.lstsq(jacobian[:, :ARM_JOINTS], error, rcond=None)[0]
+            if k == 0:  # the first point starts far from the solution: damp the Newton step
+                step *= min(1.0, 0.2 / max(np.abs(step).max(), 1e-300))
+            q[:ARM_JOINTS] += step
+        else:
+            raise PlanningError(f"unreachable {_describe(plan, k)}: inverse kinematics did not converge "
+                                f"(residual {np.linalg.norm(error[:3]) * 1e3:.3g} mm, {np.linalg.norm(error[3:]):.3g} rad)")
+        if k > 0 and np.abs(q - previous).max() > settings.max_joint_step:
+            joint = int(np.argmax(np.abs(q - previous)))
+            raise PlanningError(f"branch jump at {_describe(plan, k)}: {robot.joint_names[joint]} moved "
+                                f"{q[joint] - previous[joint]:.4g} in one sample (limit {settings.max_joint_step})")
+        if np.any(q < lower) or np.any(q > upper):
+            joint = int(np.argmax((q < lower) | (q > upper)))
+            raise PlanningError(f"joint limit violated at {_describe(plan, k)}: {robot.joint_names[joint]} = {q[joint]:.4f} "
+                                f"outside [{lower[joint]:.4f}, {upper[joint]:.4f}]")
+        arm_jacobian = jacobian[:, :ARM_JOINTS]
+        qd = np.zeros(n)
+        if platform is not None:
+            qd[ARM_JOINTS:] = platform[1][k]
+            twist = twist - jacobian[:, ARM_JOINTS:] @ qd[ARM_JOINTS:]
+        qd[:ARM_JOINTS] = np.linalg.solve(arm_jacobian, twist)
+        qdd = np.zeros(n)
+        rhs = accel - kin.bias(q, qd)
+        if platform is not None:
+            qdd[ARM_JOINTS:] = platform[2][k]
+            rhs -= jacobian[:, ARM_JOINTS:] @ qdd[ARM_JOINTS:]
+        qdd[:ARM_JOINTS] = np.linalg.solve(arm_jacobian, rhs)
+        q_all[k], qd_all[k], qdd_all[k], jacobians[k] = q, qd, qdd, arm_jacobian
+        q = q + qd * _dt(plan, k) + 0.5 * qdd * _dt(plan, k) ** 2  # warm start of the next sample
+    singular_values = np.linalg.svd(jacobians, compute_uv=False)
+    condition = singular_values[:, 0] / np.maximum(singular_values[:, -1], 1e-300)
+    worst = int(np.argmax(condition))
+    if condition[worst] > settings.max_condition:
+        raise PlanningError(f"near-singular configuration at {_describe(plan, worst)}: Jacobian condition number "
+                            f"{condition[worst]:.3g} > {settings.max_condition:.3g}")
+    return JointTrajectory(robot.joint_names, np.asarray(plan.t, float), q_all, qd_all, qdd_all, condition)
+
+
+def _dt(plan, k: int) -> float:
+    return float(plan.t[k + 1] - plan.t[k]) if k + 1 < len(plan.t) else 0.0
+
+
+def _platform_motion(robot: RobotModel, plan, redundancy: RedundancySettings):
+    """Prescribed platform (y_b, x_d) position, velocity, acceleration of the redundancy resolution, or None."""
+    if robot.n_joints == ARM_JOINTS:
+        return None
+    share_y, share_x = redundancy.platform_share
+    start = plan.position[0]
+    shares = np.array([share_y, share_x])
+    position = -shares * (plan.position[:, [1, 0]] - start[[1, 0]])
+    return position, -shares * plan.velocity[:, [1, 0]], -shares * plan.acceleration[:, [1, 0]]
