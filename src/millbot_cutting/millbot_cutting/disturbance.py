@@ -1,0 +1,147 @@
+"""Disturbances of a cutting wrench sample: recorded forces, scale factor, seeded multiplicative noise.
+
+Seed 000 §6.1 models the uncertainty of the cutting forces by the choice of the coefficient case
+(``Coefficients.case``); §6.3 adds "noise increasing the external load (cutting force) within 50 %".
+``Disturbance.apply`` is the pipeline a plant runs on each wrench sample [Fx, Fy, Fz, Mx, My, Mz] (frame E,
+workpiece on tool), in this order:
+
+1. recorded forces (optional): ``replace`` the model wrench by, or ``add`` to it, a force time series read
+   from CSV and interpolated linearly in time (zero outside the recorded time span);
+2. multiply by ``scale``;
+3. multiply by the noise factor 1 + noise_fraction * U(0, 1), one scalar for the whole wrench, U drawn
+   from a numpy Generator seeded with (seed, step_index): the same step index always gives the same
+   factor, whatever the order or number of calls (reproducible runs, restartable integrators).
+"""
+from __future__ import annotations
+
+import csv
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+_COLUMNS = ("t", "Fx", "Fy", "Fz", "Mz")
+_TIME_UNITS = {"s": 1.0, "ms": 1e-3}
+_FORCE_UNITS = {"N": 1.0, "kN": 1e3}
+_MOMENT_UNITS = {"N*m": 1.0, "N.m": 1.0, "N·m": 1.0, "Nm": 1.0, "kN*m": 1e3, "kN.m": 1e3, "kN·m": 1e3,
+                 "N*mm": 1e-3, "N.mm": 1e-3, "N·mm": 1e-3, "Nmm": 1e-3}
+_UNITS = {"t": _TIME_UNITS, "Fx": _FORCE_UNITS, "Fy": _FORCE_UNITS, "Fz": _FORCE_UNITS, "Mz": _MOMENT_UNITS}
+_HEADER_CELL = re.compile(r"^\s*(\w+)\s*[\[(]\s*([^\])]+?)\s*[\])]\s*$")  # "Fx [N]" or "Fx (N)"
+_MODES = ("replace", "add")
+
+
+def noise_factor(seed: int, step_index: int, noise_fraction: float) -> float:
+    """Load factor 1 + noise_fraction U(0,1) of step ``step_index`` (seed 000 §6.3: fraction 0.5)."""
+    if isinstance(step_index, bool) or not isinstance(step_index, (int, np.integer)) or step_index < 0:
+        raise ValueError(f"noise_factor: step_index must be an integer >= 0, got {step_index!r}")
+    if noise_fraction == 0.0:
+        return 1.0
+    return 1.0 + noise_fraction * float(np.random.default_rng((seed, int(step_index))).random())
+
+
+@dataclass(frozen=True, eq=False)
+class RecordedWrench:
+    """Recorded Fx, Fy, Fz, Mz time series (SI, frame E) with linear interpolation in time."""
+
+    source: str  # file the series was read from (for messages)
+    time: np.ndarray  # (T,) strictly increasing (s)
+    forces: np.ndarray  # (T, 4) Fx, Fy, Fz (N), Mz (N m)
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> RecordedWrench:
+        """Read a CSV with header cells 't [s]', 'Fx [N]', 'Fy [N]', 'Fz [N]', 'Mz [N*m]' (any order; '#' comments)."""
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ValueError(f"{path}: cannot read force recording ({exc.strerror})") from exc
+        rows = [(n, row) for n, row in enumerate(csv.reader(text.splitlines()), start=1)
+                if row and not row[0].lstrip().startswith("#") and any(cell.strip() for cell in row)]
+        if not rows:
+            raise ValueError(f"{path}: empty force recording (expected header {', '.join(_COLUMNS)} with units)")
+        header_line, header = rows[0]
+        order, factors = _parse_header(path, header_line, header)
+        values = np.empty((len(rows) - 1, len(_COLUMNS)))
+        for i, (line, row) in enumerate(rows[1:]):
+            if len(row) != len(header):
+                raise ValueError(f"{path}:{line}: expected {len(header)} values, got {len(row)}")
+            for j, cell in enumerate(row):
+                try:
+                    values[i, order[j]] = float(cell) * factors[j]
+                except ValueError:
+                    raise ValueError(f"{path}:{line}: column '{header[j].strip()}' value {cell!r} is not a number") from None
+                if not math.isfinite(values[i, order[j]]):
+                    raise ValueError(f"{path}:{line}: column '{header[j].strip()}' value {cell!r} is not finite")
+        if values.shape[0] < 2:
+            raise ValueError(f"{path}: need at least 2 data rows to interpolate, got {values.shape[0]}")
+        steps = np.diff(values[:, 0])
+        if np.any(steps <= 0.0):
+            bad = int(np.argmax(steps <= 0.0)) + 2  # index into the data rows of the offending row
+            raise ValueError(f"{path}:{rows[bad][0]}: time must increase strictly (t = {values[bad - 1, 0]!r} s)")
+        return cls(source=str(path), time=values[:, 0].copy(), forces=values[:, 1:].copy())
+
+    def at(self, time: float) -> np.ndarray:
+        """[Fx, Fy, Fz, 0, 0, Mz] at ``time`` (s), linear between samples, zero outside the recorded span."""
+        wrench = np.zeros(6)
+        if self.time[0] <= time <= self.time[-1]:
+            i = min(int(np.searchsorted(self.time, time, side="right")) - 1, self.time.size - 2)
+            w = (time - self.time[i]) / (self.time[i + 1] - self.time[i])
+            sample = (1.0 - w) * self.forces[i] + w * self.forces[i + 1]
+            wrench[:3] = sample[:3]
+            wrench[5] = sample[3]
+        return wrench
+
+
+def _parse_header(path: Path, line: int, header: list[str]) -> tuple[list[int], list[float]]:
+    """Column index into (t, Fx, Fy, Fz, Mz) and SI factor of each header cell."""
+    order, factors = [], []
+    for cell in header:
+        match = _HEADER_CELL.match(cell)
+        if match is None:
+            raise ValueError(f"{path}:{line}: header cell {cell.strip()!r} must look like 'Fx [N]' (name and unit)")
+        name, unit = match.groups()
+        if name not in _UNITS:
+            raise ValueError(f"{path}:{line}: unknown column {name!r}; expected {', '.join(_COLUMNS)}")
+        if unit not in _UNITS[name]:
+            raise ValueError(f"{path}:{line}: column {name!r} unit {unit!r} is not one of {sorted(_UNITS[name])}")
+        if _COLUMNS.index(name) in order:
+            raise ValueError(f"{path}:{line}: column {name!r} appears twice")
+        order.append(_COLUMNS.index(name))
+        factors.append(_UNITS[name][unit])
+    missing = [c for c in _COLUMNS if _COLUMNS.index(c) not in order]
+    if missing:
+        raise ValueError(f"{path}:{line}: missing column(s) {', '.join(missing)}")
+    return order, factors
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Pipeline recorded forces -> scale -> seeded noise applied to a wrench sample (seed 000 §6.1, §6.3)."""
+
+    scale: float = 1.0
+    noise_fraction: float = 0.0  # 0.5 reproduces seed 000 §6.3 ("within 50 %")
+    seed: int = 0
+    recorded: RecordedWrench | None = None
+    recorded_mode: str = "replace"  # "replace" the model wrench by the recording, or "add" it
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.scale) and self.scale >= 0.0):
+            raise ValueError(f"Disturbance: scale must be finite and >= 0, got {self.scale!r}")
+        if not (math.isfinite(self.noise_fraction) and self.noise_fraction >= 0.0):
+            raise ValueError(f"Disturbance: noise_fraction must be finite and >= 0, got {self.noise_fraction!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"Disturbance: seed must be an integer >= 0, got {self.seed!r}")
+        if self.recorded_mode not in _MODES:
+            raise ValueError(f"Disturbance: recorded_mode must be one of {_MODES}, got {self.recorded_mode!r}")
+
+    def apply(self, wrench: np.ndarray, step_index: int, time: float) -> np.ndarray:
+        """Disturbed copy of the 6-vector ``wrench`` of step ``step_index`` at ``time`` (s)."""
+        wrench = np.asarray(wrench, dtype=float)
+        if wrench.shape != (6,):
+            raise ValueError(f"Disturbance.apply: wrench must have shape (6,), got {wrench.shape}")
+        if self.recorded is not None:
+            recorded = self.recorded.at(time)
+            wrench = recorded if self.recorded_mode == "replace" else wrench + recorded
+        return wrench * (self.scale * noise_factor(self.seed, step_index, self.noise_fraction))

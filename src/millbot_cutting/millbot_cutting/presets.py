@@ -1,0 +1,62 @@
+"""The two seeds' milling examples as (tool, cut, spindle speed, coefficients), SI, with the choices made.
+
+Seed 000 §6, Table 4 (flat end mill, Ti6Al4V, down milling): D = 20 mm, Z = 4, v_c = 31.3 m/min, S_z = 0.1 mm.
+  The text says "B is milling width (B = 2.2 mm) and h is milling depth (h = 15 mm)" while Table 4 lists
+  only h0 = 2.2 mm.  Choice: B = 2.2 mm is the radial width and h = 15 mm the axial depth (a side-milling
+  pass on the 50 mm flute length L2; Table 4's h0 is read as B).  The opposite reading (2.2 mm axial,
+  15 mm radial) removes the same volume per second; it is ``Cut(15e-3, 2.2e-3, 0.1e-3)``.
+  Spindle speed Omega = 2 v_c / D = 52.2 rad/s (498 rpm); the feed speed S_z Z Omega / (2 pi) = 3.32 mm/s
+  reproduces Table 4's v_r = 3.3 mm/s.  Helix angle: not given, 30 deg assumed.
+Seed 004 §V, Table 5 (ball-end mill): D = 8 mm, Z = 2, n = 4000 rpm, S_z = 0.1 mm, h0 = 0.2 mm.
+  Radial width: not given; choice B = D (the ball ploughs a full-width groove of depth h0, every disk is
+  engaged over the whole front half 0..pi, so up/down milling give the same forces).  Coefficients: seed 004
+  takes them from a reference without printing values; seed 000 Table 5 case 1 (same material) is used.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .coefficients import Coefficients
+from .cut import Cut
+from .tools import BallEndMill, EndMill, Tool
+
+_MM = 1e-3
+
+
+@dataclass(frozen=True)
+class MillingSetup:
+    """Tool, engagement, spindle speed Omega (rad/s) and coefficient set of one milling example."""
+
+    tool: Tool
+    cut: Cut
+    spindle_speed: float  # Omega = 2 pi n / 60 (rad/s), seed 000 Eq. 24
+    coefficients: Coefficients
+
+    @property
+    def feed_speed(self) -> float:
+        """Tool feed speed along the path v_r = S_z Z Omega / (2 pi) (m/s)."""
+        return self.cut.feed_per_tooth * self.tool.flutes * self.spindle_speed / (2 * math.pi)
+
+
+def seed000_setup(case: int = 1) -> MillingSetup:
+    """Seed 000 Table 4 with Table 5 coefficient ``case`` (1 or 2)."""
+    diameter = 20 * _MM
+    cutting_speed = 31.3 / 60.0  # v_c (m/s)
+    return MillingSetup(
+        tool=EndMill(diameter, 4),
+        cut=Cut(radial_width=2.2 * _MM, axial_depth=15 * _MM, feed_per_tooth=0.1 * _MM, down_milling=True),
+        spindle_speed=2.0 * cutting_speed / diameter,
+        coefficients=Coefficients.case(case),
+    )
+
+
+def seed004_setup() -> MillingSetup:
+    """Seed 004 Table 5 ball-end mill example (radial width and coefficients chosen, see module docstring)."""
+    diameter = 8 * _MM
+    return MillingSetup(
+        tool=BallEndMill(diameter, 2),
+        cut=Cut(radial_width=diameter, axial_depth=0.2 * _MM, feed_per_tooth=0.1 * _MM, down_milling=True),
+        spindle_speed=4000 * 2 * math.pi / 60,
+        coefficients=Coefficients.case(1),
+    )
