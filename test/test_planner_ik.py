@@ -24,8 +24,8 @@ class AnalyticMotion:
     angular_acceleration: np.ndarray
 
 
-def circle(duration=0.5, radius=0.03, height=0.2, omega=2.0, center=(0.0, 0.0)):
-    t = np.arange(0.0, duration, 1.0 / RATE)
+def circle(duration=0.5, radius=0.03, height=0.2, omega=2.0, center=(0.0, 0.0), rate=RATE):
+    t = np.arange(0.0, duration, 1.0 / rate)
     phase = omega * t**2 / 2  # angular acceleration omega: nonzero p̈ tangential and normal
     rate, accel = omega * t, np.full_like(t, omega)
     c, s = np.cos(phase), np.sin(phase)

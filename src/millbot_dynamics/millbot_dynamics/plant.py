@@ -1,0 +1,112 @@
+"""Plant simulator core: M q̈ + C q̇ + G = τ + Q_cut integrated with a zero-order-hold drive torque.
+
+Seed 004 Eq. 18 / seed 000 Eq. 8 (sign convention: see model.py). The drive torque τ_k is held constant over
+each control period [t_k, t_k+1); the period is split into ``substeps`` fixed RK4 steps; the cutting wrench is
+evaluated from the actual state at the start of each substep and held over that substep (the disturbance —
+scale, seeded noise or a replayed series — is applied per control step index so runs are reproducible).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .cutting_load import CuttingLoad
+from .model import RobotModel
+
+# (step index, time, tool-frame wrench) -> disturbed tool-frame wrench
+WrenchDisturbance = Callable[[int, float, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """Integration settings: control rate (Hz), RK4 substeps per period, optional |τ| limits."""
+
+    control_rate: float = 1000.0
+    substeps: int = 1
+    torque_limit: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.control_rate) or self.control_rate <= 0:
+            raise ValueError(f"plant.control_rate must be positive, got {self.control_rate}")
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ValueError(f"plant.substeps must be an integer >= 1, got {self.substeps}")
+        if self.torque_limit is not None and any(not np.isfinite(v) or v <= 0 for v in self.torque_limit):
+            raise ValueError(f"plant.torque_limit entries must be positive, got {self.torque_limit}")
+
+    @property
+    def period(self) -> float:
+        """Control period dt = 1 / rate (s)."""
+        return 1.0 / self.control_rate
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """State after a control step: time, q, q̇, the applied τ and the cutting load of the last substep."""
+
+    step: int
+    t: float
+    q: np.ndarray
+    qd: np.ndarray
+    applied_torque: np.ndarray
+    generalized_force: np.ndarray
+    tool_wrench: np.ndarray
+
+
+class Plant:
+    """Fixed-step simulator of the robot under drive torques and the cutting load."""
+
+    def __init__(self, robot: RobotModel, settings: PlantSettings, cutting: CuttingLoad | None = None,
+                 disturbance: WrenchDisturbance | None = None) -> None:
+        self.robot, self.settings, self.cutting, self.disturbance = robot, settings, cutting, disturbance
+        n = robot.n_joints
+        if settings.torque_limit is not None and len(settings.torque_limit) != n:
+            raise ValueError(f"plant.torque_limit must have {n} entries, got {len(settings.torque_limit)}")
+        self._limit = None if settings.torque_limit is None else np.asarray(settings.torque_limit, float)
+        self.start_time = 0.0
+        self.state = PlantState(0, 0.0, robot.home, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(6))
+
+    def reset(self, q: np.ndarray, qd: np.ndarray, t: float = 0.0) -> PlantState:
+        """Start from (q, q̇) at time t (step 0)."""
+        q, qd = np.array(q, float), np.array(qd, float)
+        self.start_time = t
+        self.state = PlantState(0, t, q, qd, np.zeros(self.robot.n_joints), *self._load(0, t, q, qd))
+        return self.state
+
+    def _load(self, step: int, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Q_cut, W_E) at the state, with the disturbance of control step ``step``."""
+        if self.cutting is None:
+            return np.zeros(self.robot.n_joints), np.zeros(6)
+        if self.disturbance is None:
+            return self.cutting.evaluate(t, q, qd)
+        return self.cutting.evaluate(t, q, qd, lambda wrench: self.disturbance(step, t, wrench))
+
+    def step(self, torque: np.ndarray) -> PlantState:
+        """Advance one control period with τ held constant (ZOH) and return the new state."""
+        torque = np.asarray(torque, float)
+        n = self.robot.n_joints
+        if torque.shape != (n,) or not np.all(np.isfinite(torque)):
+            raise ValueError(f"torque must be {n} finite values, got {torque!r}")
+        if self._limit is not None:
+            torque = np.clip(torque, -self._limit, self._limit)
+        state = self.state
+        q, qd, t = state.q.copy(), state.qd.copy(), state.t
+        h = self.settings.period / self.settings.substeps
+        forward = self.robot.forward_dynamics
+        load, wrench = state.generalized_force, state.tool_wrench
+        for sub in range(self.settings.substeps):
+            if sub > 0:
+                load, wrench = self._load(state.step, t, q, qd)
+            drive = torque + load
+            a1 = forward(q, qd, drive)
+            a2 = forward(q + h / 2 * qd, qd + h / 2 * a1, drive)
+            a3 = forward(q + h / 2 * qd + h * h / 4 * a1, qd + h / 2 * a2, drive)
+            a4 = forward(q + h * qd + h * h / 2 * a2, qd + h * a3, drive)
+            q = q + h * qd + h * h / 6 * (a1 + a2 + a3)
+            qd = qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+            t = state.t + (sub + 1) * h
+        step = state.step + 1
+        t = self.start_time + step * self.settings.period
+        self.state = PlantState(step, t, q, qd, torque, *self._load(step, t, q, qd))
+        return self.state

@@ -1,0 +1,84 @@
+"""Plant core: energy conservation, open-loop tracking of inverse dynamics, cutting load mapping."""
+import numpy as np
+import pytest
+from test_planner_ik import circle
+
+from millbot_cutting.presets import seed004_setup
+from millbot_dynamics import load_robot
+from millbot_dynamics.cutting_load import CuttingLoad, CuttingSetup
+from millbot_dynamics.plant import Plant, PlantSettings
+from millbot_planner.ik import solve_joint_trajectory
+
+ROBOT6 = load_robot("robot6")
+
+
+@pytest.mark.parametrize("name", ["robot6", "robot8"])
+def test_zero_torque_free_fall_conserves_energy(name):
+    robot = load_robot(name)
+    plant = Plant(robot, PlantSettings(control_rate=1000.0, substeps=2))
+    state = plant.reset(robot.home, np.full(robot.n_joints, 0.1))
+
+    def energy(s):
+        return robot.kinetic_energy(s.q, s.qd) + robot.potential_energy(s.q)
+
+    start = energy(state)
+    for _ in range(300):
+        state = plant.step(np.zeros(robot.n_joints))
+    assert state.t == pytest.approx(0.3, abs=1e-12)
+    drift = abs(energy(state) - start)
+    assert drift < 1e-6 * robot.kinetic_energy(state.q, state.qd)
+    assert np.abs(state.q - robot.home).max() > 0.01  # it fell
+
+
+REFERENCE = solve_joint_trajectory(ROBOT6, circle(duration=0.3, omega=2.0, rate=8000.0))
+
+
+def open_loop_error(rate):
+    trajectory = REFERENCE  # sampled at 8 kHz: every mid-period time below is a sample (no interpolation)
+    plant = Plant(ROBOT6, PlantSettings(control_rate=rate, substeps=1))
+    plant.reset(trajectory.q[0], trajectory.qd[0])
+    worst, steps = 0.0, int(round(0.25 * rate))
+    for k in range(steps):
+        t = k / rate
+        # ZOH torque: inverse dynamics at the middle of the period (second-order accurate hold)
+        q_d, qd_d, qdd_d = trajectory.sample(t + 0.5 / rate)
+        state = plant.step(ROBOT6.inverse_dynamics(q_d, qd_d, qdd_d))
+        worst = max(worst, np.abs(state.q - trajectory.sample(state.t)[0]).max())
+    return worst
+
+
+def test_inverse_dynamics_torque_tracks_open_loop_with_second_order_convergence():
+    """τ = inverse_dynamics(q_d, q̇_d, q̈_d) sampled at mid-period: the error falls ≈ 4× when the rate doubles."""
+    coarse, fine = open_loop_error(500.0), open_loop_error(1000.0)
+    assert fine < 2e-6
+    assert 2.5 < coarse / fine < 6.0
+
+
+def test_cutting_load_maps_the_tool_wrench_through_the_jacobian():
+    setup = seed004_setup()
+    cutting = CuttingSetup(setup.tool, setup.coefficients, setup.cut, setup.spindle_speed, ((0.0, 1.0),))
+    load = CuttingLoad(ROBOT6, cutting)
+    q = ROBOT6.home
+    rotation = ROBOT6.tool_pose(q)[:3, :3]
+    qd = np.linalg.solve(ROBOT6.relative_jacobian(q), np.r_[setup.feed_speed, 0, 0, 0, 0, 0])  # nominal feed along x_E=x_d
+    generalized, wrench = load.evaluate(0.01, q, qd)
+    assert np.linalg.norm(wrench[:3]) > 1.0
+    np.testing.assert_allclose(generalized, ROBOT6.generalized_force(q, np.r_[rotation @ wrench[:3], rotation @ wrench[3:]]), atol=1e-9)
+    # feed speed scaling: at half the nominal feed the cutting part halves, the edge part stays
+    _, half = load.evaluate(0.01, q, qd / 2)
+    _, stopped = load.evaluate(0.01, q, 0 * qd)
+    np.testing.assert_allclose(half, (wrench + stopped) / 2, atol=1e-9)
+    # outside the cutting interval: no load
+    assert not np.any(load.evaluate(1.5, q, qd)[0])
+
+
+def test_bad_torque_and_settings_are_rejected():
+    plant = Plant(ROBOT6, PlantSettings())
+    with pytest.raises(ValueError, match="6 finite values"):
+        plant.step(np.r_[np.zeros(5), np.nan])
+    with pytest.raises(ValueError, match="6 finite values"):
+        plant.step(np.zeros(8))
+    with pytest.raises(ValueError, match="substeps"):
+        PlantSettings(substeps=0)
+    with pytest.raises(ValueError, match="torque_limit must have 6"):
+        Plant(ROBOT6, PlantSettings(torque_limit=(1.0, 2.0)))
