@@ -162,7 +162,11 @@ class CuttingWorkspace:
 
 @functools.lru_cache(maxsize=64)
 def cutting_model(tool: Tool, coefficients: Coefficients, cut: Cut) -> tuple[CuttingModel, CuttingWorkspace]:
-    """Cached model (and its one-angle workspace) for equal (tool, coefficients, cut) triples."""
+    """Cached model (and its one-angle workspace) for equal (tool, coefficients, cut) triples.
+
+    The cached workspace is shared by ``tool_forces_at``/``cutting_wrench`` callers: single-threaded use only;
+    a thread of its own should use ``CuttingModel.build(...)`` and ``model.workspace()``.
+    """
     model = CuttingModel.build(tool, coefficients, cut)
     return model, model.workspace(1)
 
