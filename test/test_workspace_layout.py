@@ -46,10 +46,10 @@ def test_config_files_are_installed_to_share():
 
 
 def test_algorithmic_cores_do_not_import_rclpy():
-    """Functional core, thin ROS shell: only *_node.py modules (and the bringup runner) may import rclpy."""
+    """Functional core, thin ROS shell: only *_node.py, ros_support.py and the bringup runner may import rclpy."""
     offenders = []
     for path in (ROOT / "src").glob("*/*/*.py"):
-        if path.name.endswith("_node.py") or path.parent.name == "millbot_bringup":
+        if path.name.endswith("_node.py") or path.name == "ros_support.py" or path.parent.name == "millbot_bringup":
             continue
         if "import rclpy" in path.read_text() or "from rclpy" in path.read_text():
             offenders.append(str(path.relative_to(ROOT)))

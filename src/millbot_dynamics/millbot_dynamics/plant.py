@@ -8,15 +8,13 @@ scale, seeded noise or a replayed series — is applied per control step index s
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
+from millbot_cutting.disturbance import Disturbance
+
 from .cutting_load import CuttingLoad
 from .model import RobotModel
-
-# (step index, time, tool-frame wrench) -> disturbed tool-frame wrench
-WrenchDisturbance = Callable[[int, float, np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -58,7 +56,7 @@ class Plant:
     """Fixed-step simulator of the robot under drive torques and the cutting load."""
 
     def __init__(self, robot: RobotModel, settings: PlantSettings, cutting: CuttingLoad | None = None,
-                 disturbance: WrenchDisturbance | None = None) -> None:
+                 disturbance: Disturbance | None = None) -> None:
         self.robot, self.settings, self.cutting, self.disturbance = robot, settings, cutting, disturbance
         n = robot.n_joints
         if settings.torque_limit is not None and len(settings.torque_limit) != n:
@@ -80,7 +78,7 @@ class Plant:
             return np.zeros(self.robot.n_joints), np.zeros(6)
         if self.disturbance is None:
             return self.cutting.evaluate(t, q, qd)
-        return self.cutting.evaluate(t, q, qd, lambda wrench: self.disturbance(step, t, wrench))
+        return self.cutting.evaluate(t, q, qd, lambda wrench: self.disturbance.apply(wrench, step, t))
 
     def step(self, torque: np.ndarray) -> PlantState:
         """Advance one control period with τ held constant (ZOH) and return the new state."""

@@ -1,0 +1,103 @@
+"""Parameter schemas of the plant (integration, modes, cutting process, disturbance) and their builders.
+
+Units at this edge follow the seeds' tables (mm, rpm, degrees); everything built here is SI.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from millbot_cutting import BallEndMill, Coefficients, Cut, EndMill
+from millbot_cutting.disturbance import Disturbance, RecordedWrench
+
+from .cutting_load import CuttingSetup
+from .parameters import Parameter, non_negative, one_of, positive
+from .plant import PlantSettings
+
+MM = 1e-3
+
+PLANT_SCHEMA = (
+    Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
+    Parameter("mode", "lockstep", "lockstep (plant is the time master) or realtime (wall clock)", one_of("lockstep", "realtime")),
+    Parameter("control_rate", 1000.0, "control rate in Hz", positive),
+    Parameter("substeps", 1, "RK4 substeps per control period", lambda v: None if v >= 1 else "must be >= 1"),
+    Parameter("duration", 0.0, "simulated time in s (0: the whole plan)", non_negative),
+    Parameter("command_timeout", 0.005, "s without a command before the fault reaction (realtime) / error (lockstep)", positive),
+    Parameter("startup_timeout", 60.0, "s to wait for the plan and the first command", positive),
+    Parameter("safe_damping", 200.0, "realtime fault reaction: τ = G(q) − D q̇ with this D (N·m·s/rad)", non_negative),
+    Parameter("torque_limit", [0.0], "|τ| limit per joint (empty or [0]: none)"),
+    Parameter("initial_deviation_joint", [0.0], "initial joint offset added to q_d(0) (rad, m); [0]: none"),
+    Parameter("initial_deviation_tool_mm", [0.0], "initial tool position offset in the jig frame (mm); [0]: none"),
+)
+
+CUTTING_SCHEMA = (
+    Parameter("cutting.enabled", True, "apply the cutting load while the plan cuts"),
+    Parameter("cutting.tool", "end_mill", "end_mill or ball_end_mill", one_of("end_mill", "ball_end_mill")),
+    Parameter("cutting.diameter_mm", 20.0, "tool diameter D (mm)", positive),
+    Parameter("cutting.flutes", 4, "number of flutes Z", lambda v: None if v >= 1 else "must be >= 1"),
+    Parameter("cutting.helix_deg", 30.0, "helix angle (deg; seed 000 gives none: 30 assumed)", non_negative),
+    Parameter("cutting.radial_width_mm", 2.2, "radial width of cut B (mm)", positive),
+    Parameter("cutting.axial_depth_mm", 15.0, "axial depth of cut h (mm)", positive),
+    Parameter("cutting.feed_per_tooth_mm", 0.1, "feed per tooth S_z (mm)", positive),
+    Parameter("cutting.down_milling", True, "down (climb) milling; false: up milling"),
+    Parameter("cutting.coefficients", "case1", "case1, case2 (seed 000 Table 5) or a coefficient YAML path"),
+)
+
+DISTURBANCE_SCHEMA = (
+    Parameter("disturbance.scale", 1.0, "factor on the cutting wrench", non_negative),
+    Parameter("disturbance.noise_fraction", 0.0, "seeded multiplicative noise 1 + f·U(0,1) (seed 000 §6.3: 0.5)", non_negative),
+    Parameter("disturbance.seed", 0, "noise seed", lambda v: None if v >= 0 else "must be >= 0"),
+    Parameter("disturbance.recorded_csv", "", "recorded wrench CSV (t, Fx, Fy, Fz, Mz with units)"),
+    Parameter("disturbance.recorded_mode", "replace", "replace or add the recorded wrench", one_of("replace", "add")),
+)
+
+
+def _optional_vector(values: Mapping[str, Any], name: str, length: int) -> np.ndarray | None:
+    """[0]/[] mean 'not set'; otherwise the array must have ``length`` entries."""
+    vector = values[name]
+    if not vector or vector == [0.0]:
+        return None
+    if len(vector) != length:
+        raise ValueError(f"parameter '{name}' must have {length} entries, got {len(vector)}")
+    return np.asarray(vector, float)
+
+
+def plant_settings(values: Mapping[str, Any], n_joints: int) -> PlantSettings:
+    """PlantSettings from validated PLANT_SCHEMA values."""
+    limit = _optional_vector(values, "torque_limit", n_joints)
+    return PlantSettings(values["control_rate"], values["substeps"], None if limit is None else tuple(limit))
+
+
+def initial_deviation(values: Mapping[str, Any], n_joints: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """(joint offset, tool offset in m) from validated PLANT_SCHEMA values."""
+    tool = _optional_vector(values, "initial_deviation_tool_mm", 3)
+    return _optional_vector(values, "initial_deviation_joint", n_joints), None if tool is None else tool * MM
+
+
+def coefficients(name: str) -> Coefficients:
+    """Coefficient set by name (case1, case2) or from a YAML file."""
+    return Coefficients.named(name) if name in ("case1", "case2") else Coefficients.from_yaml(name)
+
+
+def cutting_setup(values: Mapping[str, Any], spindle_rpm: float, intervals: tuple[tuple[float, float], ...],
+                  coefficient_set: str | None = None) -> CuttingSetup | None:
+    """CuttingSetup from validated CUTTING_SCHEMA values and the plan's spindle law (None if disabled)."""
+    if not values["cutting.enabled"]:
+        return None
+    tool_type = EndMill if values["cutting.tool"] == "end_mill" else BallEndMill
+    tool = tool_type(values["cutting.diameter_mm"] * MM, values["cutting.flutes"], math.radians(values["cutting.helix_deg"]))
+    cut = Cut(values["cutting.radial_width_mm"] * MM, values["cutting.axial_depth_mm"] * MM,
+              values["cutting.feed_per_tooth_mm"] * MM, values["cutting.down_milling"])
+    return CuttingSetup(tool, coefficients(coefficient_set or values["cutting.coefficients"]), cut,
+                        spindle_rpm * 2 * math.pi / 60, tuple(tuple(i) for i in intervals))
+
+
+def disturbance(values: Mapping[str, Any]) -> Disturbance | None:
+    """Disturbance from validated DISTURBANCE_SCHEMA values (None when it changes nothing)."""
+    recorded = RecordedWrench.from_csv(values["disturbance.recorded_csv"]) if values["disturbance.recorded_csv"] else None
+    if recorded is None and values["disturbance.scale"] == 1.0 and values["disturbance.noise_fraction"] == 0.0:
+        return None
+    return Disturbance(values["disturbance.scale"], values["disturbance.noise_fraction"], values["disturbance.seed"],
+                       recorded, values["disturbance.recorded_mode"])

@@ -1,0 +1,206 @@
+"""Node `plant` (ros2 run millbot_dynamics plant): the simulated robot on the ROS graph.
+
+Thin shell around PlantRun. Waits for the plan (/millbot/trajectory, /millbot/plan_info, transient local),
+then publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generalized_force per step and
+/robot_description, /millbot/plant_status (latched). Modes (docs/ARCHITECTURE.md, Timing):
+- lockstep: step k+1 is computed only when the command stamped t_k arrives; no command within
+  command_timeout (startup_timeout for the first) ends the run with a fault status and exit code 1;
+- realtime: a wall-clock timer steps at the control rate with the latest command; a command older than
+  command_timeout triggers the safe reaction τ = G(q) − D q̇ (hold against gravity with damping), reported.
+Bad commands (wrong length, NaN/inf, unknown or old stamp) are rejected and counted.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import yaml
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from trajectory_msgs.msg import JointTrajectory
+
+from .model import load_robot
+from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA
+from .plant_run import PlanSummary, PlantRun
+from .ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, run, stamp_from_ns
+from .urdf import to_urdf
+
+REPUBLISH_PERIOD = 0.2  # s: re-send the waiting state so late-discovered controllers get it
+
+
+def stamped_array(t: float, values: np.ndarray, rows: int = 1) -> Float64MultiArray:
+    """Float64MultiArray with data_offset 1, data[0] = t and a rows × n block (docs/ARCHITECTURE.md)."""
+    message = Float64MultiArray()
+    block = np.asarray(values, float).reshape(rows, -1)
+    message.layout.dim = [MultiArrayDimension(label="rows", size=rows, stride=block.size),
+                          MultiArrayDimension(label="joints", size=block.shape[1], stride=block.shape[1])]
+    message.layout.data_offset = 1
+    message.data = [float(t)] + block.ravel().tolist()
+    return message
+
+
+class PlantNode(Node):
+    """The plant's ROS adapter (see module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__("plant")
+        self.values = read_parameters(self, PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA)
+        self.robot = load_robot(self.values["robot"])
+        self.exit_code, self.done = 0, False
+        self.run: PlantRun | None = None
+        self.trajectory: JointTrajectory | None = None
+        self.plan_info: dict | None = None
+        self.counters = {"rejected_commands": 0, "timeouts": 0, "missed_deadlines": 0, "stale_commands": 0}
+        self.latest_command: tuple[int, np.ndarray] | None = None
+        self.last_publish = time.monotonic()
+        self.started = time.monotonic()
+        self.pub_state = self.create_publisher(JointState, "/joint_states", STREAM_QOS)
+        self.pub_clock = self.create_publisher(Clock, "/clock", STREAM_QOS)
+        self.pub_wrench = self.create_publisher(WrenchStamped, "/millbot/cutting_wrench", STREAM_QOS)
+        self.pub_force = self.create_publisher(Float64MultiArray, "/millbot/generalized_force", STREAM_QOS)
+        self.pub_status = self.create_publisher(String, "/millbot/plant_status", LATCHED_QOS)
+        self.create_publisher(String, "/robot_description", LATCHED_QOS).publish(String(data=to_urdf(self.robot)))
+        self.create_subscription(JointTrajectory, "/millbot/trajectory", self.on_trajectory, LATCHED_QOS)
+        self.create_subscription(String, "/millbot/plan_info", self.on_plan_info, LATCHED_QOS)
+        self.create_subscription(JointState, "/millbot/command", self.on_command, STREAM_QOS)
+        self.watchdog = self.create_timer(0.05, self.on_watchdog)
+        self.status("waiting", "waiting for the plan")
+
+    # --- plan -------------------------------------------------------------------------------------------
+    def on_trajectory(self, message: JointTrajectory) -> None:
+        self.trajectory = message
+        self.try_start()
+
+    def on_plan_info(self, message: String) -> None:
+        self.plan_info = yaml.safe_load(message.data)
+        self.try_start()
+
+    def try_start(self) -> None:
+        if self.run is not None or self.trajectory is None or self.plan_info is None:
+            return
+        if list(self.trajectory.joint_names) != list(self.robot.joint_names):
+            self.fail(f"trajectory joints {list(self.trajectory.joint_names)} do not match robot {list(self.robot.joint_names)}")
+            return
+        first = self.trajectory.points[0]
+        plan = PlanSummary.from_info(first.positions, first.velocities, self.plan_info)
+        self.run = PlantRun(self.robot, self.values, plan)
+        self.status("running", f"{self.run.n_steps} steps at {self.values['control_rate']} Hz, mode {self.values['mode']}")
+        self.publish_state()
+        if self.values["mode"] == "realtime":
+            self.next_deadline = time.monotonic() + 1.0 / self.values["control_rate"]
+            self.create_timer(1.0 / self.values["control_rate"], self.on_realtime_tick)
+
+    # --- publishing -------------------------------------------------------------------------------------
+    def status(self, state: str, message: str) -> None:
+        step = self.run.state.step if self.run is not None else 0
+        self.pub_status.publish(String(data=yaml.safe_dump({"state": state, "step": step, "message": message, **self.counters})))
+        log = self.get_logger().error if state == "fault" else self.get_logger().info
+        log(f"{state}: {message}")
+
+    def publish_state(self) -> None:
+        state = self.run.state
+        stamp_ns = self.run.time_ns(state.step)
+        stamp = stamp_from_ns(stamp_ns)
+        joint_state = JointState(name=list(self.robot.joint_names), position=state.q.tolist(),
+                                 velocity=state.qd.tolist(), effort=state.applied_torque.tolist())
+        joint_state.header.stamp = stamp
+        self.pub_clock.publish(Clock(clock=stamp))
+        wrench = WrenchStamped()
+        wrench.header.stamp, wrench.header.frame_id = stamp, "tool"
+        (wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z,
+         wrench.wrench.torque.x, wrench.wrench.torque.y, wrench.wrench.torque.z) = state.tool_wrench.tolist()
+        self.pub_wrench.publish(wrench)
+        self.pub_force.publish(stamped_array(stamp_ns / 1e9, state.generalized_force))
+        self.pub_state.publish(joint_state)
+        self.last_publish = time.monotonic()
+
+    # --- commands ---------------------------------------------------------------------------------------
+    def on_command(self, message: JointState) -> None:
+        if self.run is None or self.done:
+            return
+        torque = np.asarray(message.effort, float)
+        stamp_ns = ns_from_stamp(message.header.stamp)
+        expected = self.run.time_ns(self.run.state.step)
+        problem = None
+        if torque.shape != (self.robot.n_joints,):
+            problem = f"{torque.size} efforts, expected {self.robot.n_joints}"
+        elif not np.all(np.isfinite(torque)):
+            problem = "non-finite effort"
+        elif stamp_ns > expected or (self.values["mode"] == "lockstep" and stamp_ns != expected):
+            problem = f"stamp {stamp_ns / 1e9:.6f} s does not answer the state at {expected / 1e9:.6f} s"
+        if problem:
+            if not (self.values["mode"] == "lockstep" and stamp_ns < expected and torque.size == self.robot.n_joints):
+                self.counters["rejected_commands"] += 1  # a duplicate answer to a republished old state is not an error
+                self.get_logger().warn(f"rejected command ({self.counters['rejected_commands']} so far): {problem}")
+            return
+        self.latest_command = (stamp_ns, torque)
+        if self.values["mode"] == "lockstep":
+            self.advance(torque)
+
+    def advance(self, torque: np.ndarray) -> None:
+        if self.run.finished:
+            self.finish()
+            return
+        self.run.step(torque)
+        self.publish_state()
+
+    def finish(self) -> None:
+        if not self.done:
+            self.done = True
+            self.status("finished", f"t = {self.run.state.t:.6f} s after {self.run.state.step} steps")
+
+    def fail(self, message: str) -> None:
+        self.done, self.exit_code = True, 1
+        self.status("fault", message)
+
+    # --- timing -----------------------------------------------------------------------------------------
+    def on_watchdog(self) -> None:
+        now = time.monotonic()
+        if self.done:
+            return
+        if self.run is None:
+            if now - self.started > self.values["startup_timeout"]:
+                self.fail(f"no plan within startup_timeout = {self.values['startup_timeout']} s")
+            return
+        if self.values["mode"] != "lockstep":
+            return
+        first = self.run.state.step == 0
+        timeout = self.values["startup_timeout"] if first else max(self.values["command_timeout"], 0.05)
+        if now - self.last_publish > timeout:
+            self.counters["timeouts"] += 1
+            self.fail(f"no command for the state at t = {self.run.state.t:.6f} s within {timeout} s (lockstep)")
+        elif first and now - self.last_publish > REPUBLISH_PERIOD:
+            self.publish_state()
+
+    def on_realtime_tick(self) -> None:
+        if self.done:
+            return
+        now = time.monotonic()
+        if now - self.next_deadline > 1.0 / self.values["control_rate"]:
+            self.counters["missed_deadlines"] += 1
+        self.next_deadline += 1.0 / self.values["control_rate"]
+        state = self.run.state
+        expected = self.run.time_ns(state.step)
+        if self.latest_command is not None and expected - self.latest_command[0] <= self.values["command_timeout"] * 1e9:
+            if self.latest_command[0] != expected:
+                self.counters["stale_commands"] += 1
+            torque = self.latest_command[1]
+        else:
+            if self.latest_command is not None or state.step > 0:
+                if self.counters["timeouts"] == 0:
+                    self.status("running", f"command timeout at t = {state.t:.6f} s: safe reaction (gravity hold with damping)")
+                self.counters["timeouts"] += 1
+            torque = self.robot.gravity(state.q) - self.values["safe_damping"] * state.qd
+        self.advance(torque)
+
+    def close(self) -> None:
+        if self.run is not None and not self.done:
+            self.status("fault", f"stopped at t = {self.run.state.t:.6f} s before the end of the plan")
+
+
+def main() -> None:
+    """Entry point of `ros2 run millbot_dynamics plant`."""
+    raise SystemExit(run(PlantNode))

@@ -1,0 +1,84 @@
+"""ROS shell helpers shared by the millbot nodes: parameters from a schema, QoS profiles, stamps, main loop.
+
+Quirks of the PyPI Jazzy wheels handled here: the MultiThreadedExecutor stalls (we spin a single-threaded
+executor), and parameters in a params file that no node declares are silently ignored by rclpy — we
+refuse them instead, naming the parameter.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Any, Callable, Sequence
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from .parameters import Parameter, ParameterError, validate
+from .plant_run import NANOSECONDS
+
+STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+
+def stamp_from_ns(nanoseconds: int) -> Time:
+    """builtin_interfaces/Time of an integer number of nanoseconds (exact)."""
+    return Time(sec=nanoseconds // NANOSECONDS, nanosec=nanoseconds % NANOSECONDS)
+
+
+def ns_from_stamp(stamp: Time) -> int:
+    """Integer nanoseconds of a builtin_interfaces/Time (exact, for lockstep matching)."""
+    return stamp.sec * NANOSECONDS + stamp.nanosec
+
+
+def read_parameters(node: Node, schema: Sequence[Parameter], lengths: dict[str, int] | None = None) -> dict[str, Any]:
+    """Declare every schema parameter, refuse undeclared overrides, return validated values."""
+    descriptor = ParameterDescriptor(dynamic_typing=True)
+    for spec in schema:
+        if not node.has_parameter(spec.name):
+            node.declare_parameter(spec.name, spec.default, descriptor)
+    where = f"node '{node.get_name()}'"
+    # rclpy keeps the params-file entries for this node in _parameter_overrides; unknown ones are ignored otherwise.
+    declared = {spec.name for spec in schema} | {"use_sim_time"}
+    unknown = sorted(set(node._parameter_overrides) - declared - set(node._parameters))
+    if unknown:
+        raise ParameterError(f"{where}: unknown parameter(s) {unknown} in the parameter file")
+    values = {spec.name: node.get_parameter(spec.name).value for spec in schema}
+    return validate(schema, values, where, lengths)
+
+
+def run(make_node: Callable[[], Node], until: Callable[[Node], bool] | None = None) -> int:
+    """rclpy main: build the node, spin single-threaded until SIGINT/SIGTERM or ``until(node)``, then close.
+
+    A ValueError raised while building the node (bad parameter, bad file) is printed and exits with 2.
+    """
+    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda number, _frame: stop.append(number))
+    node = None
+    try:
+        node = make_node()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not stop and not (until is not None and until(node)):
+            executor.spin_once(timeout_sec=0.05)
+        return int(getattr(node, "exit_code", 0))
+    except ValueError as exc:
+        print(f"[ERROR] {exc}", file=sys.stderr, flush=True)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return int(getattr(node, "exit_code", 0)) if node is not None else 0
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
