@@ -1,0 +1,100 @@
+"""Rotations of the tool path: Cardan angles and the surface frame x_f y_f z_f (seed 002 §III-a, seed 004 Eqs. 1-5).
+
+Cardan convention of the project (same as ``millbot_dynamics.transforms.cardan_rotation`` used for 6A_E):
+R(α, β, η) = Rx(α)·Ry(β)·Rz(η), angles in rad.
+
+Surface frame (tool frame E must coincide with it, seed 004 Eq. 5): z = unit surface normal (out of the
+part), x = unit path heading projected onto the tangent plane (x ⟂ z exactly), y = z × x. The functions
+below also return the first and second derivatives of that frame with respect to a curve parameter u from
+the derivatives of the (not necessarily unit) heading h(u) and normal n(u), all vectorised over (K, 3).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def cardan_to_rotation(angles: np.ndarray) -> np.ndarray:
+    """R = Rx(α)·Ry(β)·Rz(η) for angles (..., 3) → (..., 3, 3) (seed 002 Eq. 4, seed 004 Eq. 4)."""
+    angles = np.asarray(angles, dtype=float)
+    ca, cb, ce = np.cos(angles[..., 0]), np.cos(angles[..., 1]), np.cos(angles[..., 2])
+    sa, sb, se = np.sin(angles[..., 0]), np.sin(angles[..., 1]), np.sin(angles[..., 2])
+    rows = (
+        (cb * ce, -cb * se, sb),
+        (ca * se + sa * sb * ce, ca * ce - sa * sb * se, -sa * cb),
+        (sa * se - ca * sb * ce, sa * ce + ca * sb * se, ca * cb),
+    )
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def rotation_to_cardan(rotation: np.ndarray) -> np.ndarray:
+    """Inverse of ``cardan_to_rotation``: (..., 3, 3) → (α, β, η) with β ∈ [−π/2, π/2] (η = 0 at gimbal lock)."""
+    rotation = np.asarray(rotation, dtype=float)
+    beta = np.arcsin(np.clip(rotation[..., 0, 2], -1.0, 1.0))
+    locked = np.abs(rotation[..., 0, 2]) > 1.0 - 1e-12
+    alpha = np.where(locked, np.arctan2(rotation[..., 2, 1], rotation[..., 1, 1]),
+                     np.arctan2(-rotation[..., 1, 2], rotation[..., 2, 2]))
+    eta = np.where(locked, 0.0, np.arctan2(-rotation[..., 0, 1], rotation[..., 0, 0]))
+    return np.stack((alpha, beta, eta), axis=-1)
+
+
+def vee(matrix: np.ndarray) -> np.ndarray:
+    """Axial vector of the skew part of (..., 3, 3): vee(S) with S = [w]×."""
+    return 0.5 * np.stack((matrix[..., 2, 1] - matrix[..., 1, 2], matrix[..., 0, 2] - matrix[..., 2, 0],
+                           matrix[..., 1, 0] - matrix[..., 0, 1]), axis=-1)
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("...i,...i->...", a, b)[..., None]
+
+
+def _normalized(v: np.ndarray, v1: np.ndarray, v2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit vector e = v/|v| and its first two derivatives from those of v (from v = r e)."""
+    r = np.linalg.norm(v, axis=-1, keepdims=True)
+    e = v / r
+    r1 = _dot(e, v1)
+    e1 = (v1 - r1 * e) / r
+    r2 = _dot(e1, v1) + _dot(e, v2)
+    e2 = (v2 - r2 * e - 2.0 * r1 * e1) / r
+    return e, e1, e2
+
+
+def surface_frame(heading: tuple[np.ndarray, np.ndarray, np.ndarray],
+                  normal: tuple[np.ndarray, np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """R = [x y z] with z = n/|n|, x = unit(h − (h·z)z), y = z × x, and dR/du, d²R/du² (seed 002 §III-a).
+
+    ``heading`` and ``normal`` are (value, first, second derivative) triples of (K, 3) arrays.
+    """
+    z, z1, z2 = _normalized(*normal)
+    h, h1, h2 = heading
+    hz = _dot(h, z)
+    hz1 = _dot(h1, z) + _dot(h, z1)
+    hz2 = _dot(h2, z) + 2.0 * _dot(h1, z1) + _dot(h, z2)
+    p = h - hz * z
+    p1 = h1 - hz1 * z - hz * z1
+    p2 = h2 - hz2 * z - 2.0 * hz1 * z1 - hz * z2
+    x, x1, x2 = _normalized(p, p1, p2)
+    y = np.cross(z, x)
+    y1 = np.cross(z1, x) + np.cross(z, x1)
+    y2 = np.cross(z2, x) + 2.0 * np.cross(z1, x1) + np.cross(z, x2)
+    return (np.stack((x, y, z), axis=-1), np.stack((x1, y1, z1), axis=-1), np.stack((x2, y2, z2), axis=-1))
+
+
+def axis_angle_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues rotation exp(angle·[axis]×) for a unit axis (3,) and angles (K,) → (K, 3, 3)."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    angle = np.asarray(angle, dtype=float)[..., None, None]
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+def rotation_log(rotation: np.ndarray) -> tuple[np.ndarray, float]:
+    """(unit axis, angle ∈ [0, π]) of a rotation matrix (3, 3); axis = +z for the identity."""
+    cos_angle = np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0)
+    angle = float(np.arccos(cos_angle))
+    if angle < 1e-12:
+        return np.array([0.0, 0.0, 1.0]), 0.0
+    if angle > np.pi - 1e-6:  # axis from the symmetric part R + I = 2 k kᵀ
+        column = int(np.argmax(np.diag(rotation)))
+        axis = (rotation[:, column] + np.eye(3)[column])
+        return axis / np.linalg.norm(axis), angle
+    axis = vee(rotation) / np.sin(angle)
+    return axis / np.linalg.norm(axis), angle

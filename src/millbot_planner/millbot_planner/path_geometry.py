@@ -1,0 +1,387 @@
+"""Curvature-continuous geometric trajectory P(s), R(s) of a tool path (seed 002 §III-a, seed 004 Eq. 5).
+
+A ``ToolPath`` is split into *runs* between exact stops (path ends, stop/dwell vertices, spindle changes,
+reversals sharper than ``cusp_angle``). Inside a run the points are grouped into *sections* between corner
+vertices: a section of two points is a straight line, a longer one a C² cubic spline through its points
+(chord-length parameter; e.g. a discretised arc or a curve sampled on the surface). Each corner is replaced
+by a quintic Hermite blend that matches position, tangent and curvature vector (and the frame's first
+and second derivatives) of both neighbours, so the composite curve is C² in arc length: no infinite
+acceleration anywhere at finite speed. For straight neighbours meeting at a deflection θ the blend
+starts and ends at distance d from the corner, with end speed λ = d(1 + cos θ/2) and passes the corner at
+δ = d·sin(θ/2)(11 − 5 cos(θ/2))/16, so d is chosen from the corner tolerance δ.
+
+Tool frame along the curve: z = unit surface normal (interpolated like the points), x = unit heading
+projected ⟂ z, y = z × x. The heading is the path tangent (so x = unit tangent wherever the path lies in
+the tangent plane, seed 002 §III-a) except on straight moves along the tool axis (plunge, retract) where
+the tangent gives no heading: there the heading turns smoothly (quintic smoothstep, about the normal)
+from the heading before to the heading after the move, and the blends next to such moves interpolate
+the frame (Hermite, C²) instead of following the tangent.
+
+Every piece returns analytic arc-length derivatives: P', P'', P''' and R, R', R''.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from .frames import surface_frame
+from .toolpath import ToolPath, ToolPathError
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+_HEADING_FREE = 1e-6  # |tangent projected ⟂ normal| below this: a move along the tool axis
+_Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+# quintic Hermite basis, columns = powers u^0..u^5, rows = (p0, v0, a0, a1, v1, p1)
+_HERMITE = np.array([
+    [1, 0, 0, -10, 15, -6],
+    [0, 1, 0, -6, 8, -3],
+    [0, 0, 0.5, -1.5, 1.5, -0.5],
+    [0, 0, 0, 0.5, -1, 0.5],
+    [0, 0, 0, -4, 7, -3],
+    [0, 0, 0, 10, -15, 6],
+], dtype=float)
+
+
+@dataclass(frozen=True)
+class GeometrySettings:
+    """Corner blending: tolerance δ at the corner [m], largest blend half-length [m], share of a section a blend may use, reversal angle."""
+
+    corner_tolerance: float = 1e-4
+    max_blend_distance: float = 2e-3
+    blend_share: float = 0.45
+    cusp_angle: float = math.radians(135.0)
+
+    def __post_init__(self) -> None:
+        for name in ("corner_tolerance", "max_blend_distance"):
+            if not (getattr(self, name) > 0 and math.isfinite(getattr(self, name))):
+                raise ValueError(f"geometry.{name} must be > 0, got {getattr(self, name)}")
+        if not 0 < self.blend_share < 0.5:
+            raise ValueError(f"geometry.blend_share must be in (0, 0.5), got {self.blend_share}")
+        if not 0 < self.cusp_angle < math.radians(150.0):
+            raise ValueError(f"geometry.cusp_angle must be in (0, 150°), got {math.degrees(self.cusp_angle)}°")
+
+
+@dataclass(frozen=True)
+class CurveSample:
+    """Arc-length derivatives of the curve and frame at K points: P, P', P'', P''' (K, 3); R, R', R'' (K, 3, 3)."""
+
+    P: np.ndarray
+    P1: np.ndarray
+    P2: np.ndarray
+    P3: np.ndarray
+    R: np.ndarray
+    R1: np.ndarray
+    R2: np.ndarray
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("...i,...i->...", a, b)[..., None]
+
+
+def _powers(u: np.ndarray) -> list[np.ndarray]:
+    """Rows [u^k], [d/du u^k], [d²/du² u^k], [d³/du³ u^k] for k = 0..5, each (6, K)."""
+    k = np.arange(6)[:, None]
+    u = np.asarray(u, float)[None, :]
+    rows = []
+    for order in range(4):
+        coefficient = np.ones((6, 1))
+        for m in range(order):
+            coefficient = coefficient * (k - m)
+        rows.append(coefficient * np.where(k >= order, u ** np.maximum(k - order, 0), 0.0))
+    return rows
+
+
+class _Piece:
+    """A parametric curve piece u ∈ [u0, u1] with an arc-length table; subclasses give local derivatives."""
+
+    def __init__(self, u0: float, u1: float, subdivisions: int) -> None:
+        self.u0, self.u1 = float(u0), float(u1)
+        self._u_nodes = np.linspace(self.u0, self.u1, subdivisions + 1)
+        self._s_nodes = np.r_[0.0, np.cumsum(self._integral(self._u_nodes[:-1], self._u_nodes[1:]))]
+        self.length = float(self._s_nodes[-1])
+
+    def local(self, u: np.ndarray) -> tuple[tuple[np.ndarray, ...], _Triple, _Triple]:
+        """((P, P_u, P_uu, P_uuu), (h, h_u, h_uu), (n, n_u, n_uu)) at parameters u."""
+        raise NotImplementedError
+
+    def _speed(self, u: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(self.local(u)[0][1], axis=-1)
+
+    def _integral(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """∫_a^b |P_u| du by 8-point Gauss–Legendre (vectorised over intervals)."""
+        half, mid = 0.5 * (b - a), 0.5 * (b + a)
+        nodes = mid[:, None] + half[:, None] * _GL_X[None, :]
+        return half * (self._speed(nodes.ravel()).reshape(nodes.shape) @ _GL_W)
+
+    def u_of_s(self, s: np.ndarray) -> np.ndarray:
+        """Parameter at arc length s from the piece start (table + Newton on s(u) − s = 0)."""
+        s = np.clip(np.asarray(s, float), 0.0, self.length)
+        u = np.interp(s, self._s_nodes, self._u_nodes)
+        for _ in range(2):
+            k = np.clip(np.searchsorted(self._u_nodes, u, side="right") - 1, 0, len(self._u_nodes) - 2)
+            residual = self._s_nodes[k] + self._integral(self._u_nodes[k], u) - s
+            u = np.clip(u - residual / self._speed(u), self.u0, self.u1)
+        return u
+
+    def evaluate(self, s: np.ndarray) -> CurveSample:
+        """Arc-length derivatives of position and frame at local arc lengths s (chain rule through u(s))."""
+        u = self.u_of_s(s)
+        (P, Pu, Puu, Puuu), heading, normal = self.local(u)
+        sigma = np.linalg.norm(Pu, axis=-1, keepdims=True)
+        sigma1 = _dot(Pu, Puu) / sigma
+        sigma2 = (_dot(Puu, Puu) + _dot(Pu, Puuu)) / sigma - sigma1**2 / sigma
+        u1 = 1.0 / sigma
+        u2 = -sigma1 / sigma**3
+        u3 = -sigma2 / sigma**4 + 3.0 * sigma1**2 / sigma**5
+        R, Ru, Ruu = surface_frame(heading, normal)
+        w1, w2 = u1[..., None], u2[..., None]
+        return CurveSample(P=P, P1=Pu * u1, P2=Puu * u1**2 + Pu * u2, P3=Puuu * u1**3 + 3 * Puu * u1 * u2 + Pu * u3,
+                           R=R, R1=Ru * w1, R2=Ruu * w1**2 + Ru * w2)
+
+
+class _Line(_Piece):
+    """Straight piece a → b, u = arc length; normal interpolated linearly; heading = tangent or a smooth turn."""
+
+    def __init__(self, a: np.ndarray, b: np.ndarray, na: np.ndarray, nb: np.ndarray,
+                 turn: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        self.a, self.na, self.nb = np.asarray(a, float), np.asarray(na, float), np.asarray(nb, float)
+        chord = np.asarray(b, float) - self.a
+        self.direction = chord / np.linalg.norm(chord)
+        self.turn = turn
+        if turn is not None:  # heading turns from h_in to h_out about the normal (module docstring)
+            axis = self.na / np.linalg.norm(self.na)
+            h_in, h_out = (h - np.dot(h, axis) * axis for h in turn)
+            h_in = h_in / np.linalg.norm(h_in)
+            self._axis_cross = np.cross(axis, h_in)
+            self._h_in = h_in
+            self._angle = math.atan2(float(np.dot(axis, np.cross(h_in, h_out))), float(np.dot(h_in, h_out)))
+        super().__init__(0.0, float(np.linalg.norm(chord)), 1)
+
+    def _speed(self, u: np.ndarray) -> np.ndarray:
+        return np.ones_like(np.asarray(u, float))
+
+    def u_of_s(self, s: np.ndarray) -> np.ndarray:
+        return np.clip(np.asarray(s, float), 0.0, self.length)
+
+    def local(self, u):
+        u = np.asarray(u, float)[:, None]
+        zero = np.zeros((len(u), 3))
+        P = self.a + u * self.direction
+        Pu = np.broadcast_to(self.direction, P.shape)
+        dn = (self.nb - self.na) / self.length
+        normal = (self.na + u * dn, np.broadcast_to(dn, P.shape), zero)
+        if self.turn is None:
+            return (P, Pu, zero, zero), (Pu, zero, zero), normal
+        tau = u / self.length
+        w = tau**3 * (10 - 15 * tau + 6 * tau**2)
+        w1 = 30 * tau**2 * (1 - tau) ** 2 / self.length
+        w2 = 60 * tau * (1 - tau) * (1 - 2 * tau) / self.length**2
+        theta, theta1, theta2 = self._angle * w, self._angle * w1, self._angle * w2
+        c, s = np.cos(theta), np.sin(theta)
+        along, across = c * self._h_in + s * self._axis_cross, -s * self._h_in + c * self._axis_cross
+        heading = (along, theta1 * across, theta2 * across - theta1**2 * along)
+        return (P, Pu, zero, zero), heading, normal
+
+
+class _Spline(_Piece):
+    """C² cubic spline through section points (chord parameter), normals splined the same way; heading = tangent."""
+
+    def __init__(self, position: CubicSpline, normal: CubicSpline, u0: float, u1: float, knots: int) -> None:
+        self.position, self.normal = position, normal
+        super().__init__(u0, u1, 4 * knots)
+
+    def _speed(self, u: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(self.position(u, 1), axis=-1)
+
+    def local(self, u):
+        u = np.asarray(u, float)
+        P = tuple(self.position(u, order) for order in range(4))
+        n = tuple(self.normal(u, order) for order in range(3))
+        return P, (P[1], P[2], P[3]), n
+
+    def trimmed(self, s_start: float, s_end: float) -> _Spline:
+        """The same spline restricted to arc lengths [s_start, s_end] from this piece's start."""
+        u0, u1 = self.u_of_s(np.array([s_start, s_end]))
+        knots = int(np.count_nonzero((self.position.x > u0) & (self.position.x < u1))) + 1
+        return _Spline(self.position, self.normal, float(u0), float(u1), knots)
+
+
+class _Blend(_Piece):
+    """Quintic Hermite corner blend between end data of two pieces (module docstring), u ∈ [0, 1]."""
+
+    def __init__(self, a: CurveSample, b: CurveSample, scale: float, interpolate_heading: bool) -> None:
+        def control(qa, q1a, q2a, qb, q1b, q2b):
+            return np.stack((qa, scale * q1a, scale**2 * q2a, scale**2 * q2b, scale * q1b, qb))
+
+        self._position = control(a.P[0], a.P1[0], a.P2[0], b.P[0], b.P1[0], b.P2[0])
+        self._normal = control(a.R[0, :, 2], a.R1[0, :, 2], a.R2[0, :, 2], b.R[0, :, 2], b.R1[0, :, 2], b.R2[0, :, 2])
+        self._heading = (control(a.R[0, :, 0], a.R1[0, :, 0], a.R2[0, :, 0], b.R[0, :, 0], b.R1[0, :, 0], b.R2[0, :, 0])
+                         if interpolate_heading else None)
+        super().__init__(0.0, 1.0, 32)
+
+    def local(self, u):
+        bases = [(_HERMITE @ row).T for row in _powers(u)]  # (K, 6) each
+        P = tuple(basis @ self._position for basis in bases)
+        n = tuple(basis @ self._normal for basis in bases[:3])
+        h = (P[1], P[2], P[3]) if self._heading is None else tuple(basis @ self._heading for basis in bases[:3])
+        return P, h, n
+
+
+def blend_distance(deflection: float, tolerance: float) -> float:
+    """Half-length d of a line–line blend that passes the corner at ``tolerance`` (module docstring)."""
+    half = 0.5 * deflection
+    return 16.0 * tolerance / (math.sin(half) * (11.0 - 5.0 * math.cos(half)))
+
+
+@dataclass(frozen=True)
+class PieceInfo:
+    """Where a piece sits in the run and which ToolPath segments it carries (before/after ``split`` s)."""
+
+    start: float
+    length: float
+    segment_before: int
+    segment_after: int
+    split: float
+
+
+class RunGeometry:
+    """C² composite curve of one run: pieces, their arc-length offsets and their ToolPath segments."""
+
+    def __init__(self, pieces: list[_Piece], info: list[PieceInfo], first_point: int, last_point: int) -> None:
+        self.pieces, self.info = pieces, info
+        self.first_point, self.last_point = first_point, last_point
+        self.starts = np.array([i.start for i in info])
+        self.length = float(info[-1].start + info[-1].length)
+
+    def piece_index(self, s: np.ndarray) -> np.ndarray:
+        """Index of the piece holding run arc length s."""
+        return np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, len(self.pieces) - 1)
+
+    def segment_at(self, s: np.ndarray) -> np.ndarray:
+        """ToolPath segment index at run arc length s (blends switch at their middle)."""
+        s = np.asarray(s, float)
+        k = self.piece_index(s)
+        before = np.array([i.segment_before for i in self.info])[k]
+        after = np.array([i.segment_after for i in self.info])[k]
+        split = (self.starts + np.array([i.split for i in self.info]))[k]
+        return np.where(s < split, before, after)
+
+    def evaluate(self, s: np.ndarray) -> CurveSample:
+        """CurveSample at run arc lengths s (any order)."""
+        s = np.asarray(s, float)
+        k = self.piece_index(s)
+        out = {name: np.empty((len(s), 3)) for name in ("P", "P1", "P2", "P3")}
+        out.update({name: np.empty((len(s), 3, 3)) for name in ("R", "R1", "R2")})
+        for index in np.unique(k):
+            mask = k == index
+            sample = self.pieces[index].evaluate(s[mask] - self.starts[index])
+            for name in out:
+                out[name][mask] = getattr(sample, name)
+        return CurveSample(**out)
+
+
+def _section_piece(path: ToolPath, first: int, last: int) -> _Piece:
+    points, normals = path.points[first:last + 1], path.normals[first:last + 1]
+    if last - first == 1:
+        return _Line(points[0], points[1], normals[0], normals[1])
+    chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    return _Spline(CubicSpline(chord, points), CubicSpline(chord, normals), 0.0, float(chord[-1]), len(chord) - 1)
+
+
+def _heading_free(piece: _Piece) -> bool:
+    if not isinstance(piece, _Line):
+        return False
+    ends = [piece.na, piece.nb]
+    return all(np.linalg.norm(piece.direction - np.dot(piece.direction, n) * n / np.dot(n, n)) < _HEADING_FREE for n in ends)
+
+
+def _trim(piece: _Piece, start: float, end: float, turn) -> _Piece:
+    """The piece without ``start`` at its beginning and ``end`` at its finish (arc lengths)."""
+    if isinstance(piece, _Line):
+        a = piece.a + start * piece.direction
+        b = piece.a + (piece.length - end) * piece.direction
+        na = piece.na + (piece.nb - piece.na) * start / piece.length
+        nb = piece.na + (piece.nb - piece.na) * (piece.length - end) / piece.length
+        return _Line(a, b, na, nb, turn)
+    return piece.trimmed(start, piece.length - end)
+
+
+def _end_tangent(piece: _Piece, at_end: bool) -> np.ndarray:
+    return piece.evaluate(np.array([piece.length if at_end else 0.0])).P1[0]
+
+
+def build_run(path: ToolPath, first: int, last: int, settings: GeometrySettings) -> RunGeometry:
+    """Composite C² curve over ToolPath points first..last (no stop inside), module docstring."""
+    attributes = np.column_stack((path.segment_kind, path.segment_feed, path.segment_spindle_rpm))
+    cuts = [first]
+    for i in range(first + 1, last):
+        same = np.array_equal(attributes[i - 1], attributes[i], equal_nan=True)
+        if not (path.smooth_vertex[i] and same):
+            cuts.append(i)
+    cuts.append(last)
+    sections = [_section_piece(path, a, b) for a, b in zip(cuts[:-1], cuts[1:])]
+    free = [_heading_free(p) for p in sections]
+    tangents = [(_end_tangent(p, False), _end_tangent(p, True)) for p in sections]
+    # headings of moves along the tool axis: from the previous to the next tangent heading
+    turns = []
+    for j, is_free in enumerate(free):
+        if not is_free:
+            turns.append(None)
+            continue
+        before = next((tangents[i][1] for i in range(j - 1, -1, -1) if not free[i]), None)
+        after = next((tangents[i][0] for i in range(j + 1, len(sections)) if not free[i]), None)
+        if before is None and after is None:  # a lone axial move: jig x (or y) as heading
+            normal = sections[j].na
+            before = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 * np.linalg.norm(normal) else np.array([0.0, 1.0, 0.0])
+        turns.append((before if before is not None else after, after if after is not None else before))
+    # corners between sections
+    trim = np.zeros((len(sections), 2))
+    blends: list[tuple[float, float] | None] = []
+    for j in range(len(sections) - 1):
+        ta, tb = tangents[j][1], tangents[j + 1][0]
+        deflection = math.acos(float(np.clip(np.dot(ta, tb), -1.0, 1.0)))
+        straight = isinstance(sections[j], _Line) and isinstance(sections[j + 1], _Line)
+        if deflection < 1e-9 and straight and not (free[j] or free[j + 1]):
+            blends.append(None)
+            continue
+        if deflection > settings.cusp_angle:
+            raise ToolPathError(f"{path.point_source[cuts[j + 1]]}: the path reverses by {math.degrees(deflection):.1f}° "
+                                f"(> cusp angle {math.degrees(settings.cusp_angle):.0f}°) without a stop")
+        d = min(settings.max_blend_distance, settings.blend_share * sections[j].length,
+                settings.blend_share * sections[j + 1].length,
+                blend_distance(deflection, settings.corner_tolerance) if deflection > 1e-9 else math.inf)
+        trim[j, 1] = trim[j + 1, 0] = d
+        blends.append((d, deflection))
+    middles = [_trim(p, trim[j, 0], trim[j, 1], turns[j]) for j, p in enumerate(sections)]
+    pieces: list[_Piece] = []
+    info: list[PieceInfo] = []
+    start = 0.0
+    for j, piece in enumerate(middles):
+        segment = cuts[j]  # the first segment of the section (attributes are equal inside a section)
+        pieces.append(piece)
+        info.append(PieceInfo(start, piece.length, segment, segment, 0.0))
+        start += piece.length
+        if j < len(blends) and blends[j] is not None:
+            d, deflection = blends[j]
+            a = piece.evaluate(np.array([piece.length]))
+            b = middles[j + 1].evaluate(np.array([0.0]))
+            blend = _Blend(a, b, d * (1.0 + math.cos(0.5 * deflection)), free[j] or free[j + 1])
+            pieces.append(blend)
+            info.append(PieceInfo(start, blend.length, segment, cuts[j + 1], 0.5 * blend.length))
+            start += blend.length
+    return RunGeometry(pieces, info, first, last)
+
+
+def run_bounds(path: ToolPath, cusp_angle: float) -> list[tuple[int, int]]:
+    """(first, last) point of each run: split at stop vertices, spindle changes and reversals > cusp_angle."""
+    chords = np.diff(path.points, axis=0)
+    chords /= np.linalg.norm(chords, axis=1, keepdims=True)
+    turn = np.arccos(np.clip(np.einsum("ij,ij->i", chords[:-1], chords[1:]), -1.0, 1.0))
+    spindle = path.segment_spindle_rpm
+    changes = ~((spindle[:-1] == spindle[1:]) | (np.isnan(spindle[:-1]) & np.isnan(spindle[1:])))
+    split = path.stop_vertex[1:-1] | changes | (turn > cusp_angle)
+    cuts = [0, *(np.flatnonzero(split) + 1).tolist(), path.n_points - 1]
+    return list(zip(cuts[:-1], cuts[1:]))

@@ -1,0 +1,315 @@
+"""Time law of the tool along its path: jerk-limited feed motion sampled at the control rate (seed 002 §III-b, Eqs. 22-23).
+
+Pipeline: ToolPath → runs of C² geometry P(s), R(s) (``path_geometry``) → per-interval speed limits →
+rest-to-rest S-curve s(t) per run (``profile``) → samples. Between runs the tool stands still: it dwells
+(G4) and, if the frame changes at the stop (a corner taken with an exact stop), it turns in place with
+its own S-curve in angle. All outputs are in the jig frame d, SI.
+
+Feed (seed 000 Table 4, seed 004 Table 5): v_f = n·Z·S_z (``CuttingData.feed_speed``): seed 004 gives
+n = 4000 rpm, Z = 2, S_z = 0.1 mm → 13.33 mm/s (default); seed 000 gives v_c = 31.3 m/min, D = 20 mm →
+n = 498 rpm, Z = 4 → 3.32 mm/s (= its v_r = 3.3 mm/s). A programmed feed (G-code F) replaces it; rapid
+moves use ``MotionLimits.rapid_speed``.
+
+Limits (all bounds hold by construction, see ``profile``): with a_t = s̈, v = ṡ, κ = |P''|,
+  |p̈|² = a_t² + (κv²)²                          ≤ a_max²   (a_t ≤ A_t, κv² ≤ A_n, A_t² + A_n² = a_max²)
+  |p⃛|  ≤ |s⃛| + 3κv|a_t| + |P'''|v³           ≤ j_max    (|s⃛| ≤ J_t, the rest by a speed limit)
+  |ω|  = |ω_s| v                                 ≤ ω_max
+  |ω̇|  ≤ |ω_s'| v² + |ω_s| |a_t|                ≤ α_max    (half each: speed limit and a per-interval A_i)
+where ω_s = vee(R'Rᵀ), ω_s' = vee(R''Rᵀ) are the frame's rates per unit arc length.
+Derivatives are analytic through s(t): ṗ = P'ṡ, p̈ = P''ṡ² + P's̈, ω = ω_s ṡ, ω̇ = ω_s' ṡ² + ω_s s̈.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .frames import axis_angle_rotation, rotation_log, vee
+from .path_geometry import GeometrySettings, RunGeometry, build_run, run_bounds
+from .profile import JerkProfile, build_profile
+from .toolpath import SegmentKind, ToolPath
+
+_LEVEL_RATIO = 0.95  # speed limits below the feed are rounded down to feed·0.95^k (fewer transitions)
+_LIMIT_MARGIN = 1.05  # geometric rates are inflated by this between limit samples
+
+
+@dataclass(frozen=True)
+class CuttingData:
+    """Spindle speed n [rpm], number of teeth Z, feed per tooth S_z [m] (seed 004 Table 5, seed 000 Table 4)."""
+
+    spindle_speed_rpm: float = 4000.0
+    teeth: int = 2
+    feed_per_tooth: float = 0.1e-3
+
+    def __post_init__(self) -> None:
+        if not (self.spindle_speed_rpm > 0 and self.teeth >= 1 and self.feed_per_tooth > 0):
+            raise ValueError(f"cutting data must be positive: n = {self.spindle_speed_rpm} rpm, Z = {self.teeth}, "
+                             f"S_z = {self.feed_per_tooth} m")
+
+    @property
+    def feed_speed(self) -> float:
+        """v_f = n·Z·S_z / 60 [m/s]."""
+        return self.spindle_speed_rpm * self.teeth * self.feed_per_tooth / 60.0
+
+
+SEED004_TABLE5 = CuttingData(4000.0, 2, 0.1e-3)
+SEED000_TABLE4 = CuttingData(31.3 / (math.pi * 0.020), 4, 0.1e-3)  # n = v_c/(πD) = 498 rpm
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """Bounds of the tool motion in the jig frame (SI) and their split between speed changes and path curvature."""
+
+    max_acceleration: float = 1.0
+    max_jerk: float = 10.0
+    max_angular_velocity: float = 2.0
+    max_angular_acceleration: float = 10.0
+    max_angular_jerk: float = 100.0
+    rapid_speed: float = 0.05
+    tangential_share: float = 0.6
+    tangential_jerk_share: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("max_acceleration", "max_jerk", "max_angular_velocity", "max_angular_acceleration",
+                     "max_angular_jerk", "rapid_speed"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"limits.{name} must be > 0 and finite, got {value}")
+        for name in ("tangential_share", "tangential_jerk_share"):
+            if not 0 < getattr(self, name) < 1:
+                raise ValueError(f"limits.{name} must be in (0, 1), got {getattr(self, name)}")
+
+    @property
+    def tangential_acceleration(self) -> float:
+        """A_t [m/s²]."""
+        return self.tangential_share * self.max_acceleration
+
+    @property
+    def normal_acceleration(self) -> float:
+        """A_n = √(a_max² − A_t²) [m/s²]."""
+        return math.sqrt(1.0 - self.tangential_share**2) * self.max_acceleration
+
+    @property
+    def tangential_jerk(self) -> float:
+        """J_t [m/s³]."""
+        return self.tangential_jerk_share * self.max_jerk
+
+
+@dataclass(frozen=True)
+class TimeLawConfig:
+    """Cutting data (default feed and spindle), motion limits, corner blending, control rate [Hz]."""
+
+    cutting: CuttingData = SEED004_TABLE5
+    limits: MotionLimits = field(default_factory=MotionLimits)
+    geometry: GeometrySettings = field(default_factory=GeometrySettings)
+    control_rate: float = 1000.0
+    limit_step: float = 0.5e-3
+    limit_chunk: float = 5e-3
+
+    def __post_init__(self) -> None:
+        for name in ("control_rate", "limit_step", "limit_chunk"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"time_law.{name} must be > 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Planned tool motion sampled at t_k = k/rate in the jig frame, SI (seed 002 Eqs. 11-13, 22-23)."""
+
+    t: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    acceleration: np.ndarray
+    angular_acceleration: np.ndarray
+    arc_length: np.ndarray
+    feed_speed: np.ndarray
+    programmed_feed: np.ndarray
+    spindle_angle: np.ndarray
+    spindle_speed_rpm: np.ndarray
+    cutting: np.ndarray
+    metadata: dict
+
+    def cutting_intervals(self) -> list[tuple[float, float]]:
+        """[(t_start, t_end)] of the maximal sample runs with ``cutting`` True."""
+        flags = np.r_[False, self.cutting, False].astype(np.int8)
+        edges = np.flatnonzero(np.diff(flags))
+        return [(float(self.t[a]), float(self.t[b - 1])) for a, b in zip(edges[::2], edges[1::2])]
+
+
+@dataclass(frozen=True)
+class _Block:
+    """A timeline block: a motion run, or the tool at rest (dwell, turn in place)."""
+
+    t0: float
+    duration: float
+    spindle_rpm: float
+    run: RunGeometry | None = None
+    profile: JerkProfile | None = None
+    s_offset: float = 0.0
+    rest_position: np.ndarray | None = None
+    rest_rotation: np.ndarray | None = None
+    turn_axis: np.ndarray | None = None
+
+
+def _segment_values(path: ToolPath, config: TimeLawConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Resolved feed [m/s] (rapid speed on G0) and spindle [rpm] of every ToolPath segment."""
+    feed = np.where(np.isnan(path.segment_feed), config.cutting.feed_speed, path.segment_feed)
+    feed = np.where(path.segment_kind == SegmentKind.RAPID, config.limits.rapid_speed, feed)
+    spindle = np.where(np.isnan(path.segment_spindle_rpm), config.cutting.spindle_speed_rpm, path.segment_spindle_rpm)
+    return feed, spindle
+
+
+def _jerk_speed(kappa: np.ndarray, third: np.ndarray, accel: np.ndarray, budget: float) -> np.ndarray:
+    """Largest v with 3κ·A·v + |P'''|·v³ ≤ budget (monotone in v; closed-form Cardano root)."""
+    p = 3.0 * kappa * accel
+    q = np.maximum(third, 1e-300)
+    # v³ + (p/q) v − budget/q = 0 has one real root (p ≥ 0)
+    a, b = p / q, -budget / q
+    disc = np.sqrt(b * b / 4.0 + a**3 / 27.0)
+    root = np.cbrt(-b / 2.0 + disc) + np.cbrt(-b / 2.0 - disc)
+    linear = np.where(p > 0, budget / np.maximum(p, 1e-300), np.inf)
+    return np.where(third > 1e-300, np.maximum(root, 0.0), linear)
+
+
+def _intervals(run: RunGeometry, feed: np.ndarray, config: TimeLawConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lengths, speed limits, tangential acceleration limits) of the run's limit intervals."""
+    limits = config.limits
+    a_t, a_n, j_t = limits.tangential_acceleration, limits.normal_acceleration, limits.tangential_jerk
+    j_rest = limits.max_jerk - j_t
+    alpha_half = 0.5 * limits.max_angular_acceleration
+    lengths, speeds, accels = [], [], []
+    for piece, info in zip(run.pieces, run.info):
+        chunks = max(1, math.ceil(piece.length / config.limit_chunk))
+        per_chunk = max(8, math.ceil(piece.length / chunks / config.limit_step))
+        s = np.linspace(0.0, piece.length, chunks * per_chunk + 1)
+        sample = piece.evaluate(s)
+        transpose = np.swapaxes(sample.R, 1, 2)
+        kappa = _LIMIT_MARGIN * np.linalg.norm(sample.P2, axis=1)
+        third = _LIMIT_MARGIN * np.linalg.norm(sample.P3, axis=1)
+        rate = _LIMIT_MARGIN * np.linalg.norm(vee(sample.R1 @ transpose), axis=1)
+        rate1 = _LIMIT_MARGIN * np.linalg.norm(vee(sample.R2 @ transpose), axis=1)
+        v_feed = min(feed[info.segment_before], feed[info.segment_after])
+        for c in range(chunks):
+            window = slice(c * per_chunk, (c + 1) * per_chunk + 1)
+            accel = min(a_t, alpha_half / max(rate[window].max(), 1e-300))
+            v = min(v_feed,
+                    float(np.min(np.sqrt(a_n / np.maximum(kappa[window], 1e-300)))),
+                    limits.max_angular_velocity / max(rate[window].max(), 1e-300),
+                    math.sqrt(alpha_half / max(rate1[window].max(), 1e-300)),
+                    float(np.min(_jerk_speed(kappa[window], third[window], accel, j_rest))))
+            if v < v_feed:
+                v = v_feed * _LEVEL_RATIO ** math.ceil(math.log(v / v_feed) / math.log(_LEVEL_RATIO) - 1e-12)
+            if speeds and speeds[-1] == v and accels[-1] == accel:
+                lengths[-1] += piece.length / chunks
+            else:
+                lengths.append(piece.length / chunks)
+                speeds.append(v)
+                accels.append(accel)
+    return np.array(lengths), np.array(speeds), np.array(accels)
+
+
+def _frame_at(run: RunGeometry, at_end: bool) -> tuple[np.ndarray, np.ndarray]:
+    sample = run.evaluate(np.array([run.length if at_end else 0.0]))
+    return sample.P[0], sample.R[0]
+
+
+def _timeline(path: ToolPath, config: TimeLawConfig) -> tuple[list[_Block], list[RunGeometry]]:
+    """Motion runs and rest blocks (dwell, turn in place) in time order."""
+    feed, spindle = _segment_values(path, config)
+    limits = config.limits
+    runs = [build_run(path, a, b, config.geometry) for a, b in run_bounds(path, config.geometry.cusp_angle)]
+    blocks: list[_Block] = []
+    t, s_offset = 0.0, 0.0
+    position, rotation = _frame_at(runs[0], False)
+    if path.dwell[0] > 0:
+        blocks.append(_Block(t, float(path.dwell[0]), float(spindle[0]), rest_position=position,
+                             rest_rotation=rotation))
+        t += float(path.dwell[0])
+    for index, run in enumerate(runs):
+        run_spindle = float(spindle[run.first_point])
+        start_position, start_rotation = _frame_at(run, False)
+        axis, angle = rotation_log(rotation.T @ start_rotation)
+        if angle > 1e-9:  # turn in place to the frame the run starts with
+            turn = build_profile(np.array([angle]), np.array([limits.max_angular_velocity]),
+                                 np.array([limits.max_angular_acceleration]), limits.max_angular_jerk)
+            blocks.append(_Block(t, turn.duration, run_spindle, profile=turn, s_offset=s_offset,
+                                 rest_position=start_position, rest_rotation=rotation, turn_axis=axis))
+            t += turn.duration
+        lengths, speeds, accels = _intervals(run, feed, config)
+        profile = build_profile(lengths, speeds, accels, limits.tangential_jerk)
+        blocks.append(_Block(t, profile.duration, run_spindle, run=run, profile=profile, s_offset=s_offset))
+        t += profile.duration
+        s_offset += run.length
+        position, rotation = _frame_at(run, True)
+        dwell = float(path.dwell[run.last_point])
+        if dwell > 0:
+            next_spindle = float(spindle[runs[index + 1].first_point]) if index + 1 < len(runs) else run_spindle
+            blocks.append(_Block(t, dwell, next_spindle, s_offset=s_offset, rest_position=position,
+                                 rest_rotation=rotation))
+            t += dwell
+    return blocks, runs
+
+
+def plan_time_law(path: ToolPath, config: TimeLawConfig = TimeLawConfig()) -> Plan:
+    """Sample the jerk-limited motion along ``path`` at ``config.control_rate`` (module docstring)."""
+    blocks, runs = _timeline(path, config)
+    feed, _ = _segment_values(path, config)
+    duration = blocks[-1].t0 + blocks[-1].duration
+    dt = 1.0 / config.control_rate
+    count = int(math.ceil(duration / dt - 1e-9)) + 1
+    t = np.arange(count) * dt
+    out = {name: np.zeros((count, 3)) for name in ("position", "velocity", "angular_velocity", "acceleration",
+                                                   "angular_acceleration")}
+    rotation = np.zeros((count, 3, 3))
+    arc_length, feed_speed, programmed, spindle, theta = (np.zeros(count) for _ in range(5))
+    cutting = np.zeros(count, bool)
+    ends = np.array([b.t0 + b.duration for b in blocks])
+    owner = np.minimum(np.searchsorted(ends, t, side="right"), len(blocks) - 1)
+    spindle_phase = 0.0
+    for index, block in enumerate(blocks):
+        mask = owner == index
+        local = t[mask] - block.t0
+        spindle[mask] = block.spindle_rpm
+        theta[mask] = spindle_phase + 2.0 * math.pi * block.spindle_rpm / 60.0 * local
+        spindle_phase += 2.0 * math.pi * block.spindle_rpm / 60.0 * block.duration
+        if block.run is None:
+            out["position"][mask] = block.rest_position
+            arc_length[mask] = block.s_offset
+            if block.turn_axis is None:
+                rotation[mask] = block.rest_rotation
+            else:  # R = R_a exp(θ k×): ω = R_a k θ̇, ω̇ = R_a k θ̈
+                angle, rate, accel = block.profile.evaluate(local)
+                rotation[mask] = block.rest_rotation @ axis_angle_rotation(block.turn_axis, angle)
+                world_axis = block.rest_rotation @ block.turn_axis
+                out["angular_velocity"][mask] = rate[:, None] * world_axis
+                out["angular_acceleration"][mask] = accel[:, None] * world_axis
+            continue
+        s, sd, sdd = block.profile.evaluate(local)
+        curve = block.run.evaluate(s)
+        transpose = np.swapaxes(curve.R, 1, 2)
+        omega_s, omega_s1 = vee(curve.R1 @ transpose), vee(curve.R2 @ transpose)
+        out["position"][mask] = curve.P
+        rotation[mask] = curve.R
+        out["velocity"][mask] = curve.P1 * sd[:, None]
+        out["acceleration"][mask] = curve.P2 * (sd**2)[:, None] + curve.P1 * sdd[:, None]
+        out["angular_velocity"][mask] = omega_s * sd[:, None]
+        out["angular_acceleration"][mask] = omega_s1 * (sd**2)[:, None] + omega_s * sdd[:, None]
+        arc_length[mask] = block.s_offset + s
+        feed_speed[mask] = sd
+        segment = block.run.segment_at(s)
+        programmed[mask] = feed[segment]
+        cutting[mask] = path.segment_kind[segment] == SegmentKind.CUT
+    metadata = {
+        "source": path.source, "duration": duration, "length": float(sum(r.length for r in runs)),
+        "runs": len(runs), "control_rate": config.control_rate,
+        "feed_speed": config.cutting.feed_speed, "spindle_speed_rpm": config.cutting.spindle_speed_rpm,
+        "limits": asdict(config.limits), "geometry": asdict(config.geometry),
+    }
+    arrays = dict(t=t, rotation=rotation, arc_length=arc_length, feed_speed=feed_speed, programmed_feed=programmed,
+                  spindle_angle=theta, spindle_speed_rpm=spindle, cutting=cutting, **out)
+    for value in arrays.values():
+        value.setflags(write=False)
+    return Plan(metadata=metadata, **arrays)
