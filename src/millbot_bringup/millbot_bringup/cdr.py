@@ -1,0 +1,390 @@
+"""Vectorised CDR codec for millbot's fixed-layout ROS 2 messages (no rclpy).
+
+ROS 2 serializes messages as XCDR1: a 4-byte encapsulation header (``00 01 00 00`` = little endian),
+then the fields, each aligned to its own size relative to the first byte after the header. A run of
+messages of one type whose strings and sequence lengths do not change (joint names, frame ids, the
+controller-state layout) therefore have identical bytes except the numbers, at identical offsets.
+
+``Template`` records where the numbers of one message are; ``decode_rows`` checks that every message
+of a batch has the template's non-numeric bytes (its "skeleton") and then slices the numbers of all
+messages at once with numpy. Batches that do not match are re-templated (never guessed). Sequences of
+structs inside one message (trajectory points, path poses) are decoded the same way: their elements
+repeat with a fixed stride once the 8-byte alignment phase repeats (after one or two elements).
+rosbags' own (per-message) deserializer is the independent reference in the tests.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+HEADER_SIZE = 4
+LITTLE_ENDIAN_HEADER = b"\x00\x01"
+
+
+class CdrError(ValueError):
+    """A serialized message is malformed or not in the layout its type requires."""
+
+
+@dataclass(frozen=True)
+class Field:
+    """One numeric field of a serialized message: byte offset, element count and numpy dtype."""
+
+    offset: int
+    count: int
+    dtype: str
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes the field occupies."""
+        return self.count * np.dtype(self.dtype).itemsize
+
+
+class Cursor:
+    """Walks one CDR buffer, recording where the numeric fields are (their values are not read)."""
+
+    def __init__(self, buffer: bytes | memoryview, position: int = HEADER_SIZE, prefix: str = "") -> None:
+        self.buffer = buffer
+        self.position = position
+        self.prefix = prefix
+        self.fields: dict[str, Field] = {}
+
+    def align(self, size: int) -> None:
+        """Advance to the next multiple of ``size`` counted from the end of the encapsulation header."""
+        self.position += -(self.position - HEADER_SIZE) % size
+
+    def uint32(self) -> int:
+        """Read a uint32 (sequence length, string length)."""
+        self.align(4)
+        end = self.position + 4
+        if end > len(self.buffer):
+            raise CdrError(f"message ends at byte {len(self.buffer)} inside a length field at byte {self.position}")
+        value = int.from_bytes(self.buffer[self.position:end], "little")
+        self.position = end
+        return value
+
+    def string(self) -> str:
+        """Read a string (uint32 length including the terminating NUL, then the bytes)."""
+        size = self.uint32()
+        end = self.position + size
+        if size == 0 or end > len(self.buffer):
+            raise CdrError(f"bad string of length {size} at byte {self.position}")
+        text = bytes(self.buffer[self.position:end - 1]).decode()
+        self.position = end
+        return text
+
+    def numbers(self, name: str, dtype: str, count: int) -> None:
+        """Record ``count`` numbers of ``dtype`` at the (aligned) current position as field ``name``."""
+        size = np.dtype(dtype).itemsize
+        if count:
+            self.align(size)
+        end = self.position + count * size
+        if end > len(self.buffer):
+            raise CdrError(f"message ends at byte {len(self.buffer)} inside field '{self.prefix}{name}'")
+        self.fields[self.prefix + name] = Field(self.position, count, dtype)
+        self.position = end
+
+    def float64_sequence(self, name: str) -> None:
+        """Record a float64[] (uint32 count, then the values)."""
+        self.numbers(name, "<f8", self.uint32())
+
+    def stamp(self, name: str) -> None:
+        """Record a builtin_interfaces/Time or Duration (int32 sec, uint32 nanosec)."""
+        self.numbers(name + "_sec", "<i4", 1)
+        self.numbers(name + "_nanosec", "<u4", 1)
+
+    def header(self) -> None:
+        """Record a std_msgs/Header: stamp, then the frame_id string."""
+        self.stamp("stamp")
+        self.string()
+
+
+@dataclass(frozen=True)
+class Template:
+    """Where the numbers are in one serialized message (or one period of a struct sequence)."""
+
+    skeleton: bytes
+    fields: Mapping[str, Field]
+    start: int = 0
+
+    @property
+    def size(self) -> int:
+        """Bytes per row."""
+        return len(self.skeleton)
+
+    def numeric_mask(self) -> np.ndarray:
+        """Boolean mask of the bytes that hold numbers (True) versus the skeleton (False)."""
+        mask = np.zeros(self.size, dtype=bool)
+        for f in self.fields.values():
+            mask[f.offset - self.start:f.offset - self.start + f.nbytes] = True
+        return mask
+
+
+def _check_header(raw: bytes | memoryview, what: str) -> None:
+    if len(raw) < HEADER_SIZE or bytes(raw[:2]) != LITTLE_ENDIAN_HEADER:
+        raise CdrError(f"{what}: not a little-endian CDR message (header {bytes(raw[:4]).hex()})")
+
+
+def _joint_state(c: Cursor) -> None:
+    c.header()
+    for _ in range(c.uint32()):
+        c.string()
+    for name in ("position", "velocity", "effort"):
+        c.float64_sequence(name)
+
+
+def _float64_multi_array(c: Cursor) -> None:
+    for _ in range(c.uint32()):  # layout.dim[]: label, size, stride
+        c.string()
+        c.uint32()
+        c.uint32()
+    c.uint32()  # data_offset
+    c.float64_sequence("data")
+
+
+def _wrench_stamped(c: Cursor) -> None:
+    c.header()
+    c.numbers("wrench", "<f8", 6)  # force x y z, torque x y z
+
+
+def _clock(c: Cursor) -> None:
+    c.stamp("clock")
+
+
+def _trajectory_point(c: Cursor) -> None:
+    for name in ("positions", "velocities", "accelerations", "effort"):
+        c.float64_sequence(name)
+    c.stamp("time_from_start")
+
+
+def _pose_stamped(c: Cursor) -> None:
+    c.header()
+    c.numbers("pose", "<f8", 7)  # position x y z, orientation x y z w
+
+
+ROW_LAYOUTS: dict[str, Callable[[Cursor], None]] = {
+    "sensor_msgs/msg/JointState": _joint_state,
+    "std_msgs/msg/Float64MultiArray": _float64_multi_array,
+    "geometry_msgs/msg/WrenchStamped": _wrench_stamped,
+    "rosgraph_msgs/msg/Clock": _clock,
+}
+
+
+def template_of(msgtype: str, raw: bytes | memoryview) -> Template:
+    """Template of one serialized message of a fixed-layout type (``ROW_LAYOUTS``)."""
+    if msgtype not in ROW_LAYOUTS:
+        raise CdrError(f"no vectorised layout for message type {msgtype}")
+    _check_header(raw, msgtype)
+    cursor = Cursor(raw)
+    ROW_LAYOUTS[msgtype](cursor)
+    if cursor.position != len(raw):
+        raise CdrError(f"{msgtype}: {len(raw) - cursor.position} unexpected trailing bytes")
+    return Template(bytes(raw), cursor.fields)
+
+
+def _gather(rows: np.ndarray, template: Template) -> dict[str, np.ndarray]:
+    """Numbers of every row (rows: (N, template.size) uint8) as arrays of shape (N, count)."""
+    out = {}
+    for name, f in template.fields.items():
+        begin = f.offset - template.start
+        block = np.ascontiguousarray(rows[:, begin:begin + f.nbytes])
+        out[name] = block.view(f.dtype).reshape(len(rows), f.count)
+    return out
+
+
+def _skeleton_matches(rows: np.ndarray, template: Template) -> np.ndarray:
+    """Per-row flag: the row's non-numeric bytes equal the template's."""
+    keep = ~template.numeric_mask()
+    reference = np.frombuffer(template.skeleton, dtype=np.uint8)[keep]
+    return (rows[:, keep] == reference).all(axis=1)
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Numbers of a batch of messages, in input order, and the distinct templates they matched."""
+
+    arrays: dict[str, np.ndarray]
+    templates: tuple[Template, ...]
+
+
+def decode_rows(msgtype: str, raws: Sequence[bytes]) -> Batch:
+    """Decode many messages of one fixed-layout type at once; raises CdrError on a malformed one."""
+    sizes = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
+    pending = [np.flatnonzero(sizes == size) for size in np.unique(sizes)]
+    pieces: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []
+    templates: list[Template] = []
+    while pending:
+        index = pending.pop()
+        template = template_of(msgtype, raws[index[0]])
+        rows = np.frombuffer(b"".join(raws[i] for i in index), dtype=np.uint8).reshape(len(index), template.size)
+        ok = _skeleton_matches(rows, template)
+        pieces.append((index[ok], _gather(rows[ok], template)))
+        templates.append(template)
+        if not ok.all():
+            pending.append(index[~ok])
+    if not pieces:
+        return Batch({}, ())
+    names = [set(arrays) for _, arrays in pieces]
+    if any(n != names[0] for n in names):
+        raise CdrError(f"{msgtype}: fields differ between messages")
+    order = np.concatenate([index for index, _ in pieces])
+    counts = {name: {a[name].shape[1] for _, a in pieces} for name in names[0]}
+    if any(len(c) > 1 for c in counts.values()):
+        bad = sorted(name for name, c in counts.items() if len(c) > 1)
+        raise CdrError(f"{msgtype}: the length of {bad} changes between messages")
+    arrays = {}
+    for name in names[0]:
+        stacked = np.concatenate([a[name] for _, a in pieces])
+        result = np.empty_like(stacked)
+        result[order] = stacked
+        arrays[name] = result
+    return Batch(arrays, tuple(templates))
+
+
+def encode_rows(template: Template, arrays: Mapping[str, np.ndarray]) -> list[bytes]:
+    """Serialize N messages: the template's bytes with its numeric fields replaced row by row."""
+    lengths = {len(np.asarray(a)) for a in arrays.values()}
+    if len(lengths) != 1:
+        raise CdrError(f"arrays of different lengths {sorted(lengths)}")
+    (n_rows,) = lengths
+    unknown = set(arrays) - set(template.fields)
+    if unknown:
+        raise CdrError(f"fields {sorted(unknown)} not in the template (has {sorted(template.fields)})")
+    rows = np.tile(np.frombuffer(template.skeleton, dtype=np.uint8), (n_rows, 1))
+    for name, values in arrays.items():
+        f = template.fields[name]
+        values = np.asarray(values, dtype=f.dtype).reshape(n_rows, -1)
+        if values.shape[1] != f.count:
+            raise CdrError(f"field '{name}' needs {f.count} values per message, got {values.shape[1]}")
+        rows[:, f.offset:f.offset + f.nbytes] = values.view(np.uint8).reshape(n_rows, f.nbytes)
+    flat = rows.tobytes()
+    size = template.size
+    return [flat[i * size:(i + 1) * size] for i in range(n_rows)]
+
+
+def _single(buffer: bytes | memoryview, fields: Mapping[str, Field]) -> dict[str, np.ndarray]:
+    """The numbers of one struct, each of shape (1, count)."""
+    return {name: np.frombuffer(buffer, f.dtype, f.count, f.offset).reshape(1, f.count) for name, f in fields.items()}
+
+
+def _sequence(cursor: Cursor, count: int, element: Callable[[Cursor], None], what: str) -> dict[str, np.ndarray]:
+    """Decode ``count`` >= 1 structs starting at the cursor into arrays of shape (count, field count).
+
+    An element's byte layout depends only on the 8-byte alignment phase it starts at, so the phases
+    of successive elements become periodic after at most 8 elements: the elements before the period
+    and the leftover tail are decoded one by one, the periodic part as rows of one template.
+    """
+    buffer = cursor.buffer
+    starts: list[int] = []
+    parsed: list[dict[str, Field]] = []
+    first_at_phase: dict[int, int] = {}
+    period_start = None
+    while len(parsed) < count:
+        phase = (cursor.position - HEADER_SIZE) % 8
+        if phase in first_at_phase:
+            period_start = first_at_phase[phase]
+            break
+        first_at_phase[phase] = len(parsed)
+        sub = Cursor(buffer, cursor.position)
+        element(sub)
+        starts.append(cursor.position)
+        parsed.append(sub.fields)
+        cursor.position = sub.position
+    pieces = [_single(buffer, fields) for fields in parsed[:period_start]]
+    if period_start is not None:
+        base = starts[period_start]
+        period = parsed[period_start:]
+        stride = cursor.position - base
+        n_groups = (count - period_start) // len(period)
+        if base + n_groups * stride > len(buffer):
+            raise CdrError(f"{what}: message ends before element {count - 1}")
+        template = Template(bytes(buffer[base:base + stride]),
+                            {f"{j}.{k}": f for j, fields in enumerate(period) for k, f in fields.items()}, base)
+        rows = np.frombuffer(buffer, dtype=np.uint8, count=n_groups * stride, offset=base).reshape(n_groups, stride)
+        if not _skeleton_matches(rows, template).all():
+            raise CdrError(f"{what}: elements have different string or sequence lengths")
+        gathered = _gather(rows, template)
+        interleaved = {}
+        for name in period[0]:
+            parts = [gathered[f"{j}.{name}"] for j in range(len(period))]
+            interleaved[name] = np.stack(parts, axis=1).reshape(n_groups * len(period), -1)
+        pieces.append(interleaved)
+        cursor.position = base + n_groups * stride
+        for _ in range(count - period_start - n_groups * len(period)):
+            sub = Cursor(buffer, cursor.position)
+            element(sub)
+            pieces.append(_single(buffer, sub.fields))
+            cursor.position = sub.position
+    try:
+        return {name: np.concatenate([p[name] for p in pieces]) for name in pieces[0]}
+    except ValueError as exc:
+        raise CdrError(f"{what}: elements have different sequence lengths") from exc
+
+
+@dataclass(frozen=True)
+class JointTrajectoryArrays:
+    """trajectory_msgs/JointTrajectory as arrays: joint names, times (s), q, q̇, q̈ of every point."""
+
+    joint_names: tuple[str, ...]
+    time_from_start: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+
+
+def _seconds(sec: np.ndarray, nanosec: np.ndarray) -> np.ndarray:
+    return sec.astype(np.int64).ravel() + nanosec.astype(np.int64).ravel() * 1e-9
+
+
+def stamp_seconds(arrays: Mapping[str, np.ndarray], name: str = "stamp") -> np.ndarray:
+    """Seconds (float64, exact to the ns for |t| < 2^53 ns) of a decoded Time field."""
+    return _seconds(arrays[name + "_sec"], arrays[name + "_nanosec"])
+
+
+def stamp_nanoseconds(arrays: Mapping[str, np.ndarray], name: str = "stamp") -> np.ndarray:
+    """Integer nanoseconds of a decoded Time field."""
+    return arrays[name + "_sec"].astype(np.int64).ravel() * 1_000_000_000 + arrays[name + "_nanosec"].astype(np.int64).ravel()
+
+
+def decode_joint_trajectory(raw: bytes | memoryview) -> JointTrajectoryArrays:
+    """Decode a trajectory_msgs/JointTrajectory with all its points vectorised."""
+    _check_header(raw, "trajectory_msgs/msg/JointTrajectory")
+    c = Cursor(raw)
+    c.header()
+    names = tuple(c.string() for _ in range(c.uint32()))
+    n_points = c.uint32()
+    if n_points == 0:
+        return JointTrajectoryArrays(names, np.zeros(0), *(np.zeros((0, len(names))) for _ in range(3)))
+    points = _sequence(c, n_points, _trajectory_point, "trajectory points")
+
+    def joint_array(name: str) -> np.ndarray:
+        values = points[name]
+        return values if values.shape[1] else np.zeros((n_points, len(names)))
+
+    return JointTrajectoryArrays(names, _seconds(points["time_from_start_sec"], points["time_from_start_nanosec"]),
+                                 joint_array("positions"), joint_array("velocities"), joint_array("accelerations"))
+
+
+@dataclass(frozen=True)
+class PathArrays:
+    """nav_msgs/Path as arrays: frame, pose stamps (s), positions (P, 3), quaternions x y z w (P, 4)."""
+
+    frame_id: str
+    stamps: np.ndarray
+    positions: np.ndarray
+    quaternions: np.ndarray
+
+
+def decode_path(raw: bytes | memoryview) -> PathArrays:
+    """Decode a nav_msgs/Path with all its poses vectorised."""
+    _check_header(raw, "nav_msgs/msg/Path")
+    c = Cursor(raw)
+    c.stamp("stamp")
+    frame_id = c.string()
+    n_poses = c.uint32()
+    if n_poses == 0:
+        return PathArrays(frame_id, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4)))
+    poses = _sequence(c, n_poses, _pose_stamped, "path poses")
+    pose = poses["pose"].reshape(-1, 7)
+    return PathArrays(frame_id, _seconds(poses["stamp_sec"], poses["stamp_nanosec"]), pose[:, :3], pose[:, 3:])

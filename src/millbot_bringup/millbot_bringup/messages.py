@@ -1,0 +1,201 @@
+"""The millbot topics (docs/ARCHITECTURE.md) as data, and fast encoders of their messages (no rclpy).
+
+Types come from rosbags' typestore (ROS 2 Jazzy definitions and RIHS01 hashes), so bags written here
+carry the same type descriptions ``ros2 bag`` would. The ``encode_*`` functions serialize whole time
+series at once (one template message, numbers filled in with numpy); they are what the in-process
+simulation and the tests use to write bags without DDS.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.typesys import Stores, get_typestore
+
+from . import cdr
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+NANOSECONDS = 1_000_000_000
+CONTROLLER_STATE_ROWS = ("e", "e_dot", "u", "tau_d", "mu_NB", "mu_NS", "mu_Z", "mu_PS", "mu_PB")
+MEMBERSHIP_TERMS = ("NB", "NS", "Z", "PS", "PB")
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
+FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
+STRING = "std_msgs/msg/String"
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """One row of the topic table: name, rosbags type name, latched (transient local), time source.
+
+    ``stamp`` says where a message's simulation time is: ``header`` (header.stamp), ``clock``
+    (Clock.clock), ``data0`` (Float64MultiArray data[0]) or ``none`` (the recorder uses the latest
+    simulation time it has seen).
+    """
+
+    name: str
+    msgtype: str
+    latched: bool
+    stamp: str
+
+
+TOPICS: tuple[TopicSpec, ...] = (
+    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", False, "clock"),
+    TopicSpec("/joint_states", JOINT_STATE, False, "header"),
+    TopicSpec("/millbot/command", JOINT_STATE, False, "header"),
+    TopicSpec("/millbot/controller_state", FLOAT64_MULTI_ARRAY, False, "data0"),
+    TopicSpec("/millbot/cutting_wrench", "geometry_msgs/msg/WrenchStamped", False, "header"),
+    TopicSpec("/millbot/generalized_force", FLOAT64_MULTI_ARRAY, False, "data0"),
+    TopicSpec("/millbot/trajectory", "trajectory_msgs/msg/JointTrajectory", True, "none"),
+    TopicSpec("/millbot/tool_path", "nav_msgs/msg/Path", True, "none"),
+    TopicSpec("/millbot/plan_info", STRING, True, "none"),
+    TopicSpec("/millbot/plant_status", STRING, True, "none"),
+    TopicSpec("/robot_description", STRING, True, "none"),
+    TopicSpec("/millbot/run_info", STRING, True, "none"),
+)
+TOPIC_BY_NAME = {spec.name: spec for spec in TOPICS}
+RUN_INFO_TOPIC = "/millbot/run_info"
+RECORDED_TOPICS = tuple(spec for spec in TOPICS if spec.name != RUN_INFO_TOPIC)  # run_info is bag-only
+
+_UNSET = QosTime(0, 0)
+
+
+def offered_qos(spec: TopicSpec) -> Qos:
+    """The publisher QoS of the topic table: reliable, keep last 1000 (streams) or 1 + transient local."""
+    return Qos(QosHistory.KEEP_LAST, 1 if spec.latched else 1000, QosReliability.RELIABLE,
+               QosDurability.TRANSIENT_LOCAL if spec.latched else QosDurability.VOLATILE,
+               _UNSET, _UNSET, QosLiveliness.AUTOMATIC, _UNSET, False)
+
+
+def seconds_to_ns(seconds: Any) -> np.ndarray:
+    """Integer nanoseconds of simulation times in seconds (rounded to the nearest ns)."""
+    return np.rint(np.asarray(seconds, dtype=float) * NANOSECONDS).astype(np.int64)
+
+
+def message_time_ns(spec: TopicSpec, raw: bytes | memoryview) -> int | None:
+    """Simulation time [ns] carried by one serialized message of ``spec``, or None (``stamp == none``)."""
+    if spec.stamp in ("header", "clock"):
+        if len(raw) < 12:
+            raise cdr.CdrError(f"{spec.name}: message of {len(raw)} bytes has no stamp")
+        return int.from_bytes(raw[4:8], "little", signed=True) * NANOSECONDS + int.from_bytes(raw[8:12], "little")
+    if spec.stamp == "data0":
+        data = cdr.template_of(spec.msgtype, raw).fields["data"]
+        if data.count == 0:
+            raise cdr.CdrError(f"{spec.name}: empty data, no t_k in data[0]")
+        return int(seconds_to_ns(np.frombuffer(raw, "<f8", 1, data.offset)[0]))
+    return None
+
+
+def _time_arrays(stamps_ns: np.ndarray, name: str) -> dict[str, np.ndarray]:
+    stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+    return {f"{name}_sec": stamps_ns // NANOSECONDS, f"{name}_nanosec": stamps_ns % NANOSECONDS}
+
+
+def _header(frame_id: str) -> Any:
+    t = TYPESTORE.types
+    return t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id=frame_id)
+
+
+def _template(msg: Any, msgtype: str) -> cdr.Template:
+    return cdr.template_of(msgtype, TYPESTORE.serialize_cdr(msg, msgtype))
+
+
+def encode_joint_states(stamps_ns: np.ndarray, names: Sequence[str], position: np.ndarray, velocity: np.ndarray,
+                        effort: np.ndarray, frame_id: str = "") -> list[bytes]:
+    """sensor_msgs/JointState series (/joint_states or /millbot/command, frame_id = law name)."""
+    n = len(names)
+    arrays = {"position": np.asarray(position, float), "velocity": np.asarray(velocity, float),
+              "effort": np.asarray(effort, float)}
+    for key, values in arrays.items():
+        if values.shape != (len(stamps_ns), n):
+            raise ValueError(f"JointState {key} must have shape ({len(stamps_ns)}, {n}), got {values.shape}")
+    zeros = np.zeros(n)
+    msg = TYPESTORE.types[JOINT_STATE](header=_header(frame_id), name=list(names), position=zeros,
+                                       velocity=zeros, effort=zeros)
+    return cdr.encode_rows(_template(msg, JOINT_STATE), {**_time_arrays(stamps_ns, "stamp"), **arrays})
+
+
+def float64_multi_array(data_rows: np.ndarray, dims: Sequence[tuple[str, int, int]], data_offset: int) -> list[bytes]:
+    """std_msgs/Float64MultiArray series with one fixed layout (dims = (label, size, stride))."""
+    data_rows = np.asarray(data_rows, float)
+    t = TYPESTORE.types
+    layout = t["std_msgs/msg/MultiArrayLayout"](
+        dim=[t["std_msgs/msg/MultiArrayDimension"](label=label, size=size, stride=stride) for label, size, stride in dims],
+        data_offset=data_offset)
+    msg = t[FLOAT64_MULTI_ARRAY](layout=layout, data=np.zeros(data_rows.shape[1]))
+    return cdr.encode_rows(_template(msg, FLOAT64_MULTI_ARRAY), {"data": data_rows})
+
+
+def encode_controller_state(t: np.ndarray, block: np.ndarray) -> list[bytes]:
+    """/millbot/controller_state: data[0] = t_k, then the 9 × n block (e, ė, u, τ_d, μ_NB..μ_PB)."""
+    block = np.asarray(block, float)
+    if block.ndim != 3 or block.shape[:2] != (len(t), len(CONTROLLER_STATE_ROWS)):
+        raise ValueError(f"controller-state block must have shape ({len(t)}, 9, n), got {block.shape}")
+    n = block.shape[2]
+    rows = np.column_stack([np.asarray(t, float), block.reshape(len(t), -1)])
+    return float64_multi_array(rows, [("rows", 9, 9 * n), ("joints", n, n)], 1)
+
+
+def encode_generalized_force(t: np.ndarray, generalized_force: np.ndarray) -> list[bytes]:
+    """/millbot/generalized_force: data[0] = t_k, then Q_cut = Jᵀ W_cut (seed 000 Eq. 18)."""
+    values = np.asarray(generalized_force, float)
+    n = values.shape[1]
+    return float64_multi_array(np.column_stack([np.asarray(t, float), values]), [("joints", n, n)], 1)
+
+
+def encode_wrenches(stamps_ns: np.ndarray, wrench: np.ndarray, frame_id: str = "tool") -> list[bytes]:
+    """/millbot/cutting_wrench: geometry_msgs/WrenchStamped, wrench = [Fx Fy Fz Mx My Mz] in frame E."""
+    t = TYPESTORE.types
+    zero = t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
+    msg = t["geometry_msgs/msg/WrenchStamped"](header=_header(frame_id),
+                                                wrench=t["geometry_msgs/msg/Wrench"](force=zero, torque=zero))
+    return cdr.encode_rows(_template(msg, "geometry_msgs/msg/WrenchStamped"),
+                           {**_time_arrays(stamps_ns, "stamp"), "wrench": np.asarray(wrench, float)})
+
+
+def encode_clock(stamps_ns: np.ndarray) -> list[bytes]:
+    """/clock: rosgraph_msgs/Clock series."""
+    t = TYPESTORE.types
+    msg = t["rosgraph_msgs/msg/Clock"](clock=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0))
+    return cdr.encode_rows(_template(msg, "rosgraph_msgs/msg/Clock"), _time_arrays(stamps_ns, "clock"))
+
+
+def encode_string(text: str) -> bytes:
+    """std_msgs/String (plan_info, plant_status, robot_description, run_info)."""
+    return bytes(TYPESTORE.serialize_cdr(TYPESTORE.types[STRING](data=text), STRING))
+
+
+def decode_string(raw: bytes | memoryview) -> str:
+    """Text of a serialized std_msgs/String."""
+    return TYPESTORE.deserialize_cdr(raw, STRING).data
+
+
+def encode_trajectory(joint_names: Sequence[str], time_from_start: np.ndarray, positions: np.ndarray,
+                      velocities: np.ndarray, accelerations: np.ndarray) -> bytes:
+    """/millbot/trajectory: trajectory_msgs/JointTrajectory of the whole plan."""
+    t = TYPESTORE.types
+    stamps = seconds_to_ns(time_from_start)
+    points = [t["trajectory_msgs/msg/JointTrajectoryPoint"](
+        positions=np.asarray(positions[i], float), velocities=np.asarray(velocities[i], float),
+        accelerations=np.asarray(accelerations[i], float), effort=np.zeros(0),
+        time_from_start=t["builtin_interfaces/msg/Duration"](sec=int(s // NANOSECONDS), nanosec=int(s % NANOSECONDS)))
+        for i, s in enumerate(stamps)]
+    msg = t["trajectory_msgs/msg/JointTrajectory"](header=_header(""), joint_names=list(joint_names), points=points)
+    return bytes(TYPESTORE.serialize_cdr(msg, "trajectory_msgs/msg/JointTrajectory"))
+
+
+def encode_path(stamps_ns: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, frame_id: str = "jig") -> bytes:
+    """/millbot/tool_path: nav_msgs/Path of planned tool poses (quaternions x y z w) in the jig frame."""
+    t = TYPESTORE.types
+    poses = []
+    for stamp, p, q in zip(np.asarray(stamps_ns, np.int64), np.asarray(positions, float), np.asarray(quaternions, float)):
+        header = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](
+            sec=int(stamp // NANOSECONDS), nanosec=int(stamp % NANOSECONDS)), frame_id=frame_id)
+        pose = t["geometry_msgs/msg/Pose"](position=t["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
+                                           orientation=t["geometry_msgs/msg/Quaternion"](x=q[0], y=q[1], z=q[2], w=q[3]))
+        poses.append(t["geometry_msgs/msg/PoseStamped"](header=header, pose=pose))
+    msg = t["nav_msgs/msg/Path"](header=_header(frame_id), poses=poses)
+    return bytes(TYPESTORE.serialize_cdr(msg, "nav_msgs/msg/Path"))
