@@ -310,7 +310,9 @@ def _trim(piece: _Piece, start: float, end: float, turn) -> _Piece:
 
 
 def _end_tangent(piece: _Piece, at_end: bool) -> np.ndarray:
-    return piece.evaluate(np.array([piece.length if at_end else 0.0])).P1[0]
+    """Unit tangent at the start or the end of a piece (no frame needed)."""
+    tangent = piece.local(np.array([piece.u1 if at_end else piece.u0]))[0][1][0]
+    return tangent / np.linalg.norm(tangent)
 
 
 def build_run(path: ToolPath, first: int, last: int, settings: GeometrySettings) -> RunGeometry:

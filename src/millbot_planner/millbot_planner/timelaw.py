@@ -162,16 +162,17 @@ def _segment_values(path: ToolPath, config: TimeLawConfig) -> tuple[np.ndarray, 
     return feed, spindle
 
 
-def _jerk_speed(kappa: np.ndarray, third: np.ndarray, accel: np.ndarray, budget: float) -> np.ndarray:
-    """Largest v with 3κ·A·v + |P'''|·v³ ≤ budget (monotone in v; closed-form Cardano root)."""
-    p = 3.0 * kappa * accel
-    q = np.maximum(third, 1e-300)
-    # v³ + (p/q) v − budget/q = 0 has one real root (p ≥ 0)
-    a, b = p / q, -budget / q
-    disc = np.sqrt(b * b / 4.0 + a**3 / 27.0)
-    root = np.cbrt(-b / 2.0 + disc) + np.cbrt(-b / 2.0 - disc)
-    linear = np.where(p > 0, budget / np.maximum(p, 1e-300), np.inf)
-    return np.where(third > 1e-300, np.maximum(root, 0.0), linear)
+def _jerk_speed(kappa: np.ndarray, third: np.ndarray, accel: float, budget: float) -> np.ndarray:
+    """Largest v with 3κ·A·v + |P‴|·v³ ≤ budget (Newton from above on the convex increasing cubic)."""
+    p, q = 3.0 * kappa * accel, third
+    with np.errstate(divide="ignore"):
+        v = np.minimum(np.where(p > 0, budget / p, np.inf), np.where(q > 0, np.cbrt(budget / q), np.inf))
+    finite = np.isfinite(v)
+    x, p, q = v[finite], p[finite], q[finite]
+    for _ in range(40):
+        x = x - (p * x + q * x**3 - budget) / (p + 3.0 * q * x * x)
+    v[finite] = x * (1.0 - 1e-9)
+    return v
 
 
 def _intervals(run: RunGeometry, feed: np.ndarray, config: TimeLawConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
