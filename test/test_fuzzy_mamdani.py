@@ -44,8 +44,8 @@ def membership_eq36_40(y: float, y_min: float, y_max: float) -> dict[str, float]
     return mu
 
 
-def grid_reference(e, de, e_dom, de_dom, u_dom):
-    """Max–min inference over the 25 rules by name and COA on a 200,001-point grid (trapezoid rule)."""
+def grid_reference(e, de, e_dom, de_dom, u_dom, points=GRID_POINTS):
+    """Max–min inference over the 25 rules by name and COA on a fine grid (trapezoid rule)."""
     mu_e = membership_eq36_40(e, *e_dom)
     mu_de = membership_eq36_40(de, *de_dom)
     rows = [row.split() for row in TABLE_3.splitlines()]
@@ -53,7 +53,7 @@ def grid_reference(e, de, e_dom, de_dom, u_dom):
     for te, row in zip(TERMS, rows):
         for tde, out in zip(TERMS, row):
             clip[out] = max(clip[out], min(mu_e[te], mu_de[tde]))
-    y = np.linspace(u_dom[0], u_dom[1], GRID_POINTS)
+    y = np.linspace(u_dom[0], u_dom[1], points)
     h = (u_dom[1] - u_dom[0]) / 4
     aggregated = np.zeros_like(y)
     for k, term in enumerate(TERMS):
@@ -84,6 +84,15 @@ def test_exact_centroid_matches_fine_grid(case):
     tol = 1e-9 * (u_dom[1] - u_dom[0])
     np.testing.assert_allclose(out.u, u_ref, rtol=0.0, atol=tol)
     np.testing.assert_allclose(out.activation, np.array([r[1] for r in ref]), rtol=0.0, atol=1e-12)
+
+
+def test_grid_error_shrinks_quadratically_towards_the_exact_value():
+    """The remaining difference is the grid's O(Δy²) error, not a bias of the closed form."""
+    dom = ((-0.001, 0.001), (-0.5, 0.5), (-18000.0, 18000.0))
+    e, de = 0.0006, 0.2   # clip points off the grid nodes, so the grid error is visible
+    u = fuzzy_adjustment(np.array([e]), np.array([de]), np.array([dom[0]]), np.array([dom[1]]), np.array([dom[2]]))[0]
+    coarse, fine = (abs(grid_reference(e, de, *dom, points=p)[0] - u) for p in (20_001, 200_001))
+    assert 1e-10 < coarse / 36000.0 and 70.0 < coarse / fine < 130.0
 
 
 def test_term_centres_give_closed_form_outputs():

@@ -210,9 +210,9 @@ class ErrorIntegrator:
         self.term = np.zeros_like(ki)
         self._t_last: float | None = None
 
-    def reset(self, term: Vector | None = None) -> None:
-        """Clear the time; set the integral term (zero by default, clipped to the clamp)."""
-        self.term = np.zeros_like(self.ki) if term is None else np.clip(term, -self.i_clamp, self.i_clamp)
+    def reset(self) -> None:
+        """Zero the integral term and forget the time."""
+        self.term = np.zeros_like(self.ki)
         self._t_last = None
 
     def update(self, t: float, e: Vector) -> Vector:
