@@ -297,7 +297,7 @@ def write_csv(toolpath: ToolPath, path: str | Path, unit: str = "mm") -> None:
         writer = csv.writer(handle, lineterminator="\n")
         writer.writerow(["point", f"x_{unit}", f"y_{unit}", f"z_{unit}", "alpha_rad", "beta_rad", "eta_rad"])
         for i, (point, angle) in enumerate(zip(toolpath.points / factor, angles), start=1):
-            writer.writerow([i, *(f"{v:.9f}" for v in point), *(f"{a:.12f}" for a in angle)])
+            writer.writerow([i, *(f"{v:.17g}" for v in point), *(f"{a:.17g}" for a in angle)])
 
 
 __all__ = ["MIN_POINT_DISTANCE", "SegmentKind", "ToolPath", "ToolPathError", "concatenate", "make_toolpath",
