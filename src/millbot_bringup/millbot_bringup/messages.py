@@ -143,7 +143,7 @@ def encode_generalized_force(t: np.ndarray, generalized_force: np.ndarray) -> li
     """/millbot/generalized_force: data[0] = t_k, then Q_cut = Jᵀ W_cut (seed 000 Eq. 18)."""
     values = np.asarray(generalized_force, float)
     n = values.shape[1]
-    return float64_multi_array(np.column_stack([np.asarray(t, float), values]), [("joints", n, n)], 1)
+    return float64_multi_array(np.column_stack([np.asarray(t, float), values]), [("rows", 1, n), ("joints", n, n)], 1)
 
 
 def encode_wrenches(stamps_ns: np.ndarray, wrench: np.ndarray, frame_id: str = "tool") -> list[bytes]:

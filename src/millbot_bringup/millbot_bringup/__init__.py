@@ -1,0 +1,1 @@
+"""millbot_bringup: bag IO (bagio), comparison (compare), recorder node, millbot CLI."""

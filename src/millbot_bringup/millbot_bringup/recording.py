@@ -1,0 +1,90 @@
+"""What the recorder does with each message, without ROS (the node only feeds it): log times, end of run.
+
+Log time of a message = its simulation time: header.stamp (/joint_states, /millbot/command,
+/millbot/cutting_wrench), Clock.clock (/clock) or data[0] = t_k (/millbot/controller_state,
+/millbot/generalized_force). Messages without a time (the latched plan, plan_info, plant_status,
+robot_description) are logged at the latest simulation time seen so far on any topic (0 before the
+first), so a bag's log times never come from the wall clock. /millbot/run_info is written first, at 0.
+
+With ``stop_when_finished`` the recording ends once /millbot/plant_status has said ``finished`` or
+``fault`` and no message has arrived for ``drain_s`` (the last commands and controller states are still
+in flight when the plant reports). The bag is marked ``millbot.complete: "true"`` only if the plant
+reported ``finished``; ``millbot.stop_reason`` says finished / fault: <message> / stopped.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import yaml
+
+from . import cdr
+from .bagio import BagWriter
+from .messages import TOPIC_BY_NAME, decode_string, message_time_ns
+
+END_STATES = ("finished", "fault")
+
+
+class Recorder:
+    """Writes incoming serialized messages into one bag with simulation-time log times."""
+
+    def __init__(self, bag_dir: str | Path, run_info_yaml: str = "", *, stop_when_finished: bool = False,
+                 drain_s: float = 0.5, flush_period_s: float = 0.5, clock: Callable[[], float] = time.monotonic) -> None:
+        self.writer = BagWriter(bag_dir, flush_period_s=flush_period_s, clock=clock)
+        self.writer.write_run_info(run_info_yaml or "{}\n", 0)
+        self.stop_when_finished = stop_when_finished
+        self.drain_s = drain_s
+        self.clock = clock
+        self.latest_ns = 0
+        self.end_state: dict | None = None
+        self.last_message = clock()
+        self.rejected: dict[str, int] = {}
+
+    @property
+    def path(self) -> Path:
+        """The bag directory."""
+        return self.writer.path
+
+    def log_time_ns(self, topic: str, raw: bytes | memoryview) -> int:
+        """Log time of a message: its simulation time, else the latest simulation time seen."""
+        stamp = message_time_ns(TOPIC_BY_NAME[topic], raw)
+        if stamp is None:
+            return self.latest_ns
+        self.latest_ns = max(self.latest_ns, stamp)
+        return stamp
+
+    def on_message(self, topic: str, raw: bytes | memoryview) -> str | None:
+        """Record one message; returns a warning (message not recorded) for a malformed one."""
+        self.last_message = self.clock()
+        try:
+            log_time = self.log_time_ns(topic, raw)
+        except cdr.CdrError as exc:
+            self.rejected[topic] = self.rejected.get(topic, 0) + 1
+            return f"{topic}: malformed message not recorded ({exc})"
+        self.writer.write(topic, log_time, raw)
+        if topic == "/millbot/plant_status":
+            return self._status(decode_string(raw))
+        return None
+
+    def _status(self, text: str) -> str | None:
+        try:
+            status = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            return f"/millbot/plant_status: not YAML ({exc})"
+        if isinstance(status, dict) and status.get("state") in END_STATES and self.end_state is None:
+            self.end_state = status
+        return None
+
+    @property
+    def done(self) -> bool:
+        """``stop_when_finished`` and the plant has ended and the topics have been quiet for ``drain_s``."""
+        return (self.stop_when_finished and self.end_state is not None
+                and self.clock() - self.last_message >= self.drain_s)
+
+    def close(self) -> str:
+        """Close the bag, marking it complete iff the plant reported ``finished``; returns the stop reason."""
+        state = (self.end_state or {}).get("state")
+        reason = {"finished": "finished", "fault": f"fault: {(self.end_state or {}).get('message', '')}"}.get(state, "stopped")
+        self.writer.close(complete=state == "finished", stop_reason=reason)
+        return reason
