@@ -116,6 +116,7 @@ class _Block:
     g: dict[float, str]
     m: dict[int, str]
     words: dict[str, float]
+    unsupported: list[str]
 
 
 def _strip_comments(line: str, where: str) -> str:
@@ -142,20 +143,26 @@ def _parse_line(line: str, where: str) -> _Block | None:
         return None
     if text.startswith("/"):
         raise GCodeError(f"{where}: block delete '/' is not supported")
-    block = _Block({}, {}, {})
+    o_word = re.match(r"O\d+", text)
+    if o_word and o_word.end() < len(text):
+        raise GCodeError(f"{where}: word '{o_word.group(0)}' with other words: O-word subroutines "
+                         f"and control flow are not supported")
+    block = _Block({}, {}, {}, [])
     position = 0
     while position < len(text):
         match = _WORD.match(text, position)
         if match is None:
             rest = text[position:]
-            if rest[0] in "#[":
-                raise GCodeError(f"{where}: parameters and expressions ('{rest[0]}') are not supported: '{rest}'")
+            special = next((c for c in rest[:2] if c in "#["), None)
+            if special:
+                raise GCodeError(f"{where}: parameters and expressions ('{special}') are not supported: '{rest}'")
             raise GCodeError(f"{where}: cannot read a word at '{rest}'")
         letter, number = match.group(1), match.group(2)
         word = letter + number
         position = match.end()
         if letter not in _ALLOWED_LETTERS:
-            raise GCodeError(f"{where}: word '{word}': letter {letter} is not supported")
+            block.unsupported.append(word)
+            continue
         value = float(number)
         if letter == "G":
             code = round(value, 1)
@@ -194,6 +201,9 @@ def _check_codes(block: _Block, where: str) -> None:
         hits = [block.m[c] for c in block.m if c in group]
         if len(hits) > 1:
             raise GCodeError(f"{where}: words {' '.join(hits)} are in the same modal group ({name})")
+    if block.unsupported:
+        word = block.unsupported[0]
+        raise GCodeError(f"{where}: word '{word}': letter {word[0]} is not supported")
 
 
 @dataclass
@@ -236,7 +246,6 @@ class _State:
             self.kinds.append(kind)
             self.feeds.append(feed)
             self.spindles.append(self.spindle_direction * self.spindle_rpm)
-            self.stops[-1] = self.stops[-1] or (self.exact_stop and kind != SegmentKind.RAPID)
         self.points.append(point)
         self.normals.append(rotation[:, 2])
         self.sources.append(where)
@@ -324,6 +333,7 @@ def _arc(state: _State, block: _Block, target: list, where: str, word: str) -> N
             point = end
         state.add_point(point, where, SegmentKind.CUT, feed, smooth=k < count)
     state.smooth[-1] = False
+    state.stops[-1] = state.stops[-1] or state.exact_stop
 
 
 def _execute(state: _State, block: _Block, where: str) -> bool:
@@ -416,6 +426,7 @@ def _move(state: _State, block: _Block, where: str) -> None:
         feed = _feed_check(state, where, word)
         state.position = target
         state.add_point(np.array(target, float), where, SegmentKind.CUT, feed, smooth=False)
+        state.stops[-1] = state.stops[-1] or state.exact_stop
         return
     _arc(state, block, target, where, word)
     state.position = target
