@@ -2,13 +2,14 @@
 
 A ``ToolPath`` is split into *runs* between exact stops (path ends, stop/dwell vertices, spindle changes,
 reversals sharper than ``cusp_angle``). Inside a run the points are grouped into *sections* between corner
-vertices: a section of two points is a straight line, a longer one a C² cubic spline through its points
-(chord-length parameter; e.g. a discretised arc or a curve sampled on the surface). Each corner is replaced
-by a quintic Hermite blend that matches position, tangent and curvature vector (and the frame's first
-and second derivatives) of both neighbours, so the composite curve is C² in arc length: no infinite
-acceleration anywhere at finite speed. For straight neighbours meeting at a deflection θ the blend
-starts and ends at distance d from the corner, with end speed λ = d(1 + cos θ/2) and passes the corner at
-δ = d·sin(θ/2)(11 − 5 cos(θ/2))/16, so d is chosen from the corner tolerance δ.
+vertices: a section of two points is a straight line, a longer one an interpolating spline of degree
+min(5, n − 1) through its n points (chord-length parameter, C⁴ for n ≥ 6; e.g. a discretised arc or a
+curve sampled on the surface). Each corner is replaced by a degree-7 Hermite blend that matches
+position, tangent, curvature vector and P''' (and the frame's first and second derivatives) of both
+neighbours, so the composite curve is C³ in arc length: acceleration and jerk are continuous at finite
+speed, and so is the angular acceleration. For straight neighbours meeting at a deflection θ the blend
+starts and ends at distance d from the corner, with end speed λ = d(1 + cos θ/2), and passes the corner
+at δ = d·sin(θ/2)(21 − 11 cos(θ/2))/32, so d is chosen from the corner tolerance δ.
 
 Tool frame along the curve: z = unit surface normal (interpolated like the points), x = unit heading
 projected ⟂ z, y = z × x. The heading is the path tangent (so x = unit tangent wherever the path lies in
@@ -25,7 +26,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import BSpline, make_interp_spline
 
 from .frames import surface_frame
 from .toolpath import ToolPath, ToolPathError
@@ -34,15 +35,27 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 _HEADING_FREE = 1e-6  # |tangent projected ⟂ normal| below this: a move along the tool axis
 _Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
 
-# quintic Hermite basis, columns = powers u^0..u^5, rows = (p0, v0, a0, a1, v1, p1)
-_HERMITE = np.array([
-    [1, 0, 0, -10, 15, -6],
-    [0, 1, 0, -6, 8, -3],
-    [0, 0, 0.5, -1.5, 1.5, -0.5],
-    [0, 0, 0, 0.5, -1, 0.5],
-    [0, 0, 0, -4, 7, -3],
-    [0, 0, 0, 10, -15, 6],
-], dtype=float)
+_HERMITE_DEGREE = 7
+_DERIVATIVES = 4  # value and three derivatives at each end of a blend
+
+
+def _factorial_power(k: np.ndarray, order: int) -> np.ndarray:
+    """k (k−1) … (k−order+1): the coefficient of d^order/du^order u^k."""
+    out = np.ones_like(k, dtype=float)
+    for m in range(order):
+        out = out * (k - m)
+    return out
+
+
+def _powers(u: np.ndarray, order: int) -> np.ndarray:
+    """d^order/du^order of (u^0 … u^7), shape (K, 8)."""
+    k = np.arange(_HERMITE_DEGREE + 1)
+    u = np.asarray(u, float)[:, None]
+    return _factorial_power(k, order) * np.where(k >= order, u ** np.maximum(k - order, 0), 0.0)
+
+
+# Hermite coefficients: polynomial coefficients = _HERMITE @ [q(0), q'(0), q''(0), q'''(0), q(1), q'(1), q''(1), q'''(1)]
+_HERMITE = np.linalg.inv(np.vstack([_powers(np.array([end]), order) for end in (0.0, 1.0) for order in range(_DERIVATIVES)]))
 
 
 @dataclass(frozen=True)
@@ -79,19 +92,6 @@ class CurveSample:
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", a, b)[..., None]
-
-
-def _powers(u: np.ndarray) -> list[np.ndarray]:
-    """Rows [u^k], [d/du u^k], [d²/du² u^k], [d³/du³ u^k] for k = 0..5, each (6, K)."""
-    k = np.arange(6)[:, None]
-    u = np.asarray(u, float)[None, :]
-    rows = []
-    for order in range(4):
-        coefficient = np.ones((6, 1))
-        for m in range(order):
-            coefficient = coefficient * (k - m)
-        rows.append(coefficient * np.where(k >= order, u ** np.maximum(k - order, 0), 0.0))
-    return rows
 
 
 class _Piece:
@@ -187,9 +187,9 @@ class _Line(_Piece):
 
 
 class _Spline(_Piece):
-    """C² cubic spline through section points (chord parameter), normals splined the same way; heading = tangent."""
+    """Interpolating spline through section points (chord parameter), normals splined the same way; heading = tangent."""
 
-    def __init__(self, position: CubicSpline, normal: CubicSpline, u0: float, u1: float, knots: int) -> None:
+    def __init__(self, position: BSpline, normal: BSpline, u0: float, u1: float, knots: int) -> None:
         self.position, self.normal = position, normal
         super().__init__(u0, u1, 4 * knots)
 
@@ -205,25 +205,34 @@ class _Spline(_Piece):
     def trimmed(self, s_start: float, s_end: float) -> _Spline:
         """The same spline restricted to arc lengths [s_start, s_end] from this piece's start."""
         u0, u1 = self.u_of_s(np.array([s_start, s_end]))
-        knots = int(np.count_nonzero((self.position.x > u0) & (self.position.x < u1))) + 1
+        knots = int(np.count_nonzero((self.position.t > u0) & (self.position.t < u1))) + 1
         return _Spline(self.position, self.normal, float(u0), float(u1), knots)
 
 
 class _Blend(_Piece):
-    """Quintic Hermite corner blend between end data of two pieces (module docstring), u ∈ [0, 1]."""
+    """Degree-7 Hermite corner blend between end data of two pieces (module docstring), u ∈ [0, 1].
+
+    Position matches up to P'''; normal and heading up to the second derivative (third set to zero), which
+    keeps R, R', R'' continuous.
+    """
 
     def __init__(self, a: CurveSample, b: CurveSample, scale: float, interpolate_heading: bool) -> None:
-        def control(qa, q1a, q2a, qb, q1b, q2b):
-            return np.stack((qa, scale * q1a, scale**2 * q2a, scale**2 * q2b, scale * q1b, qb))
+        zero = np.zeros(3)
 
-        self._position = control(a.P[0], a.P1[0], a.P2[0], b.P[0], b.P1[0], b.P2[0])
-        self._normal = control(a.R[0, :, 2], a.R1[0, :, 2], a.R2[0, :, 2], b.R[0, :, 2], b.R1[0, :, 2], b.R2[0, :, 2])
-        self._heading = (control(a.R[0, :, 0], a.R1[0, :, 0], a.R2[0, :, 0], b.R[0, :, 0], b.R1[0, :, 0], b.R2[0, :, 0])
+        def coefficients(end_a, end_b):
+            data = [value * scale**order for end in (end_a, end_b) for order, value in enumerate(end)]
+            return _HERMITE @ np.stack(data)
+
+        self._position = coefficients((a.P[0], a.P1[0], a.P2[0], a.P3[0]), (b.P[0], b.P1[0], b.P2[0], b.P3[0]))
+        self._normal = coefficients((a.R[0, :, 2], a.R1[0, :, 2], a.R2[0, :, 2], zero),
+                                    (b.R[0, :, 2], b.R1[0, :, 2], b.R2[0, :, 2], zero))
+        self._heading = (coefficients((a.R[0, :, 0], a.R1[0, :, 0], a.R2[0, :, 0], zero),
+                                      (b.R[0, :, 0], b.R1[0, :, 0], b.R2[0, :, 0], zero))
                          if interpolate_heading else None)
         super().__init__(0.0, 1.0, 32)
 
     def local(self, u):
-        bases = [(_HERMITE @ row).T for row in _powers(u)]  # (K, 6) each
+        bases = [_powers(u, order) for order in range(_DERIVATIVES)]  # (K, 8) each
         P = tuple(basis @ self._position for basis in bases)
         n = tuple(basis @ self._normal for basis in bases[:3])
         h = (P[1], P[2], P[3]) if self._heading is None else tuple(basis @ self._heading for basis in bases[:3])
@@ -233,7 +242,7 @@ class _Blend(_Piece):
 def blend_distance(deflection: float, tolerance: float) -> float:
     """Half-length d of a line–line blend that passes the corner at ``tolerance`` (module docstring)."""
     half = 0.5 * deflection
-    return 16.0 * tolerance / (math.sin(half) * (11.0 - 5.0 * math.cos(half)))
+    return 32.0 * tolerance / (math.sin(half) * (21.0 - 11.0 * math.cos(half)))
 
 
 @dataclass(frozen=True)
@@ -288,7 +297,9 @@ def _section_piece(path: ToolPath, first: int, last: int) -> _Piece:
     if last - first == 1:
         return _Line(points[0], points[1], normals[0], normals[1])
     chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
-    return _Spline(CubicSpline(chord, points), CubicSpline(chord, normals), 0.0, float(chord[-1]), len(chord) - 1)
+    degree = min(5, len(chord) - 1)
+    return _Spline(make_interp_spline(chord, points, k=degree), make_interp_spline(chord, normals, k=degree),
+                   0.0, float(chord[-1]), len(chord) - 1)
 
 
 def _heading_free(piece: _Piece) -> bool:
