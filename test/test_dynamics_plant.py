@@ -30,7 +30,7 @@ def test_zero_torque_free_fall_conserves_energy(name):
     assert np.abs(state.q - robot.home).max() > 0.01  # it fell
 
 
-REFERENCE = solve_joint_trajectory(ROBOT6, circle(duration=0.3, omega=2.0, rate=8000.0))
+REFERENCE, _ = solve_joint_trajectory(ROBOT6, circle(duration=0.3, omega=2.0, rate=8000.0))
 
 
 def open_loop_error(rate):

@@ -43,7 +43,7 @@ def circle(duration=0.5, radius=0.03, height=0.2, omega=2.0, center=(0.0, 0.0), 
 def solved(request):
     robot = load_robot(request.param)
     motion = circle()
-    return robot, motion, solve_joint_trajectory(robot, motion)
+    return robot, motion, solve_joint_trajectory(robot, motion)[0]
 
 
 def test_forward_kinematics_reproduces_the_planned_pose(solved):
@@ -78,7 +78,7 @@ def test_platform_moves_and_share_is_configurable(solved):
     travel = trajectory.q[:, 6:].max(axis=0) - trajectory.q[:, 6:].min(axis=0)
     path_travel = motion.position[:, [1, 0]].max(axis=0) - motion.position[:, [1, 0]].min(axis=0)
     np.testing.assert_allclose(travel, 0.5 * path_travel, rtol=1e-9)
-    fixed = solve_joint_trajectory(robot, motion, IKSettings(redundancy=RedundancySettings((0.0, 0.0))))
+    fixed, _ = solve_joint_trajectory(robot, motion, IKSettings(redundancy=RedundancySettings((0.0, 0.0))))
     assert np.abs(fixed.q[:, 6:]).max() == 0.0
 
 

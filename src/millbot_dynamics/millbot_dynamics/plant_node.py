@@ -97,8 +97,10 @@ class PlantNode(Node):
     def status(self, state: str, message: str) -> None:
         step = self.run.state.step if self.run is not None else 0
         self.pub_status.publish(String(data=yaml.safe_dump({"state": state, "step": step, "message": message, **self.counters})))
-        log = self.get_logger().error if state == "fault" else self.get_logger().info
-        log(f"{state}: {message}")
+        if state == "fault":
+            self.get_logger().error(f"{state}: {message}")
+        else:
+            self.get_logger().info(f"{state}: {message}")
 
     def publish_state(self) -> None:
         state = self.run.state

@@ -47,3 +47,4 @@ def dh_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
             [0.0, 0.0, 0.0, 1.0],
         ]
     )
+

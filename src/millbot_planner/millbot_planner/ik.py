@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from millbot_dynamics import RobotModel
+from millbot_dynamics.trajectory import JointTrajectory
 
 ARM_JOINTS = 6
 
@@ -59,26 +60,6 @@ class IKSettings:
                 raise ValueError(f"ik.{name} must be positive and finite, got {value}")
         if self.max_iterations < 1:
             raise ValueError(f"ik.max_iterations must be >= 1, got {self.max_iterations}")
-
-
-@dataclass(frozen=True)
-class JointTrajectory:
-    """Joint trajectory q, q̇, q̈ sampled at times t (seed 002 Eqs. 14–16), SI units."""
-
-    joint_names: tuple[str, ...]
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    condition: np.ndarray
-
-    def sample(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q_d, q̇_d, q̈_d) at ``time``: exact at sample times, linear in between, held outside."""
-        index = int(np.clip(np.searchsorted(self.t, time, side="right") - 1, 0, len(self.t) - 1))
-        if index == len(self.t) - 1 or abs(time - self.t[index]) < 1e-12:
-            return self.q[index], self.qd[index], self.qdd[index]
-        w = (time - self.t[index]) / (self.t[index + 1] - self.t[index])
-        return tuple((1 - w) * x[index] + w * x[index + 1] for x in (self.q, self.qd, self.qdd))
 
 
 class _Kinematics:
@@ -122,8 +103,9 @@ def _describe(plan, k: int) -> str:
     return f"path sample {k} (t = {plan.t[k]:.4f} s, position {np.round(plan.position[k] * 1e3, 3).tolist()} mm in the jig frame)"
 
 
-def solve_joint_trajectory(robot: RobotModel, plan, settings: IKSettings = IKSettings(), initial_guess: np.ndarray | None = None) -> JointTrajectory:
-    """q(t), q̇(t), q̈(t) for a planned tool motion ``plan`` (millbot_planner Plan, jig frame, SI)."""
+def solve_joint_trajectory(robot: RobotModel, plan, settings: IKSettings = IKSettings(),
+                           initial_guess: np.ndarray | None = None) -> tuple[JointTrajectory, np.ndarray]:
+    """(q(t), q̇(t), q̈(t), Jacobian condition numbers) for a planned tool motion (Plan, jig frame, SI)."""
     n, count = robot.n_joints, len(plan.t)
     kin = _Kinematics(robot)
     platform = _platform_motion(robot, plan, settings.redundancy)
@@ -178,7 +160,7 @@ def solve_joint_trajectory(robot: RobotModel, plan, settings: IKSettings = IKSet
     if condition[worst] > settings.max_condition:
         raise PlanningError(f"near-singular configuration at {_describe(plan, worst)}: Jacobian condition number "
                             f"{condition[worst]:.3g} > {settings.max_condition:.3g}")
-    return JointTrajectory(robot.joint_names, np.asarray(plan.t, float), q_all, qd_all, qdd_all, condition)
+    return JointTrajectory(robot.joint_names, np.asarray(plan.t, float), q_all, qd_all, qdd_all), condition
 
 
 def _dt(plan, k: int) -> float:

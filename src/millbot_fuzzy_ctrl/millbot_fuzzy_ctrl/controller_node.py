@@ -1,0 +1,150 @@
+"""Node `controller` (ros2 run millbot_fuzzy_ctrl controller --ros-args --params-file config/controllers/X.yaml).
+
+Thin shell around ControllerRun. For every new /joint_states message it samples the plan at the state's
+stamp, computes τ and publishes /millbot/command (stamp = the state's stamp, effort = τ) and
+/millbot/controller_state (layout in docs/ARCHITECTURE.md). A repeated stamp is answered with the cached
+command (the law is not stepped twice). ``controller.*`` parameters can be changed at run time through the
+standard parameter services: the new set is validated as a whole and the law switches bumplessly at the next
+step (laws.BumplessSwitch); a rejected change leaves the running law untouched and says why. If no state
+arrives for ``state_timeout`` s while the plant has not finished, the node logs it and exits cleanly.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import yaml
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import JointState as JointStateMsg
+from std_msgs.msg import Float64MultiArray, String
+from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
+
+from millbot_dynamics.model import load_robot
+from millbot_dynamics.parameters import Parameter, positive
+from millbot_dynamics.plant_config import CUTTING_SCHEMA
+from millbot_dynamics.plant_node import stamped_array
+from millbot_dynamics.ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, run
+from millbot_dynamics.trajectory import JointTrajectory
+
+from .controller_run import STATE_ROWS, ControllerRun, relevant_parameters
+from .parameters import PARAMETER_SCHEMA, ParameterError, parse_parameters
+
+NODE_SCHEMA = (
+    Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
+    Parameter("state_timeout", 5.0, "s without a state (plant not finished) before the node exits", positive),
+) + CUTTING_SCHEMA
+
+
+def trajectory_from_message(message: JointTrajectoryMsg) -> JointTrajectory:
+    """Arrays of a trajectory_msgs/JointTrajectory (positions, velocities, accelerations, time_from_start)."""
+    points = message.points
+    t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in points])
+    return JointTrajectory(tuple(message.joint_names), t, np.array([p.positions for p in points]),
+                           np.array([p.velocities for p in points]), np.array([p.accelerations for p in points]))
+
+
+class ControllerNode(Node):
+    """The controller's ROS adapter (see module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__("controller")
+        descriptor = ParameterDescriptor(dynamic_typing=True)
+        for name in PARAMETER_SCHEMA:  # unset (None) unless the params file sets it; defaults live in the schema
+            self.declare_parameter(name, None, descriptor)
+        self.values = read_parameters(self, NODE_SCHEMA)
+        self.robot = load_robot(self.values["robot"])
+        self.config = parse_parameters(self.controller_parameters(), self.robot.n_joints, source=f"node '{self.get_name()}'")
+        self.exit_code, self.finished = 0, False
+        self.run: ControllerRun | None = None
+        self.trajectory: JointTrajectory | None = None
+        self.plan_info: dict | None = None
+        self.pending_config = None
+        self.last_stamp: int | None = None
+        self.cached: tuple[JointStateMsg, Float64MultiArray] | None = None
+        self.last_state_time: float | None = None
+        self.plant_finished = False
+        self.pub_command = self.create_publisher(JointStateMsg, "/millbot/command", STREAM_QOS)
+        self.pub_state = self.create_publisher(Float64MultiArray, "/millbot/controller_state", STREAM_QOS)
+        self.create_subscription(JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, LATCHED_QOS)
+        self.create_subscription(String, "/millbot/plan_info", self.on_plan_info, LATCHED_QOS)
+        self.create_subscription(String, "/millbot/plant_status", self.on_plant_status, LATCHED_QOS)
+        self.create_subscription(JointStateMsg, "/joint_states", self.on_state, STREAM_QOS)
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.create_timer(0.2, self.on_watchdog)
+        self.get_logger().info(f"law {self.config.kind} on {self.values['robot']} ({self.robot.n_joints} joints)")
+
+    def controller_parameters(self, changes: dict | None = None) -> dict:
+        flat = {name: self.get_parameter(name).value for name in PARAMETER_SCHEMA}
+        return relevant_parameters({**flat, **(changes or {})}) if changes else {k: v for k, v in flat.items() if v is not None}
+
+    # --- plan -------------------------------------------------------------------------------------------
+    def on_trajectory(self, message: JointTrajectoryMsg) -> None:
+        self.trajectory = trajectory_from_message(message)
+        self.try_start()
+
+    def on_plan_info(self, message: String) -> None:
+        self.plan_info = yaml.safe_load(message.data)
+        self.try_start()
+
+    def on_plant_status(self, message: String) -> None:
+        self.plant_finished = yaml.safe_load(message.data).get("state") in ("finished", "fault")
+
+    def try_start(self) -> None:
+        if self.run is None and self.trajectory is not None and self.plan_info is not None:
+            if self.trajectory.joint_names != self.robot.joint_names:
+                raise ValueError(f"trajectory joints {self.trajectory.joint_names} do not match robot {self.robot.joint_names}")
+            self.run = ControllerRun(self.robot, self.config, self.trajectory, self.values, self.plan_info)
+
+    # --- control ----------------------------------------------------------------------------------------
+    def on_state(self, message: JointStateMsg) -> None:
+        if self.run is None:
+            return
+        self.last_state_time = time.monotonic()
+        stamp = ns_from_stamp(message.header.stamp)
+        if stamp == self.last_stamp and self.cached is not None:
+            self.pub_command.publish(self.cached[0])
+            self.pub_state.publish(self.cached[1])
+            return
+        q, qd = np.asarray(message.position, float), np.asarray(message.velocity, float)
+        if q.shape != (self.robot.n_joints,) or qd.shape != q.shape:
+            self.get_logger().warn(f"ignored a state with {q.size} positions (expected {self.robot.n_joints})")
+            return
+        if self.pending_config is not None:
+            self.run.switch_law(self.pending_config, q, qd)
+            self.get_logger().info(f"switched to law {self.pending_config.kind} at t = {stamp / 1e9:.6f} s")
+            self.pending_config = None
+        tau, q_d, qd_d, block = self.run.compute(stamp / 1e9, q, qd)
+        command = JointStateMsg(name=list(self.robot.joint_names), position=q_d.tolist(), velocity=qd_d.tolist(),
+                                effort=tau.tolist())
+        command.header.stamp, command.header.frame_id = message.header.stamp, self.run.config.kind
+        state = stamped_array(stamp / 1e9, block, rows=STATE_ROWS)
+        self.last_stamp, self.cached = stamp, (command, state)
+        self.pub_command.publish(command)
+        self.pub_state.publish(state)
+
+    def on_set_parameters(self, parameters) -> SetParametersResult:
+        changes = {p.name: p.value for p in parameters if p.name.startswith("controller.")}
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            config = parse_parameters(self.controller_parameters(changes), self.robot.n_joints, source="parameter change")
+        except (ParameterError, ValueError) as exc:
+            self.get_logger().warn(f"rejected parameter change, law unchanged: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.pending_config = config
+        self.get_logger().info(f"law {config.kind} accepted; it takes over at the next step (bumpless)")
+        return SetParametersResult(successful=True)
+
+    def on_watchdog(self) -> None:
+        if self.last_state_time is None or self.plant_finished:
+            return
+        silence = time.monotonic() - self.last_state_time
+        if silence > self.values["state_timeout"]:
+            self.get_logger().error(f"no state for {silence:.1f} s (> state_timeout): plant gone? exiting")
+            self.finished = True
+
+
+def main() -> None:
+    """Entry point of `ros2 run millbot_fuzzy_ctrl controller`."""
+    raise SystemExit(run(ControllerNode, until=lambda node: node.finished))

@@ -1,0 +1,72 @@
+"""One controller run: the configured law (behind a bumpless switch) tracking a joint trajectory.
+
+Shared by the controller node and the in-process simulation, so both compute the very same torques. The
+controller-state block follows docs/ARCHITECTURE.md: rows e = q − q_d, ė = q̇ − q̇_d, u = τ − τ_d, τ_d (inverse
+dynamics of the desired motion without cutting, seed 000 Eq. 34), then the output-term activations μ_NB..μ_PB.
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+
+from millbot_dynamics.cutting_load import CuttingLoad
+from millbot_dynamics.model import RobotModel
+from millbot_dynamics.plant_config import cutting_setup
+from millbot_dynamics.trajectory import JointTrajectory
+
+from .laws import BumplessSwitch, JointReference, JointState
+from .parameters import PARAMETER_SCHEMA, ControllerConfig
+
+STATE_ROWS = 9
+
+
+def relevant_parameters(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """The controller.* entries that the chosen controller.type uses (for a runtime swap of the law)."""
+    kind = flat.get("controller.type")
+    return {k: v for k, v in flat.items()
+            if k in PARAMETER_SCHEMA and v is not None and (kind in PARAMETER_SCHEMA[k].laws or k == "controller.type")}
+
+
+class ControllerRun:
+    """Law + reference trajectory + cutting-load predictor of one run."""
+
+    def __init__(self, robot: RobotModel, config: ControllerConfig, trajectory: JointTrajectory,
+                 cutting_values: Mapping[str, Any], plan_info: Mapping[str, Any]) -> None:
+        self.robot, self.trajectory = robot, trajectory
+        self.cutting_values, self.plan_info = cutting_values, plan_info
+        self.switch = BumplessSwitch(self.build_law(config), config.blend_time)
+        self.config = config
+        self.started = False
+
+    def build_law(self, config: ControllerConfig):
+        """The law of ``config``; ID laws get their own cutting-load prediction Q̂ (PD1: case 1, PD2: case 2)."""
+        predictor = None
+        if config.cutting_coefficients is not None:
+            setup = cutting_setup({**self.cutting_values, "cutting.enabled": True}, float(self.plan_info["spindle_rpm"]),
+                                  tuple(tuple(i) for i in self.plan_info.get("cutting_intervals", [])),
+                                  coefficient_set=config.cutting_coefficients)
+            load = CuttingLoad(self.robot, setup)
+            predictor = lambda t, q, qd: load.evaluate(t, q, qd)[0]  # noqa: E731
+        return config.build(self.robot, predictor)
+
+    def switch_law(self, config: ControllerConfig, q: np.ndarray, qd: np.ndarray) -> None:
+        """Switch to the law of ``config`` at the next step, bumplessly (see laws.BumplessSwitch)."""
+        self.switch.switch_to(self.build_law(config), JointState(q, qd))
+        self.switch.blend_time, self.config = config.blend_time, config
+
+    def compute(self, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(τ, q_d, q̇_d, controller-state block 9 × n) for the measured state at time t."""
+        state = JointState(q, qd)
+        if not self.started:
+            self.switch.reset(state)
+            self.started = True
+        q_d, qd_d, qdd_d = self.trajectory.sample(t)
+        tau = self.switch.compute(t, state, JointReference(q_d, qd_d, qdd_d))
+        tau_d = self.robot.inverse_dynamics(q_d, qd_d, qdd_d)
+        block = np.zeros((STATE_ROWS, self.robot.n_joints))
+        block[0], block[1], block[2], block[3] = q - q_d, qd - qd_d, tau - tau_d, tau_d
+        output = getattr(self.switch.law, "last_output", None)
+        if output is not None:
+            block[4:] = output.activation.T
+        return tau, q_d, qd_d, block

@@ -1,0 +1,130 @@
+"""Planner parameters → tool path → time law → joint trajectory (seed 002 §III–IV), shared by node, CLI and sim.
+
+Units at this edge follow the seeds (mm, mm/s, rpm); everything passed on is SI.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from millbot_dynamics.config_lookup import resolve_config
+from millbot_dynamics.model import RobotModel
+from millbot_dynamics.parameters import Parameter, non_negative, one_of, positive
+from millbot_dynamics.trajectory import JointTrajectory
+
+from .gcode import GCodeSettings, WorkOffset, read_gcode
+from .generators import arc_path, default_part, default_toolpath, line_path, pocket_path, raster_path, with_approach
+from .ik import IKSettings, RedundancySettings, solve_joint_trajectory
+from .surfaces import Plane
+from .timelaw import CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_law
+from .toolpath import ToolPath, read_csv
+
+MM = 1e-3
+SOURCES = ("default", "csv", "gcode", "line", "arc", "pocket", "raster")
+
+PLANNER_SCHEMA = (
+    Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
+    Parameter("control_rate", 1000.0, "sampling rate of the plan (Hz) = the control rate", positive),
+    Parameter("duration", 0.0, "plan only the first seconds of the path (0: all of it)", non_negative),
+    Parameter("spindle_rpm", 4000.0, "spindle speed n (rpm); G-code S words override it", positive),
+    Parameter("flutes", 2, "number of teeth Z of the cutter", lambda v: None if v >= 1 else "must be >= 1"),
+    Parameter("feed_per_tooth_mm", 0.1, "feed per tooth S_z (mm): feed v_f = n·Z·S_z", positive),
+    Parameter("toolpath.source", "default", f"one of {list(SOURCES)}", one_of(*SOURCES)),
+    Parameter("toolpath.file", "", "CSV or G-code file (source csv / gcode); relative names are looked up in config/toolpaths"),
+    Parameter("toolpath.surface", "default_part", "surface the generators drape on: default_part or plane", one_of("default_part", "plane")),
+    Parameter("toolpath.centre_mm", [0.0, 0.0], "generator centre (x, y) in the jig frame (mm)", length=2),
+    Parameter("toolpath.width_mm", 130.0, "pocket/raster width or line length (mm)", positive),
+    Parameter("toolpath.height_mm", 130.0, "pocket/raster height (mm)", positive),
+    Parameter("toolpath.stepover_mm", 15.0, "pocket/raster stepover (mm)", positive),
+    Parameter("toolpath.radius_mm", 40.0, "arc radius (mm)", positive),
+    Parameter("toolpath.sweep_deg", 360.0, "arc sweep (deg)", positive),
+    Parameter("toolpath.work_offset_mm", [0.0], "G54 program zero in the jig frame (mm); [0]: the default part's origin"),
+    Parameter("limits.max_acceleration", 1.0, "tool path acceleration bound (m/s²)", positive),
+    Parameter("limits.max_jerk", 10.0, "tool path jerk bound (m/s³)", positive),
+    Parameter("limits.rapid_speed_mm_s", 50.0, "speed of G0 rapid moves and approaches (mm/s)", positive),
+    Parameter("redundancy.platform_share", [0.5, 0.5], "8-DOF: share λ of the path carried by the platform (y_b, x_d)", length=2),
+    Parameter("ik.max_condition", 1000.0, "refuse configurations whose Jacobian condition number exceeds this", positive),
+    Parameter("ik.max_joint_step", 0.05, "refuse a branch jump larger than this per sample (rad, m)", positive),
+)
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """A planned run: tool motion (jig frame), joint trajectory, condition numbers and the plan_info mapping."""
+
+    plan: Plan
+    trajectory: JointTrajectory
+    condition: np.ndarray
+    info: dict[str, Any]
+
+
+def _file(name: str) -> Path:
+    path = Path(name)
+    return path if path.is_file() else resolve_config("millbot_planner", name)
+
+
+def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
+    """The tool path named by the toolpath.* parameters."""
+    source = values["toolpath.source"]
+    if source == "default":
+        return default_toolpath()
+    if source in ("csv", "gcode"):
+        if not values["toolpath.file"]:
+            raise ValueError(f"parameter 'toolpath.file' is required for toolpath.source = {source}")
+        if source == "csv":
+            return read_csv(_file(values["toolpath.file"]))
+        offset = values["toolpath.work_offset_mm"]
+        settings = GCodeSettings() if offset in ([], [0.0]) else GCodeSettings(
+            work_offsets={"G54": WorkOffset(tuple(v * MM for v in offset))})
+        return read_gcode(_file(values["toolpath.file"]), settings)
+    surface = default_part().surface if values["toolpath.surface"] == "default_part" else Plane(z0=float(default_part().origin[2]))
+    centre = tuple(v * MM for v in values["toolpath.centre_mm"])
+    width, height = values["toolpath.width_mm"] * MM, values["toolpath.height_mm"] * MM
+    if source == "line":
+        path = line_path((centre[0] - width / 2, centre[1]), (centre[0] + width / 2, centre[1]), surface)
+    elif source == "arc":
+        path = arc_path(centre, values["toolpath.radius_mm"] * MM, 0.0, np.radians(values["toolpath.sweep_deg"]), surface)
+    elif source == "pocket":
+        path = pocket_path(centre, width, height, values["toolpath.stepover_mm"] * MM, surface)
+    else:
+        path = raster_path(centre, width, height, values["toolpath.stepover_mm"] * MM, surface)
+    return with_approach(path, clearance=0.010)
+
+
+def truncated(plan: Plan, duration: float) -> Plan:
+    """The first ``duration`` seconds of a plan (all of it for 0)."""
+    if duration <= 0 or duration >= plan.t[-1]:
+        return plan
+    count = int(np.searchsorted(plan.t, duration + 1e-9, side="right"))
+    fields = {f.name: getattr(plan, f.name) for f in dataclasses.fields(plan)}
+    return Plan(**{k: (v[:count] if isinstance(v, np.ndarray) else v) for k, v in fields.items()})
+
+
+def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
+    """Tool path → jerk-limited time law at the control rate → IK (seed 002 Eqs. 10–23)."""
+    toolpath = load_toolpath(values)
+    cutting = CuttingData(values["spindle_rpm"], values["flutes"], values["feed_per_tooth_mm"] * MM)
+    limits = MotionLimits(max_acceleration=values["limits.max_acceleration"], max_jerk=values["limits.max_jerk"],
+                          rapid_speed=values["limits.rapid_speed_mm_s"] * MM)
+    plan = truncated(plan_time_law(toolpath, TimeLawConfig(cutting=cutting, limits=limits, control_rate=values["control_rate"])),
+                     values["duration"])
+    settings = IKSettings(max_condition=values["ik.max_condition"], max_joint_step=values["ik.max_joint_step"],
+                          redundancy=RedundancySettings(tuple(values["redundancy.platform_share"])))
+    trajectory, condition = solve_joint_trajectory(robot, plan, settings)
+    info = {
+        "robot": values["robot"],
+        "joint_names": list(robot.joint_names),
+        "duration": float(plan.t[-1]),
+        "control_rate": float(values["control_rate"]),
+        "spindle_rpm": float(np.max(plan.spindle_speed_rpm)) if np.any(plan.spindle_speed_rpm) else float(values["spindle_rpm"]),
+        "feed_speed_mm_s": float(cutting.feed_speed / MM),
+        "cutting_intervals": [list(i) for i in plan.cutting_intervals()],
+        "toolpath": toolpath.source,
+        "samples": int(len(plan.t)),
+        "max_condition_number": float(condition.max()),
+    }
+    return PlannedRun(plan, trajectory, condition, info)
