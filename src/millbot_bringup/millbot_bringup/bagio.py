@@ -28,6 +28,7 @@ import yaml
 from mcap.exceptions import EndOfFile, McapError
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
+from rosbags.interfaces import Connection
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.errors import ReaderError, WriterError
 from rosbags.rosbag2.storage_mcap import McapWriter
@@ -75,20 +76,19 @@ class BagWriter:
     def __init__(self, bag_dir: str | Path, *, topics: Sequence[TopicSpec] = TOPICS, flush_period_s: float = 0.5,
                  custom_data: Mapping[str, str] | None = None, clock: Callable[[], float] = time.monotonic) -> None:
         self.path = Path(bag_dir)
-        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         try:
+            self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
             self._writer.open()
         except WriterError as exc:
             raise BagError(f"{self.path}: cannot create the bag ({exc}); bags are never overwritten") from exc
-        self._connections = {spec.name: self._writer.add_connection(spec.name, spec.msgtype, typestore=TYPESTORE,
-                                                                    offered_qos_profiles=[offered_qos(spec)])
-                             for spec in topics}
+        self._topics = {spec.name: spec for spec in topics}
+        self._connections: dict[str, Connection] = {}
         for key, value in {FORMAT_KEY: FORMAT, COMPLETE_KEY: "false", **(custom_data or {})}.items():
             self.set_custom_data(key, value)
         self._flush_period = flush_period_s
         self._clock = clock
         self._last_flush = clock()
-        self.counts = {name: 0 for name in self._connections}
+        self.counts = {name: 0 for name in self._topics}
 
     @property
     def is_open(self) -> bool:
@@ -103,10 +103,14 @@ class BagWriter:
 
     def write(self, topic: str, log_time_ns: int, raw: bytes | memoryview) -> None:
         """Append one serialized message with its log time [ns of simulation time]."""
-        if topic not in self._connections:
-            raise BagError(f"{self.path}: topic {topic} is not recorded (known: {sorted(self._connections)})")
+        if topic not in self._topics:
+            raise BagError(f"{self.path}: topic {topic} is not recorded (known: {sorted(self._topics)})")
         if not self.is_open:
             raise BagError(f"{self.path}: write to {topic} after close")
+        if topic not in self._connections:  # topics appear with their first message: no empty channels
+            spec = self._topics[topic]
+            self._connections[topic] = self._writer.add_connection(topic, spec.msgtype, typestore=TYPESTORE,
+                                                                   offered_qos_profiles=[offered_qos(spec)])
         self._writer.write(self._connections[topic], int(log_time_ns), raw)
         self.counts[topic] += 1
         self.flush_if_due()
@@ -476,16 +480,14 @@ def _last(items: list[Any]) -> Any:
 
 
 def _build_run(bag: Path, raw: _RawBag, missing: Sequence[str], strict: bool) -> Run:
-    absent = [t for t in REQUIRED_TOPICS if t not in raw.msgtypes]
-    if absent:
-        raise NotAMillbotBagError(f"{bag} is not a millbot run: no {' and no '.join(absent)} topic "
+    absent = [t for t in REQUIRED_TOPICS if not raw.raws.get(t)]
+    if absent and (strict or RUN_INFO_TOPIC in absent):
+        raise NotAMillbotBagError(f"{bag} is not a millbot run: it has no {' and no '.join(absent)} messages "
                                   f"(topics: {sorted(raw.msgtypes) or 'none'})")
     for topic, msgtype in raw.msgtypes.items():
         spec = TOPIC_BY_NAME.get(topic)
         if spec is not None and msgtype != spec.msgtype:
             raise BagError(f"{bag}: {topic} has type {msgtype}, expected {spec.msgtype}")
-    if strict and not raw.raws.get("/joint_states"):
-        raise BagError(f"{bag}: no /joint_states messages (the run never started)")
     joint_states = _joint_series(bag, raw, "/joint_states", None)
     names = joint_states.joint_names
     n = len(names)
@@ -558,35 +560,46 @@ def recover(bag_dir: str | Path) -> Run:
 def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reason: str = "finished") -> Path:
     """Write a Run's arrays as a millbot bag (the inverse of ``read_run``; used by in-process simulation).
 
-    Latched topics are logged at the first stamp; plant_status messages at the first and last stamps.
+    Messages are written in log-time order; latched topics at the first stamp, plant_status messages at
+    the first stamp except the last one, at the last stamp.
     """
-    js, cmd = run.joint_states, run.command
+    js = run.joint_states
     start = int(seconds_to_ns(js.t[0])) if len(js.t) else 0
     end = int(seconds_to_ns(js.t[-1])) if len(js.t) else 0
-    with BagWriter(bag_dir, custom_data={k: v for k, v in run.metadata.items() if not k.startswith("millbot.")}) as w:
-        w.write_run_info(yaml.safe_dump(run.run_info, sort_keys=False), start)
-        w.write("/robot_description", start, encode_string(run.robot_description))
-        w.write("/millbot/plan_info", start, encode_string(yaml.safe_dump(run.plan_info, sort_keys=False)))
-        if run.trajectory is not None:
-            p = run.trajectory
-            w.write("/millbot/trajectory", start, encode_trajectory(p.joint_names, p.t, p.q, p.qd, p.qdd))
-        if run.tool_path is not None:
-            tp = run.tool_path
-            w.write("/millbot/tool_path", start, encode_path(seconds_to_ns(tp.t), tp.positions, tp.quaternions, tp.frame_id))
-        for i, status in enumerate(run.plant_status):
-            w.write("/millbot/plant_status", start if i < len(run.plant_status) - 1 else end,
-                    encode_string(yaml.safe_dump(status, sort_keys=False)))
-        w.write_series("/clock", seconds_to_ns(run.clock), encode_clock(seconds_to_ns(run.clock)))
-        for topic, series in (("/joint_states", js), ("/millbot/command", cmd)):
-            stamps = seconds_to_ns(series.t)
-            w.write_series(topic, stamps, encode_joint_states(stamps, series.joint_names or js.joint_names,
-                                                              series.position, series.velocity, series.effort,
-                                                              series.frame_ids[0] if series.frame_ids else ""))
-        cs = run.controller_state
-        w.write_series("/millbot/controller_state", seconds_to_ns(cs.t), encode_controller_state(cs.t, cs.block))
-        wr = run.cutting_wrench
-        w.write_series("/millbot/cutting_wrench", seconds_to_ns(wr.t), encode_wrenches(seconds_to_ns(wr.t), wr.values))
-        gf = run.generalized_force
-        w.write_series("/millbot/generalized_force", seconds_to_ns(gf.t), encode_generalized_force(gf.t, gf.values))
-        w.close(complete=complete, stop_reason=stop_reason)
+    series: list[tuple[str, np.ndarray, list[bytes]]] = []
+
+    def add(topic: str, stamps: Any, raws: list[bytes]) -> None:
+        series.append((topic, np.asarray(stamps, dtype=np.int64).reshape(-1), raws))
+
+    add("/robot_description", start, [encode_string(run.robot_description)])
+    add("/millbot/plan_info", start, [encode_string(yaml.safe_dump(run.plan_info, sort_keys=False))])
+    if run.trajectory is not None:
+        p = run.trajectory
+        add("/millbot/trajectory", start, [encode_trajectory(p.joint_names, p.t, p.q, p.qd, p.qdd)])
+    if run.tool_path is not None:
+        tp = run.tool_path
+        add("/millbot/tool_path", start, [encode_path(seconds_to_ns(tp.t), tp.positions, tp.quaternions, tp.frame_id)])
+    statuses = run.plant_status
+    add("/millbot/plant_status", [start] * (len(statuses) - 1) + [end] * bool(statuses),
+        [encode_string(yaml.safe_dump(status, sort_keys=False)) for status in statuses])
+    add("/clock", seconds_to_ns(run.clock), encode_clock(seconds_to_ns(run.clock)))
+    for topic, joints in (("/joint_states", js), ("/millbot/command", run.command)):
+        stamps = seconds_to_ns(joints.t)
+        add(topic, stamps, encode_joint_states(stamps, joints.joint_names or js.joint_names, joints.position,
+                                               joints.velocity, joints.effort, joints.frame_ids[0] if joints.frame_ids else ""))
+    cs, wr, gf = run.controller_state, run.cutting_wrench, run.generalized_force
+    add("/millbot/controller_state", seconds_to_ns(cs.t), encode_controller_state(cs.t, cs.block))
+    add("/millbot/cutting_wrench", seconds_to_ns(wr.t), encode_wrenches(seconds_to_ns(wr.t), wr.values))
+    add("/millbot/generalized_force", seconds_to_ns(gf.t), encode_generalized_force(gf.t, gf.values))
+
+    times = np.concatenate([stamps for _, stamps, _ in series])
+    which = np.concatenate([np.full(len(stamps), i) for i, (_, stamps, _) in enumerate(series)])
+    position = np.concatenate([np.arange(len(stamps)) for _, stamps, _ in series])
+    extra = {k: v for k, v in run.metadata.items() if not k.startswith("millbot.")}
+    with BagWriter(bag_dir, custom_data=extra) as writer:
+        writer.write_run_info(yaml.safe_dump(run.run_info, sort_keys=False), start)
+        for k in np.argsort(times, kind="stable").tolist():
+            topic, _, raws = series[which[k]]
+            writer.write(topic, int(times[k]), raws[position[k]])
+        writer.close(complete=complete, stop_reason=stop_reason)
     return Path(bag_dir)

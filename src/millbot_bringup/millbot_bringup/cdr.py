@@ -268,12 +268,25 @@ def _single(buffer: bytes | memoryview, fields: Mapping[str, Field]) -> dict[str
     return {name: np.frombuffer(buffer, f.dtype, f.count, f.offset).reshape(1, f.count) for name, f in fields.items()}
 
 
+def _one_by_one(cursor: Cursor, count: int, element: Callable[[Cursor], None]) -> list[dict[str, np.ndarray]]:
+    """Decode ``count`` structs at the cursor individually (any layout), advancing the cursor."""
+    pieces = []
+    for _ in range(count):
+        sub = Cursor(cursor.buffer, cursor.position)
+        element(sub)
+        pieces.append(_single(cursor.buffer, sub.fields))
+        cursor.position = sub.position
+    return pieces
+
+
 def _sequence(cursor: Cursor, count: int, element: Callable[[Cursor], None], what: str) -> dict[str, np.ndarray]:
     """Decode ``count`` >= 1 structs starting at the cursor into arrays of shape (count, field count).
 
-    An element's byte layout depends only on the 8-byte alignment phase it starts at, so the phases
-    of successive elements become periodic after at most 8 elements: the elements before the period
-    and the leftover tail are decoded one by one, the periodic part as rows of one template.
+    An element's byte layout depends only on the 8-byte alignment phase it starts at (if its strings
+    and sequence lengths repeat), so the phases of successive elements become periodic after at most
+    8 elements: the elements before the period and the leftover tail are decoded one by one, the
+    periodic part as rows of one template. Elements whose skeleton differs (e.g. other frame ids) make
+    the whole rest be decoded one by one.
     """
     buffer = cursor.buffer
     starts: list[int] = []
@@ -296,26 +309,19 @@ def _sequence(cursor: Cursor, count: int, element: Callable[[Cursor], None], wha
         base = starts[period_start]
         period = parsed[period_start:]
         stride = cursor.position - base
-        n_groups = (count - period_start) // len(period)
-        if base + n_groups * stride > len(buffer):
-            raise CdrError(f"{what}: message ends before element {count - 1}")
+        n_groups = min((count - period_start) // len(period), (len(buffer) - base) // stride)
         template = Template(bytes(buffer[base:base + stride]),
                             {f"{j}.{k}": f for j, fields in enumerate(period) for k, f in fields.items()}, base)
         rows = np.frombuffer(buffer, dtype=np.uint8, count=n_groups * stride, offset=base).reshape(n_groups, stride)
-        if not _skeleton_matches(rows, template).all():
-            raise CdrError(f"{what}: elements have different string or sequence lengths")
-        gathered = _gather(rows, template)
-        interleaved = {}
-        for name in period[0]:
-            parts = [gathered[f"{j}.{name}"] for j in range(len(period))]
-            interleaved[name] = np.stack(parts, axis=1).reshape(n_groups * len(period), -1)
-        pieces.append(interleaved)
-        cursor.position = base + n_groups * stride
-        for _ in range(count - period_start - n_groups * len(period)):
-            sub = Cursor(buffer, cursor.position)
-            element(sub)
-            pieces.append(_single(buffer, sub.fields))
-            cursor.position = sub.position
+        if _skeleton_matches(rows, template).all():
+            gathered = _gather(rows, template)
+            pieces.append({name: np.stack([gathered[f"{j}.{name}"] for j in range(len(period))], axis=1)
+                           .reshape(n_groups * len(period), -1) for name in period[0]})
+            cursor.position = base + n_groups * stride
+            pieces += _one_by_one(cursor, count - period_start - n_groups * len(period), element)
+        else:
+            cursor.position = base
+            pieces += _one_by_one(cursor, count - period_start, element)
     try:
         return {name: np.concatenate([p[name] for p in pieces]) for name in pieces[0]}
     except ValueError as exc:

@@ -1,0 +1,298 @@
+"""Bag IO core: the vectorised CDR codec against rosbags' own (per-message) serializer, the round trip
+write_run → read_run, cut-off bags (SIGKILL-style: never closed, bytes truncated) read by recover, and
+bags that are not millbot runs."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from bringup_synthetic import make_run
+from millbot_bringup import bagio, cdr, messages
+from millbot_bringup.messages import TYPESTORE
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+
+T = TYPESTORE.types
+RNG = np.random.default_rng(7)
+
+
+def _header(sec: int, nanosec: int, frame_id: str):
+    return T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec), frame_id=frame_id)
+
+
+# --------------------------------------------------------------------------------------------- codec
+
+
+def test_joint_states_decode_like_rosbags_even_when_names_and_frames_change_within_a_batch():
+    raws, truth = [], []
+    for k in range(40):
+        n = 6 if k < 25 else 8
+        frame = ["", "fuzzy", "id_pd"][k % 3]
+        position, velocity, effort = RNG.normal(size=(3, n))
+        msg = T[messages.JOINT_STATE](header=_header(k, 1000 * k, frame), name=[f"j{i}" for i in range(n)],
+                                      position=position, velocity=velocity, effort=effort)
+        raws.append(bytes(TYPESTORE.serialize_cdr(msg, messages.JOINT_STATE)))
+        truth.append(msg)
+    with pytest.raises(cdr.CdrError, match="length of .* changes"):
+        cdr.decode_rows(messages.JOINT_STATE, raws)  # 6 and 8 joints cannot form one array
+    batch = cdr.decode_rows(messages.JOINT_STATE, raws[:25])
+    assert len(batch.templates) == 3  # one per frame id, decoded in input order
+    for k, msg in enumerate(truth[:25]):
+        assert np.array_equal(batch.arrays["position"][k], msg.position)
+        assert np.array_equal(batch.arrays["effort"][k], msg.effort)
+        assert cdr.stamp_nanoseconds(batch.arrays)[k] == k * 1_000_000_000 + 1000 * k
+
+
+def test_encoders_are_read_back_by_rosbags_deserializer():
+    stamps = messages.seconds_to_ns(np.arange(5) * 1e-3 + 12.5)
+    position, velocity, effort = RNG.normal(size=(3, 5, 2))
+    for raw, k in zip(messages.encode_joint_states(stamps, ["a", "b"], position, velocity, effort, "id_pid"), range(5)):
+        msg = TYPESTORE.deserialize_cdr(raw, messages.JOINT_STATE)
+        assert msg.header.frame_id == "id_pid" and list(msg.name) == ["a", "b"]
+        assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == stamps[k]
+        assert np.array_equal(msg.position, position[k]) and np.array_equal(msg.effort, effort[k])
+    block = RNG.normal(size=(5, 9, 3))
+    for raw, k in zip(messages.encode_controller_state(stamps * 1e-9, block), range(5)):
+        msg = TYPESTORE.deserialize_cdr(raw, messages.FLOAT64_MULTI_ARRAY)
+        assert msg.layout.data_offset == 1 and [d.label for d in msg.layout.dim] == ["rows", "joints"]
+        assert msg.data[0] == stamps[k] * 1e-9 and np.array_equal(msg.data[1:], block[k].ravel())
+    wrench = RNG.normal(size=(5, 6))
+    msg = TYPESTORE.deserialize_cdr(messages.encode_wrenches(stamps, wrench)[3], "geometry_msgs/msg/WrenchStamped")
+    assert msg.header.frame_id == "tool" and msg.wrench.torque.z == wrench[3, 5] and msg.wrench.force.x == wrench[3, 0]
+    clock = TYPESTORE.deserialize_cdr(messages.encode_clock(stamps)[4], "rosgraph_msgs/msg/Clock").clock
+    assert clock.sec * 10**9 + clock.nanosec == stamps[4]
+
+
+@pytest.mark.parametrize("n_joints", [1, 2, 3, 6, 8])
+@pytest.mark.parametrize("frame_id", ["", "a", "jig", "abcdefgh"])
+@pytest.mark.parametrize("n_points", [1, 2, 3, 10])
+def test_struct_sequences_decode_at_every_alignment_phase(n_joints, frame_id, n_points):
+    q, qd, qdd = RNG.normal(size=(3, n_points, n_joints))
+    t = np.arange(n_points) * 0.25
+    raw = messages.encode_trajectory([f"j{i}" for i in range(n_joints)], t, q, qd, qdd)
+    plan = cdr.decode_joint_trajectory(raw)
+    reference = TYPESTORE.deserialize_cdr(raw, "trajectory_msgs/msg/JointTrajectory")
+    assert np.array_equal(plan.positions, np.array([p.positions for p in reference.points]))
+    assert np.array_equal(plan.velocities, qd) and np.array_equal(plan.accelerations, qdd)
+    assert np.allclose(plan.time_from_start, t, atol=1e-12)
+    positions, quaternions = RNG.normal(size=(n_points, 3)), RNG.normal(size=(n_points, 4))
+    stamps = messages.seconds_to_ns(t)
+    raw = messages.encode_path(stamps, positions, quaternions, frame_id)
+    path = cdr.decode_path(raw)
+    reference = TYPESTORE.deserialize_cdr(raw, "nav_msgs/msg/Path")
+    assert path.frame_id == frame_id == reference.poses[0].header.frame_id
+    assert np.array_equal(path.positions, positions) and np.array_equal(path.quaternions, quaternions)
+    assert np.allclose(path.stamps, t, atol=1e-12)
+
+
+@pytest.mark.parametrize("frames", [("jig", "jig", "j", "jig", "jig"), ("ab", "xb", "ab", "xb"), ("a",) * 9 + ("abcde",)])
+def test_path_poses_with_different_frames_are_decoded_one_by_one_not_misread(frames):
+    poses = [T["geometry_msgs/msg/PoseStamped"](header=_header(i, 7 * i, f), pose=T["geometry_msgs/msg/Pose"](
+        position=T["geometry_msgs/msg/Point"](x=float(i), y=2.0 * i, z=-1.0),
+        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.5 * i, w=1.0))) for i, f in enumerate(frames)]
+    raw = bytes(TYPESTORE.serialize_cdr(T["nav_msgs/msg/Path"](header=_header(0, 0, "jig"), poses=poses), "nav_msgs/msg/Path"))
+    path = cdr.decode_path(raw)
+    assert np.array_equal(path.positions[:, 0], np.arange(len(frames)))
+    assert np.array_equal(path.quaternions[:, 2], 0.5 * np.arange(len(frames)))
+    assert np.allclose(path.stamps, np.arange(len(frames)) * (1 + 7e-9), rtol=0, atol=1e-12)
+
+
+def test_truncated_messages_raise_cdr_errors():
+    raw = messages.encode_trajectory(["a", "b"], np.arange(4.0), np.ones((4, 2)), np.ones((4, 2)), np.ones((4, 2)))
+    with pytest.raises(cdr.CdrError):
+        cdr.decode_joint_trajectory(raw[:-40])
+    state = messages.encode_joint_states(np.zeros(1, np.int64), ["a"], np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1)))[0]
+    with pytest.raises(cdr.CdrError):
+        cdr.decode_rows(messages.JOINT_STATE, [state[:-3]])
+    with pytest.raises(cdr.CdrError, match="trailing"):
+        cdr.decode_rows(messages.JOINT_STATE, [state + b"\0" * 8])
+
+
+# ------------------------------------------------------------------------------------------ round trip
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory) -> tuple[bagio.Run, Path]:
+    run = make_run("synthetic", duration=0.5, law="fuzzy", error=lambda t: np.outer(np.sin(t), np.arange(6)) * 1e-3)
+    bag = tmp_path_factory.mktemp("bags") / "synthetic"
+    bagio.write_run(bag, run)
+    return run, bag
+
+
+def test_write_run_then_read_run_gives_back_every_array(synthetic):
+    run, bag = synthetic
+    back = bagio.read_run(bag)
+    assert back.complete and not back.missing and back.empty_topics == ()
+    assert np.array_equal(messages.seconds_to_ns(back.t), messages.seconds_to_ns(run.t))
+    for got, want in ((back.q, run.q), (back.qd, run.qd), (back.applied_effort, run.applied_effort),
+                      (back.command.position, run.command.position), (back.command.effort, run.command.effort),
+                      (back.controller_state.block, run.controller_state.block),
+                      (back.cutting_wrench.values, run.cutting_wrench.values),
+                      (back.generalized_force.values, run.generalized_force.values),
+                      (back.trajectory.q, run.trajectory.q), (back.trajectory.qdd, run.trajectory.qdd),
+                      (back.tool_path.quaternions, run.tool_path.quaternions)):
+        assert np.array_equal(got, want)
+    assert back.law == "fuzzy" and back.joint_names == run.joint_names
+    assert back.controller_state.memberships.shape == (len(run.t), 5, 6)
+    assert back.plan_info == run.plan_info and back.run_info == run.run_info
+    assert back.plant_status == run.plant_status and back.robot_description == run.robot_description
+    assert back.metadata[bagio.SCENARIO_KEY] == "synthetic-synthetic"
+    assert yaml.safe_load(back.metadata[bagio.RUN_INFO_KEY]) == run.run_info
+    assert back.message_counts["/joint_states"] == len(run.t)
+
+
+def test_bag_is_one_mcap_plus_metadata_and_log_times_are_stamps_in_order(synthetic):
+    run, bag = synthetic
+    assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", "synthetic.mcap"]
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["storage_identifier"] == "mcap" and meta["relative_file_paths"] == ["synthetic.mcap"]
+    assert meta["custom_data"][bagio.COMPLETE_KEY] == "true"
+    with Reader(bag) as reader:
+        latched = {c.topic: c.ext.offered_qos_profiles[0].durability.name for c in reader.connections}
+        previous = -1
+        for connection, log_time, raw in reader.messages():
+            assert log_time >= previous
+            previous = log_time
+            stamp = messages.message_time_ns(messages.TOPIC_BY_NAME[connection.topic], raw)
+            assert stamp is None or stamp == log_time
+    assert latched["/millbot/trajectory"] == "TRANSIENT_LOCAL" and latched["/joint_states"] == "VOLATILE"
+
+
+def test_writer_refuses_existing_bags_unknown_topics_and_writes_after_close(tmp_path):
+    writer = bagio.BagWriter(tmp_path / "bag")
+    with pytest.raises(bagio.BagError, match="not recorded"):
+        writer.write("/chatter", 0, b"")
+    writer.close(complete=False, stop_reason="test")
+    writer.close(complete=True, stop_reason="again")  # idempotent: the first close stands
+    with pytest.raises(bagio.BagError, match="after close"):
+        writer.write("/clock", 0, messages.encode_clock(np.zeros(1, dtype=np.int64))[0])
+    with pytest.raises(bagio.BagError, match="never overwritten"):
+        bagio.BagWriter(tmp_path / "bag")
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["custom_data"][bagio.STOP_REASON_KEY] == "test"
+
+
+def test_an_exception_inside_with_still_closes_the_bag_marked_incomplete(tmp_path):
+    with pytest.raises(RuntimeError):
+        with bagio.BagWriter(tmp_path / "bag") as writer:
+            writer.write_run_info("scenario: crash\n")
+            raise RuntimeError("boom")
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["custom_data"][bagio.COMPLETE_KEY] == "false"
+    assert meta["custom_data"][bagio.STOP_REASON_KEY] == "error: RuntimeError: boom"
+
+
+# ----------------------------------------------------------------------------------- cut-off bags
+
+
+class FakeClock:
+    """Monotonic clock the test advances by hand (flushes happen when it says so)."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def killed_bag(directory: Path, steps: int, flush_every: int) -> tuple[Path, int]:
+    """A bag whose writer was never closed (what SIGKILL leaves); returns it and the messages flushed."""
+    clock = FakeClock()
+    writer = bagio.BagWriter(directory, flush_period_s=1.0, clock=clock)
+    writer.write_run_info("scenario: killed\n")
+    stamps = messages.seconds_to_ns(np.arange(steps) * 1e-3)
+    q = np.arange(steps, dtype=float)[:, None] * [1.0, -1.0]
+    raws = messages.encode_joint_states(stamps, ["a", "b"], q, 2 * q, 3 * q)
+    flushed = 0
+    for k in range(steps):
+        writer.write("/joint_states", stamps[k], raws[k])
+        if (k + 1) % flush_every == 0:
+            clock.now += 1.0
+            writer.flush_if_due()
+            flushed = k + 1
+    # no close(): the process is gone; what flush() handed to the OS is in the file
+    return directory, flushed
+
+
+def test_recover_reads_a_never_closed_bag_up_to_the_last_flush(tmp_path):
+    bag, flushed = killed_bag(tmp_path / "killed", steps=1050, flush_every=100)
+    with pytest.raises(bagio.TruncatedBagError, match=r"metadata.yaml is missing.*recover\("):
+        bagio.read_run(bag)
+    run = bagio.recover(bag)
+    assert flushed == 1000 and len(run.t) == flushed  # the 50 unflushed messages are lost, no more
+    assert np.array_equal(run.q[:, 0], np.arange(flushed)) and np.array_equal(run.applied_effort, 3 * run.q)
+    assert run.run_info == {"scenario": "killed"} and not run.complete
+    assert any("metadata.yaml" in m for m in run.missing)
+    assert any("no summary/footer" in m for m in run.missing)
+    assert any("custom metadata" in m for m in run.missing)
+    assert "/millbot/command" in run.empty_topics
+
+
+def test_recover_reads_every_whole_record_of_a_file_cut_anywhere(tmp_path):
+    bag, flushed = killed_bag(tmp_path / "source", steps=400, flush_every=40)
+    data = (bag / "source.mcap").read_bytes()
+    counts = []
+    for cut in np.linspace(len(data) // 10, len(data) - 1, 23).astype(int):
+        target = tmp_path / f"cut{cut}"
+        target.mkdir()
+        (target / f"cut{cut}.mcap").write_bytes(data[:cut])
+        run = bagio.recover(target)
+        counts.append(len(run.t))
+        first_joint = run.q[:, 0] if len(run.t) else np.zeros(0)
+        assert np.array_equal(first_joint, np.arange(len(run.t)))  # a prefix, every value intact
+        assert any("cut off at byte" in m or "no summary/footer" in m for m in run.missing)
+    assert counts == sorted(counts) and counts[-1] == flushed and counts[-1] > counts[0]
+
+
+def test_recover_of_a_complete_bag_equals_read_run_and_uses_the_mcap_metadata_without_yaml(synthetic, tmp_path):
+    _, bag = synthetic
+    run = bagio.recover(bag)
+    assert not run.missing and run.complete
+    copy = tmp_path / "no_yaml"
+    shutil.copytree(bag, copy)
+    (copy / "metadata.yaml").unlink()
+    (copy / "synthetic.mcap").rename(copy / "no_yaml.mcap")
+    partial = bagio.recover(copy)
+    assert partial.metadata[bagio.COMPLETE_KEY] == "true"  # the MCAP metadata record survived
+    assert partial.missing == ("metadata.yaml is missing (the writer was never closed)",)
+    assert np.array_equal(partial.controller_state.block, run.controller_state.block)
+
+
+def test_a_file_that_is_not_mcap_is_refused_by_name(tmp_path):
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "bad.mcap").write_bytes(b"not an mcap file at all")
+    with pytest.raises(bagio.BagError, match=r"bad.mcap is not an MCAP file"):
+        bagio.recover(tmp_path / "bad")
+    with pytest.raises(bagio.BagError, match="expected exactly one .mcap"):
+        bagio.read_run(tmp_path)
+
+
+# ------------------------------------------------------------------------------- not a millbot run
+
+
+def test_bags_that_are_not_millbot_runs_are_refused_naming_bag_and_topics(tmp_path):
+    chatter = tmp_path / "chatter"
+    with Writer(chatter, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connection = writer.add_connection("/chatter", messages.STRING, typestore=TYPESTORE)
+        writer.write(connection, 0, messages.encode_string("hello"))
+    with pytest.raises(bagio.NotAMillbotBagError, match=r"chatter is not a millbot run.*/millbot/run_info and no /joint_states"):
+        bagio.read_run(chatter)
+    only_info = tmp_path / "only_info"
+    with bagio.BagWriter(only_info) as writer:
+        writer.write_run_info("scenario: empty\n")
+    with pytest.raises(bagio.NotAMillbotBagError, match=r"only_info is not a millbot run: it has no /joint_states messages"):
+        bagio.read_run(only_info)
+    assert len(bagio.recover(only_info).t) == 0  # recover still shows what there is
+
+
+def test_a_topic_with_the_wrong_type_is_refused(tmp_path):
+    bag = tmp_path / "wrong"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        info = writer.add_connection(messages.RUN_INFO_TOPIC, messages.STRING, typestore=TYPESTORE)
+        writer.write(info, 0, messages.encode_string("{}"))
+        states = writer.add_connection("/joint_states", messages.STRING, typestore=TYPESTORE)
+        writer.write(states, 0, messages.encode_string("q"))
+    with pytest.raises(bagio.BagError, match="/joint_states has type std_msgs/msg/String, expected sensor_msgs/msg/JointState"):
+        bagio.read_run(bag)
