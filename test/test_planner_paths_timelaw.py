@@ -207,3 +207,16 @@ def test_flat_line_along_x_has_identity_orientation():
     assert np.abs(plan.rotation - np.eye(3)).max() < 1e-15
     assert np.abs(plan.angular_velocity).max() == 0.0
     assert plan.position[-1] == pytest.approx([0.01, 0.0, 0.2], abs=1e-15)
+
+
+def test_consecutive_axial_moves_turn_the_heading_once_and_smoothly():
+    from millbot_planner.gcode import GCodeSettings, WorkOffset, parse_gcode
+
+    text = ("G21 G90 S4000 M3\nG0 X0 Y0 Z0\nG1 X10 F800\nG0 Z5\nG0 Z10\nG0 X10 Y10\nG1 Z5 F800\nZ0\nY20\nM30\n")
+    path = parse_gcode(text, settings=GCodeSettings(work_offsets={"G54": WorkOffset((0.0, 0.0, 0.2))}))
+    plan = plan_time_law(path)
+    R = plan.rotation
+    step = np.arccos(np.clip((np.einsum("kij,kij->k", R[1:], R[:-1]) - 1) / 2, -1, 1))
+    assert step.max() <= DEFAULT.limits.max_angular_velocity / DEFAULT.control_rate * 1.01
+    assert np.allclose(R[0][:, 0], [1, 0, 0]) and np.allclose(R[-1][:, 0], [0, 1, 0])
+    assert np.abs(np.linalg.det(R) - 1).max() < 1e-12

@@ -326,6 +326,32 @@ def _end_tangent(piece: _Piece, at_end: bool) -> np.ndarray:
     return tangent / np.linalg.norm(tangent)
 
 
+def _axial_turns(sections: list[_Piece], free: list[bool], tangents: list) -> list:
+    """(h_in, h_out) of every move along the tool axis (None elsewhere): consecutive axial moves form a
+    group that turns once, on its longest move, from the tangent heading before the group to the one after."""
+    turns: list = [None] * len(sections)
+    j = 0
+    while j < len(sections):
+        if not free[j]:
+            j += 1
+            continue
+        end = j
+        while end + 1 < len(sections) and free[end + 1]:
+            end += 1
+        before = tangents[j - 1][1] if j > 0 else None
+        after = tangents[end + 1][0] if end + 1 < len(sections) else None
+        if before is None and after is None:  # only axial moves: jig x (or y) as heading
+            normal = sections[j].na
+            before = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 * np.linalg.norm(normal) else np.array([0.0, 1.0, 0.0])
+        before = before if before is not None else after
+        after = after if after is not None else before
+        longest = max(range(j, end + 1), key=lambda i: sections[i].length)
+        for i in range(j, end + 1):
+            turns[i] = (before, after) if i == longest else ((before, before) if i < longest else (after, after))
+        j = end + 1
+    return turns
+
+
 def build_run(path: ToolPath, first: int, last: int, settings: GeometrySettings) -> RunGeometry:
     """Composite C² curve over ToolPath points first..last (no stop inside), module docstring."""
     attributes = np.column_stack((path.segment_kind, path.segment_feed, path.segment_spindle_rpm))
@@ -338,18 +364,7 @@ def build_run(path: ToolPath, first: int, last: int, settings: GeometrySettings)
     sections = [_section_piece(path, a, b) for a, b in zip(cuts[:-1], cuts[1:])]
     free = [_heading_free(p) for p in sections]
     tangents = [(_end_tangent(p, False), _end_tangent(p, True)) for p in sections]
-    # headings of moves along the tool axis: from the previous to the next tangent heading
-    turns = []
-    for j, is_free in enumerate(free):
-        if not is_free:
-            turns.append(None)
-            continue
-        before = next((tangents[i][1] for i in range(j - 1, -1, -1) if not free[i]), None)
-        after = next((tangents[i][0] for i in range(j + 1, len(sections)) if not free[i]), None)
-        if before is None and after is None:  # a lone axial move: jig x (or y) as heading
-            normal = sections[j].na
-            before = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 * np.linalg.norm(normal) else np.array([0.0, 1.0, 0.0])
-        turns.append((before if before is not None else after, after if after is not None else before))
+    turns = _axial_turns(sections, free, tangents)
     # corners between sections
     trim = np.zeros((len(sections), 2))
     blends: list[tuple[float, float] | None] = []
