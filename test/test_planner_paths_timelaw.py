@@ -218,5 +218,6 @@ def test_consecutive_axial_moves_turn_the_heading_once_and_smoothly():
     R = plan.rotation
     step = np.arccos(np.clip((np.einsum("kij,kij->k", R[1:], R[:-1]) - 1) / 2, -1, 1))
     assert step.max() <= DEFAULT.limits.max_angular_velocity / DEFAULT.control_rate * 1.01
+    assert step.sum() == pytest.approx(math.pi / 2, rel=1e-3)  # one quarter turn in total, no back and forth
     assert np.allclose(R[0][:, 0], [1, 0, 0]) and np.allclose(R[-1][:, 0], [0, 1, 0])
     assert np.abs(np.linalg.det(R) - 1).max() < 1e-12
