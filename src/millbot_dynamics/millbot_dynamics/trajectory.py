@@ -36,3 +36,7 @@ class JointTrajectory:
             return self.q[index], self.qd[index], self.qdd[index]
         w = (time - self.t[index]) / (self.t[index + 1] - self.t[index])
         return tuple((1 - w) * x[index] + w * x[index + 1] for x in (self.q, self.qd, self.qdd))
+
+    def as_transmitted(self) -> JointTrajectory:
+        """The trajectory as a subscriber rebuilds it from the message: times rounded to whole nanoseconds."""
+        return JointTrajectory(self.joint_names, np.round(self.t * 1e9).astype(np.int64) / 1e9, self.q, self.qd, self.qdd)

@@ -39,7 +39,7 @@ NODE_SCHEMA = (
 def trajectory_from_message(message: JointTrajectoryMsg) -> JointTrajectory:
     """Arrays of a trajectory_msgs/JointTrajectory (positions, velocities, accelerations, time_from_start)."""
     points = message.points
-    t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in points])
+    t = np.array([p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec for p in points], np.int64) / 1e9
     return JointTrajectory(tuple(message.joint_names), t, np.array([p.positions for p in points]),
                            np.array([p.velocities for p in points]), np.array([p.accelerations for p in points]))
 

@@ -17,7 +17,7 @@ from millbot_dynamics.parameters import Parameter, non_negative, one_of, positiv
 from millbot_dynamics.trajectory import JointTrajectory
 
 from .gcode import GCodeSettings, WorkOffset, read_gcode
-from .generators import arc_path, default_part, default_toolpath, line_path, pocket_path, raster_path, with_approach
+from .generators import arc_path, default_part, line_path, pocket_path, raster_path, with_approach
 from .ik import IKSettings, RedundancySettings, solve_joint_trajectory
 from .surfaces import Plane
 from .timelaw import CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_law
@@ -36,12 +36,13 @@ PLANNER_SCHEMA = (
     Parameter("toolpath.source", "default", f"one of {list(SOURCES)}", one_of(*SOURCES)),
     Parameter("toolpath.file", "", "CSV or G-code file (source csv / gcode); relative names are looked up in config/toolpaths"),
     Parameter("toolpath.surface", "default_part", "surface the generators drape on: default_part or plane", one_of("default_part", "plane")),
-    Parameter("toolpath.centre_mm", [0.0, 0.0], "generator centre (x, y) in the jig frame (mm)", length=2),
+    Parameter("toolpath.centre_mm", [0.0, 0.0], "generator centre (x, y) in the jig frame (mm); default: the part's", length=2),
     Parameter("toolpath.width_mm", 130.0, "pocket/raster width or line length (mm)", positive),
     Parameter("toolpath.height_mm", 130.0, "pocket/raster height (mm)", positive),
     Parameter("toolpath.stepover_mm", 15.0, "pocket/raster stepover (mm)", positive),
     Parameter("toolpath.radius_mm", 40.0, "arc radius (mm)", positive),
     Parameter("toolpath.sweep_deg", 360.0, "arc sweep (deg)", positive),
+    Parameter("toolpath.approach_mm", 10.0, "generators: approach from this height above the surface (0: start in the cut)", non_negative),
     Parameter("toolpath.work_offset_mm", [0.0], "G54 program zero in the jig frame (mm); [0]: the default part's origin"),
     Parameter("limits.max_acceleration", 1.0, "tool path acceleration bound (m/s²)", positive),
     Parameter("limits.max_jerk", 10.0, "tool path jerk bound (m/s³)", positive),
@@ -70,8 +71,6 @@ def _file(name: str) -> Path:
 def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
     """The tool path named by the toolpath.* parameters."""
     source = values["toolpath.source"]
-    if source == "default":
-        return default_toolpath()
     if source in ("csv", "gcode"):
         if not values["toolpath.file"]:
             raise ValueError(f"parameter 'toolpath.file' is required for toolpath.source = {source}")
@@ -81,8 +80,11 @@ def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
         settings = GCodeSettings() if offset in ([], [0.0]) else GCodeSettings(
             work_offsets={"G54": WorkOffset(tuple(v * MM for v in offset))})
         return read_gcode(_file(values["toolpath.file"]), settings)
-    surface = default_part().surface if values["toolpath.surface"] == "default_part" else Plane(z0=float(default_part().origin[2]))
+    part = default_part()
+    surface = part.surface if values["toolpath.surface"] == "default_part" else Plane(z0=float(part.origin[2]))
     centre = tuple(v * MM for v in values["toolpath.centre_mm"])
+    if source == "default":  # the default part's contour-parallel pocket (seed 000 Fig. 8)
+        source, surface, centre = "pocket", part.surface, tuple(part.surface.centre)
     width, height = values["toolpath.width_mm"] * MM, values["toolpath.height_mm"] * MM
     if source == "line":
         path = line_path((centre[0] - width / 2, centre[1]), (centre[0] + width / 2, centre[1]), surface)
@@ -92,7 +94,7 @@ def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
         path = pocket_path(centre, width, height, values["toolpath.stepover_mm"] * MM, surface)
     else:
         path = raster_path(centre, width, height, values["toolpath.stepover_mm"] * MM, surface)
-    return with_approach(path, clearance=0.010)
+    return with_approach(path, clearance=values["toolpath.approach_mm"] * MM) if values["toolpath.approach_mm"] > 0 else path
 
 
 def truncated(plan: Plan, duration: float) -> Plan:

@@ -1,0 +1,137 @@
+"""Scenario files (config/scenarios/*.yaml): one experiment, expanded to each node's ROS parameters.
+
+A scenario names the robot, tool path, cutting data and disturbance, the controller parameter file,
+the initial deviation and the duration. ``load_scenario`` validates it (unknown keys, wrong types and
+bad values are errors naming the file and the key) and ``Scenario.node_parameters`` gives the flat
+parameter dict of every node, exactly what the generated ``--params-file`` of each node contains.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from millbot_dynamics.config_lookup import resolve_config
+from millbot_dynamics.parameters import ParameterError, validate
+from millbot_dynamics.plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA
+from millbot_fuzzy_ctrl.parameters import parse_parameters, read_parameters_file
+from millbot_planner.planner_config import PLANNER_SCHEMA
+
+# Cutting presets: the seeds' tools and engagements (mm, as in the tables; see millbot_cutting.presets).
+CUTTING_PRESETS = {
+    "seed000": {"cutting.tool": "end_mill", "cutting.diameter_mm": 20.0, "cutting.flutes": 4, "cutting.helix_deg": 30.0,
+                "cutting.radial_width_mm": 2.2, "cutting.axial_depth_mm": 15.0, "cutting.feed_per_tooth_mm": 0.1,
+                "cutting.down_milling": True},
+    "seed004": {"cutting.tool": "ball_end_mill", "cutting.diameter_mm": 8.0, "cutting.flutes": 2, "cutting.helix_deg": 30.0,
+                "cutting.radial_width_mm": 8.0, "cutting.axial_depth_mm": 0.2, "cutting.feed_per_tooth_mm": 0.1,
+                "cutting.down_milling": True},
+}
+# Spindle speed of each preset (rpm): seed 000 Table 4 v_c = 31.3 m/min on D = 20 mm; seed 004 Table 5 n = 4000.
+PRESET_SPINDLE_RPM = {"seed000": 31.3 / (3.141592653589793 * 0.020), "seed004": 4000.0}
+
+TOP_KEYS = {"name", "description", "robot", "duration", "control_rate", "mode", "toolpath", "cutting", "disturbance",
+            "controller", "controller_overrides", "initial_deviation", "plant", "planner"}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario and the parameters of each node it runs."""
+
+    name: str
+    description: str
+    source: str
+    controller_file: str
+    node_parameters: dict[str, dict[str, Any]]
+    raw: dict[str, Any]
+
+    @property
+    def duration(self) -> float:
+        """Simulated duration requested (s; 0 = the whole plan)."""
+        return float(self.node_parameters["plant"]["duration"])
+
+    def to_yaml(self) -> str:
+        """The scenario and the resolved parameters of every node (for /millbot/run_info)."""
+        return yaml.safe_dump({"scenario": self.raw, "source": self.source, "controller_file": self.controller_file,
+                               "parameters": self.node_parameters}, sort_keys=True)
+
+
+def _fail(source: str, key: str, what: str) -> ParameterError:
+    return ParameterError(f"{source}: key '{key}': {what}")
+
+
+def find_scenario(name_or_path: str) -> Path:
+    """A scenario path, or the name of one in config/scenarios (with or without .yaml)."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    return resolve_config("millbot_bringup", name_or_path if name_or_path.endswith(".yaml") else f"{name_or_path}.yaml")
+
+
+def load_scenario(name_or_path: str, overrides: dict[str, Any] | None = None) -> Scenario:
+    """Load and validate a scenario; ``overrides`` replace top-level keys (e.g. duration for short tests)."""
+    try:
+        path = find_scenario(name_or_path)
+    except FileNotFoundError as exc:
+        raise ParameterError(f"scenario '{name_or_path}' not found: {exc}") from exc
+    source = str(path)
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{source}: not valid YAML: {exc}") from exc
+    if not isinstance(raw, dict) or not isinstance(raw.get("scenario"), dict):
+        raise _fail(source, "scenario", "the file must have a top-level 'scenario' mapping")
+    data = {**raw["scenario"], **(overrides or {})}
+    unknown = sorted(set(data) - TOP_KEYS)
+    if unknown:
+        raise _fail(source, f"scenario.{unknown[0]}", f"unknown key (known: {sorted(TOP_KEYS)})")
+    return _expand(data, source)
+
+
+def _section(data: dict, key: str, source: str) -> dict:
+    value = data.get(key, {}) or {}
+    if not isinstance(value, dict):
+        raise _fail(source, f"scenario.{key}", "must be a mapping")
+    return value
+
+
+def _expand(data: dict, source: str) -> Scenario:
+    robot = data.get("robot", "robot8")
+    common = {"robot": robot}
+    rate = data.get("control_rate", 1000.0)
+    cutting_section = dict(_section(data, "cutting", source))
+    preset = cutting_section.pop("preset", "seed000")
+    if preset not in CUTTING_PRESETS:
+        raise _fail(source, "scenario.cutting.preset", f"unknown preset {preset!r} (have {sorted(CUTTING_PRESETS)})")
+    cutting = {**CUTTING_PRESETS[preset], **{f"cutting.{k}": v for k, v in cutting_section.items()}}
+    disturbance = {f"disturbance.{k}": v for k, v in _section(data, "disturbance", source).items()}
+    deviation = _section(data, "initial_deviation", source)
+    unknown_dev = sorted(set(deviation) - {"joint", "tool_mm"})
+    if unknown_dev:
+        raise _fail(source, f"scenario.initial_deviation.{unknown_dev[0]}", "unknown key (known: joint, tool_mm)")
+    plant = {**common, "mode": data.get("mode", "lockstep"), "control_rate": rate, "duration": data.get("duration", 0.0),
+             **_section(data, "plant", source), **cutting, **disturbance}
+    if "joint" in deviation:
+        plant["initial_deviation_joint"] = deviation["joint"]
+    if "tool_mm" in deviation:
+        plant["initial_deviation_tool_mm"] = deviation["tool_mm"]
+    planner = {**common, "control_rate": rate, "duration": data.get("duration", 0.0),
+               "spindle_rpm": PRESET_SPINDLE_RPM[preset],
+               "flutes": cutting["cutting.flutes"], "feed_per_tooth_mm": cutting["cutting.feed_per_tooth_mm"],
+               **{f"toolpath.{k}": v for k, v in _section(data, "toolpath", source).items()},
+               **_section(data, "planner", source)}
+    controller_file = str(data.get("controller", "fuzzy.yaml"))
+    controller_path = Path(controller_file) if Path(controller_file).is_file() else resolve_config("millbot_fuzzy_ctrl", controller_file)
+    controller_values, lines = read_parameters_file(controller_path)
+    controller = {**controller_values, **_section(data, "controller_overrides", source)}
+    parse_parameters(controller, source=str(controller_path), lines=lines, base_dir=controller_path.parent)
+    controller = {**controller, **common, **cutting}
+    where = lambda node: f"{source} (node {node})"  # noqa: E731
+    node_parameters = {
+        "planner": validate(PLANNER_SCHEMA, planner, where("planner")),
+        "plant": validate(PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA, plant, where("plant")),
+        "controller": controller,
+    }
+    return Scenario(str(data.get("name", Path(source).stem)), str(data.get("description", "")), source,
+                    str(controller_path), node_parameters, data)
