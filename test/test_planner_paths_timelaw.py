@@ -8,9 +8,10 @@ import pytest
 
 from millbot_planner.frames import vee
 from millbot_planner.gcode import read_gcode
-from millbot_planner.generators import default_part, default_toolpath, line_path, pocket_corners
+from millbot_planner.generators import default_part, default_toolpath, line_path, pocket_corners, raster_path
 from millbot_planner.profile import build_profile, transition_distance, transition_time
 from millbot_planner.surfaces import Plane, drape
+from millbot_planner.toolpath import read_csv
 from millbot_planner.timelaw import SEED000_TABLE4, SEED004_TABLE5, MotionLimits, TimeLawConfig, plan_time_law
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "toolpaths"
@@ -28,11 +29,13 @@ def plans():
     for name in ("square", "arc", "cam_pocket"):
         out[name] = plan_time_law(read_gcode(CONFIG / f"{name}.ngc"), DEFAULT)
     out["square_tight"] = plan_time_law(read_gcode(CONFIG / "square.ngc"), TIGHT)
+    out["csv"] = plan_time_law(read_csv(CONFIG / "table1_example.csv"), DEFAULT)
+    out["raster"] = plan_time_law(raster_path((0.01, 0.0), 0.03, 0.02, 0.005, default_part().surface), DEFAULT)
     return out
 
 
 PLAN_NAMES = [("default", DEFAULT), ("square", DEFAULT), ("arc", DEFAULT), ("cam_pocket", DEFAULT),
-              ("square_tight", TIGHT)]
+              ("square_tight", TIGHT), ("csv", DEFAULT), ("raster", DEFAULT)]
 
 
 def test_profile_rest_to_rest_matches_the_closed_form():

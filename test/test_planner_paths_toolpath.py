@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from millbot_planner.frames import cardan_to_rotation, rotation_to_cardan, surface_frame
+from millbot_planner.frames import axis_angle_rotation, cardan_to_rotation, rotation_log, rotation_to_cardan, surface_frame
 from millbot_planner.generators import (arc_path, default_part, default_toolpath, line_path, pocket_corners,
                                         pocket_path, raster_corners, raster_path)
 from millbot_planner.surfaces import GaussianBump, Plane, drape
@@ -168,3 +168,15 @@ def test_arc_generator_is_on_the_circle():
         arc_path((0, 0), -1.0, 0.0, 1.0)
     with pytest.raises(ToolPathError, match="pocket"):
         pocket_path((0, 0), 0.1, 0.1, 0.0)
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-10, 1e-5, 0.7, math.pi - 1e-7, math.pi])
+def test_rotation_log_inverts_axis_angle(angle):
+    axis = np.array([0.3, -0.5, 0.81])
+    axis /= np.linalg.norm(axis)
+    rotation = axis_angle_rotation(axis, np.array([angle]))[0]
+    found_axis, found_angle = rotation_log(rotation)
+    assert found_angle == pytest.approx(angle, abs=1e-12)
+    if angle > 1e-6:
+        assert np.allclose(found_axis, axis, atol=1e-6)
+    assert rotation_log(np.eye(3))[1] == 0.0

@@ -88,13 +88,12 @@ def axis_angle_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 
 def rotation_log(rotation: np.ndarray) -> tuple[np.ndarray, float]:
     """(unit axis, angle ∈ [0, π]) of a rotation matrix (3, 3); axis = +z for the identity."""
-    cos_angle = np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0)
-    angle = float(np.arccos(cos_angle))
+    axial = vee(rotation)  # sin(angle)·axis
+    angle = float(np.arctan2(np.linalg.norm(axial), (np.trace(rotation) - 1.0) / 2.0))
     if angle < 1e-12:
         return np.array([0.0, 0.0, 1.0]), 0.0
     if angle > np.pi - 1e-6:  # axis from the symmetric part R + I = 2 k kᵀ
         column = int(np.argmax(np.diag(rotation)))
         axis = (rotation[:, column] + np.eye(3)[column])
         return axis / np.linalg.norm(axis), angle
-    axis = vee(rotation) / np.sin(angle)
-    return axis / np.linalg.norm(axis), angle
+    return axial / np.linalg.norm(axial), angle
