@@ -7,7 +7,7 @@ if [ -f "$MILLBOT_ROOT/ros2_ws/install/setup.bash" ]; then
   COLCON_TRACE= AMENT_TRACE_SETUP_FILES= source "$MILLBOT_ROOT/ros2_ws/install/setup.bash"
 fi
 export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$MILLBOT_ROOT/.venv"
-export PATH="$MILLBOT_ROOT/.venv/bin:$PATH"
+export PATH="$MILLBOT_ROOT/ros2_ws/install/millbot_bringup/lib/millbot_bringup:$MILLBOT_ROOT/.venv/bin:$PATH"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export MPLBACKEND=Agg

@@ -166,9 +166,13 @@ def _desired(run: Run) -> tuple[np.ndarray, np.ndarray]:
     if plan is not None and len(plan.t) >= 2:
         if np.any(np.diff(plan.t) <= 0):
             raise BagError(f"{run.bag}: /millbot/trajectory times are not increasing")
-        mask = (run.t >= plan.t[0] - 1e-9) & (run.t <= plan.t[-1] + 1e-9)
-        spline = CubicHermiteSpline(plan.t, plan.q, plan.qd, axis=0)
-        return mask, spline(np.clip(run.t[mask], plan.t[0], plan.t[-1]))
+        stamps, plan_stamps = seconds_to_ns(run.t), seconds_to_ns(plan.t)
+        mask = (stamps >= plan_stamps[0]) & (stamps <= plan_stamps[-1])
+        q_desired = CubicHermiteSpline(plan.t, plan.q, plan.qd, axis=0)(run.t[mask])
+        index = np.clip(np.searchsorted(plan_stamps, stamps[mask]), 0, len(plan_stamps) - 1)
+        on_knot = plan_stamps[index] == stamps[mask]
+        q_desired[on_knot] = plan.q[index[on_knot]]  # the plan's own samples, exactly
+        return mask, q_desired
     command = run.command
     if len(command.t) == 0:
         raise BagError(f"{run.bag}: neither /millbot/trajectory nor /millbot/command gives the desired q_d")
@@ -292,7 +296,8 @@ def write_csv(summary: Sequence[RunMetrics], path: Path) -> Path:
     with path.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=columns, restval="")
         writer.writeheader()
-        writer.writerows({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()} for row in rows)
+        writer.writerows({k: (repr(float(v)) if isinstance(v, (float, np.floating)) else v) for k, v in row.items()}
+                         for row in rows)
     return path
 
 
@@ -313,6 +318,24 @@ def envelope(t: np.ndarray, y: np.ndarray, max_points: int) -> tuple[np.ndarray,
             keep.append(np.array([a + np.argmin(segment), a + np.argmax(segment)]))
     index = np.unique(np.concatenate(keep))
     return t[index], y[index]
+
+
+def joint_trajectory_figure(plan, path: Path, title: str, max_points: int = 4000) -> Path:
+    """q, q̇, q̈ of every joint over time (seed 002 Fig. 4); ``plan`` has t, q, qd, qdd and joint_names."""
+    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True, layout="constrained")
+    fig.suptitle(title)
+    for j, name in enumerate(plan.joint_names):
+        unit = "m" if name.startswith("platform") else "rad"
+        for ax, values in zip(axes, (plan.q, plan.qd, plan.qdd)):
+            ax.plot(*envelope(plan.t, values[:, j], max_points), linewidth=0.9, label=f"{name} [{unit}]")
+    for ax, label in zip(axes, ("q [rad, m]", "q̇ [rad/s, m/s]", "q̈ [rad/s², m/s²]")):
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].legend(fontsize="small", ncols=4)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
 
 
 class _Figures:
@@ -403,18 +426,19 @@ class _Figures:
         fig.suptitle("Tool path in the jig frame")
         ax3 = fig.add_subplot(1, 2, 1, projection="3d")
         ax2 = fig.add_subplot(1, 2, 2)
-        drawn: set[bytes] = set()
+        desired_paths: dict[bytes, tuple[str, np.ndarray]] = {}
         for analysis, colour in zip(self.analyses, self.colours):
-            desired = analysis.tool_position_desired * MM
-            key = desired.tobytes()
-            if key not in drawn:
-                drawn.add(key)
-                label = "desired" if len(drawn) == 1 else f"desired ({analysis.label})"
-                ax3.plot(*desired.T, "k--", linewidth=1.0, label=label)
-                ax2.plot(desired[:, 0], desired[:, 1], "k--", linewidth=1.0, label=label)
-            actual = analysis.tool_position * MM
-            ax3.plot(*actual.T, color=colour, linewidth=0.9, label=f"actual {analysis.label}")
-            ax2.plot(actual[:, 0], actual[:, 1], color=colour, linewidth=0.9, label=f"actual {analysis.label}")
+            step = max(1, math.ceil(len(analysis.t) / self.max_points))
+            desired = analysis.tool_position_desired[::step] * MM
+            desired_paths.setdefault(analysis.tool_position_desired.tobytes(), (analysis.label, desired))
+            actual = analysis.tool_position[::step] * MM
+            ax3.plot(*actual.T, color=colour, linewidth=1.2, label=f"actual {analysis.label}")
+            ax2.plot(actual[:, 0], actual[:, 1], color=colour, linewidth=1.2, label=f"actual {analysis.label}")
+        for i, (label, desired) in enumerate(desired_paths.values()):  # drawn last: dashed on top
+            name = "desired" if len(desired_paths) == 1 else f"desired ({label})"
+            style = {"color": "k", "linestyle": (0, (4, 3 + i)), "linewidth": 0.9, "label": name, "zorder": 5}
+            ax3.plot(*desired.T, **style)
+            ax2.plot(desired[:, 0], desired[:, 1], **style)
         ax3.set_xlabel("x_d [mm]")
         ax3.set_ylabel("y_d [mm]")
         ax3.set_zlabel("z_d [mm]")
@@ -453,19 +477,9 @@ class _Figures:
             if plan is None or plan.q.tobytes() in seen:
                 continue
             seen.add(plan.q.tobytes())
-            unit = analysis.joint_units
-            fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True, layout="constrained")
-            fig.suptitle(f"Planned joint trajectory ({analysis.label})")
-            for j, name in enumerate(plan.joint_names):
-                for ax, values in zip(axes, (plan.q, plan.qd, plan.qdd)):
-                    self._plot(ax, plan.t, values[:, j], label=f"{name} [{unit[j]}]")
-            for ax, label in zip(axes, ("q [rad, m]", "q̇ [rad/s, m/s]", "q̈ [rad/s², m/s²]")):
-                ax.set_ylabel(label)
-                ax.grid(True, alpha=0.3)
-            axes[-1].set_xlabel("t [s]")
-            axes[0].legend(fontsize="small", ncols=4)
             suffix = "" if not paths else f"_{analysis.run.name}"
-            paths.append(self._save(fig, f"joint_trajectories{suffix}.png"))
+            paths.append(joint_trajectory_figure(plan, self.out_dir / f"joint_trajectories{suffix}.png",
+                                                 f"Planned joint trajectory ({analysis.label})", self.max_points))
         return paths
 
     def memberships(self) -> list[Path]:

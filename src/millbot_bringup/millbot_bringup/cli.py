@@ -1,0 +1,152 @@
+"""The `millbot` command: plan, run (node graph), sim (in-process), compare (bags), reproduce (the seeds).
+
+Every failure caused by the input (scenario, parameter file, tool path, bag) prints one message that says
+what and where, and exits with status 2; a failed run (a node died, plant fault, Ctrl-C) exits with 1.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from millbot_dynamics.model import load_robot
+    from millbot_dynamics.parameters import validate
+    from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
+
+    source = "default" if args.toolpath == "default" else ("gcode" if Path(args.toolpath).suffix.lower() in (".ngc", ".nc", ".gcode", ".tap") else "csv")
+    values = validate(PLANNER_SCHEMA, {"robot": args.robot, "toolpath.source": source, "duration": args.duration,
+                                       "control_rate": args.rate, "spindle_rpm": args.spindle_rpm, "flutes": args.flutes,
+                                       "feed_per_tooth_mm": args.feed_per_tooth_mm,
+                                       **({"toolpath.file": args.toolpath} if source != "default" else {})}, "millbot plan")
+    started = time.perf_counter()
+    planned = plan_run(load_robot(args.robot), values)
+    elapsed = time.perf_counter() - started
+    trajectory = planned.trajectory
+    out = Path(args.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.suffix == ".csv":
+        names = trajectory.joint_names
+        header = ",".join(["t_s"] + [f"q_{n}" for n in names] + [f"qd_{n}" for n in names] + [f"qdd_{n}" for n in names])
+        np.savetxt(out, np.column_stack([trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd]), delimiter=",",
+                   header=header, comments="")
+    else:
+        np.savez(out, t=trajectory.t, q=trajectory.q, qd=trajectory.qd, qdd=trajectory.qdd,
+                 joint_names=np.array(trajectory.joint_names), position=planned.plan.position, rotation=planned.plan.rotation)
+    print(f"planned {len(trajectory.t)} samples ({trajectory.duration:.3f} s) in {elapsed:.2f} s: {out}")
+    if args.plot:
+        from .compare import joint_trajectory_figure
+
+        figure = joint_trajectory_figure(trajectory, out.with_suffix('.png'), f"Joint trajectory: {planned.info['toolpath']}")
+        print(f"figure: {figure}")
+    return 0
+
+
+def _scenario(args: argparse.Namespace):
+    from .scenario import load_scenario
+
+    overrides = {"duration": args.duration} if getattr(args, "duration", None) is not None else None
+    return load_scenario(args.scenario, overrides)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .runner import run_scenario
+
+    scenario = _scenario(args)
+    out = Path(args.output or f"results/runs/{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}")
+    started = time.perf_counter()
+    bag = run_scenario(scenario, out, quiet=args.quiet)
+    print(f"bag: {bag} ({time.perf_counter() - started:.1f} s wall)")
+    return 0
+
+
+def _sim(args: argparse.Namespace) -> int:
+    from .simulation import simulate, write_bag
+
+    scenario = _scenario(args)
+    out = Path(args.output or f"results/sims/{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}")
+    result = simulate(scenario)
+    bag = write_bag(result, scenario, out / "bag")
+    print(f"simulated {result.simulated_time:.3f} s in {result.wall_time:.2f} s wall "
+          f"({result.simulated_time / result.wall_time:.1f} sim s / wall s): {bag}")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from .compare import compare_runs
+
+    summary = compare_runs(args.bags, args.output, figures=not args.no_figures, recover_truncated=args.recover)
+    print((Path(args.output) / "summary.md").read_text())
+    print(f"wrote {len(summary.files)} files to {args.output}")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    report = reproduce(Path(args.out), quick=args.quick)
+    print(f"report: {report}")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    """Argument parser of the `millbot` command."""
+    top = argparse.ArgumentParser(prog="millbot", description=__doc__.splitlines()[0])
+    sub = top.add_subparsers(dest="command", required=True)
+    plan = sub.add_parser("plan", help="tool path (CSV, G-code or 'default') -> joint trajectory file (+ seed 002 Fig. 4)")
+    plan.add_argument("toolpath")
+    plan.add_argument("--robot", default="robot6")
+    plan.add_argument("-o", "--output", default="results/plan/trajectory.npz", help="trajectory file (.npz or .csv)")
+    plan.add_argument("--plot", action="store_true", help="also write the q, q̇, q̈ figure (PNG)")
+    plan.add_argument("--duration", type=float, default=0.0, help="plan only the first seconds (0: all)")
+    plan.add_argument("--rate", type=float, default=1000.0, help="sampling rate (Hz)")
+    plan.add_argument("--spindle-rpm", type=float, default=4000.0)
+    plan.add_argument("--flutes", type=int, default=2)
+    plan.add_argument("--feed-per-tooth-mm", type=float, default=0.1)
+    plan.set_defaults(func=_plan)
+    for name, func, text in (("run", _run, "run a scenario through the node graph (separate processes, DDS)"),
+                             ("sim", _sim, "run a scenario in one process (same cores, no DDS)")):
+        command = sub.add_parser(name, help=text)
+        command.add_argument("scenario", help="scenario file or name in config/scenarios")
+        command.add_argument("-o", "--output", help="output directory (the bag goes to <output>/bag)")
+        command.add_argument("--duration", type=float, help="override the scenario's duration (s)")
+        if name == "run":
+            command.add_argument("--quiet", action="store_true", help="no progress bar")
+        command.set_defaults(func=func)
+    compare = sub.add_parser("compare", help="compare recorded bags offline: summary table + figures")
+    compare.add_argument("bags", nargs="+")
+    compare.add_argument("-o", "--output", default="results/compare")
+    compare.add_argument("--no-figures", action="store_true")
+    compare.add_argument("--recover", action="store_true", help="read what truncated bags still hold")
+    compare.set_defaults(func=_compare)
+    reproduce = sub.add_parser("reproduce", help="run every experiment of the seeds and write results/report.md")
+    reproduce.add_argument("--out", default="results")
+    reproduce.add_argument("--quick", action="store_true", help="short durations (for tests)")
+    reproduce.set_defaults(func=_reproduce)
+    return top
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of `millbot`."""
+    args = parser().parse_args(argv)
+    from millbot_dynamics.parameters import ParameterError
+
+    from .bagio import BagError
+    from .runner import RunError
+
+    try:
+        return args.func(args)
+    except RunError as exc:
+        print(f"\nmillbot {args.command}: run failed: {exc}", file=sys.stderr)
+        return 1
+    except (ParameterError, BagError, ValueError, FileNotFoundError) as exc:
+        print(f"millbot {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

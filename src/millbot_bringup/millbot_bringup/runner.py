@@ -1,0 +1,165 @@
+"""`millbot run`: the node graph as separate processes, exactly as `ros2 run … --ros-args --params-file …`.
+
+For a scenario it writes one ROS 2 params file per node into ``<out>/params/``, finds each executable where
+`ros2 run` does (ament index prefix + lib/<pkg>/<exe>), starts recorder, plant, controller and planner,
+shows progress from /clock and /millbot/plant_status, and stops everything once the plant has finished and
+the recorder has drained and closed the bag. A node that dies makes the run fail with that node's log; the
+bag is kept (marked incomplete by the recorder). Ctrl-C stops every child (SIGINT, then SIGKILL after a
+grace period), so no orphan remains and the bag is closed.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import rclpy
+import yaml
+from ament_index_python.packages import get_package_prefix
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from millbot_dynamics.ros_support import LATCHED_QOS, STREAM_QOS
+
+from .scenario import Scenario
+
+NODES = (  # start order: the recorder first so that it sees everything
+    ("recorder", "millbot_bringup", "recorder"),
+    ("plant", "millbot_dynamics", "plant"),
+    ("controller", "millbot_fuzzy_ctrl", "controller"),
+    ("planner", "millbot_planner", "planner"),
+)
+GRACE_S = 10.0
+
+
+class RunError(RuntimeError):
+    """The run failed; the message names the node and quotes its log."""
+
+
+def executable(package: str, name: str) -> Path:
+    """Where `ros2 run <package> <name>` finds the executable: <ament prefix>/lib/<package>/<name>."""
+    path = Path(get_package_prefix(package)) / "lib" / package / name
+    if not os.access(path, os.X_OK):
+        raise RunError(f"executable {path} missing: build the workspace (make build)")
+    return path
+
+
+def write_params_file(path: Path, node: str, values: dict[str, Any]) -> Path:
+    """A ROS 2 params file ``{node: {ros__parameters: values}}`` (floats stay floats, lists stay lists)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump({node: {"ros__parameters": values}}, sort_keys=True))
+    return path
+
+
+@dataclass
+class Child:
+    """One node process."""
+
+    name: str
+    process: subprocess.Popen
+    log: Path
+
+    def tail(self, lines: int = 15) -> str:
+        text = self.log.read_text(errors="replace").strip().splitlines()
+        return "\n".join(text[-lines:])
+
+
+@dataclass
+class Progress:
+    """Latest /clock and /millbot/plant_status seen by the runner's monitor node."""
+
+    sim_time: float = 0.0
+    status: dict = field(default_factory=dict)
+
+
+def _monitor(progress: Progress) -> Node:
+    node = Node("millbot_run_monitor")
+    node.create_subscription(Clock, "/clock", lambda m: setattr(progress, "sim_time", m.clock.sec + m.clock.nanosec * 1e-9), STREAM_QOS)
+    node.create_subscription(String, "/millbot/plant_status", lambda m: setattr(progress, "status", yaml.safe_load(m.data)), LATCHED_QOS)
+    return node
+
+
+def _bar(sim_time: float, total: float, width: int = 30) -> str:
+    fraction = min(max(sim_time / total, 0.0), 1.0) if total > 0 else 0.0
+    return f"[{'#' * int(fraction * width):<{width}}] {sim_time:7.3f} / {total:.3f} s"
+
+
+def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout_s: float = 3600.0) -> Path:
+    """Run the scenario through the node graph; return the bag directory (RunError if a node failed)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    bag = out_dir / "bag"
+    if bag.exists():
+        raise RunError(f"{bag} exists: bags are never overwritten, choose another output directory")
+    parameters = dict(scenario.node_parameters)
+    parameters["recorder"] = {"output": str(bag), "run_info": scenario.to_yaml(), "stop_when_finished": True}
+    children: list[Child] = []
+    interrupted: list[int] = []
+    previous = {s: signal.signal(s, lambda number, _f: interrupted.append(number)) for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    progress = Progress()
+    monitor = _monitor(progress)
+    total = scenario.duration
+    try:
+        for name, package, exe in NODES:
+            params_file = write_params_file(out_dir / "params" / f"{name}.yaml", name, parameters[name])
+            log = out_dir / "logs" / f"{name}.log"
+            log.parent.mkdir(parents=True, exist_ok=True)
+            with open(log, "w") as sink:
+                process = subprocess.Popen([str(executable(package, exe)), "--ros-args", "--params-file", str(params_file)],
+                                           stdout=sink, stderr=subprocess.STDOUT, start_new_session=True)
+            children.append(Child(name, process, log))
+        started, last_print = time.monotonic(), 0.0
+        recorder = children[0]
+        while True:
+            rclpy.spin_once(monitor, timeout_sec=0.05)
+            if interrupted:
+                raise KeyboardInterrupt
+            state = progress.status.get("state")
+            if state == "fault":
+                raise RunError(f"plant fault: {progress.status.get('message')}")
+            for child in children:
+                code = child.process.poll()
+                if code is not None and (code != 0 or child.name not in ("recorder", "planner")):
+                    if child is recorder and code == 0 and state == "finished":
+                        continue
+                    raise RunError(f"node '{child.name}' exited with code {code}:\n{child.tail()}")
+            if recorder.process.poll() == 0 and state == "finished":
+                break
+            if time.monotonic() - started > timeout_s:
+                raise RunError(f"run did not finish within {timeout_s} s (sim time {progress.sim_time:.3f} s)")
+            if not quiet and time.monotonic() - last_print > 0.5:
+                total = total or float(progress.status.get("duration", 0.0) or 0.0)
+                print(f"\r{scenario.name}: {_bar(progress.sim_time, total or 1.0)}", end="", file=sys.stderr, flush=True)
+                last_print = time.monotonic()
+        if not quiet:
+            print(f"\r{scenario.name}: {_bar(progress.sim_time, progress.sim_time)} done", file=sys.stderr, flush=True)
+        return bag
+    except KeyboardInterrupt:
+        raise RunError("interrupted (Ctrl-C): every node stopped, the bag is closed and marked incomplete") from None
+    finally:
+        _stop(children)
+        monitor.destroy_node()
+        rclpy.try_shutdown()
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+
+
+def _stop(children: list[Child]) -> None:
+    """SIGINT every running child (recorder last), then SIGKILL whatever is left after the grace period."""
+    for child in reversed(children):
+        if child.process.poll() is None:
+            child.process.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + GRACE_S
+    for child in children:
+        try:
+            child.process.wait(timeout=max(deadline - time.monotonic(), 0.1))
+        except subprocess.TimeoutExpired:
+            child.process.kill()
+            child.process.wait()
