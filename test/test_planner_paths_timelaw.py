@@ -224,3 +224,21 @@ def test_consecutive_axial_moves_turn_the_heading_once_and_smoothly():
     assert step.sum() == pytest.approx(math.pi / 2, rel=1e-3)  # one quarter turn in total, no back and forth
     assert np.allclose(R[0][:, 0], [1, 0, 0]) and np.allclose(R[-1][:, 0], [0, 1, 0])
     assert np.abs(np.linalg.det(R) - 1).max() < 1e-12
+
+
+def test_cam_tessellated_circle_runs_at_feed_and_stays_round():
+    from millbot_planner.gcode import GCodeSettings, WorkOffset, parse_gcode
+
+    angles = np.linspace(0, 2 * np.pi, 2001)[1:]
+    moves = "\n".join(f"G1 X{20 * np.cos(a):.4f} Y{20 * np.sin(a):.4f} F800" for a in angles)  # 4 decimals, like CAM
+    text = f"G21 G90 S4000 M3\nG0 X20 Y0 Z0\n{moves}\nG1 X30 Y0.5\nG1 X40 Y0\nM30\n"
+    path = parse_gcode(text, settings=GCodeSettings(work_offsets={"G54": WorkOffset((0.0, 0.0, 0.2))}))
+    assert path.smooth_vertex[1:2000].all()
+    assert not path.smooth_vertex[2000:].any()  # long moves keep their corners, even at small turns
+    plan = plan_time_law(path)
+    on_circle = plan.arc_length < 2 * np.pi * 0.02 - 1e-3
+    radius = np.hypot(plan.position[on_circle, 0], plan.position[on_circle, 1])
+    assert np.abs(radius - 0.02).max() < 1e-6
+    feed = 800e-3 / 60
+    steady = (plan.arc_length > 3e-3) & (plan.arc_length < 2 * np.pi * 0.02 - 3e-3)  # away from start and corner
+    assert np.abs(plan.feed_speed[steady] - feed).max() <= 0.01 * feed

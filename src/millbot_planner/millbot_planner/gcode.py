@@ -34,7 +34,10 @@ move from an unknown position is an error). Zero-length moves add no point.
 Output: a ToolPath with segment kind RAPID (G0) or CUT (G1–G3), the programmed feed per segment [m/s],
 the signed spindle speed per segment [rpm] (+ M3, − M4, 0 off), arcs discretised with sagitta ≤
 ``chord_tolerance`` (interior points flagged smooth), surface normal = the work offset's z axis (tool z =
-jig z on a flat program), point sources "file:line".
+jig z on a flat program), point sources "file:line". A chain of short G1 moves that turn only a little
+(a CAM tessellation of a curve: both moves ≤ ``smooth_max_segment``, turn ≤ ``smooth_max_angle``) is
+flagged smooth too, so the time law interpolates it instead of blending every tiny corner; other
+vertices are corners (blended within the corner tolerance).
 """
 from __future__ import annotations
 
@@ -93,10 +96,13 @@ def _default_offsets() -> dict[str, WorkOffset]:
 
 @dataclass(frozen=True)
 class GCodeSettings:
-    """Work offsets (G54..G59 → placement), arc chord tolerance [m], radius mismatch tolerance, program end rule."""
+    """Work offsets (G54..G59 → placement), arc chord tolerance [m], smoothing of tessellated G1 chains, radius
+    mismatch tolerance, program end rule."""
 
     work_offsets: dict[str, WorkOffset] = field(default_factory=_default_offsets)
     chord_tolerance: float = 1e-6
+    smooth_max_angle: float = math.radians(5.0)
+    smooth_max_segment: float = 1e-3
     radius_tolerance: float = 2e-6
     radius_tolerance_relative: float = 1e-3
     require_program_end: bool = True
@@ -228,6 +234,7 @@ class _State:
     kinds: list = field(default_factory=list)
     feeds: list = field(default_factory=list)
     spindles: list = field(default_factory=list)
+    linear: list = field(default_factory=list)
     smooth: list = field(default_factory=list)
     stops: list = field(default_factory=list)
     dwells: list = field(default_factory=list)
@@ -237,7 +244,8 @@ class _State:
         offset = self.settings.work_offsets[self.offset]
         return np.asarray(offset.rotation, float), np.asarray(offset.origin, float)
 
-    def add_point(self, program_point: np.ndarray, where: str, kind: SegmentKind, feed: float, smooth: bool) -> None:
+    def add_point(self, program_point: np.ndarray, where: str, kind: SegmentKind, feed: float, smooth: bool,
+                  linear: bool = False) -> None:
         rotation, origin = self.placement()
         point = rotation @ program_point + origin
         if self.points and np.linalg.norm(point - self.points[-1]) < MIN_POINT_DISTANCE:
@@ -246,6 +254,7 @@ class _State:
             self.kinds.append(kind)
             self.feeds.append(feed)
             self.spindles.append(self.spindle_direction * self.spindle_rpm)
+            self.linear.append(linear)
         self.points.append(point)
         self.normals.append(rotation[:, 2])
         self.sources.append(where)
@@ -425,11 +434,28 @@ def _move(state: _State, block: _Block, where: str) -> None:
     if state.motion == 1:
         feed = _feed_check(state, where, word)
         state.position = target
-        state.add_point(np.array(target, float), where, SegmentKind.CUT, feed, smooth=False)
+        state.add_point(np.array(target, float), where, SegmentKind.CUT, feed, smooth=False, linear=True)
         state.stops[-1] = state.stops[-1] or state.exact_stop
         return
     _arc(state, block, target, where, word)
     state.position = target
+
+
+def _tessellated(points: np.ndarray, linear: np.ndarray, feed: np.ndarray, spindle: np.ndarray,
+                 settings: GCodeSettings) -> np.ndarray:
+    """Vertices between two short G1 moves (≤ smooth_max_segment) turning by ≤ smooth_max_angle with equal feed and
+    spindle: a CAM tessellation of a smooth curve, interpolated smoothly through its points instead of blended."""
+    smooth = np.zeros(len(points), bool)
+    if len(points) < 3:
+        return smooth
+    chords = np.diff(points, axis=0)
+    lengths = np.linalg.norm(chords, axis=1)
+    directions = chords / lengths[:, None]
+    turn = np.arccos(np.clip(np.einsum("ij,ij->i", directions[:-1], directions[1:]), -1.0, 1.0))
+    short = lengths <= settings.smooth_max_segment
+    smooth[1:-1] = (linear[:-1] & linear[1:] & short[:-1] & short[1:] & (turn <= settings.smooth_max_angle)
+                    & (feed[:-1] == feed[1:]) & (spindle[:-1] == spindle[1:]))
+    return smooth
 
 
 def parse_gcode(text: str, source: str = "<string>", settings: GCodeSettings = GCodeSettings()) -> ToolPath:
@@ -449,9 +475,11 @@ def parse_gcode(text: str, source: str = "<string>", settings: GCodeSettings = G
         raise GCodeError(f"{source}: program has no end (M2 or M30)")
     if len(state.points) < 2:
         raise GCodeError(f"{source}: the program moves through fewer than 2 known positions")
-    return ToolPath(points=np.array(state.points), normals=np.array(state.normals), segment_kind=np.array(state.kinds, np.int8),
-                    segment_feed=np.array(state.feeds), segment_spindle_rpm=np.array(state.spindles, float),
-                    smooth_vertex=np.array(state.smooth), stop_vertex=np.array(state.stops),
+    points, feeds, spindles = np.array(state.points), np.array(state.feeds), np.array(state.spindles, float)
+    smooth = np.array(state.smooth) | _tessellated(points, np.array(state.linear), feeds, spindles, settings)
+    return ToolPath(points=points, normals=np.array(state.normals), segment_kind=np.array(state.kinds, np.int8),
+                    segment_feed=feeds, segment_spindle_rpm=spindles,
+                    smooth_vertex=smooth, stop_vertex=np.array(state.stops),
                     dwell=np.array(state.dwells), point_source=tuple(state.sources), source=source)
 
 

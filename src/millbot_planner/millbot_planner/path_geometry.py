@@ -2,9 +2,9 @@
 
 A ``ToolPath`` is split into *runs* between exact stops (path ends, stop/dwell vertices, spindle changes,
 reversals sharper than ``cusp_angle``). Inside a run the points are grouped into *sections* between corner
-vertices: a section of two points is a straight line, a longer one an interpolating spline of degree
-min(5, n − 1) through its n points (chord-length parameter, C⁴ for n ≥ 6; e.g. a discretised arc or a
-curve sampled on the surface). Each corner is replaced by a degree-7 Hermite blend that matches
+vertices: a section of two points is a straight line, a longer one a quintic smoothing spline (C⁴) through
+its n points within ``fit_tolerance`` RMS, ends held (chord-length parameter; an interpolant of degree
+n − 1 below 6 points; e.g. a discretised arc, a CAM tessellation or a curve sampled on the surface). Each corner is replaced by a degree-7 Hermite blend that matches
 position, tangent, curvature vector and P''' (and the frame's first and second derivatives) of both
 neighbours, so the composite curve is C³ in arc length: acceleration and jerk are continuous at finite
 speed, and so is the angular acceleration. For straight neighbours meeting at a deflection θ the blend
@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BSpline, make_interp_spline
+from scipy.interpolate import BSpline, make_interp_spline, make_splprep
 
 from .frames import surface_frame
 from .toolpath import ToolPath, ToolPathError
@@ -60,15 +60,18 @@ _HERMITE = np.linalg.inv(np.vstack([_powers(np.array([end]), order) for end in (
 
 @dataclass(frozen=True)
 class GeometrySettings:
-    """Corner blending: tolerance δ at the corner [m], largest blend half-length [m], share of a section a blend may use, reversal angle."""
+    """Corner blending (tolerance δ at the corner [m], largest blend half-length [m], share of a section a blend may
+    use, reversal angle) and the RMS deviation allowed to the section splines (points [m], normals)."""
 
     corner_tolerance: float = 1e-4
     max_blend_distance: float = 2e-3
     blend_share: float = 0.45
     cusp_angle: float = math.radians(135.0)
+    fit_tolerance: float = 1e-7
+    normal_fit_tolerance: float = 1e-7
 
     def __post_init__(self) -> None:
-        for name in ("corner_tolerance", "max_blend_distance"):
+        for name in ("corner_tolerance", "max_blend_distance", "fit_tolerance", "normal_fit_tolerance"):
             if not (getattr(self, name) > 0 and math.isfinite(getattr(self, name))):
                 raise ValueError(f"geometry.{name} must be > 0, got {getattr(self, name)}")
         if not 0 < self.blend_share < 0.5:
@@ -284,21 +287,37 @@ class RunGeometry:
         k = self.piece_index(s)
         out = {name: np.empty((len(s), 3)) for name in ("P", "P1", "P2", "P3")}
         out.update({name: np.empty((len(s), 3, 3)) for name in ("R", "R1", "R2")})
-        for index in np.unique(k):
-            mask = k == index
-            sample = self.pieces[index].evaluate(s[mask] - self.starts[index])
+        order = np.argsort(k, kind="stable")
+        bounds = np.r_[0, np.cumsum(np.bincount(k, minlength=len(self.pieces)))]
+        for index in np.flatnonzero(np.diff(bounds)):
+            chosen = order[bounds[index]:bounds[index + 1]]
+            sample = self.pieces[index].evaluate(s[chosen] - self.starts[index])
             for name in out:
-                out[name][mask] = getattr(sample, name)
+                out[name][chosen] = getattr(sample, name)
         return CurveSample(**out)
 
 
-def _section_piece(path: ToolPath, first: int, last: int) -> _Piece:
+def _fit(chord: np.ndarray, values: np.ndarray, tolerance: float) -> BSpline:
+    """Quintic smoothing spline with RMS deviation ``tolerance`` (ends held), or an interpolant below 6 points.
+
+    Interpolating rounded data (CAM output with 3-4 decimals) would turn the rounding into large third
+    derivatives (jerk) of the path; the smoothing fit keeps them at the level of the underlying curve.
+    """
+    count = len(chord)
+    if count < 6:
+        return make_interp_spline(chord, values, k=count - 1)
+    weights = np.ones(count)
+    weights[[0, -1]] = 1e3
+    fitted, _ = make_splprep(values.T, u=chord, w=weights, k=5, s=count * tolerance**2)
+    return BSpline(fitted.t, fitted.c, 5)
+
+
+def _section_piece(path: ToolPath, first: int, last: int, settings: GeometrySettings) -> _Piece:
     points, normals = path.points[first:last + 1], path.normals[first:last + 1]
     if last - first == 1:
         return _Line(points[0], points[1], normals[0], normals[1])
     chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
-    degree = min(5, len(chord) - 1)
-    return _Spline(make_interp_spline(chord, points, k=degree), make_interp_spline(chord, normals, k=degree),
+    return _Spline(_fit(chord, points, settings.fit_tolerance), _fit(chord, normals, settings.normal_fit_tolerance),
                    0.0, float(chord[-1]), len(chord) - 1)
 
 
@@ -361,7 +380,7 @@ def build_run(path: ToolPath, first: int, last: int, settings: GeometrySettings)
         if not (path.smooth_vertex[i] and same):
             cuts.append(i)
     cuts.append(last)
-    sections = [_section_piece(path, a, b) for a, b in zip(cuts[:-1], cuts[1:])]
+    sections = [_section_piece(path, a, b, settings) for a, b in zip(cuts[:-1], cuts[1:])]
     free = [_heading_free(p) for p in sections]
     tangents = [(_end_tangent(p, False), _end_tangent(p, True)) for p in sections]
     turns = _axial_turns(sections, free, tangents)
