@@ -34,6 +34,7 @@ from rosbags.rosbag2.errors import ReaderError, WriterError
 from rosbags.rosbag2.storage_mcap import McapWriter
 
 from . import cdr
+from .mcap_index import NotIndexedError, read_indexed
 from .messages import (CONTROLLER_STATE_ROWS, JOINT_STATE, RUN_INFO_TOPIC, TOPIC_BY_NAME, TOPICS, TYPESTORE,
                        TopicSpec, decode_string, encode_clock, encode_controller_state, encode_generalized_force,
                        encode_joint_states, encode_path, encode_string, encode_trajectory, encode_wrenches,
@@ -302,7 +303,7 @@ class _RawBag:
     """Serialized messages per topic, in file order, plus what reading found missing."""
 
     msgtypes: dict[str, str] = field(default_factory=dict)
-    raws: dict[str, list[bytes]] = field(default_factory=dict)
+    raws: dict[str, cdr.Records | list[bytes]] = field(default_factory=dict)
     custom: dict[str, str] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
 
@@ -334,15 +335,23 @@ def bag_problems(bag_dir: str | Path) -> tuple[str, ...]:
     return tuple(problems)
 
 
-def _read_complete(bag: Path) -> _RawBag:
+def _read_complete(bag: Path, vectorised: bool = True) -> _RawBag:
+    """All messages of a closed bag: through the MCAP indexes (vectorised), else rosbags' reader."""
     raw = _RawBag()
     try:
-        with Reader(bag) as reader:
-            raw.msgtypes = {c.topic: c.msgtype for c in reader.connections}
-            for connection, _, data in reader.messages():
-                raw.add(connection.topic, data)
-    except (ReaderError, OSError) as exc:
-        raise BagError(f"{bag}: unreadable bag: {exc}") from exc
+        indexed = read_indexed(_mcap_file(bag)) if vectorised else None
+    except NotIndexedError:
+        indexed = None
+    if indexed is not None:
+        raw.msgtypes, raw.raws = dict(indexed.msgtypes), dict(indexed.records)
+    else:
+        try:
+            with Reader(bag) as reader:
+                raw.msgtypes = {c.topic: c.msgtype for c in reader.connections}
+                for connection, _, data in reader.messages():
+                    raw.add(connection.topic, data)
+        except (ReaderError, OSError) as exc:
+            raise BagError(f"{bag}: unreadable bag: {exc}") from exc
     meta = yaml.safe_load((bag / "metadata.yaml").read_text()) or {}
     raw.custom = dict(meta.get("rosbag2_bagfile_information", {}).get("custom_data") or {})
     return raw

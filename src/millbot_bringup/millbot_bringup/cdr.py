@@ -200,6 +200,36 @@ def _skeleton_matches(rows: np.ndarray, template: Template) -> np.ndarray:
     return (rows[:, keep] == reference).all(axis=1)
 
 
+@dataclass(frozen=True, eq=False)
+class Records:
+    """Serialized messages as slices of one byte buffer: start offsets and sizes, in message order."""
+
+    buffer: np.ndarray
+    starts: np.ndarray
+    sizes: np.ndarray
+
+    @classmethod
+    def from_list(cls, raws: Sequence[bytes | memoryview]) -> Records:
+        """Records of separate byte strings (concatenated once)."""
+        sizes = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64) if len(raws) else np.zeros(0, np.int64)
+        return cls(np.frombuffer(b"".join(raws), dtype=np.uint8), starts, sizes)
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+    def __getitem__(self, i: int) -> bytes:
+        start = int(self.starts[i])
+        return self.buffer[start:start + int(self.sizes[i])].tobytes()
+
+    def rows(self, index: np.ndarray, size: int) -> np.ndarray:
+        """The messages ``index`` (all of ``size`` bytes) as a (len(index), size) uint8 matrix."""
+        return self.buffer[self.starts[index][:, None] + np.arange(size)]
+
+
 @dataclass(frozen=True)
 class Batch:
     """Numbers of a batch of messages, in input order, and the distinct templates they matched."""
@@ -208,21 +238,21 @@ class Batch:
     templates: tuple[Template, ...]
 
 
-def decode_rows(msgtype: str, raws: Sequence[bytes]) -> Batch:
+def decode_rows(msgtype: str, raws: Records | Sequence[bytes]) -> Batch:
     """Decode many messages of one fixed-layout type at once; raises CdrError on a malformed one."""
-    sizes = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
-    pending = [np.flatnonzero(sizes == size) for size in np.unique(sizes)]
+    records = raws if isinstance(raws, Records) else Records.from_list(raws)
+    pending = [(np.flatnonzero(records.sizes == size), int(size)) for size in np.unique(records.sizes)]
     pieces: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []
     templates: list[Template] = []
     while pending:
-        index = pending.pop()
-        template = template_of(msgtype, raws[index[0]])
-        rows = np.frombuffer(b"".join(raws[i] for i in index), dtype=np.uint8).reshape(len(index), template.size)
+        index, size = pending.pop()
+        rows = records.rows(index, size)
+        template = template_of(msgtype, rows[0].tobytes())
         ok = _skeleton_matches(rows, template)
         pieces.append((index[ok], _gather(rows[ok], template)))
         templates.append(template)
         if not ok.all():
-            pending.append(index[~ok])
+            pending.append((index[~ok], size))
     if not pieces:
         return Batch({}, ())
     names = [set(arrays) for _, arrays in pieces]

@@ -305,18 +305,16 @@ def write_csv(summary: Sequence[RunMetrics], path: Path) -> Path:
 
 
 def envelope(t: np.ndarray, y: np.ndarray, max_points: int) -> tuple[np.ndarray, np.ndarray]:
-    """At most ``max_points`` samples of (t, y) keeping each bucket's min and max (peaks stay visible)."""
+    """At most ``max_points`` (+2) samples of (t, y) keeping each bucket's min and max (peaks stay visible)."""
     n = len(t)
     if n <= max_points:
         return t, y
-    buckets = max_points // 2
-    edges = np.linspace(0, n, buckets + 1).astype(int)
-    keep = [np.array([0, n - 1])]
-    for a, b in zip(edges[:-1], edges[1:]):
-        if b > a:
-            segment = y[a:b]
-            keep.append(np.array([a + np.argmin(segment), a + np.argmax(segment)]))
-    index = np.unique(np.concatenate(keep))
+    size = math.ceil(n / (max_points // 2))
+    buckets = math.ceil(n / size)
+    padded = np.concatenate([y, np.full(buckets * size - n, y[-1])]).reshape(buckets, size)
+    first = np.arange(buckets) * size
+    index = np.unique(np.concatenate([[0, n - 1], first + padded.argmin(axis=1), first + padded.argmax(axis=1)]))
+    index = index[index < n]
     return t[index], y[index]
 
 

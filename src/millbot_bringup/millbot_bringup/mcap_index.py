@@ -1,0 +1,93 @@
+"""Vectorised reading of an indexed MCAP file (no rclpy): every message of every channel at once.
+
+A complete MCAP file ends with a summary (schemas, channels, one ChunkIndex per chunk) and, after each
+chunk, one MessageIndex record per channel listing (log_time, offset) of that channel's messages in the
+chunk. Reading those few records gives the byte offset of every message, so the messages themselves are
+never walked one by one: their sizes and bodies are sliced out of the file with numpy fancy indexing
+(``cdr.Records``). This is ~10× faster than iterating rosbags' reader (measured in bench/).
+
+Record layouts (MCAP specification): Chunk = op 0x06, u64 length, u64 start, u64 end, u64
+uncompressed size, u32 crc, string compression, u64 records length, records; Message = op 0x05, u64
+length, u16 channel, u32 sequence, u64 log time, u64 publish time, data; MessageIndex = op 0x07, u64
+length, u16 channel, u32 byte length, (u64 log time, u64 offset)*.
+"""
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from backports import zstd
+from lz4.frame import decompress as lz4_decompress
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+
+from .cdr import Records
+
+MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log time, publish time
+DECOMPRESS = {"": lambda data, size: data, "zstd": lambda data, size: zstd.decompress(data),
+              "lz4": lambda data, size: lz4_decompress(data)}
+
+
+class NotIndexedError(ValueError):
+    """The file has no usable summary/index (the caller falls back to a sequential reader)."""
+
+
+@dataclass(frozen=True)
+class IndexedMcap:
+    """Messages per topic (in log-time order, ties in file order) and the topics' schema names."""
+
+    msgtypes: dict[str, str]
+    records: dict[str, Records]
+
+
+def _u64(buffer: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    return buffer[offsets[:, None] + np.arange(8)].view("<u8").ravel().astype(np.int64)
+
+
+def read_indexed(path: Path) -> IndexedMcap:
+    """Read every message of an indexed MCAP file via its chunk and message indexes."""
+    data = path.read_bytes()
+    try:
+        summary = make_reader(io.BytesIO(data)).get_summary()
+    except (McapError, ValueError, EOFError) as exc:
+        raise NotIndexedError(f"{path.name}: no readable summary ({exc})") from exc
+    if summary is None or (not summary.chunk_indexes and summary.statistics and summary.statistics.message_count):
+        raise NotIndexedError(f"{path.name}: no chunk index")
+    file_bytes = np.frombuffer(data, dtype=np.uint8)
+    decompressed: list[np.ndarray] = []
+    decompressed_size = 0
+    per_channel: dict[int, list[tuple[np.ndarray, int, bool]]] = {}  # (entries, base offset, in the file?)
+    for chunk in summary.chunk_indexes:
+        start = chunk.chunk_start_offset + 9 + 8 + 8 + 8 + 4 + 4 + len(chunk.compression) + 8
+        if chunk.compression not in DECOMPRESS:
+            raise NotIndexedError(f"{path.name}: unsupported chunk compression {chunk.compression!r}")
+        base, in_file = start, not chunk.compression
+        if chunk.compression:
+            content = DECOMPRESS[chunk.compression](data[start:start + chunk.compressed_size], chunk.uncompressed_size)
+            decompressed.append(np.frombuffer(content, dtype=np.uint8))
+            base = decompressed_size
+            decompressed_size += len(content)
+        for channel_id, index_offset in chunk.message_index_offsets.items():
+            length = int(np.frombuffer(data, "<u4", 1, index_offset + 9 + 2)[0])
+            entries = np.frombuffer(data, "<u8", length // 8, index_offset + 9 + 2 + 4).reshape(-1, 2).astype(np.int64)
+            per_channel.setdefault(channel_id, []).append((entries, base, in_file))
+    topics = {cid: ch.topic for cid, ch in summary.channels.items()}
+    msgtypes = {ch.topic: summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else ""
+                for ch in summary.channels.values()}
+    records: dict[str, Records] = {}
+    for channel_id, parts in per_channel.items():
+        where = {in_file for _, _, in_file in parts}
+        if len(where) != 1:
+            raise NotIndexedError(f"{path.name}: channel {channel_id} spans compressed and uncompressed chunks")
+        buffer = file_bytes if where == {True} else np.concatenate(decompressed)
+        entries = np.concatenate([e for e, _, _ in parts])
+        offsets = entries[:, 1] + np.concatenate([np.full(len(e), b) for e, b, _ in parts])
+        order = np.lexsort((offsets, entries[:, 0]))  # log time, then file order
+        offsets = offsets[order]
+        if offsets.size and (offsets.max() + MESSAGE_HEADER > len(buffer) or np.any(buffer[offsets] != 0x05)):
+            raise NotIndexedError(f"{path.name}: the message index of channel {channel_id} does not point at messages")
+        sizes = _u64(buffer, offsets + 1) - (MESSAGE_HEADER - 9)
+        records[topics[channel_id]] = Records(buffer, offsets + MESSAGE_HEADER, sizes)
+    return IndexedMcap(msgtypes, records)
