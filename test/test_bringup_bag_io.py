@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import yaml
 from bringup_synthetic import make_run
-from millbot_bringup import bagio, cdr, messages
+from millbot_bringup import bagio, cdr, mcap_index, messages
 from millbot_bringup.messages import TYPESTORE
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 
 T = TYPESTORE.types
 RNG = np.random.default_rng(7)
@@ -158,6 +158,25 @@ def test_bag_is_one_mcap_plus_metadata_and_log_times_are_stamps_in_order(synthet
             stamp = messages.message_time_ns(messages.TOPIC_BY_NAME[connection.topic], raw)
             assert stamp is None or stamp == log_time
     assert latched["/millbot/trajectory"] == "TRANSIENT_LOCAL" and latched["/joint_states"] == "VOLATILE"
+
+
+def test_vectorised_index_reader_returns_what_rosbags_reader_returns(synthetic, tmp_path):
+    _, bag = synthetic
+    fast, reference = bagio.raw_messages(bag), bagio.raw_messages(bag, vectorised=False)
+    assert fast.keys() == reference.keys() and all(fast[t] == reference[t] for t in reference)
+    compressed = tmp_path / "zstd"  # chunks compressed by the storage: decompressed, then sliced the same way
+    writer = Writer(compressed, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    with writer:
+        connections = {t: writer.add_connection(t, messages.TOPIC_BY_NAME[t].msgtype, typestore=TYPESTORE) for t in reference}
+        order = sorted(((t, k) for t in reference for k in range(len(reference[t]))), key=lambda tk: (tk[1] % 97, tk[0]))
+        for topic, k in order:  # interleaved, log times out of order across chunks
+            writer.write(connections[topic], 10_000 - k, reference[topic][k])
+    indexed = mcap_index.read_indexed(compressed / "zstd.mcap")  # no fallback hidden in raw_messages
+    assert isinstance(indexed.records["/joint_states"], cdr.Records)
+    fast, slow = bagio.raw_messages(compressed), bagio.raw_messages(compressed, vectorised=False)
+    assert fast.keys() == slow.keys() and all(fast[t] == slow[t] for t in slow)
+    assert fast["/joint_states"] == reference["/joint_states"][::-1]  # log time 10 000 - k
 
 
 def test_writer_refuses_existing_bags_unknown_topics_and_writes_after_close(tmp_path):

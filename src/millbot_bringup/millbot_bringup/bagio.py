@@ -541,6 +541,12 @@ def _wrench(bag: Path, raw: _RawBag) -> Series:
     return Series(t[order], batch.arrays["wrench"][order])
 
 
+def raw_messages(bag_dir: str | Path, *, vectorised: bool = True) -> dict[str, list[bytes]]:
+    """Serialized messages per topic of a closed bag, in log-time order (``vectorised``: via the indexes)."""
+    raw = _read_complete(Path(bag_dir), vectorised)
+    return {topic: list(records) for topic, records in raw.raws.items()}
+
+
 def read_run(bag_dir: str | Path) -> Run:
     """Load a complete millbot bag; refuses other bags and cut-off ones (use ``recover`` for those)."""
     bag = Path(bag_dir)

@@ -227,7 +227,7 @@ class Records:
 
     def rows(self, index: np.ndarray, size: int) -> np.ndarray:
         """The messages ``index`` (all of ``size`` bytes) as a (len(index), size) uint8 matrix."""
-        return self.buffer[self.starts[index][:, None] + np.arange(size)]
+        return np.lib.stride_tricks.sliding_window_view(self.buffer, size)[self.starts[index]]
 
 
 @dataclass(frozen=True)
