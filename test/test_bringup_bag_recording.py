@@ -1,0 +1,101 @@
+"""Recorder core without DDS: log times (stamp, t_k in data[0], else the latest simulation time), malformed
+messages, the end of a run (finished/fault + drain) and how the bag is marked."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from millbot_bringup import bagio, messages
+from millbot_bringup.recording import Recorder
+from rosbags.rosbag2 import Reader
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def ns(seconds: float) -> np.ndarray:
+    return messages.seconds_to_ns(np.array([seconds]))
+
+
+def joint_state(seconds: float) -> bytes:
+    return messages.encode_joint_states(ns(seconds), ["a"], np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1)))[0]
+
+
+def status(state: str, message: str = "") -> bytes:
+    return messages.encode_string(f"state: {state}\nstep: 3\nmessage: '{message}'\n")
+
+
+def logged(bag) -> list[tuple[str, int]]:
+    with Reader(bag) as reader:
+        return [(c.topic, t) for c, t, _ in reader.messages()]
+
+
+def test_log_times_are_simulation_times(tmp_path):
+    clock = FakeClock()
+    recorder = Recorder(tmp_path / "bag", "{scenario: unit}", clock=clock)
+    recorder.on_message("/millbot/plan_info", messages.encode_string("robot: robot6"))  # before any time: 0
+    recorder.on_message("/clock", messages.encode_clock(ns(0.25))[0])
+    recorder.on_message("/joint_states", joint_state(0.5))
+    recorder.on_message("/millbot/controller_state",
+                        messages.encode_controller_state(np.array([0.75]), np.zeros((1, 9, 1)))[0])
+    recorder.on_message("/millbot/generalized_force", messages.encode_generalized_force(np.array([0.125]), np.zeros((1, 1)))[0])
+    recorder.on_message("/millbot/plant_status", status("running"))  # latest seen: 0.75 s (not 0.125)
+    recorder.on_message("/millbot/cutting_wrench", messages.encode_wrenches(ns(1.0), np.zeros((1, 6)))[0])
+    recorder.on_message("/robot_description", messages.encode_string("<robot/>"))
+    assert recorder.close() == "stopped"
+    assert sorted(logged(tmp_path / "bag"), key=lambda x: x[1]) == [
+        ("/millbot/run_info", 0), ("/millbot/plan_info", 0), ("/millbot/generalized_force", 125_000_000),
+        ("/clock", 250_000_000), ("/joint_states", 500_000_000), ("/millbot/controller_state", 750_000_000),
+        ("/millbot/plant_status", 750_000_000), ("/millbot/cutting_wrench", 1_000_000_000),
+        ("/robot_description", 1_000_000_000)]
+
+
+def test_malformed_messages_are_reported_and_skipped(tmp_path):
+    recorder = Recorder(tmp_path / "bag", clock=FakeClock())
+    assert "malformed" in recorder.on_message("/joint_states", b"\x00\x01\x00\x00\x01")
+    assert "malformed" in recorder.on_message("/millbot/controller_state",
+                                              messages.float64_multi_array(np.zeros((1, 0)), [], 1)[0])
+    assert recorder.on_message("/millbot/plant_status", messages.encode_string("state: [unclosed")).startswith(
+        "/millbot/plant_status: not YAML")
+    assert recorder.rejected == {"/joint_states": 1, "/millbot/controller_state": 1}
+    recorder.close()
+    recorded = bagio.raw_messages(tmp_path / "bag")
+    assert "/joint_states" not in recorded and len(recorded["/millbot/plant_status"]) == 1  # kept as sent
+    with pytest.raises(bagio.BagError, match="/millbot/plant_status: not valid YAML"):
+        bagio.recover(tmp_path / "bag")  # the reader names the bad topic instead of guessing
+
+
+@pytest.mark.parametrize(("end", "complete", "reason"), [("finished", "true", "finished"),
+                                                          ("fault", "false", "fault: command timeout")])
+def test_stop_when_finished_waits_for_the_drain_then_marks_the_bag(tmp_path, end, complete, reason):
+    clock = FakeClock()
+    recorder = Recorder(tmp_path / "bag", "{scenario: unit}", stop_when_finished=True, drain_s=0.5, clock=clock)
+    recorder.on_message("/joint_states", joint_state(0.0))
+    recorder.on_message("/millbot/plant_status", status("running"))
+    clock.now += 10
+    assert not recorder.done  # still running
+    recorder.on_message("/millbot/plant_status", status(end, "command timeout"))
+    clock.now += 0.4
+    recorder.on_message("/millbot/command", joint_state(0.0))  # the last command, still in flight
+    clock.now += 0.4
+    assert not recorder.done  # quiet for only 0.4 s
+    clock.now += 0.2
+    assert recorder.done
+    assert recorder.close() == reason
+    run = bagio.read_run(tmp_path / "bag")
+    assert run.metadata[bagio.COMPLETE_KEY] == complete and run.metadata[bagio.STOP_REASON_KEY] == reason
+    assert run.complete == (complete == "true") and len(run.command.t) == 1
+
+
+def test_without_stop_when_finished_the_recorder_never_ends_by_itself(tmp_path):
+    clock = FakeClock()
+    recorder = Recorder(tmp_path / "bag", clock=clock)
+    recorder.on_message("/millbot/plant_status", status("finished"))
+    clock.now += 100
+    assert not recorder.done
+    assert recorder.close() == "finished"  # closed by a signal later: the bag still says the plant finished
+    assert bagio.recover(tmp_path / "bag").metadata[bagio.COMPLETE_KEY] == "true"
