@@ -330,7 +330,8 @@ def joint_trajectory_figure(plan, path: Path, title: str, max_points: int = 4000
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t [s]")
-    axes[0].legend(fontsize="small", ncols=4)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=min(8, len(plan.joint_names)),
+               fontsize="small")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
@@ -477,7 +478,7 @@ class _Figures:
             seen.add(plan.q.tobytes())
             suffix = "" if not paths else f"_{analysis.run.name}"
             paths.append(joint_trajectory_figure(plan, self.out_dir / f"joint_trajectories{suffix}.png",
-                                                 f"Planned joint trajectory ({analysis.label})", self.max_points))
+                                                 f"Planned joint trajectory: {analysis.label}", self.max_points))
         return paths
 
     def memberships(self) -> list[Path]:
