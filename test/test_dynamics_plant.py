@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 from test_planner_ik import circle
 
+from millbot_cutting import tool_forces_at
 from millbot_cutting.presets import seed004_setup
 from millbot_dynamics import load_robot
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSetup
@@ -61,15 +62,13 @@ def test_cutting_load_maps_the_tool_wrench_through_the_jacobian():
     q = ROBOT6.home
     rotation = ROBOT6.tool_pose(q)[:3, :3]
     qd = np.linalg.solve(ROBOT6.relative_jacobian(q), np.r_[setup.feed_speed, 0, 0, 0, 0, 0])  # nominal feed along x_E=x_d
-    generalized, wrench = load.evaluate(0.01, q, qd)
+    generalized, wrench = load.evaluate(0.01, q)
     assert np.linalg.norm(wrench[:3]) > 1.0
     np.testing.assert_allclose(generalized, ROBOT6.generalized_force(q, np.r_[rotation @ wrench[:3], rotation @ wrench[3:]]), atol=1e-9)
-    # feed speed scaling: at half the nominal feed the cutting part halves, the edge part stays
-    _, half = load.evaluate(0.01, q, qd / 2)
-    _, stopped = load.evaluate(0.01, q, 0 * qd)
-    np.testing.assert_allclose(half, (wrench + stopped) / 2, atol=1e-9)
+    # the wrench in E is the cutting model's at the planned spindle angle θ = Ωt
+    np.testing.assert_allclose(wrench[[0, 1, 2, 5]], tool_forces_at(setup.tool, setup.coefficients, setup.cut, setup.spindle_speed * 0.01))
     # outside the cutting interval: no load
-    assert not np.any(load.evaluate(1.5, q, qd)[0])
+    assert not np.any(load.evaluate(1.5, q)[0])
 
 
 def test_bad_torque_and_settings_are_rejected():

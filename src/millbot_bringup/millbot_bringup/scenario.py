@@ -20,7 +20,12 @@ from millbot_fuzzy_ctrl.parameters import parse_parameters, read_parameters_file
 from millbot_planner.planner_config import PLANNER_SCHEMA
 
 # Cutting presets: the seeds' tools and engagements (mm, as in the tables; see millbot_cutting.presets).
+# seed002: Table 4 of seed 002 (ball-end D = 20 mm, Z = 4, n = 1200 rpm, S_z = 0.1 mm, h0 = 0.5 mm); radial
+# width = D as for seed004 (not given).
 CUTTING_PRESETS = {
+    "seed002": {"cutting.tool": "ball_end_mill", "cutting.diameter_mm": 20.0, "cutting.flutes": 4, "cutting.helix_deg": 30.0,
+                "cutting.radial_width_mm": 20.0, "cutting.axial_depth_mm": 0.5, "cutting.feed_per_tooth_mm": 0.1,
+                "cutting.down_milling": True},
     "seed000": {"cutting.tool": "end_mill", "cutting.diameter_mm": 20.0, "cutting.flutes": 4, "cutting.helix_deg": 30.0,
                 "cutting.radial_width_mm": 2.2, "cutting.axial_depth_mm": 15.0, "cutting.feed_per_tooth_mm": 0.1,
                 "cutting.down_milling": True},
@@ -29,7 +34,7 @@ CUTTING_PRESETS = {
                 "cutting.down_milling": True},
 }
 # Spindle speed of each preset (rpm): seed 000 Table 4 v_c = 31.3 m/min on D = 20 mm; seed 004 Table 5 n = 4000.
-PRESET_SPINDLE_RPM = {"seed000": 31.3 / (3.141592653589793 * 0.020), "seed004": 4000.0}
+PRESET_SPINDLE_RPM = {"seed000": 31.3 / (3.141592653589793 * 0.020), "seed002": 1200.0, "seed004": 4000.0}
 
 TOP_KEYS = {"name", "description", "robot", "duration", "control_rate", "mode", "toolpath", "cutting", "disturbance",
             "controller", "controller_overrides", "initial_deviation", "plant", "planner"}

@@ -77,8 +77,8 @@ class Plant:
         if self.cutting is None:
             return np.zeros(self.robot.n_joints), np.zeros(6)
         if self.disturbance is None:
-            return self.cutting.evaluate(t, q, qd)
-        return self.cutting.evaluate(t, q, qd, lambda wrench: self.disturbance.apply(wrench, step, t))
+            return self.cutting.evaluate(t, q)
+        return self.cutting.evaluate(t, q, lambda wrench: self.disturbance.apply(wrench, step, t))
 
     def step(self, torque: np.ndarray) -> PlantState:
         """Advance one control period with τ held constant (ZOH) and return the new state."""

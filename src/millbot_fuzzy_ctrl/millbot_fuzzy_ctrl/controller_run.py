@@ -47,7 +47,7 @@ class ControllerRun:
                                   tuple(tuple(i) for i in self.plan_info.get("cutting_intervals", [])),
                                   coefficient_set=config.cutting_coefficients)
             load = CuttingLoad(self.robot, setup)
-            predictor = lambda t, q, qd: load.evaluate(t, q, qd)[0]  # noqa: E731
+            predictor = lambda t, q, qd: load.evaluate(t, q)[0]  # noqa: E731
         return config.build(self.robot, predictor)
 
     def switch_law(self, config: ControllerConfig, q: np.ndarray, qd: np.ndarray) -> None:

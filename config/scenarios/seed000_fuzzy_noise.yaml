@@ -1,0 +1,14 @@
+# Seed 000 Fig. 20: fuzzy, cutting load increased by seeded noise within 50 %
+scenario:
+  name: seed000_fuzzy_noise
+  description: "Seed 000 Fig. 20: fuzzy, cutting load increased by seeded noise within 50 %"
+  robot: robot8
+  duration: 5.0
+  control_rate: 1000.0
+  mode: lockstep
+  toolpath: {source: default, approach_mm: 0.0}
+  cutting: {preset: seed000, coefficients: case1}
+  disturbance: {noise_fraction: 0.5, seed: 7}
+  controller: fuzzy.yaml
+  initial_deviation: {}
+  controller_overrides: {}

@@ -1,0 +1,14 @@
+# Seed 000 s6.3: fuzzy controller with the output domain x5
+scenario:
+  name: seed000_fuzzy_u5
+  description: "Seed 000 s6.3: fuzzy controller with the output domain x5"
+  robot: robot8
+  duration: 5.0
+  control_rate: 1000.0
+  mode: lockstep
+  toolpath: {source: default, approach_mm: 0.0}
+  cutting: {preset: seed000, coefficients: case1}
+  disturbance: {}
+  controller: fuzzy.yaml
+  initial_deviation: {}
+  controller_overrides: {controller.u_scale: 5.0}
