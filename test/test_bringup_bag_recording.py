@@ -99,3 +99,9 @@ def test_without_stop_when_finished_the_recorder_never_ends_by_itself(tmp_path):
     assert not recorder.done
     assert recorder.close() == "finished"  # closed by a signal later: the bag still says the plant finished
     assert bagio.recover(tmp_path / "bag").metadata[bagio.COMPLETE_KEY] == "true"
+
+
+def test_bad_run_info_is_refused_before_the_bag_is_created(tmp_path):
+    with pytest.raises(ValueError, match="parameter 'run_info' is not valid YAML"):
+        Recorder(tmp_path / "bag", "scenario: [unclosed")
+    assert not (tmp_path / "bag").exists()

@@ -300,7 +300,7 @@ class Run:
 
 @dataclass
 class _RawBag:
-    """Serialized messages per topic, in file order, plus what reading found missing."""
+    """Serialized messages per topic (log-time order; file order when recovered), and what was missing."""
 
     msgtypes: dict[str, str] = field(default_factory=dict)
     raws: dict[str, cdr.Records | list[bytes]] = field(default_factory=dict)
@@ -352,9 +352,15 @@ def _read_complete(bag: Path, vectorised: bool = True) -> _RawBag:
                     raw.add(connection.topic, data)
         except (ReaderError, OSError) as exc:
             raise BagError(f"{bag}: unreadable bag: {exc}") from exc
-    meta = yaml.safe_load((bag / "metadata.yaml").read_text()) or {}
-    raw.custom = dict(meta.get("rosbag2_bagfile_information", {}).get("custom_data") or {})
+    raw.custom = _yaml_custom_data(bag)
     return raw
+
+
+def _yaml_custom_data(bag: Path) -> dict[str, str]:
+    """custom_data of the bag's metadata.yaml ({} if there is none)."""
+    path = bag / "metadata.yaml"
+    meta = (yaml.safe_load(path.read_text()) or {}) if path.is_file() else {}
+    return dict(meta.get("rosbag2_bagfile_information", {}).get("custom_data") or {})
 
 
 def _complete_prefix(data: bytes) -> tuple[int, str | None]:
@@ -404,9 +410,7 @@ def _read_stream(bag: Path, mcap_path: Path) -> _RawBag:
         pass  # no footer: every whole record has been read (the cut-off tail is reported above)
     except (McapError, struct.error, ValueError) as exc:
         raw.problems.append(f"{mcap_path.name}: reading stopped at a damaged record: {exc}")
-    if not raw.custom and (bag / "metadata.yaml").is_file():
-        meta = yaml.safe_load((bag / "metadata.yaml").read_text()) or {}
-        raw.custom = dict(meta.get("rosbag2_bagfile_information", {}).get("custom_data") or {})
+    raw.custom = raw.custom or _yaml_custom_data(bag)
     return raw
 
 

@@ -31,6 +31,10 @@ class Recorder:
 
     def __init__(self, bag_dir: str | Path, run_info_yaml: str = "", *, stop_when_finished: bool = False,
                  drain_s: float = 0.5, flush_period_s: float = 0.5, clock: Callable[[], float] = time.monotonic) -> None:
+        try:  # checked before the bag directory is created
+            yaml.safe_load(run_info_yaml)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"recorder: parameter 'run_info' is not valid YAML: {exc}") from exc
         self.writer = BagWriter(bag_dir, flush_period_s=flush_period_s, clock=clock)
         self.writer.write_run_info(run_info_yaml or "{}\n", 0)
         self.stop_when_finished = stop_when_finished
