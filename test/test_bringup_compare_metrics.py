@@ -175,3 +175,5 @@ def test_labels_and_bad_input(bags, tmp_path):
         compare.compare_runs(paths, tmp_path, settling_threshold_m=0.0)
     with pytest.raises(bagio.BagError, match="plan_info has no 'robot'"):
         compare.analyse_run(dataclasses.replace(runs[0], plan_info={}), "x")
+    with pytest.raises(bagio.BagError, match="robot 'robot8' has joints .*platform_x_d.*/joint_states has"):
+        compare.analyse_run(dataclasses.replace(runs[0], plan_info={"robot": "robot8"}), "x")

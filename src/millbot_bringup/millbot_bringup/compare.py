@@ -30,6 +30,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from millbot_dynamics import RobotModel, load_robot  # noqa: E402
 from scipy.interpolate import CubicHermiteSpline  # noqa: E402
 
 from .bagio import BagError, Run, TruncatedBagError, read_run, recover  # noqa: E402
@@ -132,17 +133,17 @@ class _Kinematics:
     """Robot models by name and the tool poses of joint trajectories, cached (runs often share a plan)."""
 
     def __init__(self) -> None:
-        self._robots: dict[str, object] = {}
+        self._robots: dict[str, RobotModel] = {}
         self._poses: dict[tuple[str, str], np.ndarray] = {}
 
-    def robot(self, name: str):
-        from millbot_dynamics import load_robot
-
+    def robot(self, name: str) -> RobotModel:
+        """``millbot_dynamics.load_robot(name)``, loaded once."""
         if name not in self._robots:
             self._robots[name] = load_robot(name)
         return self._robots[name]
 
     def joint_units(self, name: str) -> tuple[str, ...]:
+        """'m' for prismatic joints, 'rad' for revolute ones, in q order."""
         model = self.robot(name).model
         return tuple("m" if j.shortname().startswith("JointModelP") else "rad" for j in model.joints[1:])
 
@@ -188,13 +189,14 @@ def analyse_run(run: Run, label: str, kinematics: _Kinematics | None = None) -> 
     robot = run.plan_info.get("robot")
     if not isinstance(robot, str) or not robot:
         raise BagError(f"{run.bag}: /millbot/plan_info has no 'robot' (needed for the tool pose)")
+    if kinematics.robot(robot).joint_names != run.joint_names:
+        raise BagError(f"{run.bag}: robot '{robot}' has joints {kinematics.robot(robot).joint_names}, "
+                       f"/joint_states has {run.joint_names}")
     mask, q_desired = _desired(run)
     q = run.q[mask]
     actual = kinematics.tool_poses(robot, q)
     desired = kinematics.tool_poses(robot, q_desired, cache=True)
     units = kinematics.joint_units(robot)
-    if len(units) != len(run.joint_names):
-        raise BagError(f"{run.bag}: robot '{robot}' has {len(units)} joints, the bag {len(run.joint_names)}")
     return RunAnalysis(run, label, units, run.t[mask], q_desired, q - q_desired, actual[:, :3, 3], desired[:, :3, 3],
                        orientation_error(actual[:, :3, :3], desired[:, :3, :3]))
 
@@ -438,6 +440,13 @@ class _Figures:
             style = {"color": "k", "linestyle": (0, (4, 3 + i)), "linewidth": 0.9, "label": name, "zorder": 5}
             ax3.plot(*desired.T, **style)
             ax2.plot(desired[:, 0], desired[:, 1], **style)
+        planned = next((a.run.tool_path for a in self.analyses if a.run.tool_path is not None and len(a.run.tool_path.t)), None)
+        if planned is not None:  # the planner's own poses: should sit on the desired line
+            points = planned.positions[:: max(1, math.ceil(len(planned.t) / 100))] * MM
+            marker = {"marker": "o", "s": 9, "facecolors": "none", "edgecolors": "0.4", "zorder": 6,
+                      "label": f"planned poses (/millbot/tool_path, frame {planned.frame_id})"}
+            ax3.scatter(*points.T, **marker)
+            ax2.scatter(points[:, 0], points[:, 1], **marker)
         ax3.set_xlabel("x_d [mm]")
         ax3.set_ylabel("y_d [mm]")
         ax3.set_zlabel("z_d [mm]")
