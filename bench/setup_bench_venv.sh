@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Build .venv-bench (gitignored via .venv-*/) for bench/bench_fuzzy.py's reference libraries.
+# Build .venv-bench (gitignored via .venv-*/) for the reference libraries of bench/bench_fuzzy.py
+# (scikit-fuzzy, pyfuzzylite) and bench/bench_ik.py (roboticstoolbox-python).
 # Uses the machine's python3.11; never touches the main .venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,4 +10,4 @@ rm -rf .venv-bench
 "$PYTHON" -m venv .venv-bench
 .venv-bench/bin/pip install --quiet --no-deps -r bench/requirements-bench.txt
 .venv-bench/bin/pip check
-.venv-bench/bin/python -c "import numpy, skfuzzy, fuzzylite; print('bench venv ok: numpy', numpy.__version__, '| scikit-fuzzy', skfuzzy.__version__, '| pyfuzzylite', fuzzylite.__version__)"
+.venv-bench/bin/python -c "import numpy, skfuzzy, fuzzylite, roboticstoolbox; print('bench venv ok: numpy', numpy.__version__, '| scikit-fuzzy', skfuzzy.__version__, '| pyfuzzylite', fuzzylite.__version__, '| roboticstoolbox-python', roboticstoolbox.__version__)"
