@@ -47,6 +47,18 @@ def check_log_times(bag: Path) -> None:
                 assert log_time == 0, connection.topic  # published before the first stamped message
 
 
+def wait_until_flushed(bag: Path, timeout: float = 20.0) -> None:
+    """Until the (live) bag's file holds every step of every stream: delivered and flushed."""
+    deadline = time.monotonic() + timeout
+    while True:
+        counts = bagio.recover(bag).message_counts
+        if all(counts.get(t) == STEPS for t in ("/clock", "/joint_states", "/millbot/generalized_force")):
+            time.sleep(0.3)  # the other recorders got the same messages at the same time
+            return
+        assert time.monotonic() < deadline, f"{bag} holds only {counts}"
+        time.sleep(0.1)
+
+
 def test_recorder_stops_cleanly_on_signals_and_at_the_end_of_the_run(ros_graph: RosGraph, tmp_path: Path) -> None:
     start = time.monotonic()
     finish = tmp_path / "finish"
@@ -63,7 +75,7 @@ def test_recorder_stops_cleanly_on_signals_and_at_the_end_of_the_run(ros_graph: 
     graph = ros_graph.python("fake_graph", str(HERE / "bringup_fake_graph.py"), "--steps", str(STEPS),
                              "--subscribers", str(len(recorders)), "--finish-file", str(finish))
     graph.wait_for(f"published {STEPS} steps", timeout=30)
-    time.sleep(1.0)  # delivery, then at least one flush period
+    wait_until_flushed(tmp_path / "sigkill")
     assert recorders["sigint"].stop(signal.SIGINT) == 0
     assert recorders["sigterm"].stop(signal.SIGTERM) == 0
     assert recorders["sigkill"].stop(signal.SIGKILL) == -signal.SIGKILL
