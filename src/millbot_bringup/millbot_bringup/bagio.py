@@ -2,7 +2,7 @@
 
 Bag layout: a directory with ``<name>.mcap`` (one unsplit file, rosbags' MCAP storage, rosbag2 version
 9) and ``metadata.yaml``. Custom metadata (``custom_data`` in metadata.yaml and in the MCAP metadata
-record) holds ``millbot.complete`` ("true" only when the recorder saw the plant finish and drained),
+record) holds ``millbot.complete`` ("true" only if the plant reported ``finished`` before the close),
 ``millbot.stop_reason``, ``millbot.scenario``, ``millbot.run_info`` and ``millbot.format``.
 
 Crash safety: rosbags' MCAP writer keeps the current chunk (up to 1 MiB) in memory and writes the
@@ -294,7 +294,7 @@ class Run:
 
     @property
     def complete(self) -> bool:
-        """The bag was closed and the recorder marked the run complete (plant finished, drained)."""
+        """The bag was closed and marked complete (the plant reported ``finished``)."""
         return not self.missing and self.metadata.get(COMPLETE_KEY) == "true"
 
 
@@ -577,7 +577,7 @@ def recover(bag_dir: str | Path) -> Run:
 
 
 def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reason: str = "finished") -> Path:
-    """Write a Run's arrays as a millbot bag (the inverse of ``read_run``; used by in-process simulation).
+    """Write a Run's arrays as a millbot bag, the inverse of ``read_run`` (tests, benchmarks, conversions).
 
     Messages are written in log-time order; latched topics at the first stamp, plant_status messages at
     the first stamp except the last one, at the last stamp.
