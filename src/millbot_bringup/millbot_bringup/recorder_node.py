@@ -6,7 +6,8 @@ recorder leaves a readable file. SIGINT/SIGTERM close the bag completely and exi
 
 Parameters: ``output`` (bag directory, must not exist), ``run_info`` (YAML: scenario + resolved
 parameters; recorded as /millbot/run_info and as bag metadata), ``stop_when_finished`` (end after the
-plant reports finished/fault and the topics are quiet for ``drain_s``), ``flush_period_s``.
+plant reports finished/fault and the topics are quiet for ``drain_s``), ``flush_period_s``, ``data_timeout_s``
+(end, exit 0, when the streams stop for that long before the plant reported its end: the plant is gone).
 """
 from __future__ import annotations
 
@@ -27,6 +28,8 @@ RECORDER_SCHEMA = (
     Parameter("stop_when_finished", False, "stop once /millbot/plant_status is finished/fault and drained"),
     Parameter("drain_s", 0.5, "quiet time after the plant's end before closing [s]", non_negative),
     Parameter("flush_period_s", 0.5, "longest time written data waits before reaching the file [s]", positive),
+    Parameter("data_timeout_s", 10.0, "close and exit when no message came for this long mid-run [s] (0: never)",
+              non_negative),
 )
 STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
@@ -47,7 +50,8 @@ class RecorderNode(Node):
         values = read_parameters(self, RECORDER_SCHEMA)
         self.exit_code = 0
         self.recorder = Recorder(values["output"], values["run_info"], stop_when_finished=values["stop_when_finished"],
-                                 drain_s=values["drain_s"], flush_period_s=values["flush_period_s"])
+                                 drain_s=values["drain_s"], flush_period_s=values["flush_period_s"],
+                                 data_timeout_s=values["data_timeout_s"])
         for spec in RECORDED_TOPICS:
             self.create_subscription(message_class(spec.msgtype), spec.name, self._callback(spec),
                                      LATCHED if spec.latched else STREAM, raw=True)
@@ -63,9 +67,9 @@ class RecorderNode(Node):
 
     def close(self) -> None:
         """Flush and close the bag (called by ``run`` on every exit path)."""
+        log = self.get_logger().error if self.recorder.silent else self.get_logger().info
         reason = self.recorder.close()
-        self.get_logger().info(f"closed {self.recorder.path}: {sum(self.recorder.writer.counts.values())} messages, "
-                               f"stop reason: {reason}")
+        log(f"closed {self.recorder.path}: {sum(self.recorder.writer.counts.values())} messages, stop reason: {reason}")
 
 
 def main() -> None:

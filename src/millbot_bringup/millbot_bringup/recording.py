@@ -9,7 +9,11 @@ first), so a bag's log times never come from the wall clock. /millbot/run_info i
 With ``stop_when_finished`` the recording ends once /millbot/plant_status has said ``finished`` or
 ``fault`` and no message has arrived for ``drain_s`` (the last commands and controller states are still
 in flight when the plant reports). The bag is marked ``millbot.complete: "true"`` only if the plant
-reported ``finished``; ``millbot.stop_reason`` says finished / fault: <message> / stopped.
+reported ``finished``; ``millbot.stop_reason`` says finished / fault: <message> / stopped / no data.
+
+With ``data_timeout_s`` > 0 the recording also ends when the stamped streams have started and then nothing
+at all has arrived for that long while the plant has not reported its end (the plant is gone): stop
+reason ``no data for <s> s (plant gone?)``, bag closed, marked incomplete.
 """
 from __future__ import annotations
 
@@ -30,7 +34,8 @@ class Recorder:
     """Writes incoming serialized messages into one bag with simulation-time log times."""
 
     def __init__(self, bag_dir: str | Path, run_info_yaml: str = "", *, stop_when_finished: bool = False,
-                 drain_s: float = 0.5, flush_period_s: float = 0.5, clock: Callable[[], float] = time.monotonic) -> None:
+                 drain_s: float = 0.5, flush_period_s: float = 0.5, data_timeout_s: float = 0.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         try:  # checked before the bag directory is created
             yaml.safe_load(run_info_yaml)
         except yaml.YAMLError as exc:
@@ -39,6 +44,8 @@ class Recorder:
         self.writer.write_run_info(run_info_yaml or "{}\n", 0)
         self.stop_when_finished = stop_when_finished
         self.drain_s = drain_s
+        self.data_timeout_s = data_timeout_s
+        self.streaming = False  # a stamped stream message (/clock, /joint_states, ...) has arrived
         self.clock = clock
         self.latest_ns = 0
         self.end_state: dict | None = None
@@ -67,6 +74,7 @@ class Recorder:
             self.rejected[topic] = self.rejected.get(topic, 0) + 1
             return f"{topic}: malformed message not recorded ({exc})"
         self.writer.write(topic, log_time, raw)
+        self.streaming = self.streaming or TOPIC_BY_NAME[topic].stamp != "none"
         if topic == "/millbot/plant_status":
             return self._status(decode_string(raw))
         return None
@@ -81,14 +89,21 @@ class Recorder:
         return None
 
     @property
+    def silent(self) -> bool:
+        """The streams started, the plant has not reported its end, and nothing arrived for ``data_timeout_s``."""
+        return (self.data_timeout_s > 0 and self.streaming and self.end_state is None
+                and self.clock() - self.last_message >= self.data_timeout_s)
+
+    @property
     def done(self) -> bool:
-        """``stop_when_finished`` and the plant has ended and the topics have been quiet for ``drain_s``."""
-        return (self.stop_when_finished and self.end_state is not None
-                and self.clock() - self.last_message >= self.drain_s)
+        """``silent``, or ``stop_when_finished`` and the plant has ended and the topics were quiet for ``drain_s``."""
+        return self.silent or (self.stop_when_finished and self.end_state is not None
+                               and self.clock() - self.last_message >= self.drain_s)
 
     def close(self) -> str:
         """Close the bag, marking it complete iff the plant reported ``finished``; returns the stop reason."""
         state = (self.end_state or {}).get("state")
-        reason = {"finished": "finished", "fault": f"fault: {(self.end_state or {}).get('message', '')}"}.get(state, "stopped")
+        reason = {"finished": "finished", "fault": f"fault: {(self.end_state or {}).get('message', '')}"}.get(
+            state, f"no data for {self.data_timeout_s:g} s (plant gone?)" if self.silent else "stopped")
         self.writer.close(complete=state == "finished", stop_reason=reason)
         return reason
