@@ -1,0 +1,154 @@
+#!/usr/bin/env python3
+"""Benchmark: in-process simulation (`millbot sim`) of the default 8-DOF fuzzy scenario at 1 kHz, sim s per wall s.
+
+The figure is simulated seconds per wall second of ``millbot_bringup.simulation.simulate`` (the very
+function behind `millbot sim`), measured on its stepping loop (SimResult.wall_time: lockstep plant +
+controller, no planning, no bag), median over repeated runs (planned once: the repeats reuse the first
+run's plan); the first run with its planning and one `millbot sim` command (process start, planning,
+stepping, bag) are shown beside it.
+
+Time split: one more set of runs with perf_counter timers wrapped around the cores' methods that the loop
+calls (ControllerRun.compute: trajectory sample, law, τ_d, controller-state block; PlantRun.step: RK4
+with its 4 RobotModel.forward_dynamics calls, and Plant._load: the cutting wrench and Q_cut = Jᵀ W);
+bookkeeping is the rest of the loop (storing the series, progress). The timers' own overhead shows as the
+instrumented loop's excess over the uninstrumented median. Prints tables; asserts nothing.
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from contextlib import ExitStack, contextmanager
+
+from benchlib import machine_note, median, parser, print_table, record, timed
+
+GOAL = 20.0  # simulated seconds per wall second (issue 7)
+
+
+class Timers:
+    """Accumulated wall time and call count per label of methods wrapped on their class."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = defaultdict(float)
+        self.calls: dict[str, int] = defaultdict(int)
+
+    @contextmanager
+    def wrap(self, owner: type, attribute: str, label: str):
+        """Time every call of owner.attribute under ``label`` while the context is open."""
+        original = getattr(owner, attribute)
+
+        def timed_call(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                self.seconds[label] += time.perf_counter() - start
+                self.calls[label] += 1
+
+        setattr(owner, attribute, timed_call)
+        try:
+            yield
+        finally:
+            setattr(owner, attribute, original)
+
+
+@contextmanager
+def planned_once():
+    """simulate() plans on its first call only while open (the plan is the same for every repeat)."""
+    from millbot_bringup import simulation
+
+    original, memo = simulation.plan_run, []
+
+    def plan_run(robot, values):
+        if not memo:
+            memo.append(original(robot, values))
+        return memo[0]
+
+    simulation.plan_run = plan_run
+    try:
+        yield
+    finally:
+        simulation.plan_run = original
+
+
+def instrumented(scenario):
+    """(SimResult, Timers) of one simulate() with the cores' methods timed."""
+    from millbot_bringup.simulation import simulate
+    from millbot_dynamics.model import RobotModel
+    from millbot_dynamics.plant import Plant
+    from millbot_dynamics.plant_run import PlantRun
+    from millbot_fuzzy_ctrl.controller_run import ControllerRun
+
+    timers = Timers()
+    with ExitStack() as stack:
+        for owner, attribute, label in ((ControllerRun, "compute", "controller"), (PlantRun, "step", "plant"),
+                                        (Plant, "_load", "cutting"), (RobotModel, "forward_dynamics", "aba")):
+            stack.enter_context(timers.wrap(owner, attribute, label))
+        result = simulate(scenario)
+    return result, timers
+
+
+def main() -> None:
+    p = parser(__doc__.splitlines()[0])
+    p.add_argument("--duration", type=float, default=None, help="simulated seconds per run (default 10, quick 1)")
+    p.add_argument("--scenario", default="default")
+    args = p.parse_args()
+    from millbot_bringup.scenario import load_scenario
+    from millbot_bringup.simulation import simulate
+
+    duration = args.duration or (1.0 if args.quick else 10.0)
+    repeats = args.repeats or (2 if args.quick else 5)
+    scenario = load_scenario(args.scenario, {"duration": duration})
+    plant = scenario.node_parameters["plant"]
+    rate = float(plant["control_rate"])
+    print(f"{__doc__.splitlines()[0]}\n{machine_note()}\nscenario {scenario.name} ({plant['robot']}, "
+          f"{scenario.node_parameters['controller']['controller.type']}, {rate:g} Hz, {duration:g} s simulated), "
+          f"medians of {repeats} runs")
+
+    with planned_once():
+        first, result = timed(lambda: simulate(scenario))
+        loops = [simulate(scenario).wall_time for _ in range(repeats)]  # the first run was the warm-up
+        splits = [instrumented(scenario) for _ in range(max(1, repeats // 2))]
+    simulated = result.simulated_time
+    steps = len(result.stamps_ns)
+    loop_rate = simulated / median(loops)
+
+    speed_rows = [("simulate(): stepping loop (the figure)", median(loops), loop_rate, "yes" if loop_rate >= GOAL else "no"),
+                  ("simulate(): first run, with planning", first, simulated / first, "")]
+    cli_note = "(--quick: the `millbot sim` command is not run)"
+    if not args.quick:
+        with tempfile.TemporaryDirectory() as tmp:
+            command = ["millbot", "sim", args.scenario, "--duration", str(duration), "-o", tmp]
+            cli_seconds, proc = timed(lambda: subprocess.run(command, capture_output=True, text=True, check=False))
+        cli_note = "millbot sim said: " + (proc.stdout.strip().splitlines()[-1] if proc.returncode == 0
+                                          else f"failed: {proc.stderr[-500:]}")
+        speed_rows.append(("`millbot sim` command, once (start-up, planning, bag)", cli_seconds, simulated / cli_seconds, ""))
+    print_table("Speed (simulated s per wall s)", ("measurement", "wall s", "sim s / wall s", f"goal ≥ {GOAL:g}"), speed_rows)
+    print(f"  {cli_note}")
+    record(args.summary, f"in-process sim (`millbot sim`), {scenario.name} {plant['robot']} fuzzy, {rate:g} Hz",
+           loop_rate, "sim s / wall s", f"≥ {GOAL:g}", loop_rate >= GOAL)
+
+    loop = median([r.wall_time for r, _ in splits])
+
+    def part(label: str) -> float:
+        return median([t.seconds[label] for _, t in splits])
+
+    controller, plant_step, cutting, aba = part("controller"), part("plant"), part("cutting"), part("aba")
+    rows = [("controller compute (ControllerRun.compute)", controller),
+            ("plant step without cutting load (RK4)", plant_step - cutting),
+            ("  of which forward dynamics (4 ABA calls)", aba),
+            ("cutting load (Plant._load: wrench, Q_cut = Jᵀ W)", cutting),
+            ("bookkeeping (rest of the loop)", loop - controller - plant_step)]
+    print_table(f"Time split per control step ({len(splits)} instrumented runs, {steps} steps each)",
+                ("part", "µs / step", "share of loop"),
+                [(name, seconds / steps * 1e6, f"{seconds / loop:.1%}") for name, seconds in rows]
+                + [("loop total (instrumented)", loop / steps * 1e6, "100.0%"),
+                   ("loop total (uninstrumented median)", median(loops) / steps * 1e6, f"{median(loops) / loop:.1%}")])
+    for label, name in (("controller", "controller compute"), ("plant", "plant step incl. cutting load"), ("cutting", "cutting load")):
+        record(args.summary, f"in-process sim: {name} per step", part(label) / steps * 1e6, "µs")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
