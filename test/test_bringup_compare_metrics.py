@@ -167,8 +167,10 @@ def test_envelope_keeps_every_bucket_extreme():
 def test_labels_and_bad_input(bags, tmp_path):
     root, paths = bags
     runs = [bagio.read_run(paths[0])] * 2
-    assert compare.run_labels([dataclasses.replace(runs[0], bag=tmp_path / "x" / "runA"), runs[1]]) == \
-        ["x/runA (fuzzy)", "compare0/runA (fuzzy)"]
+    renamed = [dataclasses.replace(runs[0], bag=tmp_path / "x y" / "runA"), runs[1]]
+    assert compare.run_labels(renamed) == ["x y/runA (fuzzy)", "compare0/runA (fuzzy)"]
+    assert compare.run_file_keys(renamed) == ["x-y-runA", "compare0-runA"]
+    assert compare.run_file_keys(runs) == ["compare0-runA-0", "compare0-runA-1"]  # same bag twice
     with pytest.raises(ValueError, match="at least one bag"):
         compare.compare_runs([], tmp_path)
     with pytest.raises(ValueError, match="settling_threshold_m"):

@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import math
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,6 +48,7 @@ class RunAnalysis:
 
     run: Run
     label: str
+    key: str
     joint_units: tuple[str, ...]
     t: np.ndarray
     q_desired: np.ndarray
@@ -183,7 +185,7 @@ def _desired(run: Run) -> tuple[np.ndarray, np.ndarray]:
     return mask, command.position[index[mask]]
 
 
-def analyse_run(run: Run, label: str, kinematics: _Kinematics | None = None) -> RunAnalysis:
+def analyse_run(run: Run, label: str, kinematics: _Kinematics | None = None, key: str | None = None) -> RunAnalysis:
     """Desired trajectory, joint errors and tool-path errors of one run (see the module docstring)."""
     kinematics = kinematics or _Kinematics()
     robot = run.plan_info.get("robot")
@@ -197,7 +199,7 @@ def analyse_run(run: Run, label: str, kinematics: _Kinematics | None = None) -> 
     actual = kinematics.tool_poses(robot, q)
     desired = kinematics.tool_poses(robot, q_desired, cache=True)
     units = kinematics.joint_units(robot)
-    return RunAnalysis(run, label, units, run.t[mask], q_desired, q - q_desired, actual[:, :3, 3], desired[:, :3, 3],
+    return RunAnalysis(run, label, key or run.name, units, run.t[mask], q_desired, q - q_desired, actual[:, :3, 3], desired[:, :3, 3],
                        orientation_error(actual[:, :3, :3], desired[:, :3, :3]))
 
 
@@ -220,11 +222,20 @@ def metrics(analysis: RunAnalysis, settling_threshold_m: float = DEFAULT_SETTLIN
     )
 
 
+def _run_names(runs: Sequence[Run]) -> list[str]:
+    names = [r.name for r in runs]
+    return [f"{r.bag.parent.name}/{r.name}" if names.count(r.name) > 1 else r.name for r in runs]
+
+
 def run_labels(runs: Sequence[Run]) -> list[str]:
     """'<bag name> (<law>)', with the parent folder added where bag names repeat."""
-    names = [r.name for r in runs]
-    bases = [f"{r.bag.parent.name}/{r.name}" if names.count(r.name) > 1 else r.name for r in runs]
-    return [f"{base} ({r.law})" if r.law else base for base, r in zip(bases, runs)]
+    return [f"{base} ({r.law})" if r.law else base for base, r in zip(_run_names(runs), runs)]
+
+
+def run_file_keys(runs: Sequence[Run]) -> list[str]:
+    """Distinct file-name-safe names of the runs (for per-run figures): the label's name part, numbered if needed."""
+    keys = [re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-") or "run" for name in _run_names(runs)]
+    return [f"{key}-{i}" if keys.count(key) > 1 else key for i, key in enumerate(keys)]
 
 
 # ------------------------------------------------------------------------------------------- tables
@@ -485,7 +496,7 @@ class _Figures:
             if plan is None or plan.q.tobytes() in seen:
                 continue
             seen.add(plan.q.tobytes())
-            suffix = "" if not paths else f"_{analysis.run.name}"
+            suffix = "" if not paths else f"_{analysis.key}"
             paths.append(joint_trajectory_figure(plan, self.out_dir / f"joint_trajectories{suffix}.png",
                                                  f"Planned joint trajectory: {analysis.label}", self.max_points))
         return paths
@@ -504,7 +515,7 @@ class _Figures:
                 ax.set_ylabel(f"{analysis.run.joint_names[j]} μ [-]")
                 ax.set_ylim(-0.05, 1.05)
             self._legend(fig, axes)
-            paths.append(self._save(fig, f"memberships_{analysis.run.name}.png"))
+            paths.append(self._save(fig, f"memberships_{analysis.key}.png"))
         return paths
 
     def all(self) -> list[Path]:
@@ -540,7 +551,8 @@ def compare_runs(bag_dirs: Sequence[str | Path], out_dir: str | Path, *,
     out.mkdir(parents=True, exist_ok=True)
     runs = load_runs(bag_dirs, recover_truncated)
     kinematics = _Kinematics()
-    analyses = [analyse_run(run, label, kinematics) for run, label in zip(runs, run_labels(runs))]
+    analyses = [analyse_run(run, label, kinematics, key)
+                for run, label, key in zip(runs, run_labels(runs), run_file_keys(runs))]
     summary = [metrics(a, settling_threshold_m) for a in analyses]
     files = [write_markdown(summary, out / "summary.md", settling_threshold_m), write_csv(summary, out / "summary.csv")]
     if figures:
