@@ -105,3 +105,18 @@ def test_bad_run_info_is_refused_before_the_bag_is_created(tmp_path):
     with pytest.raises(ValueError, match="parameter 'run_info' is not valid YAML"):
         Recorder(tmp_path / "bag", "scenario: [unclosed")
     assert not (tmp_path / "bag").exists()
+
+
+def test_a_silent_graph_ends_the_recording_marked_incomplete(tmp_path):
+    clock = FakeClock()
+    recorder = Recorder(tmp_path / "bag", stop_when_finished=True, data_timeout_s=2.0, clock=clock)
+    recorder.on_message("/millbot/plan_info", messages.encode_string("robot: robot6"))
+    clock.now += 60
+    assert not recorder.done  # only latched topics so far: the run has not started, keep waiting
+    recorder.on_message("/joint_states", joint_state(0.0))
+    clock.now += 1.9
+    assert not recorder.done
+    clock.now += 0.2
+    assert recorder.done  # streams started, then 2 s of silence without an end status
+    assert recorder.close() == "no data for 2 s (plant gone?)"
+    assert bagio.read_run(tmp_path / "bag").metadata[bagio.COMPLETE_KEY] == "false"
