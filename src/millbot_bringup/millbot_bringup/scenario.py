@@ -111,6 +111,10 @@ def _expand(data: dict, source: str) -> Scenario:
         raise _fail(source, "scenario.cutting.preset", f"unknown preset {preset!r} (have {sorted(CUTTING_PRESETS)})")
     cutting = {**CUTTING_PRESETS[preset], **{f"cutting.{k}": v for k, v in cutting_section.items()}}
     disturbance = {f"disturbance.{k}": v for k, v in _section(data, "disturbance", source).items()}
+    recorded = disturbance.get("disturbance.recorded_csv")
+    if recorded:  # relative names: next to the scenario, else in config/cutting
+        near = Path(source).parent / recorded
+        disturbance["disturbance.recorded_csv"] = str(near if near.is_file() else resolve_config("millbot_cutting", recorded))
     deviation = _section(data, "initial_deviation", source)
     unknown_dev = sorted(set(deviation) - {"joint", "tool_mm"})
     if unknown_dev:

@@ -24,6 +24,7 @@ from .timelaw import CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_l
 from .toolpath import ToolPath, read_csv
 
 MM = 1e-3
+PREFIX_MARGIN, PREFIX_EXTRA = 1.5, 0.02  # planned prefix: 1.5 × the reachable length + 20 mm (stop well after the end)
 SOURCES = ("default", "csv", "gcode", "line", "arc", "pocket", "raster")
 
 PLANNER_SCHEMA = (
@@ -112,8 +113,11 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
     cutting = CuttingData(values["spindle_rpm"], values["flutes"], values["feed_per_tooth_mm"] * MM)
     limits = MotionLimits(max_acceleration=values["limits.max_acceleration"], max_jerk=values["limits.max_jerk"],
                           rapid_speed=values["limits.rapid_speed_mm_s"] * MM)
-    plan = truncated(plan_time_law(toolpath, TimeLawConfig(cutting=cutting, limits=limits, control_rate=values["control_rate"])),
-                     values["duration"])
+    config = TimeLawConfig(cutting=cutting, limits=limits, control_rate=values["control_rate"])
+    if values["duration"] > 0:  # time-law only the part of the path reachable in the duration (plus a stopping margin)
+        top_speed = max(cutting.feed_speed, limits.rapid_speed, float(np.nanmax(toolpath.segment_feed, initial=0.0)))
+        toolpath = toolpath.prefix(top_speed * values["duration"] * PREFIX_MARGIN + PREFIX_EXTRA)
+    plan = truncated(plan_time_law(toolpath, config), values["duration"])
     settings = IKSettings(max_condition=values["ik.max_condition"], max_joint_step=values["ik.max_joint_step"],
                           redundancy=RedundancySettings(tuple(values["redundancy.platform_share"])))
     trajectory, condition = solve_joint_trajectory(robot, plan, settings)

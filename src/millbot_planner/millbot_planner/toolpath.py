@@ -126,6 +126,18 @@ class ToolPath:
         object.__setattr__(self, "dwell", _frozen(dwell))
         object.__setattr__(self, "point_source", tuple(self.point_source))
 
+    def prefix(self, length: float) -> ToolPath:
+        """The points up to the first one at arc length >= ``length`` (the whole path if it is shorter)."""
+        cumulative = np.concatenate(([0.0], np.cumsum(self.segment_lengths)))
+        count = int(min(np.searchsorted(cumulative, length) + 1, self.n_points))
+        if count >= self.n_points:
+            return self
+        count = max(count, 2)
+        point, segment = slice(0, count), slice(0, count - 1)
+        return ToolPath(self.points[point], self.normals[point], self.segment_kind[segment], self.segment_feed[segment],
+                        self.segment_spindle_rpm[segment], self.smooth_vertex[point], self.stop_vertex[point],
+                        self.dwell[point], self.point_source[point], self.source)
+
     @property
     def n_points(self) -> int:
         """Number of points N."""

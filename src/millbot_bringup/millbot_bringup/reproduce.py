@@ -1,0 +1,197 @@
+"""`make reproduce`: every experiment of the seeds through the node graph (lockstep), then results/report.md.
+
+Each experiment is a scenario of config/scenarios run by `millbot run`; the figures come from `millbot compare`
+on groups of bags; the claims of the seeds are checked against numbers computed from the bags only. Nothing is
+tuned to make a claim hold: the report says what happened and, where we can tell, why.
+"""
+from __future__ import annotations
+
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from millbot_fuzzy_ctrl import fuzzy_adjustment
+
+from .bagio import read_run
+from .compare import RunAnalysis, analyse_run, compare_runs, metrics
+from .runner import run_scenario
+from .scenario import load_scenario
+
+SCENARIOS = (
+    "seed002_trajectory", "seed004_id_pd",
+    "seed000_pd1", "seed000_pd2", "seed000_fuzzy", "seed000_fuzzy_deviation", "seed000_fuzzy_pid",
+    "seed000_fuzzy_noise", "seed000_fuzzy_pid_noise", "seed000_id_pid_noise",
+    "seed000_fuzzy_u3", "seed000_fuzzy_u5", "seed000_fuzzy_constant_load",
+)
+FIGURE_GROUPS = {  # figures/<group>/: which runs are overlaid (seed figure numbers in the report)
+    "seed002_fig4": ("seed002_trajectory",),
+    "seed004_figs8-10": ("seed004_id_pd",),
+    "seed000_figs10-15a": ("seed000_pd1", "seed000_pd2", "seed000_fuzzy"),
+    "seed000_figs15b-16": ("seed000_fuzzy", "seed000_fuzzy_deviation"),
+    "seed000_fig19": ("seed000_pd1", "seed000_fuzzy", "seed000_fuzzy_pid"),
+    "seed000_fig20": ("seed000_fuzzy_noise", "seed000_fuzzy_pid_noise", "seed000_id_pid_noise"),
+    "seed000_figs17-18": ("seed000_fuzzy", "seed000_fuzzy_u3", "seed000_fuzzy_u5"),
+    "diagnostic_constant_load": ("seed000_fuzzy", "seed000_fuzzy_constant_load"),
+}
+QUICK_DURATION = {"seed002_trajectory": 1.0}  # --quick: every run this long (default 0.6 s)
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of a seed, our measurement, and the verdict."""
+
+    source: str
+    claim: str
+    measured: str
+    holds: bool | None
+    why: str = ""
+
+
+def _rms(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(values))))
+
+
+def _tool_rms_mm(a: RunAnalysis) -> float:
+    return 1e3 * _rms(a.tool_position_error_norm)
+
+
+def _joint_settling(a: RunAnalysis, level: float) -> float:
+    """First time after which max_j |e_j| stays below ``level`` (NaN if never)."""
+    above = np.flatnonzero(np.abs(a.position_error).max(axis=1) >= level)
+    if len(above) == 0:
+        return float(a.t[0])
+    return float(a.t[above[-1] + 1]) if above[-1] + 1 < len(a.t) else float("nan")
+
+
+def _verdict(holds: bool | None) -> str:
+    return {True: "holds", False: "does not hold", None: "not checked"}[holds]
+
+
+def claims(runs: dict[str, RunAnalysis]) -> list[Claim]:
+    """The seeds' claims against the measured runs (definitions in each line)."""
+    rms = {name: _tool_rms_mm(a) for name, a in runs.items()}
+    out: list[Claim] = []
+    a = runs["seed004_id_pd"]
+    settle = _joint_settling(a, 1e-4)
+    late = float(np.abs(a.position_error[a.t >= 0.2]).max())
+    out.append(Claim("004 §V, Fig. 10", "ID+PD (K_P = 6400, K_D = 160) converges from the initial deviation within 0.2 s to about 1e-4 rad",
+                     f"max_j |e_j| < 1e-4 rad from t = {settle:.3f} s on; max |e| after 0.2 s = {late:.2e} rad (deviation 0.01 rad)",
+                     bool(settle <= 0.2 and late <= 2e-4),
+                     "the closed loop is ë + 160 ė + 6400 e = 0 (double pole at −80 /s): 0.01 rad decays to 1e-4 rad "
+                     "after about 0.08 s; the exact cutting-load prediction leaves only integration error"))
+    out.append(Claim("000 §6.1, Fig. 12", "PD1 (exact cutting model) tracks better than PD2 (wrong coefficients)",
+                     f"tool-path error RMS: PD1 {rms['seed000_pd1']:.4g} mm, PD2 {rms['seed000_pd2']:.4g} mm",
+                     rms["seed000_pd1"] < rms["seed000_pd2"]))
+    out.append(Claim("000 §6.2, Figs. 13-14", "the fuzzy controller tracks better than PD2 (and PD1)",
+                     f"tool-path error RMS: fuzzy {rms['seed000_fuzzy']:.4g} mm, PD2 {rms['seed000_pd2']:.4g} mm, PD1 {rms['seed000_pd1']:.4g} mm",
+                     rms["seed000_fuzzy"] < rms["seed000_pd2"],
+                     _fuzzy_why(runs["seed000_fuzzy"], rms["seed000_fuzzy_constant_load"])))
+    base, dev = runs["seed000_fuzzy"], runs["seed000_fuzzy_deviation"]
+    level = 1.1 * float(base.tool_position_error_norm.max())
+    later = np.flatnonzero(dev.tool_position_error_norm > level)
+    back = float(dev.t[later[-1] + 1]) if len(later) and later[-1] + 1 < len(dev.t) else (float(dev.t[0]) if not len(later) else float("nan"))
+    out.append(Claim("000 §6.2, Figs. 15b-16", "the fuzzy controller brings the tool back to the path from an initial deviation",
+                     f"initial tool error {1e3 * dev.tool_position_error_norm[0]:.3g} mm; within 1.1 × the no-deviation run's max "
+                     f"({1e3 * level:.3g} mm) from t = {back:.3f} s on", bool(np.isfinite(back))))
+    ratio = rms["seed000_fuzzy_noise"] / rms["seed000_fuzzy"]
+    out.append(Claim("000 §6.3, Fig. 20", "with noise raising the cutting load within 50 %, the fuzzy controller stays accurate",
+                     f"tool-path error RMS {rms['seed000_fuzzy_noise']:.4g} mm with noise vs {rms['seed000_fuzzy']:.4g} mm without (×{ratio:.2f})",
+                     ratio <= 1.5, "accurate is read as: the error grows by at most 1.5×"))
+    ratio = rms["seed000_fuzzy_pid"] / rms["seed000_fuzzy"]
+    out.append(Claim("000 §6.3, Fig. 19", "fuzzy and fuzzy+PID are almost equally accurate",
+                     f"tool-path error RMS fuzzy+PID {rms['seed000_fuzzy_pid']:.4g} mm vs fuzzy {rms['seed000_fuzzy']:.4g} mm (×{ratio:.2f})",
+                     0.5 <= ratio <= 2.0, "almost equal is read as: within a factor 2"))
+    out.append(Claim("000 §6.3, Fig. 20", "ID+PID adjusts more slowly than the fuzzy controllers under the noisy load",
+                     f"tool-path error RMS with noise: ID+PID {rms['seed000_id_pid_noise']:.4g} mm, fuzzy {rms['seed000_fuzzy_noise']:.4g} mm, "
+                     f"fuzzy+PID {rms['seed000_fuzzy_pid_noise']:.4g} mm",
+                     rms["seed000_id_pid_noise"] > min(rms["seed000_fuzzy_noise"], rms["seed000_fuzzy_pid_noise"]),
+                     "slower adjustment is read as: a larger error under the same noisy load"))
+    one, three, five = runs["seed000_fuzzy"], runs["seed000_fuzzy_u3"], runs["seed000_fuzzy_u5"]
+    small = [float(np.mean(r.run.controller_state.row("mu_NS") + r.run.controller_state.row("mu_PS"))) for r in (one, three)]
+    out.append(Claim("000 §6.3, Figs. 17-18", "with the output domain ×3 the NS/PS memberships of u are about 3 times smaller",
+                     f"mean μ_NS + μ_PS over time and joints: ×1 {small[0]:.4f}, ×3 {small[1]:.4f} (ratio {small[0] / small[1]:.2f})",
+                     bool(2.0 <= small[0] / small[1] <= 4.5)))
+    early = lambda r: float(np.abs(r.run.applied_effort[(r.run.t > 0) & (r.run.t <= 0.1)]).max())  # noqa: E731
+    rest = lambda r: _rms(r.run.applied_effort[r.run.t > 0.1])  # noqa: E731
+    out.append(Claim("000 §6.3", "output domain ×5: the drive torque rises by about 35-45 % at the start, then no significant change; accuracy kept",
+                     f"peak |τ| in the first 0.1 s ×{early(five) / early(one):.2f}; torque RMS afterwards ×{rest(five) / rest(one):.2f}; "
+                     f"tool-path error RMS {rms['seed000_fuzzy_u5']:.4g} mm vs {rms['seed000_fuzzy']:.4g} mm",
+                     bool(1.2 <= early(five) / early(one) <= 1.6 and rms["seed000_fuzzy_u5"] <= 1.5 * rms["seed000_fuzzy"])))
+    return out
+
+
+def _fuzzy_why(run: RunAnalysis, constant_load_rms_mm: float) -> str:
+    """Static error the Table 6 fuzzy surface needs to hold the measured cutting load, joint by joint."""
+    domains = run.run.run_info["parameters"]["controller"]
+    e_range, de_range, u_range = (np.asarray(domains[f"controller.{k}"], float) for k in ("e_range", "de_range", "u_range"))
+    load = np.abs(run.run.generalized_force.values).max(axis=0)
+    static = np.array([_static_error(load[j], e_range[j], de_range[j], u_range[j]) for j in range(len(load))])
+    names, worst = run.run.joint_names, int(np.argmax(static / np.maximum(e_range, 1e-300)))
+    measured = np.abs(run.position_error[run.t > 0.5]).max(axis=0)
+    return (f"the fuzzy law sees no cutting model, so it holds the load Q_cut only through the error: with the Table 6 "
+            f"domains, holding the peak load of {names[worst]} ({load[worst]:.3g}) needs a static error of "
+            f"{static[worst]:.3g} on the fuzzy surface u(e, 0), measured {measured[worst]:.3g}; "
+            f"with the periodic cutting wrench replaced by its constant average (diagnostic run) the tool error RMS is "
+            f"{constant_load_rms_mm:.3g} mm, so the steady load, not the tooth-frequency ripple, dominates; ID+PD "
+            "cancels the load with its model (PD2 only up to the coefficient mismatch)")
+
+
+def _static_error(load: float, e_range: float, de_range: float, u_range: float) -> float:
+    """|e| at which the fuzzy adjustment u(e, ė = 0) balances ``load`` (bisection on the monotone axis)."""
+    low, high = 0.0, e_range
+    if abs(fuzzy_adjustment(np.array([high]), np.zeros(1), np.array([e_range]), np.array([de_range]), np.array([u_range]))[0]) < load:
+        return float("inf")
+    for _ in range(60):
+        middle = 0.5 * (low + high)
+        u = abs(fuzzy_adjustment(np.array([middle]), np.zeros(1), np.array([e_range]), np.array([de_range]), np.array([u_range]))[0])
+        low, high = (middle, high) if u < load else (low, middle)
+    return high
+
+
+def reproduce(out: Path, quick: bool = False, log: Callable[[str], None] = print) -> Path:
+    """Run every experiment, write figures and report.md under ``out``; return the report path."""
+    started = time.monotonic()
+    bags, timings = {}, {}
+    for old in (out / "runs", out / "figures"):  # make reproduce regenerates its results
+        if old.exists():
+            shutil.rmtree(old)
+    for name in SCENARIOS:
+        overrides = {"duration": QUICK_DURATION.get(name, 0.6)} if quick else None
+        scenario = load_scenario(name, overrides)
+        t0 = time.monotonic()
+        bags[name] = run_scenario(scenario, out / "runs" / name, quiet=quick)
+        timings[name] = time.monotonic() - t0
+        log(f"{name}: {scenario.duration:.1f} s simulated in {timings[name]:.1f} s wall -> {bags[name]}")
+    analyses = {name: analyse_run(read_run(bag), name) for name, bag in bags.items()}
+    figure_files = {}
+    for group, members in FIGURE_GROUPS.items():
+        summary = compare_runs([bags[m] for m in members], out / "figures" / group)
+        figure_files[group] = [f for f in summary.files if f.suffix == ".png"]
+    report = out / "report.md"
+    report.write_text(_report(analyses, claims(analyses), figure_files, timings, out, time.monotonic() - started, quick))
+    return report
+
+
+def _report(analyses, found, figures, timings, out: Path, elapsed: float, quick: bool) -> str:
+    lines = ["# millbot: the seeds' experiments, reproduced", "",
+             f"All runs went through the node graph (planner, plant, controller, recorder as separate processes, lockstep) "
+             f"and were evaluated from their bags only. Total wall time {elapsed:.0f} s"
+             + (" (quick mode: short runs, numbers not meaningful)" if quick else "") + ".", "",
+             "## Claims of the seeds", "", "| seed | claim | measured | verdict |", "|---|---|---|---|"]
+    lines += [f"| {c.source} | {c.claim} | {c.measured} | **{_verdict(c.holds)}** |" for c in found]
+    lines += ["", "Why, where we can tell:", ""]
+    lines += [f"- *{c.claim}*: {c.why}." for c in found if c.why]
+    lines += ["", "## Runs", "", "| scenario | law | simulated s | wall s | tool error RMS mm | tool error max mm | joint error max | torque peak max |",
+              "|---|---|---|---|---|---|---|---|"]
+    for name, a in analyses.items():
+        m = metrics(a)
+        lines.append(f"| {name} | {m.law} | {m.duration_s:.2f} | {timings[name]:.1f} | {1e3 * m.tool_position_error_rms_m:.4g} | "
+                     f"{1e3 * m.tool_position_error_max_m:.4g} | {float(np.max(m.position_error_max)):.3g} | {float(np.max(m.torque_peak)):.4g} |")
+    lines += ["", "## Figures", ""]
+    for group, files in figures.items():
+        lines.append(f"- **{group}**: " + ", ".join(f"[{f.name}]({f.relative_to(out)})" for f in files))
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,74 @@
+"""`millbot run` (node graph, separate processes) vs `millbot sim` (same cores in-process) and `millbot compare`."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from millbot_bringup.bagio import read_run
+from millbot_bringup.compare import compare_runs
+from millbot_bringup.scenario import load_scenario
+from millbot_bringup.simulation import simulate, write_bag
+from rosproc import RosGraph
+
+DURATION = 0.3
+
+
+@pytest.fixture(scope="module")
+def bags(tmp_path_factory):
+    """One short default-scenario run through the node graph and the same scenario simulated in-process."""
+    tmp = tmp_path_factory.mktemp("run")
+    with RosGraph(tmp) as graph:
+        runner = graph.start("millbot_run", [sys.executable, "-m", "millbot_bringup.cli", "run", "default",
+                                             "--duration", str(DURATION), "-o", str(tmp / "run"), "--quiet"])
+        assert runner.wait(timeout=120) == 0, runner.output()
+    scenario = load_scenario("default", {"duration": DURATION})
+    sim_bag = write_bag(simulate(scenario), scenario, tmp / "sim" / "bag")
+    return tmp / "run" / "bag", sim_bag, tmp
+
+
+def test_run_writes_a_complete_bag_of_every_topic(bags):
+    run = read_run(bags[0])
+    assert run.complete and run.metadata["millbot.complete"] == "true"
+    assert len(run.t) == int(DURATION * 1000) + 1 and run.t[-1] == pytest.approx(DURATION)
+    for topic in ("/clock", "/joint_states", "/millbot/command", "/millbot/controller_state", "/millbot/cutting_wrench",
+                  "/millbot/generalized_force", "/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info",
+                  "/robot_description", "/millbot/run_info", "/millbot/plant_status"):
+        assert run.message_counts.get(topic, 0) > 0, topic
+    assert run.run_info["scenario"]["name"] == "default"
+    assert "<robot" in run.robot_description
+    params = yaml.safe_load((bags[2] / "run" / "params" / "controller.yaml").read_text())
+    assert params["controller"]["ros__parameters"]["controller.type"] == "fuzzy"
+
+
+def test_run_and_sim_give_the_same_trajectories(bags):
+    """Lockstep through DDS and the in-process simulation agree to 1e-9 (in fact bit for bit)."""
+    run, sim = read_run(bags[0]), read_run(bags[1])
+    np.testing.assert_array_equal(run.t, sim.t)
+    for name in ("q", "qd", "applied_effort"):
+        assert np.abs(getattr(run, name) - getattr(sim, name)).max() <= 1e-9, name
+    assert np.abs(run.command.effort - sim.command.effort).max() <= 1e-9
+    assert np.abs(run.controller_state.block - sim.controller_state.block).max() <= 1e-9
+    assert np.abs(run.cutting_wrench.values - sim.cutting_wrench.values).max() <= 1e-9
+    assert np.abs(run.cutting_wrench.values).max() > 100.0  # the tool really cuts (N)
+
+
+def test_compare_reads_both_bags_and_writes_tables_and_figures(bags, tmp_path):
+    summary = compare_runs([bags[0], bags[1]], tmp_path / "cmp")
+    assert len(summary.runs) == 2
+    first, second = summary.runs
+    np.testing.assert_allclose(first.position_error_rms, second.position_error_rms, rtol=0, atol=1e-12)
+    assert first.tool_position_error_rms_m > 0
+    names = {f.name for f in summary.files}
+    assert {"summary.md", "summary.csv", "joint_position_errors.png", "tool_path_error.png", "cutting_wrench.png"} <= names
+
+
+def test_bad_scenario_is_refused_with_its_key(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("scenario:\n  name: bad\n  robot: robot8\n  duration: 0.1\n  controler: fuzzy.yaml\n")
+    done = subprocess.run([sys.executable, "-m", "millbot_bringup.cli", "sim", str(bad), "-o", str(tmp_path / "x")],
+                          capture_output=True, text=True)
+    assert done.returncode == 2
+    assert "bad.yaml" in done.stderr and "scenario.controler" in done.stderr
+    assert not (tmp_path / "x").exists()
