@@ -6,7 +6,10 @@ then publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generali
 - lockstep: step k+1 is computed only when the command stamped t_k arrives; no command within
   command_timeout (startup_timeout for the first) ends the run with a fault status and exit code 1;
 - realtime: a wall-clock timer steps at the control rate with the latest command; a command older than
-  command_timeout triggers the safe reaction τ = G(q) − D q̇ (hold against gravity with damping), reported.
+  command_timeout triggers the safe reaction τ = G(q) − D_j q̇ (hold against gravity with damping), reported
+  when it starts and when commands resume. D_j = min(D, M_jj(q)/(2·dt)): damping held over a period diverges
+  for D·dt/M_jj > 2 (the wrist, M_66 ≈ 0.49 kg m², at 200 Hz with D = 200), so it is capped per joint.
+A step that fails (non-finite state or torque) ends the run with a fault status instead of a crash.
 Bad commands (wrong length, NaN/inf, unknown or old stamp) are rejected and counted.
 """
 from __future__ import annotations
@@ -55,6 +58,7 @@ class PlantNode(Node):
         self.plan_info: dict | None = None
         self.counters = {"rejected_commands": 0, "timeouts": 0, "missed_deadlines": 0, "stale_commands": 0}
         self.latest_command: tuple[int, np.ndarray] | None = None
+        self.safe_reaction = False  # realtime: commands timed out, the safe torque is applied
         self.last_publish = time.monotonic()
         self.started = time.monotonic()
         self.pub_state = self.create_publisher(JointState, "/joint_states", STREAM_QOS)
@@ -146,7 +150,11 @@ class PlantNode(Node):
         if self.run.finished:
             self.finish()
             return
-        self.run.step(torque)
+        try:
+            self.run.step(torque)
+        except ValueError as exc:
+            self.fail(f"step {self.run.state.step} (t = {self.run.state.t:.6f} s) failed: {exc}")
+            return
         self.publish_state()
 
     def finish(self) -> None:
@@ -189,14 +197,24 @@ class PlantNode(Node):
         if self.latest_command is not None and expected - self.latest_command[0] <= self.values["command_timeout"] * 1e9:
             if self.latest_command[0] != expected:
                 self.counters["stale_commands"] += 1
+            if self.safe_reaction:
+                self.safe_reaction = False
+                self.status("running", f"commands resumed at t = {state.t:.6f} s")
             torque = self.latest_command[1]
         else:
             if self.latest_command is not None or state.step > 0:
-                if self.counters["timeouts"] == 0:
+                if not self.safe_reaction:
                     self.status("running", f"command timeout at t = {state.t:.6f} s: safe reaction (gravity hold with damping)")
+                self.safe_reaction = True
                 self.counters["timeouts"] += 1
-            torque = self.robot.gravity(state.q) - self.values["safe_damping"] * state.qd
+            torque = self.safe_torque()
         self.advance(torque)
+
+    def safe_torque(self) -> np.ndarray:
+        """τ = G(q) − D_j q̇ with D_j = min(safe_damping, M_jj(q)/(2·dt)) (see module docstring)."""
+        q, qd = self.run.state.q, self.run.state.qd
+        damping = np.minimum(self.values["safe_damping"], 0.5 * self.values["control_rate"] * np.diag(self.robot.mass_matrix(q)))
+        return self.robot.gravity(q) - damping * qd
 
     def close(self) -> None:
         if self.run is not None and not self.done:
