@@ -188,6 +188,9 @@ class PlantNode(Node):
     def on_realtime_tick(self) -> None:
         if self.done:
             return
+        if self.run.finished:  # nothing to step: no deadline, command or timeout to count
+            self.finish()
+            return
         now = time.monotonic()
         if now - self.next_deadline > 1.0 / self.values["control_rate"]:
             self.counters["missed_deadlines"] += 1
