@@ -194,6 +194,7 @@ class PlantNode(Node):
         now = time.monotonic()
         if now - self.next_deadline > 1.0 / self.values["control_rate"]:
             self.counters["missed_deadlines"] += 1
+            self.next_deadline = now  # resync: the timer skips missed periods, so one late tick is one miss
         self.next_deadline += 1.0 / self.values["control_rate"]
         state = self.run.state
         expected = self.run.time_ns(state.step)
