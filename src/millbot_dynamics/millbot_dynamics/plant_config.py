@@ -27,6 +27,7 @@ PLANT_SCHEMA = (
     Parameter("command_timeout", 0.005, "realtime: command age (s) that triggers the safe reaction", positive),
     Parameter("lockstep_timeout", 5.0, "lockstep: wall s to wait for the command of a step before the run faults", positive),
     Parameter("startup_timeout", 60.0, "s to wait for the plan and the first command", positive),
+    Parameter("latency_log", "", "write per-step wall-clock times (state published, command received) to this .npz at exit ('': off)"),
     Parameter("safe_damping", 200.0, "realtime fault reaction: τ = G(q) − D q̇ with this D (N·m·s/rad)", non_negative),
     Parameter("torque_limit", [0.0], "|τ| limit per joint (empty or [0]: none)"),
     Parameter("initial_deviation_joint", [0.0], "initial joint offset added to q_d(0) (rad, m); [0]: none"),

@@ -11,6 +11,9 @@ then publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generali
   for D·dt/M_jj > 2 (the wrist, M_66 ≈ 0.49 kg m², at 200 Hz with D = 200), so it is capped per joint.
 A step that fails (non-finite state or torque) ends the run with a fault status instead of a crash.
 Bad commands (wrong length, NaN/inf, unknown or old stamp) are rejected and counted.
+Optional timing log (parameter ``latency_log``, for bench/bench_graph.py): when set to a file name, the node
+records the CLOCK_MONOTONIC time (ns) at which it published each state and received each accepted command,
+with their stamps, and writes them at exit as .npz arrays ``state`` and ``command`` (rows: stamp, time).
 """
 from __future__ import annotations
 
@@ -57,6 +60,7 @@ class PlantNode(Node):
         self.trajectory: JointTrajectory | None = None
         self.plan_info: dict | None = None
         self.counters = {"rejected_commands": 0, "timeouts": 0, "missed_deadlines": 0, "stale_commands": 0}
+        self.timing = {"state": [], "command": []} if self.values["latency_log"] else None
         self.latest_command: tuple[int, np.ndarray] | None = None
         self.safe_reaction = False  # realtime: commands timed out, the safe torque is applied
         self.last_publish = time.monotonic()
@@ -122,6 +126,8 @@ class PlantNode(Node):
         self.pub_force.publish(stamped_array(stamp_ns / 1e9, state.generalized_force))
         self.pub_state.publish(joint_state)
         self.last_publish = time.monotonic()
+        if self.timing is not None:
+            self.timing["state"].append((stamp_ns, time.monotonic_ns()))
 
     # --- commands ---------------------------------------------------------------------------------------
     def on_command(self, message: JointState) -> None:
@@ -143,6 +149,8 @@ class PlantNode(Node):
                 self.get_logger().warn(f"rejected command ({self.counters['rejected_commands']} so far): {problem}")
             return
         self.latest_command = (stamp_ns, torque)
+        if self.timing is not None:
+            self.timing["command"].append((stamp_ns, time.monotonic_ns()))
         if self.values["mode"] == "lockstep":
             self.advance(torque)
 
@@ -221,6 +229,8 @@ class PlantNode(Node):
         return self.robot.gravity(q) - damping * qd
 
     def close(self) -> None:
+        if self.timing is not None:
+            np.savez(self.values["latency_log"], **{k: np.array(v, np.int64).reshape(-1, 2) for k, v in self.timing.items()})
         if self.run is not None and not self.done:
             self.status("fault", f"stopped at t = {self.run.state.t:.6f} s before the end of the plan")
 
