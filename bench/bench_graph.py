@@ -1,0 +1,192 @@
+"""Benchmark: the node graph (`millbot run`) of the default scenario, lockstep speed and realtime timing.
+
+Every run is a real `millbot run` (recorder, plant, controller, planner as separate processes, DDS on
+loopback) inside its own network namespace (``unshare -n``, a unique ROS_DOMAIN_ID), so nothing else on
+the machine is discovered. The plant writes its timing log (plant parameter ``latency_log``, set through
+the scenario's ``plant:`` section): the CLOCK_MONOTONIC time at which it published each state and
+received each accepted command. No extra subscriber perturbs the graph.
+
+Lockstep (the plant waits for the command of every step): simulated seconds per wall second from the
+first answered step to the end (state 1 published → state n published; start-up and the wait for the
+controller's first answer excluded), median over repeated runs. Per step, state k published → command
+k received is the controller side of the round trip, command k received → state k+1 published the
+plant side; their compute parts are ControllerRun.compute and PlantRun.step timed in-process in this
+run (bench_sim's instrumentation), the rest is DDS delivery, (de)serialisation, message building and
+rclpy executor overhead ("DDS round trip").
+
+Realtime (plant steps on a wall-clock timer with the latest command; scenario overrides
+``mode: realtime``, ``control_rate``): the plant's counters at the end (missed_deadlines,
+stale_commands, timeouts of the last /millbot/plant_status in the bag) per step, and the command
+latency = command k received − state k published, as percentiles (a command later than one period is
+answered stale: the tick uses the previous one). Prints tables; asserts nothing.
+"""
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from benchlib import ROOT, machine_note, median, parser, print_table, record
+
+LOCKSTEP_GOAL = 2.0        # sim s / wall s (issue 7)
+MISS_GOAL = 0.001          # deadline-miss rate at 500 Hz (issue 7)
+
+
+def scenario_file(directory: Path, name: str, overrides: dict, latency_log: Path) -> Path:
+    """A copy of config/scenarios/<name>.yaml with top-level overrides and the plant's latency_log set."""
+    data = yaml.safe_load((ROOT / "config" / "scenarios" / f"{name}.yaml").read_text())
+    data["scenario"].update(overrides)
+    data["scenario"]["plant"] = {**(data["scenario"].get("plant") or {}), "latency_log": str(latency_log)}
+    path = directory / f"{latency_log.stem}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def first_times(log: np.ndarray) -> dict[int, int]:
+    """stamp → time of its first row in a timing-log array (rows: stamp, CLOCK_MONOTONIC ns)."""
+    stamps, index = np.unique(log[:, 0], return_index=True)
+    return dict(zip(stamps.tolist(), log[index, 1].tolist()))
+
+
+def run_graph(directory: Path, label: str, scenario: str, overrides: dict, domain: int) -> dict:
+    """One `millbot run` in a fresh network namespace: exit code, output tail, the plant's timing log, final status."""
+    from millbot_bringup.bagio import read_run
+
+    timing = directory / f"{label}.npz"
+    out = directory / label
+    command = ["millbot", "run", str(scenario_file(directory, scenario, overrides, timing)), "-o", str(out), "--quiet"]
+    script = f"ip link set lo up || exit 97\nexec {shlex.join(command)}\n"
+    started = time.monotonic()
+    proc = subprocess.run(["unshare", "-n", "bash", "-c", script], env={**os.environ, "ROS_DOMAIN_ID": str(domain)},
+                          capture_output=True, text=True, check=False)
+    result = {"label": label, "wall": time.monotonic() - started, "code": proc.returncode,
+              "output": (proc.stdout + proc.stderr)[-2000:]}
+    if timing.exists():
+        with np.load(timing) as log:
+            result["state"], result["command"] = first_times(log["state"]), first_times(log["command"])
+    if proc.returncode == 0:
+        result["status"] = read_run(out / "bag").plant_status[-1]
+    return result
+
+
+def failed(result: dict) -> str | None:
+    """Why a run gave no figures (None if it did)."""
+    if result["code"] == 0 and result.get("state") and result.get("command"):
+        return None
+    return f"{result['label']}: run failed (exit {result['code']}):\n{result['output']}"
+
+
+def main() -> None:
+    p = parser(__doc__.splitlines()[0])
+    p.add_argument("--duration", type=float, default=None, help="lockstep simulated seconds (default 5, quick 1)")
+    p.add_argument("--realtime-duration", type=float, default=None,
+                   help="realtime seconds per rate (default 20, quick 2; issue 7 asks for 60)")
+    p.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0], help="realtime control rates (Hz)")
+    p.add_argument("--scenario", default="default")
+    args = p.parse_args()
+    from bench_sim import instrumented
+    from millbot_bringup.scenario import load_scenario
+
+    duration = args.duration or (1.0 if args.quick else 5.0)
+    rt_duration = args.realtime_duration or (2.0 if args.quick else 20.0)
+    repeats = args.repeats or (1 if args.quick else 3)
+    domain = 100 + os.getpid() % 100
+    print(f"{__doc__.splitlines()[0]}\n{machine_note()}\nscenario {args.scenario}: lockstep {duration:g} s simulated "
+          f"× {repeats} runs, realtime {rt_duration:g} s at {', '.join(f'{r:g}' for r in args.rates)} Hz")
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        runs = [run_graph(tmp, f"lockstep{i + 1}", args.scenario, {"duration": duration, "mode": "lockstep"}, domain)
+                for i in range(repeats)]
+        realtime = {rate: run_graph(tmp, f"realtime{rate:g}", args.scenario,
+                                    {"duration": rt_duration, "mode": "realtime", "control_rate": rate}, domain)
+                    for rate in args.rates}
+    scenario = load_scenario(args.scenario, {"duration": duration})
+    period_ns = int(round(1e9 / float(scenario.node_parameters["plant"]["control_rate"])))
+    sim_result, timers = instrumented(scenario)
+    notes = [note for note in map(failed, runs + list(realtime.values())) if note]
+
+    # --- lockstep speed and per-step split ---------------------------------------------------------
+    rows, sides = [], []
+    for run in runs:
+        if failed(run):
+            continue
+        state, command = run["state"], run["command"]
+        last = max(state)
+        steps = last // period_ns - 1
+        span = (state[last] - state[period_ns]) / 1e9
+        rows.append((run["label"], steps, span, steps * period_ns / 1e9 / span, span / steps * 1e6, run["wall"]))
+        ks = [k for k in range(period_ns, last, period_ns) if k in command]
+        sides.append((np.array([command[k] - state[k] for k in ks]) / 1e3,
+                      np.array([state[k + period_ns] - command[k] for k in ks]) / 1e3))
+    if rows:
+        figure = median([r[3] for r in rows])
+        rows.append(("median", rows[0][1], median([r[2] for r in rows]), figure, median([r[4] for r in rows]),
+                     median([r[5] for r in rows])))
+        record(args.summary, f"node graph lockstep (`millbot run`), {args.scenario}, first answered step → end", figure,
+               "sim s / wall s", f"≥ {LOCKSTEP_GOAL:g}", figure >= LOCKSTEP_GOAL)
+    print_table(f"Lockstep speed: state 1 published → last state published ({duration:g} s simulated per run)",
+                ("run", "steps", "wall s", "sim s / wall s", "µs / step", "whole command s"), rows)
+
+    if sides:
+        compute = {"controller": timers.seconds["controller"] / len(sim_result.stamps_ns) * 1e6,
+                   "plant": timers.seconds["plant"] / len(sim_result.stamps_ns) * 1e6}
+        controller_side = np.concatenate([c for c, _ in sides])
+        plant_side = np.concatenate([p for _, p in sides])
+        step = float(np.mean(controller_side) + np.mean(plant_side))
+
+        def row(name: str, values: np.ndarray | float) -> tuple:
+            mean = float(np.mean(values))
+            return (name, float(np.median(values)), mean, f"{mean / step:.1%}")
+
+        split = [row("controller side: state k published → command k received", controller_side),
+                 row("  compute: ControllerRun.compute (in-process)", compute["controller"]),
+                 row("  DDS round trip + rclpy, both ways (rest)", controller_side - compute["controller"]),
+                 row("plant side: command k received → state k+1 published", plant_side),
+                 row("  compute: PlantRun.step incl. cutting (in-process)", compute["plant"]),
+                 row("  messages: build + 4 publishes + rclpy (rest)", plant_side - compute["plant"]),
+                 ("step", float(np.median(controller_side + plant_side)), step, "100.0%")]
+        print_table(f"Lockstep per-step split ({len(controller_side)} steps of {len(sides)} runs, plant timing log; "
+                    "compute timed in-process)", ("part", "median µs", "mean µs", "share of mean"), split)
+        record(args.summary, "node graph lockstep: DDS round trip + rclpy per step (controller side, rest)",
+               float(np.mean(controller_side)) - compute["controller"], "µs")
+        record(args.summary, "node graph lockstep: compute per step (controller + plant)",
+               compute["controller"] + compute["plant"], "µs")
+
+    # --- realtime -----------------------------------------------------------------------------------
+    rt_rows = []
+    for rate, run in realtime.items():
+        if failed(run):
+            continue
+        status, state, command = run["status"], run["state"], run["command"]
+        n = int(status["step"])
+        ks = sorted(set(state) & set(command))
+        latency = np.array([command[k] - state[k] for k in ks]) / 1e3
+        period_us = 1e6 / rate
+        ticks = np.diff(np.array([state[k] for k in sorted(state)])) / 1e3
+        miss = status["missed_deadlines"] / n
+        p50, p90, p99, p999 = np.percentile(latency, [50, 90, 99, 99.9])
+        rt_rows.append((f"{rate:g}", n, f"{miss:.3%}", f"{status['stale_commands'] / n:.2%}", status["timeouts"],
+                        p50, p90, p99, p999, float(latency.max()), f"{np.mean(latency > period_us):.2%}",
+                        float(np.percentile(np.abs(ticks - period_us), 99))))
+        goal = f"≤ {MISS_GOAL:.1%}" if rate == 500.0 else "(≤ 0.1 % at 500 Hz)"
+        record(args.summary, f"node graph realtime {rate:g} Hz, {rt_duration:g} s: deadline-miss rate", miss * 100, "%",
+               goal, miss <= MISS_GOAL if rate == 500.0 else None)
+        record(args.summary, f"node graph realtime {rate:g} Hz: command latency p50 (p99 {p99:,.0f} µs)", p50, "µs")
+    print_table(f"Realtime ({rt_duration:g} s per rate): plant counters and command latency in µs "
+                "(state k published → command k received, at the plant)",
+                ("Hz", "steps", "missed deadlines", "stale commands", "timeouts", "p50", "p90", "p99", "p99.9", "max",
+                 "> 1 period", "tick jitter p99"), rt_rows)
+    print("missed deadline: a tick ran more than one period late; stale command: the command of the current state had\n"
+          "not arrived at the tick (the previous one was applied); tick jitter: |interval between state publishes − period|")
+    for note in notes:
+        print(note)
+
+
+if __name__ == "__main__":
+    main()
