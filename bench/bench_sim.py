@@ -18,40 +18,11 @@ from __future__ import annotations
 import subprocess
 import sys
 import tempfile
-import time
-from collections import defaultdict
 from contextlib import ExitStack, contextmanager
 
-from benchlib import machine_note, median, parser, print_table, record, timed
+from benchlib import Timers, machine_note, median, parser, print_table, record, timed
 
 GOAL = 20.0  # simulated seconds per wall second (issue 7)
-
-
-class Timers:
-    """Accumulated wall time and call count per label of methods wrapped on their class."""
-
-    def __init__(self) -> None:
-        self.seconds: dict[str, float] = defaultdict(float)
-        self.calls: dict[str, int] = defaultdict(int)
-
-    @contextmanager
-    def wrap(self, owner: type, attribute: str, label: str):
-        """Time every call of owner.attribute under ``label`` while the context is open."""
-        original = getattr(owner, attribute)
-
-        def timed_call(*args, **kwargs):
-            start = time.perf_counter()
-            try:
-                return original(*args, **kwargs)
-            finally:
-                self.seconds[label] += time.perf_counter() - start
-                self.calls[label] += 1
-
-        setattr(owner, attribute, timed_call)
-        try:
-            yield
-        finally:
-            setattr(owner, attribute, original)
 
 
 @contextmanager

@@ -1,4 +1,4 @@
-"""Shared helpers of the bench/bench_*.py scripts: timing medians, plain-text tables, the summary file.
+"""Shared helpers of the bench/bench_*.py scripts: timers, medians, plain-text tables, the summary file.
 
 Every benchmark prints its own table; with ``--summary FILE`` it also appends one JSON line per headline
 figure (name, value, unit, goal, met) to FILE, and ``python bench/benchlib.py FILE`` prints those lines as
@@ -13,6 +13,8 @@ import platform
 import statistics
 import sys
 import time
+from collections import defaultdict
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -27,6 +29,33 @@ def parser(description: str) -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=None, help="repeated runs for each median")
     p.add_argument("--summary", type=Path, default=None, help="append the headline figures as JSON lines to this file")
     return p
+
+
+class Timers:
+    """Accumulated wall time and call count per label of functions wrapped where they are looked up."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = defaultdict(float)
+        self.calls: dict[str, int] = defaultdict(int)
+
+    @contextmanager
+    def wrap(self, owner: object, attribute: str, label: str):
+        """Time every call of owner.attribute (a class or module attribute) under ``label`` while the context is open."""
+        original = getattr(owner, attribute)
+
+        def timed_call(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                self.seconds[label] += time.perf_counter() - start
+                self.calls[label] += 1
+
+        setattr(owner, attribute, timed_call)
+        try:
+            yield
+        finally:
+            setattr(owner, attribute, original)
 
 
 def timed(function: Callable[[], object]) -> tuple[float, object]:
