@@ -10,7 +10,11 @@ then publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generali
   when it starts and when commands resume. D_j = min(D, M_jj(q)/(2·dt)): damping held over a period diverges
   for D·dt/M_jj > 2 (the wrist, M_66 ≈ 0.49 kg m², at 200 Hz with D = 200), so it is capped per joint.
 A step that fails (non-finite state or torque) ends the run with a fault status instead of a crash.
-Bad commands (wrong length, NaN/inf, unknown or old stamp) are rejected and counted.
+Bad commands (wrong length, NaN/inf, unknown or old stamp) are rejected and counted. The counters
+(rejected_commands, timeouts, missed_deadlines, stale_commands) are part of every /millbot/plant_status
+message; when they change, the current state and message are re-published with them at most every
+STATUS_PERIOD. A lockstep command stamped for an earlier step (a duplicate answer to a republished state)
+is ignored without counting.
 Optional timing log (parameter ``latency_log``, for bench/bench_graph.py): when set to a file name, the node
 records the CLOCK_MONOTONIC time (ns) at which it published each state and received each accepted command,
 with their stamps, and writes them at exit as .npz arrays ``state`` and ``command`` (rows: stamp, time).
@@ -35,6 +39,7 @@ from .ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters
 from .urdf import to_urdf
 
 REPUBLISH_PERIOD = 0.2  # s: re-send the waiting state so late-discovered controllers get it
+STATUS_PERIOD = 0.5  # s: changed counters are re-reported on /millbot/plant_status at most this often
 
 
 def stamped_array(t: float, values: np.ndarray, rows: int = 1) -> Float64MultiArray:
@@ -102,9 +107,12 @@ class PlantNode(Node):
             self.create_timer(1.0 / self.values["control_rate"], self.on_realtime_tick)
 
     # --- publishing -------------------------------------------------------------------------------------
-    def status(self, state: str, message: str) -> None:
+    def status(self, state: str, message: str, log: bool = True) -> None:
         step = self.run.state.step if self.run is not None else 0
         self.pub_status.publish(String(data=yaml.safe_dump({"state": state, "step": step, "message": message, **self.counters})))
+        self.reported = (state, message, dict(self.counters), time.monotonic())
+        if not log:
+            return
         if state == "fault":
             self.get_logger().error(f"{state}: {message}")
         else:
@@ -183,6 +191,9 @@ class PlantNode(Node):
             if now - self.started > self.values["startup_timeout"]:
                 self.fail(f"no plan within startup_timeout = {self.values['startup_timeout']} s")
             return
+        state, message, counters, published = self.reported
+        if counters != self.counters and now - published >= STATUS_PERIOD:
+            self.status(state, message, log=False)
         if self.values["mode"] != "lockstep":
             return
         first = self.run.state.step == 0
