@@ -5,7 +5,8 @@ then publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generali
 /robot_description, /millbot/plant_status (latched). Modes (docs/ARCHITECTURE.md, Timing):
 - lockstep: step k+1 is computed only when the command stamped t_k arrives; no command within
   command_timeout (startup_timeout for the first) ends the run with a fault status and exit code 1;
-- realtime: a wall-clock timer steps at the control rate with the latest command; a command older than
+- realtime: like lockstep, the state of step 0 is (re)published until its command arrives (startup_timeout);
+  then a wall-clock timer steps at the control rate with the latest command; a command older than
   command_timeout triggers the safe reaction τ = G(q) − D_j q̇ (hold against gravity with damping), reported
   when it starts and when commands resume. D_j = min(D, M_jj(q)/(2·dt)): damping held over a period diverges
   for D·dt/M_jj > 2 (the wrist, M_66 ≈ 0.49 kg m², at 200 Hz with D = 200), so it is capped per joint.
@@ -68,6 +69,7 @@ class PlantNode(Node):
         self.timing = {"state": [], "command": []} if self.values["latency_log"] else None
         self.latest_command: tuple[int, np.ndarray] | None = None
         self.safe_reaction = False  # realtime: commands timed out, the safe torque is applied
+        self.realtime_timer = None  # realtime: created when the command for step 0 arrives
         self.last_publish = time.monotonic()
         self.started = time.monotonic()
         self.pub_state = self.create_publisher(JointState, "/joint_states", STREAM_QOS)
@@ -102,9 +104,12 @@ class PlantNode(Node):
         self.run = PlantRun(self.robot, self.values, plan)
         self.status("running", f"{self.run.n_steps} steps at {self.values['control_rate']} Hz, mode {self.values['mode']}")
         self.publish_state()
-        if self.values["mode"] == "realtime":
-            self.next_deadline = time.monotonic() + 1.0 / self.values["control_rate"]
-            self.create_timer(1.0 / self.values["control_rate"], self.on_realtime_tick)
+
+    def start_realtime(self) -> None:
+        """Start the wall-clock steps (once the command for step 0 is there)."""
+        self.next_deadline = time.monotonic() + 1.0 / self.values["control_rate"]
+        self.realtime_timer = self.create_timer(1.0 / self.values["control_rate"], self.on_realtime_tick)
+        self.status("running", "realtime clock started by the command for t = 0")
 
     # --- publishing -------------------------------------------------------------------------------------
     def status(self, state: str, message: str, log: bool = True) -> None:
@@ -161,6 +166,8 @@ class PlantNode(Node):
             self.timing["command"].append((stamp_ns, time.monotonic_ns()))
         if self.values["mode"] == "lockstep":
             self.advance(torque)
+        elif self.realtime_timer is None:
+            self.start_realtime()
 
     def advance(self, torque: np.ndarray) -> None:
         if self.run.finished:
@@ -194,13 +201,13 @@ class PlantNode(Node):
         state, message, counters, published = self.reported
         if counters != self.counters and now - published >= STATUS_PERIOD:
             self.status(state, message, log=False)
-        if self.values["mode"] != "lockstep":
-            return
         first = self.run.state.step == 0
+        if self.values["mode"] != "lockstep" and not (first and self.realtime_timer is None):
+            return
         timeout = self.values["startup_timeout"] if first else max(self.values["command_timeout"], 0.05)
         if now - self.last_publish > timeout:
             self.counters["timeouts"] += 1
-            self.fail(f"no command for the state at t = {self.run.state.t:.6f} s within {timeout} s (lockstep)")
+            self.fail(f"no command for the state at t = {self.run.state.t:.6f} s within {timeout} s ({self.values['mode']})")
         elif first and now - self.last_publish > REPUBLISH_PERIOD:
             self.publish_state()
 
