@@ -4,8 +4,9 @@ For a scenario it writes one ROS 2 params file per node into ``<out>/params/``, 
 `ros2 run` does (ament index prefix + lib/<pkg>/<exe>), starts recorder, plant, controller and planner,
 shows progress from /clock and /millbot/plant_status, and stops everything once the plant has finished and
 the recorder has drained and closed the bag. A node that dies makes the run fail with that node's log; the
-bag is kept (marked incomplete by the recorder). Ctrl-C stops every child (SIGINT, then SIGKILL after a
-grace period), so no orphan remains and the bag is closed.
+bag is kept (marked incomplete by the recorder); on a plant fault the recorder first drains and closes the
+bag by itself, so the bag holds everything up to the fault and says why it ended. Ctrl-C stops every child
+(SIGINT, then SIGKILL after a grace period), so no orphan remains and the bag is closed.
 """
 from __future__ import annotations
 
@@ -37,6 +38,7 @@ NODES = (  # start order: the recorder first so that it sees everything
     ("planner", "millbot_planner", "planner"),
 )
 GRACE_S = 10.0
+FAULT_DRAIN_S = 5.0  # after a plant fault: how long the recorder may take to drain and close by itself
 
 
 class RunError(RuntimeError):
@@ -123,6 +125,7 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
                 raise KeyboardInterrupt
             state = progress.status.get("state")
             if state == "fault":
+                _wait(recorder, FAULT_DRAIN_S)  # it drains, closes the bag with the fault as stop reason, exits
                 raise RunError(f"plant fault: {progress.status.get('message')}")
             for child in children:
                 code = child.process.poll()
@@ -149,6 +152,14 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
         rclpy.try_shutdown()
         for number, handler in previous.items():
             signal.signal(number, handler)
+
+
+def _wait(child: Child, timeout: float) -> None:
+    """Wait up to ``timeout`` s for ``child`` to exit by itself."""
+    try:
+        child.process.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        pass
 
 
 def _stop(children: list[Child]) -> None:
