@@ -58,6 +58,12 @@ def _run(args: argparse.Namespace) -> int:
 
     scenario = _scenario(args)
     out = Path(args.output or f"results/runs/{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}")
+    if args.params_only:  # for starting the nodes elsewhere (docs/MULTIHOST.md)
+        from .runner import node_command, write_node_params
+
+        for name, params_file in write_node_params(scenario, out).items():
+            print(" ".join(node_command(name, params_file)))
+        return 0
     started = time.perf_counter()
     bag = run_scenario(scenario, out, quiet=args.quiet)
     print(f"bag: {bag} ({time.perf_counter() - started:.1f} s wall)")
@@ -116,6 +122,8 @@ def parser() -> argparse.ArgumentParser:
         command.add_argument("--duration", type=float, help="override the scenario's duration (s)")
         if name == "run":
             command.add_argument("--quiet", action="store_true", help="no progress bar")
+            command.add_argument("--params-only", action="store_true",
+                                 help="only write <output>/params/<node>.yaml and print each node's command line")
         command.set_defaults(func=func)
     compare = sub.add_parser("compare", help="compare recorded bags offline: summary table + figures")
     compare.add_argument("bags", nargs="+")

@@ -7,6 +7,10 @@ the recorder has drained and closed the bag. A node that dies makes the run fail
 bag is kept (marked incomplete by the recorder); on a plant fault the recorder first drains and closes the
 bag by itself, so the bag holds everything up to the fault and says why it ended. Ctrl-C stops every child
 (SIGINT, then SIGKILL after a grace period), so no orphan remains and the bag is closed.
+
+``write_node_params`` and ``node_command`` are the two halves of a start: the params files and the exact
+command line of each node. They are public so that nodes can be started elsewhere with the very same
+files, e.g. on separate machines (docs/MULTIHOST.md; ``millbot run --params-only``).
 """
 from __future__ import annotations
 
@@ -60,6 +64,19 @@ def write_params_file(path: Path, node: str, values: dict[str, Any]) -> Path:
     return path
 
 
+def write_node_params(scenario: Scenario, out_dir: Path) -> dict[str, Path]:
+    """Write ``<out_dir>/params/<node>.yaml`` for every node (the recorder records to ``<out_dir>/bag``)."""
+    parameters = dict(scenario.node_parameters)
+    parameters["recorder"] = {"output": str(out_dir / "bag"), "run_info": scenario.to_yaml(), "stop_when_finished": True}
+    return {name: write_params_file(out_dir / "params" / f"{name}.yaml", name, parameters[name]) for name, _, _ in NODES}
+
+
+def node_command(name: str, params_file: Path) -> list[str]:
+    """The command line of node ``name``: what `ros2 run <package> <exe> --ros-args --params-file F` executes."""
+    package, exe = next((package, exe) for node, package, exe in NODES if node == name)
+    return [str(executable(package, exe)), "--ros-args", "--params-file", str(params_file)]
+
+
 @dataclass
 class Child:
     """One node process."""
@@ -99,8 +116,6 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
     bag = out_dir / "bag"
     if bag.exists():
         raise RunError(f"{bag} exists: bags are never overwritten, choose another output directory")
-    parameters = dict(scenario.node_parameters)
-    parameters["recorder"] = {"output": str(bag), "run_info": scenario.to_yaml(), "stop_when_finished": True}
     children: list[Child] = []
     interrupted: list[int] = []
     previous = {s: signal.signal(s, lambda number, _f: interrupted.append(number)) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -109,13 +124,12 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
     monitor = _monitor(progress)
     total = scenario.duration
     try:
-        for name, package, exe in NODES:
-            params_file = write_params_file(out_dir / "params" / f"{name}.yaml", name, parameters[name])
+        for name, params_file in write_node_params(scenario, out_dir).items():
             log = out_dir / "logs" / f"{name}.log"
             log.parent.mkdir(parents=True, exist_ok=True)
             with open(log, "w") as sink:
-                process = subprocess.Popen([str(executable(package, exe)), "--ros-args", "--params-file", str(params_file)],
-                                           stdout=sink, stderr=subprocess.STDOUT, start_new_session=True)
+                process = subprocess.Popen(node_command(name, params_file), stdout=sink, stderr=subprocess.STDOUT,
+                                           start_new_session=True)
             children.append(Child(name, process, log))
         started, last_print = time.monotonic(), 0.0
         recorder = children[0]
