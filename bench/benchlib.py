@@ -116,7 +116,23 @@ def markdown(lines: Sequence[str]) -> str:
     return "\n".join(out)
 
 
+def fuzzy_records(summary: Path, rows: Sequence[dict]) -> None:
+    """Headline figures of bench_fuzzy.py's --json rows (issue 5 goals) into the summary file."""
+    by_name = {row["implementation"]: row["us_per_step"] for row in rows}
+    ours = by_name["ours: MamdaniController.adjustment (exact)"]
+    record(summary, "fuzzy law, 8-joint step (MamdaniController, exact)", ours, "µs", "≤ 20 µs", ours <= 20.0)
+    for name, us in by_name.items():
+        if name.startswith("pyfuzzylite"):
+            record(summary, f"fuzzy law speed ÷ {name}", us / ours, "×", "≥ 100×", us / ours >= 100.0)
+        elif name.startswith("id_pd law.compute, pinocchio"):
+            record(summary, f"{name} per step", us, "µs")
+
+
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
-        sys.exit("usage: python bench/benchlib.py SUMMARY_FILE   (prints the Markdown table)")
-    print(markdown(Path(sys.argv[1]).read_text(encoding="utf-8").splitlines()))
+    if len(sys.argv) == 4 and sys.argv[1] == "--fuzzy":  # bench_all.sh: last line of bench_fuzzy.py --json
+        fuzzy_records(Path(sys.argv[3]), json.loads(Path(sys.argv[2]).read_text(encoding="utf-8").strip().splitlines()[-1]))
+    elif len(sys.argv) == 2:
+        print(markdown(Path(sys.argv[1]).read_text(encoding="utf-8").splitlines()))
+    else:
+        sys.exit("usage: python bench/benchlib.py SUMMARY_FILE          (prints the Markdown table)\n"
+                 "       python bench/benchlib.py --fuzzy LOG SUMMARY_FILE (adds bench_fuzzy.py --json figures)")
