@@ -17,10 +17,22 @@ Recipe (measured on this machine, Fast DDS from the PyPI Jazzy wheels, as root):
 
 Fixture ``ros_graph`` yields a ``RosGraph`` (namespace + started processes); at teardown every process
 still running gets SIGINT, then SIGKILL after a timeout, and the holder is killed — also when the test
-failed. Processes are only ever signalled by their own pid.
+failed. Processes are only ever signalled by their own pid (or, for one started with ``new_session``, by
+the process group it leads, which is how a terminal delivers Ctrl-C). Every holder and node also gets
+PR_SET_PDEATHSIG = SIGKILL, so even a killed pytest leaves no namespace or node behind.
+
+``HostNetwork`` makes several such namespaces into test *hosts* joined by veth pairs to a Linux bridge
+that lives in one more namespace (nothing is created in the machine's own namespace; killing the holders
+removes namespaces, veths and bridge). Each host gets a private address 10.231.0.<i+1>/24 on its ``eth0``.
+Measured with the Jazzy wheels (Fast DDS 2.14): the default LOCALHOST discovery does not cross hosts;
+discovery by unicast peers works either with ``ROS_STATIC_PEERS`` or with a Fast DDS XML profile
+(``fastdds_unicast_profile``: UDPv4 only, initial peers, metatraffic unicast locator → no multicast
+socket at all) loaded through ``FASTRTPS_DEFAULT_PROFILES_FILE`` with ``ROS_AUTOMATIC_DISCOVERY_RANGE=
+SYSTEM_DEFAULT`` (otherwise rmw_fastrtps overrides the profile's discovery settings).
 """
 from __future__ import annotations
 
+import ctypes
 import itertools
 import os
 import re
@@ -35,6 +47,48 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 _DOMAIN_COUNTER = itertools.count()
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """preexec_fn: the child gets SIGKILL when the test process dies (kept across exec)."""
+    ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+def child_pids(pid: int) -> list[int]:
+    """Pids of the live processes whose parent is ``pid`` (from /proc)."""
+    children = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except (OSError, IndexError):
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                children.append(int(entry.name))
+    return sorted(children)
+
+
+def alive(pid: int) -> bool:
+    """True if ``pid`` exists and is not a zombie."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def group_members(pgid: int) -> list[int]:
+    """Pids of the live processes in process group ``pgid``."""
+    members = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except (OSError, IndexError):
+                continue
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                members.append(int(entry.name))
+    return sorted(members)
 
 
 def unique_domain_id() -> int:
@@ -58,12 +112,14 @@ def ros_environment(domain_id: int) -> dict[str, str]:
 class NodeProcess:
     """One process of the graph; its stdout and stderr go to ``log_path``."""
 
-    def __init__(self, name: str, argv: Sequence[str], env: dict[str, str], log_path: Path) -> None:
+    def __init__(self, name: str, argv: Sequence[str], env: dict[str, str], log_path: Path,
+                 new_session: bool = False) -> None:
         self.name = name
         self.log_path = log_path
         self._log = log_path.open("wb")
         self.popen = subprocess.Popen(argv, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                      stdin=subprocess.DEVNULL)
+                                      stdin=subprocess.DEVNULL, start_new_session=new_session,
+                                      preexec_fn=_die_with_parent)
 
     @property
     def pid(self) -> int:
@@ -108,23 +164,57 @@ class NodeProcess:
         return self.popen.returncode
 
 
+class Namespace:
+    """A network namespace with loopback up, owned by a holder process (gone when the holder is killed)."""
+
+    def __init__(self) -> None:
+        self.holder = subprocess.Popen(["unshare", "-n", "bash", "-c", "ip link set lo up && echo ready && exec sleep infinity"],
+                                       stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+        if self.holder.stdout.readline().strip() != b"ready":
+            self.holder.kill()
+            self.holder.wait()
+            raise RuntimeError("could not create a network namespace with loopback up (needs root: unshare -n)")
+
+    @property
+    def pid(self) -> int:
+        """The holder's pid (its /proc/<pid>/ns/net is the namespace)."""
+        return self.holder.pid
+
+    def command(self, argv: Sequence[str]) -> list[str]:
+        """``argv`` run inside the namespace (nsenter execs it: same pid)."""
+        return ["nsenter", f"--net=/proc/{self.holder.pid}/ns/net", *argv]
+
+    def run(self, *argv: str) -> str:
+        """Run a short command (``ip ...``) in the namespace; its stdout; RuntimeError naming it on failure."""
+        done = subprocess.run(self.command(argv), capture_output=True, text=True, timeout=30)
+        if done.returncode != 0:
+            raise RuntimeError(f"{' '.join(argv)} failed ({done.returncode}): {done.stderr.strip()}")
+        return done.stdout
+
+    def close(self) -> None:
+        """Kill the holder: the namespace and the interfaces in it disappear."""
+        if self.holder.poll() is None:
+            self.holder.kill()
+        self.holder.wait()
+
+
 class RosGraph:
     """A private network namespace and the node processes started in it (see module docstring)."""
 
-    def __init__(self, log_dir: Path, domain_id: int | None = None) -> None:
+    def __init__(self, log_dir: Path, domain_id: int | None = None, env: dict[str, str] | None = None,
+                 prefix: str = "") -> None:
         self.log_dir = log_dir
-        self.env = ros_environment(unique_domain_id() if domain_id is None else domain_id)
-        self.holder = subprocess.Popen(["unshare", "-n", "bash", "-c", "ip link set lo up && echo ready && exec sleep infinity"],
-                                       stdout=subprocess.PIPE, stdin=subprocess.DEVNULL)
-        if self.holder.stdout.readline().strip() != b"ready":
-            self.holder.kill()
-            raise RuntimeError("could not create a network namespace with loopback up (needs root: unshare -n)")
+        self.prefix = prefix
+        self.env = {**ros_environment(unique_domain_id() if domain_id is None else domain_id), **(env or {})}
+        self.namespace = Namespace()
+        self.holder = self.namespace.holder
         self.processes: list[NodeProcess] = []
 
-    def start(self, name: str, argv: Sequence[str]) -> NodeProcess:
-        """Start ``argv`` inside the namespace with the graph's environment."""
-        command = ["nsenter", f"--net=/proc/{self.holder.pid}/ns/net", *argv]
-        process = NodeProcess(name, command, self.env, self.log_dir / f"{name}.log")
+    def start(self, name: str, argv: Sequence[str], new_session: bool = False,
+              env: dict[str, str] | None = None) -> NodeProcess:
+        """Start ``argv`` inside the namespace with the graph's environment (plus ``env``)."""
+        process = NodeProcess(self.prefix + name, self.namespace.command(argv), {**self.env, **(env or {})},
+                              self.log_dir / f"{self.prefix}{name}.log", new_session)
         self.processes.append(process)
         return process
 
@@ -136,8 +226,92 @@ class RosGraph:
         """Stop every process still running (SIGINT, then SIGKILL), then the namespace holder."""
         for process in self.processes:
             process.stop(signal.SIGINT, timeout)
-        self.holder.kill()
-        self.holder.wait()
+        self.namespace.close()
+
+    def __enter__(self) -> RosGraph:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+
+class HostNetwork:
+    """Test hosts (one RosGraph each) on one bridged subnet 10.231.0.0/24 (see module docstring)."""
+
+    def __init__(self, log_dir: Path, hosts: Sequence[str], domain_id: int, env: dict[str, str] | None = None) -> None:
+        self.switch = Namespace()
+        self.hosts: dict[str, RosGraph] = {}
+        self.addresses: dict[str, str] = {}
+        try:
+            self.switch.run("ip", "link", "add", "br0", "type", "bridge")
+            self.switch.run("ip", "link", "set", "br0", "up")
+            for index, host in enumerate(hosts):
+                graph = self.hosts[host] = RosGraph(log_dir, domain_id, env, prefix=f"{host}-")
+                address = self.addresses[host] = f"10.231.0.{index + 1}"
+                self.switch.run("ip", "link", "add", f"port{index}", "type", "veth", "peer", "name", f"host{index}")
+                self.switch.run("ip", "link", "set", f"host{index}", "netns", str(graph.namespace.pid))
+                self.switch.run("ip", "link", "set", f"port{index}", "master", "br0", "up")
+                graph.namespace.run("ip", "link", "set", f"host{index}", "name", "eth0")
+                graph.namespace.run("ip", "addr", "add", f"{address}/24", "dev", "eth0")
+                graph.namespace.run("ip", "link", "set", "eth0", "up")
+        except BaseException:
+            self.close()
+            raise
+
+    def interface_bytes(self, host: str) -> tuple[int, int]:
+        """(received, sent) bytes on the host's eth0 (/proc/net/dev read inside its namespace)."""
+        for line in self.hosts[host].namespace.run("cat", "/proc/net/dev").splitlines():
+            name, _, counters = line.partition(":")
+            if name.strip() == "eth0":
+                fields = counters.split()
+                return int(fields[0]), int(fields[8])
+        raise RuntimeError(f"host {host} has no eth0")
+
+    def udp_ports(self, host: str) -> set[int]:
+        """Local UDP ports bound inside the host's namespace."""
+        ports = set()
+        for line in self.hosts[host].namespace.run("cat", "/proc/net/udp").splitlines()[1:]:
+            ports.add(int(line.split()[1].split(":")[1], 16))
+        return ports
+
+    def close(self) -> None:
+        """Stop every host's processes, remove the hosts, then the bridge namespace."""
+        for graph in self.hosts.values():
+            graph.close()
+        self.switch.close()
+
+    def __enter__(self) -> HostNetwork:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+
+def fastdds_unicast_profile(path: Path, own_address: str, peers: Sequence[str]) -> Path:
+    """Fast DDS XML profile: UDPv4 only (no shared memory), discovery by unicast to ``peers``, no multicast.
+
+    The metatraffic unicast locator without a port makes Fast DDS listen on its well-known unicast port
+    (7410 + 250·domain + 2·participant id) of ``own_address`` and open no multicast socket.
+    """
+    peer_locators = "".join(f"<locator><udpv4><address>{peer}</address></udpv4></locator>" for peer in peers)
+    path.write_text(f"""<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor><transport_id>udp</transport_id><type>UDPv4</type></transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="millbot_unicast" is_default_profile="true">
+    <rtps>
+      <useBuiltinTransports>false</useBuiltinTransports>
+      <userTransports><transport_id>udp</transport_id></userTransports>
+      <builtin>
+        <metatrafficUnicastLocatorList><locator><udpv4><address>{own_address}</address></udpv4></locator></metatrafficUnicastLocatorList>
+        <initialPeersList>{peer_locators}</initialPeersList>
+      </builtin>
+    </rtps>
+  </participant>
+</profiles>
+""")
+    return path
 
 
 @pytest.fixture

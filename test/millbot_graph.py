@@ -1,0 +1,75 @@
+"""The real millbot node graph for fault, bad-input and multi-host tests, started piece by piece.
+
+Nodes are started exactly as `millbot run` starts them (``runner.write_node_params`` + ``runner.node_command``:
+the installed executables with ``--ros-args --params-file <out>/params/<node>.yaml``), but by the test,
+inside a ``rosproc.RosGraph`` (private network namespace, unique ROS_DOMAIN_ID, cleanup by pid), so that a
+test can kill, stop or replace single nodes. ``raw_payloads`` reads a bag's serialized messages per topic
+for byte-level comparisons of two runs.
+"""
+from __future__ import annotations
+
+import re
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+from millbot_bringup.runner import NODES, node_command, write_node_params
+from millbot_bringup.scenario import load_scenario
+from rosbags.rosbag2 import Reader
+from rosproc import NodeProcess, RosGraph
+
+NODE_NAMES = tuple(name for name, _, _ in NODES)  # start order of the runner: recorder first
+LOG_LINE = re.compile(r"^\[(?P<level>\w+)\] \[(?P<time>\d+\.\d+)\] \[(?P<node>[\w.]+)\]: (?P<text>.*)$", re.M)
+
+
+def write_scenario(path: Path, **scenario: Any) -> Path:
+    """A scenario file: the default 8-DOF fuzzy scenario's settings, replaced/extended by ``scenario``."""
+    base = {"name": path.stem, "robot": "robot8", "duration": 0.3, "control_rate": 1000.0, "mode": "lockstep",
+            "toolpath": {"source": "default", "approach_mm": 0.0}, "cutting": {"preset": "seed000", "coefficients": "case1"},
+            "controller": "fuzzy.yaml"}
+    path.write_text(yaml.safe_dump({"scenario": {**base, **scenario}}, sort_keys=False))
+    return path
+
+
+def params_files(scenario_path: Path, out_dir: Path, overrides: dict[str, dict[str, Any]] | None = None) -> dict[str, Path]:
+    """The runner's params files for the scenario, with ``overrides`` ({node: {parameter: value}}) merged in."""
+    files = write_node_params(load_scenario(str(scenario_path)), out_dir)
+    for node, values in (overrides or {}).items():
+        document = yaml.safe_load(files[node].read_text())
+        document[node]["ros__parameters"].update(values)
+        files[node].write_text(yaml.safe_dump(document, sort_keys=True))
+    return files
+
+
+def start_nodes(graph: RosGraph, files: dict[str, Path], names: tuple[str, ...] = NODE_NAMES) -> dict[str, NodeProcess]:
+    """Start the named nodes in the runner's order; each has started when it returns (pid known)."""
+    return {name: graph.start(name, node_command(name, files[name])) for name in NODE_NAMES if name in names}
+
+
+def log_time(process: NodeProcess, pattern: str, timeout: float = 30.0, after: float = 0.0) -> float:
+    """Wall time (s since the epoch, from the ROS log line) of the first log line at or after ``after`` whose
+    text matches ``pattern``; waits up to ``timeout`` s for it."""
+    deadline = time.monotonic() + timeout
+    while True:
+        for match in LOG_LINE.finditer(process.output()):
+            if float(match["time"]) >= after and re.search(pattern, match["text"]):
+                return float(match["time"])
+        if process.popen.poll() is not None or time.monotonic() > deadline:
+            raise AssertionError(f"{process.name}: no log line matching {pattern!r} after {after}:\n{process.output()}")
+        time.sleep(0.05)
+
+
+def wait_exit(process: NodeProcess, timeout: float) -> tuple[int, float]:
+    """(exit code, wall time of the exit) of a process expected to end by itself."""
+    code = process.wait(timeout)
+    return code, time.time()
+
+
+def raw_payloads(bag: Path) -> dict[str, list[bytes]]:
+    """Every serialized message of a bag per topic, in log-time order (rosbags' reader)."""
+    payloads: dict[str, list[bytes]] = {}
+    with Reader(bag) as reader:
+        for connection, _, raw in reader.messages():
+            payloads.setdefault(connection.topic, []).append(bytes(raw))
+    return payloads
