@@ -151,9 +151,10 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
                 break
             if time.monotonic() - started > timeout_s:
                 raise RunError(f"run did not finish within {timeout_s} s (sim time {progress.sim_time:.3f} s)")
-            if not quiet and time.monotonic() - last_print > 0.5:
+            if not quiet and time.monotonic() - last_print > (0.5 if sys.stderr.isatty() else 10.0):
                 total = total or float(progress.status.get("duration", 0.0) or 0.0)
-                print(f"\r{scenario.name}: {_bar(progress.sim_time, total or 1.0)}", end="", file=sys.stderr, flush=True)
+                print(f"\r{scenario.name}: {_bar(progress.sim_time, total or 1.0)}", end="" if sys.stderr.isatty() else "\n",
+                      file=sys.stderr, flush=True)
                 last_print = time.monotonic()
         if not quiet:
             print(f"\r{scenario.name}: {_bar(progress.sim_time, progress.sim_time)} done", file=sys.stderr, flush=True)
