@@ -159,13 +159,22 @@ class RobotModel:
         pin.updateFramePlacements(self.model, self.data)
         return self._relative_jacobian_from_data(in_jig)
 
+    def relative_pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """({}^dC_E, {}^dr_E, relative Jacobian in the jig frame) in one kinematics pass (for IK, seed 004 Eq. 16)."""
+        q = self._q(q)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        jig, tool = self.data.oMf[self.frames.jig], self.data.oMf[self.frames.tool]
+        rotation_t = jig.rotation.T
+        return rotation_t @ tool.rotation, rotation_t @ (tool.translation - jig.translation), self._relative_jacobian_from_data(True)
+
     def _relative_jacobian_from_data(self, in_jig: bool) -> np.ndarray:
-        frame = pin.LOCAL_WORLD_ALIGNED
-        tool_j = pin.getFrameJacobian(self.model, self.data, self.frames.tool, frame)
-        jig_j = pin.getFrameJacobian(self.model, self.data, self.frames.jig, frame)
-        lever = self.data.oMf[self.frames.tool].translation - self.data.oMf[self.frames.jig].translation
-        relative = tool_j - jig_j
-        relative[:3] += pin.skew(lever) @ jig_j[3:]
+        relative = pin.getFrameJacobian(self.model, self.data, self.frames.tool, pin.LOCAL_WORLD_ALIGNED)
+        if self.description.has_platform:  # the jig moves: subtract the motion of its point under the tool
+            jig_j = pin.getFrameJacobian(self.model, self.data, self.frames.jig, pin.LOCAL_WORLD_ALIGNED)
+            lever = self.data.oMf[self.frames.tool].translation - self.data.oMf[self.frames.jig].translation
+            relative = relative - jig_j
+            relative[:3] += pin.skew(lever) @ jig_j[3:]
         if not in_jig:
             return relative
         rotation_t = self.data.oMf[self.frames.jig].rotation.T

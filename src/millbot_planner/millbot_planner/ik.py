@@ -46,8 +46,8 @@ class RedundancySettings:
 class IKSettings:
     """Tolerances and failure bounds of the point-by-point solver."""
 
-    position_tolerance: float = 1e-10
-    orientation_tolerance: float = 1e-10
+    position_tolerance: float = 1e-9
+    orientation_tolerance: float = 1e-9
     max_iterations: int = 30
     max_condition: float = 1e3
     max_joint_step: float = 0.05
@@ -60,38 +60,6 @@ class IKSettings:
                 raise ValueError(f"ik.{name} must be positive and finite, got {value}")
         if self.max_iterations < 1:
             raise ValueError(f"ik.max_iterations must be >= 1, got {self.max_iterations}")
-
-
-class _Kinematics:
-    """Reusable Pinocchio workspace for tool-in-jig pose, Jacobian and J̇q̇ (Model/Data split)."""
-
-    def __init__(self, robot: RobotModel) -> None:
-        self.model, self.data, self.frames = robot.model, robot.model.createData(), robot.frames
-        self.zero = np.zeros(robot.n_joints)
-
-    def pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Tool rotation and position in the jig frame and the relative Jacobian in the jig frame."""
-        pin.computeJointJacobians(self.model, self.data, q)
-        pin.updateFramePlacements(self.model, self.data)
-        jig, tool = self.data.oMf[self.frames.jig], self.data.oMf[self.frames.tool]
-        frame = pin.LOCAL_WORLD_ALIGNED
-        tool_j = pin.getFrameJacobian(self.model, self.data, self.frames.tool, frame)
-        jig_j = pin.getFrameJacobian(self.model, self.data, self.frames.jig, frame)
-        relative = tool_j - jig_j
-        relative[:3] += pin.skew(tool.translation - jig.translation) @ jig_j[3:]
-        rotation_t = jig.rotation.T
-        jacobian = np.vstack((rotation_t @ relative[:3], rotation_t @ relative[3:]))
-        return rotation_t @ tool.rotation, rotation_t @ (tool.translation - jig.translation), jacobian
-
-    def bias(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """J̇q̇ of the relative motion in the jig frame (the jig only translates)."""
-        pin.forwardKinematics(self.model, self.data, q, qd, self.zero)
-        pin.updateFramePlacements(self.model, self.data)
-        frame = pin.LOCAL_WORLD_ALIGNED
-        tool = pin.getFrameClassicalAcceleration(self.model, self.data, self.frames.tool, frame)
-        jig = pin.getFrameClassicalAcceleration(self.model, self.data, self.frames.jig, frame)
-        rotation_t = self.data.oMf[self.frames.jig].rotation.T
-        return np.concatenate((rotation_t @ (tool.linear - jig.linear), rotation_t @ tool.angular))
 
 
 def _pose_error(rotation: np.ndarray, position: np.ndarray, target_rotation: np.ndarray, target_position: np.ndarray) -> np.ndarray:
@@ -107,23 +75,23 @@ def solve_joint_trajectory(robot: RobotModel, plan, settings: IKSettings = IKSet
                            initial_guess: np.ndarray | None = None) -> tuple[JointTrajectory, np.ndarray]:
     """(q(t), q̇(t), q̈(t), Jacobian condition numbers) for a planned tool motion (Plan, jig frame, SI)."""
     n, count = robot.n_joints, len(plan.t)
-    kin = _Kinematics(robot)
     platform = _platform_motion(robot, plan, settings.redundancy)
-    q_all, qd_all, qdd_all = np.empty((count, n)), np.empty((count, n)), np.empty((count, n))
+    q_all, qd_all, qdd_all = np.empty((count, n)), np.zeros((count, n)), np.zeros((count, n))
     jacobians = np.empty((count, 6, ARM_JOINTS))
+    twists = np.hstack((plan.velocity, plan.angular_velocity))
+    accels = np.hstack((plan.acceleration, plan.angular_acceleration))
+    if platform is not None:  # the prescribed platform motion, then its contribution moves to the right-hand side
+        qd_all[:, ARM_JOINTS:], qdd_all[:, ARM_JOINTS:] = platform[1], platform[2]
+    steps = np.append(np.diff(np.asarray(plan.t, float)), 0.0)
+    tolerance = (settings.position_tolerance ** 2, settings.orientation_tolerance ** 2)
     q = (robot.home if initial_guess is None else np.asarray(initial_guess, float)).copy()
-    lower, upper = robot.lower_limits, robot.upper_limits
     for k in range(count):
-        twist = np.concatenate((plan.velocity[k], plan.angular_velocity[k]))
-        accel = np.concatenate((plan.acceleration[k], plan.angular_acceleration[k]))
         if platform is not None:
             q[ARM_JOINTS:] = platform[0][k]
-        previous = q.copy()
-        iterations = settings.max_iterations if k > 0 else 200
-        for _ in range(iterations):
-            rotation, position, jacobian = kin.pose_and_jacobian(q)
+        for _ in range(settings.max_iterations if k > 0 else 200):
+            rotation, position, jacobian = robot.relative_pose_and_jacobian(q)
             error = _pose_error(rotation, position, plan.rotation[k], plan.position[k])
-            if np.abs(error[:3]).max() < settings.position_tolerance and np.abs(error[3:]).max() < settings.orientation_tolerance:
+            if error[:3] @ error[:3] < tolerance[0] and error[3:] @ error[3:] < tolerance[1]:
                 break
             step = np.linalg.lstsq(jacobian[:, :ARM_JOINTS], error, rcond=None)[0]
             if k == 0:  # the first point starts far from the solution: damp the Newton step
@@ -132,28 +100,14 @@ def solve_joint_trajectory(robot: RobotModel, plan, settings: IKSettings = IKSet
         else:
             raise PlanningError(f"unreachable {_describe(plan, k)}: inverse kinematics did not converge "
                                 f"(residual {np.linalg.norm(error[:3]) * 1e3:.3g} mm, {np.linalg.norm(error[3:]):.3g} rad)")
-        if k > 0 and np.abs(q - previous).max() > settings.max_joint_step:
-            joint = int(np.argmax(np.abs(q - previous)))
-            raise PlanningError(f"branch jump at {_describe(plan, k)}: {robot.joint_names[joint]} moved "
-                                f"{q[joint] - previous[joint]:.4g} in one sample (limit {settings.max_joint_step})")
-        if np.any(q < lower) or np.any(q > upper):
-            joint = int(np.argmax((q < lower) | (q > upper)))
-            raise PlanningError(f"joint limit violated at {_describe(plan, k)}: {robot.joint_names[joint]} = {q[joint]:.4f} "
-                                f"outside [{lower[joint]:.4f}, {upper[joint]:.4f}]")
-        arm_jacobian = jacobian[:, :ARM_JOINTS]
-        qd = np.zeros(n)
-        if platform is not None:
-            qd[ARM_JOINTS:] = platform[1][k]
-            twist = twist - jacobian[:, ARM_JOINTS:] @ qd[ARM_JOINTS:]
-        qd[:ARM_JOINTS] = np.linalg.solve(arm_jacobian, twist)
-        qdd = np.zeros(n)
-        rhs = accel - kin.bias(q, qd)
-        if platform is not None:
-            qdd[ARM_JOINTS:] = platform[2][k]
-            rhs -= jacobian[:, ARM_JOINTS:] @ qdd[ARM_JOINTS:]
-        qdd[:ARM_JOINTS] = np.linalg.solve(arm_jacobian, rhs)
-        q_all[k], qd_all[k], qdd_all[k], jacobians[k] = q, qd, qdd, arm_jacobian
-        q = q + qd * _dt(plan, k) + 0.5 * qdd * _dt(plan, k) ** 2  # warm start of the next sample
+        inverse = np.linalg.inv(jacobian[:, :ARM_JOINTS])
+        qd, qdd = qd_all[k], qdd_all[k]
+        platform_part = jacobian[:, ARM_JOINTS:]
+        qd[:ARM_JOINTS] = inverse @ (twists[k] - platform_part @ qd[ARM_JOINTS:])
+        qdd[:ARM_JOINTS] = inverse @ (accels[k] - robot.relative_bias_acceleration(q, qd) - platform_part @ qdd[ARM_JOINTS:])
+        q_all[k], jacobians[k] = q, jacobian[:, :ARM_JOINTS]
+        q = q + qd * steps[k] + 0.5 * qdd * steps[k] ** 2  # warm start of the next sample
+    _check_motion(robot, plan, q_all, settings)
     singular_values = np.linalg.svd(jacobians, compute_uv=False)
     condition = singular_values[:, 0] / np.maximum(singular_values[:, -1], 1e-300)
     worst = int(np.argmax(condition))
@@ -163,8 +117,18 @@ def solve_joint_trajectory(robot: RobotModel, plan, settings: IKSettings = IKSet
     return JointTrajectory(robot.joint_names, np.asarray(plan.t, float), q_all, qd_all, qdd_all), condition
 
 
-def _dt(plan, k: int) -> float:
-    return float(plan.t[k + 1] - plan.t[k]) if k + 1 < len(plan.t) else 0.0
+def _check_motion(robot: RobotModel, plan, q: np.ndarray, settings: IKSettings) -> None:
+    """Branch jumps (a joint moving more than max_joint_step between samples) and joint limits, first offender."""
+    jumps = np.abs(np.diff(q, axis=0)) > settings.max_joint_step
+    if jumps.any():
+        k, joint = np.argwhere(jumps)[0]
+        raise PlanningError(f"branch jump at {_describe(plan, k + 1)}: {robot.joint_names[joint]} moved "
+                            f"{q[k + 1, joint] - q[k, joint]:.4g} in one sample (limit {settings.max_joint_step})")
+    outside = (q < robot.lower_limits) | (q > robot.upper_limits)
+    if outside.any():
+        k, joint = np.argwhere(outside)[0]
+        raise PlanningError(f"joint limit violated at {_describe(plan, k)}: {robot.joint_names[joint]} = {q[k, joint]:.4f} "
+                            f"outside [{robot.lower_limits[joint]:.4f}, {robot.upper_limits[joint]:.4f}]")
 
 
 def _platform_motion(robot: RobotModel, plan, redundancy: RedundancySettings):
