@@ -17,13 +17,14 @@ out=results/bench
 mkdir -p "$out"
 summary="$out/summary.jsonl"
 : > "$summary"
+failed=()
 run() {  # name, then the command; its output is shown and kept in results/bench/<name>.txt
   local name=$1; shift
   echo "== $name: $*"
-  "$@" 2>&1 | tee "$out/$name.txt"
+  "$@" 2>&1 | tee "$out/$name.txt" || failed+=("$name")
 }
 run bench_fuzzy python bench/bench_fuzzy.py --json
-python bench/benchlib.py --fuzzy "$out/bench_fuzzy.txt" "$summary"
+python bench/benchlib.py --fuzzy "$out/bench_fuzzy.txt" "$summary" || failed+=(bench_fuzzy)
 run bench_ik python bench/bench_ik.py "${quick[@]}" --summary "$summary"
 run bench_sim python bench/bench_sim.py "${quick[@]}" --summary "$summary"
 run bench_graph python bench/bench_graph.py "${quick[@]}" "${graph[@]}" --summary "$summary"
@@ -37,3 +38,4 @@ run bench_cutting python bench/bench_cutting.py
 } > "$out/summary.md"
 echo
 cat "$out/summary.md"
+if [ ${#failed[@]} -gt 0 ]; then echo "failed: ${failed[*]} (see results/bench/<name>.txt)" >&2; exit 1; fi

@@ -10,6 +10,7 @@ bags; analyse_run: tool poses and errors; the figures) and without figures. Prin
 from __future__ import annotations
 
 import subprocess
+import sys
 import tempfile
 from contextlib import ExitStack
 from pathlib import Path
@@ -35,7 +36,7 @@ def make_bags(directory: Path, scenario_name: str, duration: float) -> tuple[lis
     return bags, rows
 
 
-def main() -> None:
+def main() -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=None, help="simulated seconds per bag (default 60, quick 5)")
     p.add_argument("--scenario", default="default")
@@ -59,7 +60,7 @@ def main() -> None:
             seconds, proc = timed(lambda: subprocess.run(command, capture_output=True, text=True, check=False))
             if proc.returncode:
                 print(f"millbot compare failed (exit {proc.returncode}):\n{proc.stderr[-2000:]}")
-                return
+                return 1
             cli.append(seconds)
 
         parts, without = [], []
@@ -93,7 +94,8 @@ def main() -> None:
     record(args.summary, f"`millbot compare` on three {duration:g} s bags ({with_figures})", median(cli), "s wall")
     if without:
         record(args.summary, f"compare_runs on three {duration:g} s bags, figures=False (in-process)", median(without), "s wall")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -18,13 +18,14 @@ Realtime (plant steps on a wall-clock timer with the latest command; scenario ov
 ``mode: realtime``, ``control_rate``): the plant's counters at the end (missed_deadlines,
 stale_commands, timeouts of the last /millbot/plant_status in the bag) per step, and the command
 latency = command k received − state k published, as percentiles (a command later than one period is
-answered stale: the tick uses the previous one). Prints tables; asserts nothing.
+answered stale: the tick uses the previous one). Prints tables; asserts nothing; exits 1 if a run failed.
 """
 from __future__ import annotations
 
 import os
 import shlex
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -82,7 +83,7 @@ def failed(result: dict) -> str | None:
     return f"{result['label']}: run failed (exit {result['code']}):\n{result['output']}"
 
 
-def main() -> None:
+def main() -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=None, help="lockstep simulated seconds (default 5, quick 1)")
     p.add_argument("--realtime-duration", type=float, default=None,
@@ -186,7 +187,8 @@ def main() -> None:
           "not arrived at the tick (the previous one was applied); tick jitter: |interval between state publishes − period|")
     for note in notes:
         print(note)
+    return 1 if notes else 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -115,7 +115,7 @@ def reference_job(robot, plan, trajectory, repeats: int) -> dict[str, np.ndarray
 
 
 def run_reference(job: dict[str, np.ndarray]) -> tuple[dict | None, dict[str, np.ndarray], str]:
-    """Run rtb in .venv-bench; (JSON result or None, solutions, note)."""
+    """Run rtb in .venv-bench; (JSON result or None, solutions, note); the note starts with "failed" if it failed."""
     if not BENCH_PYTHON.exists():
         return None, {}, f"{BENCH_PYTHON} missing: run bench/setup_bench_venv.sh for roboticstoolbox-python"
     with tempfile.TemporaryDirectory() as tmp:
@@ -124,7 +124,7 @@ def run_reference(job: dict[str, np.ndarray]) -> tuple[dict | None, dict[str, np
         proc = subprocess.run([str(BENCH_PYTHON), __file__, "--reference", str(job_file), str(out_file)],
                               capture_output=True, text=True, check=False)
         if proc.returncode:
-            return None, {}, f"reference run failed:\n{proc.stderr[-2000:]}"
+            return None, {}, f"failed: reference run (exit {proc.returncode}):\n{proc.stderr[-2000:]}"
         result = json.loads(proc.stdout)
         with np.load(out_file) as out:
             solutions = {name: out[name] for name in out.files}
@@ -132,14 +132,14 @@ def run_reference(job: dict[str, np.ndarray]) -> tuple[dict | None, dict[str, np
     return result, solutions, note + f"; DH model check |FK_rtb − FK_pinocchio| = {result.pop('dh_check'):.1e}"
 
 
-def main() -> None:
+def main() -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--reference", nargs=2, metavar=("JOB", "OUT"), help="internal: run roboticstoolbox in .venv-bench")
     p.add_argument("--points", type=int, default=None, help="plan samples given to both solvers in part 2")
     args = p.parse_args()
     if args.reference:
         reference_main(*args.reference)
-        return
+        return 0
 
     from millbot_dynamics import load_robot
     from millbot_planner.ik import IKSettings, solve_joint_trajectory
@@ -201,7 +201,8 @@ def main() -> None:
     print("pose errors: FK of the solution (Pinocchio, tool in jig frame) against the planned pose")
     for note in notes:
         print(note)
+    return 1 if any(note.split(": ", 1)[1].startswith("failed") for note in notes) else 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

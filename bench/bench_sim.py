@@ -61,7 +61,7 @@ def instrumented(scenario):
     return result, timers
 
 
-def main() -> None:
+def main() -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=None, help="simulated seconds per run (default 10, quick 1)")
     p.add_argument("--scenario", default="default")
@@ -88,13 +88,13 @@ def main() -> None:
 
     speed_rows = [("simulate(): stepping loop (the figure)", median(loops), loop_rate, "yes" if loop_rate >= GOAL else "no"),
                   ("simulate(): first run, with planning", first, simulated / first, "")]
-    cli_note = "(--quick: the `millbot sim` command is not run)"
+    cli_note, cli_failed = "(--quick: the `millbot sim` command is not run)", False
     if not args.quick:
         with tempfile.TemporaryDirectory() as tmp:
             command = ["millbot", "sim", args.scenario, "--duration", str(duration), "-o", tmp]
             cli_seconds, proc = timed(lambda: subprocess.run(command, capture_output=True, text=True, check=False))
-        cli_note = "millbot sim said: " + (proc.stdout.strip().splitlines()[-1] if proc.returncode == 0
-                                          else f"failed: {proc.stderr[-500:]}")
+        cli_failed = proc.returncode != 0
+        cli_note = "millbot sim said: " + (f"failed: {proc.stderr[-500:]}" if cli_failed else proc.stdout.strip().splitlines()[-1])
         speed_rows.append(("`millbot sim` command, once (start-up, planning, bag)", cli_seconds, simulated / cli_seconds, ""))
     print_table("Speed (simulated s per wall s)", ("measurement", "wall s", "sim s / wall s", f"goal ≥ {GOAL:g}"), speed_rows)
     print(f"  {cli_note}")
@@ -119,6 +119,7 @@ def main() -> None:
                    ("loop total (uninstrumented median)", median(loops) / steps * 1e6, f"{median(loops) / loop:.1%}")])
     for label, name in (("controller", "controller compute"), ("plant", "plant step incl. cutting load"), ("cutting", "cutting load")):
         record(args.summary, f"in-process sim: {name} per step", part(label) / steps * 1e6, "µs")
+    return 1 if cli_failed else 0
 
 
 if __name__ == "__main__":
