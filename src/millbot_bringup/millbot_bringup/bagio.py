@@ -422,7 +422,11 @@ def _series(bag: Path, raw: _RawBag, topic: str) -> cdr.Batch:
 
 
 def _order(t: np.ndarray) -> np.ndarray:
-    return np.argsort(t, kind="stable")
+    """Indices of the messages in time order, one per stamp: a state re-sent while the plant waits for its
+    first command (and the controller's repeated answer) is recorded twice; the last copy is kept."""
+    order = np.argsort(t, kind="stable")
+    last_of_stamp = np.append(t[order][1:] != t[order][:-1], True)
+    return order[last_of_stamp]
 
 
 def _joint_series(bag: Path, raw: _RawBag, topic: str, joint_names: tuple[str, ...] | None) -> JointSeries:
