@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from millbot_cutting.disturbance import Disturbance
 
@@ -91,7 +92,10 @@ class Plant:
         state = self.state
         q, qd, t = state.q.copy(), state.qd.copy(), state.t
         h = self.settings.period / self.settings.substeps
-        forward = self.robot.forward_dynamics
+        model, data = self.robot.model, self.robot.data
+
+        def forward(q: np.ndarray, qd: np.ndarray, drive: np.ndarray) -> np.ndarray:
+            return pin.aba(model, data, q, qd, drive).copy()  # q̈ = M⁻¹(τ + Q_cut − C q̇ − G) (seed 004 Eq. 18)
         load, wrench = state.generalized_force, state.tool_wrench
         for sub in range(self.settings.substeps):
             if sub > 0:

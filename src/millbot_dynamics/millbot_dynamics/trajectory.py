@@ -31,8 +31,13 @@ class JointTrajectory:
 
     def sample(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d, q̇_d, q̈_d) at ``time``: exact at sample times, linear in between, held outside."""
-        index = int(np.clip(np.searchsorted(self.t, time, side="right") - 1, 0, len(self.t) - 1))
-        if index == len(self.t) - 1 or abs(time - self.t[index]) < 1e-12:
+        last = len(self.t) - 1
+        if last > 0:  # uniform sampling (the planner's): guess the index, then correct it
+            guess = min(max(int((time - self.t[0]) / (self.t[1] - self.t[0]) + 0.5), 0), last)
+            if abs(time - self.t[guess]) < 1e-12:
+                return self.q[guess], self.qd[guess], self.qdd[guess]
+        index = min(max(int(np.searchsorted(self.t, time, side="right")) - 1, 0), last)
+        if index == last or abs(time - self.t[index]) < 1e-12:
             return self.q[index], self.qd[index], self.qdd[index]
         w = (time - self.t[index]) / (self.t[index + 1] - self.t[index])
         return tuple((1 - w) * x[index] + w * x[index + 1] for x in (self.q, self.qd, self.qdd))
