@@ -1,16 +1,18 @@
 #!/usr/bin/env python3
 """Benchmark: planned points per second of the planner (seed 002 Eqs. 10-16: IK of the tool pose in the jig frame).
 
-Part 1, the default tool path (generators.default_toolpath, planner defaults: seed 004 Table 5 feed, 1 kHz):
-points per second of the IK alone (solve_joint_trajectory: q by warm-started Newton, q̇ = J⁻¹ṗ,
-q̈ = J⁻¹(p̈ − J̇q̇), condition numbers) and of time law + IK (tool path → plan_time_law → IK), robot6 and
-robot8, medians over repeated runs.
+Part 1, the default tool path with the planner's default parameters (PLANNER_SCHEMA: seed 004 Table 5
+feed, 1 kHz), through ``plan_run`` (the planner node's and `millbot plan`'s function): points per second
+of the IK alone (solve_joint_trajectory inside plan_run, timed: q by warm-started Newton, q̇ = J⁻¹ṗ,
+q̈ = J⁻¹(p̈ − J̇q̇), checks, condition numbers) and of the whole planner (tool path → time law → IK),
+robot6 and robot8, medians over repeated runs of the first ``--duration`` seconds of the path; then one
+attempt at the whole path, reported with its points per second or the planner's error.
 
-Part 2, side by side on the same points (the first samples of the same plan): roboticstoolbox-python's
-``DHRobot.ikine_LM`` (its Python Levenberg-Marquardt solver) and ``ETS.ik_LM`` (its C++ one) on an
-``rtb.DHRobot`` built from the same DH table (config/robots/millbot.yaml, SI) and tool transform 6A_E,
-warm-started from the previous solution like ours, tolerance E = ½|e|² < 1e-20 (|e| < 1.4e-10, like our
-1e-10 per component). The 8-DOF platform motion is prescribed by the redundancy resolution (ik.py), so
+Part 2, side by side on the same points (the first ``--points`` samples of the default path, planned by
+plan_run): roboticstoolbox-python's ``DHRobot.ikine_LM`` (its Python Levenberg-Marquardt solver) and
+``ETS.ik_LM`` (its C++ one) on an ``rtb.DHRobot`` built from the same DH table (config/robots/millbot.yaml,
+SI) and tool transform 6A_E, warm-started from the previous solution like ours, with the tolerance of
+ours: rtb stops at E = ½|e|² < ½(tol_p² + tol_φ²) (IKSettings: |Δp| < tol_p, |Δφ| < tol_φ). The 8-DOF platform motion is prescribed by the redundancy resolution (ik.py), so
 both solvers solve the same 6 × 6 arm problem: rtb gets the target pose in the arm base frame,
 0A_E = 0A_d(y_b, x_d) · dA_E(planned). Every rtb solution is checked in our Pinocchio model: its tool
 pose in the jig frame must reproduce the planned pose. rtb lives in .venv-bench (next to numpy 1.26;
@@ -29,10 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from benchlib import BENCH_PYTHON, machine_note, median, parser, print_table, record, timed
+from benchlib import BENCH_PYTHON, Timers, machine_note, median, parser, print_table, record, timed
 
 GOAL_RATE = 20_000.0      # planned points per second (issue 3)
-RTB_TOLERANCE = 1e-20     # rtb's E = ½ eᵀe bound
 RTB_METHODS = ("ikine_LM", "ik_LM")
 
 
@@ -60,7 +61,7 @@ def reference_main(job_file: str, out_file: str) -> None:
             q, qs, failures, iterations = job["q0"].copy(), np.empty((len(targets), len(links))), 0, 0
             start = time.perf_counter()
             for k, target in enumerate(targets):
-                solution = solve(target, q0=q, tol=RTB_TOLERANCE)
+                solution = solve(target, q0=q, tol=float(job["tolerance"]))
                 failures += not solution.success
                 iterations += solution.iterations
                 q = qs[k] = solution.q
@@ -73,18 +74,6 @@ def reference_main(job_file: str, out_file: str) -> None:
 
 # ------------------------------------------------------------------------------------------------
 # main run (project venv)
-
-
-def tool_path(quick: bool):
-    """(label, ToolPath): the default path, or for --quick a 30 mm line across the same part."""
-    from millbot_planner.generators import default_part, default_toolpath, line_path, with_approach
-
-    if not quick:
-        return "default tool path", default_toolpath()
-    part = default_part()
-    cx, cy = part.surface.centre
-    return "quick: 30 mm line across the default part", with_approach(
-        line_path((cx - 0.015, cy), (cx + 0.015, cy), part.surface), clearance=0.010)
 
 
 def pose_errors(robot, q: np.ndarray, plan) -> tuple[float, float]:
@@ -100,8 +89,10 @@ def pose_errors(robot, q: np.ndarray, plan) -> tuple[float, float]:
 
 
 def reference_job(robot, plan, trajectory, repeats: int) -> dict[str, np.ndarray]:
-    """The rtb job: DH table, limits, tool, arm-base-frame targets of the plan samples, start guess."""
-    description = robot.description
+    """The rtb job: DH table, limits, tool, arm-base-frame targets of the plan samples, start guess, tolerance."""
+    from millbot_planner.ik import IKSettings
+
+    settings, description = IKSettings(), robot.description
     targets = np.empty((len(plan.t), 4, 4))
     for k, q in enumerate(trajectory.q):
         in_jig = np.eye(4)
@@ -111,6 +102,7 @@ def reference_job(robot, plan, trajectory, repeats: int) -> dict[str, np.ndarray
     return {"dh": np.array([(row.d, row.a, row.alpha) for row in description.dh]),
             "lower": np.array([row.lower for row in description.dh]), "upper": np.array([row.upper for row in description.dh]),
             "tool": description.tool, "targets": targets, "q0": robot.home[:6], "repeats": np.array(repeats),
+            "tolerance": np.array(0.5 * (settings.position_tolerance ** 2 + settings.orientation_tolerance ** 2)),
             "q_check": check[:, :6], "t_check": np.array([robot.tool_pose(q) for q in check])}
 
 
@@ -132,9 +124,23 @@ def run_reference(job: dict[str, np.ndarray]) -> tuple[dict | None, dict[str, np
     return result, solutions, note + f"; DH model check |FK_rtb − FK_pinocchio| = {result.pop('dh_check'):.1e}"
 
 
+def planner_runs(robot, values: dict, repeats: int):
+    """([(plan_run s, IK s)] of repeated plan_run calls, the last PlannedRun)."""
+    from millbot_planner import planner_config
+
+    times = []
+    for _ in range(repeats):
+        timers = Timers()
+        with timers.wrap(planner_config, "solve_joint_trajectory", "ik"):
+            seconds, planned = timed(lambda: planner_config.plan_run(robot, values))
+        times.append((seconds, timers.seconds["ik"]))
+    return times, planned
+
+
 def main() -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--reference", nargs=2, metavar=("JOB", "OUT"), help="internal: run roboticstoolbox in .venv-bench")
+    p.add_argument("--duration", type=float, default=None, help="planned seconds of the default path (default 30, quick 3)")
     p.add_argument("--points", type=int, default=None, help="plan samples given to both solvers in part 2")
     args = p.parse_args()
     if args.reference:
@@ -142,41 +148,41 @@ def main() -> int:
         return 0
 
     from millbot_dynamics import load_robot
-    from millbot_planner.ik import IKSettings, solve_joint_trajectory
-    from millbot_planner.planner_config import truncated
-    from millbot_planner.timelaw import TimeLawConfig, plan_time_law
+    from millbot_dynamics.parameters import validate
+    from millbot_planner.ik import PlanningError
+    from millbot_planner.planner_config import PLANNER_SCHEMA
 
-    repeats = args.repeats or (2 if args.quick else 3)
+    repeats = args.repeats or (2 if args.quick else 5)
+    duration = args.duration or (3.0 if args.quick else 30.0)
     points = args.points or (300 if args.quick else 1000)
-    label, path = tool_path(args.quick)
-    config, settings = TimeLawConfig(), IKSettings()
-    print(f"{__doc__.splitlines()[0]}\n{machine_note()}\n{label}, {config.control_rate:g} Hz, "
-          f"feed {config.cutting.feed_speed * 1e3:.2f} mm/s, medians of {repeats} runs")
+    defaults = validate(PLANNER_SCHEMA, {}, "bench_ik")
+    feed = defaults["spindle_rpm"] * defaults["flutes"] * defaults["feed_per_tooth_mm"] / 60
+    print(f"{__doc__.splitlines()[0]}\n{machine_note()}\ndefault tool path, planner defaults ({defaults['control_rate']:g} Hz, "
+          f"feed {feed:.2f} mm/s), first {duration:g} s, medians of {repeats} runs")
 
-    full_rows, side_rows, notes = [], [], []
+    rows, whole_rows, side_rows, notes = [], [], [], []
     for name in ("robot6", "robot8"):
         robot = load_robot(name)
-        law_times, ik_times = [], []
-        for _ in range(repeats):
-            seconds, plan = timed(lambda: plan_time_law(path, config))
-            law_times.append(seconds)
-            seconds, (trajectory, _) = timed(lambda: solve_joint_trajectory(robot, plan, settings))
-            ik_times.append(seconds)
-        count = len(plan.t)
-        ik_rate = count / median(ik_times)
-        both_rate = count / median([a + b for a, b in zip(law_times, ik_times)])
-        full_rows.append((name, count, median(law_times), median(ik_times), ik_rate, both_rate,
-                          "yes" if ik_rate >= GOAL_RATE else "no"))
-        record(args.summary, f"planner IK, {name}, {label}", ik_rate, "points/s", "≥ 20,000 points/s", ik_rate >= GOAL_RATE)
-        record(args.summary, f"planner time law + IK, {name}, {label}", both_rate, "points/s", "(≥ 20,000 points/s)",
-               both_rate >= GOAL_RATE)
+        times, planned = planner_runs(robot, {**defaults, "robot": name, "duration": duration}, repeats)
+        count = len(planned.plan.t)
+        ik_rate, both_rate = count / median([ik for _, ik in times]), count / median([total for total, _ in times])
+        rows.append((name, count, median([total - ik for total, ik in times]), median([ik for _, ik in times]),
+                     ik_rate, both_rate, "yes" if ik_rate >= GOAL_RATE else "no"))
+        record(args.summary, f"planner IK, {name}, default path (first {duration:g} s)", ik_rate, "points/s",
+               "≥ 20,000 points/s", ik_rate >= GOAL_RATE)
+        record(args.summary, f"planner tool path + time law + IK, {name}, default path (first {duration:g} s)", both_rate,
+               "points/s", "(≥ 20,000 points/s)", both_rate >= GOAL_RATE)
+        if not args.quick:
+            try:
+                (whole,), full = planner_runs(robot, {**defaults, "robot": name}, 1)
+                whole_rows.append((name, len(full.plan.t), whole[0], len(full.plan.t) / whole[1], "planned"))
+            except PlanningError as exc:
+                whole_rows.append((name, "", "", "", f"PlanningError: {exc}"))
 
-        subset = truncated(plan, (points - 1) / config.control_rate)
-        sub_times = []
-        for _ in range(repeats):
-            seconds, (sub_trajectory, _) = timed(lambda: solve_joint_trajectory(robot, subset, settings))
-            sub_times.append(seconds)
-        ours_seconds = median(sub_times)
+        sub_times, short = planner_runs(robot, {**defaults, "robot": name, "duration": (points - 1) / defaults["control_rate"]},
+                                        repeats)
+        subset, sub_trajectory = short.plan, short.trajectory
+        ours_seconds = median([ik for _, ik in sub_times])
         ours_errors = pose_errors(robot, sub_trajectory.q, subset)
         side_rows.append((name, "ours: solve_joint_trajectory (q, q̇, q̈, cond.)", len(subset.t), ours_seconds,
                           len(subset.t) / ours_seconds, 1.0, ours_errors[0] * 1e6, ours_errors[1] * 1e6, 0.0, 0))
@@ -193,8 +199,11 @@ def main() -> int:
             record(args.summary, f"planner IK speed ÷ roboticstoolbox {method} speed, {name} (same {len(subset.t)} points)",
                    speedup, "×", "> 1 (faster than the library)", speedup > 1.0)
 
-    print_table("Part 1: the planner on the whole path",
-                ("robot", "points", "time law s", "IK s", "IK points/s", "law+IK points/s", "IK ≥ 20k/s"), full_rows)
+    print_table(f"Part 1: plan_run on the first {duration:g} s of the default path",
+                ("robot", "points", "path + time law s", "IK s", "IK points/s", "planner points/s", "IK ≥ 20k/s"), rows)
+    if whole_rows:
+        print_table("Part 1b: the whole default path, once", ("robot", "points", "plan_run s", "IK points/s", "outcome"),
+                    whole_rows)
     print_table(f"Part 2: same {points} points (first samples of the plan), warm-started, medians of {repeats} runs",
                 ("robot", "solver", "points", "wall s", "points/s", "speed ÷ ours", "max |Δp| µm", "max |Δφ| µrad",
                  "max |q − q_ours|", "failures"), side_rows)
