@@ -7,7 +7,8 @@ recorder leaves a readable file. SIGINT/SIGTERM close the bag completely and exi
 Parameters: ``output`` (bag directory, must not exist), ``run_info`` (YAML: scenario + resolved
 parameters; recorded as /millbot/run_info and as bag metadata), ``stop_when_finished`` (end after the
 plant reports finished/fault and the topics are quiet for ``drain_s``), ``flush_period_s``, ``data_timeout_s``
-(end, exit 0, when the streams stop for that long before the plant reported its end: the plant is gone).
+(end, exit 0, when the streams stop for that long before the plant reported its end: the plant is gone),
+``plan_wait_s`` (at the end, wait this much longer for plan topics that have not arrived yet).
 """
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ RECORDER_SCHEMA = (
     Parameter("stop_when_finished", False, "stop once /millbot/plant_status is finished/fault and drained"),
     Parameter("drain_s", 0.5, "quiet time after the plant's end before closing [s]", non_negative),
     Parameter("flush_period_s", 0.5, "longest time written data waits before reaching the file [s]", positive),
+    Parameter("plan_wait_s", 5.0, "extra wait at the end for missing plan topics (late DDS discovery) [s]", non_negative),
     Parameter("data_timeout_s", 10.0, "close and exit when no message came for this long mid-run [s] (0: never)",
               non_negative),
 )
@@ -51,7 +53,7 @@ class RecorderNode(Node):
         self.exit_code = 0
         self.recorder = Recorder(values["output"], values["run_info"], stop_when_finished=values["stop_when_finished"],
                                  drain_s=values["drain_s"], flush_period_s=values["flush_period_s"],
-                                 data_timeout_s=values["data_timeout_s"])
+                                 data_timeout_s=values["data_timeout_s"], plan_wait_s=values["plan_wait_s"])
         for spec in RECORDED_TOPICS:
             self.create_subscription(message_class(spec.msgtype), spec.name, self._callback(spec),
                                      LATCHED if spec.latched else STREAM, raw=True)

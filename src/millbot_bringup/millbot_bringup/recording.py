@@ -10,6 +10,9 @@ With ``stop_when_finished`` the recording ends once /millbot/plant_status has sa
 ``fault`` and no message has arrived for ``drain_s`` (the last commands and controller states are still
 in flight when the plant reports). The bag is marked ``millbot.complete: "true"`` only if the plant
 reported ``finished``; ``millbot.stop_reason`` says finished / fault: <message> / stopped / no data.
+A plan topic (trajectory, tool path, plan_info, robot_description) that has not arrived by then is waited
+for up to ``plan_wait_s`` more (they are transient local: a recorder whose DDS discovery of the planner was
+slow still receives them once matched — without them the bag cannot be compared).
 
 With ``data_timeout_s`` > 0 the recording also ends when the stamped streams have started and then nothing
 at all has arrived for that long while the plant has not reported its end (the plant is gone): stop
@@ -28,6 +31,7 @@ from .bagio import BagWriter
 from .messages import TOPIC_BY_NAME, decode_string, message_time_ns
 
 END_STATES = ("finished", "fault")
+PLAN_TOPICS = ("/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info", "/robot_description")
 
 
 class Recorder:
@@ -35,7 +39,7 @@ class Recorder:
 
     def __init__(self, bag_dir: str | Path, run_info_yaml: str = "", *, stop_when_finished: bool = False,
                  drain_s: float = 0.5, flush_period_s: float = 0.5, data_timeout_s: float = 0.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 plan_wait_s: float = 0.0, clock: Callable[[], float] = time.monotonic) -> None:
         try:  # checked before the bag directory is created
             yaml.safe_load(run_info_yaml)
         except yaml.YAMLError as exc:
@@ -45,6 +49,7 @@ class Recorder:
         self.stop_when_finished = stop_when_finished
         self.drain_s = drain_s
         self.data_timeout_s = data_timeout_s
+        self.plan_wait_s = plan_wait_s
         self.streaming = False  # a stamped stream message (/clock, /joint_states, ...) has arrived
         self.clock = clock
         self.latest_ns = 0
@@ -97,8 +102,13 @@ class Recorder:
     @property
     def done(self) -> bool:
         """``silent``, or ``stop_when_finished`` and the plant has ended and the topics were quiet for ``drain_s``."""
-        return self.silent or (self.stop_when_finished and self.end_state is not None
-                               and self.clock() - self.last_message >= self.drain_s)
+        if self.silent:
+            return True
+        if not self.stop_when_finished or self.end_state is None:
+            return False
+        quiet = self.clock() - self.last_message
+        plan_missing = any(not self.writer.counts.get(topic) for topic in PLAN_TOPICS)
+        return quiet >= self.drain_s + (self.plan_wait_s if plan_missing else 0.0)
 
     def close(self) -> str:
         """Close the bag, marking it complete iff the plant reported ``finished``; returns the stop reason."""
