@@ -66,7 +66,9 @@ def write_params_file(path: Path, node: str, values: dict[str, Any]) -> Path:
 
 def write_node_params(scenario: Scenario, out_dir: Path) -> dict[str, Path]:
     """Write ``<out_dir>/params/<node>.yaml`` for every node (the recorder records to ``<out_dir>/bag``)."""
-    parameters = dict(scenario.node_parameters)
+    parameters = {node: dict(values) for node, values in scenario.node_parameters.items()}
+    for node in ("plant", "controller"):  # step 0 waits until the recorder is subscribed (plant_node docstring)
+        parameters[node]["wait_for_recorders"] = 1
     parameters["recorder"] = {"output": str(out_dir / "bag"), "run_info": scenario.to_yaml(), "stop_when_finished": True}
     return {name: write_params_file(out_dir / "params" / f"{name}.yaml", name, parameters[name]) for name, _, _ in NODES}
 

@@ -11,6 +11,10 @@ then publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generali
   when it starts and when commands resume. D_j = min(D, M_jj(q)/(2·dt)): damping held over a period diverges
   for D·dt/M_jj > 2 (the wrist, M_66 ≈ 0.49 kg m², at 200 Hz with D = 200), so it is capped per joint.
 A step that fails (non-finite state or torque) ends the run with a fault status instead of a crash.
+With ``wait_for_recorders`` = N > 0 (set by `millbot run`) the state of step 0 is held back until N nodes
+named ``recorder`` subscribe to each stream topic, so that no recorder misses the beginning of the run (DDS
+discovery of a late participant can take seconds on a loaded machine); the controller does the same for
+its two topics before it answers the first state.
 Bad commands (wrong length, NaN/inf, unknown or old stamp) are rejected and counted. The counters
 (rejected_commands, timeouts, missed_deadlines, stale_commands) are part of every /millbot/plant_status
 message; when they change, the current state and message are re-published with them at most every
@@ -34,12 +38,24 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from trajectory_msgs.msg import JointTrajectory
 
 from .model import load_robot
+from .parameters import Parameter
 from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA
 from .plant_run import PlanSummary, PlantRun
 from .ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, run, stamp_from_ns
 from .urdf import to_urdf
 
 REPUBLISH_PERIOD = 0.2  # s: re-send the waiting state so late-discovered controllers get it
+STREAM_TOPICS = ("/joint_states", "/clock", "/millbot/cutting_wrench", "/millbot/generalized_force")
+NODE_SCHEMA = (
+    Parameter("wait_for_recorders", 0, "hold step 0 until this many 'recorder' nodes subscribe to every stream topic",
+              lambda v: None if v >= 0 else "must be >= 0"),
+)
+
+
+def recorders_subscribed(node: Node, topics: tuple[str, ...], count: int) -> bool:
+    """At least ``count`` nodes named ``recorder`` subscribe to each of ``topics`` (as discovered by ``node``)."""
+    return all(sum(info.node_name == "recorder" for info in node.get_subscriptions_info_by_topic(topic)) >= count
+               for topic in topics)
 STATUS_PERIOD = 0.5  # s: changed counters are re-reported on /millbot/plant_status at most this often
 
 
@@ -59,7 +75,8 @@ class PlantNode(Node):
 
     def __init__(self) -> None:
         super().__init__("plant")
-        self.values = read_parameters(self, PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA)
+        self.values = read_parameters(self, PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA + NODE_SCHEMA)
+        self.recorders_ready = self.values["wait_for_recorders"] == 0
         self.robot = load_robot(self.values["robot"])
         self.exit_code, self.done = 0, False
         self.run: PlantRun | None = None
@@ -103,7 +120,15 @@ class PlantNode(Node):
         plan = PlanSummary.from_info(first.positions, first.velocities, self.plan_info)
         self.run = PlantRun(self.robot, self.values, plan)
         self.status("running", f"{self.run.n_steps} steps at {self.values['control_rate']} Hz, mode {self.values['mode']}")
-        self.publish_state()
+        self.publish_first_state()
+
+    def publish_first_state(self) -> None:
+        """Publish (again) the state of step 0, once the expected recorders subscribe to every stream topic."""
+        if not self.recorders_ready and recorders_subscribed(self, STREAM_TOPICS, self.values["wait_for_recorders"]):
+            self.recorders_ready = True
+            self.get_logger().info(f"{self.values['wait_for_recorders']} recorder(s) subscribed: publishing step 0")
+        if self.recorders_ready:
+            self.publish_state()
 
     def start_realtime(self) -> None:
         """Start the wall-clock steps (once the command for step 0 is there)."""
@@ -207,9 +232,10 @@ class PlantNode(Node):
         timeout = self.values["startup_timeout"] if first else max(self.values["command_timeout"], 0.05)
         if now - self.last_publish > timeout:
             self.counters["timeouts"] += 1
-            self.fail(f"no command for the state at t = {self.run.state.t:.6f} s within {timeout} s ({self.values['mode']})")
+            missing = "" if self.recorders_ready else f" ({self.values['wait_for_recorders']} recorder(s) never subscribed)"
+            self.fail(f"no command for the state at t = {self.run.state.t:.6f} s within {timeout} s ({self.values['mode']}){missing}")
         elif first and now - self.last_publish > REPUBLISH_PERIOD:
-            self.publish_state()
+            self.publish_first_state()
 
     def on_realtime_tick(self) -> None:
         if self.done:

@@ -6,7 +6,9 @@ stamp, computes τ and publishes /millbot/command (stamp = the state's stamp, ef
 command (the law is not stepped twice). ``controller.*`` parameters can be changed at run time through the
 standard parameter services: the new set is validated as a whole and the law switches bumplessly at the next
 step (laws.BumplessSwitch); a rejected change leaves the running law untouched and says why. If no state
-arrives for ``state_timeout`` s while the plant has not finished, the node logs it and exits cleanly.
+arrives for ``state_timeout`` s while the plant has not finished, the node logs it and exits cleanly (code 0).
+With ``wait_for_recorders`` = N > 0 the first state is answered only once N nodes named ``recorder``
+subscribe to /millbot/command and /millbot/controller_state (the plant re-sends it meanwhile; see plant_node).
 """
 from __future__ import annotations
 
@@ -23,7 +25,8 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.parameters import Parameter, positive
 from millbot_dynamics.plant_config import CUTTING_SCHEMA
-from millbot_dynamics.plant_node import stamped_array
+from millbot_dynamics.plant_node import NODE_SCHEMA as PLANT_NODE_SCHEMA
+from millbot_dynamics.plant_node import recorders_subscribed, stamped_array
 from millbot_dynamics.ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, run
 from millbot_dynamics.trajectory import JointTrajectory
 
@@ -33,7 +36,8 @@ from .parameters import PARAMETER_SCHEMA, ParameterError, parse_parameters
 NODE_SCHEMA = (
     Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
     Parameter("state_timeout", 5.0, "s without a state (plant not finished) before the node exits", positive),
-) + CUTTING_SCHEMA
+) + PLANT_NODE_SCHEMA + CUTTING_SCHEMA
+COMMAND_TOPICS = ("/millbot/command", "/millbot/controller_state")
 
 
 def trajectory_from_message(message: JointTrajectoryMsg) -> JointTrajectory:
@@ -64,6 +68,7 @@ class ControllerNode(Node):
         self.cached: tuple[JointStateMsg, Float64MultiArray] | None = None
         self.last_state_time: float | None = None
         self.plant_finished = False
+        self.recorders_ready = self.values["wait_for_recorders"] == 0
         self.pub_command = self.create_publisher(JointStateMsg, "/millbot/command", STREAM_QOS)
         self.pub_state = self.create_publisher(Float64MultiArray, "/millbot/controller_state", STREAM_QOS)
         self.create_subscription(JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, LATCHED_QOS)
@@ -106,6 +111,9 @@ class ControllerNode(Node):
             self.pub_command.publish(self.cached[0])
             self.pub_state.publish(self.cached[1])
             return
+        self.recorders_ready = self.recorders_ready or recorders_subscribed(self, COMMAND_TOPICS, self.values["wait_for_recorders"])
+        if not self.recorders_ready:
+            return  # not answered yet: the plant re-sends the state of step 0
         q, qd = np.asarray(message.position, float), np.asarray(message.velocity, float)
         if q.shape != (self.robot.n_joints,) or qd.shape != q.shape:
             self.get_logger().warn(f"ignored a state with {q.size} positions (expected {self.robot.n_joints})")
