@@ -83,8 +83,13 @@ def _sim(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
+    from .bagio import bag_problems
     from .compare import compare_runs
 
+    for bag in args.bags if args.recover else ():
+        problems = bag_problems(bag)
+        if problems:
+            print(f"millbot compare: {bag} is incomplete ({'; '.join(problems)}): comparing what it holds", file=sys.stderr)
     summary = compare_runs(args.bags, args.output, figures=not args.no_figures, recover_truncated=args.recover)
     print((Path(args.output) / "summary.md").read_text())
     print(f"wrote {len(summary.files)} files to {args.output}")
