@@ -1,0 +1,156 @@
+"""Recorders stopped at random moments of a real lockstep run (SIGINT, SIGTERM, SIGKILL), next to a reference
+recorder that runs to the end; plus the recorder's silence rule on a fake clock.
+
+SIGINT/SIGTERM: the bag is complete as a file (read_run opens it, nothing missing), marked incomplete with
+stop reason ``stopped``, and what it holds is exactly the beginning of the reference recording, message by
+message (byte-identical payloads). SIGKILL: read_run refuses it and names recover; bagio.recover and
+`millbot compare --recover` read what was flushed (again a byte-identical prefix) and say what is missing.
+The moments are drawn from a seeded generator; the seed is printed.
+"""
+from __future__ import annotations
+
+import random
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from millbot_bringup import bagio
+from millbot_bringup.cli import main as millbot
+from millbot_bringup.messages import encode_clock, encode_path, encode_string, encode_trajectory
+from millbot_bringup.recording import Recorder
+from millbot_bringup.runner import node_command
+from millbot_graph import params_files, start_nodes, write_scenario
+from rosbags.rosbag2 import Reader
+from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
+
+STREAMS = ("/clock", "/joint_states", "/millbot/command", "/millbot/controller_state", "/millbot/cutting_wrench",
+           "/millbot/generalized_force")
+
+
+def collapse(raws: list[bytes]) -> list[bytes]:
+    """Drop consecutive byte-identical copies (the plant republishes state 0 until the controller answers)."""
+    return [raw for i, raw in enumerate(raws) if i == 0 or raw != raws[i - 1]]
+
+
+def stream_payloads(bag: Path) -> dict[str, list[bytes]]:
+    """Serialized messages of the stream topics, per topic in arrival order (closed bags through rosbags)."""
+    payloads: dict[str, list[bytes]] = {topic: [] for topic in STREAMS}
+    with Reader(bag) as reader:
+        for connection, _, raw in reader.messages():
+            if connection.topic in payloads:
+                payloads[connection.topic].append(bytes(raw))
+    return {topic: collapse(raws) for topic, raws in payloads.items()}
+
+
+def assert_prefix(part: dict[str, list[bytes]], whole: dict[str, list[bytes]], name: str) -> int:
+    """Every stream of ``part`` is the beginning of the same stream of ``whole``; returns the /joint_states count."""
+    for topic in STREAMS:
+        assert part[topic] == whole[topic][:len(part[topic])], f"{name}: {topic} is not a prefix of the reference"
+    return len(part["/joint_states"])
+
+
+def test_recorders_stopped_at_random_moments_keep_a_readable_prefix_of_the_run(ros_graph: RosGraph, tmp_path: Path, capsys) -> None:
+    seed = random.SystemRandom().randrange(10**6)
+    moments = dict(zip(("sigint", "sigterm", "sigkill"), random.Random(seed).sample([0.3 + 0.25 * i for i in range(8)], 3)))
+    scenario = write_scenario(tmp_path / "recorders.yaml", duration=1.5)
+    files = params_files(scenario, tmp_path / "reference", {"recorder": {"flush_period_s": 0.2},  # step 0 waits for all four
+                                                            "plant": {"wait_for_recorders": 4}, "controller": {"wait_for_recorders": 4}})
+    recorders = {}
+    for name in moments:  # more recorders of the same run, each with its own output
+        document = yaml.safe_load(files["recorder"].read_text())
+        document["recorder"]["ros__parameters"].update(output=str(tmp_path / name / "bag"), stop_when_finished=False)
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "recorder.yaml").write_text(yaml.safe_dump(document))
+        recorders[name] = ros_graph.start(f"recorder_{name}", node_command("recorder", tmp_path / name / "recorder.yaml"))
+    nodes = start_nodes(ros_graph, files)
+    for process in recorders.values():
+        process.wait_for(r"recording \d+ topics to")
+    nodes["plant"].wait_for(r"4 recorder\(s\) subscribed: publishing step 0", timeout=40)
+    started = time.monotonic()
+    for name, moment in sorted(moments.items(), key=lambda item: item[1]):
+        time.sleep(max(0.0, started + moment - time.monotonic()))
+        sig = {"sigint": signal.SIGINT, "sigterm": signal.SIGTERM, "sigkill": signal.SIGKILL}[name]
+        assert recorders[name].stop(sig) == (-signal.SIGKILL if sig == signal.SIGKILL else 0)
+    assert nodes["recorder"].wait(timeout=30) == 0
+    reference = bagio.read_run(tmp_path / "reference" / "bag")
+    assert reference.complete and len(np.unique(reference.t)) == 1501
+    whole = stream_payloads(reference.bag)
+
+    counts = {}
+    for name in ("sigint", "sigterm"):
+        run = bagio.read_run(tmp_path / name / "bag")  # a closed bag: summary, footer, metadata.yaml
+        assert not run.missing and not run.complete and run.metadata[bagio.STOP_REASON_KEY] == "stopped"
+        assert run.run_info == reference.run_info and run.trajectory is not None
+        counts[name] = assert_prefix(stream_payloads(run.bag), whole, name)
+
+    killed = tmp_path / "sigkill" / "bag"
+    with pytest.raises(bagio.TruncatedBagError, match="recover"):
+        bagio.read_run(killed)
+    recovered = bagio.recover(killed)
+    assert not recovered.complete and any("metadata.yaml is missing" in m for m in recovered.missing)
+    assert recovered.run_info == reference.run_info  # written and flushed first
+    counts["sigkill"] = len(np.unique(recovered.t))
+    np.testing.assert_array_equal(recovered.q, reference.q[:len(recovered.q)])
+    np.testing.assert_array_equal(recovered.command.effort, reference.command.effort[:len(recovered.command.effort)])
+    assert millbot(["compare", str(killed), "-o", str(tmp_path / "compare_refused"), "--no-figures"]) == 2
+    assert "incomplete bag" in capsys.readouterr().err
+    assert millbot(["compare", str(killed), str(reference.bag), "-o", str(tmp_path / "compare"), "--no-figures", "--recover"]) == 0
+    output = capsys.readouterr()
+    assert "is incomplete (metadata.yaml is missing" in output.err and "| no |" in output.out
+    with capsys.disabled():
+        print(f"\nseed {seed}: stop moments {moments} s after step 0; steps kept {counts} of 1501")
+
+
+def test_recorder_ends_on_silence_only_after_the_streams_started_and_before_the_plant_ended(tmp_path: Path) -> None:
+    now = [100.0]
+    clock_message = encode_clock(np.array([5_000_000]))[0]
+
+    def recorder(name: str, timeout: float) -> Recorder:
+        return Recorder(tmp_path / name, "{scenario: {name: silence}}", data_timeout_s=timeout, clock=lambda: now[0])
+
+    silent, ended, never = recorder("silent", 2.0), recorder("ended", 2.0), recorder("never", 0.0)
+    now[0] += 50.0
+    assert not silent.done  # nothing streamed yet: waiting for the graph is not silence
+    for r in (silent, ended, never):
+        r.on_message("/clock", clock_message)
+    ended.on_message("/millbot/plant_status", encode_string("{state: finished, step: 5, message: done}"))
+    now[0] += 1.999
+    assert not silent.done
+    now[0] += 0.001
+    assert silent.done and not ended.done and not never.done  # after the end, silence is no loss; 0 = never
+    now[0] += 1000.0
+    assert not ended.done and not never.done
+    assert silent.close() == "no data for 2 s (plant gone?)" and ended.close() == "finished" and never.close() == "stopped"
+    metadata = bagio.recover(tmp_path / "silent").metadata
+    assert metadata[bagio.COMPLETE_KEY] == "false" and metadata[bagio.STOP_REASON_KEY] == "no data for 2 s (plant gone?)"
+
+
+def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arrived(tmp_path: Path) -> None:
+    now = [0.0]
+    plan = {"/millbot/plan_info": encode_string("{robot: robot8}"), "/robot_description": encode_string("<robot/>"),
+            "/millbot/trajectory": encode_trajectory(["j"], np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1))),
+            "/millbot/tool_path": encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]]))}
+
+    def ended(name: str) -> Recorder:
+        recorder = Recorder(tmp_path / name, "{scenario: {name: plan}}", stop_when_finished=True, drain_s=0.5,
+                            plan_wait_s=3.0, clock=lambda: now[0])
+        recorder.on_message("/clock", encode_clock(np.array([0]))[0])
+        recorder.on_message("/millbot/plant_status", encode_string("{state: finished, step: 0, message: done}"))
+        return recorder
+
+    never, late = ended("never"), ended("late")
+    now[0] += 1.0
+    assert not never.done and not late.done  # drained, but no plan yet
+    for topic, raw in plan.items():
+        late.on_message(topic, raw)  # DDS matched the planner late: the latched plan arrives now
+    now[0] += 0.5
+    assert late.done and not never.done  # with the plan, the normal drain applies again
+    now[0] += 1.999
+    assert not never.done
+    now[0] += 0.001
+    assert never.done  # drain + plan_wait_s after the last message: closes without the plan
+    assert late.close() == never.close() == "finished"
+    assert set(plan) <= set(bagio.recover(tmp_path / "late").message_counts)
