@@ -162,7 +162,11 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
             print(f"\r{scenario.name}: {_bar(progress.sim_time, progress.sim_time)} done", file=sys.stderr, flush=True)
         return bag
     except KeyboardInterrupt:
-        raise RunError("interrupted (Ctrl-C): every node stopped, the bag is closed and marked incomplete") from None
+        _stop(children)
+        written = (f"the bag {bag} is closed and marked incomplete" if (bag / "metadata.yaml").is_file() else
+                   f"the bag {bag} was not closed (millbot compare --recover reads it)" if bag.exists() else
+                   "no bag was written (the recorder had not started)")
+        raise RunError(f"interrupted (Ctrl-C): every node stopped, {written}") from None
     finally:
         _stop(children)
         monitor.destroy_node()
