@@ -32,6 +32,7 @@ import numpy as np
 import yaml
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
@@ -45,6 +46,8 @@ from .ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters
 from .urdf import to_urdf
 
 REPUBLISH_PERIOD = 0.2  # s: re-send the waiting state so late-discovered controllers get it
+STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)  # a late subscriber still gets the whole story
 STREAM_TOPICS = ("/joint_states", "/clock", "/millbot/cutting_wrench", "/millbot/generalized_force")
 NODE_SCHEMA = (
     Parameter("wait_for_recorders", 0, "hold step 0 until this many 'recorder' nodes subscribe to every stream topic",
@@ -93,7 +96,7 @@ class PlantNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", STREAM_QOS)
         self.pub_wrench = self.create_publisher(WrenchStamped, "/millbot/cutting_wrench", STREAM_QOS)
         self.pub_force = self.create_publisher(Float64MultiArray, "/millbot/generalized_force", STREAM_QOS)
-        self.pub_status = self.create_publisher(String, "/millbot/plant_status", LATCHED_QOS)
+        self.pub_status = self.create_publisher(String, "/millbot/plant_status", STATUS_QOS)
         self.create_publisher(String, "/robot_description", LATCHED_QOS).publish(String(data=to_urdf(self.robot)))
         self.create_subscription(JointTrajectory, "/millbot/trajectory", self.on_trajectory, LATCHED_QOS)
         self.create_subscription(String, "/millbot/plan_info", self.on_plan_info, LATCHED_QOS)
