@@ -14,12 +14,14 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from millbot_bringup.messages import TOPICS, decode_string
 from millbot_bringup.runner import NODES, node_command, write_node_params
 from millbot_bringup.scenario import load_scenario
 from rosbags.rosbag2 import Reader
 from rosproc import NodeProcess, RosGraph
 
 NODE_NAMES = tuple(name for name, _, _ in NODES)  # start order of the runner: recorder first
+STRING_TOPICS = {spec.name for spec in TOPICS if spec.msgtype == "std_msgs/msg/String"}
 LOG_LINE = re.compile(r"^\[(?P<level>\w+)\] \[(?P<time>\d+\.\d+)\] \[(?P<node>[\w.]+)\]: (?P<text>.*)$", re.M)
 
 
@@ -67,9 +69,26 @@ def wait_exit(process: NodeProcess, timeout: float) -> tuple[int, float]:
 
 
 def raw_payloads(bag: Path) -> dict[str, list[bytes]]:
-    """Every serialized message of a bag per topic, in log-time order (rosbags' reader)."""
+    """Every serialized message of a closed bag per topic, in log-time order (rosbags' reader), with consecutive
+    byte-identical copies collapsed: the plant re-sends the state of step 0 every 0.2 s until the controller
+    answers, and the controller answers each copy, so how many copies a run has depends on timing."""
     payloads: dict[str, list[bytes]] = {}
     with Reader(bag) as reader:
         for connection, _, raw in reader.messages():
-            payloads.setdefault(connection.topic, []).append(bytes(raw))
+            messages = payloads.setdefault(connection.topic, [])
+            if not messages or messages[-1] != raw:
+                messages.append(bytes(raw))
     return payloads
+
+
+def payload_differences(a: dict[str, list[bytes]], b: dict[str, list[bytes]]) -> list[str]:
+    """Where two bags' payloads differ: per topic, the message count or the first differing message index."""
+    problems = []
+    for topic in sorted(set(a) | set(b)):
+        left, right = a.get(topic, []), b.get(topic, [])
+        if len(left) != len(right):
+            texts = [[decode_string(m) for m in side] for side in (left, right)] if topic in STRING_TOPICS else ""
+            problems.append(f"{topic}: {len(left)} vs {len(right)} messages {texts}")
+        elif left != right:
+            problems.append(f"{topic}: message {next(i for i, (x, y) in enumerate(zip(left, right)) if x != y)} differs")
+    return problems

@@ -22,27 +22,17 @@ from millbot_bringup.cli import main as millbot
 from millbot_bringup.messages import encode_clock, encode_path, encode_string, encode_trajectory
 from millbot_bringup.recording import Recorder
 from millbot_bringup.runner import node_command
-from millbot_graph import params_files, start_nodes, write_scenario
-from rosbags.rosbag2 import Reader
+from millbot_graph import params_files, raw_payloads, start_nodes, write_scenario
 from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
 
 STREAMS = ("/clock", "/joint_states", "/millbot/command", "/millbot/controller_state", "/millbot/cutting_wrench",
            "/millbot/generalized_force")
 
 
-def collapse(raws: list[bytes]) -> list[bytes]:
-    """Drop consecutive byte-identical copies (the plant republishes state 0 until the controller answers)."""
-    return [raw for i, raw in enumerate(raws) if i == 0 or raw != raws[i - 1]]
-
-
 def stream_payloads(bag: Path) -> dict[str, list[bytes]]:
-    """Serialized messages of the stream topics, per topic in arrival order (closed bags through rosbags)."""
-    payloads: dict[str, list[bytes]] = {topic: [] for topic in STREAMS}
-    with Reader(bag) as reader:
-        for connection, _, raw in reader.messages():
-            if connection.topic in payloads:
-                payloads[connection.topic].append(bytes(raw))
-    return {topic: collapse(raws) for topic, raws in payloads.items()}
+    """Serialized messages of the stream topics (copies of a republished state collapsed, see raw_payloads)."""
+    payloads = raw_payloads(bag)
+    return {topic: payloads.get(topic, []) for topic in STREAMS}
 
 
 def assert_prefix(part: dict[str, list[bytes]], whole: dict[str, list[bytes]], name: str) -> int:
