@@ -4,7 +4,7 @@ Thin shell around PlantRun. Waits for the plan (/millbot/trajectory, /millbot/pl
 then publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generalized_force per step and
 /robot_description, /millbot/plant_status (latched). Modes (docs/ARCHITECTURE.md, Timing):
 - lockstep: step k+1 is computed only when the command stamped t_k arrives; no command within
-  command_timeout (startup_timeout for the first) ends the run with a fault status and exit code 1;
+  lockstep_timeout (startup_timeout for the first) ends the run with a fault status and exit code 1;
 - realtime: like lockstep, the state of step 0 is (re)published until its command arrives (startup_timeout);
   then a wall-clock timer steps at the control rate with the latest command; a command older than
   command_timeout triggers the safe reaction τ = G(q) − D_j q̇ (hold against gravity with damping), reported
@@ -158,6 +158,7 @@ class PlantNode(Node):
         joint_state = JointState(name=list(self.robot.joint_names), position=state.q.tolist(),
                                  velocity=state.qd.tolist(), effort=state.applied_torque.tolist())
         joint_state.header.stamp = stamp
+        self.pub_state.publish(joint_state)  # first: the controller computes while the plant publishes the rest
         self.pub_clock.publish(Clock(clock=stamp))
         wrench = WrenchStamped()
         wrench.header.stamp, wrench.header.frame_id = stamp, "tool"
@@ -165,7 +166,6 @@ class PlantNode(Node):
          wrench.wrench.torque.x, wrench.wrench.torque.y, wrench.wrench.torque.z) = state.tool_wrench.tolist()
         self.pub_wrench.publish(wrench)
         self.pub_force.publish(stamped_array(stamp_ns / 1e9, state.generalized_force))
-        self.pub_state.publish(joint_state)
         self.last_publish = time.monotonic()
         if self.timing is not None:
             self.timing["state"].append((stamp_ns, time.monotonic_ns()))
@@ -232,7 +232,7 @@ class PlantNode(Node):
         first = self.run.state.step == 0
         if self.values["mode"] != "lockstep" and not (first and self.realtime_timer is None):
             return
-        timeout = self.values["startup_timeout"] if first else max(self.values["command_timeout"], 0.05)
+        timeout = self.values["startup_timeout"] if first else self.values["lockstep_timeout"]
         if now - self.last_publish > timeout:
             self.counters["timeouts"] += 1
             missing = "" if self.recorders_ready else f" ({self.values['wait_for_recorders']} recorder(s) never subscribed)"

@@ -1,11 +1,13 @@
 """ROS shell helpers shared by the millbot nodes: parameters from a schema, QoS profiles, stamps, main loop.
 
-Quirks of the PyPI Jazzy wheels handled here: the MultiThreadedExecutor stalls (we spin a single-threaded
-executor), and parameters in a params file that no node declares are silently ignored by rclpy — we
-refuse them instead, naming the parameter.
+Quirks of the PyPI Jazzy wheels handled here: the MultiThreadedExecutor stalls, so nodes spin rclpy's
+EventsExecutor (single-threaded, C++; measured about 2× the lockstep throughput of the SingleThreadedExecutor
+on this machine under load; MILLBOT_EXECUTOR=single selects the SingleThreadedExecutor); and parameters in a
+params file that no node declares are silently ignored by rclpy — we refuse them instead, naming them.
 """
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from typing import Any, Callable, Sequence
@@ -14,6 +16,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -65,7 +68,7 @@ def run(make_node: Callable[[], Node], until: Callable[[Node], bool] | None = No
     node = None
     try:
         node = make_node()
-        executor = SingleThreadedExecutor()
+        executor = SingleThreadedExecutor() if os.environ.get("MILLBOT_EXECUTOR") == "single" else EventsExecutor()
         executor.add_node(node)
         while rclpy.ok() and not stop and not (until is not None and until(node)):
             executor.spin_once(timeout_sec=0.05)
