@@ -58,7 +58,7 @@ def test_recorders_stopped_at_random_moments_keep_a_readable_prefix_of_the_run(r
     nodes = start_nodes(ros_graph, files)
     for process in recorders.values():
         process.wait_for(r"recording \d+ topics to")
-    nodes["plant"].wait_for(r"4 recorder\(s\) subscribed: publishing step 0", timeout=40)
+    nodes["controller"].wait_for(r"4 recorder\(s\) subscribed: answering the states", timeout=40)
     started = time.monotonic()
     for name, moment in sorted(moments.items(), key=lambda item: item[1]):
         time.sleep(max(0.0, started + moment - time.monotonic()))

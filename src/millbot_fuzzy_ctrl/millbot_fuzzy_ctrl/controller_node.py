@@ -111,9 +111,11 @@ class ControllerNode(Node):
             self.pub_command.publish(self.cached[0])
             self.pub_state.publish(self.cached[1])
             return
-        self.recorders_ready = self.recorders_ready or recorders_subscribed(self, COMMAND_TOPICS, self.values["wait_for_recorders"])
         if not self.recorders_ready:
-            return  # not answered yet: the plant re-sends the state of step 0
+            if not recorders_subscribed(self, COMMAND_TOPICS, self.values["wait_for_recorders"]):
+                return  # not answered yet: the plant re-sends the state of step 0
+            self.recorders_ready = True
+            self.get_logger().info(f"{self.values['wait_for_recorders']} recorder(s) subscribed: answering the states")
         q, qd = np.asarray(message.position, float), np.asarray(message.velocity, float)
         if q.shape != (self.robot.n_joints,) or qd.shape != q.shape:
             self.get_logger().warn(f"ignored a state with {q.size} positions (expected {self.robot.n_joints})")
