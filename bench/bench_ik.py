@@ -52,7 +52,11 @@ def reference_main(job_file: str, out_file: str) -> None:
     robot = rtb.DHRobot(links, tool=SE3(job["tool"], check=False), name="millbot_arm")
     solvers = {"ikine_LM": robot.ikine_LM, "ik_LM": robot.ets().ik_LM}
     targets, repeats = job["targets"], int(job["repeats"])
+    from roboticstoolbox.tools.p_servo import angle_axis
+
+    blind = [angle for angle in np.logspace(-9, -5, 41) if not np.any(angle_axis(np.eye(4), SE3.Rx(angle).A)[3:])]
     result = {"versions": {"roboticstoolbox-python": rtb.__version__, "numpy": np.__version__},
+              "blind_rotation": float(max(blind, default=0.0)),
               "dh_check": float(max(np.abs(robot.fkine(q).A - t).max() for q, t in zip(job["q_check"], job["t_check"])))}
     solutions = {}
     for name, solve in solvers.items():
@@ -121,7 +125,9 @@ def run_reference(job: dict[str, np.ndarray]) -> tuple[dict | None, dict[str, np
         with np.load(out_file) as out:
             solutions = {name: out[name] for name in out.files}
     note = "reference venv: " + ", ".join(f"{k} {v}" for k, v in result.pop("versions").items())
-    return result, solutions, note + f"; DH model check |FK_rtb − FK_pinocchio| = {result.pop('dh_check'):.1e}"
+    note += f"; DH model check |FK_rtb − FK_pinocchio| = {result.pop('dh_check'):.1e}"
+    return result, solutions, note + (f"; rtb's angle-axis pose error reads 0 for rotations up to {result.pop('blind_rotation'):.2g} "
+                                      "rad, so its orientation converges only to about that")
 
 
 def planner_runs(robot, values: dict, repeats: int):

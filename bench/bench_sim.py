@@ -9,7 +9,7 @@ stepping, bag) are shown beside it.
 
 Time split: one more set of runs with perf_counter timers wrapped around the cores' methods that the loop
 calls (ControllerRun.compute: trajectory sample, law, τ_d, controller-state block; PlantRun.step: RK4
-with its 4 RobotModel.forward_dynamics calls, and Plant._load: the cutting wrench and Q_cut = Jᵀ W);
+(4 ABA forward-dynamics calls), and Plant._load: the cutting wrench and Q_cut = Jᵀ W);
 bookkeeping is the rest of the loop (storing the series, progress). The timers' own overhead shows as the
 instrumented loop's excess over the uninstrumented median. Prints tables; asserts nothing.
 """
@@ -47,7 +47,6 @@ def planned_once():
 def instrumented(scenario):
     """(SimResult, Timers) of one simulate() with the cores' methods timed."""
     from millbot_bringup.simulation import simulate
-    from millbot_dynamics.model import RobotModel
     from millbot_dynamics.plant import Plant
     from millbot_dynamics.plant_run import PlantRun
     from millbot_fuzzy_ctrl.controller_run import ControllerRun
@@ -55,7 +54,7 @@ def instrumented(scenario):
     timers = Timers()
     with ExitStack() as stack:
         for owner, attribute, label in ((ControllerRun, "compute", "controller"), (PlantRun, "step", "plant"),
-                                        (Plant, "_load", "cutting"), (RobotModel, "forward_dynamics", "aba")):
+                                        (Plant, "_load", "cutting")):
             stack.enter_context(timers.wrap(owner, attribute, label))
         result = simulate(scenario)
     return result, timers
@@ -106,10 +105,9 @@ def main() -> int:
     def part(label: str) -> float:
         return median([t.seconds[label] for _, t in splits])
 
-    controller, plant_step, cutting, aba = part("controller"), part("plant"), part("cutting"), part("aba")
+    controller, plant_step, cutting = part("controller"), part("plant"), part("cutting")
     rows = [("controller compute (ControllerRun.compute)", controller),
             ("plant step without cutting load (RK4)", plant_step - cutting),
-            ("  of which forward dynamics (4 ABA calls)", aba),
             ("cutting load (Plant._load: wrench, Q_cut = Jᵀ W)", cutting),
             ("bookkeeping (rest of the loop)", loop - controller - plant_step)]
     print_table(f"Time split per control step ({len(splits)} instrumented runs, {steps} steps each)",
