@@ -169,10 +169,12 @@ def main() -> int:
         ks = sorted(set(state) & set(command))
         latency = np.array([command[k] - state[k] for k in ks]) / 1e3
         period_us = 1e6 / rate
-        ticks = np.diff(np.array([state[k] for k in sorted(state)])) / 1e3
+        published = np.array([state[k] for k in sorted(state)])
+        ticks = np.diff(published) / 1e3
+        pace = (published[-1] - published[1]) / 1e3 / ((len(published) - 2) * period_us)  # wall ÷ simulated time
         miss = status["missed_deadlines"] / n
         p50, p90, p99, p999 = np.percentile(latency, [50, 90, 99, 99.9])
-        rt_rows.append((f"{rate:g}", n, f"{miss:.3%}", f"{status['stale_commands'] / n:.2%}", status["timeouts"],
+        rt_rows.append((f"{rate:g}", n, pace, f"{miss:.3%}", f"{status['stale_commands'] / n:.2%}", status["timeouts"],
                         p50, p90, p99, p999, float(latency.max()), f"{np.mean(latency > period_us):.2%}",
                         float(np.percentile(np.abs(ticks - period_us), 99))))
         goal = f"≤ {MISS_GOAL:.1%}" if rate == 500.0 else "(≤ 0.1 % at 500 Hz)"
@@ -181,10 +183,12 @@ def main() -> int:
         record(args.summary, f"node graph realtime {rate:g} Hz: command latency p50 (p99 {p99:,.0f} µs)", p50, "µs")
     print_table(f"Realtime ({rt_duration:g} s per rate): plant counters and command latency in µs "
                 "(state k published → command k received, at the plant)",
-                ("Hz", "steps", "missed deadlines", "stale commands", "timeouts", "p50", "p90", "p99", "p99.9", "max",
+                ("Hz", "steps", "wall ÷ sim", "missed deadlines", "stale commands", "timeouts", "p50", "p90", "p99", "p99.9", "max",
                  "> 1 period", "tick jitter p99"), rt_rows)
-    print("missed deadline: a tick ran more than one period late; stale command: the command of the current state had\n"
-          "not arrived at the tick (the previous one was applied); tick jitter: |interval between state publishes − period|")
+    print("wall ÷ sim: wall time per simulated time from state 1 to the end (1 = kept pace; the timer skips missed periods);\n"
+          "missed deadline: a tick ran more than one period late; stale command: the command of the current state had\n"
+          "not arrived at the tick (the previous one was applied); timeouts: ticks with the safe reaction (no command\n"
+          "younger than command_timeout); tick jitter: |interval between state publishes − period|")
     for note in notes:
         print(note)
     return 1 if notes else 0
