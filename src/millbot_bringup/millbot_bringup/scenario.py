@@ -15,7 +15,8 @@ import yaml
 
 from millbot_dynamics.config_lookup import resolve_config
 from millbot_dynamics.parameters import ParameterError, validate
-from millbot_dynamics.plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA
+from millbot_dynamics.model import load_robot
+from millbot_dynamics.plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from millbot_fuzzy_ctrl.parameters import parse_parameters, read_parameters_file
 from millbot_planner.planner_config import PLANNER_SCHEMA
 
@@ -133,8 +134,12 @@ def _expand(data: dict, source: str) -> Scenario:
     controller_file = str(data.get("controller", "fuzzy.yaml"))
     controller_path = Path(controller_file) if Path(controller_file).is_file() else resolve_config("millbot_fuzzy_ctrl", controller_file)
     controller_values, lines = read_parameters_file(controller_path)
-    controller = {**controller_values, **_section(data, "controller_overrides", source)}
-    parse_parameters(controller, source=str(controller_path), lines=lines, base_dir=controller_path.parent)
+    overrides = _section(data, "controller_overrides", source)
+    controller = {**controller_values, **overrides}
+    parse_parameters(controller_values, source=str(controller_path), lines=lines, base_dir=controller_path.parent)
+    if overrides:  # a bad override is the scenario's fault, not the controller file's
+        parse_parameters(controller, source=f"{source}: scenario.controller_overrides on {controller_path.name}",
+                         base_dir=controller_path.parent)
     controller = {**controller, **common, **cutting}
     where = lambda node: f"{source} (node {node})"  # noqa: E731
     node_parameters = {
@@ -142,5 +147,6 @@ def _expand(data: dict, source: str) -> Scenario:
         "plant": validate(PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA, plant, where("plant")),
         "controller": controller,
     }
+    check_joint_vectors(node_parameters["plant"], load_robot(robot).n_joints, where("plant"))
     return Scenario(str(data.get("name", Path(source).stem)), str(data.get("description", "")), source,
                     str(controller_path), node_parameters, data)

@@ -13,7 +13,7 @@ from millbot_cutting import BallEndMill, Coefficients, Cut, EndMill
 from millbot_cutting.disturbance import Disturbance, RecordedWrench
 
 from .cutting_load import CuttingSetup
-from .parameters import Parameter, non_negative, one_of, positive
+from .parameters import Parameter, ParameterError, non_negative, one_of, positive
 from .plant import PlantSettings
 
 MM = 1e-3
@@ -76,6 +76,15 @@ def initial_deviation(values: Mapping[str, Any], n_joints: int) -> tuple[np.ndar
     """(joint offset, tool offset in m) from validated PLANT_SCHEMA values."""
     tool = _optional_vector(values, "initial_deviation_tool_mm", 3)
     return _optional_vector(values, "initial_deviation_joint", n_joints), None if tool is None else tool * MM
+
+
+def check_joint_vectors(values: Mapping[str, Any], n_joints: int, where: str) -> None:
+    """The per-joint arrays (torque limit, initial deviations) fit the robot; ParameterError naming ``where``."""
+    try:
+        plant_settings(values, n_joints)
+        initial_deviation(values, n_joints)
+    except ValueError as exc:
+        raise ParameterError(f"{where}: {exc}") from exc
 
 
 def coefficients(name: str) -> Coefficients:
