@@ -40,7 +40,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from .model import load_robot
 from .parameters import Parameter
-from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA
+from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from .plant_run import PlanSummary, PlantRun
 from .ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, run, stamp_from_ns
 from .urdf import to_urdf
@@ -81,6 +81,7 @@ class PlantNode(Node):
         self.values = read_parameters(self, PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA + NODE_SCHEMA)
         self.recorders_ready = self.values["wait_for_recorders"] == 0
         self.robot = load_robot(self.values["robot"])
+        check_joint_vectors(self.values, self.robot.n_joints, f"node '{self.get_name()}'")  # at start, not at the plan
         self.exit_code, self.done = 0, False
         self.run: PlantRun | None = None
         self.trajectory: JointTrajectory | None = None
