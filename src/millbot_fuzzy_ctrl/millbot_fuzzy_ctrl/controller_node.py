@@ -12,6 +12,7 @@ subscribe to /millbot/command and /millbot/controller_state (the plant re-sends 
 """
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -31,7 +32,7 @@ from millbot_dynamics.ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp,
 from millbot_dynamics.trajectory import JointTrajectory
 
 from .controller_run import STATE_ROWS, ControllerRun, relevant_parameters
-from .parameters import PARAMETER_SCHEMA, ParameterError, parse_parameters
+from .parameters import PARAMETER_SCHEMA, ParameterError, parse_parameters, read_parameters_file
 
 NODE_SCHEMA = (
     Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
@@ -48,6 +49,17 @@ def trajectory_from_message(message: JointTrajectoryMsg) -> JointTrajectory:
                            np.array([p.velocities for p in points]), np.array([p.accelerations for p in points]))
 
 
+def params_file_lines(node_name: str) -> tuple[str | None, dict[str, int]]:
+    """The one --params-file of the command line and the line of each of its parameters (for error messages)."""
+    files = [sys.argv[i + 1] for i, arg in enumerate(sys.argv[:-1]) if arg == "--params-file"]
+    if len(files) != 1:
+        return None, {}
+    try:
+        return files[0], read_parameters_file(files[0], node_name)[1]
+    except ParameterError:  # rclpy reads the file itself; only the line numbers are missing then
+        return files[0], {}
+
+
 class ControllerNode(Node):
     """The controller's ROS adapter (see module docstring)."""
 
@@ -58,7 +70,11 @@ class ControllerNode(Node):
             self.declare_parameter(name, None, descriptor)
         self.values = read_parameters(self, NODE_SCHEMA)
         self.robot = load_robot(self.values["robot"])
-        self.config = parse_parameters(self.controller_parameters(), self.robot.n_joints, source=f"node '{self.get_name()}'")
+        file, lines = params_file_lines(self.get_name())
+        try:
+            self.config = parse_parameters(self.controller_parameters(), self.robot.n_joints, source=file, lines=lines)
+        except ParameterError as exc:
+            raise ParameterError(f"node '{self.get_name()}': {exc}") from exc
         self.exit_code, self.finished = 0, False
         self.run: ControllerRun | None = None
         self.trajectory: JointTrajectory | None = None
