@@ -1,0 +1,105 @@
+"""A test process on the millbot graph (run inside a rosproc.RosGraph), printing one JSON object per line.
+
+``listen TOPIC...``: subscribe (reliable, transient local, depth 10) and print {"topic", "bytes", "text"}
+per message ("text" for std_msgs/String topics); prints {"listening": true} once subscribed.
+
+``bad-commands``: act as the controller of a lockstep plant with a short plan. For the state of step 0 it
+sends, in this order, a command with one effort too few, one with a NaN, one with an inf and one stamped
+for a later step (5 ms), prints every /millbot/plant_status it receives, waits until the status reports
+those four rejections, then answers step 0 properly (zero torque), sends that answer a second time (a
+duplicate for an old step) and answers every further state until the plant reports ``finished``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import rclpy
+import yaml
+from millbot_bringup.messages import TOPIC_BY_NAME
+from millbot_bringup.recorder_node import LATCHED, message_class
+from millbot_dynamics.ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, stamp_from_ns
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+
+def emit(**fields) -> None:
+    print(json.dumps(fields), flush=True)
+
+
+def listen(node: Node, topics: list[str]) -> None:
+    for topic in topics:
+        spec = TOPIC_BY_NAME[topic]
+        text = spec.msgtype == "std_msgs/msg/String"
+        node.create_subscription(message_class(spec.msgtype), topic,
+                                 lambda m, t=topic, s=text: emit(topic=t, text=m.data if s else None), LATCHED)
+    emit(listening=True)
+    while rclpy.ok():
+        rclpy.spin_once(node, timeout_sec=0.1)
+
+
+def bad_commands(node: Node) -> None:
+    states: list[JointState] = []
+    statuses: list[dict] = []
+    node.create_subscription(JointState, "/joint_states", states.append, STREAM_QOS)
+    node.create_subscription(String, "/millbot/plant_status", lambda m: statuses.append(yaml.safe_load(m.data)), LATCHED_QOS)
+    publisher = node.create_publisher(JointState, "/millbot/command", STREAM_QOS)
+
+    def spin_until(condition, timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                emit(error=f"timeout waiting for {what}", statuses=statuses)
+                sys.exit(1)
+            rclpy.spin_once(node, timeout_sec=0.05)
+
+    def send(stamp_ns: int, effort: list[float]) -> None:
+        command = JointState(name=list(states[0].name), effort=effort)
+        command.header.stamp = stamp_from_ns(stamp_ns)
+        publisher.publish(command)
+
+    spin_until(lambda: states and publisher.get_subscription_count() > 0, 60, "the state of step 0")
+    n = len(states[0].name)
+    for stamp_ns, effort in ((0, [0.0] * (n - 1)), (0, [math.nan] + [0.0] * (n - 1)), (0, [0.0] * (n - 1) + [math.inf]),
+                             (5_000_000, [0.0] * n)):
+        send(stamp_ns, effort)
+    emit(sent_bad=4)
+    spin_until(lambda: statuses and statuses[-1].get("rejected_commands") == 4, 10, "the four rejections in the status")
+    emit(status=statuses[-1])
+    send(0, [0.0] * n)
+    spin_until(lambda: ns_from_stamp(states[-1].header.stamp) > 0, 10, "the state of step 1")
+    send(0, [0.0] * n)  # the same answer again: for a step that is over
+    answered = 1
+    while statuses[-1].get("state") != "finished":
+        stamp = ns_from_stamp(states[-1].header.stamp)
+        if stamp == answered * 1_000_000:
+            send(stamp, [0.0] * n)
+            answered += 1
+        spin_until(lambda: statuses[-1].get("state") == "finished" or ns_from_stamp(states[-1].header.stamp) >= answered * 1_000_000,
+                   10, f"the state of step {answered}")
+    emit(final=statuses[-1], answered=answered, states=len({ns_from_stamp(s.header.stamp) for s in states}))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers(dest="mode", required=True)
+    sub.add_parser("listen").add_argument("topics", nargs="+")
+    sub.add_parser("bad-commands")
+    args = parser.parse_args()
+    rclpy.init()
+    node = rclpy.create_node("ros_probe")
+    try:
+        listen(node, args.topics) if args.mode == "listen" else bad_commands(node)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

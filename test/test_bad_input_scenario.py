@@ -1,0 +1,87 @@
+"""Bad scenarios through `millbot run` and `millbot sim`, bad parameter files through the nodes themselves.
+
+A scenario with an unknown key, a wrong type, a wrong array length, a negative gain or an unknown controller
+type is refused before anything starts: exit 2, one message naming the scenario file and the key or
+parameter, no output directory (so no bag that could pass for a run). A params file with the same kinds of
+error, given to the controller (or plant) node with --ros-args --params-file, stops the node at start with
+exit 2 and a message naming the node and the parameter (and the file line, where the file is the source).
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+from millbot_bringup.cli import main as millbot
+from millbot_bringup.runner import node_command, write_params_file
+from millbot_graph import write_scenario
+from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SCENARIOS = {  # name: (scenario keys replaced, expected message after '<file>: ' / '<file> (node …): ')
+    "unknown_key": ({"colour": "red"}, r"key 'scenario\.colour': unknown key"),
+    "unknown_plant_key": ({"plant": {"colour": 1}}, r"\(node plant\): unknown parameter\(s\) \['colour'\]"),
+    "wrong_type": ({"duration": "long"}, r"\(node planner\): parameter 'duration' must be a finite number, got 'long'"),
+    "wrong_type_plant": ({"plant": {"command_timeout": "fast"}}, r"\(node plant\): parameter 'command_timeout' must be a finite number"),
+    "wrong_array_length": ({"initial_deviation": {"joint": [0.01, 0.02]}},
+                           r"\(node plant\): parameter 'initial_deviation_joint' must have 8 entries, got 2"),
+    "wrong_gain_array_length": ({"controller_overrides": {"controller.e_range": [0.001, 0.002, 0.003]}},
+                                r"scenario\.controller_overrides on fuzzy\.yaml: parameter 'controller\.e_range': expected 8 values"),
+    "negative_gain": ({"controller": "pd1.yaml", "controller_overrides": {"controller.kp": [-1.0] * 8}},
+                      r"scenario\.controller_overrides on pd1\.yaml: parameter 'controller\.kp': every value must be positive"),
+    "unknown_controller_type": ({"controller_overrides": {"controller.type": "bangbang"}},
+                                r"parameter 'controller\.type': unknown value 'bangbang'"),
+    "missing_controller_file": ({"controller": "nonexistent.yaml"}, r"nonexistent\.yaml"),
+}
+
+
+@pytest.mark.parametrize("command", ["run", "sim"])
+@pytest.mark.parametrize("case", sorted(SCENARIOS))
+def test_a_bad_scenario_is_refused_before_anything_starts(tmp_path: Path, capsys, case: str, command: str) -> None:
+    changes, pattern = SCENARIOS[case]
+    scenario = write_scenario(tmp_path / f"{case}.yaml", **changes)
+    out = tmp_path / "out"
+    assert millbot([command, str(scenario), "-o", str(out), "--quiet"] if command == "run" else
+                   [command, str(scenario), "-o", str(out)]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith(f"millbot {command}: error: ") and error.count("\n") == 1, error
+    assert re.search(pattern, error), error
+    assert case == "missing_controller_file" or f"{case}.yaml" in error  # names the scenario file
+    assert not out.exists()
+
+
+def test_the_unmodified_scenario_simulates(tmp_path: Path) -> None:
+    """The base the cases are derived from is fine (each case fails for its own defect)."""
+    assert millbot(["sim", str(write_scenario(tmp_path / "base.yaml", duration=0.01)), "-o", str(tmp_path / "out")]) == 0
+
+
+BAD_PARAMETER_FILES = {  # node, parameters (besides the good fuzzy.yaml ones), expected message
+    "unknown_type": ("controller", {"controller.type": "bangbang"}, r"controller\.yaml:\d+: parameter 'controller\.type': unknown value 'bangbang'"),
+    "wrong_length": ("controller", {"controller.e_range": [0.001, 0.001]}, r"parameter 'controller\.e_range': expected 8 values"),
+    "negative_gain": ("controller", {"controller.type": "id_pd", "controller.kp": [-1.0] * 8, "controller.kv": [300.0] * 8,
+                                     "controller.cutting_coefficients": "case1", "controller.e_range": None,
+                                     "controller.de_range": None, "controller.u_range": None, "controller.u_scale": None},
+                      r"parameter 'controller\.kp': every value must be positive"),
+    "missing_domain": ("controller", {"controller.u_range": None}, r"controller\.u_range"),
+    "unknown_parameter": ("controller", {"controller.gain_schedule": 1.0}, r"controller\.gain_schedule"),
+    "plant_wrong_length": ("plant", {"initial_deviation_joint": [0.1, 0.2, 0.3]},
+                           r"node 'plant': parameter 'initial_deviation_joint' must have 8 entries, got 3"),
+}
+
+
+def test_nodes_stop_at_start_on_a_bad_parameter_file(ros_graph: RosGraph, tmp_path: Path) -> None:
+    good = yaml.safe_load((ROOT / "config" / "controllers" / "fuzzy.yaml").read_text())["controller"]["ros__parameters"]
+    started = {}
+    for case, (node, changes, _) in BAD_PARAMETER_FILES.items():
+        base = {**good, "robot": "robot8"} if node == "controller" else {"robot": "robot8"}
+        values = {k: v for k, v in {**base, **changes}.items() if v is not None}
+        params = write_params_file(tmp_path / case / f"{node}.yaml", node, values)
+        started[case] = ros_graph.start(case, node_command(node, params))
+    for case, process in started.items():
+        code = process.wait(timeout=60)
+        output = process.output()
+        assert code == 2, f"{case}: exit {code}\n{output}"
+        assert re.search(BAD_PARAMETER_FILES[case][2], output), f"{case}:\n{output}"
+        assert "[ERROR]" in output and "Traceback" not in output, f"{case}:\n{output}"
