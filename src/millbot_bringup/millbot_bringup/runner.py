@@ -28,10 +28,9 @@ import yaml
 from ament_index_python.packages import get_package_prefix
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from millbot_dynamics.ros_support import LATCHED_QOS, STREAM_QOS
+from millbot_dynamics.ros_support import LATCHED_QOS
 
 from .scenario import Scenario
 
@@ -94,15 +93,19 @@ class Child:
 
 @dataclass
 class Progress:
-    """Latest /clock and /millbot/plant_status seen by the runner's monitor node."""
+    """Latest /millbot/plant_status seen by the runner's monitor node (the plant reports every 0.25 s of sim
+    time; the monitor does not subscribe to /clock: one more reader of every step slowed lockstep runs by ~30 %)."""
 
-    sim_time: float = 0.0
     status: dict = field(default_factory=dict)
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time of the last status (s)."""
+        return float(self.status.get("t", 0.0))
 
 
 def _monitor(progress: Progress) -> Node:
     node = Node("millbot_run_monitor")
-    node.create_subscription(Clock, "/clock", lambda m: setattr(progress, "sim_time", m.clock.sec + m.clock.nanosec * 1e-9), STREAM_QOS)
     node.create_subscription(String, "/millbot/plant_status", lambda m: setattr(progress, "status", yaml.safe_load(m.data)), LATCHED_QOS)
     return node
 

@@ -45,6 +45,7 @@ from .plant_run import PlanSummary, PlantRun
 from .ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, run, stamp_from_ns
 from .urdf import to_urdf
 
+PROGRESS_PERIOD = 0.25  # s of simulated time between progress updates on /millbot/plant_status (deterministic)
 REPUBLISH_PERIOD = 0.2  # s: re-send the waiting state so late-discovered controllers get it
 STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)  # a late subscriber still gets the whole story
@@ -89,6 +90,7 @@ class PlantNode(Node):
         self.counters = {"rejected_commands": 0, "timeouts": 0, "missed_deadlines": 0, "stale_commands": 0}
         self.timing = {"state": [], "command": []} if self.values["latency_log"] else None
         self.latest_command: tuple[int, np.ndarray] | None = None
+        self.progress_steps = max(int(round(PROGRESS_PERIOD * self.values["control_rate"])), 1)
         self.safe_reaction = False  # realtime: commands timed out, the safe torque is applied
         self.realtime_timer = None  # realtime: created when the command for step 0 arrives
         self.last_publish = time.monotonic()
@@ -143,7 +145,9 @@ class PlantNode(Node):
     # --- publishing -------------------------------------------------------------------------------------
     def status(self, state: str, message: str, log: bool = True) -> None:
         step = self.run.state.step if self.run is not None else 0
-        self.pub_status.publish(String(data=yaml.safe_dump({"state": state, "step": step, "message": message, **self.counters})))
+        timing = {"t": self.run.state.t, "duration": self.run.n_steps / self.values["control_rate"]} if self.run is not None else {}
+        self.pub_status.publish(String(data=yaml.safe_dump({"state": state, "step": step, "message": message, **timing,
+                                                            **self.counters})))
         self.reported = (state, message, dict(self.counters), time.monotonic())
         if not log:
             return
@@ -208,6 +212,8 @@ class PlantNode(Node):
             self.fail(f"step {self.run.state.step} (t = {self.run.state.t:.6f} s) failed: {exc}")
             return
         self.publish_state()
+        if self.run.state.step % self.progress_steps == 0:  # progress for `millbot run`, every 0.25 s of sim time
+            self.status("running", f"t = {self.run.state.t:.3f} s", log=False)
 
     def finish(self) -> None:
         if not self.done:
