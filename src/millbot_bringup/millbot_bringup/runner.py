@@ -41,6 +41,7 @@ NODES = (  # start order: the recorder first so that it sees everything
     ("planner", "millbot_planner", "planner"),
 )
 GRACE_S = 10.0
+SIGINT_REPEAT_S = 1.0  # while stopping: SIGINT again to children still running after this long
 FAULT_DRAIN_S = 5.0  # after a plant fault: how long the recorder may take to drain and close by itself
 
 
@@ -187,14 +188,22 @@ def _wait(child: Child, timeout: float) -> None:
 
 
 def _stop(children: list[Child]) -> None:
-    """SIGINT every running child (recorder last), then SIGKILL whatever is left after the grace period."""
-    for child in reversed(children):
-        if child.process.poll() is None:
-            child.process.send_signal(signal.SIGINT)
+    """SIGINT every running child (recorder last) once a second, SIGKILL whatever is left after the grace period.
+
+    Repeated because a SIGINT that arrives while a node is still importing can be swallowed by Python
+    ("Exception ignored in … _get_module_lock"): the node then starts normally and never sees it.
+    """
     deadline = time.monotonic() + GRACE_S
+    while time.monotonic() < deadline:
+        running = [child for child in reversed(children) if child.process.poll() is None]
+        if not running:
+            return
+        for child in running:
+            child.process.send_signal(signal.SIGINT)
+        resend = min(time.monotonic() + SIGINT_REPEAT_S, deadline)
+        for child in running:
+            _wait(child, max(resend - time.monotonic(), 0.0))
     for child in children:
-        try:
-            child.process.wait(timeout=max(deadline - time.monotonic(), 0.1))
-        except subprocess.TimeoutExpired:
+        if child.process.poll() is None:
             child.process.kill()
             child.process.wait()
