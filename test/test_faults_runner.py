@@ -4,7 +4,8 @@ The runner is started as its own process group (as a shell starts a foreground j
 the way a terminal sends it: SIGINT to that process group. The runner's children run in their own
 sessions, so only the runner gets it and must stop them itself. Checked by pid: the four node pids seen
 while it ran are gone, and no live process is left in the runner's or the children's process groups.
-Two moments: while the nodes are still starting (planner planning) and in the middle of the run.
+Two moments: while the nodes are still starting (importing: a SIGINT there can be swallowed by Python, so
+the runner repeats it every second) and in the middle of the run.
 """
 from __future__ import annotations
 
@@ -56,6 +57,7 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(ros_graph: RosGraph, tmp_pat
     os.killpg(runner.pid, signal.SIGINT)  # Ctrl-C
     assert runner.wait(timeout=30) == 1
     stopped_in = time.monotonic() - interrupted
+    assert stopped_in < 6.0, runner.output()  # SIGINT repeated each second: no wait for the 10 s SIGKILL grace
     assert "run failed: interrupted (Ctrl-C): every node stopped" in runner.output()
     assert not [pid for pid in children if alive(pid)], "orphaned node processes"
     assert not [pid for group in groups for pid in group_members(group)], "processes left in the run's process groups"
