@@ -14,6 +14,9 @@ plant side; their compute parts are ControllerRun.compute and PlantRun.step time
 run (bench_sim's instrumentation), the rest is DDS delivery, (de)serialisation, message building and
 rclpy executor overhead ("DDS round trip").
 
+The cost of one publish() as a function of the number of subscriber processes (a small publisher and
+readers of this script, in their own network namespace) shows where the plant side's rest goes.
+
 Realtime (plant steps on a wall-clock timer with the latest command; scenario overrides
 ``mode: realtime``, ``control_rate``): the plant's counters at the end (missed_deadlines,
 stale_commands, timeouts of the last /millbot/plant_status in the bag) per step, and the command
@@ -83,6 +86,71 @@ def failed(result: dict) -> str | None:
     return f"{result['label']}: run failed (exit {result['code']}):\n{result['output']}"
 
 
+def publish_main(subscribers: int, messages: int) -> None:
+    """Time rclpy publish() of one 8-joint JointState once ``subscribers`` readers have matched; print JSON."""
+    import json
+
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from millbot_dynamics.ros_support import STREAM_QOS
+
+    rclpy.init()
+    node = rclpy.create_node("millbot_bench_publisher")
+    publisher = node.create_publisher(JointState, "/millbot_bench/joint_states", STREAM_QOS)
+    values = np.linspace(0.1, 0.8, 8).tolist()
+    message = JointState(name=[f"joint_{i}" for i in range(8)], position=values, velocity=values, effort=values)
+    deadline = time.monotonic() + 30.0
+    while publisher.get_subscription_count() < subscribers and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    seconds = []
+    for _ in range(messages):
+        start = time.perf_counter()
+        publisher.publish(message)
+        seconds.append(time.perf_counter() - start)
+        time.sleep(0.0005)  # about the lockstep step period: the readers keep up
+    print(json.dumps({"matched": publisher.get_subscription_count(), "median": float(np.median(seconds) * 1e6),
+                      "p90": float(np.percentile(seconds, 90) * 1e6)}))
+    rclpy.try_shutdown()
+
+
+def subscribe_main(seconds: float) -> None:
+    """A reader of the publish benchmark's topic that takes every message (raw) for ``seconds``."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from millbot_dynamics.ros_support import STREAM_QOS
+
+    rclpy.init()
+    node = rclpy.create_node("millbot_bench_subscriber")
+    node.create_subscription(JointState, "/millbot_bench/joint_states", lambda raw: None, STREAM_QOS, raw=True)
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    rclpy.try_shutdown()
+
+
+def publish_costs(counts: tuple[int, ...], messages: int, domain: int) -> list[tuple]:
+    """Rows (subscribers, matched, median µs, p90 µs) of publish_main with that many subscriber processes."""
+    import json
+
+    me = shlex.join([sys.executable, str(Path(__file__).resolve())])
+    rows = []
+    for count in counts:
+        script = ("ip link set lo up || exit 97\n" + "".join(f"{me} --subscriber 40 & \n" for _ in range(count))
+                  + f"{me} --publisher {count} {messages}; code=$?\nkill $(jobs -p) 2>/dev/null; wait\nexit $code\n")
+        proc = subprocess.run(["unshare", "-n", "bash", "-c", script], env={**os.environ, "ROS_DOMAIN_ID": str(domain)},
+                              capture_output=True, text=True, check=False)
+        lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
+        if proc.returncode or not lines:
+            rows.append((count, "failed", proc.stderr[-300:], ""))
+            continue
+        result = json.loads(lines[-1])
+        rows.append((count, result["matched"], result["median"], result["p90"]))
+    return rows
+
+
 def main() -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=None, help="lockstep simulated seconds (default 5, quick 1)")
@@ -90,7 +158,15 @@ def main() -> int:
                    help="realtime seconds per rate (default 20, quick 2; issue 7 asks for 60)")
     p.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0], help="realtime control rates (Hz)")
     p.add_argument("--scenario", default="default")
+    p.add_argument("--publisher", nargs=2, type=int, metavar=("SUBSCRIBERS", "MESSAGES"), help="internal: publish benchmark")
+    p.add_argument("--subscriber", type=float, metavar="SECONDS", help="internal: publish benchmark reader")
     args = p.parse_args()
+    if args.publisher:
+        publish_main(*args.publisher)
+        return 0
+    if args.subscriber:
+        subscribe_main(args.subscriber)
+        return 0
     from bench_sim import instrumented
     from millbot_bringup.scenario import load_scenario
 
@@ -158,6 +234,13 @@ def main() -> int:
                float(np.mean(controller_side)) - compute["controller"], "µs")
         record(args.summary, "node graph lockstep: compute per step (controller + plant)",
                compute["controller"] + compute["plant"], "µs")
+
+    costs = publish_costs((0, 1, 2, 3), 300 if args.quick else 3000, domain)
+    print_table("rclpy publish() of one 8-joint JointState (reliable, depth 1000) with n subscriber processes: µs per call",
+                ("subscribers", "matched", "median µs", "p90 µs"), costs)
+    print("(per step the plant publishes 4 messages to 6 readers: /joint_states → controller, recorder; /clock →\n"
+          "recorder, runner monitor; /millbot/cutting_wrench, /millbot/generalized_force → recorder)")
+    notes += [f"publish benchmark with {row[0]} subscribers failed: {row[2]}" for row in costs if row[1] == "failed"]
 
     # --- realtime -----------------------------------------------------------------------------------
     rt_rows = []
