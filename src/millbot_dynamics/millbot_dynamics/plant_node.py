@@ -19,7 +19,7 @@ Bad commands (wrong length, NaN/inf, unknown or old stamp) are rejected and coun
 (rejected_commands, timeouts, missed_deadlines, stale_commands) are part of every /millbot/plant_status
 message; when they change, the current state and message are re-published with them at most every
 STATUS_PERIOD. A lockstep command stamped for an earlier step (a duplicate answer to a republished state)
-is ignored without counting.
+is ignored without counting; in realtime a command older than the one in use (out of order) is rejected.
 Optional timing log (parameter ``latency_log``, for bench/bench_graph.py): when set to a file name, the node
 records the CLOCK_MONOTONIC time (ns) at which it published each state and received each accepted command,
 with their stamps, and writes them at exit as .npz arrays ``state`` and ``command`` (rows: stamp, time).
@@ -189,6 +189,8 @@ class PlantNode(Node):
             problem = "non-finite effort"
         elif stamp_ns > expected or (self.values["mode"] == "lockstep" and stamp_ns != expected):
             problem = f"stamp {stamp_ns / 1e9:.6f} s does not answer the state at {expected / 1e9:.6f} s"
+        elif self.latest_command is not None and stamp_ns < self.latest_command[0]:  # realtime: arrived out of order
+            problem = f"stamp {stamp_ns / 1e9:.6f} s is older than the command in use ({self.latest_command[0] / 1e9:.6f} s)"
         if problem:
             if not (self.values["mode"] == "lockstep" and stamp_ns < expected and torque.size == self.robot.n_joints):
                 self.counters["rejected_commands"] += 1  # a duplicate answer to a republished old state is not an error
