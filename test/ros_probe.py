@@ -7,7 +7,8 @@ per message ("text" for std_msgs/String topics); prints {"listening": true} once
 sends, in this order, a command with one effort too few, one with a NaN, one with an inf and one stamped
 for a later step (5 ms), prints every /millbot/plant_status it receives, waits until the status reports
 those four rejections, then answers step 0 properly (zero torque), sends that answer a second time (a
-duplicate for an old step) and answers every further state until the plant reports ``finished``.
+duplicate for an old step) and answers every further state until the plant reports ``finished``; with
+``--out-of-order-at N`` it answers the previous state once more right after its N-th answer.
 """
 from __future__ import annotations
 
@@ -42,7 +43,7 @@ def listen(node: Node, topics: list[str]) -> None:
         rclpy.spin_once(node, timeout_sec=0.1)
 
 
-def bad_commands(node: Node) -> None:
+def bad_commands(node: Node, out_of_order_at: int) -> None:
     states: list[JointState] = []
     statuses: list[dict] = []
     node.create_subscription(JointState, "/joint_states", states.append, STREAM_QOS)
@@ -73,27 +74,30 @@ def bad_commands(node: Node) -> None:
     send(0, [0.0] * n)
     spin_until(lambda: ns_from_stamp(states[-1].header.stamp) > 0, 10, "the state of step 1")
     send(0, [0.0] * n)  # the same answer again: for a step that is over
-    answered = 1
+    answered = [0]
     while statuses[-1].get("state") != "finished":
         stamp = ns_from_stamp(states[-1].header.stamp)
-        if stamp == answered * 1_000_000:
+        if stamp > answered[-1]:
             send(stamp, [0.0] * n)
-            answered += 1
-        spin_until(lambda: statuses[-1].get("state") == "finished" or ns_from_stamp(states[-1].header.stamp) >= answered * 1_000_000,
-                   10, f"the state of step {answered}")
-    emit(final=statuses[-1], answered=answered, states=len({ns_from_stamp(s.header.stamp) for s in states}))
+            answered.append(stamp)
+            if len(answered) == out_of_order_at:
+                send(answered[-2], [0.0] * n)  # an answer to the previous state, after the newer one
+        spin_until(lambda: statuses[-1].get("state") == "finished" or ns_from_stamp(states[-1].header.stamp) > answered[-1],
+                   10, f"the state after {answered[-1]} ns")
+    emit(final=statuses[-1], answered=len(answered), states=len({ns_from_stamp(s.header.stamp) for s in states}))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="mode", required=True)
     sub.add_parser("listen").add_argument("topics", nargs="+")
-    sub.add_parser("bad-commands")
+    sub.add_parser("bad-commands").add_argument("--out-of-order-at", type=int, default=0,
+                                                 help="after the N-th answer, answer the previous state again")
     args = parser.parse_args()
     rclpy.init()
     node = rclpy.create_node("ros_probe")
     try:
-        listen(node, args.topics) if args.mode == "listen" else bad_commands(node)
+        listen(node, args.topics) if args.mode == "listen" else bad_commands(node, args.out_of_order_at)
     except KeyboardInterrupt:
         pass
     finally:

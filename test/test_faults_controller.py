@@ -114,7 +114,7 @@ def test_lockstep_plant_faults_after_lockstep_timeout_and_the_bag_holds_everythi
     scenario = write_scenario(tmp_path / "ls.yaml", duration=3.0, plant={"lockstep_timeout": LOCKSTEP_TIMEOUT})
     files = params_files(scenario, tmp_path / "run")
     nodes = start_nodes(ros_graph, files)
-    nodes["plant"].wait_for(r"running: \d+ steps", timeout=40)
+    nodes["controller"].wait_for(r"1 recorder\(s\) subscribed: answering the states", timeout=40)
     time.sleep(0.5)
     killed_at = time.time()
     nodes["controller"].stop(signal.SIGKILL)

@@ -25,7 +25,7 @@ def test_controller_and_recorder_exit_cleanly_when_the_plant_is_killed(ros_graph
     files = params_files(scenario, tmp_path / "run", {"controller": {"state_timeout": TIMEOUT},
                                                       "recorder": {"data_timeout_s": TIMEOUT}})
     nodes = start_nodes(ros_graph, files)
-    nodes["plant"].wait_for(r"running: \d+ steps", timeout=40)
+    nodes["controller"].wait_for(r"1 recorder\(s\) subscribed: answering the states", timeout=40)
     time.sleep(1.0)
     killed_at = time.time()
     nodes["plant"].stop(signal.SIGKILL)
