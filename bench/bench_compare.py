@@ -71,7 +71,8 @@ def main() -> int:
                                                 (compare._Figures, "all", "figures")):
                     stack.enter_context(timers.wrap(owner, attribute, label))
                 total, _ = timed(lambda: compare.compare_runs(bags, tmp / "compare_api", figures=figures))
-            parts.append((total, timers.seconds["read"], timers.seconds["analyse"], timers.seconds["figures"]))
+            measured = (timers.seconds["read"], timers.seconds["analyse"], timers.seconds["figures"])
+            parts.append((total, *measured, total - sum(measured)))
             if figures:
                 without.append(timed(lambda: compare.compare_runs(bags, tmp / "compare_nofig", figures=False))[0])
 
@@ -85,8 +86,7 @@ def main() -> int:
             ("  load_runs: read + decode the bags", part(1), f"{part(1) / total:.0%}"),
             ("  analyse_run: tool poses, errors", part(2), f"{part(2) / total:.0%}"),
             ("  figures (PNG)", part(3), f"{part(3) / total:.0%}"),
-            ("  metrics, summary.md/csv (rest)", total - part(1) - part(2) - part(3),
-             f"{(total - part(1) - part(2) - part(3)) / total:.0%}")]
+            ("  metrics, summary.md/csv (rest)", part(4), f"{part(4) / total:.0%}")]
     if without:
         rows.append(("compare_runs() in-process, figures=False", median(without), ""))
     print_table(f"millbot compare on 3 × {duration:g} s bags (wall s, medians of {repeats} runs)",
