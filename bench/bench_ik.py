@@ -51,7 +51,7 @@ def reference_main(job_file: str, out_file: str) -> None:
              for (d, a, alpha), lo, hi in zip(job["dh"], job["lower"], job["upper"])]
     robot = rtb.DHRobot(links, tool=SE3(job["tool"], check=False), name="millbot_arm")
     solvers = {"ikine_LM": robot.ikine_LM, "ik_LM": robot.ets().ik_LM}
-    targets, repeats = job["targets"], int(job["repeats"])
+    targets, repeats, tolerance = job["targets"], int(job["repeats"]), float(job["tolerance"])  # (NpzFile reads on access)
     from roboticstoolbox.tools.p_servo import angle_axis
 
     blind = [angle for angle in np.logspace(-9, -5, 41) if not np.any(angle_axis(np.eye(4), SE3.Rx(angle).A)[3:])]
@@ -65,7 +65,7 @@ def reference_main(job_file: str, out_file: str) -> None:
             q, qs, failures, iterations = job["q0"].copy(), np.empty((len(targets), len(links))), 0, 0
             start = time.perf_counter()
             for k, target in enumerate(targets):
-                solution = solve(target, q0=q, tol=float(job["tolerance"]))
+                solution = solve(target, q0=q, tol=tolerance)
                 failures += not solution.success
                 iterations += solution.iterations
                 q = qs[k] = solution.q
