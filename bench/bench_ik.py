@@ -191,7 +191,7 @@ def main() -> int:
         ours_seconds = median([ik for _, ik in sub_times])
         ours_errors = pose_errors(robot, sub_trajectory.q, subset)
         side_rows.append((name, "ours: solve_joint_trajectory (q, q̇, q̈, cond.)", len(subset.t), ours_seconds,
-                          len(subset.t) / ours_seconds, 1.0, ours_errors[0] * 1e6, ours_errors[1] * 1e6, 0.0, 0))
+                          len(subset.t) / ours_seconds, 1.0, ours_errors[0] * 1e6, ours_errors[1] * 1e6, 0.0, "", 0))
         result, solutions, note = run_reference(reference_job(robot, subset, sub_trajectory, repeats))
         notes.append(f"{name}: {note}")
         for method in RTB_METHODS if result else ():
@@ -201,7 +201,8 @@ def main() -> int:
             speedup = seconds / ours_seconds  # = (our points/s) / (rtb points/s)
             side_rows.append((name, f"roboticstoolbox {method} (q only)", len(subset.t), seconds, len(subset.t) / seconds,
                               1.0 / speedup, errors[0] * 1e6, errors[1] * 1e6,
-                              float(np.abs(q - sub_trajectory.q).max()), result[method]["failures"]))
+                              float(np.abs(q - sub_trajectory.q).max()),
+                              result[method]["iterations"] / len(subset.t), result[method]["failures"]))
             record(args.summary, f"planner IK speed ÷ roboticstoolbox {method} speed, {name} (same {len(subset.t)} points)",
                    speedup, "×", "> 1 (faster than the library)", speedup > 1.0)
 
@@ -212,7 +213,7 @@ def main() -> int:
                     whole_rows)
     print_table(f"Part 2: same {points} points (first samples of the plan), warm-started, medians of {repeats} runs",
                 ("robot", "solver", "points", "wall s", "points/s", "speed ÷ ours", "max |Δp| µm", "max |Δφ| µrad",
-                 "max |q − q_ours|", "failures"), side_rows)
+                 "max |q − q_ours|", "iterations / point", "failures"), side_rows)
     print("pose errors: FK of the solution (Pinocchio, tool in jig frame) against the planned pose")
     for note in notes:
         print(note)
