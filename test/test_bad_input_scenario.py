@@ -16,7 +16,7 @@ import yaml
 from millbot_bringup.cli import main as millbot
 from millbot_bringup.runner import node_command, write_params_file
 from millbot_graph import write_scenario
-from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
+from rosproc import RosGraph, ros_graph, unique_domain_id  # noqa: F401  (fixture)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,8 +39,11 @@ SCENARIOS = {  # name: (scenario keys replaced, expected message after '<file>: 
 
 @pytest.mark.parametrize("command", ["run", "sim"])
 @pytest.mark.parametrize("case", sorted(SCENARIOS))
-def test_a_bad_scenario_is_refused_before_anything_starts(tmp_path: Path, capsys, case: str, command: str) -> None:
+def test_a_bad_scenario_is_refused_before_anything_starts(tmp_path: Path, capsys, monkeypatch, case: str, command: str) -> None:
     changes, pattern = SCENARIOS[case]
+    # should a case ever get past validation, its nodes stay on loopback in a domain of their own
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(unique_domain_id()))
     scenario = write_scenario(tmp_path / f"{case}.yaml", **changes)
     out = tmp_path / "out"
     assert millbot([command, str(scenario), "-o", str(out), "--quiet"] if command == "run" else
