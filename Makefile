@@ -29,7 +29,7 @@ test: build
 	$(ENV) python -m pytest -q test
 
 reproduce: build
-	$(ENV) ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} python -m millbot_bringup.cli reproduce --out results
+	$(ENV) python -m millbot_bringup.cli reproduce --out results
 
 bench: build
 	$(ENV) for b in bench/bench_*.py; do echo "== $$b"; python $$b || exit 1; done

@@ -39,8 +39,12 @@ def test_plans_reproduce_the_tool_pose_at_every_sample(planned):
 def test_plan_info_names_the_spindle_law_and_the_cutting_intervals(planned):
     name, _, values, run = planned
     assert run.info["spindle_rpm"] > 0 and run.info["joint_names"] == list(run.trajectory.joint_names)
-    for start, end in run.info["cutting_intervals"]:
-        assert 0.0 <= start <= end <= run.info["duration"]
+    period = 1.0 / run.info["control_rate"]
+    for start, end in run.info["cutting_intervals"]:  # [start, end): end is the first sample that does not cut
+        assert 0.0 <= start < end <= run.info["duration"] + period + 1e-12
+        inside = (run.plan.t >= start) & (run.plan.t < end)
+        assert run.plan.cutting[inside].all()
+    assert sum(((run.plan.t >= a) & (run.plan.t < b)).sum() for a, b in run.info["cutting_intervals"]) == run.plan.cutting.sum()
 
 
 def test_eight_dof_platform_moves(planned):

@@ -27,7 +27,7 @@ def _plan(args: argparse.Namespace) -> int:
     planned = plan_run(load_robot(args.robot), values)
     elapsed = time.perf_counter() - started
     trajectory = planned.trajectory
-    out = Path(args.output)
+    out = Path(args.output) if Path(args.output).suffix in (".csv", ".npz") else Path(args.output).with_suffix(".npz")
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix == ".csv":
         names = trajectory.joint_names
@@ -149,16 +149,19 @@ def main(argv: list[str] | None = None) -> int:
     from millbot_dynamics.parameters import ParameterError
 
     from .bagio import BagError
-    from .runner import RunError
+    from .scenario import RunError
 
     try:
         return args.func(args)
     except RunError as exc:
         print(f"\nmillbot {args.command}: run failed: {exc}", file=sys.stderr)
         return 1
-    except (ParameterError, BagError, ValueError, FileNotFoundError) as exc:
+    except (ParameterError, BagError, ValueError, OSError) as exc:
         print(f"millbot {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"\nmillbot {args.command}: interrupted", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

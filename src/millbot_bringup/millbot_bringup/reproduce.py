@@ -156,8 +156,8 @@ def reproduce(out: Path, quick: bool = False, log: Callable[[str], None] = print
     """Run every experiment, write figures and report.md under ``out``; return the report path."""
     started = time.monotonic()
     bags, timings = {}, {}
-    for old in (out / "runs", out / "figures"):  # make reproduce regenerates its results
-        if old.exists():
+    for old in [out / "runs" / name for name in SCENARIOS] + [out / "figures" / group for group in FIGURE_GROUPS]:
+        if old.exists():  # make reproduce regenerates its own results (other runs in results/runs stay)
             shutil.rmtree(old)
     for name in SCENARIOS:
         overrides = {"duration": QUICK_DURATION.get(name, 0.6)} if quick else None

@@ -2,7 +2,7 @@
 
 For a scenario it writes one ROS 2 params file per node into ``<out>/params/``, finds each executable where
 `ros2 run` does (ament index prefix + lib/<pkg>/<exe>), starts recorder, plant, controller and planner,
-shows progress from /clock and /millbot/plant_status, and stops everything once the plant has finished and
+shows progress from /millbot/plant_status, and stops everything once the plant has finished and
 the recorder has drained and closed the bag. A node that dies makes the run fail with that node's log; the
 bag is kept (marked incomplete by the recorder); on a plant fault the recorder first drains and closes the
 bag by itself, so the bag holds everything up to the fault and says why it ended. Ctrl-C stops every child
@@ -32,7 +32,7 @@ from std_msgs.msg import String
 
 from millbot_dynamics.ros_support import LATCHED_QOS
 
-from .scenario import Scenario
+from .scenario import RunError, Scenario
 
 NODES = (  # start order: the recorder first so that it sees everything
     ("recorder", "millbot_bringup", "recorder"),
@@ -43,10 +43,6 @@ NODES = (  # start order: the recorder first so that it sees everything
 GRACE_S = 10.0
 SIGINT_REPEAT_S = 1.0  # while stopping: SIGINT again to children still running after this long
 FAULT_DRAIN_S = 5.0  # after a plant fault: how long the recorder may take to drain and close by itself
-
-
-class RunError(RuntimeError):
-    """The run failed; the message names the node and quotes its log."""
 
 
 def executable(package: str, name: str) -> Path:
@@ -122,6 +118,9 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
     bag = out_dir / "bag"
     if bag.exists():
         raise RunError(f"{bag} exists: bags are never overwritten, choose another output directory")
+    # One DDS domain per run unless the caller chose one: two runs on one machine must not take each other's
+    # commands (discovery is LOCALHOST, so only processes of this machine share a domain).
+    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
     children: list[Child] = []
     interrupted: list[int] = []
     previous = {s: signal.signal(s, lambda number, _f: interrupted.append(number)) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -144,6 +143,11 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
             if interrupted:
                 raise KeyboardInterrupt
             state = progress.status.get("state")
+            if recorder.process.poll() == 0 and state != "finished":  # its exit may overtake the latched status
+                deadline = time.monotonic() + 2.0
+                while progress.status.get("state") != "finished" and time.monotonic() < deadline:
+                    rclpy.spin_once(monitor, timeout_sec=0.05)
+                state = progress.status.get("state")
             if state == "fault":
                 _wait(recorder, FAULT_DRAIN_S)  # it drains, closes the bag with the fault as stop reason, exits
                 raise RunError(f"plant fault: {progress.status.get('message')}")

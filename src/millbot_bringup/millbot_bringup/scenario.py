@@ -41,6 +41,10 @@ TOP_KEYS = {"name", "description", "robot", "duration", "control_rate", "mode", 
             "controller", "controller_overrides", "initial_deviation", "plant", "planner"}
 
 
+class RunError(RuntimeError):
+    """A scenario's run failed (a node died, plant fault, Ctrl-C); the message names the node and quotes its log."""
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario and the parameters of each node it runs."""
@@ -133,13 +137,20 @@ def _expand(data: dict, source: str) -> Scenario:
                **_section(data, "planner", source)}
     controller_file = str(data.get("controller", "fuzzy.yaml"))
     controller_path = Path(controller_file) if Path(controller_file).is_file() else resolve_config("millbot_fuzzy_ctrl", controller_file)
+    try:
+        n_joints = load_robot(robot).n_joints
+    except ValueError as exc:
+        raise _fail(source, "scenario.robot", str(exc)) from exc
     controller_values, lines = read_parameters_file(controller_path)
     overrides = _section(data, "controller_overrides", source)
     controller = {**controller_values, **overrides}
-    parse_parameters(controller_values, source=str(controller_path), lines=lines, base_dir=controller_path.parent)
+    parse_parameters(controller_values, n_joints, source=str(controller_path), lines=lines, base_dir=controller_path.parent)
     if overrides:  # a bad override is the scenario's fault, not the controller file's
-        parse_parameters(controller, source=f"{source}: scenario.controller_overrides on {controller_path.name}",
+        parse_parameters(controller, n_joints, source=f"{source}: scenario.controller_overrides on {controller_path.name}",
                          base_dir=controller_path.parent)
+    coefficient_file = controller.get("controller.cutting_coefficients")
+    if coefficient_file not in (None, "case1", "case2", "none") and not Path(coefficient_file).is_absolute():
+        controller["controller.cutting_coefficients"] = str(controller_path.parent / coefficient_file)  # as the file meant it
     controller = {**controller, **common, **cutting}
     where = lambda node: f"{source} (node {node})"  # noqa: E731
     node_parameters = {
@@ -147,6 +158,6 @@ def _expand(data: dict, source: str) -> Scenario:
         "plant": validate(PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA, plant, where("plant")),
         "controller": controller,
     }
-    check_joint_vectors(node_parameters["plant"], load_robot(robot).n_joints, where("plant"))
+    check_joint_vectors(node_parameters["plant"], n_joints, where("plant"))
     return Scenario(str(data.get("name", Path(source).stem)), str(data.get("description", "")), source,
                     str(controller_path), node_parameters, data)

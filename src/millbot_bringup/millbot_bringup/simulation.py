@@ -10,13 +10,13 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
 
 from millbot_dynamics.model import load_robot
+from millbot_dynamics.parameters import ParameterError
 from millbot_dynamics.plant_run import PlanSummary, PlantRun
 from millbot_dynamics.urdf import to_urdf
 from millbot_fuzzy_ctrl.controller_run import STATE_ROWS, ControllerRun
@@ -52,9 +52,11 @@ class SimResult:
         return float(self.stamps_ns[-1]) / 1e9
 
 
-def simulate(scenario: Scenario, progress: Callable[[float, float], None] | None = None) -> SimResult:
+def simulate(scenario: Scenario) -> SimResult:
     """Run the scenario's planner, plant and controller cores in lockstep in this process."""
     params = scenario.node_parameters
+    if params["plant"]["mode"] != "lockstep":
+        raise ParameterError(f"{scenario.source}: millbot sim runs lockstep only (scenario.mode is {params['plant']['mode']!r})")
     robot = load_robot(params["plant"]["robot"])
     planned = plan_run(load_robot(params["planner"]["robot"]), params["planner"])
     trajectory = planned.trajectory.as_transmitted()
@@ -77,8 +79,6 @@ def simulate(scenario: Scenario, progress: Callable[[float, float], None] | None
         wrench[k] = state.tool_wrench
         if k + 1 < steps:
             plant.step(tau)
-        if progress is not None and k % 500 == 0:
-            progress(stamps[k] / 1e9, stamps[-1] / 1e9)
     return SimResult(planned, stamps, series["q"], series["qd"], series["applied"], series["command"], series["q_d"],
                      series["qd_d"], block, wrench, series["force"], config.kind, time.perf_counter() - started)
 

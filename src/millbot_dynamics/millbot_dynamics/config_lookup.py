@@ -14,6 +14,10 @@ CONFIG_KIND = {
 }
 
 
+class ConfigNotFoundError(ValueError, FileNotFoundError):
+    """A named data file exists neither in the source tree's config/<kind> nor in the package's share dir."""
+
+
 def config_root() -> Path | None:
     """The repository's config/ folder (MILLBOT_ROOT or relative to this source file), if it exists."""
     candidates = [Path(os.environ["MILLBOT_ROOT"]) / "config"] if "MILLBOT_ROOT" in os.environ else []
@@ -24,17 +28,18 @@ def config_root() -> Path | None:
 def resolve_config(package: str, name: str) -> Path:
     """Path of data file ``name`` of ``package`` (e.g. 'millbot_dynamics', 'millbot.yaml')."""
     root = config_root()
-    if root is not None and (root / CONFIG_KIND[package] / name).is_file():
-        return root / CONFIG_KIND[package] / name
+    folder = root / CONFIG_KIND[package] if root is not None else None
+    if folder is not None and (folder / name).is_file():
+        return folder / name
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
     except ImportError as exc:  # pragma: no cover - ament_index is part of the ROS wheels
-        raise FileNotFoundError(f"{package}/{name}: no source tree and no ament index") from exc
+        raise ConfigNotFoundError(f"{name}: not found (no source tree, no ament index)") from exc
     try:
         share = Path(get_package_share_directory(package))
     except PackageNotFoundError as exc:
-        raise FileNotFoundError(f"{package}/{name}: not in {root} and package not in the ament index") from exc
+        raise ConfigNotFoundError(f"{name}: not found in {folder} and {package} is not in the ament index") from exc
     path = share / "config" / name
     if not path.is_file():
-        raise FileNotFoundError(f"{package}/{name}: not found in {root} nor {share / 'config'}")
+        raise ConfigNotFoundError(f"{name}: not found in {folder} nor in {share / 'config'}")
     return path

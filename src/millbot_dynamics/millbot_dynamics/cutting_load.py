@@ -4,19 +4,20 @@ The wrench is evaluated on the actual tool: the model frame of millbot_cutting i
 the feed, z_E along the tool axis out of the part) taken at the actual configuration q, so the force turns with
 the actual tool; the spindle angle follows the planned law θ(t) = Ω t (seed 000 Eq. 24); the chip load is the
 planned one (S_z of the cutting data, Eq. 26), as in the seeds. Engagement only inside the plan's cutting
-intervals. (Scaling S_z with the instantaneous tool velocity was tried and rejected: a vibrating tool's velocity
+intervals. The tilting moments Mx, My about the tool tip are left out (seed 000 §6 and seed 004 §V ignore them);
+Mz about the tool axis is kept. (Scaling S_z with the instantaneous tool velocity was tried and rejected: a vibrating tool's velocity
 dwarfs the 3.3 mm/s feed, and the velocity-driven force then feeds the vibration — an artefact, since a real
 chip depends on the surface left by the previous tooth, not on the tool's velocity.) The same class serves the plant (true coefficients) and the ID+PD controller's prediction Q̂
 (its own coefficients), so PD1 predicts exactly what the plant applies when the disturbance is off.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
-from millbot_cutting import Coefficients, Cut, cutting_model
+from millbot_cutting import Coefficients, Cut, cutting_wrench
 from millbot_cutting.tools import Tool
 
 from .model import RobotModel
@@ -47,20 +48,11 @@ class CuttingLoad:
 
     robot: RobotModel
     setup: CuttingSetup
-    _model: tuple = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        self._model = cutting_model(self.setup.tool, self.setup.coefficients, self.setup.cut)
 
     def tool_wrench(self, t: float) -> np.ndarray:
-        """[F; M] the workpiece exerts on the tool, in frame E, at time t (seed 000 Eqs. 21–26)."""
-        wrench = np.zeros(6)
-        if not self.setup.engaged(t):
-            return wrench
-        model, workspace = self._model
-        force = model.force_at(self.setup.spindle_angle(t), workspace)
-        wrench[:3], wrench[5] = force[:3], force[3]
-        return wrench
+        """[F; M] the workpiece exerts on the tool, in frame E, at time t (seed 000 Eqs. 21–26); Mx = My = 0."""
+        setup = self.setup
+        return cutting_wrench(setup.tool, setup.coefficients, setup.cut, setup.spindle_angle(t), setup.engaged(t))
 
     def evaluate(self, t: float, q: np.ndarray,
                  disturbance: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:

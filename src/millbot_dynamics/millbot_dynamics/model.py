@@ -123,11 +123,6 @@ class RobotModel:
         pin.forwardKinematics(self.model, self.data, self._q(q))
         pin.updateFramePlacements(self.model, self.data)
 
-    def frame_pose(self, q: np.ndarray, name: str) -> np.ndarray:
-        """4×4 pose of a named frame (link_i, tool, jig, platform links) in the base frame (seed 004 Eq. 8)."""
-        self._placements(q)
-        return self.data.oMf[self.model.getFrameId(name)].homogeneous.copy()
-
     def tool_pose(self, q: np.ndarray) -> np.ndarray:
         """{}^0A_E(q) = {}^0A_1 … {}^5A_6 {}^6A_E, tool pose in the base frame (seed 004 Eq. 10)."""
         self._placements(q)

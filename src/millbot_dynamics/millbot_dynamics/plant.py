@@ -29,15 +29,22 @@ class PlantSettings:
     def __post_init__(self) -> None:
         if not np.isfinite(self.control_rate) or self.control_rate <= 0:
             raise ValueError(f"plant.control_rate must be positive, got {self.control_rate}")
+        if abs(1e9 / self.control_rate - round(1e9 / self.control_rate)) > 1e-6:
+            raise ValueError(f"plant.control_rate {self.control_rate} Hz: the period must be a whole number of nanoseconds")
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise ValueError(f"plant.substeps must be an integer >= 1, got {self.substeps}")
         if self.torque_limit is not None and any(not np.isfinite(v) or v <= 0 for v in self.torque_limit):
             raise ValueError(f"plant.torque_limit entries must be positive, got {self.torque_limit}")
 
     @property
+    def period_ns(self) -> int:
+        """Control period in whole nanoseconds (the stamps on the wire are k · period_ns)."""
+        return int(round(1e9 / self.control_rate))
+
+    @property
     def period(self) -> float:
-        """Control period dt = 1 / rate (s)."""
-        return 1.0 / self.control_rate
+        """Control period dt (s), = period_ns / 1e9."""
+        return self.period_ns / 1e9
 
 
 @dataclass(frozen=True)
@@ -63,14 +70,12 @@ class Plant:
         if settings.torque_limit is not None and len(settings.torque_limit) != n:
             raise ValueError(f"plant.torque_limit must have {n} entries, got {len(settings.torque_limit)}")
         self._limit = None if settings.torque_limit is None else np.asarray(settings.torque_limit, float)
-        self.start_time = 0.0
         self.state = PlantState(0, 0.0, robot.home, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(6))
 
-    def reset(self, q: np.ndarray, qd: np.ndarray, t: float = 0.0) -> PlantState:
-        """Start from (q, q̇) at time t (step 0)."""
+    def reset(self, q: np.ndarray, qd: np.ndarray) -> PlantState:
+        """Start from (q, q̇) at t = 0 (step 0)."""
         q, qd = np.array(q, float), np.array(qd, float)
-        self.start_time = t
-        self.state = PlantState(0, t, q, qd, np.zeros(self.robot.n_joints), *self._load(0, t, q, qd))
+        self.state = PlantState(0, 0.0, q, qd, np.zeros(self.robot.n_joints), *self._load(0, 0.0, q, qd))
         return self.state
 
     def _load(self, step: int, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -109,6 +114,6 @@ class Plant:
             qd = qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
             t = state.t + (sub + 1) * h
         step = state.step + 1
-        t = self.start_time + step * self.settings.period
+        t = step * self.settings.period_ns / 1e9  # the very time of the stamp on the wire
         self.state = PlantState(step, t, q, qd, torque, *self._load(step, t, q, qd))
         return self.state

@@ -35,14 +35,15 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory
 
 from .model import load_robot
 from .parameters import Parameter
 from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from .plant_run import PlanSummary, PlantRun
-from .ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, run, stamp_from_ns
+from .ros_support import (LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, recorders_subscribed, run,
+                          stamp_from_ns, stamped_array)
 from .urdf import to_urdf
 
 PROGRESS_PERIOD = 0.25  # s of simulated time between progress updates on /millbot/plant_status (deterministic)
@@ -56,22 +57,7 @@ NODE_SCHEMA = (
 )
 
 
-def recorders_subscribed(node: Node, topics: tuple[str, ...], count: int) -> bool:
-    """At least ``count`` nodes named ``recorder`` subscribe to each of ``topics`` (as discovered by ``node``)."""
-    return all(sum(info.node_name == "recorder" for info in node.get_subscriptions_info_by_topic(topic)) >= count
-               for topic in topics)
 STATUS_PERIOD = 0.5  # s: changed counters are re-reported on /millbot/plant_status at most this often
-
-
-def stamped_array(t: float, values: np.ndarray, rows: int = 1) -> Float64MultiArray:
-    """Float64MultiArray with data_offset 1, data[0] = t and a rows × n block (docs/ARCHITECTURE.md)."""
-    message = Float64MultiArray()
-    block = np.asarray(values, float).reshape(rows, -1)
-    message.layout.dim = [MultiArrayDimension(label="rows", size=rows, stride=block.size),
-                          MultiArrayDimension(label="joints", size=block.shape[1], stride=block.shape[1])]
-    message.layout.data_offset = 1
-    message.data = [float(t)] + block.ravel().tolist()
-    return message
 
 
 class PlantNode(Node):
@@ -122,9 +108,13 @@ class PlantNode(Node):
         if list(self.trajectory.joint_names) != list(self.robot.joint_names):
             self.fail(f"trajectory joints {list(self.trajectory.joint_names)} do not match robot {list(self.robot.joint_names)}")
             return
-        first = self.trajectory.points[0]
-        plan = PlanSummary.from_info(first.positions, first.velocities, self.plan_info)
-        self.run = PlantRun(self.robot, self.values, plan)
+        try:
+            first = self.trajectory.points[0]
+            plan = PlanSummary.from_info(first.positions, first.velocities, self.plan_info)
+            self.run = PlantRun(self.robot, self.values, plan)
+        except (IndexError, KeyError, TypeError, ValueError) as exc:
+            self.fail(f"cannot start from the plan (/millbot/trajectory, /millbot/plan_info): {exc!r}")
+            return
         self.status("running", f"{self.run.n_steps} steps at {self.values['control_rate']} Hz, mode {self.values['mode']}")
         self.publish_first_state()
 

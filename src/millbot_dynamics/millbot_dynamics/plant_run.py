@@ -53,7 +53,7 @@ class PlantRun:
         setup = cutting_setup(values, plan.spindle_rpm, plan.cutting_intervals)
         cutting = CuttingLoad(robot, setup) if setup is not None else None
         self.plant = Plant(robot, settings, cutting, disturbance(values))
-        self.period_ns = int(round(NANOSECONDS / settings.control_rate))
+        self.period_ns = settings.period_ns
         duration = values["duration"] or plan.duration
         self.n_steps = int(np.floor(min(duration, plan.duration) * NANOSECONDS / self.period_ns + 1e-9))
         joint_offset, tool_offset = initial_deviation(values, robot.n_joints)

@@ -12,12 +12,14 @@ import signal
 import sys
 from typing import Any, Callable, Sequence
 
+import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
@@ -38,6 +40,23 @@ def stamp_from_ns(nanoseconds: int) -> Time:
 def ns_from_stamp(stamp: Time) -> int:
     """Integer nanoseconds of a builtin_interfaces/Time (exact, for lockstep matching)."""
     return stamp.sec * NANOSECONDS + stamp.nanosec
+
+
+def recorders_subscribed(node: Node, topics: tuple[str, ...], count: int) -> bool:
+    """At least ``count`` nodes named ``recorder`` subscribe to each of ``topics`` (as discovered by ``node``)."""
+    return all(sum(info.node_name == "recorder" for info in node.get_subscriptions_info_by_topic(topic)) >= count
+               for topic in topics)
+
+
+def stamped_array(t: float, values: np.ndarray, rows: int = 1) -> Float64MultiArray:
+    """Float64MultiArray with data_offset 1, data[0] = t and a rows × n block (docs/ARCHITECTURE.md)."""
+    message = Float64MultiArray()
+    block = np.asarray(values, float).reshape(rows, -1)
+    message.layout.dim = [MultiArrayDimension(label="rows", size=rows, stride=block.size),
+                          MultiArrayDimension(label="joints", size=block.shape[1], stride=block.shape[1])]
+    message.layout.data_offset = 1
+    message.data = [float(t)] + block.ravel().tolist()
+    return message
 
 
 def read_parameters(node: Node, schema: Sequence[Parameter], lengths: dict[str, int] | None = None) -> dict[str, Any]:

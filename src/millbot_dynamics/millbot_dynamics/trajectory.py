@@ -37,7 +37,7 @@ class JointTrajectory:
             if abs(time - self.t[guess]) < 1e-12:
                 return self.q[guess], self.qd[guess], self.qdd[guess]
         index = min(max(int(np.searchsorted(self.t, time, side="right")) - 1, 0), last)
-        if index == last or abs(time - self.t[index]) < 1e-12:
+        if index == last or time <= self.t[index] or abs(time - self.t[index]) < 1e-12:
             return self.q[index], self.qd[index], self.qdd[index]
         w = (time - self.t[index]) / (self.t[index + 1] - self.t[index])
         return tuple((1 - w) * x[index] + w * x[index + 1] for x in (self.q, self.qd, self.qdd))

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import yaml
@@ -27,8 +28,8 @@ from millbot_dynamics.model import load_robot
 from millbot_dynamics.parameters import Parameter, positive
 from millbot_dynamics.plant_config import CUTTING_SCHEMA
 from millbot_dynamics.plant_node import NODE_SCHEMA as PLANT_NODE_SCHEMA
-from millbot_dynamics.plant_node import recorders_subscribed, stamped_array
-from millbot_dynamics.ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, run
+from millbot_dynamics.ros_support import (LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, recorders_subscribed,
+                                         run, stamped_array)
 from millbot_dynamics.trajectory import JointTrajectory
 
 from .controller_run import STATE_ROWS, ControllerRun, relevant_parameters
@@ -72,7 +73,8 @@ class ControllerNode(Node):
         self.robot = load_robot(self.values["robot"])
         file, lines = params_file_lines(self.get_name())
         try:
-            self.config = parse_parameters(self.controller_parameters(), self.robot.n_joints, source=file, lines=lines)
+            self.config = parse_parameters(self.controller_parameters(), self.robot.n_joints, source=file, lines=lines,
+                                           base_dir=Path(file).parent if file else None)
         except ParameterError as exc:
             raise ParameterError(f"node '{self.get_name()}': {exc}") from exc
         self.exit_code, self.finished = 0, False
@@ -109,7 +111,8 @@ class ControllerNode(Node):
         self.try_start()
 
     def on_plant_status(self, message: String) -> None:
-        self.plant_finished = yaml.safe_load(message.data).get("state") in ("finished", "fault")
+        status = yaml.safe_load(message.data)
+        self.plant_finished = isinstance(status, dict) and status.get("state") in ("finished", "fault")
 
     def try_start(self) -> None:
         if self.run is None and self.trajectory is not None and self.plan_info is not None:

@@ -24,6 +24,8 @@ import pinocchio as pin
 from millbot_dynamics import RobotModel
 from millbot_dynamics.trajectory import JointTrajectory
 
+from .timelaw import Plan
+
 ARM_JOINTS = 6
 
 
@@ -49,6 +51,7 @@ class IKSettings:
     position_tolerance: float = 1e-9
     orientation_tolerance: float = 1e-9
     max_iterations: int = 30
+    first_point_iterations: int = 200
     max_condition: float = 1e3
     max_joint_step: float = 0.05
     redundancy: RedundancySettings = field(default_factory=RedundancySettings)
@@ -58,8 +61,9 @@ class IKSettings:
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"ik.{name} must be positive and finite, got {value}")
-        if self.max_iterations < 1:
-            raise ValueError(f"ik.max_iterations must be >= 1, got {self.max_iterations}")
+        if self.max_iterations < 1 or self.first_point_iterations < 1:
+            raise ValueError(f"ik.max_iterations and first_point_iterations must be >= 1, got {self.max_iterations}, "
+                             f"{self.first_point_iterations}")
 
 
 def _pose_error(rotation: np.ndarray, position: np.ndarray, target_rotation: np.ndarray, target_position: np.ndarray) -> np.ndarray:
@@ -67,12 +71,11 @@ def _pose_error(rotation: np.ndarray, position: np.ndarray, target_rotation: np.
     return np.concatenate((target_position - position, rotation @ pin.log3(rotation.T @ target_rotation)))
 
 
-def _describe(plan, k: int) -> str:
+def _describe(plan: Plan, k: int) -> str:
     return f"path sample {k} (t = {plan.t[k]:.4f} s, position {np.round(plan.position[k] * 1e3, 3).tolist()} mm in the jig frame)"
 
 
-def solve_joint_trajectory(robot: RobotModel, plan, settings: IKSettings = IKSettings(),
-                           initial_guess: np.ndarray | None = None) -> tuple[JointTrajectory, np.ndarray]:
+def solve_joint_trajectory(robot: RobotModel, plan: Plan, settings: IKSettings = IKSettings()) -> tuple[JointTrajectory, np.ndarray]:
     """(q(t), q̇(t), q̈(t), Jacobian condition numbers) for a planned tool motion (Plan, jig frame, SI)."""
     n, count = robot.n_joints, len(plan.t)
     platform = _platform_motion(robot, plan, settings.redundancy)
@@ -84,40 +87,44 @@ def solve_joint_trajectory(robot: RobotModel, plan, settings: IKSettings = IKSet
         qd_all[:, ARM_JOINTS:], qdd_all[:, ARM_JOINTS:] = platform[1], platform[2]
     steps = np.append(np.diff(np.asarray(plan.t, float)), 0.0)
     tolerance = (settings.position_tolerance ** 2, settings.orientation_tolerance ** 2)
-    q = (robot.home if initial_guess is None else np.asarray(initial_guess, float)).copy()
+    q = robot.home.copy()  # warm start of the first point: the description's home configuration
     for k in range(count):
         if platform is not None:
             q[ARM_JOINTS:] = platform[0][k]
-        for _ in range(settings.max_iterations if k > 0 else 200):
+        limit = settings.max_iterations if k > 0 else settings.first_point_iterations
+        for iteration in range(limit + 1):  # the last pass only checks the last step
             rotation, position, jacobian = robot.relative_pose_and_jacobian(q)
             error = _pose_error(rotation, position, plan.rotation[k], plan.position[k])
             if error[:3] @ error[:3] < tolerance[0] and error[3:] @ error[3:] < tolerance[1]:
                 break
+            if iteration == limit:
+                raise PlanningError(f"unreachable {_describe(plan, k)}: inverse kinematics did not converge in {limit} "
+                                    f"iterations (residual {np.linalg.norm(error[:3]) * 1e3:.3g} mm, {np.linalg.norm(error[3:]):.3g} rad)")
             step = np.linalg.lstsq(jacobian[:, :ARM_JOINTS], error, rcond=None)[0]
             if k == 0:  # the first point starts far from the solution: damp the Newton step
                 step *= min(1.0, 0.2 / max(np.abs(step).max(), 1e-300))
             q[:ARM_JOINTS] += step
-        else:
-            raise PlanningError(f"unreachable {_describe(plan, k)}: inverse kinematics did not converge "
-                                f"(residual {np.linalg.norm(error[:3]) * 1e3:.3g} mm, {np.linalg.norm(error[3:]):.3g} rad)")
-        inverse = np.linalg.inv(jacobian[:, :ARM_JOINTS])
+        try:
+            inverse = np.linalg.inv(jacobian[:, :ARM_JOINTS])
+        except np.linalg.LinAlgError:
+            raise PlanningError(f"singular configuration at {_describe(plan, k)}: the arm Jacobian is not invertible") from None
         qd, qdd = qd_all[k], qdd_all[k]
         platform_part = jacobian[:, ARM_JOINTS:]
         qd[:ARM_JOINTS] = inverse @ (twists[k] - platform_part @ qd[ARM_JOINTS:])
         qdd[:ARM_JOINTS] = inverse @ (accels[k] - robot.relative_bias_acceleration(q, qd) - platform_part @ qdd[ARM_JOINTS:])
         q_all[k], jacobians[k] = q, jacobian[:, :ARM_JOINTS]
         q = q + qd * steps[k] + 0.5 * qdd * steps[k] ** 2  # warm start of the next sample
-    _check_motion(robot, plan, q_all, settings)
     singular_values = np.linalg.svd(jacobians, compute_uv=False)
     condition = singular_values[:, 0] / np.maximum(singular_values[:, -1], 1e-300)
-    worst = int(np.argmax(condition))
-    if condition[worst] > settings.max_condition:
-        raise PlanningError(f"near-singular configuration at {_describe(plan, worst)}: Jacobian condition number "
-                            f"{condition[worst]:.3g} > {settings.max_condition:.3g}")
+    above = np.flatnonzero(condition > settings.max_condition)
+    if above.size:  # checked before the motion: a near-singular spike would otherwise look like a branch jump
+        raise PlanningError(f"near-singular configuration at {_describe(plan, int(above[0]))}: Jacobian condition number "
+                            f"{condition[above[0]]:.3g} > {settings.max_condition:.3g}")
+    _check_motion(robot, plan, q_all, settings)
     return JointTrajectory(robot.joint_names, np.asarray(plan.t, float), q_all, qd_all, qdd_all), condition
 
 
-def _check_motion(robot: RobotModel, plan, q: np.ndarray, settings: IKSettings) -> None:
+def _check_motion(robot: RobotModel, plan: Plan, q: np.ndarray, settings: IKSettings) -> None:
     """Branch jumps (a joint moving more than max_joint_step between samples) and joint limits, first offender."""
     jumps = np.abs(np.diff(q, axis=0)) > settings.max_joint_step
     if jumps.any():
@@ -131,7 +138,7 @@ def _check_motion(robot: RobotModel, plan, q: np.ndarray, settings: IKSettings) 
                             f"outside [{robot.lower_limits[joint]:.4f}, {robot.upper_limits[joint]:.4f}]")
 
 
-def _platform_motion(robot: RobotModel, plan, redundancy: RedundancySettings):
+def _platform_motion(robot: RobotModel, plan: Plan, redundancy: RedundancySettings) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """Prescribed platform (y_b, x_d) position, velocity, acceleration of the redundancy resolution, or None."""
     if robot.n_joints == ARM_JOINTS:
         return None

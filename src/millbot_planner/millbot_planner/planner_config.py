@@ -31,8 +31,9 @@ PLANNER_SCHEMA = (
     Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
     Parameter("control_rate", 1000.0, "sampling rate of the plan (Hz) = the control rate", positive),
     Parameter("duration", 0.0, "plan only the first seconds of the path (0: all of it)", non_negative),
-    Parameter("spindle_rpm", 4000.0, "spindle speed n (rpm); G-code S words override it", positive),
-    Parameter("flutes", 2, "number of teeth Z of the cutter", lambda v: None if v >= 1 else "must be >= 1"),
+    Parameter("spindle_rpm", 498.155, "spindle speed n (rpm; default seed 000 Table 4: v_c = 31.3 m/min, D = 20 mm); "
+              "G-code S words override it", positive),
+    Parameter("flutes", 4, "number of teeth Z of the cutter (seed 000 Table 4)", lambda v: None if v >= 1 else "must be >= 1"),
     Parameter("feed_per_tooth_mm", 0.1, "feed per tooth S_z (mm): feed v_f = n·Z·S_z", positive),
     Parameter("toolpath.source", "default", f"one of {list(SOURCES)}", one_of(*SOURCES)),
     Parameter("toolpath.file", "", "CSV or G-code file (source csv / gcode); relative names are looked up in config/toolpaths"),

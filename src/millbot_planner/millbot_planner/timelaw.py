@@ -133,10 +133,14 @@ class Plan:
     metadata: dict
 
     def cutting_intervals(self) -> list[tuple[float, float]]:
-        """[(t_start, t_end)] of the maximal sample runs with ``cutting`` True."""
+        """[(t_start, t_end)) of the maximal sample runs with ``cutting`` True; t_end is the first sample that
+        does not cut (one period after the last one at the end of the plan), so [t_start, t_end) holds every
+        cutting sample."""
         flags = np.r_[False, self.cutting, False].astype(np.int8)
         edges = np.flatnonzero(np.diff(flags))
-        return [(float(self.t[a]), float(self.t[b - 1])) for a, b in zip(edges[::2], edges[1::2])]
+        step = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
+        end = lambda b: float(self.t[b]) if b < len(self.t) else float(self.t[-1]) + step  # noqa: E731
+        return [(float(self.t[a]), end(b)) for a, b in zip(edges[::2], edges[1::2])]
 
 
 @dataclass(frozen=True)
