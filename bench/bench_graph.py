@@ -238,8 +238,8 @@ def main() -> int:
     costs = publish_costs((0, 1, 2, 3), 300 if args.quick else 3000, domain)
     print_table("rclpy publish() of one 8-joint JointState (reliable, depth 1000) with n subscriber processes: µs per call",
                 ("subscribers", "matched", "median µs", "p90 µs"), costs)
-    print("(per step the plant publishes 4 messages to 6 readers: /joint_states → controller, recorder; /clock →\n"
-          "recorder, runner monitor; /millbot/cutting_wrench, /millbot/generalized_force → recorder)")
+    print("(per step the plant publishes 4 stream messages: /joint_states, /clock, /millbot/cutting_wrench,\n"
+          "/millbot/generalized_force; each publish costs about the row of its number of subscriber processes)")
     notes += [f"publish benchmark with {row[0]} subscribers failed: {row[2]}" for row in costs if row[1] == "failed"]
 
     # --- realtime -----------------------------------------------------------------------------------

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Benchmark: planned points per second of the planner (seed 002 Eqs. 10-16: IK of the tool pose in the jig frame).
 
-Part 1, the default tool path with the planner's default parameters (PLANNER_SCHEMA: seed 004 Table 5
-feed, 1 kHz), through ``plan_run`` (the planner node's and `millbot plan`'s function): points per second
+Part 1, the default tool path with the planner's default parameters (PLANNER_SCHEMA: feed, 1 kHz),
+through ``plan_run`` (the planner node's and `millbot plan`'s function): points per second
 of the IK alone (solve_joint_trajectory inside plan_run, timed: q by warm-started Newton, q̇ = J⁻¹ṗ,
 q̈ = J⁻¹(p̈ − J̇q̇), checks, condition numbers) and of the whole planner (tool path → time law → IK),
 robot6 and robot8, medians over repeated runs of the first ``--duration`` seconds of the path; then one
