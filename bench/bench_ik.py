@@ -5,8 +5,8 @@ Part 1, the default tool path with the planner's default parameters (PLANNER_SCH
 through ``plan_run`` (the planner node's and `millbot plan`'s function): points per second
 of the IK alone (solve_joint_trajectory inside plan_run, timed: q by warm-started Newton, q̇ = J⁻¹ṗ,
 q̈ = J⁻¹(p̈ − J̇q̇), checks, condition numbers) and of the whole planner (tool path → time law → IK),
-robot6 and robot8, medians over repeated runs of the first ``--duration`` seconds of the path; then one
-attempt at the whole path, reported with its points per second or the planner's error.
+robot6 and robot8, medians over repeated runs of the first ``--duration`` seconds of the path; with
+``--whole-path`` one attempt at the whole path, reported with its points per second or the planner's error.
 
 Part 2, side by side on the same points (the first ``--points`` samples of the default path, planned by
 plan_run): roboticstoolbox-python's ``DHRobot.ikine_LM`` (its Python Levenberg-Marquardt solver) and
@@ -148,6 +148,7 @@ def main() -> int:
     p.add_argument("--reference", nargs=2, metavar=("JOB", "OUT"), help="internal: run roboticstoolbox in .venv-bench")
     p.add_argument("--duration", type=float, default=None, help="planned seconds of the default path (default 30, quick 3)")
     p.add_argument("--points", type=int, default=None, help="plan samples given to both solvers in part 2")
+    p.add_argument("--whole-path", action="store_true", help="also try the whole default path once (part 1b)")
     args = p.parse_args()
     if args.reference:
         reference_main(*args.reference)
@@ -178,7 +179,7 @@ def main() -> int:
                "≥ 20,000 points/s", ik_rate >= GOAL_RATE)
         record(args.summary, f"planner tool path + time law + IK, {name}, default path (first {duration:g} s)", both_rate,
                "points/s", "(≥ 20,000 points/s)", both_rate >= GOAL_RATE)
-        if not args.quick:
+        if args.whole_path:
             try:
                 (whole,), full = planner_runs(robot, {**defaults, "robot": name}, 1)
                 whole_rows.append((name, len(full.plan.t), whole[0], len(full.plan.t) / whole[1], "planned"))
