@@ -35,6 +35,17 @@ def stream_payloads(bag: Path) -> dict[str, list[bytes]]:
     return {topic: payloads.get(topic, []) for topic in STREAMS}
 
 
+def wait_for_plan(bag: Path, timeout: float = 20.0) -> None:
+    """Until the live bag (flushed every 0.2 s) holds the plan topics."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        counts = bagio.recover(bag).message_counts
+        if all(counts.get(topic) for topic in ("/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info")):
+            return
+        time.sleep(0.1)
+    pytest.fail(f"{bag}: no plan recorded within {timeout} s")
+
+
 def assert_prefix(part: dict[str, list[bytes]], whole: dict[str, list[bytes]], name: str) -> int:
     """Every stream of ``part`` is the beginning of the same stream of ``whole``; returns the /joint_states count."""
     for topic in STREAMS:
@@ -59,6 +70,8 @@ def test_recorders_stopped_at_random_moments_keep_a_readable_prefix_of_the_run(r
     for process in recorders.values():
         process.wait_for(r"recording \d+ topics to")
     nodes["controller"].wait_for(r"4 recorder\(s\) subscribed: answering the states", timeout=40)
+    for name in moments:  # the latched plan reaches each recorder once DDS matched it with the planner: that can
+        wait_for_plan(tmp_path / name / "bag")  # take seconds on a loaded machine, so the clock starts after it
     started = time.monotonic()
     for name, moment in sorted(moments.items(), key=lambda item: item[1]):
         time.sleep(max(0.0, started + moment - time.monotonic()))
@@ -91,7 +104,7 @@ def test_recorders_stopped_at_random_moments_keep_a_readable_prefix_of_the_run(r
     output = capsys.readouterr()
     assert "is incomplete (metadata.yaml is missing" in output.err and "| no |" in output.out
     with capsys.disabled():
-        print(f"\nseed {seed}: stop moments {moments} s after step 0; steps kept {counts} of 1501")
+        print(f"\nseed {seed}: stop moments {moments} s after the clock start; steps kept {counts} of 1501 (clock started once every recorder had the plan)")
 
 
 def test_recorder_ends_on_silence_only_after_the_streams_started_and_before_the_plant_ended(tmp_path: Path) -> None:
