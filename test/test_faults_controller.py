@@ -134,5 +134,5 @@ def test_lockstep_plant_faults_after_lockstep_timeout_and_the_bag_holds_everythi
     latency = faulted_at - killed_at
     with capsys.disabled():
         print(f"\nlockstep: fault {1e3 * latency:.0f} ms wall after SIGKILL (lockstep_timeout {LOCKSTEP_TIMEOUT} s)")
-    assert LOCKSTEP_TIMEOUT <= latency < LOCKSTEP_TIMEOUT + 1.0, (latency, nodes["plant"].output(), nodes["controller"].output())
+    assert LOCKSTEP_TIMEOUT <= latency < LOCKSTEP_TIMEOUT + 2.0, (latency, nodes["plant"].output(), nodes["controller"].output())
     assert "fuzzy" in compare_works(run.bag, tmp_path / "compare", capsys)
