@@ -79,7 +79,7 @@ def claims(runs: dict[str, RunAnalysis]) -> list[Claim]:
     settle = _joint_settling(a, 1e-4)
     late = float(np.abs(a.position_error[a.t >= 0.2]).max())
     out.append(Claim("004 §V, Fig. 10", "ID+PD (K_P = 6400, K_D = 160) converges from the initial deviation within 0.2 s to about 1e-4 rad",
-                     f"max_j |e_j| < 1e-4 rad from t = {settle:.3f} s on; max |e| after 0.2 s = {late:.2e} rad (deviation 0.01 rad)",
+                     f"max_j abs(e_j) < 1e-4 rad from t = {settle:.3f} s on; max abs(e) after 0.2 s = {late:.2e} rad (deviation 0.01 rad)",
                      bool(settle <= 0.2 and late <= 2e-4),
                      "the closed loop is ë + 160 ė + 6400 e = 0 (double pole at −80 /s): 0.01 rad decays to 1e-4 rad "
                      "after about 0.08 s; the exact cutting-load prediction leaves only integration error"))
@@ -118,7 +118,7 @@ def claims(runs: dict[str, RunAnalysis]) -> list[Claim]:
     early = lambda r: float(np.abs(r.run.applied_effort[(r.run.t > 0) & (r.run.t <= 0.1)]).max())  # noqa: E731
     rest = lambda r: _rms(r.run.applied_effort[r.run.t > 0.1])  # noqa: E731
     out.append(Claim("000 §6.3", "output domain ×5: the drive torque rises by about 35-45 % at the start, then no significant change; accuracy kept",
-                     f"peak |τ| in the first 0.1 s ×{early(five) / early(one):.2f}; torque RMS afterwards ×{rest(five) / rest(one):.2f}; "
+                     f"peak abs(τ) in the first 0.1 s ×{early(five) / early(one):.2f}; torque RMS afterwards ×{rest(five) / rest(one):.2f}; "
                      f"tool-path error RMS {rms['seed000_fuzzy_u5']:.4g} mm vs {rms['seed000_fuzzy']:.4g} mm",
                      bool(1.2 <= early(five) / early(one) <= 1.6 and rms["seed000_fuzzy_u5"] <= 1.5 * rms["seed000_fuzzy"])))
     return out
