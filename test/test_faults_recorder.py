@@ -19,7 +19,8 @@ import pytest
 import yaml
 from millbot_bringup import bagio
 from millbot_bringup.cli import main as millbot
-from millbot_bringup.messages import encode_clock, encode_path, encode_string, encode_trajectory
+from millbot_bringup.messages import (encode_clock, encode_generalized_force, encode_joint_states, encode_path,
+                                      encode_string, encode_trajectory, encode_wrenches)
 from millbot_bringup.recording import Recorder
 from millbot_bringup.runner import node_command
 from millbot_graph import params_files, raw_payloads, start_nodes, write_scenario
@@ -33,6 +34,14 @@ def stream_payloads(bag: Path) -> dict[str, list[bytes]]:
     """Serialized messages of the stream topics (copies of a republished state collapsed, see raw_payloads)."""
     payloads = raw_payloads(bag)
     return {topic: payloads.get(topic, []) for topic in STREAMS}
+
+
+def plant_streams(stamps: np.ndarray, steps: int) -> dict[str, list[bytes]]:
+    """Serialized messages of the plant's four stamped streams for one joint at ``stamps`` [ns]."""
+    zeros = np.zeros((steps, 1))
+    return {"/clock": encode_clock(stamps), "/joint_states": encode_joint_states(stamps, ["j"], zeros, zeros, zeros),
+            "/millbot/cutting_wrench": encode_wrenches(stamps, np.zeros((steps, 6))),
+            "/millbot/generalized_force": encode_generalized_force(stamps / 1e9, zeros)}
 
 
 def wait_for_plan(bag: Path, timeout: float = 20.0) -> None:
@@ -139,8 +148,9 @@ def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arri
 
     def ended(name: str) -> Recorder:
         recorder = Recorder(tmp_path / name, "{scenario: {name: plan}}", stop_when_finished=True, drain_s=0.5,
-                            plan_wait_s=3.0, clock=lambda: now[0])
-        recorder.on_message("/clock", encode_clock(np.array([0]))[0])
+                            end_wait_s=3.0, clock=lambda: now[0])
+        for topic, raw in plant_streams(np.array([0]), 1).items():
+            recorder.on_message(topic, raw[0])
         recorder.on_message("/millbot/plant_status", encode_string("{state: finished, step: 0, message: done}"))
         return recorder
 
@@ -154,6 +164,30 @@ def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arri
     now[0] += 1.999
     assert not never.done
     now[0] += 0.001
-    assert never.done  # drain + plan_wait_s after the last message: closes without the plan
+    assert never.done  # drain + end_wait_s after the last message: closes without the plan
     assert late.close() == never.close() == "finished"
     assert set(plan) <= set(bagio.recover(tmp_path / "late").message_counts)
+
+
+def test_at_the_end_the_recorder_waits_longer_for_plant_streams_behind_the_newest_stamp(tmp_path: Path) -> None:
+    """Samples lost in transport come back after the writer's next heartbeat: the bag waits for them."""
+    now = [0.0]
+    recorder = Recorder(tmp_path / "lag", "{scenario: {name: lag}}", stop_when_finished=True, drain_s=0.5, end_wait_s=3.0,
+                        clock=lambda: now[0])
+    for topic, raw in (("/millbot/plan_info", encode_string("{robot: robot8}")), ("/robot_description", encode_string("<r/>")),
+                       ("/millbot/trajectory", encode_trajectory(["j"], np.zeros(1), *[np.zeros((1, 1))] * 3)),
+                       ("/millbot/tool_path", encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]])))):
+        recorder.on_message(topic, raw)
+    stamps = np.arange(3) * 1_000_000
+    for topic, raws in plant_streams(stamps, 3).items():
+        for raw in raws[: 1 if topic == "/clock" else 3]:  # /clock lost steps 1 and 2 on the way
+            recorder.on_message(topic, raw)
+    recorder.on_message("/millbot/plant_status", encode_string("{state: finished, step: 2, message: done}"))
+    assert recorder.missing_at_end() == ["/clock"]
+    now[0] += 1.0
+    assert not recorder.done  # drained, but /clock is behind
+    for raw in encode_clock(stamps)[1:]:
+        recorder.on_message("/clock", raw)  # repaired
+    assert recorder.missing_at_end() == []
+    now[0] += 0.5
+    assert recorder.done and recorder.close() == "finished"

@@ -8,7 +8,8 @@ Parameters: ``output`` (bag directory, must not exist), ``run_info`` (YAML: scen
 parameters; recorded as /millbot/run_info and as bag metadata), ``stop_when_finished`` (end after the
 plant reports finished/fault and the topics are quiet for ``drain_s``), ``flush_period_s``, ``data_timeout_s``
 (end, exit 0, when the streams stop for that long before the plant reported its end: the plant is gone),
-``plan_wait_s`` (at the end, wait this much longer for plan topics that have not arrived yet).
+``end_wait_s`` (at the end, wait this much longer for plan topics not yet recorded and plant streams behind
+the newest stamp: late DDS discovery or repair, see recording).
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ RECORDER_SCHEMA = (
     Parameter("stop_when_finished", False, "stop once /millbot/plant_status is finished/fault and drained"),
     Parameter("drain_s", 0.5, "quiet time after the plant's end before closing [s]", non_negative),
     Parameter("flush_period_s", 0.5, "longest time written data waits before reaching the file [s]", positive),
-    Parameter("plan_wait_s", 5.0, "extra wait at the end for missing plan topics (late DDS discovery) [s]", non_negative),
+    Parameter("end_wait_s", 5.0, "extra wait at the end for missing plan topics or lagging streams [s]", non_negative),
     Parameter("data_timeout_s", 10.0, "close and exit when no message came for this long mid-run [s] (0: never)",
               non_negative),
 )
@@ -53,7 +54,7 @@ class RecorderNode(Node):
         self.exit_code = 0
         self.recorder = Recorder(values["output"], values["run_info"], stop_when_finished=values["stop_when_finished"],
                                  drain_s=values["drain_s"], flush_period_s=values["flush_period_s"],
-                                 data_timeout_s=values["data_timeout_s"], plan_wait_s=values["plan_wait_s"])
+                                 data_timeout_s=values["data_timeout_s"], end_wait_s=values["end_wait_s"])
         for spec in RECORDED_TOPICS:
             self.create_subscription(message_class(spec.msgtype), spec.name, self._callback(spec),
                                      LATCHED if spec.latched else STREAM, raw=True)

@@ -10,9 +10,11 @@ With ``stop_when_finished`` the recording ends once /millbot/plant_status has sa
 ``fault`` and no message has arrived for ``drain_s`` (the last commands and controller states are still
 in flight when the plant reports). The bag is marked ``millbot.complete: "true"`` only if the plant
 reported ``finished``; ``millbot.stop_reason`` says finished / fault: <message> / stopped / no data.
-A plan topic (trajectory, tool path, plan_info, robot_description) that has not arrived by then is waited
-for up to ``plan_wait_s`` more (they are transient local: a recorder whose DDS discovery of the planner was
-slow still receives them once matched — without them the bag cannot be compared).
+Then the recording also waits up to ``end_wait_s`` longer while a plan topic (trajectory, tool path,
+plan_info, robot_description) has not arrived or one of the plant's streams (/clock, /joint_states,
+/millbot/cutting_wrench, /millbot/generalized_force — all stamped every step) lags behind the latest
+stamp: the plan is transient local and reaches a recorder whose DDS discovery of the planner was slow once
+matched; samples lost in transport are repaired after the writer's next heartbeat (Fast DDS default: 3 s).
 
 With ``data_timeout_s`` > 0 the recording also ends when the stamped streams have started and then nothing
 at all has arrived for that long while the plant has not reported its end (the plant is gone): stop
@@ -32,6 +34,7 @@ from .messages import TOPIC_BY_NAME, decode_string, message_time_ns
 
 END_STATES = ("finished", "fault")
 PLAN_TOPICS = ("/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info", "/robot_description")
+PLANT_STREAMS = ("/clock", "/joint_states", "/millbot/cutting_wrench", "/millbot/generalized_force")
 
 
 class Recorder:
@@ -39,7 +42,7 @@ class Recorder:
 
     def __init__(self, bag_dir: str | Path, run_info_yaml: str = "", *, stop_when_finished: bool = False,
                  drain_s: float = 0.5, flush_period_s: float = 0.5, data_timeout_s: float = 0.0,
-                 plan_wait_s: float = 0.0, clock: Callable[[], float] = time.monotonic) -> None:
+                 end_wait_s: float = 0.0, clock: Callable[[], float] = time.monotonic) -> None:
         try:  # checked before the bag directory is created
             yaml.safe_load(run_info_yaml)
         except yaml.YAMLError as exc:
@@ -49,7 +52,8 @@ class Recorder:
         self.stop_when_finished = stop_when_finished
         self.drain_s = drain_s
         self.data_timeout_s = data_timeout_s
-        self.plan_wait_s = plan_wait_s
+        self.end_wait_s = end_wait_s
+        self.latest_by_topic: dict[str, int] = {}
         self.streaming = False  # a stamped stream message (/clock, /joint_states, ...) has arrived
         self.clock = clock
         self.latest_ns = 0
@@ -68,6 +72,7 @@ class Recorder:
         if stamp is None:
             return self.latest_ns
         self.latest_ns = max(self.latest_ns, stamp)
+        self.latest_by_topic[topic] = max(self.latest_by_topic.get(topic, stamp), stamp)
         return stamp
 
     def on_message(self, topic: str, raw: bytes | memoryview) -> str | None:
@@ -107,8 +112,12 @@ class Recorder:
         if not self.stop_when_finished or self.end_state is None:
             return False
         quiet = self.clock() - self.last_message
-        plan_missing = any(not self.writer.counts.get(topic) for topic in PLAN_TOPICS)
-        return quiet >= self.drain_s + (self.plan_wait_s if plan_missing else 0.0)
+        return quiet >= self.drain_s + (self.end_wait_s if self.missing_at_end() else 0.0)
+
+    def missing_at_end(self) -> list[str]:
+        """Plan topics not recorded yet, and plant streams whose newest stamp is older than the newest seen."""
+        return ([topic for topic in PLAN_TOPICS if not self.writer.counts.get(topic)] +
+                [topic for topic in PLANT_STREAMS if self.latest_by_topic.get(topic, -1) < self.latest_ns])
 
     def close(self) -> str:
         """Close the bag, marking it complete iff the plant reported ``finished``; returns the stop reason."""
