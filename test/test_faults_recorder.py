@@ -164,8 +164,12 @@ def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arri
     now[0] += 1.999
     assert not never.done
     now[0] += 0.001
-    assert never.done  # drain + end_wait_s after the last message: closes without the plan
-    assert late.close() == never.close() == "finished"
+    assert never.done  # drain + end_wait_s after the last message: closes without the plan, says so
+    assert late.close() == "finished"
+    assert never.close() == ("finished, but /millbot/trajectory, /millbot/tool_path, /millbot/plan_info, "
+                             "/robot_description did not arrive completely")
+    assert bagio.recover(tmp_path / "never").metadata[bagio.COMPLETE_KEY] == "false"
+    assert bagio.recover(tmp_path / "late").metadata[bagio.COMPLETE_KEY] == "true"
     assert set(plan) <= set(bagio.recover(tmp_path / "late").message_counts)
 
 

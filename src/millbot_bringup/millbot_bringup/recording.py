@@ -15,6 +15,7 @@ plan_info, robot_description) has not arrived or one of the plant's streams (/cl
 /millbot/cutting_wrench, /millbot/generalized_force — all stamped every step) lags behind the latest
 stamp: the plan is transient local and reaches a recorder whose DDS discovery of the planner was slow once
 matched; samples lost in transport are repaired after the writer's next heartbeat (Fast DDS default: 3 s).
+What is still missing after that wait is named in the stop reason and the bag is marked incomplete.
 
 With ``data_timeout_s`` > 0 the recording also ends when the stamped streams have started and then nothing
 at all has arrived for that long while the plant has not reported its end (the plant is gone): stop
@@ -120,9 +121,13 @@ class Recorder:
                 [topic for topic in PLANT_STREAMS if self.latest_by_topic.get(topic, -1) < self.latest_ns])
 
     def close(self) -> str:
-        """Close the bag, marking it complete iff the plant reported ``finished``; returns the stop reason."""
+        """Close the bag, marking it complete iff the plant reported ``finished`` (and, with ``end_wait_s`` > 0,
+        nothing is missing at the end: the stop reason then names what is); returns the stop reason."""
         state = (self.end_state or {}).get("state")
         reason = {"finished": "finished", "fault": f"fault: {(self.end_state or {}).get('message', '')}"}.get(
             state, f"no data for {self.data_timeout_s:g} s (plant gone?)" if self.silent else "stopped")
-        self.writer.close(complete=state == "finished", stop_reason=reason)
+        missing = self.missing_at_end() if self.end_wait_s > 0 and state == "finished" else []
+        if missing:
+            reason = f"finished, but {', '.join(missing)} did not arrive completely"
+        self.writer.close(complete=state == "finished" and not missing, stop_reason=reason)
         return reason
