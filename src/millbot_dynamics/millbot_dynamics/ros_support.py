@@ -43,9 +43,17 @@ def ns_from_stamp(stamp: Time) -> int:
 
 
 def recorders_subscribed(node: Node, topics: tuple[str, ...], count: int) -> bool:
-    """At least ``count`` nodes named ``recorder`` subscribe to each of ``topics`` (as discovered by ``node``)."""
-    return all(sum(info.node_name == "recorder" for info in node.get_subscriptions_info_by_topic(topic)) >= count
-               for topic in topics)
+    """At least ``count`` nodes named ``recorder`` subscribe to each of ``topics`` (as discovered by ``node``), and
+    every discovered subscription is matched by this node's publisher of the topic (graph discovery runs ahead of
+    endpoint matching: a reliable message published before the match is never delivered to that reader)."""
+    publishers = {publisher.topic_name: publisher for publisher in node.publishers}
+    for topic in topics:
+        subscriptions = node.get_subscriptions_info_by_topic(topic)
+        if sum(info.node_name == "recorder" for info in subscriptions) < count:
+            return False
+        if topic in publishers and publishers[topic].get_subscription_count() < len(subscriptions):
+            return False
+    return True
 
 
 def stamped_array(t: float, values: np.ndarray, rows: int = 1) -> Float64MultiArray:
