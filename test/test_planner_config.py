@@ -53,6 +53,15 @@ def test_eight_dof_platform_moves(planned):
         assert np.ptp(run.trajectory.q[:, 6:], axis=0).max() > 1e-3  # metres of platform travel
 
 
+@pytest.mark.parametrize("robot_name", ["robot6", "robot8"])
+def test_the_whole_default_path_plans_on_both_robots(robot_name):
+    """The default source (raster over the default part) plans to its end: no limit, branch jump or singularity."""
+    values = validate(PLANNER_SCHEMA, {"robot": robot_name}, "test")
+    run = plan_run(load_robot(robot_name), values)
+    assert run.info["duration"] > 300 and run.info["max_condition_number"] < 1e3
+    assert run.plan.cutting.sum() > 0.9 * len(run.plan.t)
+
+
 def test_prefix_planning_equals_planning_the_whole_path():
     """Only the reachable prefix of the path is time-lawed for a short duration; the samples agree to 1e-12."""
     values = validate(PLANNER_SCHEMA, {"robot": "robot6", "duration": 2.0, "spindle_rpm": 498.155, "flutes": 4,

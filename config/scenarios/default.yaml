@@ -2,7 +2,7 @@
 # flat end mill (Table 4), plant with Table 5 case 1, Mamdani fuzzy controller (Table 6 domains).
 scenario:
   name: default
-  description: 8-DOF robot + platform, flat end mill, fuzzy controller, default pocket from outside to inside
+  description: 8-DOF robot + platform, flat end mill, fuzzy controller, default raster over the default part
   robot: robot8
   duration: 5.0
   control_rate: 1000.0

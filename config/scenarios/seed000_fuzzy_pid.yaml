@@ -6,7 +6,7 @@ scenario:
   duration: 5.0
   control_rate: 1000.0
   mode: lockstep
-  toolpath: {source: default, approach_mm: 0.0}
+  toolpath: {source: pocket, approach_mm: 0.0}  # the default part's pocket from outside to inside (seed 000 Fig. 8)
   cutting: {preset: seed000, coefficients: case1}
   disturbance: {}
   controller: fuzzy_pid.yaml

@@ -170,7 +170,11 @@ def default_part() -> DefaultPart:
 
 
 def default_toolpath(spacing: float = DEFAULT_SPACING) -> ToolPath:
-    """Contour-parallel pocket from outside to inside on the default part, with approach and retract (seed 000 Fig. 8)."""
+    """Contour-parallel pocket from outside to inside on the default part, with approach and retract (seed 000 Fig. 8).
+
+    The planner's ``toolpath.source: pocket`` is this pocket; its ``default`` source is a raster over the same part,
+    because the whole pocket winds the wrist beyond its range (see planner_config.load_toolpath).
+    """
     part = default_part()
     pocket = pocket_path(part.surface.centre, 0.130, 0.130, 0.015, part.surface, spacing)
     return with_approach(pocket, clearance=0.010)

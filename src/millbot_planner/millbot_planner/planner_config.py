@@ -35,7 +35,7 @@ PLANNER_SCHEMA = (
               "G-code S words override it", positive),
     Parameter("flutes", 4, "number of teeth Z of the cutter (seed 000 Table 4)", lambda v: None if v >= 1 else "must be >= 1"),
     Parameter("feed_per_tooth_mm", 0.1, "feed per tooth S_z (mm): feed v_f = n·Z·S_z", positive),
-    Parameter("toolpath.source", "default", f"one of {list(SOURCES)}", one_of(*SOURCES)),
+    Parameter("toolpath.source", "default", f"one of {list(SOURCES)}; default = raster over the default part", one_of(*SOURCES)),
     Parameter("toolpath.file", "", "CSV or G-code file (source csv / gcode); relative names are looked up in config/toolpaths"),
     Parameter("toolpath.surface", "default_part", "surface the generators drape on: default_part or plane", one_of("default_part", "plane")),
     Parameter("toolpath.centre_mm", [0.0, 0.0], "generator centre (x, y) in the jig frame (mm); default: the part's", length=2),
@@ -85,8 +85,12 @@ def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
     part = default_part()
     surface = part.surface if values["toolpath.surface"] == "default_part" else Plane(z0=float(part.origin[2]))
     centre = tuple(v * MM for v in values["toolpath.centre_mm"])
-    if source == "default":  # the default part's contour-parallel pocket (seed 000 Fig. 8)
-        source, surface, centre = "pocket", part.surface, tuple(part.surface.centre)
+    if source == "default":
+        # The default path: a raster over the default part. The pocket (seed 000 Fig. 8, source "pocket") turns the
+        # tool 90° about its axis at every corner (x_E stays on the tangent, seed 002 §III-a); the wrist winds up one
+        # turn per ring and leaves joint 4's range in the first ring, so the whole pocket cannot be planned. The
+        # raster's turns alternate left and right, and the whole raster plans on both robots.
+        source, surface, centre = "raster", part.surface, tuple(part.surface.centre)
     width, height = values["toolpath.width_mm"] * MM, values["toolpath.height_mm"] * MM
     if source == "line":
         path = line_path((centre[0] - width / 2, centre[1]), (centre[0] + width / 2, centre[1]), surface)
