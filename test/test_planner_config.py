@@ -62,6 +62,13 @@ def test_the_whole_default_path_plans_on_both_robots(robot_name):
     assert run.plan.cutting.sum() > 0.9 * len(run.plan.t)
 
 
+@pytest.mark.parametrize("source,file", [("csv", "table1_example.csv"), ("gcode", "arc.ngc")])
+def test_a_whole_csv_path_and_a_whole_gcode_file_plan(source, file):
+    values = validate(PLANNER_SCHEMA, {"robot": "robot8", "toolpath.source": source, "toolpath.file": file}, "test")
+    run = plan_run(load_robot("robot8"), values)
+    assert run.info["duration"] > 10 and run.info["max_condition_number"] < 1e3
+
+
 def test_prefix_planning_equals_planning_the_whole_path():
     """Only the reachable prefix of the path is time-lawed for a short duration; the samples agree to 1e-12."""
     values = validate(PLANNER_SCHEMA, {"robot": "robot6", "duration": 2.0, "spindle_rpm": 498.155, "flutes": 4,
