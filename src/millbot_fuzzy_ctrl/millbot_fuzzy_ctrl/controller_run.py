@@ -63,7 +63,9 @@ class ControllerRun:
             self.started = True
         q_d, qd_d, qdd_d = self.trajectory.sample(t)
         tau = self.switch.compute(t, state, JointReference(q_d, qd_d, qdd_d))
-        tau_d = self.robot.inverse_dynamics(q_d, qd_d, qdd_d)
+        tau_d = getattr(self.switch.law, "last_tau_d", None)  # the fuzzy laws computed it already this step
+        if tau_d is None:
+            tau_d = self.robot.inverse_dynamics(q_d, qd_d, qdd_d)
         block = np.zeros((STATE_ROWS, self.robot.n_joints))
         block[0], block[1], block[2], block[3] = q - q_d, qd - qd_d, tau - tau_d, tau_d
         output = getattr(self.switch.law, "last_output", None)

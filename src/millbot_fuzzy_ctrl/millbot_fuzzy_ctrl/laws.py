@@ -301,6 +301,7 @@ class FuzzyLaw:
         self.model, self.params = model, params
         self.fuzzy = MamdaniController(params.domains())
         self.last_output: FuzzyOutput | None = None
+        self.last_tau_d: Vector | None = None  # τ_d of the last step (the controller state reports it)
 
     @property
     def n_joints(self) -> int:
@@ -310,7 +311,7 @@ class FuzzyLaw:
     def reset(self, state: JointState) -> None:
         """Forget the last output."""
         _state(self.n_joints, state)
-        self.last_output = None
+        self.last_output, self.last_tau_d = None, None
 
     def _extra(self, t: float, q: Vector, qd: Vector, q_d: Vector, qd_d: Vector) -> Vector | float:
         return 0.0
@@ -320,8 +321,8 @@ class FuzzyLaw:
         q, qd = _state(self.n_joints, state)
         q_d, qd_d, qdd_d = _reference(self.n_joints, reference)
         self.last_output = self.fuzzy.infer(q - q_d, qd - qd_d)
-        tau_d = self.model.inverse_dynamics(q_d, qd_d, qdd_d)
-        return tau_d + self.last_output.u + self._extra(t, q, qd, q_d, qd_d)
+        self.last_tau_d = self.model.inverse_dynamics(q_d, qd_d, qdd_d)
+        return self.last_tau_d + self.last_output.u + self._extra(t, q, qd, q_d, qd_d)
 
 
 class FuzzyPIDLaw(FuzzyLaw):
