@@ -12,8 +12,9 @@ chip depends on the surface left by the previous tooth, not on the tool's veloci
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -24,22 +25,48 @@ from .model import RobotModel
 
 
 @dataclass(frozen=True)
-class CuttingSetup:
-    """Tool, coefficients, engagement and spindle law of a milling run (SI; Ω in rad/s)."""
+class CuttingSchedule:
+    """The plan's side of a cut: spindle law θ = Ω t (Ω in rad/s), cutting intervals [t0, t1) and the feed
+    heading ψ(t) (piecewise linear through (t, ψ) breakpoints, held at the ends; none: ψ ≡ 0)."""
 
-    tool: Tool
-    coefficients: Coefficients
-    cut: Cut
     spindle_speed: float
     cutting_intervals: tuple[tuple[float, float], ...] = ()
+    feed_heading: tuple[tuple[float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        times = [t for t, _ in self.feed_heading]
+        if any(b <= a for a, b in zip(times, times[1:])):
+            raise ValueError(f"feed_heading breakpoint times must increase, got {times[:5]}…")
+        object.__setattr__(self, "_heading_t", np.array(times, float))
+        object.__setattr__(self, "_heading_psi", np.array([psi for _, psi in self.feed_heading], float))
+
+    @classmethod
+    def from_plan_info(cls, info: Mapping[str, Any]) -> CuttingSchedule:
+        """From the /millbot/plan_info mapping (spindle_rpm, cutting_intervals, feed_heading)."""
+        pairs = lambda key: tuple(tuple(map(float, pair)) for pair in info.get(key, []))  # noqa: E731
+        return cls(float(info["spindle_rpm"]) * 2.0 * math.pi / 60.0, pairs("cutting_intervals"), pairs("feed_heading"))
 
     def spindle_angle(self, t: float) -> float:
-        """θ(t) = 2πn t / 60 (seed 000 Eq. 24)."""
+        """θ(t) = 2πn t / 60 (seed 000 Eq. 24), the tooth angle in the feed frame."""
         return self.spindle_speed * t
 
     def engaged(self, t: float) -> bool:
         """True inside one of the plan's cutting intervals [t0, t1)."""
         return any(t0 <= t < t1 for t0, t1 in self.cutting_intervals)
+
+    def heading(self, t: float) -> float:
+        """ψ(t): angle about z_E from x_E to the feed direction (millbot_planner.spin)."""
+        return float(np.interp(t, self._heading_t, self._heading_psi)) if len(self._heading_t) else 0.0
+
+
+@dataclass(frozen=True)
+class CuttingSetup:
+    """Tool, coefficients and engagement of a milling run with the plan's CuttingSchedule (SI)."""
+
+    tool: Tool
+    coefficients: Coefficients
+    cut: Cut
+    schedule: CuttingSchedule
 
 
 @dataclass
@@ -50,9 +77,18 @@ class CuttingLoad:
     setup: CuttingSetup
 
     def tool_wrench(self, t: float) -> np.ndarray:
-        """[F; M] the workpiece exerts on the tool, in frame E, at time t (seed 000 Eqs. 21–26); Mx = My = 0."""
-        setup = self.setup
-        return cutting_wrench(setup.tool, setup.coefficients, setup.cut, setup.spindle_angle(t), setup.engaged(t))
+        """[F; M] the workpiece exerts on the tool, in frame E, at time t (seed 000 Eqs. 21–26); Mx = My = 0.
+
+        Computed in the feed frame F and turned into E by Rz(ψ) (ψ = the plan's feed heading, 0 when x_E is
+        on the tangent)."""
+        setup, schedule = self.setup, self.setup.schedule
+        wrench = cutting_wrench(setup.tool, setup.coefficients, setup.cut, schedule.spindle_angle(t), schedule.engaged(t))
+        psi = schedule.heading(t)
+        if psi:
+            c, s = math.cos(psi), math.sin(psi)
+            wrench[[0, 1]] = c * wrench[0] - s * wrench[1], s * wrench[0] + c * wrench[1]
+            wrench[[3, 4]] = c * wrench[3] - s * wrench[4], s * wrench[3] + c * wrench[4]
+        return wrench
 
     def evaluate(self, t: float, q: np.ndarray,
                  disturbance: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -12,7 +12,7 @@ import numpy as np
 from millbot_cutting import BallEndMill, Coefficients, Cut, EndMill
 from millbot_cutting.disturbance import Disturbance, RecordedWrench
 
-from .cutting_load import CuttingSetup
+from .cutting_load import CuttingSchedule, CuttingSetup
 from .parameters import Parameter, ParameterError, non_negative, one_of, positive
 from .plant import PlantSettings
 
@@ -92,17 +92,15 @@ def coefficients(name: str) -> Coefficients:
     return Coefficients.named(name) if name in ("case1", "case2") else Coefficients.from_yaml(name)
 
 
-def cutting_setup(values: Mapping[str, Any], spindle_rpm: float, intervals: tuple[tuple[float, float], ...],
-                  coefficient_set: str | None = None) -> CuttingSetup | None:
-    """CuttingSetup from validated CUTTING_SCHEMA values and the plan's spindle law (None if disabled)."""
+def cutting_setup(values: Mapping[str, Any], schedule: CuttingSchedule, coefficient_set: str | None = None) -> CuttingSetup | None:
+    """CuttingSetup from validated CUTTING_SCHEMA values and the plan's CuttingSchedule (None if disabled)."""
     if not values["cutting.enabled"]:
         return None
     tool_type = EndMill if values["cutting.tool"] == "end_mill" else BallEndMill
     tool = tool_type(values["cutting.diameter_mm"] * MM, values["cutting.flutes"], math.radians(values["cutting.helix_deg"]))
     cut = Cut(values["cutting.radial_width_mm"] * MM, values["cutting.axial_depth_mm"] * MM,
               values["cutting.feed_per_tooth_mm"] * MM, values["cutting.down_milling"])
-    return CuttingSetup(tool, coefficients(coefficient_set or values["cutting.coefficients"]), cut,
-                        spindle_rpm * 2 * math.pi / 60, tuple(tuple(i) for i in intervals))
+    return CuttingSetup(tool, coefficients(coefficient_set or values["cutting.coefficients"]), cut, schedule)
 
 
 def disturbance(values: Mapping[str, Any]) -> Disturbance | None:

@@ -9,7 +9,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .cutting_load import CuttingLoad
+from .cutting_load import CuttingLoad, CuttingSchedule
 from .model import RobotModel
 from .plant import Plant, PlantState
 from .plant_config import cutting_setup, disturbance, initial_deviation, plant_settings
@@ -20,19 +20,18 @@ NANOSECONDS = 1_000_000_000
 
 @dataclass(frozen=True)
 class PlanSummary:
-    """What the plant needs of a plan: start state, duration, spindle law and cutting intervals."""
+    """What the plant needs of a plan: start state, duration and the cutting schedule."""
 
     q_start: np.ndarray
     qd_start: np.ndarray
     duration: float
-    spindle_rpm: float
-    cutting_intervals: tuple[tuple[float, float], ...]
+    schedule: CuttingSchedule
 
     @classmethod
     def from_info(cls, q_start: np.ndarray, qd_start: np.ndarray, info: Mapping[str, Any]) -> PlanSummary:
         """From the first trajectory point and the /millbot/plan_info YAML mapping."""
         return cls(np.asarray(q_start, float), np.asarray(qd_start, float), float(info["duration"]),
-                   float(info["spindle_rpm"]), tuple(tuple(map(float, i)) for i in info.get("cutting_intervals", [])))
+                   CuttingSchedule.from_plan_info(info))
 
 
 def start_state(robot: RobotModel, plan: PlanSummary, joint_offset: np.ndarray | None, tool_offset: np.ndarray | None) -> np.ndarray:
@@ -50,7 +49,7 @@ class PlantRun:
 
     def __init__(self, robot: RobotModel, values: Mapping[str, Any], plan: PlanSummary) -> None:
         settings = plant_settings(values, robot.n_joints)
-        setup = cutting_setup(values, plan.spindle_rpm, plan.cutting_intervals)
+        setup = cutting_setup(values, plan.schedule)
         cutting = CuttingLoad(robot, setup) if setup is not None else None
         self.plant = Plant(robot, settings, cutting, disturbance(values))
         self.period_ns = settings.period_ns

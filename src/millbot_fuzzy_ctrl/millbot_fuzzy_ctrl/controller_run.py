@@ -10,7 +10,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from millbot_dynamics.cutting_load import CuttingLoad
+from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
 from millbot_dynamics.model import RobotModel
 from millbot_dynamics.plant_config import cutting_setup
 from millbot_dynamics.trajectory import JointTrajectory
@@ -43,9 +43,8 @@ class ControllerRun:
         """The law of ``config``; ID laws get their own cutting-load prediction Q̂ (PD1: case 1, PD2: case 2)."""
         predictor = None
         if config.cutting_coefficients is not None:
-            setup = cutting_setup({**self.cutting_values, "cutting.enabled": True}, float(self.plan_info["spindle_rpm"]),
-                                  tuple(tuple(i) for i in self.plan_info.get("cutting_intervals", [])),
-                                  coefficient_set=config.cutting_coefficients)
+            setup = cutting_setup({**self.cutting_values, "cutting.enabled": True},
+                                  CuttingSchedule.from_plan_info(self.plan_info), coefficient_set=config.cutting_coefficients)
             load = CuttingLoad(self.robot, setup)
             predictor = lambda t, q, qd: load.evaluate(t, q)[0]  # noqa: E731
         return config.build(self.robot, predictor)

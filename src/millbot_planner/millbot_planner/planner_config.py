@@ -19,6 +19,7 @@ from millbot_dynamics.trajectory import JointTrajectory
 from .gcode import GCodeSettings, WorkOffset, read_gcode
 from .generators import arc_path, default_part, line_path, pocket_path, raster_path, with_approach
 from .ik import IKSettings, RedundancySettings, solve_joint_trajectory
+from .spin import ToolSpin, fix_tool_heading, heading_breakpoints
 from .surfaces import Plane
 from .timelaw import CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_law
 from .toolpath import ToolPath, read_csv
@@ -50,6 +51,9 @@ PLANNER_SCHEMA = (
     Parameter("limits.max_jerk", 10.0, "tool path jerk bound (m/s³)", positive),
     Parameter("limits.rapid_speed_mm_s", 50.0, "speed of G0 rapid moves and approaches (mm/s)", positive),
     Parameter("redundancy.platform_share", [0.5, 0.5], "8-DOF: share λ of the path carried by the platform (y_b, x_d)", length=2),
+    Parameter("redundancy.tool_spin", "tangent", "turn of the tool about its axis: tangent (x_E on the path tangent, "
+              "seed 002 §III-a) or fixed (x_E keeps its first heading; no wrist wind-up on closed contours)",
+              one_of(*(mode.value for mode in ToolSpin))),
     Parameter("ik.max_condition", 1000.0, "refuse configurations whose Jacobian condition number exceeds this", positive),
     Parameter("ik.max_joint_step", 0.05, "refuse a branch jump larger than this per sample (rad, m)", positive),
 )
@@ -123,6 +127,9 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
         top_speed = max(cutting.feed_speed, limits.rapid_speed, float(np.nanmax(toolpath.segment_feed, initial=0.0)))
         toolpath = toolpath.prefix(top_speed * values["duration"] * PREFIX_MARGIN + PREFIX_EXTRA)
     plan = truncated(plan_time_law(toolpath, config), values["duration"])
+    spin = ToolSpin(values["redundancy.tool_spin"])
+    if spin is ToolSpin.FIXED:
+        plan = fix_tool_heading(plan, plan.describe)
     settings = IKSettings(max_condition=values["ik.max_condition"], max_joint_step=values["ik.max_joint_step"],
                           redundancy=RedundancySettings(tuple(values["redundancy.platform_share"])))
     trajectory, condition = solve_joint_trajectory(robot, plan, settings)
@@ -134,6 +141,8 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
         "spindle_rpm": float(np.max(plan.spindle_speed_rpm)) if np.any(plan.spindle_speed_rpm) else float(values["spindle_rpm"]),
         "feed_speed_mm_s": float(cutting.feed_speed / MM),
         "cutting_intervals": [list(i) for i in plan.cutting_intervals()],
+        "tool_spin": spin.value,
+        "feed_heading": heading_breakpoints(plan.t, plan.feed_heading),
         "toolpath": toolpath.source,
         "samples": int(len(plan.t)),
         "max_condition_number": float(condition.max()),

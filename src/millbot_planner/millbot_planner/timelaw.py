@@ -130,7 +130,13 @@ class Plan:
     spindle_angle: np.ndarray
     spindle_speed_rpm: np.ndarray
     cutting: np.ndarray
+    feed_heading: np.ndarray  # ψ(t): angle about z_E from x_E to the feed direction (``spin``); 0 on the tangent
     metadata: dict
+
+    def describe(self, k: int) -> str:
+        """Sample k for error messages: index, time and position in mm in the jig frame."""
+        return (f"path sample {k} (t = {self.t[k]:.4f} s, position {np.round(self.position[k] * 1e3, 3).tolist()} mm "
+                f"in the jig frame)")
 
     def cutting_intervals(self) -> list[tuple[float, float]]:
         """[(t_start, t_end)) of the maximal sample runs with ``cutting`` True; t_end is the first sample that
@@ -314,7 +320,7 @@ def plan_time_law(path: ToolPath, config: TimeLawConfig = TimeLawConfig()) -> Pl
         "limits": asdict(config.limits), "geometry": asdict(config.geometry),
     }
     arrays = dict(t=t, rotation=rotation, arc_length=arc_length, feed_speed=feed_speed, programmed_feed=programmed,
-                  spindle_angle=theta, spindle_speed_rpm=spindle, cutting=cutting, **out)
+                  spindle_angle=theta, spindle_speed_rpm=spindle, cutting=cutting, feed_heading=np.zeros(count), **out)
     for value in arrays.values():
         value.setflags(write=False)
     return Plan(metadata=metadata, **arrays)

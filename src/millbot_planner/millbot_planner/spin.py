@@ -1,0 +1,99 @@
+"""The tool's turn about its own axis: a free coordinate for an axisymmetric cutter (seed 002 §III-a, seed 004 Eq. 5).
+
+Seed 002 §III-a lays the tool frame E on the surface frame of the path: z_E on the surface normal, x_E on
+the path tangent. A milling cutter is symmetric about z_E, so x_E only fixes the frame in which the cutting
+model is written (x along the feed, seed 000 Eqs. 21–26). Following the tangent turns the tool once about
+its axis per closed contour; on this robot the tool axis is x6 (6A_E), so the wrist joints wind up
+(joint 4 leaves ±2π in the first rings of a pocket). ``ToolSpin.FIXED`` removes that turn:
+
+    x_E = unit(h − (h·z_E) z_E),  y_E = z_E × x_E,  h = the feed direction x_F at the first sample,
+
+the same surface frame construction with a constant heading h (``frames.surface_frame``). The feed frame
+F of the seed (x_F on the tangent) then turns relative to the tool by the *feed heading*
+
+    ψ = atan2(y_E·x_F, x_E·x_F)   (x_F = cos ψ x_E + sin ψ y_E),
+
+which the cutting model takes into account (``millbot_dynamics.cutting_load``): the wrench is computed in F
+at the planned tooth angle and rotated by Rz(ψ) into E. ψ is carried in plan_info as piecewise-linear
+breakpoints within ``HEADING_TOLERANCE``. ``ToolSpin.TANGENT`` keeps the seed's frame (ψ ≡ 0).
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+from typing import Callable
+
+import numpy as np
+
+from .frames import surface_frame, vee
+from .timelaw import Plan
+
+HEADING_TOLERANCE = 1e-4  # rad (0.07 N of a 700 N force): largest deviation of the piecewise-linear ψ(t) from the sampled one
+_MIN_HEADING_SINE = np.sin(np.radians(10.0))  # the heading must stay at least 10° off the tool axis
+
+
+class ToolSpin(str, enum.Enum):
+    """How the planned tool frame turns about the tool axis (module docstring)."""
+
+    TANGENT = "tangent"
+    FIXED = "fixed"
+
+
+class HeadingError(ValueError):
+    """The fixed heading comes within 10° of the tool axis at some sample (the frame would be undefined)."""
+
+
+def fix_tool_heading(plan: Plan, describe: Callable[[int], str]) -> Plan:
+    """The plan with x_E held on the fixed heading h (module docstring) and the feed heading ψ(t) filled in.
+
+    ``describe(k)`` names sample k for error messages. Angular velocity and
+    acceleration follow from the frame's time derivatives: ω = vee(Ṙ Rᵀ), ω̇ = vee(R̈ Rᵀ) (the symmetric
+    part [ω]² of R̈ Rᵀ drops out).
+    """
+    feed_frame = plan.rotation
+    z = feed_frame[:, :, 2]
+    omega, alpha = plan.angular_velocity, plan.angular_acceleration
+    z1 = np.cross(omega, z)
+    z2 = np.cross(alpha, z) + np.cross(omega, z1)
+    heading = feed_frame[0, :, 0]
+    sine = np.linalg.norm(np.cross(np.broadcast_to(heading, z.shape), z), axis=1)
+    close = np.flatnonzero(sine < _MIN_HEADING_SINE)
+    if close.size:
+        raise HeadingError(f"fixed tool heading at {describe(int(close[0]))}: the tool axis comes within "
+                           f"{np.degrees(np.arcsin(sine[close[0]])):.1f}° of the heading (limit 10°)")
+    zero = np.zeros_like(z)
+    rotation, rate, second = surface_frame((np.broadcast_to(heading, z.shape), zero, zero), (z, z1, z2))
+    transpose = np.swapaxes(rotation, 1, 2)
+    x_feed = feed_frame[:, :, 0]
+    psi = np.unwrap(np.arctan2(np.einsum("ki,ki->k", rotation[:, :, 1], x_feed),
+                               np.einsum("ki,ki->k", rotation[:, :, 0], x_feed)))
+    arrays = {"rotation": rotation, "angular_velocity": vee(rate @ transpose),
+              "angular_acceleration": vee(second @ transpose), "feed_heading": psi}
+    for value in arrays.values():
+        value.setflags(write=False)
+    return dataclasses.replace(plan, **arrays)
+
+
+def heading_breakpoints(t: np.ndarray, psi: np.ndarray, tolerance: float = HEADING_TOLERANCE) -> list[list[float]]:
+    """[[t, ψ], …] whose linear interpolation stays within ``tolerance`` of ψ at every sample ([] if ψ ≡ 0).
+
+    Ramer–Douglas–Peucker on the samples (vertical distance), iterative.
+    """
+    if not np.any(np.abs(psi) > tolerance):
+        return []
+    keep = np.zeros(len(t), bool)
+    keep[[0, -1]] = True
+    pending = [(0, len(t) - 1)]
+    while pending:
+        first, last = pending.pop()
+        if last - first < 2:
+            continue
+        inner = slice(first + 1, last)
+        line = psi[first] + (psi[last] - psi[first]) * (t[inner] - t[first]) / (t[last] - t[first])
+        deviation = np.abs(psi[inner] - line)
+        worst = int(np.argmax(deviation))
+        if deviation[worst] > tolerance:
+            split = first + 1 + worst
+            keep[split] = True
+            pending += [(first, split), (split, last)]
+    return [[float(t[k]), float(psi[k])] for k in np.flatnonzero(keep)]
