@@ -91,3 +91,20 @@ def test_the_whole_seed000_pocket_plans_on_the_eight_dof_robot():
     run = plan_run(load_robot("robot8"), values)
     assert run.info["duration"] > 400 and run.info["max_condition_number"] < 10
     assert np.ptp(run.plan.feed_heading) > 8 * np.pi  # more than four turns of the feed direction, none in the wrist
+
+
+def test_pd1_predicts_the_turned_cutting_load_exactly_in_closed_loop():
+    """In-process sim of PD1 on square.ngc with a fixed heading: the plant and the controller's Q̂ turn the
+    wrench by the same ψ, so PD1 keeps tracking exactly through the corners (ψ from 0 to 3π/2)."""
+    from millbot_bringup.scenario import load_scenario
+    from millbot_bringup.simulation import simulate
+
+    scenario = load_scenario("seed000_pd1", {"duration": 12.0, "robot": "robot6", "controller": "id_pd_robot6.yaml",
+                                             "toolpath": {"source": "gcode", "file": "square.ngc"},
+                                             "planner": {"redundancy.tool_spin": "fixed"}})
+    result = simulate(scenario)
+    t = result.stamps_ns / 1e9
+    turned = result.tool_wrench[:, :3].any(axis=1) & (t > 5.0)
+    assert turned.sum() > 1000 and np.linalg.norm(result.tool_wrench[turned, :2], axis=1).mean() > 100.0
+    error = np.abs(result.q - result.q_desired)[t > 1.0].max()
+    assert error < 2e-6, error  # ZOH error in the corners (5e-7 rad); a Q̂ without ψ would be off by ~1e-4 rad
