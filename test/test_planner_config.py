@@ -81,12 +81,13 @@ def test_prefix_planning_equals_planning_the_whole_path():
 
 
 def test_millbot_plan_cli_writes_trajectory_and_figure(tmp_path):
+    """The whole G-code square, with the tool at a fixed heading (the seed's tangent frame winds the wrist up)."""
     out = tmp_path / "square.csv"
     done = subprocess.run([sys.executable, "-m", "millbot_bringup.cli", "plan", "square.ngc", "--robot", "robot6",
-                           "--duration", "1.0", "-o", str(out), "--plot"], capture_output=True, text=True)
+                           "--tool-spin", "fixed", "-o", str(out), "--plot"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     table = np.loadtxt(out, delimiter=",", skiprows=1)
-    assert table.shape == (1001, 1 + 3 * 6)
+    assert table.shape[1] == 1 + 3 * 6 and table[-1, 0] > 19.0
     assert out.with_suffix(".png").stat().st_size > 10_000
 
 

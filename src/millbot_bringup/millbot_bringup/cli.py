@@ -21,7 +21,7 @@ def _plan(args: argparse.Namespace) -> int:
     source = "default" if args.toolpath == "default" else ("gcode" if Path(args.toolpath).suffix.lower() in (".ngc", ".nc", ".gcode", ".tap") else "csv")
     values = validate(PLANNER_SCHEMA, {"robot": args.robot, "toolpath.source": source, "duration": args.duration,
                                        "control_rate": args.rate, "spindle_rpm": args.spindle_rpm, "flutes": args.flutes,
-                                       "feed_per_tooth_mm": args.feed_per_tooth_mm,
+                                       "feed_per_tooth_mm": args.feed_per_tooth_mm, "redundancy.tool_spin": args.tool_spin,
                                        **({"toolpath.file": args.toolpath} if source != "default" else {})}, "millbot plan")
     started = time.perf_counter()
     planned = plan_run(load_robot(args.robot), values)
@@ -118,6 +118,8 @@ def parser() -> argparse.ArgumentParser:
     plan.add_argument("--spindle-rpm", type=float, default=4000.0)
     plan.add_argument("--flutes", type=int, default=2)
     plan.add_argument("--feed-per-tooth-mm", type=float, default=0.1)
+    plan.add_argument("--tool-spin", choices=("tangent", "fixed"), default="tangent",
+                      help="tool frame about its axis: on the path tangent (seed 002) or at a fixed heading")
     plan.set_defaults(func=_plan)
     for name, func, text in (("run", _run, "run a scenario through the node graph (separate processes, DDS)"),
                              ("sim", _sim, "run a scenario in one process (same cores, no DDS)")):
