@@ -104,6 +104,11 @@ class RelativeKinematics:
     origins: np.ndarray       # (3, 6, N) points p_{i−1} on the arm joint axes (frame origins)
     tool_point: np.ndarray    # (3, N) tool point p
 
+    def take(self, index: np.ndarray) -> RelativeKinematics:
+        """The results of the configurations ``index`` (indices or a boolean mask over the N configurations)."""
+        return RelativeKinematics(self.rotation[index], self.position[index], self.jacobian[index],
+                                  self.axes[..., index], self.origins[..., index], self.tool_point[..., index])
+
     def bias_acceleration(self, qd: np.ndarray) -> np.ndarray:
         """(N, 6) J̇q̇ in the jig frame: relative tool acceleration at q̈ = 0 [linear; angular] (seed 002 Eq. 16)."""
         spin = self.axes * np.asarray(qd, float).T[None, :ARM_JOINTS]   # w_i = z_i q̇_i
