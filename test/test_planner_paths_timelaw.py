@@ -6,13 +6,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from millbot_cutting import seed000_setup
 from millbot_planner.frames import vee
 from millbot_planner.gcode import read_gcode
 from millbot_planner.generators import default_part, default_toolpath, line_path, pocket_corners, raster_path
 from millbot_planner.profile import build_profile, transition_distance, transition_time
 from millbot_planner.surfaces import Plane, drape
 from millbot_planner.toolpath import read_csv
-from millbot_planner.timelaw import SEED000_TABLE4, SEED004_TABLE5, MotionLimits, TimeLawConfig, plan_time_law
+from millbot_planner.timelaw import CuttingData, MotionLimits, TimeLawConfig, plan_time_law
+
+SEED000 = seed000_setup()
+SEED000_TABLE4 = CuttingData(SEED000.spindle_rpm, SEED000.tool.flutes, SEED000.cut.feed_per_tooth)
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "toolpaths"
 ORIGIN = default_part().origin
@@ -68,7 +72,7 @@ def test_profile_respects_every_interval_limit_and_short_intervals():
 
 
 def test_feed_from_cutting_data():
-    assert SEED004_TABLE5.feed_speed == pytest.approx(800e-3 / 60)  # n Z S_z = 800 mm/min
+    assert CuttingData().feed_speed == pytest.approx(800e-3 / 60)  # seed 004 Table 5: n Z S_z = 800 mm/min
     assert SEED000_TABLE4.spindle_speed_rpm == pytest.approx(498.2, abs=0.1)
     assert SEED000_TABLE4.feed_speed == pytest.approx(3.3e-3, rel=0.01)  # seed 000 Table 4: v_r = 3.3 mm/s
     plan = plan_time_law(line_path((0.0, 0.0), (0.02, 0.0), Plane(0.2)), TimeLawConfig(cutting=SEED000_TABLE4))

@@ -7,6 +7,7 @@ parameter dict of every node, exactly what the generated ``--params-file`` of ea
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,24 +19,22 @@ from millbot_dynamics.parameters import ParameterError, validate
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from millbot_fuzzy_ctrl.parameters import parse_parameters, read_parameters_file
+from millbot_cutting import PRESETS, EndMill
 from millbot_planner.planner_config import PLANNER_SCHEMA
 
-# Cutting presets: the seeds' tools and engagements (mm, as in the tables; see millbot_cutting.presets).
-# seed002: Table 4 of seed 002 (ball-end D = 20 mm, Z = 4, n = 1200 rpm, S_z = 0.1 mm, h0 = 0.5 mm); radial
-# width = D as for seed004 (not given).
-CUTTING_PRESETS = {
-    "seed002": {"cutting.tool": "ball_end_mill", "cutting.diameter_mm": 20.0, "cutting.flutes": 4, "cutting.helix_deg": 30.0,
-                "cutting.radial_width_mm": 20.0, "cutting.axial_depth_mm": 0.5, "cutting.feed_per_tooth_mm": 0.1,
-                "cutting.down_milling": True},
-    "seed000": {"cutting.tool": "end_mill", "cutting.diameter_mm": 20.0, "cutting.flutes": 4, "cutting.helix_deg": 30.0,
-                "cutting.radial_width_mm": 2.2, "cutting.axial_depth_mm": 15.0, "cutting.feed_per_tooth_mm": 0.1,
-                "cutting.down_milling": True},
-    "seed004": {"cutting.tool": "ball_end_mill", "cutting.diameter_mm": 8.0, "cutting.flutes": 2, "cutting.helix_deg": 30.0,
-                "cutting.radial_width_mm": 8.0, "cutting.axial_depth_mm": 0.2, "cutting.feed_per_tooth_mm": 0.1,
-                "cutting.down_milling": True},
-}
-# Spindle speed of each preset (rpm): seed 000 Table 4 v_c = 31.3 m/min on D = 20 mm; seed 004 Table 5 n = 4000.
-PRESET_SPINDLE_RPM = {"seed000": 31.3 / (3.141592653589793 * 0.020), "seed002": 1200.0, "seed004": 4000.0}
+
+def preset_parameters(name: str) -> tuple[dict[str, Any], float]:
+    """(cutting.* parameters in the schema's units, spindle rpm) of a millbot_cutting preset (seed000/002/004)."""
+    setup = PRESETS[name]()
+    mm = lambda metres: round(metres * 1e3, 9)  # noqa: E731  (the schema's unit; exact for the seeds' values)
+    tool, cut = setup.tool, setup.cut
+    cutting = {"cutting.tool": "end_mill" if isinstance(tool, EndMill) else "ball_end_mill",
+               "cutting.diameter_mm": mm(tool.diameter), "cutting.flutes": tool.flutes,
+               "cutting.helix_deg": round(math.degrees(tool.helix_angle), 9), "cutting.radial_width_mm": mm(cut.radial_width),
+               "cutting.axial_depth_mm": mm(cut.axial_depth), "cutting.feed_per_tooth_mm": mm(cut.feed_per_tooth),
+               "cutting.down_milling": cut.down_milling}
+    return cutting, round(setup.spindle_rpm, 9)
+
 
 TOP_KEYS = {"name", "description", "robot", "duration", "control_rate", "mode", "toolpath", "cutting", "disturbance",
             "controller", "controller_overrides", "initial_deviation", "plant", "planner"}
@@ -112,9 +111,10 @@ def _expand(data: dict, source: str) -> Scenario:
     rate = data.get("control_rate", 1000.0)
     cutting_section = dict(_section(data, "cutting", source))
     preset = cutting_section.pop("preset", "seed000")
-    if preset not in CUTTING_PRESETS:
-        raise _fail(source, "scenario.cutting.preset", f"unknown preset {preset!r} (have {sorted(CUTTING_PRESETS)})")
-    cutting = {**CUTTING_PRESETS[preset], **{f"cutting.{k}": v for k, v in cutting_section.items()}}
+    if preset not in PRESETS:
+        raise _fail(source, "scenario.cutting.preset", f"unknown preset {preset!r} (have {sorted(PRESETS)})")
+    preset_cutting, spindle_rpm = preset_parameters(preset)
+    cutting = {**preset_cutting, **{f"cutting.{k}": v for k, v in cutting_section.items()}}
     disturbance = {f"disturbance.{k}": v for k, v in _section(data, "disturbance", source).items()}
     recorded = disturbance.get("disturbance.recorded_csv")
     if recorded:  # relative names: next to the scenario, else in config/cutting
@@ -131,7 +131,7 @@ def _expand(data: dict, source: str) -> Scenario:
     if "tool_mm" in deviation:
         plant["initial_deviation_tool_mm"] = deviation["tool_mm"]
     planner = {**common, "control_rate": rate, "duration": data.get("duration", 0.0),
-               "spindle_rpm": PRESET_SPINDLE_RPM[preset],
+               "spindle_rpm": spindle_rpm,
                "flutes": cutting["cutting.flutes"], "feed_per_tooth_mm": cutting["cutting.feed_per_tooth_mm"],
                **{f"toolpath.{k}": v for k, v in _section(data, "toolpath", source).items()},
                **_section(data, "planner", source)}

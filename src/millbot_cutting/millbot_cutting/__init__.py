@@ -8,12 +8,12 @@ from .coefficients import Coefficients
 from .cut import Cut
 from .disturbance import Disturbance, RecordedWrench, noise_factor
 from .model import CuttingModel, CuttingWorkspace, cutting_model, cutting_wrench, tool_forces, tool_forces_at
-from .presets import MillingSetup, seed000_setup, seed004_setup
+from .presets import PRESETS, MillingSetup, seed000_setup, seed002_setup, seed004_setup
 from .tools import DEFAULT_HELIX_ANGLE, AxialDisks, BallEndMill, EndMill
 
 __all__ = [
-    "AxialDisks", "BallEndMill", "Coefficients", "Cut", "CuttingModel", "CuttingWorkspace",
+    "PRESETS", "AxialDisks", "BallEndMill", "Coefficients", "Cut", "CuttingModel", "CuttingWorkspace",
     "DEFAULT_HELIX_ANGLE", "Disturbance", "EndMill", "MillingSetup", "RecordedWrench", "average_forces",
-    "cutting_model", "cutting_wrench", "noise_factor", "seed000_setup", "seed004_setup", "tool_forces",
+    "cutting_model", "cutting_wrench", "noise_factor", "seed000_setup", "seed002_setup", "seed004_setup", "tool_forces",
     "tool_forces_at",
 ]

@@ -11,11 +11,16 @@ Seed 004 §V, Table 5 (ball-end mill): D = 8 mm, Z = 2, n = 4000 rpm, S_z = 0.1 
   Radial width: not given; choice B = D (the ball ploughs a full-width groove of depth h0, every disk is
   engaged over the whole front half 0..pi, so up/down milling give the same forces).  Coefficients: seed 004
   takes them from a reference without printing values; seed 000 Table 5 case 1 (same material) is used.
+Seed 002 Table 4 (ball-end mill): D = 20 mm, Z = 4, n = 1200 rpm, S_z = 0.1 mm, h0 = 0.5 mm; radial width B = D
+  as for seed 004 (not given); coefficients: case 1.
+
+``PRESETS`` names them for scenarios (``cutting: {preset: seed000}``).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 from .coefficients import Coefficients
 from .cut import Cut
@@ -32,6 +37,11 @@ class MillingSetup:
     cut: Cut
     spindle_speed: float  # Omega = 2 pi n / 60 (rad/s), seed 000 Eq. 24
     coefficients: Coefficients
+
+    @property
+    def spindle_rpm(self) -> float:
+        """Spindle speed n = 60 Omega / (2 pi) (rpm)."""
+        return self.spindle_speed * 60.0 / (2 * math.pi)
 
     @property
     def feed_speed(self) -> float:
@@ -51,12 +61,25 @@ def seed000_setup(case: int = 1) -> MillingSetup:
     )
 
 
-def seed004_setup() -> MillingSetup:
-    """Seed 004 Table 5 ball-end mill example (radial width and coefficients chosen, see module docstring)."""
-    diameter = 8 * _MM
+def _ball_end_groove(diameter: float, flutes: int, depth: float, rpm: float) -> MillingSetup:
+    """A ball-end mill ploughing a full-width groove (B = D) at S_z = 0.1 mm with case-1 coefficients."""
     return MillingSetup(
-        tool=BallEndMill(diameter, 2),
-        cut=Cut(radial_width=diameter, axial_depth=0.2 * _MM, feed_per_tooth=0.1 * _MM, down_milling=True),
-        spindle_speed=4000 * 2 * math.pi / 60,
+        tool=BallEndMill(diameter, flutes),
+        cut=Cut(radial_width=diameter, axial_depth=depth, feed_per_tooth=0.1 * _MM, down_milling=True),
+        spindle_speed=rpm * 2 * math.pi / 60,
         coefficients=Coefficients.case(1),
     )
+
+
+def seed004_setup() -> MillingSetup:
+    """Seed 004 Table 5 ball-end mill example (radial width and coefficients chosen, see module docstring)."""
+    return _ball_end_groove(8 * _MM, 2, 0.2 * _MM, 4000.0)
+
+
+def seed002_setup() -> MillingSetup:
+    """Seed 002 Table 4 ball-end mill example (radial width and coefficients chosen, see module docstring)."""
+    return _ball_end_groove(20 * _MM, 4, 0.5 * _MM, 1200.0)
+
+
+PRESETS: dict[str, Callable[[], MillingSetup]] = {"seed000": seed000_setup, "seed002": seed002_setup,
+                                                  "seed004": seed004_setup}

@@ -36,7 +36,8 @@ _LIMIT_MARGIN = 1.05  # geometric rates are inflated by this between limit sampl
 
 @dataclass(frozen=True)
 class CuttingData:
-    """Spindle speed n [rpm], number of teeth Z, feed per tooth S_z [m] (seed 004 Table 5, seed 000 Table 4)."""
+    """Spindle speed n [rpm], number of teeth Z, feed per tooth S_z [m]; defaults: seed 004 Table 5 (the seeds'
+    examples are millbot_cutting.PRESETS)."""
 
     spindle_speed_rpm: float = 4000.0
     teeth: int = 2
@@ -51,10 +52,6 @@ class CuttingData:
     def feed_speed(self) -> float:
         """v_f = n·Z·S_z / 60 [m/s]."""
         return self.spindle_speed_rpm * self.teeth * self.feed_per_tooth / 60.0
-
-
-SEED004_TABLE5 = CuttingData(4000.0, 2, 0.1e-3)
-SEED000_TABLE4 = CuttingData(31.3 / (math.pi * 0.020), 4, 0.1e-3)  # n = v_c/(πD) = 498 rpm
 
 
 @dataclass(frozen=True)
@@ -100,7 +97,7 @@ class MotionLimits:
 class TimeLawConfig:
     """Cutting data (default feed and spindle), motion limits, corner blending, control rate [Hz]."""
 
-    cutting: CuttingData = SEED004_TABLE5
+    cutting: CuttingData = CuttingData()
     limits: MotionLimits = field(default_factory=MotionLimits)
     geometry: GeometrySettings = field(default_factory=GeometrySettings)
     control_rate: float = 1000.0
