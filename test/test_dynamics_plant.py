@@ -57,7 +57,7 @@ def test_inverse_dynamics_torque_tracks_open_loop_with_second_order_convergence(
 
 def test_cutting_load_maps_the_tool_wrench_through_the_jacobian():
     setup = seed004_setup()
-    cutting = CuttingSetup(setup.tool, setup.coefficients, setup.cut, CuttingSchedule(setup.spindle_speed, ((0.0, 1.0),)))
+    cutting = CuttingSetup(setup.tool, setup.coefficients, setup.cut, CuttingSchedule(((0.0, 0.0, setup.spindle_speed),), ((0.0, 1.0),)))
     load = CuttingLoad(ROBOT6, cutting)
     q = ROBOT6.home
     rotation = ROBOT6.tool_pose(q)[:3, :3]

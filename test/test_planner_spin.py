@@ -67,7 +67,7 @@ def test_breakpoints_interpolate_psi_within_the_tolerance(square_runs):
     assert np.abs(interpolated - fixed.plan.feed_heading).max() <= HEADING_TOLERANCE * (1 + 1e-9)
     assert heading_breakpoints(fixed.plan.t, np.zeros(len(fixed.plan.t))) == []
     with pytest.raises(ValueError, match="must increase"):
-        CuttingSchedule(1.0, (), ((0.0, 0.0), (0.0, 1.0)))
+        CuttingSchedule(((0.0, 0.0, 1.0),), (), (), ((0.0, 0.0), (0.0, 1.0)))
 
 
 def test_the_cutting_force_on_the_part_is_the_same_with_either_frame(square_runs):

@@ -1,19 +1,23 @@
 """Cutting load on the robot: milling wrench in the tool frame → generalized force Q_cut (seed 000 Eqs. 13–26).
 
-The wrench is evaluated on the actual tool: the model frame of millbot_cutting is the tool frame E (x_E along
-the feed, z_E along the tool axis out of the part) taken at the actual configuration q, so the force turns with
-the actual tool; the spindle angle follows the planned law θ(t) = Ω t (seed 000 Eq. 24); the chip load is the
-planned one (S_z of the cutting data, Eq. 26), as in the seeds. Engagement only inside the plan's cutting
-intervals. The tilting moments Mx, My about the tool tip are left out (seed 000 §6 and seed 004 §V ignore them);
-Mz about the tool axis is kept. (Scaling S_z with the instantaneous tool velocity was tried and rejected: a vibrating tool's velocity
-dwarfs the 3.3 mm/s feed, and the velocity-driven force then feeds the vibration — an artefact, since a real
-chip depends on the surface left by the previous tooth, not on the tool's velocity.) The same class serves the plant (true coefficients) and the ID+PD controller's prediction Q̂
-(its own coefficients), so PD1 predicts exactly what the plant applies when the disturbance is off.
+The wrench is evaluated on the actual tool: the model frame of millbot_cutting is the feed frame (x along
+the feed, z along the tool axis out of the part), which is the tool frame E turned by the plan's feed heading ψ
+about z_E (ψ ≡ 0 when x_E follows the tangent, millbot_planner.spin), taken at the actual configuration q, so
+the force turns with the actual tool. The spindle angle follows the plan's law θ(t) (seed 000 Eq. 24, one
+piece per spindle speed), and the chip load is the planned one: S_z = v_f/(n Z) of the programmed feed (Eq. 26;
+a G-code F word changes it) or, without a chip-load schedule, the Cut's S_z. Engagement only inside the plan's
+cutting intervals. The tilting moments Mx, My about the tool tip are left out (seed 000 §6 and seed 004 §V
+ignore them); Mz about the tool axis is kept. (Scaling S_z with the instantaneous tool velocity was tried and
+rejected: a vibrating tool's velocity dwarfs the 3.3 mm/s feed, and the velocity-driven force then feeds the
+vibration — an artefact, since a real chip depends on the surface left by the previous tooth, not on the tool's
+velocity.) The same class serves the plant (true coefficients) and the ID+PD controller's prediction Q̂ (its own
+coefficients), so PD1 predicts exactly what the plant applies when the disturbance is off.
 """
 from __future__ import annotations
 
+import bisect
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -26,33 +30,57 @@ from .model import RobotModel
 
 @dataclass(frozen=True)
 class CuttingSchedule:
-    """The plan's side of a cut: spindle law θ = Ω t (Ω in rad/s), cutting intervals [t0, t1) and the feed
-    heading ψ(t) (piecewise linear through (t, ψ) breakpoints, held at the ends; none: ψ ≡ 0)."""
+    """The plan's side of a cut, all piecewise in time t [s] (SI):
 
-    spindle_speed: float
+    - spindle law: pieces (t_k, θ_k, Ω_k), θ(t) = θ_k + Ω_k (t − t_k) from t_k on (seed 000 Eq. 24), Ω in rad/s;
+    - cutting intervals [t0, t1);
+    - chip load: pieces (t_k, S_z,k) [m] held from t_k on (none: the Cut's own S_z);
+    - feed heading ψ(t): linear between (t, ψ) breakpoints, held at the ends (none: ψ ≡ 0).
+    """
+
+    spindle_law: tuple[tuple[float, float, float], ...]
     cutting_intervals: tuple[tuple[float, float], ...] = ()
+    chip_load: tuple[tuple[float, float], ...] = ()
     feed_heading: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
-        times = [t for t, _ in self.feed_heading]
-        if any(b <= a for a, b in zip(times, times[1:])):
-            raise ValueError(f"feed_heading breakpoint times must increase, got {times[:5]}…")
-        object.__setattr__(self, "_heading_t", np.array(times, float))
+        for name in ("spindle_law", "chip_load", "feed_heading"):
+            times = [piece[0] for piece in getattr(self, name)]
+            if any(b <= a for a, b in zip(times, times[1:])):
+                raise ValueError(f"cutting schedule: {name} times must increase, got {times[:5]}…")
+        if not self.spindle_law:
+            raise ValueError("cutting schedule: the spindle law needs at least one piece")
+        ends = [piece[0] for piece in self.spindle_law[1:]] + [math.inf]
+        for (start, _, omega), end in zip(self.spindle_law, ends):
+            cut = next((t0 for t0, t1 in self.cutting_intervals if t0 < end and t1 > start), None)
+            if omega <= 0 and cut is not None:
+                raise ValueError(f"cutting schedule: the tool cuts at t = {max(cut, start):g} s with spindle speed "
+                                 f"{omega * 60 / (2 * math.pi):g} rpm; the cutting model needs M3 (clockwise, n > 0)")
+        object.__setattr__(self, "_spindle_t", [piece[0] for piece in self.spindle_law])
+        object.__setattr__(self, "_chip_t", [piece[0] for piece in self.chip_load])
+        object.__setattr__(self, "_heading_t", np.array([t for t, _ in self.feed_heading], float))
         object.__setattr__(self, "_heading_psi", np.array([psi for _, psi in self.feed_heading], float))
 
     @classmethod
     def from_plan_info(cls, info: Mapping[str, Any]) -> CuttingSchedule:
-        """From the /millbot/plan_info mapping (spindle_rpm, cutting_intervals, feed_heading)."""
-        pairs = lambda key: tuple(tuple(map(float, pair)) for pair in info.get(key, []))  # noqa: E731
-        return cls(float(info["spindle_rpm"]) * 2.0 * math.pi / 60.0, pairs("cutting_intervals"), pairs("feed_heading"))
+        """From the /millbot/plan_info mapping (spindle_law in rpm, cutting_intervals, chip_load_mm, feed_heading)."""
+        pieces = lambda key, scale=(1.0, 1.0, 1.0): tuple(  # noqa: E731
+            tuple(float(v) * f for v, f in zip(piece, scale)) for piece in info.get(key, []))
+        return cls(pieces("spindle_law", (1.0, 1.0, 2.0 * math.pi / 60.0)), pieces("cutting_intervals"),
+                   pieces("chip_load_mm", (1.0, 1e-3)), pieces("feed_heading"))
 
     def spindle_angle(self, t: float) -> float:
-        """θ(t) = 2πn t / 60 (seed 000 Eq. 24), the tooth angle in the feed frame."""
-        return self.spindle_speed * t
+        """θ(t) (seed 000 Eq. 24), the tooth angle in the feed frame."""
+        t_k, theta_k, omega = self.spindle_law[max(bisect.bisect_right(self._spindle_t, t) - 1, 0)]
+        return theta_k + omega * (t - t_k)
 
     def engaged(self, t: float) -> bool:
         """True inside one of the plan's cutting intervals [t0, t1)."""
         return any(t0 <= t < t1 for t0, t1 in self.cutting_intervals)
+
+    def feed_per_tooth(self, t: float) -> float | None:
+        """The planned S_z at t [m] (None without a chip-load schedule)."""
+        return self.chip_load[max(bisect.bisect_right(self._chip_t, t) - 1, 0)][1] if self.chip_load else None
 
     def heading(self, t: float) -> float:
         """ψ(t): angle about z_E from x_E to the feed direction (millbot_planner.spin)."""
@@ -75,6 +103,7 @@ class CuttingLoad:
 
     robot: RobotModel
     setup: CuttingSetup
+    _cuts: dict[float, Cut] = field(default_factory=dict, repr=False)  # the Cut of each planned S_z
 
     def tool_wrench(self, t: float) -> np.ndarray:
         """[F; M] the workpiece exerts on the tool, in frame E, at time t (seed 000 Eqs. 21–26); Mx = My = 0.
@@ -82,7 +111,9 @@ class CuttingLoad:
         Computed in the feed frame F and turned into E by Rz(ψ) (ψ = the plan's feed heading, 0 when x_E is
         on the tangent)."""
         setup, schedule = self.setup, self.setup.schedule
-        wrench = cutting_wrench(setup.tool, setup.coefficients, setup.cut, schedule.spindle_angle(t), schedule.engaged(t))
+        per_tooth = schedule.feed_per_tooth(t)
+        cut = setup.cut if per_tooth is None else self._cuts.setdefault(per_tooth, replace(setup.cut, feed_per_tooth=per_tooth))
+        wrench = cutting_wrench(setup.tool, setup.coefficients, cut, schedule.spindle_angle(t), schedule.engaged(t))
         psi = schedule.heading(t)
         if psi:
             c, s = math.cos(psi), math.sin(psi)
