@@ -95,32 +95,27 @@ def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RelativeKinematics:
-    """Tool pose and relative Jacobian of N configurations in the jig frame, with the joint axes J̇q̇ needs."""
+    """Tool pose and relative Jacobian of N configurations in the jig frame, with the arm columns J̇q̇ needs."""
 
     rotation: np.ndarray      # (N, 3, 3) {}^dC_E
     position: np.ndarray      # (N, 3) {}^dr_E (m)
     jacobian: np.ndarray      # (N, 6, n) relative geometric Jacobian [linear; angular], jig frame
-    axes: np.ndarray          # (3, 6, N) joint axes z_{i−1} of the arm joints
-    origins: np.ndarray       # (3, 6, N) points p_{i−1} on the arm joint axes (frame origins)
-    tool_point: np.ndarray    # (3, N) tool point p
-
-    def take(self, index: np.ndarray) -> RelativeKinematics:
-        """The results of the configurations ``index`` (indices or a boolean mask over the N configurations)."""
-        return RelativeKinematics(self.rotation[index], self.position[index], self.jacobian[index],
-                                  self.axes[..., index], self.origins[..., index], self.tool_point[..., index])
+    axes: np.ndarray          # (3, 6, N) arm joint axes z_i (the angular arm columns)
+    levers: np.ndarray        # (3, 6, N) z_i × (p − p_i) (the linear arm columns)
 
     def bias_acceleration(self, qd: np.ndarray) -> np.ndarray:
-        """(N, 6) J̇q̇ in the jig frame: relative tool acceleration at q̈ = 0 [linear; angular] (seed 002 Eq. 16)."""
-        spin = self.axes * np.asarray(qd, float).T[None, :ARM_JOINTS]   # w_i = z_i q̇_i
-        omega = np.cumsum(spin, axis=1)                                 # ω_i = Σ_{j ≤ i} w_j
-        before = np.concatenate((np.zeros_like(spin[:, :1]), omega[:, :-1]), axis=1)  # ω_{i−1}
-        spin_rate = _cross(before, spin)                                # ẇ_i = ω_{i−1} × w_i
-        points = np.concatenate((self.origins, self.tool_point[:, None]), axis=1)
-        speeds = np.cumsum(_cross(omega, np.diff(points, axis=1)), axis=1)  # v_{i+1} = v_i + ω_i × (p_{i+1} − p_i)
-        origin_speeds = np.concatenate((np.zeros_like(speeds[:, :1]), speeds[:, :-1]), axis=1)
-        lever = self.tool_point[:, None] - self.origins
-        linear = (_cross(spin_rate, lever) + _cross(spin, speeds[:, -1:] - origin_speeds)).sum(axis=1)
-        return np.concatenate((linear, spin_rate.sum(axis=1))).T
+        """(N, 6) J̇q̇ in the jig frame: relative tool acceleration at q̈ = 0 [linear; angular] (seed 002 Eq. 16).
+
+        With w_i = z_i q̇_i, u_i = (z_i × (p − p_i)) q̇_i and ω_{i−1} = Σ_{k<i} w_k, the derivatives of the
+        columns, ż_i = ω_{i−1} × z_i and d/dt (p − p_i) = ω_{i−1} × (p − p_i) + Σ_{k≥i} u_k, give (with the
+        Jacobi identity) J̇q̇ = Σ_i [ω_{i−1} × u_i + w_i × Σ_{k≥i} u_k;  ω_{i−1} × w_i].
+        """
+        rates = np.asarray(qd, float).T[:ARM_JOINTS]
+        spin, sweep = self.axes * rates, self.levers * rates        # w_i, u_i
+        before = np.cumsum(spin, axis=1) - spin                     # ω_{i−1}
+        beyond = np.cumsum(sweep[:, ::-1], axis=1)[:, ::-1]         # Σ_{k≥i} u_k
+        linear = (_cross(before, sweep) + _cross(spin, beyond)).sum(axis=1)
+        return np.concatenate((linear, _cross(before, spin).sum(axis=1))).T
 
 
 def relative_kinematics(geometry: ChainGeometry, q: np.ndarray) -> RelativeKinematics:
@@ -143,9 +138,10 @@ def relative_kinematics(geometry: ChainGeometry, q: np.ndarray) -> RelativeKinem
     frame = np.stack((x, y, z), axis=1)                                           # (3, 3, N) {}^dC_6
     tool_point = position + np.einsum("icn,c->in", frame, geometry.tool_offset)
     rotation = np.einsum("icn,cj->nij", frame, geometry.tool_rotation)
+    levers = _cross(axes, tool_point[:, None] - origins)
     jacobian = np.empty((count, 6, geometry.n_joints))
-    jacobian[:, :3, :ARM_JOINTS] = _cross(axes, tool_point[:, None] - origins).transpose(2, 0, 1)
+    jacobian[:, :3, :ARM_JOINTS] = levers.transpose(2, 0, 1)
     jacobian[:, 3:, :ARM_JOINTS] = axes.transpose(2, 0, 1)
     jacobian[:, :3, ARM_JOINTS:] = -geometry.platform_axes  # the jig moves under the tool: −a_j
     jacobian[:, 3:, ARM_JOINTS:] = 0.0
-    return RelativeKinematics(rotation, np.ascontiguousarray(tool_point.T), jacobian, axes, origins, tool_point)
+    return RelativeKinematics(rotation, np.ascontiguousarray(tool_point.T), jacobian, axes, levers)

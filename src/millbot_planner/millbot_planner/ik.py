@@ -73,7 +73,7 @@ class IKSettings:
     max_condition: float = 1e3
     max_joint_step: float = 0.05
     redundancy: RedundancySettings = field(default_factory=RedundancySettings)
-    coarse_step: int = 32
+    coarse_step: int = 64
 
     def __post_init__(self) -> None:
         for name in ("position_tolerance", "orientation_tolerance", "max_condition", "max_joint_step"):
@@ -197,7 +197,7 @@ def _solve_one_by_one(work: _Workspace, samples: range | tuple[int, ...], previo
 
 
 def _solve_batched(work: _Workspace, start: int, stop: int) -> int:
-    """Samples start+1..stop (start solved): coarse ones one by one, the rest interpolated and refined at once.
+    """Samples start+1..stop (start solved): every coarse_step-th one by one, all of them interpolated and refined at once.
 
     Returns the last sample of the accepted run start..k (every sample converged, within the condition
     bound and agreeing with the point-by-point warm start; see the module docstring).
@@ -209,20 +209,19 @@ def _solve_batched(work: _Workspace, start: int, stop: int) -> int:
         except PlanningError:  # handed back: the point-by-point solver names the first failing sample
             break
         nodes.append(k)
-    span = np.arange(start + 1, nodes[-1] + 1)
-    fine = span[~np.isin(span, nodes)]
-    right = np.searchsorted(nodes, fine)
+    if len(nodes) == 1:
+        return start
+    samples = np.arange(start + 1, nodes[-1] + 1)
+    right = np.searchsorted(nodes, samples)  # at a node: the node itself (the interpolation reproduces it)
     try:
-        converged = _refine(work, fine, _interpolate(work, np.take(nodes, right - 1), np.take(nodes, right), fine))
+        accepted = _refine(work, samples, _interpolate(work, np.take(nodes, right - 1), np.take(nodes, right), samples))
     except np.linalg.LinAlgError:  # an exactly singular Jacobian: handed back
         return start
-    accepted = np.ones(len(span), bool)
-    accepted[fine - start - 1] = converged
-    accepted &= np.abs(work.q[span] - work.warm_start(span, span - 1)).max(axis=1) <= WARM_START_AGREEMENT
-    span = span[: np.argmin(accepted)] if not accepted.all() else span
-    work.condition[span] = _condition_numbers(work.jacobian[span])
-    above = np.flatnonzero(work.condition[span] > work.settings.max_condition)
-    return int(span[above[0]] - 1 if above.size else span[-1] if span.size else start)
+    accepted &= np.abs(work.q[samples] - work.warm_start(samples, samples - 1)).max(axis=1) <= WARM_START_AGREEMENT
+    samples = samples[: np.argmin(accepted)] if not accepted.all() else samples
+    work.condition[samples] = _condition_numbers(work.jacobian[samples])
+    above = np.flatnonzero(work.condition[samples] > work.settings.max_condition)
+    return int(samples[above[0]] - 1 if above.size else samples[-1] if samples.size else start)
 
 
 def _interpolate(work: _Workspace, left: np.ndarray, right: np.ndarray, samples: np.ndarray) -> np.ndarray:
@@ -253,26 +252,33 @@ def _solve(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
 
 
 def _refine(work: _Workspace, samples: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Newton iterations on all samples at once from guesses q (seed 004 Eq. 16); stores the converged ones, returns the mask."""
+    """Newton iterations on consecutive samples at once from guesses q (seed 004 Eq. 16); stores q, q̇, q̈, J; converged mask.
+
+    All samples are evaluated once; only those not yet within the tolerances take Newton steps, together.
+    """
     plan, settings, geometry = work.plan, work.settings, robot_geometry(work.robot)
-    converged, active = np.zeros(len(samples), bool), np.arange(len(samples))
+    converged, index, targets = np.zeros(len(samples), bool), np.arange(len(samples)), slice(samples[0], samples[-1] + 1)
     for iteration in range(REFINE_ITERATIONS + 1):
         kinematics = relative_kinematics(geometry, q)
-        error, valid = _pose_errors(kinematics, plan.rotation[samples[active]], plan.position[samples[active]])
-        done = (valid & (np.einsum("ni,ni->n", error[:, :3], error[:, :3]) < settings.position_tolerance ** 2)
-                & (np.einsum("ni,ni->n", error[:, 3:], error[:, 3:]) < settings.orientation_tolerance ** 2))
-        if done.any():
-            work.q[samples[active[done]]] = q[done]
-            _store_rates(work, samples[active[done]], kinematics if done.all() else kinematics.take(done))
-            converged[active[done]] = True
-        if done.all() or iteration == REFINE_ITERATIONS:
+        error, valid = _pose_errors(kinematics, plan.rotation[targets], plan.position[targets])
+        converged[index] = (valid & (np.einsum("ni,ni->n", error[:, :3], error[:, :3]) < settings.position_tolerance ** 2)
+                            & (np.einsum("ni,ni->n", error[:, 3:], error[:, 3:]) < settings.orientation_tolerance ** 2))
+        finished = converged[index].all() or iteration == REFINE_ITERATIONS
+        if iteration == 0 or finished:  # all samples at the first pass, then the ones that iterated on
+            work.q[targets] = q
+            _store_rates(work, targets, kinematics)
+        if finished:
             return converged
-        active, q, error = active[~done], q[~done], error[~done]
-        q[:, :ARM_JOINTS] += _solve(kinematics.jacobian[~done, :, :ARM_JOINTS], error)
+        jacobian = kinematics.jacobian[:, :, :ARM_JOINTS]
+        if iteration == 0:
+            off = ~converged
+            index, q, error, jacobian = index[off], q[off], error[off], jacobian[off]
+            targets = samples[index]
+        q[:, :ARM_JOINTS] += _solve(jacobian, error)  # samples converged in the meantime too: a ~0 step
     return converged
 
 
-def _store_rates(work: _Workspace, samples: np.ndarray, kinematics: RelativeKinematics) -> None:
+def _store_rates(work: _Workspace, samples: slice | np.ndarray, kinematics: RelativeKinematics) -> None:
     """Batched q̇ = J⁻¹(ṗ − J_p q̇_p), q̈ = J⁻¹(p̈ − J̇q̇ − J_p q̈_p) at solved samples (seed 002 Eqs. 12–16) and their J."""
     arm, platform_part = kinematics.jacobian[:, :, :ARM_JOINTS], kinematics.jacobian[:, :, ARM_JOINTS:]
     qd, qdd = work.qd[samples], work.qdd[samples]
