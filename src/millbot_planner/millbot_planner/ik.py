@@ -43,8 +43,9 @@ CHUNK_SEGMENTS = 64           # coarse steps per batch at most (bounds the work 
 REFINE_ITERATIONS = 3         # batched Newton steps from the interpolated guess before a sample is handed back
 EIGENVALUE_CONDITION_LIMIT = 1e4  # above it the condition number comes from an SVD (JᵀJ squares it: ~ε·cond² error)
 WARM_START_AGREEMENT = 1e-4   # rad (m for the platform): |q_k − warm start_k|∞ of an accepted batched sample
-# Basis of the agreement bound: the one-by-one warm start misses the root by O(h³ d³q/dt³), ~1e-9 at 1 kHz, and at a
-# condition number ≤ max_condition (1e3) Newton's basin around the root is ~σ_min / |∂²f/∂q²| ≥ ~1e-3, far wider.
+# Basis of the bound: the point-by-point warm start misses the root by O(h³ d³q/dt³) (measured ≤ 2e-9 on the default
+# path at 1 kHz), while IK branches lie ≥ ~0.1 rad apart and, at condition numbers ≤ max_condition (samples above are
+# re-solved one by one), Newton's basin around a root (~σ_min / |∂²f/∂q²|) is estimated at ≥ ~1e-3.
 
 
 class PlanningError(ValueError):
@@ -136,10 +137,11 @@ def solve_joint_trajectory(robot: RobotModel, plan: Plan, settings: IKSettings =
     while done < last:
         stop = min(done + segments * stride, last)
         accepted = _solve_batched(work, done, stop)
-        if accepted < stop:  # from the first rejected sample, one coarse step one by one (raises at a real failure)
-            stop = min(accepted + stride, last)
+        if accepted == stop:
+            segments = min(2 * segments, CHUNK_SEGMENTS)
+        else:  # from the first rejected sample, one coarse step one by one (raises at a real failure), then small batches
+            stop, segments = min(accepted + stride, last), 1
             _solve_segment(work, range(accepted + 1, stop + 1), accepted)
-        segments = min(2 * segments, CHUNK_SEGMENTS) if accepted == stop else 1
         done = stop
     above = np.flatnonzero(work.condition > settings.max_condition)
     if above.size:  # checked before the motion: a near-singular spike would otherwise look like a branch jump
