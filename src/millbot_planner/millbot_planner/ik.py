@@ -36,7 +36,7 @@ from millbot_dynamics import RobotModel
 from millbot_dynamics.batch_kinematics import RelativeKinematics, relative_kinematics, robot_geometry
 from millbot_dynamics.trajectory import JointTrajectory
 
-from .timelaw import Plan
+from .timelaw import Plan, describe_sample
 
 ARM_JOINTS = 6
 CHUNK_SEGMENTS = 64           # coarse steps per batch at most (bounds the work redone after a rejected sample)
@@ -50,6 +50,10 @@ WARM_START_AGREEMENT = 1e-4   # rad (m for the platform): |q_k − warm start_k|
 
 class PlanningError(ValueError):
     """Planning failed at a path point; the message names the sample, its time and its position."""
+
+
+class JointLimitError(PlanningError):
+    """A planned joint leaves its range."""
 
 
 @dataclass(frozen=True)
@@ -86,10 +90,6 @@ class IKSettings:
                              f"{self.first_point_iterations}")
         if self.coarse_step < 1:
             raise ValueError(f"ik.coarse_step must be >= 1, got {self.coarse_step}")
-
-
-def _describe(plan: Plan, k: int) -> str:
-    return f"path sample {k} (t = {plan.t[k]:.4f} s, position {np.round(plan.position[k] * 1e3, 3).tolist()} mm in the jig frame)"
 
 
 @dataclass
@@ -145,7 +145,7 @@ def solve_joint_trajectory(robot: RobotModel, plan: Plan, settings: IKSettings =
         done = stop
     above = np.flatnonzero(work.condition > settings.max_condition)
     if above.size:  # checked before the motion: a near-singular spike would otherwise look like a branch jump
-        raise PlanningError(f"near-singular configuration at {_describe(plan, int(above[0]))}: Jacobian condition number "
+        raise PlanningError(f"near-singular configuration at {describe_sample(plan, int(above[0]))}: Jacobian condition number "
                             f"{work.condition[above[0]]:.3g} > {settings.max_condition:.3g}")
     _check_motion(robot, plan, work.q, settings)
     return JointTrajectory(robot.joint_names, work.t, work.q, work.qd, work.qdd), work.condition
@@ -180,7 +180,7 @@ def _solve_one_by_one(work: _Workspace, samples: range | tuple[int, ...], previo
             if error[:3] @ error[:3] < tolerance[0] and error[3:] @ error[3:] < tolerance[1]:
                 break
             if iteration == limit:
-                raise PlanningError(f"unreachable {_describe(plan, k)}: inverse kinematics did not converge in {limit} "
+                raise PlanningError(f"unreachable {describe_sample(plan, k)}: inverse kinematics did not converge in {limit} "
                                     f"iterations (residual {np.linalg.norm(error[:3]) * 1e3:.3g} mm, {np.linalg.norm(error[3:]):.3g} rad)")
             step = np.linalg.lstsq(jacobian[:, :ARM_JOINTS], error, rcond=None)[0]
             if k == 0:  # the first point starts far from the solution: damp the Newton step
@@ -189,7 +189,7 @@ def _solve_one_by_one(work: _Workspace, samples: range | tuple[int, ...], previo
         try:
             inverse = np.linalg.inv(jacobian[:, :ARM_JOINTS])
         except np.linalg.LinAlgError:
-            raise PlanningError(f"singular configuration at {_describe(plan, k)}: the arm Jacobian is not invertible") from None
+            raise PlanningError(f"singular configuration at {describe_sample(plan, k)}: the arm Jacobian is not invertible") from None
         qd, qdd = work.qd[k], work.qdd[k]
         platform_part = jacobian[:, ARM_JOINTS:]
         qd[:ARM_JOINTS] = inverse @ (work.twist[k] - platform_part @ qd[ARM_JOINTS:])
@@ -306,12 +306,12 @@ def _check_motion(robot: RobotModel, plan: Plan, q: np.ndarray, settings: IKSett
     jumps = np.abs(np.diff(q, axis=0)) > settings.max_joint_step
     if jumps.any():
         k, joint = np.argwhere(jumps)[0]
-        raise PlanningError(f"branch jump at {_describe(plan, k + 1)}: {robot.joint_names[joint]} moved "
+        raise PlanningError(f"branch jump at {describe_sample(plan, k + 1)}: {robot.joint_names[joint]} moved "
                             f"{q[k + 1, joint] - q[k, joint]:.4g} in one sample (limit {settings.max_joint_step})")
     outside = (q < robot.lower_limits) | (q > robot.upper_limits)
     if outside.any():
         k, joint = np.argwhere(outside)[0]
-        raise PlanningError(f"joint limit violated at {_describe(plan, k)}: {robot.joint_names[joint]} = {q[k, joint]:.4f} "
+        raise JointLimitError(f"joint limit violated at {describe_sample(plan, k)}: {robot.joint_names[joint]} = {q[k, joint]:.4f} "
                             f"outside [{robot.lower_limits[joint]:.4f}, {robot.upper_limits[joint]:.4f}]")
 
 

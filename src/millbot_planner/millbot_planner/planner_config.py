@@ -18,8 +18,8 @@ from millbot_dynamics.trajectory import JointTrajectory
 
 from .gcode import GCodeSettings, WorkOffset, read_gcode
 from .generators import arc_path, default_part, line_path, pocket_path, raster_path, with_approach
-from .ik import IKSettings, RedundancySettings, solve_joint_trajectory
-from .spin import ToolSpin, fix_tool_heading, heading_breakpoints
+from .ik import IKSettings, JointLimitError, RedundancySettings, solve_joint_trajectory
+from .spin import WIND_UP_HINT, ToolSpin, fix_tool_heading, heading_breakpoints
 from .surfaces import Plane
 from .timelaw import CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_law
 from .toolpath import ToolPath, read_csv
@@ -129,10 +129,15 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
     plan = truncated(plan_time_law(toolpath, config), values["duration"])
     spin = ToolSpin(values["redundancy.tool_spin"])
     if spin is ToolSpin.FIXED:
-        plan = fix_tool_heading(plan, plan.describe)
+        plan = fix_tool_heading(plan)
     settings = IKSettings(max_condition=values["ik.max_condition"], max_joint_step=values["ik.max_joint_step"],
                           redundancy=RedundancySettings(tuple(values["redundancy.platform_share"])))
-    trajectory, condition = solve_joint_trajectory(robot, plan, settings)
+    try:
+        trajectory, condition = solve_joint_trajectory(robot, plan, settings)
+    except JointLimitError as error:
+        if spin is ToolSpin.TANGENT:
+            raise JointLimitError(f"{error} ({WIND_UP_HINT})") from None
+        raise
     info = {
         "robot": values["robot"],
         "joint_names": list(robot.joint_names),

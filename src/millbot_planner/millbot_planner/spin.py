@@ -21,12 +21,11 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from typing import Callable
 
 import numpy as np
 
 from .frames import surface_frame, vee
-from .timelaw import Plan
+from .timelaw import Plan, describe_sample
 
 HEADING_TOLERANCE = 1e-4  # rad (0.07 N of a 700 N force): largest deviation of the piecewise-linear ψ(t) from the sampled one
 _MIN_HEADING_SINE = np.sin(np.radians(10.0))  # the heading must stay at least 10° off the tool axis
@@ -39,15 +38,18 @@ class ToolSpin(str, enum.Enum):
     FIXED = "fixed"
 
 
+WIND_UP_HINT = ("x_E follows the path tangent (seed 002 §III-a), so every corner turns the tool about its axis "
+                "and the wrist winds up; redundancy.tool_spin: fixed (millbot plan --tool-spin fixed) keeps the tool's heading")
+
+
 class HeadingError(ValueError):
     """The fixed heading comes within 10° of the tool axis at some sample (the frame would be undefined)."""
 
 
-def fix_tool_heading(plan: Plan, describe: Callable[[int], str]) -> Plan:
+def fix_tool_heading(plan: Plan) -> Plan:
     """The plan with x_E held on the fixed heading h (module docstring) and the feed heading ψ(t) filled in.
 
-    ``describe(k)`` names sample k for error messages. Angular velocity and
-    acceleration follow from the frame's time derivatives: ω = vee(Ṙ Rᵀ), ω̇ = vee(R̈ Rᵀ) (the symmetric
+    Angular velocity and acceleration follow from the frame's time derivatives: ω = vee(Ṙ Rᵀ), ω̇ = vee(R̈ Rᵀ) (the symmetric
     part [ω]² of R̈ Rᵀ drops out).
     """
     feed_frame = plan.rotation
@@ -59,7 +61,7 @@ def fix_tool_heading(plan: Plan, describe: Callable[[int], str]) -> Plan:
     sine = np.linalg.norm(np.cross(np.broadcast_to(heading, z.shape), z), axis=1)
     close = np.flatnonzero(sine < _MIN_HEADING_SINE)
     if close.size:
-        raise HeadingError(f"fixed tool heading at {describe(int(close[0]))}: the tool axis comes within "
+        raise HeadingError(f"fixed tool heading at {describe_sample(plan, int(close[0]))}: the tool axis comes within "
                            f"{np.degrees(np.arcsin(sine[close[0]])):.1f}° of the heading (limit 10°)")
     zero = np.zeros_like(z)
     rotation, rate, second = surface_frame((np.broadcast_to(heading, z.shape), zero, zero), (z, z1, z2))

@@ -110,6 +110,12 @@ class TimeLawConfig:
                 raise ValueError(f"time_law.{name} must be > 0, got {getattr(self, name)}")
 
 
+def describe_sample(plan: Plan, k: int) -> str:
+    """Sample k of a plan for error messages: index, time and position in mm in the jig frame."""
+    return (f"path sample {k} (t = {plan.t[k]:.4f} s, position {np.round(plan.position[k] * 1e3, 3).tolist()} mm "
+            f"in the jig frame)")
+
+
 @dataclass(frozen=True)
 class Plan:
     """Planned tool motion sampled at t_k = k/rate in the jig frame, SI (seed 002 Eqs. 11-13, 22-23)."""
@@ -129,11 +135,6 @@ class Plan:
     cutting: np.ndarray
     feed_heading: np.ndarray  # ψ(t): angle about z_E from x_E to the feed direction (``spin``); 0 on the tangent
     metadata: dict
-
-    def describe(self, k: int) -> str:
-        """Sample k for error messages: index, time and position in mm in the jig frame."""
-        return (f"path sample {k} (t = {self.t[k]:.4f} s, position {np.round(self.position[k] * 1e3, 3).tolist()} mm "
-                f"in the jig frame)")
 
     def spindle_law(self) -> list[list[float]]:
         """[[t_k, θ_k, n_k], …] at the first sample and wherever the spindle speed n [rpm] changes: between two
