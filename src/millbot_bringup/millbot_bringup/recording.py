@@ -33,7 +33,7 @@ from . import cdr
 from .bagio import BagWriter
 from .messages import TOPIC_BY_NAME, decode_string, message_time_ns
 
-END_STATES = ("finished", "fault")
+END_STATES = ("finished", "fault", "stopped")  # the plant's end states on /millbot/plant_status
 PLAN_TOPICS = ("/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info", "/robot_description")
 PLANT_STREAMS = ("/clock", "/joint_states", "/millbot/cutting_wrench", "/millbot/generalized_force")
 

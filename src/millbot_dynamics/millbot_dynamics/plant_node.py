@@ -278,7 +278,7 @@ class PlantNode(Node):
         if self.timing is not None:
             np.savez(self.values["latency_log"], **{k: np.array(v, np.int64).reshape(-1, 2) for k, v in self.timing.items()})
         if self.run is not None and not self.done:
-            self.status("fault", f"stopped at t = {self.run.state.t:.6f} s before the end of the plan")
+            self.status("stopped", f"stopped at t = {self.run.state.t:.6f} s before the end of the plan")
 
 
 def main() -> None:

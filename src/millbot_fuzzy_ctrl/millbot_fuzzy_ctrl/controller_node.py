@@ -112,7 +112,7 @@ class ControllerNode(Node):
 
     def on_plant_status(self, message: String) -> None:
         status = yaml.safe_load(message.data)
-        self.plant_finished = isinstance(status, dict) and status.get("state") in ("finished", "fault")
+        self.plant_finished = isinstance(status, dict) and status.get("state") in ("finished", "fault", "stopped")
 
     def try_start(self) -> None:
         if self.run is None and self.trajectory is not None and self.plan_info is not None:
