@@ -23,6 +23,7 @@ Every piece returns analytic arc-length derivatives: P', P'', P''' and R, R', R'
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -297,19 +298,28 @@ class RunGeometry:
         return CurveSample(**out)
 
 
-def _fit(chord: np.ndarray, values: np.ndarray, tolerance: float) -> BSpline:
+def _fit(chord: np.ndarray, values: np.ndarray, tolerance: float, where: str) -> BSpline:
     """Quintic smoothing spline with RMS deviation ``tolerance`` (ends held), or an interpolant below 6 points.
 
     Interpolating rounded data (CAM output with 3-4 decimals) would turn the rounding into large third
     derivatives (jerk) of the path; the smoothing fit keeps them at the level of the underlying curve.
+    FITPACK's warning that its iterations stopped short of the exact smoothing target is checked here
+    instead: the fit is accepted if its weighted RMS deviation is within 1.5 × ``tolerance``.
     """
     count = len(chord)
     if count < 6:
         return make_interp_spline(chord, values, k=count - 1)
     weights = np.ones(count)
     weights[[0, -1]] = 1e3
-    fitted, _ = make_splprep(values.T, u=chord, w=weights, k=5, s=count * tolerance**2)
-    return BSpline(fitted.t, fitted.c, 5)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "error. the maximal number of iterations", RuntimeWarning)
+        fitted, _ = make_splprep(values.T, u=chord, w=weights, k=5, s=count * tolerance**2)
+    spline = BSpline(fitted.t, fitted.c, 5)
+    deviation = math.sqrt(float(np.sum((weights[:, None] * (spline(chord) - values)) ** 2)) / count)
+    if deviation > 1.5 * tolerance:
+        raise ToolPathError(f"{where}: the smoothing spline through its {count} points deviates by RMS {deviation:.3g} "
+                            f"(> 1.5 × fit tolerance {tolerance:.3g})")
+    return spline
 
 
 def _section_piece(path: ToolPath, first: int, last: int, settings: GeometrySettings) -> _Piece:
@@ -317,7 +327,8 @@ def _section_piece(path: ToolPath, first: int, last: int, settings: GeometrySett
     if last - first == 1:
         return _Line(points[0], points[1], normals[0], normals[1])
     chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
-    return _Spline(_fit(chord, points, settings.fit_tolerance), _fit(chord, normals, settings.normal_fit_tolerance),
+    where = path.point_source[first]
+    return _Spline(_fit(chord, points, settings.fit_tolerance, where), _fit(chord, normals, settings.normal_fit_tolerance, where),
                    0.0, float(chord[-1]), len(chord) - 1)
 
 
