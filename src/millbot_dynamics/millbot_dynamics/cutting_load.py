@@ -112,7 +112,9 @@ class CuttingLoad:
         on the tangent)."""
         setup, schedule = self.setup, self.setup.schedule
         per_tooth = schedule.feed_per_tooth(t)
-        cut = setup.cut if per_tooth is None else self._cuts.setdefault(per_tooth, replace(setup.cut, feed_per_tooth=per_tooth))
+        cut = setup.cut if per_tooth is None else self._cuts.get(per_tooth)
+        if cut is None:
+            cut = self._cuts[per_tooth] = replace(setup.cut, feed_per_tooth=per_tooth)
         wrench = cutting_wrench(setup.tool, setup.coefficients, cut, schedule.spindle_angle(t), schedule.engaged(t))
         psi = schedule.heading(t)
         if psi:
