@@ -53,10 +53,8 @@ def contiguous(t: np.ndarray, period: float) -> None:
 def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(ros_graph: RosGraph, tmp_path: Path, capsys) -> None:
     controller = tmp_path / "gentle_id_pd.yaml"
     controller.write_text(GENTLE_ID_PD)
-    # no cut: the safe reaction holds against gravity and damps, it does not stop the spindle (a cut still
-    # drives the wrist at M_z / D_6), so the arm's coming to rest is checked on a free motion
+    # cutting: the safe reaction holds the feed (no cutting load from the detection on), holds against gravity and damps
     scenario = write_scenario(tmp_path / "rt.yaml", mode="realtime", control_rate=RATE, duration=2.0, controller=str(controller),
-                              cutting={"preset": "seed000", "enabled": False},
                               plant={"command_timeout": COMMAND_TIMEOUT, "safe_damping": SAFE_DAMPING})
     files = params_files(scenario, tmp_path / "run")
     nodes = start_nodes(ros_graph, files)
@@ -95,6 +93,9 @@ def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
 
     for k in range(k0, len(q) - 1):
         np.testing.assert_allclose(effort[k + 1], safe(k), rtol=1e-12, atol=1e-9, err_msg=f"step {k}")
+    wrench = run.cutting_wrench.values[np.r_[True, np.diff(run.cutting_wrench.t) > 0]]
+    assert np.abs(wrench[:k0, :3]).max() > 100.0  # it cut until the controller died ...
+    assert not wrench[k0 + 1:].any()  # ... and the feed hold stopped the cut
     assert not np.allclose(effort[k0], safe(k0 - 1))  # before: the last command, held
     # the damping takes energy out: kinetic energy never rises above its value at the detection (+1 J) and
     # falls to a few % of it (the heavy platform axes decay slowest: M/D = 650 kg / 200 N s/m = 3.3 s)

@@ -71,6 +71,7 @@ class Plant:
             raise ValueError(f"plant.torque_limit must have {n} entries, got {len(settings.torque_limit)}")
         self._limit = None if settings.torque_limit is None else np.asarray(settings.torque_limit, float)
         self.state = PlantState(0, 0.0, robot.home, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(6))
+        self.feed_hold = False  # True: the feed is stopped (a safe reaction), so is the chip: no cutting load
 
     def reset(self, q: np.ndarray, qd: np.ndarray) -> PlantState:
         """Start from (q, q̇) at t = 0 (step 0)."""
@@ -80,7 +81,7 @@ class Plant:
 
     def _load(self, step: int, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Q_cut, W_E) at the state, with the disturbance of control step ``step``."""
-        if self.cutting is None:
+        if self.cutting is None or self.feed_hold:
             return np.zeros(self.robot.n_joints), np.zeros(6)
         if self.disturbance is None:
             return self.cutting.evaluate(t, q)

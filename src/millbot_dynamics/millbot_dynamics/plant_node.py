@@ -7,8 +7,8 @@ then publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generali
   lockstep_timeout (startup_timeout for the first) ends the run with a fault status and exit code 1;
 - realtime: like lockstep, the state of step 0 is (re)published until its command arrives (startup_timeout);
   then a wall-clock timer steps at the control rate with the latest command; a command older than
-  command_timeout triggers the safe reaction τ = G(q) − D_j q̇ (hold against gravity with damping), reported
-  when it starts and when commands resume. D_j = min(D, M_jj(q)/(2·dt)): damping held over a period diverges
+  command_timeout triggers the safe reaction: a feed hold (the feed stops, so does the chip: no cutting load)
+  and τ = G(q) − D_j q̇ (hold against gravity with damping), reported when it starts and when commands resume. D_j = min(D, M_jj(q)/(2·dt)): damping held over a period diverges
   for D·dt/M_jj > 2 (the wrist, M_66 ≈ 0.49 kg m², at 200 Hz with D = 200), so it is capped per joint.
 A step that fails (non-finite state or torque) ends the run with a fault status instead of a crash.
 With ``wait_for_recorders`` = N > 0 (set by `millbot run`) the state of step 0 is held back until N nodes
@@ -256,14 +256,14 @@ class PlantNode(Node):
             if self.latest_command[0] != expected:
                 self.counters["stale_commands"] += 1
             if self.safe_reaction:
-                self.safe_reaction = False
+                self.safe_reaction = self.run.plant.feed_hold = False
                 self.status("running", f"commands resumed at t = {state.t:.6f} s")
             torque = self.latest_command[1]
         else:
             if self.latest_command is not None or state.step > 0:
                 if not self.safe_reaction:
-                    self.status("running", f"command timeout at t = {state.t:.6f} s: safe reaction (gravity hold with damping)")
-                self.safe_reaction = True
+                    self.status("running", f"command timeout at t = {state.t:.6f} s: safe reaction (feed hold, gravity hold with damping)")
+                self.safe_reaction = self.run.plant.feed_hold = True
                 self.counters["timeouts"] += 1
             torque = self.safe_torque()
         self.advance(torque)
