@@ -107,7 +107,9 @@ def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
         print(f"\nrealtime {RATE:.0f} Hz ({final['missed_deadlines']} missed deadlines, {sum(m.startswith('command timeout') for m in episodes) - 1} jitter timeouts "
               f"before the kill): timeout detected {1e3 * (t_detect - last_command):.1f} ms sim after the last "
               f"command, {1e3 * latency:.1f} ms wall after SIGKILL (command_timeout {1e3 * COMMAND_TIMEOUT:.0f} ms)")
-    assert latency < 2.0
+    # wall latency: the detection itself is checked in plant time above; in wall time the plant was seen once
+    # (1 of ~10 full-suite runs) to stall 3.1 s in DDS right after the SIGKILL, sim time frozen with it
+    assert latency < 5.0
     assert "id_pd" in compare_works(run.bag, tmp_path / "compare", capsys)
 
 
