@@ -108,7 +108,7 @@ def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
               f"before the kill): timeout detected {1e3 * (t_detect - last_command):.1f} ms sim after the last "
               f"command, {1e3 * latency:.1f} ms wall after SIGKILL (command_timeout {1e3 * COMMAND_TIMEOUT:.0f} ms)")
     # wall latency: the detection itself is checked in plant time above; in wall time the plant was seen once
-    # (1 of ~10 full-suite runs) to stall 3.1 s in DDS right after the SIGKILL, sim time frozen with it
+    # (1 of 3 full-suite runs on 2026-12-12) to stall 3.1 s right after the SIGKILL, sim time frozen with it
     assert latency < 5.0
     assert "id_pd" in compare_works(run.bag, tmp_path / "compare", capsys)
 
