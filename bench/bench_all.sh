@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The full performance table (issue 7): every benchmark in one go, so all figures come from one machine
 # state, then a Markdown table of the headline figures against their goals (for the README).
-#   bash bench/bench_all.sh           full length (about 9 minutes; realtime runs of 60 s at 500 Hz and 1 kHz)
+#   bash bench/bench_all.sh           full length (about 13 minutes; realtime runs of 60 s at 500 Hz and 1 kHz, normal and SCHED_FIFO 50)
 #   bash bench/bench_all.sh --quick   the few-second versions (checks that everything runs)
 # Each benchmark's own tables go to results/bench/<name>.txt; the table to results/bench/summary.md.
 # The reference libraries (scikit-fuzzy, pyfuzzylite, roboticstoolbox) need .venv-bench: bench/setup_bench_venv.sh.
@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 source scripts/env.sh  # (before set -u: the colcon setup scripts read unset variables)
 set -u
 quick=()
-graph=(--realtime-duration 60)
+graph=(--realtime-duration 60 --realtime-priority 50)
 whole=(--whole-path)
 if [ "${1:-}" = "--quick" ]; then quick=(--quick); graph=(); whole=(); fi
 out=results/bench

@@ -21,7 +21,9 @@ Realtime (plant steps on a wall-clock timer with the latest command; scenario ov
 ``mode: realtime``, ``control_rate``): the plant's counters at the end (missed_deadlines,
 stale_commands, timeouts of the last /millbot/plant_status in the bag) per step, and the command
 latency = command k received − state k published, as percentiles (a command later than one period is
-answered stale: the tick uses the previous one). Prints tables; asserts nothing; exits 1 if a run failed.
+answered stale: the tick uses the previous one). With ``--realtime-priority N`` every rate runs a second time
+with MILLBOT_REALTIME_PRIORITY = N (every node process at SCHED_FIFO N, threads included; needs root).
+Prints tables; asserts nothing; exits 1 if a run failed.
 """
 from __future__ import annotations
 
@@ -37,6 +39,7 @@ import numpy as np
 import yaml
 
 from benchlib import ROOT, machine_note, median, parser, print_table, record
+from millbot_dynamics.ros_support import REALTIME_PRIORITY_ENV
 
 LOCKSTEP_GOAL = 2.0        # sim s / wall s (issue 7)
 MISS_GOAL = 0.001          # deadline-miss rate at 500 Hz (issue 7)
@@ -58,7 +61,7 @@ def first_times(log: np.ndarray) -> dict[int, int]:
     return dict(zip(stamps.tolist(), log[index, 1].tolist()))
 
 
-def run_graph(directory: Path, label: str, scenario: str, overrides: dict, domain: int) -> dict:
+def run_graph(directory: Path, label: str, scenario: str, overrides: dict, domain: int, priority: int = 0) -> dict:
     """One `millbot run` in a fresh network namespace: exit code, output tail, the plant's timing log, final status."""
     from millbot_bringup.bagio import read_run
 
@@ -67,7 +70,8 @@ def run_graph(directory: Path, label: str, scenario: str, overrides: dict, domai
     command = ["millbot", "run", str(scenario_file(directory, scenario, overrides, timing)), "-o", str(out), "--quiet"]
     script = f"ip link set lo up || exit 97\nexec {shlex.join(command)}\n"
     started = time.monotonic()
-    proc = subprocess.run(["unshare", "-n", "bash", "-c", script], env={**os.environ, "ROS_DOMAIN_ID": str(domain)},
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain), **({REALTIME_PRIORITY_ENV: str(priority)} if priority else {})}
+    proc = subprocess.run(["unshare", "-n", "bash", "-c", script], env=env,
                           capture_output=True, text=True, check=False)
     result = {"label": label, "wall": time.monotonic() - started, "code": proc.returncode,
               "output": (proc.stdout + proc.stderr)[-2000:]}
@@ -158,6 +162,8 @@ def main() -> int:
                    help="realtime seconds per rate (default 20, quick 2; issue 7 asks for 60)")
     p.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0], help="realtime control rates (Hz)")
     p.add_argument("--scenario", default="default")
+    p.add_argument("--realtime-priority", type=int, default=0,
+                   help=f"also run the realtime rates with {REALTIME_PRIORITY_ENV} = this SCHED_FIFO priority (needs root)")
     p.add_argument("--publisher", nargs=2, type=int, metavar=("SUBSCRIBERS", "MESSAGES"), help="internal: publish benchmark")
     p.add_argument("--subscriber", type=float, metavar="SECONDS", help="internal: publish benchmark reader")
     args = p.parse_args()
@@ -180,9 +186,11 @@ def main() -> int:
         tmp = Path(tmp_name)
         runs = [run_graph(tmp, f"lockstep{i + 1}", args.scenario, {"duration": duration, "mode": "lockstep"}, domain)
                 for i in range(repeats)]
-        realtime = {rate: run_graph(tmp, f"realtime{rate:g}", args.scenario,
-                                    {"duration": rt_duration, "mode": "realtime", "control_rate": rate}, domain)
-                    for rate in args.rates}
+        priorities = [0] + ([args.realtime_priority] if args.realtime_priority else [])
+        realtime = {(rate, priority): run_graph(tmp, f"realtime{rate:g}-{priority}", args.scenario,
+                                                {"duration": rt_duration, "mode": "realtime", "control_rate": rate}, domain,
+                                                priority)
+                    for priority in priorities for rate in args.rates}
     scenario = load_scenario(args.scenario, {"duration": duration})
     period_ns = int(round(1e9 / float(scenario.node_parameters["plant"]["control_rate"])))
     sim_result, timers = instrumented(scenario)
@@ -244,7 +252,7 @@ def main() -> int:
 
     # --- realtime -----------------------------------------------------------------------------------
     rt_rows = []
-    for rate, run in realtime.items():
+    for (rate, priority), run in realtime.items():
         if failed(run):
             continue
         status, state, command = run["status"], run["state"], run["command"]
@@ -257,16 +265,18 @@ def main() -> int:
         pace = (published[-1] - published[1]) / 1e3 / ((len(published) - 2) * period_us)  # wall ÷ simulated time
         miss = status["missed_deadlines"] / n
         p50, p90, p99, p999 = np.percentile(latency, [50, 90, 99, 99.9])
-        rt_rows.append((f"{rate:g}", n, pace, f"{miss:.3%}", f"{status['stale_commands'] / n:.2%}", status["timeouts"],
+        policy = f"SCHED_FIFO {priority}" if priority else "normal"
+        rt_rows.append((f"{rate:g}", policy, n, pace, f"{miss:.3%}", f"{status['stale_commands'] / n:.2%}", status["timeouts"],
                         p50, p90, p99, p999, float(latency.max()), f"{np.mean(latency > period_us):.2%}",
                         float(np.percentile(np.abs(ticks - period_us), 99))))
         goal = f"≤ {MISS_GOAL:.1%}" if rate == 500.0 else "(≤ 0.1 % at 500 Hz)"
-        record(args.summary, f"node graph realtime {rate:g} Hz, {rt_duration:g} s: deadline-miss rate", miss * 100, "%",
+        where = f"{rate:g} Hz" + (f" ({policy})" if priority else "")
+        record(args.summary, f"node graph realtime {where}, {rt_duration:g} s: deadline-miss rate", miss * 100, "%",
                goal, miss <= MISS_GOAL if rate == 500.0 else None)
-        record(args.summary, f"node graph realtime {rate:g} Hz: command latency p50 (p99 {p99:,.0f} µs)", p50, "µs")
+        record(args.summary, f"node graph realtime {where}: command latency p50 (p99 {p99:,.0f} µs)", p50, "µs")
     print_table(f"Realtime ({rt_duration:g} s per rate): plant counters and command latency in µs "
                 "(state k published → command k received, at the plant)",
-                ("Hz", "steps", "wall ÷ sim", "missed deadlines", "stale commands", "timeouts", "p50", "p90", "p99", "p99.9", "max",
+                ("Hz", "scheduling", "steps", "wall ÷ sim", "missed deadlines", "stale commands", "timeouts", "p50", "p90", "p99", "p99.9", "max",
                  "> 1 period", "tick jitter p99"), rt_rows)
     print("wall ÷ sim: wall time per simulated time from state 1 to the end (1 = kept pace; the timer skips missed periods);\n"
           "missed deadline: a tick ran more than one period late; stale command: the command of the current state had\n"

@@ -83,11 +83,34 @@ def read_parameters(node: Node, schema: Sequence[Parameter], lengths: dict[str, 
     return validate(schema, values, where, lengths)
 
 
+REALTIME_PRIORITY_ENV = "MILLBOT_REALTIME_PRIORITY"
+
+
+def request_realtime_priority() -> None:
+    """SCHED_FIFO at priority $MILLBOT_REALTIME_PRIORITY (1–99) for this process, before rclpy starts its DDS
+    threads (they inherit it). Unset: nothing; without the privilege (CAP_SYS_NICE): a warning, the run goes on."""
+    value = os.environ.get(REALTIME_PRIORITY_ENV, "")
+    if not value:
+        return
+    if not value.isdigit() or not 1 <= int(value) <= 99:
+        raise ValueError(f"{REALTIME_PRIORITY_ENV}={value!r}: expected a SCHED_FIFO priority 1-99")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(value)))
+    except PermissionError:
+        print(f"[WARN] {REALTIME_PRIORITY_ENV}={value}: no permission for SCHED_FIFO (needs CAP_SYS_NICE); "
+              "running at normal priority", file=sys.stderr, flush=True)
+
+
 def run(make_node: Callable[[], Node], until: Callable[[Node], bool] | None = None) -> int:
     """rclpy main: build the node, spin single-threaded until SIGINT/SIGTERM or ``until(node)``, then close.
 
     A ValueError raised while building the node (bad parameter, bad file) is printed and exits with 2.
     """
+    try:
+        request_realtime_priority()
+    except ValueError as exc:
+        print(f"[ERROR] {exc}", file=sys.stderr, flush=True)
+        return 2
     rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
     for signum in (signal.SIGINT, signal.SIGTERM):
