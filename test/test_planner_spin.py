@@ -108,3 +108,16 @@ def test_pd1_predicts_the_turned_cutting_load_exactly_in_closed_loop():
     assert turned.sum() > 1000 and np.linalg.norm(result.tool_wrench[turned, :2], axis=1).mean() > 100.0
     error = np.abs(result.q - result.q_desired)[t > 1.0].max()
     assert error < 2e-6, error  # ZOH error in the corners (5e-7 rad); a Q̂ without ψ would be off by ~1e-4 rad
+
+
+def test_a_tool_axis_that_comes_near_the_fixed_heading_is_an_error_naming_the_sample(square_runs):
+    import dataclasses
+
+    from millbot_planner.spin import HeadingError, fix_tool_heading
+
+    plan = square_runs[0].plan
+    rotation = plan.rotation.copy()
+    tilted = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # z along the start heading x_F(0)
+    rotation[500:] = rotation[0] @ tilted
+    with pytest.raises(HeadingError, match=r"fixed tool heading at path sample 500 \(t = 0.5000 s.*within 0.0° of the heading"):
+        fix_tool_heading(dataclasses.replace(plan, rotation=rotation))
