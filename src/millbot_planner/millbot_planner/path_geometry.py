@@ -32,7 +32,8 @@ from scipy.interpolate import BSpline, make_interp_spline, make_splprep
 from .frames import surface_frame
 from .toolpath import ToolPath, ToolPathError
 
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)  # the arc-length table's intervals
+_GL4_X, _GL4_W = np.polynomial.legendre.leggauss(4)  # a part of one table interval (u_of_s)
 _HEADING_FREE = 1e-6  # |tangent projected ⟂ normal| below this: a move along the tool axis
 _Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
 
@@ -105,6 +106,7 @@ class _Piece:
         self.u0, self.u1 = float(u0), float(u1)
         self._u_nodes = np.linspace(self.u0, self.u1, subdivisions + 1)
         self._s_nodes = np.r_[0.0, np.cumsum(self._integral(self._u_nodes[:-1], self._u_nodes[1:]))]
+        self._node_speeds = self._speed(self._u_nodes)
         self.length = float(self._s_nodes[-1])
 
     def local(self, u: np.ndarray) -> tuple[tuple[np.ndarray, ...], _Triple, _Triple]:
@@ -114,21 +116,28 @@ class _Piece:
     def _speed(self, u: np.ndarray) -> np.ndarray:
         return np.linalg.norm(self.local(u)[0][1], axis=-1)
 
-    def _integral(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """∫_a^b |P_u| du by 8-point Gauss–Legendre (vectorised over intervals)."""
+    def _integral(self, a: np.ndarray, b: np.ndarray, rule: tuple[np.ndarray, np.ndarray] = (_GL_X, _GL_W)) -> np.ndarray:
+        """∫_a^b |P_u| du by Gauss–Legendre (8 points unless ``rule`` says otherwise; vectorised over intervals)."""
+        points, weights = rule
         half, mid = 0.5 * (b - a), 0.5 * (b + a)
-        nodes = mid[:, None] + half[:, None] * _GL_X[None, :]
-        return half * (self._speed(nodes.ravel()).reshape(nodes.shape) @ _GL_W)
+        nodes = mid[:, None] + half[:, None] * points[None, :]
+        return half * (self._speed(nodes.ravel()).reshape(nodes.shape) @ weights)
 
     def u_of_s(self, s: np.ndarray) -> np.ndarray:
-        """Parameter at arc length s from the piece start (table + Newton on s(u) − s = 0)."""
+        """Parameter at arc length s from the piece start: cubic Hermite guess from the table (u and du/ds =
+        1/|P_u| at the nodes), then one Newton step on s(u) − s = 0, its integral over part of one table
+        interval by 4-point Gauss–Legendre (measured on the default path and cam_pocket.ngc: positions within
+        2e-13 m of two Newton steps with the 8-point rule; planning the default path's first 30 s: 1.37 s
+        instead of 2.05 s)."""
         s = np.clip(np.asarray(s, float), 0.0, self.length)
-        u = np.interp(s, self._s_nodes, self._u_nodes)
-        for _ in range(2):
-            k = np.clip(np.searchsorted(self._u_nodes, u, side="right") - 1, 0, len(self._u_nodes) - 2)
-            residual = self._s_nodes[k] + self._integral(self._u_nodes[k], u) - s
-            u = np.clip(u - residual / self._speed(u), self.u0, self.u1)
-        return u
+        k = np.clip(np.searchsorted(self._s_nodes, s, side="right") - 1, 0, len(self._s_nodes) - 2)
+        width = self._s_nodes[k + 1] - self._s_nodes[k]
+        x = (s - self._s_nodes[k]) / width
+        x2, x3 = x * x, x * x * x
+        u = ((2 * x3 - 3 * x2 + 1) * self._u_nodes[k] + (x3 - 2 * x2 + x) * width / self._node_speeds[k]
+             + (-2 * x3 + 3 * x2) * self._u_nodes[k + 1] + (x3 - x2) * width / self._node_speeds[k + 1])
+        residual = self._s_nodes[k] + self._integral(self._u_nodes[k], u, (_GL4_X, _GL4_W)) - s
+        return np.clip(u - residual / self._speed(u), self.u0, self.u1)
 
     def evaluate(self, s: np.ndarray) -> CurveSample:
         """Arc-length derivatives of position and frame at local arc lengths s (chain rule through u(s))."""
