@@ -246,3 +246,25 @@ def test_cam_tessellated_circle_runs_at_feed_and_stays_round():
     feed = 800e-3 / 60
     steady = (plan.arc_length > 3e-3) & (plan.arc_length < 2 * np.pi * 0.02 - 3e-3)  # away from start and corner
     assert np.abs(plan.feed_speed[steady] - feed).max() <= 0.01 * feed
+
+
+def test_arc_length_inversion_against_adaptive_quadrature():
+    """u_of_s (table guess + one Newton step) against scipy's adaptive quadrature of |P_u| on every kind of piece
+    of the default path's first run and of a CAM pocket: ∫_{u0}^{u(s)} |P_u| du = s to 1e-13 m (the table guess alone
+    is off by 1.5e-10 m here)."""
+    from scipy.integrate import quad
+
+    from millbot_planner.path_geometry import GeometrySettings, build_run, run_bounds
+
+    kinds = set()
+    for path in (default_toolpath(), read_gcode(Path(__file__).parents[1] / "config" / "toolpaths" / "cam_pocket.ngc")):
+        first, last = run_bounds(path, GeometrySettings().cusp_angle)[0]
+        run = build_run(path, first, last, GeometrySettings())
+        for piece in run.pieces[:40]:
+            s = np.linspace(0.0, piece.length, 7)[1:-1]
+            u = piece.u_of_s(s)
+            speed = lambda x: float(piece._speed(np.array([x]))[0])  # noqa: E731
+            arc = np.array([quad(speed, piece.u0, value, epsabs=1e-14, epsrel=1e-13, limit=200)[0] for value in u])
+            np.testing.assert_allclose(arc, s, rtol=0, atol=1e-13, err_msg=type(piece).__name__)
+            kinds.add(type(piece).__name__)
+    assert kinds == {"_Line", "_Spline", "_Blend"}, kinds

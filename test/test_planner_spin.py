@@ -1,7 +1,10 @@
 """The tool's turn about its axis (millbot_planner.spin): fixed heading frames, feed heading ψ, and its cutting load."""
+import dataclasses
+
 import numpy as np
 import pytest
 
+from millbot_cutting import tool_forces_at
 from millbot_dynamics import load_robot
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
 from millbot_dynamics.parameters import validate
@@ -70,19 +73,29 @@ def test_breakpoints_interpolate_psi_within_the_tolerance(square_runs):
         CuttingSchedule(((0.0, 0.0, 1.0),), (), (), ((0.0, 0.0), (0.0, 1.0)))
 
 
-def test_the_cutting_force_on_the_part_is_the_same_with_either_frame(square_runs):
-    """Physical check: the wrench in the jig frame does not depend on how the tool is turned about its axis."""
+def test_the_cutting_force_follows_the_feed_frame_of_the_actual_tool(square_runs):
+    """Physical check, independent of spin.py's ψ: at each sample the feed frame F comes from the tangent-frame
+    plan (x_F on the tangent), the tool frame E from FK of the fixed-heading plan; the spindle turns relative to
+    E, so a tooth at θ from y_E is at θ + ψ from y_F, ψ = angle(x_E → x_F); the force the plant applies must be
+    the seed model's in F at that angle (S_z = F800 / (S4000 · 4 flutes) = 0.05 mm)."""
     tangent, fixed = square_runs
     robot = load_robot("robot6")
     values = validate(CUTTING_SCHEMA, {"cutting.enabled": True}, "test")
-    loads = [CuttingLoad(robot, cutting_setup(values, CuttingSchedule.from_plan_info(run.info))) for run in square_runs]
+    setup = cutting_setup(values, CuttingSchedule.from_plan_info(fixed.info))
+    load = CuttingLoad(robot, setup)
+    cut = dataclasses.replace(setup.cut, feed_per_tooth=0.05e-3)
     compared = 0
     for k in range(0, len(tangent.plan.t), 97):
         t = float(tangent.plan.t[k])
-        in_jig = [robot.tool_pose_in_jig(run.trajectory.q[k])[:3, :3] @ load.tool_wrench(t)[:3] for run, load in zip(square_runs, loads)]
-        if np.any(in_jig[0]):
-            np.testing.assert_allclose(in_jig[1], in_jig[0], atol=2 * HEADING_TOLERANCE * np.linalg.norm(in_jig[0]) + 1e-9)
-            compared += fixed.plan.feed_heading[k] > 0.1  # after the first corner, E and F differ
+        if not setup.schedule.engaged(t):
+            continue
+        tool = robot.tool_pose_in_jig(fixed.trajectory.q[k])[:3, :3]
+        x_feed = tangent.plan.rotation[k][:, 0]
+        psi = np.arctan2(tool[:, 1] @ x_feed, tool[:, 0] @ x_feed)
+        feed_frame = np.column_stack((x_feed, np.cross(tool[:, 2], x_feed), tool[:, 2]))
+        expected = feed_frame @ tool_forces_at(setup.tool, setup.coefficients, cut, setup.schedule.spindle_angle(t) + psi)[:3]
+        np.testing.assert_allclose(tool @ load.tool_wrench(t)[:3], expected, atol=1e-3 * np.linalg.norm(expected) + 1e-9)
+        compared += abs(psi) > 0.1  # after the first corner, E and F differ
     assert compared > 10
 
 
@@ -111,8 +124,6 @@ def test_pd1_predicts_the_turned_cutting_load_exactly_in_closed_loop():
 
 
 def test_a_tool_axis_that_comes_near_the_fixed_heading_is_an_error_naming_the_sample(square_runs):
-    import dataclasses
-
     from millbot_planner.spin import HeadingError, fix_tool_heading
 
     plan = square_runs[0].plan

@@ -17,10 +17,10 @@ def test_the_process_and_its_later_threads_run_at_the_requested_fifo_priority():
     done = subprocess.run([sys.executable, "-c", PROBE], env={**os.environ, REALTIME_PRIORITY_ENV: "7"},
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
-    if os.geteuid() != 0:  # without CAP_SYS_NICE: a warning and normal scheduling
-        assert "no permission for SCHED_FIFO" in done.stderr and done.stdout.split() == ["False", "False", "0"]
-    else:
-        assert done.stdout.split() == ["True", "True", "7"]
+    if "no permission for SCHED_FIFO" in done.stderr:  # without CAP_SYS_NICE: the warning, and normal scheduling
+        assert done.stdout.split() == ["False", "False", "0"]
+    else:  # CI runs as root: the process and a thread started later are at SCHED_FIFO 7
+        assert done.stdout.split() == ["True", "True", "7"], done.stderr
 
 
 @pytest.mark.parametrize("value", ["0", "100", "high", "-5"])

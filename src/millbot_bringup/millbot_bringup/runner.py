@@ -148,9 +148,9 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
                 while progress.status.get("state") != "finished" and time.monotonic() < deadline:
                     rclpy.spin_once(monitor, timeout_sec=0.05)
                 state = progress.status.get("state")
-            if state == "fault":
+            if state in ("fault", "stopped"):  # stopped: the plant was interrupted from outside this run
                 _wait(recorder, FAULT_DRAIN_S)  # it drains, closes the bag with the fault as stop reason, exits
-                raise RunError(f"plant fault: {progress.status.get('message')}")
+                raise RunError(f"plant {state}: {progress.status.get('message')}")
             for child in children:
                 code = child.process.poll()
                 if code is not None and (code != 0 or child.name not in ("recorder", "planner")):

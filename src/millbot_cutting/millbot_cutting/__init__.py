@@ -1,6 +1,6 @@
 """millbot_cutting: mechanistic milling force model of seed 000 §3.2 (Eqs. 21-26) / seed 004 §III (pure numpy).
 
-Frames, signs and units: see ``millbot_cutting.model`` (model frame == tool frame E, wrench of the
+Frames, signs and units: see ``millbot_cutting.model`` (model frame == feed frame = tool frame E of seed 000, wrench of the
 workpiece on the tool, SI units).
 """
 from .average import average_forces

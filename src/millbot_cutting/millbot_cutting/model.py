@@ -2,8 +2,10 @@
 
 Frames and signs
 ----------------
-* Model frame == tool frame E of seed 000: x_E along the feed (tangent to the tool path), z_E along the
-  tool axis pointing out of the part (tip -> shank), y_E = z_E x x_E.  Heights z are measured from the tip.
+* Model frame == the feed frame, which is the tool frame E of seed 000: x_E along the feed (tangent to the tool
+  path), z_E along the tool axis pointing out of the part (tip -> shank), y_E = z_E x x_E.  Heights z are
+  measured from the tip.  (When the planner holds the tool at a fixed heading, millbot_dynamics.cutting_load
+  maps this frame to the tool frame.)
 * The cutter turns clockwise seen from the shank (spindle M03, right-hand cutter): angular velocity
   -Omega z_E.  The spindle angle theta(t) = Omega t (seed 000 Eq. 24) therefore grows in the cutter's turning
   sense; at theta = 0 the tip of flute 1 points along +y_E.

@@ -3,10 +3,10 @@
 The wrench is evaluated on the actual tool: the model frame of millbot_cutting is the feed frame (x along
 the feed, z along the tool axis out of the part), which is the tool frame E turned by the plan's feed heading ψ
 about z_E (ψ ≡ 0 when x_E follows the tangent, millbot_planner.spin), taken at the actual configuration q, so
-the force turns with the actual tool. The spindle angle follows the plan's law θ(t) (seed 000 Eq. 24, one
-piece per spindle speed), and the chip load is the planned one: S_z = v_f/(n Z) of the programmed feed (Eq. 26;
-a G-code F word changes it) or, without a chip-load schedule, the Cut's S_z. Engagement only inside the plan's
-cutting intervals. The tilting moments Mx, My about the tool tip are left out (seed 000 §6 and seed 004 §V
+the force turns with the actual tool. The spindle turns relative to the tool frame E by the plan's law θ(t)
+(seed 000 Eq. 24, one piece per spindle speed), so a tooth sits at θ + ψ in F; the chip load is the planned one,
+S_z = v_f/(n Z) of the programmed feed (Eq. 26; a G-code F word changes it) with the tool's own Z, or, without
+a feed law, the Cut's S_z. Engagement only inside the plan's cutting intervals. The tilting moments Mx, My about the tool tip are left out (seed 000 §6 and seed 004 §V
 ignore them); Mz about the tool axis is kept. (Scaling S_z with the instantaneous tool velocity was tried and
 rejected: a vibrating tool's velocity dwarfs the 3.3 mm/s feed, and the velocity-driven force then feeds the
 vibration — an artefact, since a real chip depends on the surface left by the previous tooth, not on the tool's
@@ -28,63 +28,81 @@ from millbot_cutting.tools import Tool
 from .model import RobotModel
 
 
+def _pieces(info: Mapping[str, Any], key: str, scale: tuple[float, ...]) -> tuple[tuple[float, ...], ...]:
+    """plan_info[key] as a tuple of float tuples, each column times its ``scale`` (units at the edge)."""
+    return tuple(tuple(float(value) * factor for value, factor in zip(piece, scale)) for piece in info.get(key, []))
+
+
 @dataclass(frozen=True)
 class CuttingSchedule:
     """The plan's side of a cut, all piecewise in time t [s] (SI):
 
-    - spindle law: pieces (t_k, θ_k, Ω_k), θ(t) = θ_k + Ω_k (t − t_k) from t_k on (seed 000 Eq. 24), Ω in rad/s;
+    - spindle law: pieces (t_k, θ_k, Ω_k), θ(t) = θ_k + Ω_k (t − t_k) from t_k on (seed 000 Eq. 24), Ω in rad/s:
+      the spindle's angle relative to the tool frame E (the motor turns the cutter relative to the flange);
     - cutting intervals [t0, t1);
-    - chip load: pieces (t_k, S_z,k) [m] held from t_k on (none: the Cut's own S_z);
+    - feed law: pieces (t_k, v_f,k) [m/s] of the programmed feed, held from t_k on (none: the Cut's own S_z);
     - feed heading ψ(t): linear between (t, ψ) breakpoints, held at the ends (none: ψ ≡ 0).
     """
 
     spindle_law: tuple[tuple[float, float, float], ...]
     cutting_intervals: tuple[tuple[float, float], ...] = ()
-    chip_load: tuple[tuple[float, float], ...] = ()
+    feed_law: tuple[tuple[float, float], ...] = ()
     feed_heading: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
-        for name in ("spindle_law", "chip_load", "feed_heading"):
-            times = [piece[0] for piece in getattr(self, name)]
-            if any(b <= a for a, b in zip(times, times[1:])):
-                raise ValueError(f"cutting schedule: {name} times must increase, got {times[:5]}…")
         if not self.spindle_law:
             raise ValueError("cutting schedule: the spindle law needs at least one piece")
-        ends = [piece[0] for piece in self.spindle_law[1:]] + [math.inf]
-        for (start, _, omega), end in zip(self.spindle_law, ends):
-            cut = next((t0 for t0, t1 in self.cutting_intervals if t0 < end and t1 > start), None)
-            if omega <= 0 and cut is not None:
-                raise ValueError(f"cutting schedule: the tool cuts at t = {max(cut, start):g} s with spindle speed "
-                                 f"{omega * 60 / (2 * math.pi):g} rpm; the cutting model needs M3 (clockwise, n > 0)")
+        for name in ("spindle_law", "feed_law", "feed_heading"):
+            times = [piece[0] for piece in getattr(self, name)]
+            bad = next((k for k in range(1, len(times)) if times[k] <= times[k - 1]), None)
+            if bad is not None:
+                raise ValueError(f"cutting schedule: {name} times must increase, entry {bad} has t = {times[bad]:g} s "
+                                 f"after {times[bad - 1]:g} s")
         object.__setattr__(self, "_spindle_t", [piece[0] for piece in self.spindle_law])
-        object.__setattr__(self, "_chip_t", [piece[0] for piece in self.chip_load])
+        object.__setattr__(self, "_feed_t", [piece[0] for piece in self.feed_law])
         object.__setattr__(self, "_heading_t", np.array([t for t, _ in self.feed_heading], float))
         object.__setattr__(self, "_heading_psi", np.array([psi for _, psi in self.feed_heading], float))
 
     @classmethod
     def from_plan_info(cls, info: Mapping[str, Any]) -> CuttingSchedule:
-        """From the /millbot/plan_info mapping (spindle_law in rpm, cutting_intervals, chip_load_mm, feed_heading)."""
-        pieces = lambda key, scale=(1.0, 1.0, 1.0): tuple(  # noqa: E731
-            tuple(float(v) * f for v, f in zip(piece, scale)) for piece in info.get(key, []))
-        return cls(pieces("spindle_law", (1.0, 1.0, 2.0 * math.pi / 60.0)), pieces("cutting_intervals"),
-                   pieces("chip_load_mm", (1.0, 1e-3)), pieces("feed_heading"))
+        """From the /millbot/plan_info mapping (spindle_law in rpm, cutting_intervals, feed_mm_s, feed_heading)."""
+        if "spindle_law" not in info:
+            raise ValueError("/millbot/plan_info has no 'spindle_law' (a planner older than this plant?)")
+        return cls(_pieces(info, "spindle_law", (1.0, 1.0, 2.0 * math.pi / 60.0)), _pieces(info, "cutting_intervals", (1.0, 1.0)),
+                   _pieces(info, "feed_mm_s", (1.0, 1e-3)), _pieces(info, "feed_heading", (1.0, 1.0)))
+
+    def _spindle_piece(self, t: float) -> tuple[float, float, float]:
+        return self.spindle_law[max(bisect.bisect_right(self._spindle_t, t) - 1, 0)]
 
     def spindle_angle(self, t: float) -> float:
-        """θ(t) (seed 000 Eq. 24), the tooth angle in the feed frame."""
-        t_k, theta_k, omega = self.spindle_law[max(bisect.bisect_right(self._spindle_t, t) - 1, 0)]
+        """θ(t) (seed 000 Eq. 24): the spindle's angle relative to the tool frame E."""
+        t_k, theta_k, omega = self._spindle_piece(t)
         return theta_k + omega * (t - t_k)
+
+    def spindle_speed(self, t: float) -> float:
+        """Ω(t) [rad/s] (negative: M4)."""
+        return self._spindle_piece(t)[2]
 
     def engaged(self, t: float) -> bool:
         """True inside one of the plan's cutting intervals [t0, t1)."""
         return any(t0 <= t < t1 for t0, t1 in self.cutting_intervals)
 
-    def feed_per_tooth(self, t: float) -> float | None:
-        """The planned S_z at t [m] (None without a chip-load schedule)."""
-        return self.chip_load[max(bisect.bisect_right(self._chip_t, t) - 1, 0)][1] if self.chip_load else None
+    def feed_speed(self, t: float) -> float | None:
+        """The programmed feed v_f at t [m/s] (None without a feed law)."""
+        return self.feed_law[max(bisect.bisect_right(self._feed_t, t) - 1, 0)][1] if self.feed_law else None
 
     def heading(self, t: float) -> float:
         """ψ(t): angle about z_E from x_E to the feed direction (millbot_planner.spin)."""
         return float(np.interp(t, self._heading_t, self._heading_psi)) if len(self._heading_t) else 0.0
+
+    def reversed_cut(self) -> float | None:
+        """The first time the plan cuts with the spindle stopped or reversed (Ω ≤ 0, e.g. M4), or None."""
+        ends = self._spindle_t[1:] + [math.inf]
+        for (start, _, omega), end in zip(self.spindle_law, ends):
+            cut = next((t0 for t0, t1 in self.cutting_intervals if t0 < end and t1 > start), None)
+            if omega <= 0 and cut is not None:
+                return max(cut, start)
+        return None
 
 
 @dataclass(frozen=True)
@@ -108,15 +126,21 @@ class CuttingLoad:
     def tool_wrench(self, t: float) -> np.ndarray:
         """[F; M] the workpiece exerts on the tool, in frame E, at time t (seed 000 Eqs. 21–26); Mx = My = 0.
 
-        Computed in the feed frame F and turned into E by Rz(ψ) (ψ = the plan's feed heading, 0 when x_E is
-        on the tangent)."""
+        Computed in the feed frame F = E·Rz(ψ) (ψ = the plan's feed heading, 0 when x_E is on the tangent): a
+        tooth at angle θ from y_E sits at θ + ψ from y_F; S_z = v_f / (n Z) of the programmed feed; the wrench
+        is then turned into E by Rz(ψ)."""
         setup, schedule = self.setup, self.setup.schedule
-        per_tooth = schedule.feed_per_tooth(t)
-        cut = setup.cut if per_tooth is None else self._cuts.get(per_tooth)
-        if cut is None:
-            cut = self._cuts[per_tooth] = replace(setup.cut, feed_per_tooth=per_tooth)
-        wrench = cutting_wrench(setup.tool, setup.coefficients, cut, schedule.spindle_angle(t), schedule.engaged(t))
+        if not schedule.engaged(t):
+            return np.zeros(6)
+        cut = setup.cut
+        feed = schedule.feed_speed(t)
+        if feed is not None:
+            per_tooth = round(feed * 2.0 * math.pi / (abs(schedule.spindle_speed(t)) * setup.tool.flutes), 15)
+            cut = self._cuts.get(per_tooth)
+            if cut is None:
+                cut = self._cuts[per_tooth] = replace(setup.cut, feed_per_tooth=per_tooth)
         psi = schedule.heading(t)
+        wrench = cutting_wrench(setup.tool, setup.coefficients, cut, schedule.spindle_angle(t) + psi, True)
         if psi:
             c, s = math.cos(psi), math.sin(psi)
             wrench[[0, 1]] = c * wrench[0] - s * wrench[1], s * wrench[0] + c * wrench[1]

@@ -42,7 +42,8 @@ CUTTING_SCHEMA = (
     Parameter("cutting.helix_deg", 30.0, "helix angle (deg; seed 000 gives none: 30 assumed)", non_negative),
     Parameter("cutting.radial_width_mm", 2.2, "radial width of cut B (mm)", positive),
     Parameter("cutting.axial_depth_mm", 15.0, "axial depth of cut h (mm)", positive),
-    Parameter("cutting.feed_per_tooth_mm", 0.1, "feed per tooth S_z (mm)", positive),
+    Parameter("cutting.feed_per_tooth_mm", 0.1, "feed per tooth S_z (mm) for plans without a feed law; otherwise "
+              "S_z = v_f/(nZ) of the plan's programmed feed", positive),
     Parameter("cutting.down_milling", True, "down (climb) milling; false: up milling"),
     Parameter("cutting.coefficients", "case1", "case1, case2 (seed 000 Table 5) or a coefficient YAML path"),
 )
@@ -96,6 +97,11 @@ def cutting_setup(values: Mapping[str, Any], schedule: CuttingSchedule, coeffici
     """CuttingSetup from validated CUTTING_SCHEMA values and the plan's CuttingSchedule (None if disabled)."""
     if not values["cutting.enabled"]:
         return None
+    reversed_at = schedule.reversed_cut()
+    if reversed_at is not None:
+        raise ValueError(f"the plan cuts from t = {reversed_at:g} s with the spindle reversed or stopped (n = "
+                         f"{schedule.spindle_speed(reversed_at) * 60 / (2 * math.pi):g} rpm, e.g. G-code M4): the cutting "
+                         "model is for a cutter turning clockwise (M3); set cutting.enabled: false to run without the cut")
     tool_type = EndMill if values["cutting.tool"] == "end_mill" else BallEndMill
     tool = tool_type(values["cutting.diameter_mm"] * MM, values["cutting.flutes"], math.radians(values["cutting.helix_deg"]))
     cut = Cut(values["cutting.radial_width_mm"] * MM, values["cutting.axial_depth_mm"] * MM,

@@ -53,7 +53,11 @@ class PlanningError(ValueError):
 
 
 class JointLimitError(PlanningError):
-    """A planned joint leaves its range."""
+    """A planned joint (index ``joint``) leaves its range."""
+
+    def __init__(self, message: str, joint: int) -> None:
+        super().__init__(message)
+        self.joint = joint
 
 
 @dataclass(frozen=True)
@@ -312,7 +316,7 @@ def _check_motion(robot: RobotModel, plan: Plan, q: np.ndarray, settings: IKSett
     if outside.any():
         k, joint = np.argwhere(outside)[0]
         raise JointLimitError(f"joint limit violated at {describe_sample(plan, k)}: {robot.joint_names[joint]} = {q[k, joint]:.4f} "
-                            f"outside [{robot.lower_limits[joint]:.4f}, {robot.upper_limits[joint]:.4f}]")
+                            f"outside [{robot.lower_limits[joint]:.4f}, {robot.upper_limits[joint]:.4f}]", int(joint))
 
 
 def _platform_motion(robot: RobotModel, plan: Plan, redundancy: RedundancySettings) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:

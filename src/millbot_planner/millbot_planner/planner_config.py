@@ -25,6 +25,7 @@ from .timelaw import CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_l
 from .toolpath import ToolPath, read_csv
 
 MM = 1e-3
+WRIST_JOINTS = (3, 4, 5)  # joint_4..joint_6: the joints a turn of the tool about its axis winds up
 PREFIX_MARGIN, PREFIX_EXTRA = 1.5, 0.02  # planned prefix: 1.5 × the reachable length + 20 mm (stop well after the end)
 SOURCES = ("default", "csv", "gcode", "line", "arc", "pocket", "raster")
 
@@ -135,8 +136,8 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
     try:
         trajectory, condition = solve_joint_trajectory(robot, plan, settings)
     except JointLimitError as error:
-        if spin is ToolSpin.TANGENT:
-            raise JointLimitError(f"{error} ({WIND_UP_HINT})") from None
+        if spin is ToolSpin.TANGENT and error.joint in WRIST_JOINTS:
+            raise JointLimitError(f"{error} ({WIND_UP_HINT})", error.joint) from None
         raise
     info = {
         "robot": values["robot"],
@@ -147,7 +148,7 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
         "feed_speed_mm_s": float(cutting.feed_speed / MM),
         "spindle_law": plan.spindle_law(),
         "cutting_intervals": [list(i) for i in plan.cutting_intervals()],
-        "chip_load_mm": [[t, round(per_tooth / MM, 12)] for t, per_tooth in plan.chip_load(values["flutes"])],
+        "feed_mm_s": [[t, feed / MM] for t, feed in plan.feed_law()],
         "tool_spin": spin.value,
         "feed_heading": heading_breakpoints(plan.t, plan.feed_heading),
         "toolpath": toolpath.source,

@@ -13,9 +13,15 @@ F of the seed (x_F on the tangent) then turns relative to the tool by the *feed 
 
     ψ = atan2(y_E·x_F, x_E·x_F)   (x_F = cos ψ x_E + sin ψ y_E),
 
-which the cutting model takes into account (``millbot_dynamics.cutting_load``): the wrench is computed in F
-at the planned tooth angle and rotated by Rz(ψ) into E. ψ is carried in plan_info as piecewise-linear
-breakpoints within ``HEADING_TOLERANCE``. ``ToolSpin.TANGENT`` keeps the seed's frame (ψ ≡ 0).
+which the cutting model takes into account (``millbot_dynamics.cutting_load``): the spindle turns relative
+to E, so a tooth at θ from y_E is at θ + ψ from y_F; the wrench is computed in F at that angle and rotated by
+Rz(ψ) into E. ψ is carried in plan_info as piecewise-linear breakpoints within ``HEADING_TOLERANCE``.
+``ToolSpin.TANGENT`` keeps the seed's frame (ψ ≡ 0).
+
+The time law bounds the angular velocity and acceleration of the tangent frame F; the fixed-heading frame
+shares its tool axis but drops the turn about it. Its rates are not checked again: the turn of x_E grows
+like cot(angle between h and z_E), at most about 5.7× F's tilt rate at the 10° limit. On the default path
+its largest |ω| is 0.019 rad/s, against 1.87 rad/s for F, which is bounded at 2.0 rad/s.
 """
 from __future__ import annotations
 

@@ -138,20 +138,16 @@ class Plan:
 
     def spindle_law(self) -> list[list[float]]:
         """[[t_k, θ_k, n_k], …] at the first sample and wherever the spindle speed n [rpm] changes: between two
-        entries θ(t) = θ_k + 2π n_k (t − t_k)/60 (seed 000 Eq. 24, exact: n is constant inside a block)."""
+        entries θ(t) = θ_k + 2π n_k (t − t_k)/60 (seed 000 Eq. 24), exact at every sample time."""
         starts = np.r_[0, np.flatnonzero(np.diff(self.spindle_speed_rpm)) + 1]
         return [[float(self.t[k]), float(self.spindle_angle[k]), float(self.spindle_speed_rpm[k])] for k in starts]
 
-    def chip_load(self, teeth: int) -> list[list[float]]:
-        """[[t_k, S_z,k], …]: feed per tooth S_z = v_f / (n Z) [m] of the programmed feed v_f (seed 000 Eq. 26),
-        from the first cutting sample and wherever it changes while cutting (held in between)."""
-        cutting = np.flatnonzero(self.cutting & (self.spindle_speed_rpm != 0))
-        if not cutting.size:
-            return []
-        per_tooth = self.programmed_feed[cutting] * 60.0 / (np.abs(self.spindle_speed_rpm[cutting]) * teeth)
-        per_tooth = np.round(per_tooth, 15)  # v_f = n Z S_z / 60 and back: drop the last-bit rounding
-        changes = np.r_[0, np.flatnonzero(np.diff(per_tooth)) + 1]
-        return [[float(self.t[cutting[i]]), float(per_tooth[i])] for i in changes]
+    def feed_law(self) -> list[list[float]]:
+        """[[t_k, v_f,k], …]: the programmed feed v_f [m/s] (the cutting data's or a G-code F word) from the first
+        cutting sample and wherever it changes while cutting, held in between (for S_z = v_f/(nZ), seed 000 Eq. 26)."""
+        cutting = np.flatnonzero(self.cutting)
+        changes = np.r_[0, np.flatnonzero(np.diff(self.programmed_feed[cutting])) + 1] if cutting.size else []
+        return [[float(self.t[cutting[i]]), float(self.programmed_feed[cutting[i]])] for i in changes]
 
     def cutting_intervals(self) -> list[tuple[float, float]]:
         """[(t_start, t_end)) of the maximal sample runs with ``cutting`` True; t_end is the first sample that
