@@ -23,10 +23,15 @@ from millbot_cutting import PRESETS, EndMill
 from millbot_planner.planner_config import PLANNER_SCHEMA
 
 
+def _millimetres(metres: float) -> float:
+    """The schema's unit, rounded to 1e-9 mm (exact for the seeds' values)."""
+    return round(metres * 1e3, 9)
+
+
 def preset_parameters(name: str) -> tuple[dict[str, Any], float]:
     """(cutting.* parameters in the schema's units, spindle rpm) of a millbot_cutting preset (seed000/002/004)."""
     setup = PRESETS[name]()
-    mm = lambda metres: round(metres * 1e3, 9)  # noqa: E731  (the schema's unit; exact for the seeds' values)
+    mm = _millimetres
     tool, cut = setup.tool, setup.cut
     cutting = {"cutting.tool": "end_mill" if isinstance(tool, EndMill) else "ball_end_mill",
                "cutting.diameter_mm": mm(tool.diameter), "cutting.flutes": tool.flutes,

@@ -36,6 +36,7 @@ from millbot_dynamics import RobotModel
 from millbot_dynamics.batch_kinematics import RelativeKinematics, relative_kinematics, robot_geometry
 from millbot_dynamics.trajectory import JointTrajectory
 
+from .frames import vee
 from .timelaw import Plan, describe_sample
 
 ARM_JOINTS = 6
@@ -245,8 +246,7 @@ def _interpolate(work: _Workspace, left: np.ndarray, right: np.ndarray, samples:
 def _pose_errors(kinematics: RelativeKinematics, target_rotation: np.ndarray, target_position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Batched ``_pose_error`` [Δp; Δφ], Δφ = log(R_target Rᵀ) = R log(Rᵀ R_target); valid where the angle is < π/2."""
     relative = target_rotation @ kinematics.rotation.transpose(0, 2, 1)
-    sine_axis = 0.5 * np.stack((relative[:, 2, 1] - relative[:, 1, 2], relative[:, 0, 2] - relative[:, 2, 0],
-                                relative[:, 1, 0] - relative[:, 0, 1]), axis=1)
+    sine_axis = vee(relative)
     sine, cosine = np.linalg.norm(sine_axis, axis=1), 0.5 * (np.trace(relative, axis1=1, axis2=2) - 1.0)
     scale = np.divide(np.arctan2(sine, cosine), sine, out=np.ones_like(sine), where=sine > 0)
     return np.hstack((target_position - kinematics.position, scale[:, None] * sine_axis)), cosine > 0
