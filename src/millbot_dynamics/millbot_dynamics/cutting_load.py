@@ -121,7 +121,7 @@ class CuttingLoad:
 
     robot: RobotModel
     setup: CuttingSetup
-    _cuts: dict[float, Cut] = field(default_factory=dict, repr=False)  # the Cut of each planned S_z
+    _cuts: dict[tuple[float | None, float], Cut] = field(default_factory=dict, repr=False)  # Cut per (v_f, Ω) piece
 
     def tool_wrench(self, t: float) -> np.ndarray:
         """[F; M] the workpiece exerts on the tool, in frame E, at time t (seed 000 Eqs. 21–26); Mx = My = 0.
@@ -132,13 +132,10 @@ class CuttingLoad:
         setup, schedule = self.setup, self.setup.schedule
         if not schedule.engaged(t):
             return np.zeros(6)
-        cut = setup.cut
-        feed = schedule.feed_speed(t)
-        if feed is not None:
-            per_tooth = round(feed * 2.0 * math.pi / (abs(schedule.spindle_speed(t)) * setup.tool.flutes), 15)
-            cut = self._cuts.get(per_tooth)
-            if cut is None:
-                cut = self._cuts[per_tooth] = replace(setup.cut, feed_per_tooth=per_tooth)
+        key = (schedule.feed_speed(t), schedule.spindle_speed(t))
+        cut = self._cuts.get(key)
+        if cut is None:
+            cut = self._cuts[key] = self._cut(*key)
         psi = schedule.heading(t)
         wrench = cutting_wrench(setup.tool, setup.coefficients, cut, schedule.spindle_angle(t) + psi, True)
         if psi:
@@ -146,6 +143,13 @@ class CuttingLoad:
             wrench[[0, 1]] = c * wrench[0] - s * wrench[1], s * wrench[0] + c * wrench[1]
             wrench[[3, 4]] = c * wrench[3] - s * wrench[4], s * wrench[3] + c * wrench[4]
         return wrench
+
+    def _cut(self, feed: float | None, spindle_speed: float) -> Cut:
+        """The Cut at programmed feed v_f and spindle speed Ω: S_z = 2π v_f / (|Ω| Z) (the setup's without a feed)."""
+        if feed is None:
+            return self.setup.cut
+        per_tooth = round(feed * 2.0 * math.pi / (abs(spindle_speed) * self.setup.tool.flutes), 15)  # drop v_f ↔ S_z rounding
+        return replace(self.setup.cut, feed_per_tooth=per_tooth)
 
     def evaluate(self, t: float, q: np.ndarray,
                  disturbance: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
