@@ -55,18 +55,24 @@ def _die_with_parent() -> None:
     ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
-def child_pids(pid: int) -> list[int]:
-    """Pids of the live processes whose parent is ``pid`` (from /proc)."""
-    children = []
+def _live_processes_where(field: int, value: int) -> list[int]:
+    """Pids of the live (not zombie) processes whose /proc/<pid>/stat field ``field`` (after the command name:
+    0 state, 1 parent pid, 2 process group) equals ``value``."""
+    pids = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
             try:
                 fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
             except (OSError, IndexError):
                 continue
-            if int(fields[1]) == pid and fields[0] != "Z":
-                children.append(int(entry.name))
-    return sorted(children)
+            if int(fields[field]) == value and fields[0] != "Z":
+                pids.append(int(entry.name))
+    return sorted(pids)
+
+
+def child_pids(pid: int) -> list[int]:
+    """Pids of the live processes whose parent is ``pid`` (from /proc)."""
+    return _live_processes_where(1, pid)
 
 
 def alive(pid: int) -> bool:
@@ -79,16 +85,7 @@ def alive(pid: int) -> bool:
 
 def group_members(pgid: int) -> list[int]:
     """Pids of the live processes in process group ``pgid``."""
-    members = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except (OSError, IndexError):
-                continue
-            if int(fields[2]) == pgid and fields[0] != "Z":
-                members.append(int(entry.name))
-    return sorted(members)
+    return _live_processes_where(2, pgid)
 
 
 def unique_domain_id() -> int:
