@@ -31,12 +31,11 @@ def _millimetres(metres: float) -> float:
 def preset_parameters(name: str) -> tuple[dict[str, Any], float]:
     """(cutting.* parameters in the schema's units, spindle rpm) of a millbot_cutting preset (seed000/002/004)."""
     setup = PRESETS[name]()
-    mm = _millimetres
     tool, cut = setup.tool, setup.cut
     cutting = {"cutting.tool": "end_mill" if isinstance(tool, EndMill) else "ball_end_mill",
-               "cutting.diameter_mm": mm(tool.diameter), "cutting.flutes": tool.flutes,
-               "cutting.helix_deg": round(math.degrees(tool.helix_angle), 9), "cutting.radial_width_mm": mm(cut.radial_width),
-               "cutting.axial_depth_mm": mm(cut.axial_depth), "cutting.feed_per_tooth_mm": mm(cut.feed_per_tooth),
+               "cutting.diameter_mm": _millimetres(tool.diameter), "cutting.flutes": tool.flutes,
+               "cutting.helix_deg": round(math.degrees(tool.helix_angle), 9), "cutting.radial_width_mm": _millimetres(cut.radial_width),
+               "cutting.axial_depth_mm": _millimetres(cut.axial_depth), "cutting.feed_per_tooth_mm": _millimetres(cut.feed_per_tooth),
                "cutting.down_milling": cut.down_milling}
     return cutting, round(setup.spindle_rpm, 9)
 

@@ -71,17 +71,19 @@ class CuttingSchedule:
         return cls(_pieces(info, "spindle_law", (1.0, 1.0, 2.0 * math.pi / 60.0)), _pieces(info, "cutting_intervals", (1.0, 1.0)),
                    _pieces(info, "feed_mm_s", (1.0, 1e-3)), _pieces(info, "feed_heading", (1.0, 1.0)))
 
-    def _spindle_piece(self, t: float) -> tuple[float, float, float]:
-        return self.spindle_law[max(bisect.bisect_right(self._spindle_t, t) - 1, 0)]
+    def spindle(self, t: float) -> tuple[float, float]:
+        """(θ(t), Ω(t)) of one piece lookup: the spindle's angle relative to the tool frame E (seed 000 Eq. 24)
+        and its speed [rad/s] (negative: M4)."""
+        t_k, theta_k, omega = self.spindle_law[max(bisect.bisect_right(self._spindle_t, t) - 1, 0)]
+        return theta_k + omega * (t - t_k), omega
 
     def spindle_angle(self, t: float) -> float:
         """θ(t) (seed 000 Eq. 24): the spindle's angle relative to the tool frame E."""
-        t_k, theta_k, omega = self._spindle_piece(t)
-        return theta_k + omega * (t - t_k)
+        return self.spindle(t)[0]
 
     def spindle_speed(self, t: float) -> float:
         """Ω(t) [rad/s] (negative: M4)."""
-        return self._spindle_piece(t)[2]
+        return self.spindle(t)[1]
 
     def engaged(self, t: float) -> bool:
         """True inside one of the plan's cutting intervals [t0, t1)."""
@@ -132,12 +134,13 @@ class CuttingLoad:
         setup, schedule = self.setup, self.setup.schedule
         if not schedule.engaged(t):
             return np.zeros(6)
-        key = (schedule.feed_speed(t), schedule.spindle_speed(t))
+        angle, speed = schedule.spindle(t)
+        key = (schedule.feed_speed(t), speed)
         cut = self._cuts.get(key)
         if cut is None:
             cut = self._cuts[key] = self._cut(*key)
         psi = schedule.heading(t)
-        wrench = cutting_wrench(setup.tool, setup.coefficients, cut, schedule.spindle_angle(t) + psi, True)
+        wrench = cutting_wrench(setup.tool, setup.coefficients, cut, angle + psi, True)
         if psi:
             c, s = math.cos(psi), math.sin(psi)
             wrench[[0, 1]] = c * wrench[0] - s * wrench[1], s * wrench[0] + c * wrench[1]
