@@ -1,6 +1,5 @@
 """Each control law closes the loop through the node graph; parameter-file swap; runtime swap via the parameter service."""
 import json
-import sys
 from pathlib import Path
 
 import numpy as np

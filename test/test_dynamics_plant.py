@@ -61,7 +61,6 @@ def test_cutting_load_maps_the_tool_wrench_through_the_jacobian():
     load = CuttingLoad(ROBOT6, cutting)
     q = ROBOT6.home
     rotation = ROBOT6.tool_pose(q)[:3, :3]
-    qd = np.linalg.solve(ROBOT6.relative_jacobian(q), np.r_[setup.feed_speed, 0, 0, 0, 0, 0])  # nominal feed along x_E=x_d
     generalized, wrench = load.evaluate(0.01, q)
     assert np.linalg.norm(wrench[:3]) > 1.0
     np.testing.assert_allclose(generalized, ROBOT6.generalized_force(q, np.r_[rotation @ wrench[:3], rotation @ wrench[3:]]), atol=1e-9)

@@ -8,8 +8,8 @@ then publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generali
 - realtime: like lockstep, the state of step 0 is (re)published until its command arrives (startup_timeout);
   then a wall-clock timer steps at the control rate with the latest command; a command older than
   command_timeout triggers the safe reaction: a feed hold (the feed stops, so does the chip: no cutting load)
-  and τ = G(q) − D_j q̇ (hold against gravity with damping), reported when it starts and when commands resume. D_j = min(D, M_jj(q)/(2·dt)): damping held over a period diverges
-  for D·dt/M_jj > 2 (the wrist, M_66 ≈ 0.49 kg m², at 200 Hz with D = 200), so it is capped per joint.
+  and τ = G(q) − D_j q̇ (hold against gravity with damping), reported when it starts and when commands
+  resume. D_j = min(D, M_jj(q)/(2·dt)): damping held over a period diverges for D·dt/M_jj > 2 (the wrist, M_66 ≈ 0.49 kg m², at 200 Hz with D = 200), so it is capped per joint.
 A step that fails (non-finite state or torque) ends the run with a fault status instead of a crash.
 With ``wait_for_recorders`` = N > 0 (set by `millbot run`) the state of step 0 is held back until N nodes
 named ``recorder`` subscribe to each stream topic, so that no recorder misses the beginning of the run (DDS
