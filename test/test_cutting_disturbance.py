@@ -1,4 +1,4 @@
-"""Disturbance pipeline: seeded per-step noise (seed 000 §6.3), scale, recorded CSV forces."""
+"""Disturbance pipeline: seeded noise held per noise period (seed 000 §6.3), scale, recorded CSV forces."""
 import numpy as np
 import pytest
 
@@ -7,7 +7,7 @@ from millbot_cutting import Disturbance, RecordedWrench, noise_factor
 WRENCH = np.array([100.0, -50.0, 20.0, 0.0, 0.0, 3.0])
 
 
-def test_noise_is_a_function_of_seed_and_step_only():
+def test_noise_is_a_function_of_seed_and_period_only():
     steps = list(range(500))
     forward = [noise_factor(11, s, 0.5) for s in steps]
     backward = [noise_factor(11, s, 0.5) for s in reversed(steps)][::-1]
@@ -26,15 +26,28 @@ def test_noise_raises_the_load_within_50_percent_uniformly():
 
 def test_pipeline_scales_the_whole_wrench_by_one_factor():
     disturbance = Disturbance(scale=2.0, noise_fraction=0.5, seed=5)
-    out = disturbance.apply(WRENCH, step_index=42, time=0.0)
+    out = disturbance.apply(WRENCH, time=0.042)
     np.testing.assert_allclose(out, WRENCH * 2.0 * noise_factor(5, 42, 0.5), rtol=1e-15)
-    np.testing.assert_array_equal(Disturbance().apply(WRENCH, 0, 0.0), WRENCH)
-    with pytest.raises(ValueError, match="step_index"):
-        disturbance.apply(WRENCH, step_index=-1, time=0.0)
+    np.testing.assert_array_equal(Disturbance().apply(WRENCH, 0.0), WRENCH)
+    with pytest.raises(ValueError, match="time"):
+        disturbance.apply(WRENCH, time=-1e-3)
     with pytest.raises(ValueError, match="shape"):
-        disturbance.apply(WRENCH[:4], step_index=0, time=0.0)
+        disturbance.apply(WRENCH[:4], time=0.0)
     with pytest.raises(ValueError, match="recorded_mode"):
         Disturbance(recorded_mode="multiply")
+
+
+def test_the_noise_is_held_over_its_period_whatever_the_control_rate():
+    """At 1 kHz the 1 ms period index is the control step; at 16 kHz sixteen steps share each factor."""
+    disturbance = Disturbance(noise_fraction=0.5, seed=7)
+    at_1k = [disturbance.apply(WRENCH, k * 1_000_000 / 1e9)[0] for k in range(20)]
+    at_16k = [disturbance.apply(WRENCH, k * 62_500 / 1e9)[0] for k in range(20 * 16)]
+    np.testing.assert_array_equal(np.repeat(at_1k, 16), at_16k)
+    assert [disturbance.noise_index(k * 1_000_000 / 1e9) for k in range(2000)] == list(range(2000))
+    held = Disturbance(noise_fraction=0.5, seed=7, noise_period=0.01)
+    assert held.noise_index(0.009999999) == 0 and held.noise_index(0.01) == 1
+    with pytest.raises(ValueError, match="noise_period"):
+        Disturbance(noise_period=0.0)
 
 
 RECORDING = """# recorded on a dynamometer, frame E
@@ -55,9 +68,9 @@ def test_recording_converts_units_and_interpolates_linearly(tmp_path):
     np.testing.assert_allclose(recorded.at(0.025), 0.25 * recorded.at(0.01) + 0.75 * recorded.at(0.03), atol=1e-9)
     np.testing.assert_allclose(recorded.at(0.03), [-100.0, 0.0, 5.0, 0.0, 0.0, 0.0])
     assert np.all(recorded.at(-1e-6) == 0.0) and np.all(recorded.at(0.0301) == 0.0)
-    replace = Disturbance(recorded=recorded, scale=0.5).apply(WRENCH, 0, 0.005)
+    replace = Disturbance(recorded=recorded, scale=0.5).apply(WRENCH, 0.005)
     np.testing.assert_allclose(replace, 0.5 * recorded.at(0.005))
-    add = Disturbance(recorded=recorded, recorded_mode="add").apply(WRENCH, 0, 0.005)
+    add = Disturbance(recorded=recorded, recorded_mode="add").apply(WRENCH, 0.005)
     np.testing.assert_allclose(add, WRENCH + recorded.at(0.005))
 
 

@@ -50,7 +50,7 @@ def _scenario(args: argparse.Namespace):
     from .scenario import load_scenario
 
     overrides = {"duration": args.duration} if getattr(args, "duration", None) is not None else None
-    return load_scenario(args.scenario, overrides)
+    return load_scenario(args.scenario, overrides, args.settings)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -127,6 +127,9 @@ def parser() -> argparse.ArgumentParser:
         command.add_argument("scenario", help="scenario file or name in config/scenarios")
         command.add_argument("-o", "--output", help="output directory (the bag goes to <output>/bag)")
         command.add_argument("--duration", type=float, help="override the scenario's duration (s)")
+        command.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
+                             help="change one scenario key (repeatable; dotted keys reach into a section, e.g. "
+                                  "control_rate=16000, controller_overrides.controller.u_scale=5); validated like the file")
         if name == "run":
             command.add_argument("--quiet", action="store_true", help="no progress bar")
             command.add_argument("--params-only", action="store_true",

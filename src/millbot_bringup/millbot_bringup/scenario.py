@@ -4,13 +4,14 @@ A scenario names the robot, tool path, cutting data and disturbance, the control
 the initial deviation and the duration. ``load_scenario`` validates it (unknown keys, wrong types and
 bad values are errors naming the file and the key) and ``Scenario.node_parameters`` gives the flat
 parameter dict of every node, exactly what the generated ``--params-file`` of each node contains.
+``settings`` (the command line's ``--set KEY=VALUE``) change single keys before the same validation.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import yaml
 
@@ -40,8 +41,8 @@ def preset_parameters(name: str) -> tuple[dict[str, Any], float]:
     return cutting, round(setup.spindle_rpm, 9)
 
 
-TOP_KEYS = {"name", "description", "robot", "duration", "control_rate", "mode", "toolpath", "cutting", "disturbance",
-            "controller", "controller_overrides", "initial_deviation", "plant", "planner"}
+SECTIONS = {"toolpath", "cutting", "disturbance", "controller_overrides", "initial_deviation", "plant", "planner"}
+TOP_KEYS = {"name", "description", "robot", "duration", "control_rate", "mode", "controller"} | SECTIONS
 
 
 class RunError(RuntimeError):
@@ -58,6 +59,7 @@ class Scenario:
     controller_file: str
     node_parameters: dict[str, dict[str, Any]]
     raw: dict[str, Any]
+    settings: tuple[str, ...] = ()  # the --set KEY=VALUE that changed the file's scenario (raw has them applied)
 
     @property
     def duration(self) -> float:
@@ -67,7 +69,7 @@ class Scenario:
     def to_yaml(self) -> str:
         """The scenario and the resolved parameters of every node (for /millbot/run_info)."""
         return yaml.safe_dump({"scenario": self.raw, "source": self.source, "controller_file": self.controller_file,
-                               "parameters": self.node_parameters}, sort_keys=True)
+                               "settings": list(self.settings), "parameters": self.node_parameters}, sort_keys=True)
 
 
 def _fail(source: str, key: str, what: str) -> ParameterError:
@@ -82,8 +84,54 @@ def find_scenario(name_or_path: str) -> Path:
     return resolve_config("millbot_bringup", name_or_path if name_or_path.endswith(".yaml") else f"{name_or_path}.yaml")
 
 
-def load_scenario(name_or_path: str, overrides: dict[str, Any] | None = None) -> Scenario:
-    """Load and validate a scenario; ``overrides`` replace top-level keys (e.g. duration for short tests)."""
+def parse_setting(text: str) -> tuple[str, str | None, Any]:
+    """(top key, section key or None, value) of one ``--set KEY=VALUE``; the value is read as YAML.
+
+    Dotted keys reach into a section at the first dot only: ``controller_overrides.controller.u_scale=5``
+    sets the key ``controller.u_scale`` of ``controller_overrides``. ``1e3``-style numbers (strings for
+    YAML 1.1) are numbers here.
+    """
+    key, equals, value_text = text.partition("=")
+    key = key.strip()
+    if not equals or not key:
+        raise ParameterError(f"--set {text!r}: expected KEY=VALUE (e.g. control_rate=16000)")
+    top, dot, sub = key.partition(".")
+    if top not in TOP_KEYS:
+        raise ParameterError(f"--set {text}: unknown key '{key}' (known: {sorted(TOP_KEYS)})")
+    if top in SECTIONS and not sub:
+        raise ParameterError(f"--set {text}: key '{key}' is a section: set one of its keys, e.g. '{key}.<key>=VALUE'")
+    if top not in SECTIONS and dot:
+        raise ParameterError(f"--set {text}: key '{key}': '{top}' is a single value, not a section")
+    try:
+        value = yaml.safe_load(value_text)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"--set {text}: key '{key}': value is not valid YAML: {exc}") from exc
+    if isinstance(value, str):
+        try:
+            value = float(value) if value.strip().lower() not in ("nan", "inf", "-inf", "infinity") else value
+        except ValueError:
+            pass
+    return top, sub or None, value
+
+
+def apply_settings(scenario: dict[str, Any], settings: Sequence[str]) -> dict[str, Any]:
+    """A copy of the scenario mapping with every ``--set KEY=VALUE`` applied in order (see ``parse_setting``)."""
+    data = {key: dict(value) if isinstance(value, dict) else value for key, value in scenario.items()}
+    for text in settings:
+        top, sub, value = parse_setting(text)
+        if sub is None:
+            data[top] = value
+        else:
+            section = data.get(top) or {}
+            if not isinstance(section, dict):
+                raise ParameterError(f"--set {text}: scenario.{top} is not a mapping")
+            data[top] = {**section, sub: value}
+    return data
+
+
+def load_scenario(name_or_path: str, overrides: dict[str, Any] | None = None, settings: Sequence[str] = ()) -> Scenario:
+    """Load and validate a scenario; ``overrides`` replace top-level keys (e.g. duration for short tests), then the
+    ``settings`` (``--set KEY=VALUE``) change single keys; errors name the key and, for a setting, the ``--set``."""
     try:
         path = find_scenario(name_or_path)
     except FileNotFoundError as exc:
@@ -95,11 +143,12 @@ def load_scenario(name_or_path: str, overrides: dict[str, Any] | None = None) ->
         raise ParameterError(f"{source}: not valid YAML: {exc}") from exc
     if not isinstance(raw, dict) or not isinstance(raw.get("scenario"), dict):
         raise _fail(source, "scenario", "the file must have a top-level 'scenario' mapping")
-    data = {**raw["scenario"], **(overrides or {})}
+    data = apply_settings({**raw["scenario"], **(overrides or {})}, settings)
     unknown = sorted(set(data) - TOP_KEYS)
     if unknown:
         raise _fail(source, f"scenario.{unknown[0]}", f"unknown key (known: {sorted(TOP_KEYS)})")
-    return _expand(data, source)
+    label = f"{source} with --set {' '.join(settings)}" if settings else source
+    return _expand(data, source, label, tuple(settings))
 
 
 def _section(data: dict, key: str, source: str) -> dict:
@@ -109,27 +158,27 @@ def _section(data: dict, key: str, source: str) -> dict:
     return value
 
 
-def _expand(data: dict, source: str) -> Scenario:
+def _expand(data: dict, source: str, label: str, settings: tuple[str, ...]) -> Scenario:
     robot = data.get("robot", "robot8")
     common = {"robot": robot}
     rate = data.get("control_rate", 1000.0)
-    cutting_section = dict(_section(data, "cutting", source))
+    cutting_section = dict(_section(data, "cutting", label))
     preset = cutting_section.pop("preset", "seed000")
     if preset not in PRESETS:
-        raise _fail(source, "scenario.cutting.preset", f"unknown preset {preset!r} (have {sorted(PRESETS)})")
+        raise _fail(label, "scenario.cutting.preset", f"unknown preset {preset!r} (have {sorted(PRESETS)})")
     preset_cutting, spindle_rpm = preset_parameters(preset)
     cutting = {**preset_cutting, **{f"cutting.{k}": v for k, v in cutting_section.items()}}
-    disturbance = {f"disturbance.{k}": v for k, v in _section(data, "disturbance", source).items()}
+    disturbance = {f"disturbance.{k}": v for k, v in _section(data, "disturbance", label).items()}
     recorded = disturbance.get("disturbance.recorded_csv")
     if recorded:  # relative names: next to the scenario, else in config/cutting
         near = Path(source).parent / recorded
         disturbance["disturbance.recorded_csv"] = str(near if near.is_file() else resolve_config("millbot_cutting", recorded))
-    deviation = _section(data, "initial_deviation", source)
+    deviation = _section(data, "initial_deviation", label)
     unknown_dev = sorted(set(deviation) - {"joint", "tool_mm"})
     if unknown_dev:
-        raise _fail(source, f"scenario.initial_deviation.{unknown_dev[0]}", "unknown key (known: joint, tool_mm)")
+        raise _fail(label, f"scenario.initial_deviation.{unknown_dev[0]}", "unknown key (known: joint, tool_mm)")
     plant = {**common, "mode": data.get("mode", "lockstep"), "control_rate": rate, "duration": data.get("duration", 0.0),
-             **_section(data, "plant", source), **cutting, **disturbance}
+             **_section(data, "plant", label), **cutting, **disturbance}
     if "joint" in deviation:
         plant["initial_deviation_joint"] = deviation["joint"]
     if "tool_mm" in deviation:
@@ -137,26 +186,26 @@ def _expand(data: dict, source: str) -> Scenario:
     planner = {**common, "control_rate": rate, "duration": data.get("duration", 0.0),
                "spindle_rpm": spindle_rpm,
                "flutes": cutting["cutting.flutes"], "feed_per_tooth_mm": cutting["cutting.feed_per_tooth_mm"],
-               **{f"toolpath.{k}": v for k, v in _section(data, "toolpath", source).items()},
-               **_section(data, "planner", source)}
+               **{f"toolpath.{k}": v for k, v in _section(data, "toolpath", label).items()},
+               **_section(data, "planner", label)}
     controller_file = str(data.get("controller", "fuzzy.yaml"))
     controller_path = Path(controller_file) if Path(controller_file).is_file() else resolve_config("millbot_fuzzy_ctrl", controller_file)
     try:
         n_joints = load_robot(robot).n_joints
     except ValueError as exc:
-        raise _fail(source, "scenario.robot", str(exc)) from exc
+        raise _fail(label, "scenario.robot", str(exc)) from exc
     controller_values, lines = read_parameters_file(controller_path)
-    overrides = _section(data, "controller_overrides", source)
+    overrides = _section(data, "controller_overrides", label)
     controller = {**controller_values, **overrides}
     parse_parameters(controller_values, n_joints, source=str(controller_path), lines=lines, base_dir=controller_path.parent)
     if overrides:  # a bad override is the scenario's fault, not the controller file's
-        parse_parameters(controller, n_joints, source=f"{source}: scenario.controller_overrides on {controller_path.name}",
+        parse_parameters(controller, n_joints, source=f"{label}: scenario.controller_overrides on {controller_path.name}",
                          base_dir=controller_path.parent)
     coefficient_file = controller.get("controller.cutting_coefficients")
     if coefficient_file not in (None, "case1", "case2", "none") and not Path(coefficient_file).is_absolute():
         controller["controller.cutting_coefficients"] = str(controller_path.parent / coefficient_file)  # as the file meant it
     controller = {**controller, **common, **cutting}
-    where = lambda node: f"{source} (node {node})"  # noqa: E731
+    where = lambda node: f"{label} (node {node})"  # noqa: E731
     node_parameters = {
         "planner": validate(PLANNER_SCHEMA, planner, where("planner")),
         "plant": validate(PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA, plant, where("plant")),
@@ -164,4 +213,4 @@ def _expand(data: dict, source: str) -> Scenario:
     }
     check_joint_vectors(node_parameters["plant"], n_joints, where("plant"))
     return Scenario(str(data.get("name", Path(source).stem)), str(data.get("description", "")), source,
-                    str(controller_path), node_parameters, data)
+                    str(controller_path), node_parameters, data, settings)

@@ -8,9 +8,11 @@ workpiece on tool), in this order:
 1. recorded forces (optional): ``replace`` the model wrench by, or ``add`` to it, a force time series read
    from CSV and interpolated linearly in time (zero outside the recorded time span);
 2. multiply by ``scale``;
-3. multiply by the noise factor 1 + noise_fraction * U(0, 1), one scalar for the whole wrench, U drawn
-   from a numpy Generator seeded with (seed, step_index): the same step index always gives the same
-   factor, whatever the order or number of calls (reproducible runs, restartable integrators).
+3. multiply by the noise factor 1 + noise_fraction * U(0, 1), one scalar for the whole wrench, drawn once per
+   ``noise_period`` (default 1 ms) and held over it: U comes from a numpy Generator seeded with (seed, period
+   index), so the same time always gives the same factor, whatever the order or number of calls (reproducible
+   runs, restartable integrators), and the disturbance is the same signal at every control rate (at 1 kHz the
+   period index is the control step).
 """
 from __future__ import annotations
 
@@ -32,13 +34,13 @@ _HEADER_CELL = re.compile(r"^\s*(\w+)\s*[\[(]\s*([^\])]+?)\s*[\])]\s*$")  # "Fx 
 _MODES = ("replace", "add")
 
 
-def noise_factor(seed: int, step_index: int, noise_fraction: float) -> float:
-    """Load factor 1 + noise_fraction U(0,1) of step ``step_index`` (seed 000 §6.3: fraction 0.5)."""
-    if isinstance(step_index, bool) or not isinstance(step_index, (int, np.integer)) or step_index < 0:
-        raise ValueError(f"noise_factor: step_index must be an integer >= 0, got {step_index!r}")
+def noise_factor(seed: int, period_index: int, noise_fraction: float) -> float:
+    """Load factor 1 + noise_fraction U(0,1) of noise period ``period_index`` (seed 000 §6.3: fraction 0.5)."""
+    if isinstance(period_index, bool) or not isinstance(period_index, (int, np.integer)) or period_index < 0:
+        raise ValueError(f"noise_factor: period_index must be an integer >= 0, got {period_index!r}")
     if noise_fraction == 0.0:
         return 1.0
-    return 1.0 + noise_fraction * float(np.random.default_rng((seed, int(step_index))).random())
+    return 1.0 + noise_fraction * float(np.random.default_rng((seed, int(period_index))).random())
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,6 +127,7 @@ class Disturbance:
     seed: int = 0
     recorded: RecordedWrench | None = None
     recorded_mode: str = "replace"  # "replace" the model wrench by the recording, or "add" it
+    noise_period: float = 1e-3  # s: the noise factor is held over each period (whole nanoseconds)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.scale) and self.scale >= 0.0):
@@ -133,15 +136,23 @@ class Disturbance:
             raise ValueError(f"Disturbance: noise_fraction must be finite and >= 0, got {self.noise_fraction!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"Disturbance: seed must be an integer >= 0, got {self.seed!r}")
+        if not (math.isfinite(self.noise_period) and self.noise_period > 0.0 and round(self.noise_period * 1e9) >= 1):
+            raise ValueError(f"Disturbance: noise_period must be at least 1 ns, got {self.noise_period!r}")
         if self.recorded_mode not in _MODES:
             raise ValueError(f"Disturbance: recorded_mode must be one of {_MODES}, got {self.recorded_mode!r}")
 
-    def apply(self, wrench: np.ndarray, step_index: int, time: float) -> np.ndarray:
-        """Disturbed copy of the 6-vector ``wrench`` of step ``step_index`` at ``time`` (s)."""
+    def noise_index(self, time: float) -> int:
+        """Index of the noise period that holds ``time`` (s >= 0), exact in whole nanoseconds."""
+        if not (math.isfinite(time) and time >= 0.0):
+            raise ValueError(f"Disturbance: time must be finite and >= 0, got {time!r}")
+        return int(round(time * 1e9)) // int(round(self.noise_period * 1e9))
+
+    def apply(self, wrench: np.ndarray, time: float) -> np.ndarray:
+        """Disturbed copy of the 6-vector ``wrench`` at ``time`` (s)."""
         wrench = np.asarray(wrench, dtype=float)
         if wrench.shape != (6,):
             raise ValueError(f"Disturbance.apply: wrench must have shape (6,), got {wrench.shape}")
         if self.recorded is not None:
             recorded = self.recorded.at(time)
             wrench = recorded if self.recorded_mode == "replace" else wrench + recorded
-        return wrench * (self.scale * noise_factor(self.seed, step_index, self.noise_fraction))
+        return wrench * (self.scale * noise_factor(self.seed, self.noise_index(time), self.noise_fraction))

@@ -3,7 +3,8 @@
 Seed 004 Eq. 18 / seed 000 Eq. 8 (sign convention: see model.py). The drive torque τ_k is held constant over
 each control period [t_k, t_k+1); the period is split into ``substeps`` fixed RK4 steps; the cutting wrench is
 evaluated from the actual state at the start of each substep and held over that substep (the disturbance —
-scale, seeded noise or a replayed series — is applied per control step index so runs are reproducible).
+scale, seeded noise held over its own period, or a replayed series — is a function of time, so runs are
+reproducible and the same at every control rate).
 """
 from __future__ import annotations
 
@@ -76,16 +77,16 @@ class Plant:
     def reset(self, q: np.ndarray, qd: np.ndarray) -> PlantState:
         """Start from (q, q̇) at t = 0 (step 0)."""
         q, qd = np.array(q, float), np.array(qd, float)
-        self.state = PlantState(0, 0.0, q, qd, np.zeros(self.robot.n_joints), *self._load(0, 0.0, q, qd))
+        self.state = PlantState(0, 0.0, q, qd, np.zeros(self.robot.n_joints), *self._load(0.0, q))
         return self.state
 
-    def _load(self, step: int, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(Q_cut, W_E) at the state, with the disturbance of control step ``step``."""
+    def _load(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Q_cut, W_E) at time t and configuration q, disturbed."""
         if self.cutting is None or self.feed_hold:
             return np.zeros(self.robot.n_joints), np.zeros(6)
         if self.disturbance is None:
             return self.cutting.evaluate(t, q)
-        return self.cutting.evaluate(t, q, lambda wrench: self.disturbance.apply(wrench, step, t))
+        return self.cutting.evaluate(t, q, lambda wrench: self.disturbance.apply(wrench, t))
 
     def step(self, torque: np.ndarray) -> PlantState:
         """Advance one control period with τ held constant (ZOH) and return the new state."""
@@ -105,7 +106,7 @@ class Plant:
         load, wrench = state.generalized_force, state.tool_wrench
         for sub in range(self.settings.substeps):
             if sub > 0:
-                load, wrench = self._load(state.step, t, q, qd)
+                load, wrench = self._load(t, q)
             drive = torque + load
             a1 = forward(q, qd, drive)
             a2 = forward(q + h / 2 * qd, qd + h / 2 * a1, drive)
@@ -116,5 +117,5 @@ class Plant:
             t = state.t + (sub + 1) * h
         step = state.step + 1
         t = step * self.settings.period_ns / 1e9  # the very time of the stamp on the wire
-        self.state = PlantState(step, t, q, qd, torque, *self._load(step, t, q, qd))
+        self.state = PlantState(step, t, q, qd, torque, *self._load(t, q))
         return self.state

@@ -52,6 +52,8 @@ DISTURBANCE_SCHEMA = (
     Parameter("disturbance.scale", 1.0, "factor on the cutting wrench", non_negative),
     Parameter("disturbance.noise_fraction", 0.0, "seeded multiplicative noise 1 + f·U(0,1) (seed 000 §6.3: 0.5)", non_negative),
     Parameter("disturbance.seed", 0, "noise seed", lambda v: None if v >= 0 else "must be >= 0"),
+    Parameter("disturbance.noise_period", 0.001, "s over which one noise factor is held (the same signal at any control "
+              "rate; 1 ms = one factor per step at 1 kHz)", lambda v: None if round(v * 1e9) >= 1 else "must be at least 1 ns"),
     Parameter("disturbance.recorded_csv", "", "recorded wrench CSV (t, Fx, Fy, Fz, Mz with units)"),
     Parameter("disturbance.recorded_mode", "replace", "replace or add the recorded wrench", one_of("replace", "add")),
 )
@@ -115,4 +117,4 @@ def disturbance(values: Mapping[str, Any]) -> Disturbance | None:
     if recorded is None and values["disturbance.scale"] == 1.0 and values["disturbance.noise_fraction"] == 0.0:
         return None
     return Disturbance(values["disturbance.scale"], values["disturbance.noise_fraction"], values["disturbance.seed"],
-                       recorded, values["disturbance.recorded_mode"])
+                       recorded, values["disturbance.recorded_mode"], values["disturbance.noise_period"])
