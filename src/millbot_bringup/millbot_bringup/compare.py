@@ -131,7 +131,7 @@ def orientation_error(rotation: np.ndarray, rotation_desired: np.ndarray) -> np.
     return 2.0 * np.arcsin(np.clip(chord, 0.0, 1.0))
 
 
-class _Kinematics:
+class Kinematics:
     """Robot models by name and the tool poses of joint trajectories, cached (runs often share a plan)."""
 
     def __init__(self) -> None:
@@ -185,9 +185,9 @@ def _desired(run: Run) -> tuple[np.ndarray, np.ndarray]:
     return mask, command.position[index[mask]]
 
 
-def analyse_run(run: Run, label: str, kinematics: _Kinematics | None = None, key: str | None = None) -> RunAnalysis:
+def analyse_run(run: Run, label: str, kinematics: Kinematics | None = None, key: str | None = None) -> RunAnalysis:
     """Desired trajectory, joint errors and tool-path errors of one run (see the module docstring)."""
-    kinematics = kinematics or _Kinematics()
+    kinematics = kinematics or Kinematics()
     robot = run.plan_info.get("robot")
     if not isinstance(robot, str) or not robot:
         raise BagError(f"{run.bag}: /millbot/plan_info has no 'robot' (needed for the tool pose)")
@@ -550,7 +550,7 @@ def compare_runs(bag_dirs: Sequence[str | Path], out_dir: str | Path, *,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     runs = load_runs(bag_dirs, recover_truncated)
-    kinematics = _Kinematics()
+    kinematics = Kinematics()
     analyses = [analyse_run(run, label, kinematics, key)
                 for run, label, key in zip(runs, run_labels(runs), run_file_keys(runs))]
     summary = [metrics(a, settling_threshold_m) for a in analyses]

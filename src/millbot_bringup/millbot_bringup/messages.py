@@ -75,6 +75,12 @@ def seconds_to_ns(seconds: Any) -> np.ndarray:
     return np.rint(np.asarray(seconds, dtype=float) * NANOSECONDS).astype(np.int64)
 
 
+def ns_to_seconds(stamps_ns: Any) -> np.ndarray:
+    """Seconds of integer nanosecond stamps, computed as a decoded Time field is (sec + nanosec · 1e-9)."""
+    sec, nanosec = np.divmod(np.asarray(stamps_ns, dtype=np.int64), NANOSECONDS)
+    return sec + nanosec * 1e-9
+
+
 def message_time_ns(spec: TopicSpec, raw: bytes | memoryview) -> int | None:
     """Simulation time [ns] carried by one serialized message of ``spec``, or None (``stamp == none``)."""
     if spec.stamp in ("header", "clock"):

@@ -1,8 +1,11 @@
 """`make reproduce`: every experiment of the seeds through the node graph (lockstep), then results/report.md.
 
-Each experiment is a scenario of config/scenarios run by `millbot run`; the figures come from `millbot compare`
-on groups of bags; the claims of the seeds are checked against numbers computed from the bags only. Nothing is
-tuned to make a claim hold: the report says what happened and, where we can tell, why.
+Each experiment is a scenario of config/scenarios run by `millbot run` at 1 kHz; the figures come from
+`millbot compare` on groups of bags. Then the control-rate study runs every scenario in-process (`millbot sim`,
+bit-identical to the lockstep graph) at doubling rates until its tool-path error converges (rate_study.py), and
+scans the fuzzy laws for their critical rate. The claims of the seeds are judged twice, with the same rules: at
+the converged rates (the seed's continuous-time setting) and at 1 kHz (a digital controller). Nothing is tuned
+to make a claim hold: the report says what happened and, where we can tell, why.
 """
 from __future__ import annotations
 
@@ -14,12 +17,18 @@ from typing import Callable
 
 import numpy as np
 
+from millbot_dynamics.model import load_robot
 from millbot_fuzzy_ctrl import fuzzy_adjustment
+from millbot_fuzzy_ctrl.fuzzy import FuzzyDomains
+from millbot_planner.planner_config import PlannedRun
 
 from .bagio import read_run
-from .compare import RunAnalysis, analyse_run, compare_runs, metrics
+from .compare import RunAnalysis, Kinematics, analyse_run, compare_runs, metrics
+from .rate_study import (ConvergenceRule, CriticalRates, ScenarioStudy, critical_rates, output_half_width, rate_figure,
+                         rate_run, scan_rates, study_scenario)
 from .runner import run_scenario
 from .scenario import load_scenario
+from .simulation import as_run, simulate
 
 SCENARIOS = (
     "seed002_trajectory", "seed004_id_pd",
@@ -38,6 +47,13 @@ FIGURE_GROUPS = {  # figures/<group>/: which runs are overlaid (seed figure numb
     "diagnostic_constant_load": ("seed000_fuzzy", "seed000_fuzzy_constant_load"),
 }
 QUICK_DURATION = {"seed002_trajectory": 1.0}  # --quick: every run this long (default 0.6 s)
+STUDY_WINDOW = {"seed002_trajectory": 5.0}  # s: the rate study of this scenario covers only its first seconds (time)
+RATE_RULE = ConvergenceRule(start_rate=1000.0, cap_rate=64000.0, relative=0.02, absolute=1e-6, min_rates=3)
+QUICK_RATE_RULE = ConvergenceRule(start_rate=1000.0, cap_rate=4000.0, relative=0.02, absolute=1e-6, min_rates=2)
+CRITICAL_SCENARIOS = ("seed000_fuzzy", "seed000_fuzzy_u3", "seed000_fuzzy_u5")
+SCAN = scan_rates(250.0, 8000.0, per_octave=4)  # the chatter scan: 0.5 s runs on a 2^(1/4) grid
+SCAN_DURATION = 0.5
+QUICK_SCAN, QUICK_SCAN_DURATION = scan_rates(1000.0, 4000.0, per_octave=1), 0.1
 
 
 @dataclass(frozen=True)
@@ -152,11 +168,47 @@ def _static_error(load: float, e_range: float, de_range: float, u_range: float) 
     return high
 
 
+class _Studies:
+    """In-process runs of the seed scenarios at other control rates, sharing plans and tool-pose caches."""
+
+    def __init__(self, quick: bool) -> None:
+        self.quick = quick
+        self.plans: dict[str, PlannedRun] = {}
+        self.kinematics = Kinematics()
+
+    def analyse(self, name: str, duration: float, rate: float) -> RunAnalysis:
+        """Simulate scenario ``name`` for ``duration`` s at ``rate`` Hz (``--set control_rate=…``) and analyse it."""
+        scenario = load_scenario(name, {"duration": duration}, [f"control_rate={rate!r}"])
+        return analyse_run(as_run(simulate(scenario, self.plans), scenario), name, self.kinematics)
+
+    def study(self, name: str, at_1khz: RunAnalysis) -> ScenarioStudy:
+        """The doubling-rate study of one scenario, from its node-graph run at 1 kHz."""
+        duration = float(at_1khz.run.run_info["parameters"]["plant"]["duration"])
+        window = min(duration, STUDY_WINDOW.get(name, duration))
+        rule = QUICK_RATE_RULE if self.quick else RATE_RULE
+        return study_scenario(name, at_1khz, lambda rate: self.analyse(name, window, rate), window, rule)
+
+    def critical(self, name: str) -> CriticalRates:
+        """Predicted and measured critical rate per joint of a fuzzy scenario (chatter scan of short runs)."""
+        scan, duration = (QUICK_SCAN, QUICK_SCAN_DURATION) if self.quick else (SCAN, SCAN_DURATION)
+        scenario = load_scenario(name, {"duration": duration})
+        controller = scenario.node_parameters["controller"]
+        domains = FuzzyDomains.from_ranges(controller["controller.e_range"], controller["controller.de_range"],
+                                           controller["controller.u_range"], None, controller["controller.u_scale"])
+        robot = load_robot(scenario.node_parameters["plant"]["robot"])
+
+        def chatter_at(rate: float) -> np.ndarray:
+            return rate_run(self.analyse(name, duration, rate), rate, duration, keep=False).chatter
+        plan_q = self.analyse(name, duration, RATE_RULE.start_rate).run.trajectory.q
+        mass_diagonal = np.array([np.diag(robot.mass_matrix(q)) for q in plan_q])
+        return critical_rates(name, domains, mass_diagonal, robot.joint_names, chatter_at, scan)
+
+
 def reproduce(out: Path, quick: bool = False, log: Callable[[str], None] = print) -> Path:
-    """Run every experiment, write figures and report.md under ``out``; return the report path."""
+    """Run every experiment, the rate study, write figures and report.md under ``out``; return the report path."""
     started = time.monotonic()
     bags, timings = {}, {}
-    for old in [out / "runs" / name for name in SCENARIOS] + [out / "figures" / group for group in FIGURE_GROUPS]:
+    for old in [out / "runs" / name for name in SCENARIOS] + [out / "figures" / group for group in (*FIGURE_GROUPS, "rate_study")]:
         if old.exists():  # make reproduce regenerates its own results (other runs in results/runs stay)
             shutil.rmtree(old)
     for name in SCENARIOS:
@@ -171,21 +223,48 @@ def reproduce(out: Path, quick: bool = False, log: Callable[[str], None] = print
     for group, members in FIGURE_GROUPS.items():
         summary = compare_runs([bags[m] for m in members], out / "figures" / group)
         figure_files[group] = [f for f in summary.files if f.suffix == ".png"]
+    studies, runner = {}, _Studies(quick)
+    for name in SCENARIOS:
+        t0 = time.monotonic()
+        studies[name] = runner.study(name, analyses[name])
+        c = studies[name].convergence
+        log(f"rate study {name}: {', '.join(f'{r:g} Hz {1e3 * v:.4g} mm' for r, v in zip(c.rates, c.values))}"
+            f"{'' if c.converged else ' (cap reached)'} in {time.monotonic() - t0:.1f} s wall")
+    critical = []
+    for name in CRITICAL_SCENARIOS:
+        t0 = time.monotonic()
+        critical.append(runner.critical(name))
+        log(f"critical rates {name}: {time.monotonic() - t0:.1f} s wall")
+    study_figure = rate_figure(list(studies.values()), out / "figures" / "rate_study" / "tool_error_vs_rate.png")
+    converged = {name: study.final for name, study in studies.items()}
     report = out / "report.md"
-    report.write_text(_report(analyses, claims(analyses), figure_files, timings, out, time.monotonic() - started, quick))
+    report.write_text(_report(analyses, claims(converged), claims(analyses), figure_files, timings, studies, critical,
+                              study_figure, out, time.monotonic() - started, quick))
     return report
 
 
-def _report(analyses, found, figures, timings, out: Path, elapsed: float, quick: bool) -> str:
+def _report(analyses, at_converged, at_1khz, figures, timings, studies, critical, study_figure, out: Path, elapsed: float,
+            quick: bool) -> str:
     lines = ["# millbot: the seeds' experiments, reproduced", "",
-             f"All runs went through the node graph (planner, plant, controller, recorder as separate processes, lockstep) "
-             f"and were evaluated from their bags only. Total wall time {elapsed:.0f} s"
+             f"The 1 kHz runs went through the node graph (planner, plant, controller, recorder as separate processes, "
+             f"lockstep) and were evaluated from their bags only; the runs at other control rates ran the same cores "
+             f"in-process (`millbot sim`, bit-identical to the lockstep graph). Total wall time {elapsed:.0f} s"
              + (" (quick mode: short runs, numbers not meaningful)" if quick else "") + ".", "",
-             "## Claims of the seeds", "", "| seed | claim | measured | verdict |", "|---|---|---|---|"]
-    lines += [f"| {c.source} | {c.claim} | {c.measured} | **{_verdict(c.holds)}** |" for c in found]
-    lines += ["", "Why, where we can tell:", ""]
-    lines += [f"- *{c.claim}*: {c.why}." for c in found if c.why]
-    lines += ["", "## Runs", "", "| scenario | law | simulated s | wall s | tool error RMS mm | tool error max mm | joint error max | torque peak max |",
+             "## Claims of the seeds", "",
+             "Each claim is judged twice with the same rule: with every scenario at its converged control rate (the "
+             "seed's continuous-time setting, see the rate study below) and at 1 kHz (a digital controller sampling "
+             "with a zero-order hold).", "",
+             "| seed | claim | at the converged rate: measured | verdict | at 1 kHz: measured | verdict |",
+             "|---|---|---|---|---|---|"]
+    lines += [f"| {c.source} | {c.claim} | {c.measured} | **{_verdict(c.holds)}** | {d.measured} | **{_verdict(d.holds)}** |"
+              for c, d in zip(at_converged, at_1khz)]
+    lines += ["", "Why, where we can tell (at the converged rates; at 1 kHz where it differs):", ""]
+    for c, d in zip(at_converged, at_1khz):
+        if c.why:
+            lines.append(f"- *{c.claim}*: {c.why}" + (f"; at 1 kHz: {d.why}" if d.why != c.why else "") + ".")
+    lines += _rate_section(studies, critical, study_figure, out, QUICK_RATE_RULE if quick else RATE_RULE)
+    lines += ["", "## Runs at 1 kHz (node graph)", "",
+              "| scenario | law | simulated s | wall s | tool error RMS mm | tool error max mm | joint error max | torque peak max |",
               "|---|---|---|---|---|---|---|---|"]
     for name, a in analyses.items():
         m = metrics(a)
@@ -194,4 +273,58 @@ def _report(analyses, found, figures, timings, out: Path, elapsed: float, quick:
     lines += ["", "## Figures", ""]
     for group, files in figures.items():
         lines.append(f"- **{group}**: " + ", ".join(f"[{f.name}]({f.relative_to(out)})" for f in files))
+    lines.append(f"- **rate_study**: [{study_figure.name}]({study_figure.relative_to(out)})")
     return "\n".join(lines) + "\n"
+
+
+def _rate_section(studies: dict[str, ScenarioStudy], critical: list[CriticalRates], figure: Path, out: Path,
+                  rule: ConvergenceRule) -> list[str]:
+    """The control-rate study: the rate table, the converged and needed rates, the critical rates per joint."""
+    lines = ["", "## Control-rate study", "",
+             f"Every scenario ran at 1 kHz (node graph) and at doubling rates (in-process) until its tool-path error RMS "
+             f"changed by less than {100 * rule.relative:g} % or by less than {1e6 * rule.absolute:g} µm between two "
+             f"successive rates (at least {rule.min_rates} rates, so an observed order of convergence "
+             f"p = log2(|Δ₁|/|Δ₂|) can be given; cap {rule.cap_rate:g} Hz). The plant integrates one RK4 step per control "
+             "period with the drive torque held (ZOH) and the cutting load sampled at the start of the period; the noise "
+             "of the noisy runs is held over 1 ms at every rate (`disturbance.noise_period`), so it is the same signal. "
+             "Durations: each scenario's own"
+             + "".join(f", {name} only its first {STUDY_WINDOW[name]:g} s (time budget)" for name in STUDY_WINDOW if name in studies)
+             + f". Figure: [{figure.name}]({figure.relative_to(out)}).", "",
+             "| scenario | rate Hz | tool error RMS mm | tool error max mm | torque peak max |", "|---|---|---|---|---|"]
+    for name, study in studies.items():
+        for point in study.convergence.results:
+            lines.append(f"| {name} | {point.rate:g} | {1e3 * point.tool_rms:.4g} | {1e3 * point.tool_max:.4g} | {point.torque_peak:.4g} |")
+    lines += ["", "Converged rate, the observed order, and the rate this law needs (the lowest whose tool RMS is within "
+              "10 % of the converged one):", "",
+              "| scenario | converged rate Hz | tool RMS at 1 kHz mm | converged tool RMS mm | observed order p | rate this law needs Hz |",
+              "|---|---|---|---|---|---|"]
+    for name, study in studies.items():
+        c = study.convergence
+        lines.append(f"| {name} | {c.rate:g}{'' if c.converged else ' (cap reached, not converged)'} | {1e3 * c.values[0]:.4g} | "
+                     f"{1e3 * c.value:.4g} | {'—' if np.isnan(c.order) else f'{c.order:.2f}'} | {c.needed_rate(0.10):g} |")
+    if critical:
+        first = critical[0]
+        lines += ["", "### Why a law needs its rate: the ZOH stability limit per joint", "",
+                  "Near e = ė = 0 the fuzzy surface acts as a PD, u ≈ −k_e e − k_ė ė (slopes of the exact Mamdani law on its "
+                  "axes). A joint of effective inertia m (the smallest diagonal entry M_ii along the plan) under that PD and a "
+                  "zero-order hold of period T is stable iff T < min(2m/k_ė, 2k_ė/k_e) (Jury test of the sampled double "
+                  "integrator; derivation in rate_study.py): two limits, the flip limit k_ė/2m (a root leaves through "
+                  "z = −1: the loop flips every step, the NB↔PB chatter) and the oscillatory limit k_e/2k_ė (a complex "
+                  "pair leaves the unit circle: a slow oscillation that the saturating surface bounds at small amplitude, "
+                  "since its slope falls off the origin). Measured (the flip): "
+                  f"{SCAN_DURATION:g} s runs on a 2^(1/4) grid of rates from {first.scan[0]:g} to {first.scan[-1]:.0f} Hz; a "
+                  f"joint chatters when the period-2 content of its u, RMS of (u_(k+1) − 2u_k + u_(k−1))/4, exceeds "
+                  f"{100 * first.threshold:g} % of its output half-width; the measured critical rate is the lowest grid rate "
+                  "from which it never chatters ('< low end' when it never does on the grid, '> high end' when it still does "
+                  "at the top). The PD view is local: the max aggregation makes u(e, ė) piecewise (not bilinear) off the "
+                  "axes, and the joints are coupled through M.", "",
+                  "| scenario | joint | k_e | k_ė | m | predicted flip limit k_ė/2m Hz | measured flip limit Hz | "
+                  "oscillatory limit k_e/2k_ė Hz |", "|---|---|---|---|---|---|---|---|"]
+        for table in critical:
+            for j, joint in enumerate(table.joint_names):
+                measured = table.measured[j]
+                shown = ("> high end" if np.isnan(measured) else
+                         f"< {table.scan[0]:.0f}" if measured == table.scan[0] else f"{measured:.0f}")
+                lines.append(f"| {table.name} | {joint} | {table.slopes[0][j]:.4g} | {table.slopes[1][j]:.4g} | "
+                             f"{table.inertia[j]:.4g} | {table.flip[j]:.0f} | {shown} | {table.oscillatory[j]:.0f} |")
+    return lines

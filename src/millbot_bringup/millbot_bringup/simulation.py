@@ -23,8 +23,8 @@ from millbot_fuzzy_ctrl.controller_run import STATE_ROWS, ControllerRun
 from millbot_fuzzy_ctrl.parameters import parse_parameters
 from millbot_planner.planner_config import PlannedRun, plan_run
 
-from . import messages
-from .bagio import BagWriter
+from .bagio import COMPLETE_KEY, ControllerState, JointSeries, Run, Series, ToolPath, Trajectory, write_run
+from .messages import RUN_INFO_TOPIC, ns_to_seconds
 from .scenario import Scenario
 
 
@@ -52,13 +52,19 @@ class SimResult:
         return float(self.stamps_ns[-1]) / 1e9
 
 
-def simulate(scenario: Scenario) -> SimResult:
-    """Run the scenario's planner, plant and controller cores in lockstep in this process."""
+def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None) -> SimResult:
+    """Run the scenario's planner, plant and controller cores in lockstep in this process; ``plans`` keeps the
+    plans made, by planner parameters, for the next call (studies that run many scenarios on one plan)."""
     params = scenario.node_parameters
     if params["plant"]["mode"] != "lockstep":
         raise ParameterError(f"{scenario.source}: millbot sim runs lockstep only (scenario.mode is {params['plant']['mode']!r})")
     robot = load_robot(params["plant"]["robot"])
-    planned = plan_run(load_robot(params["planner"]["robot"]), params["planner"])
+    key = yaml.safe_dump(params["planner"], sort_keys=True)
+    planned = plans.get(key) if plans is not None else None
+    if planned is None:
+        planned = plan_run(load_robot(params["planner"]["robot"]), params["planner"])
+        if plans is not None:
+            plans[key] = planned
     trajectory = planned.trajectory.as_transmitted()
     info = yaml.safe_load(yaml.safe_dump(planned.info))
     plant = PlantRun(robot, params["plant"], PlanSummary.from_info(trajectory.q[0], trajectory.qd[0], info))
@@ -83,30 +89,36 @@ def simulate(scenario: Scenario) -> SimResult:
                      series["qd_d"], block, wrench, series["force"], config.kind, time.perf_counter() - started)
 
 
+def as_run(result: SimResult, scenario: Scenario) -> Run:
+    """The simulated run as the ``Run`` that ``read_run`` gives for its bag (analysis without writing a bag)."""
+    planned, stamps = result.planned, result.stamps_ns
+    names = tuple(planned.trajectory.joint_names)
+    t, plan_t = ns_to_seconds(stamps), ns_to_seconds(np.round(planned.plan.t * 1e9).astype(np.int64))
+    trajectory = planned.trajectory
+    steps = len(stamps)
+    counts = {topic: steps for topic in ("/clock", "/joint_states", "/millbot/command", "/millbot/controller_state",
+                                         "/millbot/cutting_wrench", "/millbot/generalized_force")}
+    counts.update({topic: 1 for topic in ("/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info",
+                                          "/robot_description", "/millbot/plant_status", RUN_INFO_TOPIC)})
+    return Run(
+        bag=Path(f"{scenario.name} (millbot sim)"),
+        joint_states=JointSeries(t, result.q, result.qd, result.applied_torque, names, ("",)),
+        command=JointSeries(t, result.q_desired, result.qd_desired, result.command, names, (result.law,)),
+        controller_state=ControllerState(t, result.controller_state),
+        cutting_wrench=Series(t, result.tool_wrench),
+        generalized_force=Series(t, result.generalized_force),
+        clock=t,
+        trajectory=Trajectory(names, plan_t, trajectory.q, trajectory.qd, trajectory.qdd),
+        tool_path=ToolPath("jig", plan_t, planned.plan.position, Rotation.from_matrix(planned.plan.rotation).as_quat()),
+        plan_info=yaml.safe_load(yaml.safe_dump(planned.info)),
+        run_info=yaml.safe_load(scenario.to_yaml()),
+        plant_status=({"state": "finished", "step": steps - 1, "message": "millbot sim"},),
+        robot_description=to_urdf(load_robot(scenario.node_parameters["plant"]["robot"])),
+        metadata={"millbot.source": "millbot sim", COMPLETE_KEY: "true"},
+        message_counts=counts,
+    )
+
+
 def write_bag(result: SimResult, scenario: Scenario, bag_dir: str | Path) -> Path:
     """Write a simulated run as a millbot bag (same topics and layouts as the recorder's)."""
-    planned, stamps = result.planned, result.stamps_ns
-    names = planned.trajectory.joint_names
-    robot = load_robot(scenario.node_parameters["plant"]["robot"])
-    t = stamps / 1e9
-    with BagWriter(bag_dir, custom_data={"millbot.source": "millbot sim"}) as bag:
-        bag.write_run_info(scenario.to_yaml())
-        plan_ns = np.round(planned.plan.t * 1e9).astype(np.int64)
-        bag.write("/millbot/trajectory", 0, messages.encode_trajectory(
-            names, plan_ns / 1e9, planned.trajectory.q, planned.trajectory.qd, planned.trajectory.qdd))
-        bag.write("/millbot/tool_path", 0, messages.encode_path(
-            plan_ns, planned.plan.position, Rotation.from_matrix(planned.plan.rotation).as_quat()))
-        bag.write("/millbot/plan_info", 0, messages.encode_string(yaml.safe_dump(planned.info)))
-        bag.write("/robot_description", 0, messages.encode_string(to_urdf(robot)))
-        bag.write_series("/clock", stamps, messages.encode_clock(stamps))
-        bag.write_series("/joint_states", stamps, messages.encode_joint_states(
-            stamps, names, result.q, result.qd, result.applied_torque))
-        bag.write_series("/millbot/command", stamps, messages.encode_joint_states(
-            stamps, names, result.q_desired, result.qd_desired, result.command, frame_id=result.law))
-        bag.write_series("/millbot/controller_state", stamps, messages.encode_controller_state(t, result.controller_state))
-        bag.write_series("/millbot/cutting_wrench", stamps, messages.encode_wrenches(stamps, result.tool_wrench))
-        bag.write_series("/millbot/generalized_force", stamps, messages.encode_generalized_force(t, result.generalized_force))
-        bag.write("/millbot/plant_status", int(stamps[-1]), messages.encode_string(yaml.safe_dump(
-            {"state": "finished", "step": int(len(stamps) - 1), "message": "millbot sim"})))
-        bag.close(complete=True, stop_reason="finished")
-    return Path(bag_dir)
+    return write_run(bag_dir, as_run(result, scenario))
