@@ -190,3 +190,15 @@ def test_a_scenario_study_on_the_simulator_sees_pd1_converge_at_first_order():
     assert 1e-9 < c.values[0] < 1e-7 and c.order == pytest.approx(1.0, abs=0.15)
     assert [p.analysis is None for p in c.results] == [True, True, False]
     assert study.final.run.run_info["parameters"]["plant"]["control_rate"] == 4000.0
+
+
+def test_the_coupled_flip_limit_is_the_decoupled_one_for_a_diagonal_mass_matrix_and_above_it_otherwise():
+    from millbot_bringup.rate_study import coupled_flip_limit
+
+    k_de = np.array([2.0e4, 3.9e3])
+    diagonal = np.diag([500.0, 0.49])
+    assert coupled_flip_limit(diagonal, k_de) == pytest.approx(float(zoh_pd_limits(np.diag(diagonal), 0.0 * k_de + 1, k_de)[0].max()))
+    coupled = np.array([[500.0, 10.0], [10.0, 0.49]])  # positive definite, strong coupling into the light joint
+    expected = np.linalg.eigvals(np.linalg.solve(coupled, np.diag(k_de))).real.max() / 2
+    assert coupled_flip_limit(np.stack([diagonal, coupled]), k_de) == pytest.approx(expected)
+    assert expected > 3.9e3 / (2 * 0.49)

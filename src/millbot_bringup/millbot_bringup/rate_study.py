@@ -12,6 +12,8 @@ period T is the discrete loop x⁺ = (A − BK) x with A = [[1, T], [0, 1]], B =
 polynomial z² − (2 − α/2 − β) z + (1 − β + α/2), α = k_e T²/m, β = k_ė T/m, has both roots inside the unit
 circle (Jury) iff β < 2 and α/2 < β, i.e. T < min(2m/k_ė, 2k_ė/k_e): the critical rate is
 max(k_ė/2m, k_e/2k_ė). Past it the loop flips every step (a root through z = −1), the NB↔PB chatter.
+The joints are coupled through M: the velocity part of all joints together, v⁺ = (I − T M⁻¹K_ė) v, flips when
+T λ_max(M⁻¹K_ė) > 2, so the coupled flip limit is λ_max(M⁻¹K_ė)/2 ≥ max_i k_ė,i/2M_ii.
 """
 from __future__ import annotations
 
@@ -107,6 +109,15 @@ def zoh_pd_limits(inertia: np.ndarray | float, k_e: np.ndarray | float, k_de: np
     (complex pair through |z| = 1) k_e/2k_ė (module docstring)."""
     inertia, k_e, k_de = (np.asarray(v, float) for v in (inertia, k_e, k_de))
     return k_de / (2.0 * inertia), k_e / (2.0 * k_de)
+
+
+def coupled_flip_limit(mass_matrix: np.ndarray, k_de: np.ndarray) -> float:
+    """λ_max(M⁻¹K_ė)/2 (Hz) with K_ė = diag(k_ė): the rate below which the sampled velocity loop of the coupled joints
+    flips (module docstring); ``mass_matrix`` (n, n) or a stack (K, n, n), the largest over the stack."""
+    stack = np.asarray(mass_matrix, float).reshape(-1, len(k_de), len(k_de))
+    scale = 1.0 / np.sqrt(np.asarray(k_de, float))  # λ(M⁻¹K) = λ(K^½ M⁻¹ K^½) = 1/λ(K^-½ M K^-½), symmetric
+    smallest = np.linalg.eigvalsh(stack * scale[:, None] * scale[None, :])[:, 0]
+    return float(0.5 / smallest.min())
 
 
 def zoh_pd_critical_rate(inertia: np.ndarray | float, k_e: np.ndarray | float, k_de: np.ndarray | float) -> np.ndarray:
@@ -217,19 +228,20 @@ class CriticalRates:
     inertia: np.ndarray                    # smallest diagonal entry of M along the plan, per joint
     flip: np.ndarray                       # predicted flip limit k_ė/2m (what the chatter scan detects)
     oscillatory: np.ndarray                # predicted oscillatory limit k_e/2k_ė
+    coupled_flip: float                    # λ_max(M⁻¹K_ė)/2, the largest along the plan
     measured: np.ndarray                   # lowest scan rate from which every faster one stays below the threshold
     scan: tuple[float, ...]
     chatter: np.ndarray                    # (rates, joints)
     threshold: float
 
 
-def critical_rates(name: str, domains: FuzzyDomains, mass_diagonal: np.ndarray, joint_names: tuple[str, ...],
+def critical_rates(name: str, domains: FuzzyDomains, mass_matrices: np.ndarray, joint_names: tuple[str, ...],
                    chatter_at: Callable[[float], np.ndarray], scan: tuple[float, ...], threshold: float = 0.01) -> CriticalRates:
-    """Predict each joint's critical rate from the exact law's slopes and the smallest M_ii along the plan
-    (``mass_diagonal`` (K, n)), and measure it as the lowest rate of ``scan`` from which the chatter stays below
-    ``threshold`` (fraction of the output half-width)."""
+    """Predict each joint's critical rate from the exact law's slopes and M along the plan (``mass_matrices``
+    (K, n, n)), and measure it as the lowest rate of ``scan`` from which the chatter stays below ``threshold``
+    (fraction of the output half-width)."""
     k_e, k_de = fuzzy_slopes(domains)
-    inertia = np.asarray(mass_diagonal, float).min(axis=0)
+    inertia = np.diagonal(np.asarray(mass_matrices, float), axis1=1, axis2=2).min(axis=0)
     table = np.array([chatter_at(rate) for rate in scan])
     quiet = table < threshold
     measured = np.full(len(joint_names), math.nan)
@@ -237,8 +249,8 @@ def critical_rates(name: str, domains: FuzzyDomains, mass_diagonal: np.ndarray, 
         loud = np.flatnonzero(~quiet[:, j])
         first = 0 if len(loud) == 0 else loud[-1] + 1
         measured[j] = scan[first] if first < len(scan) else math.nan
-    return CriticalRates(name, joint_names, (k_e, k_de), inertia, *zoh_pd_limits(inertia, k_e, k_de), measured,
-                         scan, table, threshold)
+    return CriticalRates(name, joint_names, (k_e, k_de), inertia, *zoh_pd_limits(inertia, k_e, k_de),
+                         coupled_flip_limit(mass_matrices, k_de), measured, scan, table, threshold)
 
 
 def rate_figure(studies: list[ScenarioStudy], path: Path) -> Path:

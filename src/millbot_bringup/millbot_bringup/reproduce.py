@@ -9,6 +9,7 @@ to make a claim hold: the report says what happened and, where we can tell, why.
 """
 from __future__ import annotations
 
+import math
 import shutil
 import time
 from dataclasses import dataclass
@@ -200,8 +201,8 @@ class _Studies:
         def chatter_at(rate: float) -> np.ndarray:
             return rate_run(self.analyse(name, duration, rate), rate, duration, keep=False).chatter
         plan_q = self.analyse(name, duration, RATE_RULE.start_rate).run.trajectory.q
-        mass_diagonal = np.array([np.diag(robot.mass_matrix(q)) for q in plan_q])
-        return critical_rates(name, domains, mass_diagonal, robot.joint_names, chatter_at, scan)
+        mass_matrices = np.array([robot.mass_matrix(q) for q in plan_q])
+        return critical_rates(name, domains, mass_matrices, robot.joint_names, chatter_at, scan)
 
 
 def reproduce(out: Path, quick: bool = False, log: Callable[[str], None] = print) -> Path:
@@ -317,7 +318,9 @@ def _rate_section(studies: dict[str, ScenarioStudy], critical: list[CriticalRate
                   f"{100 * first.threshold:g} % of its output half-width; the measured critical rate is the lowest grid rate "
                   "from which it never chatters ('< low end' when it never does on the grid, '> high end' when it still does "
                   "at the top). The PD view is local: the max aggregation makes u(e, ė) piecewise (not bilinear) off the "
-                  "axes, and the joints are coupled through M.", "",
+                  "axes. The joints are coupled through M: a chattering wrist shakes the arm, so the per-joint measured "
+                  "limits are not independent; the coupled velocity loop flips below λ_max(M⁻¹K_ė)/2, K_ė = diag(k_ė) "
+                  "(second table).", "",
                   "| scenario | joint | k_e | k_ė | m | predicted flip limit k_ė/2m Hz | measured flip limit Hz | "
                   "oscillatory limit k_e/2k_ė Hz |", "|---|---|---|---|---|---|---|---|"]
         for table in critical:
@@ -327,4 +330,10 @@ def _rate_section(studies: dict[str, ScenarioStudy], critical: list[CriticalRate
                          f"< {table.scan[0]:.0f}" if measured == table.scan[0] else f"{measured:.0f}")
                 lines.append(f"| {table.name} | {joint} | {table.slopes[0][j]:.4g} | {table.slopes[1][j]:.4g} | "
                              f"{table.inertia[j]:.4g} | {table.flip[j]:.0f} | {shown} | {table.oscillatory[j]:.0f} |")
+        lines += ["", "| scenario | largest decoupled flip limit max_i k_ė,i/2M_ii Hz | coupled flip limit λ_max(M⁻¹K_ė)/2 Hz | "
+                  "measured: lowest rate with no joint chattering Hz |", "|---|---|---|---|"]
+        for table in critical:
+            worst = float(np.nanmax(table.measured)) if not np.isnan(table.measured).any() else math.nan
+            lines.append(f"| {table.name} | {float(table.flip.max()):.0f} | {table.coupled_flip:.0f} | "
+                         f"{'> high end' if np.isnan(worst) else f'{worst:.0f}'} |")
     return lines
