@@ -107,6 +107,8 @@ def test_the_absolute_tolerance_stops_a_metric_that_converges_to_zero():
     study = converge(lambda rate: 13e-9 * 1000.0 / rate, lambda value: value, ConvergenceRule(absolute=1e-6))
     assert study.rates == (1000.0, 2000.0, 4000.0)  # 13 nm, 6.5 nm, 3.25 nm: below 1 µm, three rates for the order
     assert study.converged and study.order == pytest.approx(1.0)
+    assert study.needed_rate(0.10) == 4000.0  # relative to a limit of zero only the last rate is within 10 %
+    assert study.needed_rate(0.10, absolute=1e-6) == 1000.0  # but 1 kHz is within 1 µm of it
 
 
 def test_the_cap_ends_a_study_that_does_not_converge_and_says_so():

@@ -83,10 +83,10 @@ class Convergence(Generic[Result]):
         first, second = abs(self.values[-3] - self.values[-2]), abs(self.values[-2] - self.values[-1])
         return math.log2(first / second) if first > 0 and 0 < second < first else math.nan
 
-    def needed_rate(self, tolerance: float = 0.10) -> float:
-        """The lowest rate whose quantity is within ``tolerance`` (relative) of the converged one."""
+    def needed_rate(self, relative: float = 0.10, absolute: float = 0.0) -> float:
+        """The lowest rate whose quantity is within ``relative`` of the converged one, or within ``absolute``."""
         return next(rate for rate, value in zip(self.rates, self.values)
-                    if abs(value - self.value) <= tolerance * abs(self.value))
+                    if abs(value - self.value) <= max(relative * abs(self.value), absolute))
 
 
 def converge(evaluate: Callable[[float], Result], quantity: Callable[[Result], float],

@@ -296,13 +296,13 @@ def _rate_section(studies: dict[str, ScenarioStudy], critical: list[CriticalRate
         for point in study.convergence.results:
             lines.append(f"| {name} | {point.rate:g} | {1e3 * point.tool_rms:.4g} | {1e3 * point.tool_max:.4g} | {point.torque_peak:.4g} |")
     lines += ["", "Converged rate, the observed order, and the rate this law needs (the lowest whose tool RMS is within "
-              "10 % of the converged one):", "",
+              f"10 % of the converged one, or within {1e6 * rule.absolute:g} µm of it):", "",
               "| scenario | converged rate Hz | tool RMS at 1 kHz mm | converged tool RMS mm | observed order p | rate this law needs Hz |",
               "|---|---|---|---|---|---|"]
     for name, study in studies.items():
         c = study.convergence
         lines.append(f"| {name} | {c.rate:g}{'' if c.converged else ' (cap reached, not converged)'} | {1e3 * c.values[0]:.4g} | "
-                     f"{1e3 * c.value:.4g} | {'—' if np.isnan(c.order) else f'{c.order:.2f}'} | {c.needed_rate(0.10):g} |")
+                     f"{1e3 * c.value:.4g} | {'—' if np.isnan(c.order) else f'{c.order:.2f}'} | {c.needed_rate(0.10, rule.absolute):g} |")
     if critical:
         first = critical[0]
         lines += ["", "### Why a law needs its rate: the ZOH stability limit per joint", "",
