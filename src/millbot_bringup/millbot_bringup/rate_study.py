@@ -256,11 +256,11 @@ def critical_rates(name: str, domains: FuzzyDomains, mass_matrices: np.ndarray, 
 def rate_figure(studies: list[ScenarioStudy], path: Path) -> Path:
     """Tool-path error RMS against the control rate, one line per scenario (log-log), converged rate marked."""
     figure, axis = plt.subplots(figsize=(9, 5.5))
-    for study in studies:
-        c = study.convergence
-        line, = axis.plot(c.rates, 1e3 * np.asarray(c.values), marker="o", label=study.name)
-        axis.plot([c.rate], [1e3 * c.value], marker="*", markersize=14, color=line.get_color(),
-                  markerfacecolor="white" if not c.converged else line.get_color())
+    for i, study in enumerate(studies):  # tab20: a distinct colour for up to 20 scenarios
+        c, colour = study.convergence, plt.cm.tab20(i % 20)
+        axis.plot(c.rates, 1e3 * np.asarray(c.values), marker="o", color=colour, linestyle=("-", "--")[i % 2], label=study.name)
+        axis.plot([c.rate], [1e3 * c.value], marker="*", markersize=14, color=colour,
+                  markerfacecolor="white" if not c.converged else colour)
     axis.set(xscale="log", yscale="log", xlabel="control rate [Hz]", ylabel="tool-path error RMS [mm]",
              title="Tool-path error vs control rate (ZOH); ★ = converged rate (hollow: cap reached)")
     axis.grid(True, which="both", alpha=0.3)
