@@ -6,6 +6,7 @@ what and where, and exits with status 2; a failed run (a node died, plant fault,
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 from pathlib import Path
@@ -82,6 +83,25 @@ def _sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import load_sweep, run_sweep
+
+    sweep = load_sweep(args.sweep)  # every point validated before anything runs
+    signal.signal(signal.SIGTERM, _interrupt)  # stop the running points like Ctrl-C does
+    outcomes = run_sweep(sweep, Path(args.output), workers=args.workers, ray_address=args.ray, quiet=args.quiet)
+    counts = {status: sum(o.status == status for o in outcomes) for status in ("done", "skipped", "failed", "stopped")}
+    for o in outcomes:
+        if o.status == "failed":
+            print(f"millbot sweep: point {o.point.name} ({' '.join(o.point.settings)}) failed: {o.error}", file=sys.stderr)
+    print(f"{len(outcomes)} points: {counts['done']} run, {counts['skipped']} already done, {counts['failed']} failed: "
+          f"{Path(args.output) / 'sweep.csv'}")
+    return 1 if counts["failed"] or counts["stopped"] else 0
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def _compare(args: argparse.Namespace) -> int:
     from .bagio import bag_problems
     from .compare import compare_runs
@@ -135,6 +155,13 @@ def parser() -> argparse.ArgumentParser:
             command.add_argument("--params-only", action="store_true",
                                  help="only write <output>/params/<node>.yaml and print each node's command line")
         command.set_defaults(func=func)
+    sweep = sub.add_parser("sweep", help="run a scenario over a grid of settings (local cores or a Ray cluster)")
+    sweep.add_argument("sweep", help="sweep file (YAML, see config/sweeps)")
+    sweep.add_argument("-o", "--output", default="results/sweep", help="output directory (points/<point>/bag, sweep.csv)")
+    sweep.add_argument("--workers", type=int, help="local processes at once (default: the number of cores)")
+    sweep.add_argument("--ray", metavar="ADDRESS", help="run the points as tasks on the Ray cluster at ADDRESS (host:port)")
+    sweep.add_argument("--quiet", action="store_true", help="no progress line")
+    sweep.set_defaults(func=_sweep)
     compare = sub.add_parser("compare", help="compare recorded bags offline: summary table + figures")
     compare.add_argument("bags", nargs="+")
     compare.add_argument("-o", "--output", default="results/compare")
