@@ -25,7 +25,7 @@ from millbot_planner.planner_config import PlannedRun
 
 from .bagio import read_run
 from .compare import RunAnalysis, Kinematics, analyse_run, compare_runs, metrics
-from .rate_study import (ConvergenceRule, CriticalRates, ScenarioStudy, critical_rates, output_half_width, rate_figure,
+from .rate_study import (ConvergenceRule, CriticalRates, ScenarioStudy, critical_rates, rate_figure,
                          rate_run, scan_rates, study_scenario)
 from .runner import run_scenario
 from .scenario import load_scenario
