@@ -26,7 +26,7 @@ that lives in one more namespace (nothing is created in the machine's own namesp
 removes namespaces, veths and bridge). Each host gets a private address 10.231.0.<i+1>/24 on its ``eth0``.
 Measured with the Jazzy wheels (Fast DDS 2.14): the default LOCALHOST discovery does not cross hosts;
 discovery by unicast peers works either with ``ROS_STATIC_PEERS`` or with a Fast DDS XML profile
-(``fastdds_unicast_profile``: UDPv4 only, initial peers, metatraffic unicast locator → no multicast
+(``fastdds_udp_profile``: UDPv4 only, initial peers, metatraffic unicast locator → no multicast
 socket at all) loaded through ``FASTRTPS_DEFAULT_PROFILES_FILE`` with ``ROS_AUTOMATIC_DISCOVERY_RANGE=
 SYSTEM_DEFAULT`` (otherwise rmw_fastrtps overrides the profile's discovery settings).
 """
@@ -202,10 +202,18 @@ class RosGraph:
                  prefix: str = "") -> None:
         self.log_dir = log_dir
         self.prefix = prefix
-        self.env = {**ros_environment(unique_domain_id() if domain_id is None else domain_id), **(env or {})}
+        self.env = {**ros_environment(unique_domain_id() if domain_id is None else domain_id),
+                    **self.udp_environment(LOOPBACK, (LOOPBACK,)), **(env or {})}
         self.namespace = Namespace()
         self.holder = self.namespace.holder
         self.processes: list[NodeProcess] = []
+
+    def udp_environment(self, own_address: str, peers: Sequence[str]) -> dict[str, str]:
+        """Environment for DDS over UDPv4 only on ``own_address`` (fastdds_udp_profile, written to the log
+        directory); SYSTEM_DEFAULT, because any other discovery range makes rmw_fastrtps replace the profile's
+        transports (LOCALHOST adds shared memory)."""
+        profile = fastdds_udp_profile(self.log_dir / f"{self.prefix}fastdds_udp.xml", own_address, peers)
+        return {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT", "FASTRTPS_DEFAULT_PROFILES_FILE": str(profile)}
 
     def start(self, name: str, argv: Sequence[str], new_session: bool = False,
               env: dict[str, str] | None = None) -> NodeProcess:
@@ -251,6 +259,8 @@ class HostNetwork:
                 graph.namespace.run("ip", "link", "set", f"host{index}", "name", "eth0")
                 graph.namespace.run("ip", "addr", "add", f"{address}/24", "dev", "eth0")
                 graph.namespace.run("ip", "link", "set", "eth0", "up")
+            for host, graph in self.hosts.items():
+                graph.env.update(graph.udp_environment(self.addresses[host], list(self.addresses.values())))
         except BaseException:
             self.close()
             raise
@@ -284,19 +294,32 @@ class HostNetwork:
         self.close()
 
 
-def fastdds_unicast_profile(path: Path, own_address: str, peers: Sequence[str]) -> Path:
-    """Fast DDS XML profile: UDPv4 only (no shared memory), discovery by unicast to ``peers``, no multicast.
+SOCKET_BUFFER_BYTES = 4 * 1024 * 1024  # = net.core.rmem_max/wmem_max on this machine (the kernel caps larger requests)
+MAX_INITIAL_PEERS_RANGE = 32  # participant ids probed per peer address (rmw_fastrtps' LOCALHOST setting)
+LOOPBACK = "127.0.0.1"
+
+
+def fastdds_udp_profile(path: Path, own_address: str = LOOPBACK, peers: Sequence[str] = (LOOPBACK,)) -> Path:
+    """Fast DDS XML profile: UDPv4 only (no shared memory), on ``own_address``'s interface only, discovery by
+    unicast to ``peers``, no multicast, socket buffers of SOCKET_BUFFER_BYTES.
 
     The metatraffic unicast locator without a port makes Fast DDS listen on its well-known unicast port
-    (7410 + 250·domain + 2·participant id) of ``own_address`` and open no multicast socket.
+    (7410 + 250·domain + 2·participant id) of ``own_address`` and open no multicast socket. The large
+    receive buffer lets a reader that falls behind (a loaded recorder) queue ~4 MB of datagrams in the kernel,
+    where they outlive a SIGKILLed writer (module docstring of test_faults_controller).
     """
     peer_locators = "".join(f"<locator><udpv4><address>{peer}</address></udpv4></locator>" for peer in peers)
     path.write_text(f"""<?xml version="1.0" encoding="UTF-8" ?>
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
-    <transport_descriptor><transport_id>udp</transport_id><type>UDPv4</type></transport_descriptor>
+    <transport_descriptor>
+      <transport_id>udp</transport_id><type>UDPv4</type>
+      <sendBufferSize>{SOCKET_BUFFER_BYTES}</sendBufferSize><receiveBufferSize>{SOCKET_BUFFER_BYTES}</receiveBufferSize>
+      <maxInitialPeersRange>{MAX_INITIAL_PEERS_RANGE}</maxInitialPeersRange>
+      <interfaceWhiteList><address>{own_address}</address></interfaceWhiteList>
+    </transport_descriptor>
   </transport_descriptors>
-  <participant profile_name="millbot_unicast" is_default_profile="true">
+  <participant profile_name="millbot_udp" is_default_profile="true">
     <rtps>
       <useBuiltinTransports>false</useBuiltinTransports>
       <userTransports><transport_id>udp</transport_id></userTransports>

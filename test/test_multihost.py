@@ -3,7 +3,7 @@ the lockstep bag equals the single-host bag of the same scenario, payload by pay
 
 The three hosts are network namespaces on one bridged subnet 10.231.0.0/24 (rosproc.HostNetwork: veth
 pairs to a bridge in a fourth namespace; nothing outside these namespaces is touched, everything is removed
-at the end). Each host loads a Fast DDS XML profile (rosproc.fastdds_unicast_profile, the recipe of
+at the end). Each host loads a Fast DDS XML profile (rosproc.fastdds_udp_profile, the recipe of
 docs/MULTIHOST.md): UDPv4 only — no shared memory, so every message really crosses the veths —, initial
 peers = the three host addresses, a metatraffic unicast locator, hence no multicast socket at all;
 ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT in these namespaces only (any other value makes rmw_fastrtps
@@ -20,7 +20,7 @@ from pathlib import Path
 from millbot_bringup import bagio
 from millbot_bringup.runner import node_command
 from millbot_graph import params_files, payload_differences, raw_payloads, write_scenario
-from rosproc import HostNetwork, RosGraph, fastdds_unicast_profile, ros_graph, unique_domain_id  # noqa: F401
+from rosproc import HostNetwork, RosGraph, ros_graph, unique_domain_id  # noqa: F401
 
 PLACEMENT = {"recorder": "a", "plant": "a", "controller": "b", "planner": "c"}
 
@@ -32,10 +32,7 @@ def test_multihost_lockstep_bag_equals_the_single_host_bag(ros_graph: RosGraph, 
 
     domain = unique_domain_id()
     files = params_files(scenario, tmp_path / "multi")
-    with HostNetwork(tmp_path, ("a", "b", "c"), domain, {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}) as net:
-        peers = list(net.addresses.values())
-        for host, graph in net.hosts.items():
-            graph.env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(fastdds_unicast_profile(tmp_path / f"{host}.xml", net.addresses[host], peers))
+    with HostNetwork(tmp_path, ("a", "b", "c"), domain) as net:
         before = {host: net.interface_bytes(host) for host in net.hosts}
         started = time.monotonic()
         nodes = {name: net.hosts[host].start(name, node_command(name, files[name])) for name, host in PLACEMENT.items()}
