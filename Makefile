@@ -7,7 +7,7 @@ SRC_FILES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setu
 BUILD_STAMP := ros2_ws/install/.millbot-built
 ENV := source scripts/env.sh &&
 
-.PHONY: venv build test test-fast reproduce bench clean
+.PHONY: venv build test test-fast reproduce bench soak clean
 
 venv: $(REQ_STAMP)
 
@@ -30,6 +30,9 @@ test: build
 
 reproduce: build
 	$(ENV) python -m millbot_bringup.cli reproduce --out results
+
+soak: build  # not part of test: fault + multi-host tests 20 times under a CPU burner, the whole pocket (scripts/soak.py)
+	$(ENV) python scripts/soak.py $(SOAK_ARGS)
 
 bench: build
 	$(ENV) for b in bench/bench_*.py; do echo "== $$b"; python $$b || exit 1; done

@@ -93,6 +93,13 @@ def unique_domain_id() -> int:
     return 110 + (os.getpid() * 7 + next(_DOMAIN_COUNTER)) % 100
 
 
+def shm_domain_id() -> int:
+    """A ROS_DOMAIN_ID in 210..229 for a graph that uses Fast DDS shared memory: discovery also runs through
+    /dev/shm, which network namespaces do not separate, so it must not meet another graph's domain (the
+    runner's 100..199, unique_domain_id's 110..209)."""
+    return 210 + (os.getpid() + next(_DOMAIN_COUNTER)) % 20
+
+
 def ros_environment(domain_id: int) -> dict[str, str]:
     """The environment of scripts/env.sh, the source packages on PYTHONPATH and ``domain_id``."""
     dump = subprocess.run(["bash", "-c", f"source {ROOT / 'scripts' / 'env.sh'} && env -0"], check=True,

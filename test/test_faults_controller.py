@@ -16,7 +16,7 @@ import numpy as np
 from millbot_bringup import bagio
 from millbot_bringup.cli import main as millbot
 from millbot_dynamics.model import load_robot
-from millbot_graph import log_time, params_files, start_nodes, write_scenario
+from millbot_graph import DETECTION_MARGIN_S, log_time, params_files, start_nodes, write_scenario
 from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
 
 RATE = 100.0           # realtime test rate (Hz) and command timeout (s): generous, because the 2-core
@@ -76,8 +76,10 @@ def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
     episodes = [m for m in messages if m.startswith(("command timeout", "commands resumed"))]
     assert episodes and episodes[-1].startswith("command timeout"), messages  # the last one never ends
     t_detect = float(episodes[-1].split("t = ")[1].split(" s")[0])
-    # detected at the first step whose state is more than command_timeout newer than the last command
-    assert COMMAND_TIMEOUT < t_detect - last_command <= COMMAND_TIMEOUT + period + 1e-9, (t_detect, last_command)
+    # detected at the first step whose state is more than command_timeout newer than the plant's last command; the
+    # bag's last command is that one or, if the SIGKILL fell between the controller's sends to its two readers
+    # (plant first, recorder second), the one before
+    assert COMMAND_TIMEOUT < t_detect - last_command <= COMMAND_TIMEOUT + 2 * period + 1e-9, (t_detect, last_command)
     final = run.plant_status[-1]
     assert final["state"] == "finished" and final["timeouts"] >= round((2.0 - t_detect) * RATE)
     # safe reaction: from the detection on, the applied τ_k (effort of state k+1) = G(q_k) − D_j q̇_k,
@@ -107,9 +109,8 @@ def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
         print(f"\nrealtime {RATE:.0f} Hz ({final['missed_deadlines']} missed deadlines, {sum(m.startswith('command timeout') for m in episodes) - 1} jitter timeouts "
               f"before the kill): timeout detected {1e3 * (t_detect - last_command):.1f} ms sim after the last "
               f"command, {1e3 * latency:.1f} ms wall after SIGKILL (command_timeout {1e3 * COMMAND_TIMEOUT:.0f} ms)")
-    # wall latency: the detection itself is checked in plant time above; in wall time the plant was seen once
-    # (1 of 3 full-suite runs on 2026-12-12) to stall 3.1 s right after the SIGKILL, sim time frozen with it
-    assert latency < 5.0
+    # wall latency: a safety net, the detection itself is checked exactly in plant time above
+    assert latency < COMMAND_TIMEOUT + DETECTION_MARGIN_S, latency
     assert "id_pd" in compare_works(run.bag, tmp_path / "compare", capsys)
 
 
@@ -130,12 +131,14 @@ def test_lockstep_plant_faults_after_lockstep_timeout_and_the_bag_holds_everythi
     assert not run.complete and run.metadata[bagio.STOP_REASON_KEY].startswith("fault: no command for the state at t = ")
     contiguous(run.t, 1e-3)
     contiguous(run.command.t, 1e-3)
-    assert len(np.unique(run.command.t)) == len(np.unique(run.t)) - 1  # every state but the last was answered
+    # every state but the last was answered; the answer to the one before reached the plant (it stepped) but misses
+    # in the bag if the SIGKILL fell between the controller's sends to its two readers (plant first, recorder second)
+    assert len(np.unique(run.t)) - 2 <= len(np.unique(run.command.t)) <= len(np.unique(run.t)) - 1
     fault = run.plant_status[-1]
     assert fault["state"] == "fault" and fault["timeouts"] == 1 and f"t = {run.t[-1]:.6f} s" in fault["message"]
     assert fault["step"] == len(run.t) - 1 and 0.1 < run.t[-1] < 3.0
     latency = faulted_at - killed_at
     with capsys.disabled():
         print(f"\nlockstep: fault {1e3 * latency:.0f} ms wall after SIGKILL (lockstep_timeout {LOCKSTEP_TIMEOUT} s)")
-    assert LOCKSTEP_TIMEOUT <= latency < LOCKSTEP_TIMEOUT + 2.0, (latency, nodes["plant"].output(), nodes["controller"].output())
+    assert LOCKSTEP_TIMEOUT <= latency < LOCKSTEP_TIMEOUT + DETECTION_MARGIN_S, (latency, nodes["plant"].output())
     assert "fuzzy" in compare_works(run.bag, tmp_path / "compare", capsys)

@@ -12,9 +12,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-from millbot_bringup import bagio
+from millbot_bringup import bagio, shm
 from millbot_bringup.cli import main as millbot
-from millbot_graph import log_time, params_files, start_nodes, wait_exit, write_scenario
+from millbot_graph import DETECTION_MARGIN_S, log_time, params_files, start_nodes, wait_exit, write_scenario
 from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
 
 TIMEOUT = 1.0  # s: controller state_timeout and recorder data_timeout_s
@@ -28,6 +28,7 @@ def test_controller_and_recorder_exit_cleanly_when_the_plant_is_killed(ros_graph
     nodes["controller"].wait_for(r"1 recorder\(s\) subscribed: answering the states", timeout=40)
     time.sleep(1.0)
     killed_at = time.time()
+    assert not [name for name, node in nodes.items() if shm.process_shm_files(node.pid)]  # UDP only (rosproc)
     nodes["plant"].stop(signal.SIGKILL)
     controller_code, controller_exit = wait_exit(nodes["controller"], timeout=TIMEOUT + 10)
     recorder_code, recorder_exit = wait_exit(nodes["recorder"], timeout=TIMEOUT + 10)
@@ -40,11 +41,14 @@ def test_controller_and_recorder_exit_cleanly_when_the_plant_is_killed(ros_graph
     distinct = np.unique(run.t)
     np.testing.assert_allclose(distinct, np.arange(len(distinct)) * 1e-3, rtol=0, atol=1e-9)
     assert 0.05 < distinct[-1] < 3.0 and run.plant_status[-1]["state"] == "running"
-    assert set(np.unique(run.command.t)) <= set(distinct)
+    # every command answers a recorded state, except possibly one for the step after the last recorded state: the
+    # SIGKILL can fall between the plant's sends of that state to its two readers (controller, recorder)
+    steps, answered = (set(np.rint(t * 1e3).astype(int)) for t in (distinct, run.command.t))
+    assert answered <= steps | {max(steps) + 1}
     assert millbot(["compare", str(run.bag), "-o", str(tmp_path / "compare"), "--no-figures"]) == 0
     with capsys.disabled():
         print(f"\nplant SIGKILL → controller noticed after {noticed - killed_at:.2f} s (exit at {controller_exit - killed_at:.2f} s), "
               f"recorder closed the bag after {closed - killed_at:.2f} s (exit at {recorder_exit - killed_at:.2f} s); "
               f"timeouts {TIMEOUT} s, last step t = {distinct[-1]:.3f} s")
     for moment in (noticed, closed):
-        assert TIMEOUT <= moment - killed_at < TIMEOUT + 2.0
+        assert TIMEOUT <= moment - killed_at < TIMEOUT + DETECTION_MARGIN_S, moment - killed_at

@@ -6,7 +6,9 @@ shows progress from /millbot/plant_status, and stops everything once the plant h
 the recorder has drained and closed the bag. A node that dies makes the run fail with that node's log; the
 bag is kept (marked incomplete by the recorder); on a plant fault the recorder first drains and closes the
 bag by itself, so the bag holds everything up to the fault and says why it ended. Ctrl-C stops every child
-(SIGINT, then SIGKILL after a grace period), so no orphan remains and the bag is closed.
+(SIGINT, then SIGKILL after a grace period), so no orphan remains and the bag is closed. At the end the
+runner removes the Fast DDS shared-memory files created during the run that no live process uses (what a
+killed node leaves in /dev/shm, see ``shm``).
 
 ``write_node_params`` and ``node_command`` are the two halves of a start: the params files and the exact
 command line of each node. They are public so that nodes can be started elsewhere with the very same
@@ -32,6 +34,7 @@ from std_msgs.msg import String
 
 from millbot_dynamics.ros_support import LATCHED_QOS
 
+from . import shm
 from .scenario import RunError, Scenario
 
 NODES = (  # start order: the recorder first so that it sees everything
@@ -121,6 +124,7 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
     # One DDS domain per run unless the caller chose one: two runs on one machine must not take each other's
     # commands (discovery is LOCALHOST, so only processes of this machine share a domain).
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+    shm_before = shm.fastdds_files()
     children: list[Child] = []
     interrupted: list[int] = []
     previous = {s: signal.signal(s, lambda number, _f: interrupted.append(number)) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -179,6 +183,7 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
         _stop(children)
         monitor.destroy_node()
         rclpy.try_shutdown()
+        shm.remove_unused(shm_before, ignore={os.getpid()})  # what killed nodes left in /dev/shm (shm docstring)
         for number, handler in previous.items():
             signal.signal(number, handler)
 
