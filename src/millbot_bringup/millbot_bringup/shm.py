@@ -32,7 +32,7 @@ def fastdds_files(shm_dir: Path = SHM_DIR) -> set[tuple[str, int]]:
 
 
 def process_shm_files(pid: int | str, shm_dir: Path = SHM_DIR) -> set[str]:
-    """Names of the files in ``shm_dir`` that process ``pid`` maps or holds open (empty if it is gone)."""
+    """Names of the Fast DDS files in ``shm_dir`` that process ``pid`` maps or holds open (empty if it is gone)."""
     prefix = f"{shm_dir}/"
     names = set()
     try:
@@ -47,7 +47,7 @@ def process_shm_files(pid: int | str, shm_dir: Path = SHM_DIR) -> set[str]:
                 names.add(target[len(prefix):])
     except OSError:  # the process ended while we looked
         pass
-    return names
+    return {name for name in names if FASTDDS_FILE.match(name)}
 
 
 def files_in_use(shm_dir: Path = SHM_DIR, ignore: Collection[int] = ()) -> set[str]:
