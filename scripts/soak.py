@@ -33,14 +33,15 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "test"))
-from rosproc import RosGraph, child_pids, shm_domain_id  # noqa: E402  (test helpers: namespace, environment, cleanup)
+from rosproc import RosGraph, child_pids  # noqa: E402  (test helpers: namespace, environment, cleanup)
 from millbot_bringup import bagio, shm  # noqa: E402
 
 TESTS = ("test/test_faults_controller.py", "test/test_faults_plant.py", "test/test_faults_recorder.py",
          "test/test_faults_runner.py", "test/test_faults_determinism.py", "test/test_multihost.py")
 POCKET = {"name": "soak_pocket", "robot": "robot8", "duration": 0.0, "control_rate": 1000.0, "mode": "lockstep",
           "toolpath": {"source": "pocket", "approach_mm": 0.0}, "cutting": {"preset": "seed000", "coefficients": "case1"},
-          "controller": "fuzzy.yaml", "planner": {"redundancy.tool_spin": "fixed"}}
+          "controller": "fuzzy.yaml", "planner": {"redundancy.tool_spin": "fixed"},
+          "plant": {"startup_timeout": 900.0}}  # planning 447.7 s of path takes minutes on a loaded machine
 NODE_NAMES = ("recorder", "plant", "controller", "planner")
 BURN = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n"
 
@@ -132,7 +133,7 @@ def pocket_run(out: Path) -> bool:
     scenario.write_text(yaml.safe_dump({"scenario": POCKET}, sort_keys=False))
     shm_before = shm.fastdds_files()
     peaks: dict[str, int] = {}
-    with RosGraph(out, shm_domain_id(), {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "FASTRTPS_DEFAULT_PROFILES_FILE": ""}) as graph:
+    with RosGraph(out, shared_memory=True) as graph:
         started = time.monotonic()
         runner = graph.start("millbot_run", ["millbot", "run", str(scenario), "-o", str(out / "run"), "--quiet"])
         while runner.popen.poll() is None:

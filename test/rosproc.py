@@ -9,11 +9,15 @@ Recipe (measured on this machine, Fast DDS from the PyPI Jazzy wheels, as root):
   process ``unshare -n bash -c 'ip link set lo up; echo ready; exec sleep infinity'`` owns it and each
   node is started as ``nsenter --net=/proc/<holder>/ns/net <argv>``. nsenter only calls setns() and
   execs the program, so the Popen pid *is* the node's pid and signals reach the node directly.
-- Fast DDS's shared-memory transport (the /dev/shm segments are not namespaced) works between processes
-  of one namespace. Because those segments are named after ports derived from the domain id, every test
-  still gets its own ROS_DOMAIN_ID (``unique_domain_id``), so two tests running at once cannot mix.
-- Environment: scripts/env.sh (AMENT_PREFIX_PATH, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, RMW) plus
-  PYTHONPATH = the five source packages, so nodes run the working tree without a rebuild.
+- DDS runs over UDPv4 only (``fastdds_udp_profile``: bound to 127.0.0.1, unicast discovery, 4 MB socket
+  buffers; ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT, since LOCALHOST makes rmw_fastrtps add its
+  shared-memory transport whatever the profile says). Shared memory lives in /dev/shm, which namespaces do
+  not separate: a SIGKILLed node's segments stayed there, a reader's full port dropped samples that only the
+  (killed) writer could repair, and discovery through it crosses namespaces (docs/ARCHITECTURE.md, "A node
+  killed with SIGKILL"). Every test still gets its own ROS_DOMAIN_ID (``unique_domain_id``); a test that
+  wants shared memory on purpose uses ``shm_domain_id``.
+- Environment: scripts/env.sh (AMENT_PREFIX_PATH, RMW) plus the UDP profile's variables and PYTHONPATH = the
+  five source packages, so nodes run the working tree without a rebuild.
 
 Fixture ``ros_graph`` yields a ``RosGraph`` (namespace + started processes); at teardown every process
 still running gets SIGINT, then SIGKILL after a timeout, and the holder is killed — also when the test
@@ -203,14 +207,18 @@ class Namespace:
 
 
 class RosGraph:
-    """A private network namespace and the node processes started in it (see module docstring)."""
+    """A private network namespace and the node processes started in it (see module docstring); DDS over UDP
+    unless ``shared_memory``."""
 
     def __init__(self, log_dir: Path, domain_id: int | None = None, env: dict[str, str] | None = None,
-                 prefix: str = "") -> None:
+                 prefix: str = "", shared_memory: bool = False) -> None:
         self.log_dir = log_dir
         self.prefix = prefix
-        self.env = {**ros_environment(unique_domain_id() if domain_id is None else domain_id),
-                    **self.udp_environment(LOOPBACK, (LOOPBACK,)), **(env or {})}
+        if shared_memory:  # as a user runs the graph: scripts/env.sh's LOCALHOST discovery, shared memory included
+            self.env = {**ros_environment(shm_domain_id() if domain_id is None else domain_id), **(env or {})}
+        else:
+            self.env = {**ros_environment(unique_domain_id() if domain_id is None else domain_id),
+                        **self.udp_environment(LOOPBACK, (LOOPBACK,)), **(env or {})}
         self.namespace = Namespace()
         self.holder = self.namespace.holder
         self.processes: list[NodeProcess] = []

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 from millbot_bringup import bagio, shm
 from millbot_graph import write_scenario
-from rosproc import RosGraph, alive, child_pids, group_members, ros_graph, shm_domain_id  # noqa: F401  (fixture)
+from rosproc import RosGraph, alive, child_pids, group_members, ros_graph  # noqa: F401  (fixture)
 
 
 def wait_for_children(pid: int, count: int, timeout: float = 20.0) -> list[int]:
@@ -75,8 +75,7 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(ros_graph: RosGraph, tmp_pat
 @pytest.fixture
 def shm_graph(tmp_path: Path) -> Iterator[RosGraph]:
     """A RosGraph run as a user runs the graph: LOCALHOST discovery, so rmw_fastrtps adds shared memory."""
-    with RosGraph(tmp_path, shm_domain_id(), {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-                                              "FASTRTPS_DEFAULT_PROFILES_FILE": ""}) as graph:
+    with RosGraph(tmp_path, shared_memory=True) as graph:
         yield graph
 
 
