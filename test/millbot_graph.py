@@ -22,7 +22,7 @@ from rosproc import NodeProcess, RosGraph
 
 # Wall-clock margin of the fault tests' detection checks (timeout ≤ detection < timeout + margin): the watchdogs
 # run every 0.05 s (plant) / 0.1 s (recorder), the rest is scheduling on the shared 2-core machine under the
-# soak's CPU burner (`make soak`: at most 0.51 s late over its runs). A safety net only: where the detection has a
+# CPU burner of `make soak` (measured up to 0.51 s late). A safety net only: where the detection has a
 # simulated time, the tests check it exactly there.
 DETECTION_MARGIN_S = 1.0
 NODE_NAMES = tuple(name for name, _, _ in NODES)  # start order of the runner: recorder first

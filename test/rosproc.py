@@ -321,7 +321,7 @@ def fastdds_udp_profile(path: Path, own_address: str = LOOPBACK, peers: Sequence
     The metatraffic unicast locator without a port makes Fast DDS listen on its well-known unicast port
     (7410 + 250·domain + 2·participant id) of ``own_address`` and open no multicast socket. The large
     receive buffer lets a reader that falls behind (a loaded recorder) queue ~4 MB of datagrams in the kernel,
-    where they outlive a SIGKILLed writer (module docstring of test_faults_controller).
+    where they outlive a SIGKILLed writer (docs/ARCHITECTURE.md, "A node killed with SIGKILL").
     """
     peer_locators = "".join(f"<locator><udpv4><address>{peer}</address></udpv4></locator>" for peer in peers)
     path.write_text(f"""<?xml version="1.0" encoding="UTF-8" ?>
