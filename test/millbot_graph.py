@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from millbot_bringup import bagio
 from millbot_bringup.messages import TOPICS, decode_string
 from millbot_bringup.runner import NODES, node_command, write_node_params
 from millbot_bringup.scenario import load_scenario
@@ -65,6 +66,22 @@ def log_time(process: NodeProcess, pattern: str, timeout: float = 30.0, after: f
         if process.popen.poll() is not None or time.monotonic() > deadline:
             raise AssertionError(f"{process.name}: no log line matching {pattern!r} after {after}:\n{process.output()}")
         time.sleep(0.05)
+
+
+def recorded_steps(bag: Path) -> set[float]:
+    """Stamps of /joint_states in a bag that is still being written (flushed every 0.5 s)."""
+    try:
+        return set(bagio.recover(bag).t.tolist())
+    except bagio.BagError:  # not even the header yet
+        return set()
+
+
+def wait_for_steps(bag: Path, count: int, process: NodeProcess, timeout: float = 40.0) -> None:
+    """Wait until the live bag holds ``count`` steps (simulated time, not a wall-clock guess of the throughput)."""
+    deadline = time.monotonic() + timeout
+    while len(recorded_steps(bag)) < count:
+        assert time.monotonic() < deadline and process.popen.poll() is None, process.output()
+        time.sleep(0.1)
 
 
 def wait_exit(process: NodeProcess, timeout: float) -> tuple[int, float]:

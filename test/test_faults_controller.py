@@ -16,7 +16,7 @@ import numpy as np
 from millbot_bringup import bagio
 from millbot_bringup.cli import main as millbot
 from millbot_dynamics.model import load_robot
-from millbot_graph import DETECTION_MARGIN_S, log_time, params_files, start_nodes, write_scenario
+from millbot_graph import DETECTION_MARGIN_S, log_time, params_files, start_nodes, wait_for_steps, write_scenario
 from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
 
 RATE = 100.0           # realtime test rate (Hz) and command timeout (s): generous, because the 2-core
@@ -118,8 +118,7 @@ def test_lockstep_plant_faults_after_lockstep_timeout_and_the_bag_holds_everythi
     scenario = write_scenario(tmp_path / "ls.yaml", duration=3.0, plant={"lockstep_timeout": LOCKSTEP_TIMEOUT})
     files = params_files(scenario, tmp_path / "run")
     nodes = start_nodes(ros_graph, files)
-    nodes["controller"].wait_for(r"1 recorder\(s\) subscribed: answering the states", timeout=40)
-    time.sleep(0.5)
+    wait_for_steps(tmp_path / "run" / "bag", 150, nodes["plant"])
     killed_at = time.time()
     nodes["controller"].stop(signal.SIGKILL)
     faulted_at = log_time(nodes["plant"], r"fault: no command for the state at t = ", timeout=10)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from millbot_bringup import bagio, shm
 from millbot_bringup.cli import main as millbot
-from millbot_graph import DETECTION_MARGIN_S, log_time, params_files, start_nodes, wait_exit, write_scenario
+from millbot_graph import DETECTION_MARGIN_S, log_time, params_files, start_nodes, wait_exit, wait_for_steps, write_scenario
 from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
 
 TIMEOUT = 1.0  # s: controller state_timeout and recorder data_timeout_s
@@ -25,8 +25,7 @@ def test_controller_and_recorder_exit_cleanly_when_the_plant_is_killed(ros_graph
     files = params_files(scenario, tmp_path / "run", {"controller": {"state_timeout": TIMEOUT},
                                                       "recorder": {"data_timeout_s": TIMEOUT}})
     nodes = start_nodes(ros_graph, files)
-    nodes["controller"].wait_for(r"1 recorder\(s\) subscribed: answering the states", timeout=40)
-    time.sleep(1.0)
+    wait_for_steps(tmp_path / "run" / "bag", 100, nodes["plant"])
     killed_at = time.time()
     assert not [name for name, node in nodes.items() if shm.process_shm_files(node.pid)]  # UDP only (rosproc)
     nodes["plant"].stop(signal.SIGKILL)

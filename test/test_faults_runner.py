@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 from millbot_bringup import bagio, shm
-from millbot_graph import write_scenario
+from millbot_graph import wait_for_steps, write_scenario
 from rosproc import RosGraph, alive, child_pids, group_members, ros_graph  # noqa: F401  (fixture)
 
 
@@ -33,14 +33,6 @@ def wait_for_children(pid: int, count: int, timeout: float = 20.0) -> list[int]:
     pytest.fail(f"the runner started only {child_pids(pid)} within {timeout} s")
 
 
-def recorded_steps(bag: Path) -> set[float]:
-    """Stamps of /joint_states in a bag that is still being written."""
-    try:
-        return set(bagio.recover(bag).t.tolist())
-    except bagio.BagError:  # not even the header yet
-        return set()
-
-
 @pytest.mark.parametrize("moment", ["starting", "running"])
 def test_ctrl_c_stops_every_node_and_closes_the_bag(ros_graph: RosGraph, tmp_path: Path, moment: str) -> None:
     scenario = write_scenario(tmp_path / "interrupted.yaml", duration=5.0)
@@ -48,10 +40,7 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(ros_graph: RosGraph, tmp_pat
     runner = ros_graph.start("millbot_run", ["millbot", "run", str(scenario), "-o", str(out), "--quiet"], new_session=True)
     children = wait_for_children(runner.pid, 4)
     if moment == "running":  # until the live bag (flushed every 0.5 s) holds 100 steps
-        deadline = time.monotonic() + 40
-        while not (out / "bag").exists() or len(recorded_steps(out / "bag")) < 100:
-            assert time.monotonic() < deadline and runner.popen.poll() is None, runner.output()
-            time.sleep(0.2)
+        wait_for_steps(out / "bag", 100, runner)
     else:
         time.sleep(0.3)
     groups = {os.getpgid(runner.pid), *children}  # each child leads its own session/process group
@@ -85,10 +74,7 @@ def test_killed_nodes_leave_no_shared_memory_behind(shm_graph: RosGraph, tmp_pat
     before = shm.fastdds_files()
     runner = shm_graph.start("millbot_run", ["millbot", "run", str(scenario), "-o", str(out), "--quiet"])
     children = wait_for_children(runner.pid, 4)
-    deadline = time.monotonic() + 40
-    while not (out / "bag").exists() or len(recorded_steps(out / "bag")) < 100:
-        assert time.monotonic() < deadline and runner.popen.poll() is None, runner.output()
-        time.sleep(0.2)
+    wait_for_steps(out / "bag", 100, runner)
     used = set().union(*(shm.process_shm_files(pid) for pid in children))
     assert any(name.startswith("fastrtps_port") for name in used), used  # the run really used shared memory
     for pid in children:  # every node still running dies without cleaning up
