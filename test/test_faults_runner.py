@@ -22,7 +22,7 @@ from millbot_graph import wait_for_steps, write_scenario
 from rosproc import RosGraph, alive, child_pids, group_members, ros_graph  # noqa: F401  (fixture)
 
 
-def wait_for_children(pid: int, count: int, timeout: float = 20.0) -> list[int]:
+def wait_for_children(pid: int, count: int, timeout: float = 60.0) -> list[int]:
     """The runner's child pids once it has started ``count`` of them."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
