@@ -9,11 +9,15 @@ Recipe (measured on this machine, Fast DDS from the PyPI Jazzy wheels, as root):
   process ``unshare -n bash -c 'ip link set lo up; echo ready; exec sleep infinity'`` owns it and each
   node is started as ``nsenter --net=/proc/<holder>/ns/net <argv>``. nsenter only calls setns() and
   execs the program, so the Popen pid *is* the node's pid and signals reach the node directly.
-- Fast DDS's shared-memory transport (the /dev/shm segments are not namespaced) works between processes
-  of one namespace. Because those segments are named after ports derived from the domain id, every test
-  still gets its own ROS_DOMAIN_ID (``unique_domain_id``), so two tests running at once cannot mix.
-- Environment: scripts/env.sh (AMENT_PREFIX_PATH, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, RMW) plus
-  PYTHONPATH = the five source packages, so nodes run the working tree without a rebuild.
+- DDS runs over UDPv4 only (``fastdds_udp_profile``: bound to 127.0.0.1, unicast discovery, 4 MB socket
+  buffers; ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT, since LOCALHOST makes rmw_fastrtps add its
+  shared-memory transport whatever the profile says). Shared memory lives in /dev/shm, which namespaces do
+  not separate: a SIGKILLed node's segments stayed there, a reader's full port dropped samples that only the
+  (killed) writer could repair, and discovery through it crosses namespaces (docs/ARCHITECTURE.md, "A node
+  killed with SIGKILL"). Every test still gets its own ROS_DOMAIN_ID (``unique_domain_id``); a test that
+  wants shared memory on purpose uses ``shm_domain_id``.
+- Environment: scripts/env.sh (AMENT_PREFIX_PATH, RMW) plus the UDP profile's variables and PYTHONPATH = the
+  five source packages, so nodes run the working tree without a rebuild.
 
 Fixture ``ros_graph`` yields a ``RosGraph`` (namespace + started processes); at teardown every process
 still running gets SIGINT, then SIGKILL after a timeout, and the holder is killed — also when the test
@@ -26,7 +30,7 @@ that lives in one more namespace (nothing is created in the machine's own namesp
 removes namespaces, veths and bridge). Each host gets a private address 10.231.0.<i+1>/24 on its ``eth0``.
 Measured with the Jazzy wheels (Fast DDS 2.14): the default LOCALHOST discovery does not cross hosts;
 discovery by unicast peers works either with ``ROS_STATIC_PEERS`` or with a Fast DDS XML profile
-(``fastdds_unicast_profile``: UDPv4 only, initial peers, metatraffic unicast locator → no multicast
+(``fastdds_udp_profile``: UDPv4 only, initial peers, metatraffic unicast locator → no multicast
 socket at all) loaded through ``FASTRTPS_DEFAULT_PROFILES_FILE`` with ``ROS_AUTOMATIC_DISCOVERY_RANGE=
 SYSTEM_DEFAULT`` (otherwise rmw_fastrtps overrides the profile's discovery settings).
 """
@@ -91,6 +95,13 @@ def group_members(pgid: int) -> list[int]:
 def unique_domain_id() -> int:
     """A ROS_DOMAIN_ID in 110..209 (valid for Fast DDS' port mapping), different per call and process."""
     return 110 + (os.getpid() * 7 + next(_DOMAIN_COUNTER)) % 100
+
+
+def shm_domain_id() -> int:
+    """A ROS_DOMAIN_ID in 210..229 for a graph that uses Fast DDS shared memory: discovery also runs through
+    /dev/shm, which network namespaces do not separate, so it must not meet another graph's domain (the
+    runner's 100..199, unique_domain_id's 110..209)."""
+    return 210 + (os.getpid() + next(_DOMAIN_COUNTER)) % 20
 
 
 def ros_environment(domain_id: int) -> dict[str, str]:
@@ -196,16 +207,28 @@ class Namespace:
 
 
 class RosGraph:
-    """A private network namespace and the node processes started in it (see module docstring)."""
+    """A private network namespace and the node processes started in it (see module docstring); DDS over UDP
+    unless ``shared_memory``."""
 
     def __init__(self, log_dir: Path, domain_id: int | None = None, env: dict[str, str] | None = None,
-                 prefix: str = "") -> None:
+                 prefix: str = "", shared_memory: bool = False) -> None:
         self.log_dir = log_dir
         self.prefix = prefix
-        self.env = {**ros_environment(unique_domain_id() if domain_id is None else domain_id), **(env or {})}
+        if shared_memory:  # as a user runs the graph: scripts/env.sh's LOCALHOST discovery, shared memory included
+            self.env = {**ros_environment(shm_domain_id() if domain_id is None else domain_id), **(env or {})}
+        else:
+            self.env = {**ros_environment(unique_domain_id() if domain_id is None else domain_id),
+                        **self.udp_environment(LOOPBACK, (LOOPBACK,)), **(env or {})}
         self.namespace = Namespace()
         self.holder = self.namespace.holder
         self.processes: list[NodeProcess] = []
+
+    def udp_environment(self, own_address: str, peers: Sequence[str]) -> dict[str, str]:
+        """Environment for DDS over UDPv4 only on ``own_address`` (fastdds_udp_profile, written to the log
+        directory); SYSTEM_DEFAULT, because any other discovery range makes rmw_fastrtps replace the profile's
+        transports (LOCALHOST adds shared memory)."""
+        profile = fastdds_udp_profile(self.log_dir / f"{self.prefix}fastdds_udp.xml", own_address, peers)
+        return {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT", "FASTRTPS_DEFAULT_PROFILES_FILE": str(profile)}
 
     def start(self, name: str, argv: Sequence[str], new_session: bool = False,
               env: dict[str, str] | None = None) -> NodeProcess:
@@ -251,6 +274,8 @@ class HostNetwork:
                 graph.namespace.run("ip", "link", "set", f"host{index}", "name", "eth0")
                 graph.namespace.run("ip", "addr", "add", f"{address}/24", "dev", "eth0")
                 graph.namespace.run("ip", "link", "set", "eth0", "up")
+            for host, graph in self.hosts.items():
+                graph.env.update(graph.udp_environment(self.addresses[host], list(self.addresses.values())))
         except BaseException:
             self.close()
             raise
@@ -284,19 +309,32 @@ class HostNetwork:
         self.close()
 
 
-def fastdds_unicast_profile(path: Path, own_address: str, peers: Sequence[str]) -> Path:
-    """Fast DDS XML profile: UDPv4 only (no shared memory), discovery by unicast to ``peers``, no multicast.
+SOCKET_BUFFER_BYTES = 4 * 1024 * 1024  # = net.core.rmem_max/wmem_max on this machine (the kernel caps larger requests)
+MAX_INITIAL_PEERS_RANGE = 32  # participant ids probed per peer address (rmw_fastrtps' LOCALHOST setting)
+LOOPBACK = "127.0.0.1"
+
+
+def fastdds_udp_profile(path: Path, own_address: str = LOOPBACK, peers: Sequence[str] = (LOOPBACK,)) -> Path:
+    """Fast DDS XML profile: UDPv4 only (no shared memory), on ``own_address``'s interface only, discovery by
+    unicast to ``peers``, no multicast, socket buffers of SOCKET_BUFFER_BYTES.
 
     The metatraffic unicast locator without a port makes Fast DDS listen on its well-known unicast port
-    (7410 + 250·domain + 2·participant id) of ``own_address`` and open no multicast socket.
+    (7410 + 250·domain + 2·participant id) of ``own_address`` and open no multicast socket. The large
+    receive buffer lets a reader that falls behind (a loaded recorder) queue ~4 MB of datagrams in the kernel,
+    where they outlive a SIGKILLed writer (docs/ARCHITECTURE.md, "A node killed with SIGKILL").
     """
     peer_locators = "".join(f"<locator><udpv4><address>{peer}</address></udpv4></locator>" for peer in peers)
     path.write_text(f"""<?xml version="1.0" encoding="UTF-8" ?>
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
-    <transport_descriptor><transport_id>udp</transport_id><type>UDPv4</type></transport_descriptor>
+    <transport_descriptor>
+      <transport_id>udp</transport_id><type>UDPv4</type>
+      <sendBufferSize>{SOCKET_BUFFER_BYTES}</sendBufferSize><receiveBufferSize>{SOCKET_BUFFER_BYTES}</receiveBufferSize>
+      <maxInitialPeersRange>{MAX_INITIAL_PEERS_RANGE}</maxInitialPeersRange>
+      <interfaceWhiteList><address>{own_address}</address></interfaceWhiteList>
+    </transport_descriptor>
   </transport_descriptors>
-  <participant profile_name="millbot_unicast" is_default_profile="true">
+  <participant profile_name="millbot_udp" is_default_profile="true">
     <rtps>
       <useBuiltinTransports>false</useBuiltinTransports>
       <userTransports><transport_id>udp</transport_id></userTransports>
