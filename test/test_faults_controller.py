@@ -76,10 +76,13 @@ def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
     episodes = [m for m in messages if m.startswith(("command timeout", "commands resumed"))]
     assert episodes and episodes[-1].startswith("command timeout"), messages  # the last one never ends
     t_detect = float(episodes[-1].split("t = ")[1].split(" s")[0])
-    # detected at the first step whose state is more than command_timeout newer than the plant's last command; the
-    # bag's last command is that one or, if the SIGKILL fell between the controller's sends to its two readers
-    # (plant first, recorder second), the one before
-    assert COMMAND_TIMEOUT < t_detect - last_command <= COMMAND_TIMEOUT + 2 * period + 1e-9, (t_detect, last_command)
+    plant_last = float(episodes[-1].split("last command received: t = ")[1].split(" s")[0])
+    # detected at the first step whose state is more than command_timeout newer than the last command the PLANT
+    # received (its own view: under load a command can reach the recorder and not the plant in time) ...
+    assert COMMAND_TIMEOUT < t_detect - plant_last <= COMMAND_TIMEOUT + period + 1e-9, (t_detect, plant_last)
+    # ... and the bag holds every command up to that one, or up to the one before it if the SIGKILL fell between
+    # the controller's sends to its two readers (plant first, recorder second)
+    assert last_command >= plant_last - period - 1e-9, (last_command, plant_last)
     final = run.plant_status[-1]
     assert final["state"] == "finished" and final["timeouts"] >= round((2.0 - t_detect) * RATE)
     # safe reaction: from the detection on, the applied τ_k (effort of state k+1) = G(q_k) − D_j q̇_k,

@@ -262,7 +262,9 @@ class PlantNode(Node):
         else:
             if self.latest_command is not None or state.step > 0:
                 if not self.safe_reaction:
-                    self.status("running", f"command timeout at t = {state.t:.6f} s: safe reaction (feed hold, gravity hold with damping)")
+                    last = "none" if self.latest_command is None else f"t = {self.latest_command[0] / 1e9:.6f} s"
+                    self.status("running", f"command timeout at t = {state.t:.6f} s (last command received: {last}): "
+                                           "safe reaction (feed hold, gravity hold with damping)")
                 self.safe_reaction = self.run.plant.feed_hold = True
                 self.counters["timeouts"] += 1
             torque = self.safe_torque()
