@@ -21,7 +21,7 @@ import numpy as np
 from millbot_dynamics.model import load_robot
 from millbot_fuzzy_ctrl import fuzzy_adjustment
 from millbot_fuzzy_ctrl.fuzzy import FuzzyDomains
-from millbot_planner.planner_config import PlannedRun
+from millbot_planner.planner_config import PlannedRun, plan_run
 
 from .bagio import read_run
 from .compare import RunAnalysis, Kinematics, analyse_run, compare_runs, metrics
@@ -200,8 +200,8 @@ class _Studies:
 
         def chatter_at(rate: float) -> np.ndarray:
             return rate_run(self.analyse(name, duration, rate), rate, duration, keep=False).chatter
-        plan_q = self.analyse(name, duration, RATE_RULE.start_rate).run.trajectory.q
-        mass_matrices = np.array([robot.mass_matrix(q) for q in plan_q])
+        planned = plan_run(robot, scenario.node_parameters["planner"])
+        mass_matrices = np.array([robot.mass_matrix(q) for q in planned.trajectory.q])
         return critical_rates(name, domains, mass_matrices, robot.joint_names, chatter_at, scan)
 
 
