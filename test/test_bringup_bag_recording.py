@@ -120,3 +120,28 @@ def test_a_silent_graph_ends_the_recording_marked_incomplete(tmp_path):
     assert recorder.done  # streams started, then 2 s of silence without an end status
     assert recorder.close() == "no data for 2 s (plant gone?)"
     assert bagio.read_run(tmp_path / "bag").metadata[bagio.COMPLETE_KEY] == "false"
+
+
+def test_a_silent_graph_still_waits_end_wait_for_a_plan_that_has_not_arrived(tmp_path):
+    """The plant died before the recorder had the (latched) plan: wait end_wait_s longer for it."""
+    clock = FakeClock()
+    recorder = Recorder(tmp_path / "bag", stop_when_finished=True, data_timeout_s=2.0, end_wait_s=5.0, clock=clock)
+    recorder.on_message("/joint_states", joint_state(0.0))
+    clock.now += 2.1
+    assert recorder.silent and not recorder.done  # no plan yet: the planner may still deliver it
+    recorder.on_message("/millbot/plan_info", messages.encode_string("robot: robot6"))
+    clock.now += 2.1
+    assert recorder.silent and not recorder.done  # the other plan topics are still missing
+    clock.now += 5.0
+    assert recorder.done
+    assert recorder.close() == "no data for 2 s (plant gone?)"
+    assert bagio.recover(tmp_path / "bag").plan_info == {"robot": "robot6"}
+    full = Recorder(tmp_path / "full", stop_when_finished=True, data_timeout_s=2.0, end_wait_s=5.0, clock=clock)
+    for topic in ("/millbot/plan_info", "/robot_description"):
+        full.on_message(topic, messages.encode_string("robot: robot6"))
+    full.on_message("/millbot/trajectory", messages.encode_trajectory(["a"], np.zeros(1), *np.zeros((3, 1, 1))))
+    full.on_message("/millbot/tool_path", messages.encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])))
+    full.on_message("/joint_states", joint_state(0.0))
+    clock.now += 2.1
+    assert full.done  # with the whole plan recorded, silence ends the recording after data_timeout_s
+    full.close()

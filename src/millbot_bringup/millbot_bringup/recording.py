@@ -19,7 +19,9 @@ What is still missing after that wait is named in the stop reason and the bag is
 
 With ``data_timeout_s`` > 0 the recording also ends when the stamped streams have started and then nothing
 at all has arrived for that long while the plant has not reported its end (the plant is gone): stop
-reason ``no data for <s> s (plant gone?)``, bag closed, marked incomplete.
+reason ``no data for <s> s (plant gone?)``, bag closed, marked incomplete. A plan topic not recorded by then is
+waited for ``end_wait_s`` longer (the planner may still be there; seen once in 100 fault-test runs under load:
+the plant was killed 0.1 s into the run, before the recorder's slow discovery of the planner delivered it).
 """
 from __future__ import annotations
 
@@ -107,18 +109,22 @@ class Recorder:
 
     @property
     def done(self) -> bool:
-        """``silent``, or ``stop_when_finished`` and the plant has ended and the topics were quiet for ``drain_s``."""
+        """``silent`` (and ``end_wait_s`` more while a plan topic is missing), or ``stop_when_finished`` and the plant
+        has ended and the topics were quiet for ``drain_s``."""
         if self.silent:
-            return True
+            return not self.plan_missing() or self.clock() - self.last_message >= self.data_timeout_s + self.end_wait_s
         if not self.stop_when_finished or self.end_state is None:
             return False
         quiet = self.clock() - self.last_message
         return quiet >= self.drain_s + (self.end_wait_s if self.missing_at_end() else 0.0)
 
+    def plan_missing(self) -> list[str]:
+        """Plan topics not recorded yet."""
+        return [topic for topic in PLAN_TOPICS if not self.writer.counts.get(topic)]
+
     def missing_at_end(self) -> list[str]:
         """Plan topics not recorded yet, and plant streams whose newest stamp is older than the newest seen."""
-        return ([topic for topic in PLAN_TOPICS if not self.writer.counts.get(topic)] +
-                [topic for topic in PLANT_STREAMS if self.latest_by_topic.get(topic, -1) < self.latest_ns])
+        return self.plan_missing() + [topic for topic in PLANT_STREAMS if self.latest_by_topic.get(topic, -1) < self.latest_ns]
 
     def close(self) -> str:
         """Close the bag, marking it complete iff the plant reported ``finished`` (and, with ``end_wait_s`` > 0,
