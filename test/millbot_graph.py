@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 from millbot_bringup import bagio
-from millbot_bringup.messages import TOPICS, decode_string
+from millbot_common.messages import TOPICS, decode_string
 from millbot_bringup.runner import NODES, node_command, write_node_params
 from millbot_bringup.scenario import load_scenario
 from rosbags.rosbag2 import Reader

@@ -20,7 +20,7 @@ import time
 
 import rclpy
 import yaml
-from millbot_bringup.messages import TOPIC_BY_NAME
+from millbot_common.messages import TOPIC_BY_NAME
 from millbot_bringup.recorder_node import LATCHED, message_class
 from millbot_dynamics.ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, stamp_from_ns
 from rclpy.node import Node

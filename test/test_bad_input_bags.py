@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from millbot_bringup import bagio
 from millbot_bringup.cli import main as millbot
-from millbot_bringup.messages import TYPESTORE
+from millbot_common.messages import TYPESTORE
 from millbot_graph import write_scenario
 from rosbags.rosbag2 import StoragePlugin, Writer
 

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bringup_synthetic import make_run
-from millbot_bringup import bagio, messages
+from millbot_bringup import bagio
+from millbot_common import messages
 
 DOCTOR = shutil.which("pymcap-cli", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
 pytestmark = pytest.mark.skipif(DOCTOR is None, reason="pymcap-cli is not installed")

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 import yaml
 from bringup_synthetic import make_run
-from millbot_bringup import bagio, cdr, mcap_index, messages
-from millbot_bringup.messages import TYPESTORE
+from millbot_bringup import bagio, mcap_index
+from millbot_common import cdr, messages
+from millbot_common.messages import TYPESTORE
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 
 T = TYPESTORE.types
@@ -85,6 +86,52 @@ def test_struct_sequences_decode_at_every_alignment_phase(n_joints, frame_id, n_
     assert path.frame_id == frame_id == reference.poses[0].header.frame_id
     assert np.array_equal(path.positions, positions) and np.array_equal(path.quaternions, quaternions)
     assert np.allclose(path.stamps, t, atol=1e-12)
+
+
+def _rosbags_trajectory(names, stamps, q, qd, qdd, frame_id):
+    points = [T["trajectory_msgs/msg/JointTrajectoryPoint"](
+        positions=q[i], velocities=qd[i], accelerations=qdd[i], effort=np.zeros(0),
+        time_from_start=T["builtin_interfaces/msg/Duration"](sec=int(s // 10**9), nanosec=int(s % 10**9)))
+        for i, s in enumerate(stamps)]
+    msg = T["trajectory_msgs/msg/JointTrajectory"](header=_header(0, 0, frame_id), joint_names=list(names), points=points)
+    return bytes(TYPESTORE.serialize_cdr(msg, "trajectory_msgs/msg/JointTrajectory"))
+
+
+def _rosbags_path(stamps, positions, quaternions, frame_id):
+    poses = [T["geometry_msgs/msg/PoseStamped"](header=_header(int(s // 10**9), int(s % 10**9), frame_id),
+                                                pose=T["geometry_msgs/msg/Pose"](
+        position=T["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
+        orientation=T["geometry_msgs/msg/Quaternion"](x=o[0], y=o[1], z=o[2], w=o[3])))
+        for s, p, o in zip(stamps, positions, quaternions)]
+    return bytes(TYPESTORE.serialize_cdr(T["nav_msgs/msg/Path"](header=_header(0, 0, frame_id), poses=poses),
+                                         "nav_msgs/msg/Path"))
+
+
+@pytest.mark.parametrize("n_joints", [1, 2, 3, 6, 8])
+@pytest.mark.parametrize("frame_id", ["", "base", "abcdefg"])
+@pytest.mark.parametrize("n_points", [0, 1, 2, 3, 15, 16, 17, 18, 33, 101])
+def test_array_encoders_give_rosbags_serializer_bytes(n_joints, frame_id, n_points):
+    """encode_trajectory / encode_path tile a short rosbags-serialized sample: byte for byte what rosbags
+    serializes point by point, at every alignment phase and length around the sample size."""
+    names = [f"joint_{i}" for i in range(n_joints)]
+    stamps = messages.seconds_to_ns(np.arange(n_points) * 1.25e-3 + 7.0)
+    q, qd, qdd = RNG.normal(size=(3, n_points, n_joints))
+    assert (messages.encode_trajectory(names, stamps * 1e-9, q, qd, qdd, frame_id)
+            == _rosbags_trajectory(names, stamps, q, qd, qdd, frame_id))
+    positions, quaternions = RNG.normal(size=(n_points, 3)), RNG.normal(size=(n_points, 4))
+    assert messages.encode_path(stamps, positions, quaternions, frame_id) == _rosbags_path(stamps, positions, quaternions,
+                                                                                           frame_id)
+
+
+def test_chunk_bounds_cover_every_sample_once_sharing_boundaries():
+    for count in (1, 2, 3, 7, 10, 11, 1000):
+        for waypoints in (2, 3, 5, 1000, 5000):
+            bounds = messages.chunk_bounds(count, waypoints)
+            assert bounds[0][0] == 0 and bounds[-1][1] == count
+            assert all(b - a <= waypoints for a, b in bounds)
+            assert all(after[0] == before[1] - 1 for before, after in zip(bounds[:-1], bounds[1:]))
+    with pytest.raises(ValueError, match="at least 2 waypoints"):
+        messages.chunk_bounds(10, 1)
 
 
 @pytest.mark.parametrize("frames", [("jig", "jig", "j", "jig", "jig"), ("ab", "xb", "ab", "xb"), ("a",) * 9 + ("abcde",)])

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from bringup_fake_graph import JOINTS, LAW, expected
 from millbot_bringup import bagio
-from millbot_bringup.messages import TOPIC_BY_NAME, message_time_ns
+from millbot_common.messages import TOPIC_BY_NAME, message_time_ns
 from rosbags.rosbag2 import Reader
 from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
 

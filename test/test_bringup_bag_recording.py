@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from millbot_bringup import bagio, messages
+from millbot_bringup import bagio
+from millbot_common import messages
 from millbot_bringup.recording import Recorder
 from rosbags.rosbag2 import Reader
 

@@ -68,7 +68,7 @@ def test_runtime_swap_is_bumpless_and_a_rejected_change_leaves_the_law(tmp_path)
 def _frame_ids_per_step(run):
     """The law that produced each command (frame_id), per /millbot/command message in time order."""
     from millbot_bringup.bagio import raw_messages
-    from millbot_bringup.messages import TYPESTORE
+    from millbot_common.messages import TYPESTORE
 
     raws = raw_messages(run.bag)["/millbot/command"]
     by_stamp = {}

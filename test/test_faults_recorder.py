@@ -19,7 +19,7 @@ import pytest
 import yaml
 from millbot_bringup import bagio
 from millbot_bringup.cli import main as millbot
-from millbot_bringup.messages import (encode_clock, encode_generalized_force, encode_joint_states, encode_path,
+from millbot_common.messages import (encode_clock, encode_generalized_force, encode_joint_states, encode_path,
                                       encode_string, encode_trajectory, encode_wrenches)
 from millbot_bringup.recording import Recorder
 from millbot_bringup.runner import node_command

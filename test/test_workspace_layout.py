@@ -13,6 +13,7 @@ EXECUTABLES = {
     "millbot_fuzzy_ctrl": ["controller"],
     "millbot_bringup": ["recorder", "millbot"],
     "millbot_cutting": [],
+    "millbot_common": [],
 }
 
 

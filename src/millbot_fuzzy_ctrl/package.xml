@@ -7,6 +7,7 @@
   <maintainer email="dev@millbot.invalid">millbot developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>millbot_common</exec_depend>
   <exec_depend>millbot_dynamics</exec_depend>
   <exec_depend>millbot_cutting</exec_depend>
   <exec_depend>rclpy</exec_depend>

@@ -14,6 +14,7 @@ walks the records sequentially like a streaming reader and reports what is missi
 """
 from __future__ import annotations
 
+import dataclasses
 import io
 import struct
 import time
@@ -33,9 +34,9 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.errors import ReaderError, WriterError
 from rosbags.rosbag2.storage_mcap import McapWriter
 
-from . import cdr
+from millbot_common import cdr
 from .mcap_index import NotIndexedError, read_indexed
-from .messages import (CONTROLLER_STATE_ROWS, JOINT_STATE, RUN_INFO_TOPIC, TOPIC_BY_NAME, TOPICS, TYPESTORE,
+from millbot_common.messages import (CONTROLLER_STATE_ROWS, chunk_bounds, JOINT_STATE, RUN_INFO_TOPIC, TOPIC_BY_NAME, TOPICS, TYPESTORE,
                        TopicSpec, decode_string, encode_clock, encode_controller_state, encode_generalized_force,
                        encode_joint_states, encode_path, encode_string, encode_trajectory, encode_wrenches,
                        offered_qos, seconds_to_ns)
@@ -496,6 +497,21 @@ def _last(items: list[Any]) -> Any:
     return items[-1] if items else None
 
 
+def _joined(bag: Path, topic: str, chunks: list[Any], time_field: str, fields: Sequence[str]) -> Any:
+    """The plan chunks of a topic as one message: chunk k+1 must start at chunk k's last time (the shared
+    waypoint, dropped once); None without chunks."""
+    if len(chunks) <= 1:
+        return chunks[0] if chunks else None
+    for k, (before, after) in enumerate(zip(chunks[:-1], chunks[1:]), start=1):
+        times = getattr(before, time_field), getattr(after, time_field)
+        if not (len(times[0]) and len(times[1])) or abs(times[1][0] - times[0][-1]) > 1e-9:
+            raise BagError(f"{bag}: {topic} chunk {k} does not start where chunk {k - 1} ends "
+                           f"(out of order or a chunk is missing)")
+    joined = {name: np.concatenate([getattr(chunks[0], name)] + [getattr(c, name)[1:] for c in chunks[1:]])
+              for name in (time_field, *fields)}
+    return dataclasses.replace(chunks[0], **joined)
+
+
 def _build_run(bag: Path, raw: _RawBag, missing: Sequence[str], strict: bool) -> Run:
     absent = [t for t in REQUIRED_TOPICS if not raw.raws.get(t)]
     if absent and (strict or RUN_INFO_TOPIC in absent):
@@ -509,11 +525,11 @@ def _build_run(bag: Path, raw: _RawBag, missing: Sequence[str], strict: bool) ->
     names = joint_states.joint_names
     n = len(names)
     clock = _series(bag, raw, "/clock")
-    trajectory_raw = _last(raw.raws.get("/millbot/trajectory", []))
-    path_raw = _last(raw.raws.get("/millbot/tool_path", []))
     try:
-        plan = cdr.decode_joint_trajectory(trajectory_raw) if trajectory_raw is not None else None
-        path = cdr.decode_path(path_raw) if path_raw is not None else None
+        plan = _joined(bag, "/millbot/trajectory", [cdr.decode_joint_trajectory(r) for r in raw.raws.get("/millbot/trajectory", [])],
+                       "time_from_start", ("positions", "velocities", "accelerations"))
+        path = _joined(bag, "/millbot/tool_path", [cdr.decode_path(r) for r in raw.raws.get("/millbot/tool_path", [])],
+                       "stamps", ("positions", "quaternions"))
     except cdr.CdrError as exc:
         raise BagError(f"{bag}: {exc}") from exc
     if plan is not None and names and plan.joint_names != names:
@@ -596,12 +612,17 @@ def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reas
 
     add("/robot_description", start, [encode_string(run.robot_description)])
     add("/millbot/plan_info", start, [encode_string(yaml.safe_dump(run.plan_info, sort_keys=False))])
+    waypoints = int(run.plan_info.get("chunk_waypoints", 0)) or None  # the planner's chunks (whole plan: one)
     if run.trajectory is not None:
         p = run.trajectory
-        add("/millbot/trajectory", start, [encode_trajectory(p.joint_names, p.t, p.q, p.qd, p.qdd)])
+        bounds = chunk_bounds(len(p.t), waypoints or max(len(p.t), 2))
+        add("/millbot/trajectory", [start] * len(bounds),
+            [encode_trajectory(p.joint_names, p.t[a:b], p.q[a:b], p.qd[a:b], p.qdd[a:b]) for a, b in bounds])
     if run.tool_path is not None:
         tp = run.tool_path
-        add("/millbot/tool_path", start, [encode_path(seconds_to_ns(tp.t), tp.positions, tp.quaternions, tp.frame_id)])
+        bounds = chunk_bounds(len(tp.t), waypoints or max(len(tp.t), 2))
+        add("/millbot/tool_path", [start] * len(bounds),
+            [encode_path(seconds_to_ns(tp.t[a:b]), tp.positions[a:b], tp.quaternions[a:b], tp.frame_id) for a, b in bounds])
     statuses = run.plant_status
     add("/millbot/plant_status", [start] * (len(statuses) - 1) + [end] * bool(statuses),
         [encode_string(yaml.safe_dump(status, sort_keys=False)) for status in statuses])

@@ -35,7 +35,7 @@ from millbot_dynamics import RobotModel, load_robot  # noqa: E402
 from scipy.interpolate import CubicHermiteSpline  # noqa: E402
 
 from .bagio import BagError, Run, TruncatedBagError, read_run, recover  # noqa: E402
-from .messages import MEMBERSHIP_TERMS, seconds_to_ns  # noqa: E402
+from millbot_common.messages import MEMBERSHIP_TERMS, seconds_to_ns  # noqa: E402
 
 MM = 1e3
 DEFAULT_SETTLING_THRESHOLD_M = 10e-6

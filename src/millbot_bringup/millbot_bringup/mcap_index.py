@@ -24,7 +24,7 @@ from lz4.frame import decompress as lz4_decompress
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
-from .cdr import Records
+from millbot_common.cdr import Records
 
 MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log time, publish time
 DECOMPRESS = {"": lambda data, size: data, "zstd": lambda data, size: zstd.decompress(data),

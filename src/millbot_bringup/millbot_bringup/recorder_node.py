@@ -20,7 +20,7 @@ from millbot_dynamics.ros_support import read_parameters, run
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .messages import RECORDED_TOPICS, TopicSpec
+from millbot_common.messages import RECORDED_TOPICS, TopicSpec
 from .recording import Recorder
 
 RECORDER_SCHEMA = (
@@ -34,9 +34,14 @@ RECORDER_SCHEMA = (
     Parameter("data_timeout_s", 10.0, "close and exit when no message came for this long mid-run [s] (0: never)",
               non_negative),
 )
-STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def subscription_qos(spec: TopicSpec) -> QoSProfile:
+    """Reliable, keep last (at least 10 for the latched status history, PLAN_DEPTH for plan chunks), transient local
+    for latched topics."""
+    return QoSProfile(depth=max(spec.depth, 10) if spec.latched else spec.depth, reliability=ReliabilityPolicy.RELIABLE,
+                      history=HistoryPolicy.KEEP_LAST,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.latched else DurabilityPolicy.VOLATILE)
 
 
 def message_class(msgtype: str) -> type:
@@ -57,7 +62,7 @@ class RecorderNode(Node):
                                  data_timeout_s=values["data_timeout_s"], end_wait_s=values["end_wait_s"])
         for spec in RECORDED_TOPICS:
             self.create_subscription(message_class(spec.msgtype), spec.name, self._callback(spec),
-                                     LATCHED if spec.latched else STREAM, raw=True)
+                                     subscription_qos(spec), raw=True)
         self.create_timer(min(0.1, values["flush_period_s"]), self.recorder.writer.flush_if_due)
         self.get_logger().info(f"recording {len(RECORDED_TOPICS)} topics to {self.recorder.path}")
 

@@ -31,9 +31,9 @@ from pathlib import Path
 
 import yaml
 
-from . import cdr
+from millbot_common import cdr
 from .bagio import BagWriter
-from .messages import TOPIC_BY_NAME, decode_string, message_time_ns
+from millbot_common.messages import TOPIC_BY_NAME, decode_string, message_time_ns
 
 END_STATES = ("finished", "fault", "stopped")  # the plant's end states on /millbot/plant_status
 PLAN_TOPICS = ("/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info", "/robot_description")
@@ -63,6 +63,7 @@ class Recorder:
         self.end_state: dict | None = None
         self.last_message = clock()
         self.rejected: dict[str, int] = {}
+        self.expected_chunks = 1  # of each chunked plan topic: plan_info's trajectory_chunks once it arrived
 
     @property
     def path(self) -> Path:
@@ -90,6 +91,17 @@ class Recorder:
         self.streaming = self.streaming or TOPIC_BY_NAME[topic].stamp != "none"
         if topic == "/millbot/plant_status":
             return self._status(decode_string(raw))
+        if topic == "/millbot/plan_info":
+            return self._plan_info(decode_string(raw))
+        return None
+
+    def _plan_info(self, text: str) -> str | None:
+        try:
+            info = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            return f"/millbot/plan_info: not YAML ({exc})"
+        chunks = info.get("trajectory_chunks", 1) if isinstance(info, dict) else 1
+        self.expected_chunks = chunks if isinstance(chunks, int) and chunks >= 1 else 1
         return None
 
     def _status(self, text: str) -> str | None:
@@ -119,8 +131,15 @@ class Recorder:
         return quiet >= self.drain_s + (self.end_wait_s if self.missing_at_end() else 0.0)
 
     def plan_missing(self) -> list[str]:
-        """Plan topics not recorded yet."""
-        return [topic for topic in PLAN_TOPICS if not self.writer.counts.get(topic)]
+        """Plan topics not recorded yet, and chunked ones with fewer chunks than plan_info announces."""
+        missing = []
+        for topic in PLAN_TOPICS:
+            count = self.writer.counts.get(topic, 0)
+            if not count:
+                missing.append(topic)
+            elif TOPIC_BY_NAME[topic].chunked and count < self.expected_chunks:
+                missing.append(f"{topic} ({count} of {self.expected_chunks} chunks)")
+        return missing
 
     def missing_at_end(self) -> list[str]:
         """Plan topics not recorded yet, and plant streams whose newest stamp is older than the newest seen."""

@@ -21,7 +21,7 @@ from millbot_dynamics.model import load_robot
 from millbot_dynamics.plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from millbot_fuzzy_ctrl.parameters import parse_parameters, read_parameters_file
 from millbot_cutting import PRESETS, EndMill
-from millbot_planner.planner_config import PLANNER_SCHEMA
+from millbot_planner.planner_config import PLANNER_SCHEMA, check_plan_rate
 
 
 def _millimetres(metres: float) -> float:
@@ -42,7 +42,8 @@ def preset_parameters(name: str) -> tuple[dict[str, Any], float]:
 
 
 SECTIONS = {"toolpath", "cutting", "disturbance", "controller_overrides", "initial_deviation", "plant", "planner"}
-TOP_KEYS = {"name", "description", "robot", "duration", "control_rate", "mode", "controller"} | SECTIONS
+TOP_KEYS = {"name", "description", "robot", "duration", "control_rate", "plan_rate", "mode", "controller"} | SECTIONS
+DEFAULT_PLAN_RATE = 1000.0  # Hz: waypoints of the plan when the scenario does not say (at most the control rate)
 
 
 class RunError(RuntimeError):
@@ -183,7 +184,9 @@ def _expand(data: dict, source: str, label: str, settings: tuple[str, ...]) -> S
         plant["initial_deviation_joint"] = deviation["joint"]
     if "tool_mm" in deviation:
         plant["initial_deviation_tool_mm"] = deviation["tool_mm"]
-    planner = {**common, "control_rate": rate, "duration": data.get("duration", 0.0),
+    default_plan_rate = min(DEFAULT_PLAN_RATE, rate) if isinstance(rate, (int, float)) else DEFAULT_PLAN_RATE
+    planner = {**common, "control_rate": rate, "plan_rate": data.get("plan_rate", default_plan_rate),
+               "duration": data.get("duration", 0.0),
                "spindle_rpm": spindle_rpm,
                "flutes": cutting["cutting.flutes"], "feed_per_tooth_mm": cutting["cutting.feed_per_tooth_mm"],
                **{f"toolpath.{k}": v for k, v in _section(data, "toolpath", label).items()},
@@ -212,5 +215,9 @@ def _expand(data: dict, source: str, label: str, settings: tuple[str, ...]) -> S
         "controller": controller,
     }
     check_joint_vectors(node_parameters["plant"], n_joints, where("plant"))
+    try:
+        check_plan_rate(node_parameters["planner"]["plan_rate"], node_parameters["planner"]["control_rate"])
+    except ValueError as exc:
+        raise _fail(label, "scenario.plan_rate", str(exc)) from exc
     return Scenario(str(data.get("name", Path(source).stem)), str(data.get("description", "")), source,
                     str(controller_path), node_parameters, data, settings)

@@ -24,7 +24,7 @@ from millbot_fuzzy_ctrl.parameters import parse_parameters
 from millbot_planner.planner_config import PlannedRun, plan_run
 
 from .bagio import COMPLETE_KEY, ControllerState, JointSeries, Run, Series, ToolPath, Trajectory, write_run
-from .messages import RUN_INFO_TOPIC, ns_to_seconds
+from millbot_common.messages import RUN_INFO_TOPIC, ns_to_seconds
 from .scenario import Scenario
 
 
@@ -98,8 +98,9 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
     steps = len(stamps)
     counts = {topic: steps for topic in ("/clock", "/joint_states", "/millbot/command", "/millbot/controller_state",
                                          "/millbot/cutting_wrench", "/millbot/generalized_force")}
-    counts.update({topic: 1 for topic in ("/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info",
-                                          "/robot_description", "/millbot/plant_status", RUN_INFO_TOPIC)})
+    counts.update({topic: 1 for topic in ("/millbot/plan_info", "/robot_description", "/millbot/plant_status",
+                                          RUN_INFO_TOPIC)})
+    counts.update({topic: int(planned.info["trajectory_chunks"]) for topic in ("/millbot/trajectory", "/millbot/tool_path")})
     return Run(
         bag=Path(f"{scenario.name} (millbot sim)"),
         joint_states=JointSeries(t, result.q, result.qd, result.applied_torque, names, ("",)),

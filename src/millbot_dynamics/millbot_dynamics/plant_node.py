@@ -1,6 +1,7 @@
 """Node `plant` (ros2 run millbot_dynamics plant): the simulated robot on the ROS graph.
 
-Thin shell around PlantRun. Waits for the plan (/millbot/trajectory, /millbot/plan_info, transient local),
+Thin shell around PlantRun. Waits for the plan (the first /millbot/trajectory chunk, /millbot/plan_info, transient
+local; the plant needs only the first waypoint),
 then publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generalized_force per step and
 /robot_description, /millbot/plant_status (latched). Modes (docs/ARCHITECTURE.md, Timing):
 - lockstep: step k+1 is computed only when the command stamped t_k arrives; no command within
@@ -36,14 +37,17 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
+
+from millbot_common.cdr import CdrError
 
 from .model import load_robot
 from .parameters import Parameter
 from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from .plant_run import PlanSummary, PlantRun
-from .ros_support import (LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, recorders_subscribed, run,
-                          stamp_from_ns, stamped_array)
+from .ros_support import (LATCHED_QOS, PLAN_QOS, STREAM_QOS, ns_from_stamp, read_parameters, recorders_subscribed,
+                          run, stamp_from_ns, stamped_array, trajectory_chunk)
+from .trajectory import JointTrajectory
 from .urdf import to_urdf
 
 PROGRESS_PERIOD = 0.25  # s of simulated time between progress updates on /millbot/plant_status (deterministic)
@@ -71,7 +75,7 @@ class PlantNode(Node):
         check_joint_vectors(self.values, self.robot.n_joints, f"node '{self.get_name()}'")  # at start, not at the plan
         self.exit_code, self.done = 0, False
         self.run: PlantRun | None = None
-        self.trajectory: JointTrajectory | None = None
+        self.first_chunk: JointTrajectory | None = None
         self.plan_info: dict | None = None
         self.counters = {"rejected_commands": 0, "timeouts": 0, "missed_deadlines": 0, "stale_commands": 0}
         self.timing = {"state": [], "command": []} if self.values["latency_log"] else None
@@ -87,30 +91,36 @@ class PlantNode(Node):
         self.pub_force = self.create_publisher(Float64MultiArray, "/millbot/generalized_force", STREAM_QOS)
         self.pub_status = self.create_publisher(String, "/millbot/plant_status", STATUS_QOS)
         self.create_publisher(String, "/robot_description", LATCHED_QOS).publish(String(data=to_urdf(self.robot)))
-        self.create_subscription(JointTrajectory, "/millbot/trajectory", self.on_trajectory, LATCHED_QOS)
+        self.create_subscription(JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, PLAN_QOS, raw=True)
         self.create_subscription(String, "/millbot/plan_info", self.on_plan_info, LATCHED_QOS)
         self.create_subscription(JointState, "/millbot/command", self.on_command, STREAM_QOS)
         self.watchdog = self.create_timer(0.05, self.on_watchdog)
         self.status("waiting", "waiting for the plan")
 
     # --- plan -------------------------------------------------------------------------------------------
-    def on_trajectory(self, message: JointTrajectory) -> None:
-        self.trajectory = message
-        self.try_start()
+    def on_trajectory(self, raw: bytes) -> None:
+        if self.first_chunk is None:
+            try:
+                self.first_chunk = trajectory_chunk(raw)
+            except (CdrError, ValueError) as exc:
+                self.fail(f"cannot start from the plan: /millbot/trajectory chunk: {exc}")
+                return
+            self.try_start()
 
     def on_plan_info(self, message: String) -> None:
         self.plan_info = yaml.safe_load(message.data)
         self.try_start()
 
     def try_start(self) -> None:
-        if self.run is not None or self.trajectory is None or self.plan_info is None:
+        if self.run is not None or self.first_chunk is None or self.plan_info is None:
             return
-        if list(self.trajectory.joint_names) != list(self.robot.joint_names):
-            self.fail(f"trajectory joints {list(self.trajectory.joint_names)} do not match robot {list(self.robot.joint_names)}")
+        if list(self.first_chunk.joint_names) != list(self.robot.joint_names):
+            self.fail(f"trajectory joints {list(self.first_chunk.joint_names)} do not match robot {list(self.robot.joint_names)}")
             return
         try:
-            first = self.trajectory.points[0]
-            plan = PlanSummary.from_info(first.positions, first.velocities, self.plan_info)
+            if self.first_chunk.t[0] != 0.0:
+                raise ValueError(f"the first chunk received starts at t = {self.first_chunk.t[0]:.9f} s, not at 0")
+            plan = PlanSummary.from_info(self.first_chunk.q[0], self.first_chunk.qd[0], self.plan_info)
             self.run = PlantRun(self.robot, self.values, plan)
         except (IndexError, KeyError, TypeError, ValueError) as exc:
             self.fail(f"cannot start from the plan (/millbot/trajectory, /millbot/plan_info): {exc!r}")

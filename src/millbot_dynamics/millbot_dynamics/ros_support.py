@@ -23,13 +23,26 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from millbot_common.cdr import decode_joint_trajectory
+from millbot_common.messages import PLAN_DEPTH
+
 from .parameters import Parameter, ParameterError, validate
 from .plant_run import NANOSECONDS
+from .trajectory import JointTrajectory
 
 STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+PLAN_QOS = QoSProfile(depth=PLAN_DEPTH, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)  # plan chunks: a late joiner gets all of them
 
+
+
+def trajectory_chunk(raw: bytes) -> JointTrajectory:
+    """A serialized /millbot/trajectory message (one plan chunk) as a JointTrajectory (vectorised decoder)."""
+    arrays = decode_joint_trajectory(raw)
+    return JointTrajectory(arrays.joint_names, arrays.time_from_start, arrays.positions, arrays.velocities,
+                           arrays.accelerations).as_transmitted()  # t = integer ns / 1e9, as the simulation has it
 
 
 def stamp_from_ns(nanoseconds: int) -> Time:

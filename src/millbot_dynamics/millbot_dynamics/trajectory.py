@@ -1,14 +1,51 @@
-"""Joint trajectory type shared by planner (producer), controller and plant (consumers), SI units."""
+"""Joint trajectory type shared by planner (producer), controller and plant (consumers), SI units.
+
+The planner samples waypoints (q, q̇, q̈) at the plan rate; consumers evaluate the reference at any instant
+by quintic Hermite interpolation of the two waypoints around it (the convention of ros2_controllers'
+joint_trajectory_controller): q, q̇, q̈ are consistent derivatives of one quintic per interval, exact at the
+waypoints, C² across them. The plan travels in chunks (``JointTrajectory.chunks``): consecutive pieces that
+share their boundary waypoint; ``StreamedTrajectory`` re-assembles them in order and refuses gaps.
+"""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from millbot_common.messages import chunk_bounds
+
+# Quintic Hermite basis on s ∈ [0, 1]: rows d⁰/ds⁰, d/ds, d²/ds² of the weights of
+# (q0, h·q̇0, h²·q̈0, q1, h·q̇1, h²·q̈1), as polynomial coefficients of (1, s, s², s³, s⁴, s⁵).
+_BASIS = np.array([
+    [1, 0, 0, -10, 15, -6], [0, 1, 0, -6, 8, -3], [0, 0, 0.5, -1.5, 1.5, -0.5],
+    [0, 0, 0, 10, -15, 6], [0, 0, 0, -4, 7, -3], [0, 0, 0, 0.5, -1, 0.5]], dtype=float)
+_POWERS = np.arange(6)
+# _DERIVED[d, j, p]: coefficient of s^p in the d-th s-derivative of weight j (d = 0, 1, 2)
+_DERIVED = np.stack([_BASIS,
+                     np.c_[_BASIS[:, 1:] * _POWERS[1:], np.zeros(6)],
+                     np.c_[_BASIS[:, 2:] * (_POWERS[2:] * (_POWERS[2:] - 1)), np.zeros((6, 2))]])
+
+
+def _basis(s: np.ndarray) -> np.ndarray:
+    """Weights (K, 3, 6) of the six Hermite data for value, first and second s-derivative at s (K,).
+
+    Summed power by power (no matrix product), so one time gives the same bits alone or in a batch."""
+    weights = np.broadcast_to(_DERIVED[:, :, 0], (len(s), 3, 6)).copy()
+    power = np.ones_like(s)
+    for p in range(1, 6):
+        power = power * s
+        weights += _DERIVED[:, :, p] * power[:, None, None]
+    return weights
+
+
+class TrajectoryChunkError(ValueError):
+    """A plan chunk does not continue the plan received so far (out of order, gap, other joints)."""
+
 
 @dataclass(frozen=True)
 class JointTrajectory:
-    """Joint trajectory q, q̇, q̈ sampled at times t (seed 002 Eqs. 14–16; seed 000 Eq. 7)."""
+    """Joint trajectory waypoints q, q̇, q̈ at times t (seed 002 Eqs. 14–16; seed 000 Eq. 7)."""
 
     joint_names: tuple[str, ...]
     t: np.ndarray
@@ -26,22 +63,99 @@ class JointTrajectory:
 
     @property
     def duration(self) -> float:
-        """Time of the last sample (s)."""
+        """Time of the last waypoint (s)."""
         return float(self.t[-1])
 
     def sample(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q_d, q̇_d, q̈_d) at ``time``: exact at sample times, linear in between, held outside."""
+        """(q_d, q̇_d, q̈_d) at ``time``: the waypoint itself at waypoint times, quintic Hermite in between, held
+        outside."""
         last = len(self.t) - 1
-        if last > 0:  # uniform sampling (the planner's): guess the index, then correct it
+        if last > 0:  # uniform waypoints (the planner's): guess the index, then correct it
             guess = min(max(int((time - self.t[0]) / (self.t[1] - self.t[0]) + 0.5), 0), last)
             if abs(time - self.t[guess]) < 1e-12:
                 return self.q[guess], self.qd[guess], self.qdd[guess]
         index = min(max(int(np.searchsorted(self.t, time, side="right")) - 1, 0), last)
         if index == last or time <= self.t[index] or abs(time - self.t[index]) < 1e-12:
             return self.q[index], self.qd[index], self.qdd[index]
-        w = (time - self.t[index]) / (self.t[index + 1] - self.t[index])
-        return tuple((1 - w) * x[index] + w * x[index + 1] for x in (self.q, self.qd, self.qdd))
+        q, qd, qdd = self._hermite(np.array([index]), np.array([time]))
+        return q[0], qd[0], qdd[0]
+
+    def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``sample`` at every time of ``times`` (K,) at once: arrays (K, n)."""
+        times = np.asarray(times, float)
+        last = len(self.t) - 1
+        index = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, last)
+        following = np.minimum(index + 1, last)
+        index = np.where(np.abs(times - self.t[following]) < 1e-12, following, index)
+        q, qd, qdd = (x[index].copy() for x in (self.q, self.qd, self.qdd))
+        inside = (index < last) & (times > self.t[index]) & (np.abs(times - self.t[index]) >= 1e-12)
+        if inside.any():
+            q[inside], qd[inside], qdd[inside] = self._hermite(index[inside], times[inside])
+        return q, qd, qdd
+
+    def _hermite(self, index: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Quintic Hermite (q, q̇, q̈) at ``times`` inside the intervals [t_i, t_i+1] of ``index``."""
+        h = (self.t[index + 1] - self.t[index])[:, None]
+        data = np.stack([self.q[index], h * self.qd[index], h * h * self.qdd[index],
+                         self.q[index + 1], h * self.qd[index + 1], h * h * self.qdd[index + 1]], axis=1)
+        weights = _basis((times - self.t[index]) / h[:, 0])
+        values = weights[:, :, 0, None] * data[:, None, 0]  # term by term: the same sums for any K
+        for j in range(1, 6):
+            values += weights[:, :, j, None] * data[:, None, j]
+        return values[:, 0], values[:, 1] / h, values[:, 2] / (h * h)
 
     def as_transmitted(self) -> JointTrajectory:
         """The trajectory as a subscriber rebuilds it from the message: times rounded to whole nanoseconds."""
         return JointTrajectory(self.joint_names, np.round(self.t * 1e9).astype(np.int64) / 1e9, self.q, self.qd, self.qdd)
+
+    def chunks(self, waypoints: int) -> list[JointTrajectory]:
+        """Consecutive pieces of at most ``waypoints`` (≥ 2) waypoints; piece k+1 starts with the last waypoint of
+        piece k."""
+        bounds = chunk_bounds(len(self.t), waypoints)
+        return [JointTrajectory(self.joint_names, self.t[a:b], self.q[a:b], self.qd[a:b], self.qdd[a:b]) for a, b in bounds]
+
+
+class StreamedTrajectory:
+    """The plan re-assembled from its chunks in order (``JointTrajectory.chunks``); samples like the whole plan."""
+
+    def __init__(self, joint_names: tuple[str, ...]) -> None:
+        self.joint_names = tuple(joint_names)
+        self.trajectory: JointTrajectory | None = None
+        self.chunk_count = 0
+
+    @property
+    def end_time(self) -> float:
+        """Time of the last waypoint received (−inf before the first chunk)."""
+        return -math.inf if self.trajectory is None else self.trajectory.duration
+
+    def append(self, chunk: JointTrajectory) -> None:
+        """Add the next chunk; it must start at the last waypoint received (1 ns tolerance) with equal values."""
+        where = f"plan chunk {self.chunk_count}"
+        if tuple(chunk.joint_names) != self.joint_names:
+            raise TrajectoryChunkError(f"{where}: joints {list(chunk.joint_names)} differ from {list(self.joint_names)}")
+        if self.trajectory is None:
+            if abs(chunk.t[0]) > 1e-9:
+                raise TrajectoryChunkError(f"{where} starts at t = {chunk.t[0]:.9f} s, not at 0: chunks are missing "
+                                           "before it (out of order or lost)")
+            self.trajectory = chunk
+        else:
+            previous = self.trajectory
+            gap = chunk.t[0] - previous.duration
+            if abs(gap) > 1e-9 or not all(np.array_equal(getattr(chunk, x)[0], getattr(previous, x)[-1])
+                                          for x in ("q", "qd", "qdd")):
+                kind = "a gap" if gap > 1e-9 else "out of order" if gap < -1e-9 else "a different boundary waypoint"
+                raise TrajectoryChunkError(f"{where} starts at t = {chunk.t[0]:.9f} s but the plan received so far ends "
+                                           f"at t = {previous.duration:.9f} s: {kind}")
+            self.trajectory = JointTrajectory(self.joint_names, *(np.concatenate([getattr(previous, x), getattr(chunk, x)[1:]])
+                                                                  for x in ("t", "q", "qd", "qdd")))
+        self.chunk_count += 1
+
+    def covers(self, time: float) -> bool:
+        """True if the waypoints received so far reach ``time``."""
+        return time <= self.end_time + 1e-12
+
+    def sample(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``JointTrajectory.sample`` of the plan received so far."""
+        if self.trajectory is None:
+            raise TrajectoryChunkError("no plan chunk received yet")
+        return self.trajectory.sample(time)

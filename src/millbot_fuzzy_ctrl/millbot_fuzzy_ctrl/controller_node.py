@@ -1,9 +1,12 @@
 """Node `controller` (ros2 run millbot_fuzzy_ctrl controller --ros-args --params-file config/controllers/X.yaml).
 
-Thin shell around ControllerRun. For every new /joint_states message it samples the plan at the state's
-stamp, computes τ and publishes /millbot/command (stamp = the state's stamp, effort = τ) and
+Thin shell around ControllerRun. The plan arrives in chunks on /millbot/trajectory (transient local, in order;
+re-assembled by StreamedTrajectory: a chunk out of order or after a gap ends the node with exit code 1, naming
+it). For every new /joint_states message it samples the plan at the state's stamp (quintic Hermite between
+waypoints), computes τ and publishes /millbot/command (stamp = the state's stamp, effort = τ) and
 /millbot/controller_state (layout in docs/ARCHITECTURE.md). A repeated stamp is answered with the cached
-command (the law is not stepped twice). ``controller.*`` parameters can be changed at run time through the
+command (the law is not stepped twice); a state beyond the waypoints received so far waits for the chunk
+that covers it. ``controller.*`` parameters can be changed at run time through the
 standard parameter services: the new set is validated as a whole and the law switches bumplessly at the next
 step (laws.BumplessSwitch); a rejected change leaves the running law untouched and says why. If no state
 arrives for ``state_timeout`` s while the plant has not finished, the node logs it and exits cleanly (code 0).
@@ -28,9 +31,10 @@ from millbot_dynamics.model import load_robot
 from millbot_dynamics.parameters import Parameter, positive
 from millbot_dynamics.plant_config import CUTTING_SCHEMA
 from millbot_dynamics.plant_node import NODE_SCHEMA as PLANT_NODE_SCHEMA
-from millbot_dynamics.ros_support import (LATCHED_QOS, STREAM_QOS, ns_from_stamp, read_parameters, recorders_subscribed,
-                                         run, stamped_array)
-from millbot_dynamics.trajectory import JointTrajectory
+from millbot_common.cdr import CdrError
+from millbot_dynamics.ros_support import (LATCHED_QOS, PLAN_QOS, STREAM_QOS, ns_from_stamp, read_parameters,
+                                         recorders_subscribed, run, stamped_array, trajectory_chunk)
+from millbot_dynamics.trajectory import StreamedTrajectory
 
 from .controller_run import STATE_ROWS, ControllerRun, relevant_parameters
 from .parameters import PARAMETER_SCHEMA, ParameterError, parse_parameters, read_parameters_file
@@ -40,14 +44,6 @@ NODE_SCHEMA = (
     Parameter("state_timeout", 5.0, "s without a state (plant not finished) before the node exits", positive),
 ) + PLANT_NODE_SCHEMA + CUTTING_SCHEMA
 COMMAND_TOPICS = ("/millbot/command", "/millbot/controller_state")
-
-
-def trajectory_from_message(message: JointTrajectoryMsg) -> JointTrajectory:
-    """Arrays of a trajectory_msgs/JointTrajectory (positions, velocities, accelerations, time_from_start)."""
-    points = message.points
-    t = np.array([p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec for p in points], np.int64) / 1e9
-    return JointTrajectory(tuple(message.joint_names), t, np.array([p.positions for p in points]),
-                           np.array([p.velocities for p in points]), np.array([p.accelerations for p in points]))
 
 
 def params_file_lines(node_name: str) -> tuple[str | None, dict[str, int]]:
@@ -79,7 +75,8 @@ class ControllerNode(Node):
             raise ParameterError(f"node '{self.get_name()}': {exc}") from exc
         self.exit_code, self.finished = 0, False
         self.run: ControllerRun | None = None
-        self.trajectory: JointTrajectory | None = None
+        self.trajectory = StreamedTrajectory(self.robot.joint_names)
+        self.waiting_state: JointStateMsg | None = None  # a state beyond the waypoints received so far
         self.plan_info: dict | None = None
         self.pending_config = None
         self.last_stamp: int | None = None
@@ -89,7 +86,7 @@ class ControllerNode(Node):
         self.recorders_ready = self.values["wait_for_recorders"] == 0
         self.pub_command = self.create_publisher(JointStateMsg, "/millbot/command", STREAM_QOS)
         self.pub_state = self.create_publisher(Float64MultiArray, "/millbot/controller_state", STREAM_QOS)
-        self.create_subscription(JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, LATCHED_QOS)
+        self.create_subscription(JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, PLAN_QOS, raw=True)
         self.create_subscription(String, "/millbot/plan_info", self.on_plan_info, LATCHED_QOS)
         self.create_subscription(String, "/millbot/plant_status", self.on_plant_status, LATCHED_QOS)
         self.create_subscription(JointStateMsg, "/joint_states", self.on_state, STREAM_QOS)
@@ -102,9 +99,17 @@ class ControllerNode(Node):
         return relevant_parameters({**flat, **(changes or {})}) if changes else {k: v for k, v in flat.items() if v is not None}
 
     # --- plan -------------------------------------------------------------------------------------------
-    def on_trajectory(self, message: JointTrajectoryMsg) -> None:
-        self.trajectory = trajectory_from_message(message)
+    def on_trajectory(self, raw: bytes) -> None:
+        try:
+            self.trajectory.append(trajectory_chunk(raw))
+        except (CdrError, ValueError) as exc:  # TrajectoryChunkError is a ValueError
+            self.get_logger().error(f"/millbot/trajectory: {exc}; exiting")
+            self.exit_code, self.finished = 1, True
+            return
         self.try_start()
+        if self.waiting_state is not None and self.trajectory.covers(ns_from_stamp(self.waiting_state.header.stamp) / 1e9):
+            state, self.waiting_state = self.waiting_state, None
+            self.on_state(state)
 
     def on_plan_info(self, message: String) -> None:
         self.plan_info = yaml.safe_load(message.data)
@@ -115,9 +120,7 @@ class ControllerNode(Node):
         self.plant_finished = isinstance(status, dict) and status.get("state") in ("finished", "fault", "stopped")
 
     def try_start(self) -> None:
-        if self.run is None and self.trajectory is not None and self.plan_info is not None:
-            if self.trajectory.joint_names != self.robot.joint_names:
-                raise ValueError(f"trajectory joints {self.trajectory.joint_names} do not match robot {self.robot.joint_names}")
+        if self.run is None and self.trajectory.chunk_count and self.plan_info is not None:
             self.run = ControllerRun(self.robot, self.config, self.trajectory, self.values, self.plan_info)
 
     # --- control ----------------------------------------------------------------------------------------
@@ -129,6 +132,9 @@ class ControllerNode(Node):
         if stamp == self.last_stamp and self.cached is not None:
             self.pub_command.publish(self.cached[0])
             self.pub_state.publish(self.cached[1])
+            return
+        if not self.trajectory.covers(stamp / 1e9):
+            self.waiting_state = message  # answered when the chunk that covers it arrives
             return
         if not self.recorders_ready:
             if not recorders_subscribed(self, COMMAND_TOPICS, self.values["wait_for_recorders"]):

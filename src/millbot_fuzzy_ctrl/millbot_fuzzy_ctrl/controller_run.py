@@ -13,7 +13,7 @@ import numpy as np
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
 from millbot_dynamics.model import RobotModel
 from millbot_dynamics.plant_config import cutting_setup
-from millbot_dynamics.trajectory import JointTrajectory
+from millbot_dynamics.trajectory import JointTrajectory, StreamedTrajectory
 
 from .laws import BumplessSwitch, JointReference, JointState
 from .parameters import PARAMETER_SCHEMA, ControllerConfig
@@ -31,7 +31,7 @@ def relevant_parameters(flat: Mapping[str, Any]) -> dict[str, Any]:
 class ControllerRun:
     """Law + reference trajectory + cutting-load predictor of one run."""
 
-    def __init__(self, robot: RobotModel, config: ControllerConfig, trajectory: JointTrajectory,
+    def __init__(self, robot: RobotModel, config: ControllerConfig, trajectory: JointTrajectory | StreamedTrajectory,
                  cutting_values: Mapping[str, Any], plan_info: Mapping[str, Any]) -> None:
         self.robot, self.trajectory = robot, trajectory
         self.cutting_values, self.plan_info = cutting_values, plan_info

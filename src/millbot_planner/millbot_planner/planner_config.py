@@ -5,12 +5,14 @@ Units at this edge follow the seeds (mm, mm/s, rpm); everything passed on is SI.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from millbot_common.messages import chunk_bounds
 from millbot_dynamics.config_lookup import resolve_config
 from millbot_dynamics.model import RobotModel
 from millbot_dynamics.parameters import Parameter, non_negative, one_of, positive
@@ -27,11 +29,18 @@ from .toolpath import ToolPath, read_csv
 MM = 1e-3
 WRIST_JOINTS = (3, 4, 5)  # joint_4..joint_6: the joints a turn of the tool about its axis winds up
 PREFIX_MARGIN, PREFIX_EXTRA = 1.5, 0.02  # planned prefix: 1.5 × the reachable length + 20 mm (stop well after the end)
+# IK convergence (m, rad) of the planned waypoints: consumers interpolate q between waypoints with their q̇, so an IK
+# error δ in q becomes ≈ 1.9 δ / h in q̇ between waypoints (h = 1 ms: 1e-9 gave 1.9e-6 rad/s, 1e-12 gives 3.6e-8)
+IK_TOLERANCE = 1e-12
 SOURCES = ("default", "csv", "gcode", "line", "arc", "pocket", "raster")
 
 PLANNER_SCHEMA = (
     Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
-    Parameter("control_rate", 1000.0, "sampling rate of the plan (Hz) = the control rate", positive),
+    Parameter("control_rate", 1000.0, "control rate (Hz): consumers sample the plan at this rate", positive),
+    Parameter("plan_rate", 1000.0, "waypoint rate of the plan (Hz, at most control_rate, a whole number of ns per "
+              "waypoint); consumers interpolate between waypoints (quintic Hermite)", positive),
+    Parameter("chunk_waypoints", 5000, "waypoints per /millbot/trajectory and /millbot/tool_path message (chunks share "
+              "their boundary waypoint)", lambda v: None if v >= 2 else "must be >= 2"),
     Parameter("duration", 0.0, "plan only the first seconds of the path (0: all of it)", non_negative),
     Parameter("spindle_rpm", 498.155, "spindle speed n (rpm; default seed 000 Table 4: v_c = 31.3 m/min, D = 20 mm); "
               "G-code S words override it", positive),
@@ -117,13 +126,26 @@ def truncated(plan: Plan, duration: float) -> Plan:
     return Plan(**{k: (v[:count] if isinstance(v, np.ndarray) else v) for k, v in fields.items()})
 
 
+def check_plan_rate(plan_rate: float, control_rate: float) -> None:
+    """Refuse a plan rate that is not finite and positive, exceeds the control rate or has no whole-ns period."""
+    if not (math.isfinite(plan_rate) and plan_rate > 0):
+        raise ValueError(f"parameter 'plan_rate' must be > 0, got {plan_rate}")
+    if plan_rate > control_rate:
+        raise ValueError(f"parameter 'plan_rate' ({plan_rate:g} Hz) must not exceed control_rate ({control_rate:g} Hz)")
+    period_ns = 1e9 / plan_rate
+    if abs(period_ns - round(period_ns)) > 1e-6 * period_ns:
+        raise ValueError(f"parameter 'plan_rate' ({plan_rate:g} Hz) must give a whole number of nanoseconds per "
+                         f"waypoint, got {period_ns:.4f} ns (e.g. 1000, 2000, 4000, 5000, 8000 Hz)")
+
+
 def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
-    """Tool path → jerk-limited time law at the control rate → IK (seed 002 Eqs. 10–23)."""
+    """Tool path → jerk-limited time law sampled at the plan rate → IK (seed 002 Eqs. 10–23)."""
+    check_plan_rate(values["plan_rate"], values["control_rate"])
     toolpath = load_toolpath(values)
     cutting = CuttingData(values["spindle_rpm"], values["flutes"], values["feed_per_tooth_mm"] * MM)
     limits = MotionLimits(max_acceleration=values["limits.max_acceleration"], max_jerk=values["limits.max_jerk"],
                           rapid_speed=values["limits.rapid_speed_mm_s"] * MM)
-    config = TimeLawConfig(cutting=cutting, limits=limits, control_rate=values["control_rate"])
+    config = TimeLawConfig(cutting=cutting, limits=limits, control_rate=values["plan_rate"])
     if values["duration"] > 0:  # time-law only the part of the path reachable in the duration (plus a stopping margin)
         top_speed = max(cutting.feed_speed, limits.rapid_speed, float(np.nanmax(toolpath.segment_feed, initial=0.0)))
         toolpath = toolpath.prefix(top_speed * values["duration"] * PREFIX_MARGIN + PREFIX_EXTRA)
@@ -131,7 +153,8 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
     spin = ToolSpin(values["redundancy.tool_spin"])
     if spin is ToolSpin.FIXED:
         plan = fix_tool_heading(plan)
-    settings = IKSettings(max_condition=values["ik.max_condition"], max_joint_step=values["ik.max_joint_step"],
+    settings = IKSettings(position_tolerance=IK_TOLERANCE, orientation_tolerance=IK_TOLERANCE,
+                          max_condition=values["ik.max_condition"], max_joint_step=values["ik.max_joint_step"],
                           redundancy=RedundancySettings(tuple(values["redundancy.platform_share"])))
     try:
         trajectory, condition = solve_joint_trajectory(robot, plan, settings)
@@ -144,6 +167,7 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
         "joint_names": list(robot.joint_names),
         "duration": float(plan.t[-1]),
         "control_rate": float(values["control_rate"]),
+        "plan_rate": float(values["plan_rate"]),
         "spindle_rpm": float(np.max(plan.spindle_speed_rpm)) if np.any(plan.spindle_speed_rpm) else float(values["spindle_rpm"]),
         "feed_speed_mm_s": float(cutting.feed_speed / MM),
         "spindle_law": plan.spindle_law(),
@@ -153,6 +177,8 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
         "feed_heading": heading_breakpoints(plan.t, plan.feed_heading),
         "toolpath": toolpath.source,
         "samples": int(len(plan.t)),
+        "chunk_waypoints": int(values["chunk_waypoints"]),
+        "trajectory_chunks": len(chunk_bounds(len(plan.t), values["chunk_waypoints"])),
         "max_condition_number": float(condition.max()),
     }
     return PlannedRun(plan, trajectory, condition, info)

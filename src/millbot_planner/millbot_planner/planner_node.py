@@ -1,56 +1,44 @@
 """Node `planner` (ros2 run millbot_planner planner --ros-args --params-file …): plans once, publishes latched.
 
-Publishes the whole joint trajectory on /millbot/trajectory (trajectory_msgs/JointTrajectory: positions,
-velocities, accelerations, time_from_start), the planned tool poses in the jig frame on /millbot/tool_path
-(nav_msgs/Path) and /millbot/plan_info (YAML), all reliable + transient local so late joiners get them.
-A planning failure (unreachable point, singularity, joint limit, branch jump, bad file) is logged with the
-path point it concerns and the node exits with code 2 without publishing anything.
+Publishes the joint trajectory's waypoints (sampled at ``plan_rate``) on /millbot/trajectory in chunks of
+``chunk_waypoints`` (trajectory_msgs/JointTrajectory: positions, velocities, accelerations, time_from_start;
+consecutive chunks share their boundary waypoint), the planned tool poses in the jig frame on /millbot/tool_path
+(nav_msgs/Path, the same chunks) and /millbot/plan_info (YAML: ``trajectory_chunks`` says how many chunks
+there are). All reliable + transient local (the chunked topics keep PLAN_DEPTH messages), so late joiners get
+every chunk. The messages are serialized from the arrays (millbot_common.messages) and published as bytes.
+A planning failure (unreachable point, singularity, joint limit, branch jump, bad file or parameter) is logged
+with the path point or parameter it concerns and the node exits with code 2 without publishing anything.
 """
 from __future__ import annotations
 
 import numpy as np
 import yaml
-from builtin_interfaces.msg import Duration
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from scipy.spatial.transform import Rotation
 from std_msgs.msg import String
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
+from millbot_common.messages import PLAN_DEPTH, chunk_bounds, encode_path, encode_trajectory, seconds_to_ns
 from millbot_dynamics.model import load_robot
-from millbot_dynamics.ros_support import LATCHED_QOS, read_parameters, run, stamp_from_ns
+from millbot_dynamics.ros_support import LATCHED_QOS, PLAN_QOS, read_parameters, run
 
 from .planner_config import PLANNER_SCHEMA, PlannedRun, plan_run
 
 
-def trajectory_message(planned: PlannedRun) -> JointTrajectory:
-    """trajectory_msgs/JointTrajectory of the planned joint motion."""
-    trajectory = planned.trajectory
-    message = JointTrajectory(joint_names=list(trajectory.joint_names))
-    message.header.frame_id = "base"
-    for k, t in enumerate(trajectory.t):
-        ns = int(round(t * 1e9))
-        point = JointTrajectoryPoint(positions=trajectory.q[k].tolist(), velocities=trajectory.qd[k].tolist(),
-                                     accelerations=trajectory.qdd[k].tolist())
-        point.time_from_start = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-        message.points.append(point)
-    return message
+def trajectory_messages(planned: PlannedRun, waypoints: int) -> list[bytes]:
+    """Serialized trajectory_msgs/JointTrajectory chunks of the planned joint motion."""
+    return [encode_trajectory(chunk.joint_names, chunk.t, chunk.q, chunk.qd, chunk.qdd, frame_id="base")
+            for chunk in planned.trajectory.chunks(waypoints)]
 
 
-def tool_path_message(planned: PlannedRun) -> Path:
-    """nav_msgs/Path of the planned tool poses in the jig frame, stamped with the planned time."""
+def tool_path_messages(planned: PlannedRun, waypoints: int) -> list[bytes]:
+    """Serialized nav_msgs/Path chunks of the planned tool poses in the jig frame, stamped with the planned time."""
     plan = planned.plan
-    message = Path()
-    message.header.frame_id = "jig"
     quaternions = Rotation.from_matrix(plan.rotation).as_quat()  # (x, y, z, w)
-    for k, t in enumerate(plan.t):
-        pose = PoseStamped()
-        pose.header.frame_id, pose.header.stamp = "jig", stamp_from_ns(int(round(t * 1e9)))
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = plan.position[k].tolist()
-        pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z, pose.pose.orientation.w = quaternions[k].tolist()
-        message.poses.append(pose)
-    return message
+    stamps = seconds_to_ns(plan.t)
+    return [encode_path(stamps[a:b], plan.position[a:b], quaternions[a:b], "jig")
+            for a, b in chunk_bounds(len(plan.t), waypoints)]
 
 
 class PlannerNode(Node):
@@ -60,11 +48,19 @@ class PlannerNode(Node):
         super().__init__("planner")
         values = read_parameters(self, PLANNER_SCHEMA)
         planned = plan_run(load_robot(values["robot"]), values)
-        self.create_publisher(JointTrajectory, "/millbot/trajectory", LATCHED_QOS).publish(trajectory_message(planned))
-        self.create_publisher(Path, "/millbot/tool_path", LATCHED_QOS).publish(tool_path_message(planned))
+        chunks = planned.info["trajectory_chunks"]
+        if chunks > PLAN_DEPTH:
+            raise ValueError(f"parameter 'chunk_waypoints' ({values['chunk_waypoints']}) splits the plan into {chunks} "
+                             f"chunks, more than the {PLAN_DEPTH} a late joiner can get: raise it")
         self.create_publisher(String, "/millbot/plan_info", LATCHED_QOS).publish(String(data=yaml.safe_dump(planned.info)))
-        self.get_logger().info(f"planned {planned.info['samples']} samples, {planned.info['duration']:.3f} s, "
-                               f"max condition {np.max(planned.condition):.1f}")
+        trajectory = self.create_publisher(JointTrajectory, "/millbot/trajectory", PLAN_QOS)
+        for message in trajectory_messages(planned, values["chunk_waypoints"]):
+            trajectory.publish(message)
+        tool_path = self.create_publisher(Path, "/millbot/tool_path", PLAN_QOS)
+        for message in tool_path_messages(planned, values["chunk_waypoints"]):
+            tool_path.publish(message)
+        self.get_logger().info(f"planned {planned.info['samples']} waypoints at {values['plan_rate']:g} Hz in {chunks} "
+                               f"chunks, {planned.info['duration']:.3f} s, max condition {np.max(planned.condition):.1f}")
 
 
 def main() -> None:

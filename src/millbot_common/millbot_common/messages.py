@@ -25,6 +25,7 @@ MEMBERSHIP_TERMS = ("NB", "NS", "Z", "PS", "PB")
 JOINT_STATE = "sensor_msgs/msg/JointState"
 FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
+PLAN_DEPTH = 10_000  # plan chunks kept for late joiners (5000 waypoints each: 13.9 h of plan at 1 kHz)
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,12 @@ class TopicSpec:
     msgtype: str
     latched: bool
     stamp: str
+    chunked: bool = False  # the plan in chunks: transient local, keep the last PLAN_DEPTH messages
+
+    @property
+    def depth(self) -> int:
+        """History depth of publishers and subscribers: PLAN_DEPTH (chunked), 1 (latched) or 1000 (streams)."""
+        return PLAN_DEPTH if self.chunked else 1 if self.latched else 1000
 
 
 TOPICS: tuple[TopicSpec, ...] = (
@@ -49,8 +56,8 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec("/millbot/controller_state", FLOAT64_MULTI_ARRAY, False, "data0"),
     TopicSpec("/millbot/cutting_wrench", "geometry_msgs/msg/WrenchStamped", False, "header"),
     TopicSpec("/millbot/generalized_force", FLOAT64_MULTI_ARRAY, False, "data0"),
-    TopicSpec("/millbot/trajectory", "trajectory_msgs/msg/JointTrajectory", True, "none"),
-    TopicSpec("/millbot/tool_path", "nav_msgs/msg/Path", True, "none"),
+    TopicSpec("/millbot/trajectory", "trajectory_msgs/msg/JointTrajectory", True, "none", chunked=True),
+    TopicSpec("/millbot/tool_path", "nav_msgs/msg/Path", True, "none", chunked=True),
     TopicSpec("/millbot/plan_info", STRING, True, "none"),
     TopicSpec("/millbot/plant_status", STRING, True, "none"),
     TopicSpec("/robot_description", STRING, True, "none"),
@@ -64,8 +71,8 @@ _UNSET = QosTime(0, 0)
 
 
 def offered_qos(spec: TopicSpec) -> Qos:
-    """The publisher QoS of the topic table: reliable, keep last 1000 (streams) or 1 + transient local."""
-    return Qos(QosHistory.KEEP_LAST, 1 if spec.latched else 1000, QosReliability.RELIABLE,
+    """The publisher QoS of the topic table: reliable, keep last ``spec.depth``, transient local if latched."""
+    return Qos(QosHistory.KEEP_LAST, spec.depth, QosReliability.RELIABLE,
                QosDurability.TRANSIENT_LOCAL if spec.latched else QosDurability.VOLATILE,
                _UNSET, _UNSET, QosLiveliness.AUTOMATIC, _UNSET, False)
 
@@ -179,29 +186,49 @@ def decode_string(raw: bytes | memoryview) -> str:
     return TYPESTORE.deserialize_cdr(raw, STRING).data
 
 
+def chunk_bounds(count: int, waypoints: int) -> list[tuple[int, int]]:
+    """Slices [a, b) of ``count`` samples in pieces of at most ``waypoints`` that share their boundary sample."""
+    if waypoints < 2:
+        raise ValueError(f"a chunk needs at least 2 waypoints, got {waypoints}")
+    starts = list(range(0, max(count - 1, 1), waypoints - 1))
+    return [(a, min(a + waypoints, count)) for a in starts]
+
+
+def _sample_count(count: int) -> int:
+    return min(count, cdr.SAMPLE_ELEMENTS)
+
+
 def encode_trajectory(joint_names: Sequence[str], time_from_start: np.ndarray, positions: np.ndarray,
-                      velocities: np.ndarray, accelerations: np.ndarray) -> bytes:
-    """/millbot/trajectory: trajectory_msgs/JointTrajectory of the whole plan."""
+                      velocities: np.ndarray, accelerations: np.ndarray, frame_id: str = "") -> bytes:
+    """/millbot/trajectory: trajectory_msgs/JointTrajectory of waypoints (one plan chunk), built from the arrays.
+
+    rosbags serializes a sample of at most cdr.SAMPLE_ELEMENTS zero points, ``cdr.encode_sequence`` tiles it: the
+    same bytes as rosbags' serializer (tested) at about 1 µs per point instead of about 60."""
     t = TYPESTORE.types
-    stamps = seconds_to_ns(time_from_start)
-    points = [t["trajectory_msgs/msg/JointTrajectoryPoint"](
-        positions=np.asarray(positions[i], float), velocities=np.asarray(velocities[i], float),
-        accelerations=np.asarray(accelerations[i], float), effort=np.zeros(0),
-        time_from_start=t["builtin_interfaces/msg/Duration"](sec=int(s // NANOSECONDS), nanosec=int(s % NANOSECONDS)))
-        for i, s in enumerate(stamps)]
-    msg = t["trajectory_msgs/msg/JointTrajectory"](header=_header(""), joint_names=list(joint_names), points=points)
-    return bytes(TYPESTORE.serialize_cdr(msg, "trajectory_msgs/msg/JointTrajectory"))
+    stamps = seconds_to_ns(time_from_start).reshape(-1)
+    n = len(joint_names)
+    zeros = np.zeros(n)
+    point = t["trajectory_msgs/msg/JointTrajectoryPoint"](
+        positions=zeros, velocities=zeros, accelerations=zeros, effort=np.zeros(0),
+        time_from_start=t["builtin_interfaces/msg/Duration"](sec=0, nanosec=0))
+    msg = t["trajectory_msgs/msg/JointTrajectory"](header=_header(frame_id), joint_names=list(joint_names),
+                                                    points=[point] * _sample_count(len(stamps)))
+    sample = bytes(TYPESTORE.serialize_cdr(msg, "trajectory_msgs/msg/JointTrajectory"))
+    arrays = {"positions": positions, "velocities": velocities, "accelerations": accelerations,
+              "time_from_start_sec": stamps // NANOSECONDS, "time_from_start_nanosec": stamps % NANOSECONDS}
+    return cdr.encode_sequence(sample, cdr.trajectory_prefix, cdr.trajectory_point, len(stamps), arrays)
 
 
 def encode_path(stamps_ns: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, frame_id: str = "jig") -> bytes:
-    """/millbot/tool_path: nav_msgs/Path of planned tool poses (quaternions x y z w) in the jig frame."""
+    """/millbot/tool_path: nav_msgs/Path of planned tool poses (quaternions x y z w) in the jig frame, from the
+    arrays (like ``encode_trajectory``)."""
     t = TYPESTORE.types
-    poses = []
-    for stamp, p, q in zip(np.asarray(stamps_ns, np.int64), np.asarray(positions, float), np.asarray(quaternions, float)):
-        header = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](
-            sec=int(stamp // NANOSECONDS), nanosec=int(stamp % NANOSECONDS)), frame_id=frame_id)
-        pose = t["geometry_msgs/msg/Pose"](position=t["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
-                                           orientation=t["geometry_msgs/msg/Quaternion"](x=q[0], y=q[1], z=q[2], w=q[3]))
-        poses.append(t["geometry_msgs/msg/PoseStamped"](header=header, pose=pose))
-    msg = t["nav_msgs/msg/Path"](header=_header(frame_id), poses=poses)
-    return bytes(TYPESTORE.serialize_cdr(msg, "nav_msgs/msg/Path"))
+    stamps = np.asarray(stamps_ns, np.int64).reshape(-1)
+    pose = t["geometry_msgs/msg/PoseStamped"](header=_header(frame_id), pose=t["geometry_msgs/msg/Pose"](
+        position=t["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
+        orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)))
+    msg = t["nav_msgs/msg/Path"](header=_header(frame_id), poses=[pose] * _sample_count(len(stamps)))
+    sample = bytes(TYPESTORE.serialize_cdr(msg, "nav_msgs/msg/Path"))
+    arrays = {"stamp_sec": stamps // NANOSECONDS, "stamp_nanosec": stamps % NANOSECONDS,
+              "pose": np.hstack([np.asarray(positions, float).reshape(-1, 3), np.asarray(quaternions, float).reshape(-1, 4)])}
+    return cdr.encode_sequence(sample, cdr.path_prefix, cdr.pose_stamped, len(stamps), arrays)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 HEADER_SIZE = 4
+SAMPLE_ELEMENTS = 16  # elements of the sample message encode_sequence tiles (the phase repeats within 8)
 LITTLE_ENDIAN_HEADER = b"\x00\x01"
 
 
@@ -152,13 +153,27 @@ def _clock(c: Cursor) -> None:
     c.stamp("clock")
 
 
-def _trajectory_point(c: Cursor) -> None:
+def trajectory_point(c: Cursor) -> None:
+    """One trajectory_msgs/JointTrajectoryPoint."""
     for name in ("positions", "velocities", "accelerations", "effort"):
         c.float64_sequence(name)
     c.stamp("time_from_start")
 
 
-def _pose_stamped(c: Cursor) -> None:
+def trajectory_prefix(c: Cursor) -> None:
+    """The fields of a trajectory_msgs/JointTrajectory before its points: header, joint names."""
+    c.header()
+    for _ in range(c.uint32()):
+        c.string()
+
+
+def path_prefix(c: Cursor) -> None:
+    """The fields of a nav_msgs/Path before its poses: the header."""
+    c.header()
+
+
+def pose_stamped(c: Cursor) -> None:
+    """One geometry_msgs/PoseStamped."""
     c.header()
     c.numbers("pose", "<f8", 7)  # position x y z, orientation x y z w
 
@@ -358,6 +373,56 @@ def _sequence(cursor: Cursor, count: int, element: Callable[[Cursor], None], wha
         raise CdrError(f"{what}: elements have different sequence lengths") from exc
 
 
+def encode_sequence(sample: bytes, prefix: Callable[[Cursor], None], element: Callable[[Cursor], None], count: int,
+                    arrays: Mapping[str, np.ndarray]) -> bytes:
+    """A message whose last field is a sequence of ``count`` structs, from ``sample``: the same message serialized
+    (e.g. by rosbags) with min(count, SAMPLE_ELEMENTS) elements; element numbers from ``arrays`` (count, width).
+
+    The inverse of ``_sequence``: elements repeat with a fixed stride once the 8-byte alignment phase repeats, so
+    the sample's elements before the period are kept, one period is tiled and the numbers are written in place
+    through strided views (no per-element Python objects)."""
+    cursor = Cursor(sample)
+    prefix(cursor)
+    n_sample = cursor.uint32()
+    count_at = cursor.position - 4
+    starts, fields = [], []
+    for _ in range(n_sample):
+        sub = Cursor(sample, cursor.position)
+        element(sub)
+        starts.append(cursor.position)
+        fields.append({name: Field(f.offset - cursor.position, f.count, f.dtype) for name, f in sub.fields.items()})
+        cursor.position = sub.position
+    if cursor.position != len(sample):
+        raise CdrError(f"{len(sample) - cursor.position} bytes after the sequence: not its message's last field")
+    if n_sample != min(count, SAMPLE_ELEMENTS):
+        raise CdrError(f"the sample has {n_sample} elements, expected {min(count, SAMPLE_ELEMENTS)}")
+    layout = [(j, 0) for j in range(n_sample)]  # (element of the sample, byte stride of the elements it stands for)
+    buffer = bytearray(sample)
+    if count > n_sample:
+        phases = [(start - HEADER_SIZE) % 8 for start in starts]
+        first = next(i for i, phase in enumerate(phases) if phase in phases[i + 1:])
+        length = phases.index(phases[first], first + 1) - first
+        base, stride = starts[first], starts[first + length] - starts[first]
+        groups, rest = divmod(count - first, length)
+        buffer = bytearray(sample[:base] + sample[base:base + stride] * groups + sample[base:starts[first + rest]])
+        layout = [(j, 0) for j in range(first)] + [(j, stride) for j in range(first, first + length)]
+    buffer[count_at:count_at + 4] = count.to_bytes(4, "little")
+    index = np.arange(count)
+    period = sum(1 for _, stride in layout if stride)
+    for j, stride in layout:
+        members = index[j::period] if stride else index[j:j + 1]
+        for name, f in fields[j].items():
+            if f.count == 0:
+                continue
+            values = np.asarray(arrays[name], dtype=f.dtype).reshape(count, -1)[members]
+            if values.shape[1] != f.count:
+                raise CdrError(f"field '{name}' needs {f.count} values per element, got {values.shape[1]}")
+            itemsize = np.dtype(f.dtype).itemsize
+            view = np.ndarray((len(members), f.count), f.dtype, buffer, starts[j] + f.offset, (stride, itemsize))
+            view[:] = values
+    return bytes(buffer)
+
+
 @dataclass(frozen=True)
 class JointTrajectoryArrays:
     """trajectory_msgs/JointTrajectory as arrays: joint names, times (s), q, q̇, q̈ of every point."""
@@ -392,7 +457,7 @@ def decode_joint_trajectory(raw: bytes | memoryview) -> JointTrajectoryArrays:
     n_points = c.uint32()
     if n_points == 0:
         return JointTrajectoryArrays(names, np.zeros(0), *(np.zeros((0, len(names))) for _ in range(3)))
-    points = _sequence(c, n_points, _trajectory_point, "trajectory points")
+    points = _sequence(c, n_points, trajectory_point, "trajectory points")
 
     def joint_array(name: str) -> np.ndarray:
         values = points[name]
@@ -421,6 +486,6 @@ def decode_path(raw: bytes | memoryview) -> PathArrays:
     n_poses = c.uint32()
     if n_poses == 0:
         return PathArrays(frame_id, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4)))
-    poses = _sequence(c, n_poses, _pose_stamped, "path poses")
+    poses = _sequence(c, n_poses, pose_stamped, "path poses")
     pose = poses["pose"].reshape(-1, 7)
     return PathArrays(frame_id, _seconds(poses["stamp_sec"], poses["stamp_nanosec"]), pose[:, :3], pose[:, 3:])
