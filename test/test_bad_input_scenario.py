@@ -34,6 +34,13 @@ SCENARIOS = {  # name: (scenario keys replaced, expected message after '<file>: 
     "unknown_controller_type": ({"controller_overrides": {"controller.type": "bangbang"}},
                                 r"parameter 'controller\.type': unknown value 'bangbang'"),
     "missing_controller_file": ({"controller": "nonexistent.yaml"}, r"nonexistent\.yaml"),
+    "plan_rate_zero": ({"plan_rate": 0.0}, r"\(node planner\): parameter 'plan_rate' must be positive and finite, got 0\.0"),
+    "plan_rate_above_control_rate": ({"plan_rate": 2000.0},
+                                     r"key 'scenario\.plan_rate': parameter 'plan_rate' \(2000 Hz\) must not exceed "
+                                     r"control_rate \(1000 Hz\)"),
+    "plan_rate_not_whole_ns": ({"control_rate": 16000.0, "plan_rate": 3000.0},
+                               r"key 'scenario\.plan_rate': parameter 'plan_rate' \(3000 Hz\) must give a whole number "
+                               r"of nanoseconds per waypoint, got 333333\.3333 ns"),
 }
 
 

@@ -133,7 +133,7 @@ def check_plan_rate(plan_rate: float, control_rate: float) -> None:
     if plan_rate > control_rate:
         raise ValueError(f"parameter 'plan_rate' ({plan_rate:g} Hz) must not exceed control_rate ({control_rate:g} Hz)")
     period_ns = 1e9 / plan_rate
-    if abs(period_ns - round(period_ns)) > 1e-6 * period_ns:
+    if abs(period_ns - round(period_ns)) > 1e-3:
         raise ValueError(f"parameter 'plan_rate' ({plan_rate:g} Hz) must give a whole number of nanoseconds per "
                          f"waypoint, got {period_ns:.4f} ns (e.g. 1000, 2000, 4000, 5000, 8000 Hz)")
 
