@@ -3,6 +3,9 @@
 ``listen TOPIC...``: subscribe (reliable, transient local, depth 10) and print {"topic", "bytes", "text"}
 per message ("text" for std_msgs/String topics); prints {"listening": true} once subscribed.
 
+``bad-chunks``: act as a planner whose /millbot/trajectory chunks skip one (chunk 0, then chunk 2 of a plan of
+the 8 robot8 joints in 3 chunks), with a plan_info; prints {"published": 2} and stays until interrupted.
+
 ``bad-commands``: act as the controller of a lockstep plant with a short plan. For the state of step 0 it
 sends, in this order, a command with one effort too few, one with a NaN, one with an inf and one stamped
 for a later step (5 ms), prints every /millbot/plant_status it receives, waits until the status reports
@@ -18,11 +21,16 @@ import math
 import sys
 import time
 
+import numpy as np
 import rclpy
 import yaml
 from millbot_common.messages import TOPIC_BY_NAME
-from millbot_bringup.recorder_node import LATCHED, message_class
-from millbot_dynamics.ros_support import LATCHED_QOS, STREAM_QOS, ns_from_stamp, stamp_from_ns
+from millbot_bringup.recorder_node import message_class, subscription_qos
+from millbot_common.messages import encode_trajectory
+from millbot_dynamics.model import load_robot
+from millbot_dynamics.ros_support import LATCHED_QOS, PLAN_QOS, STREAM_QOS, ns_from_stamp, stamp_from_ns
+from millbot_dynamics.trajectory import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -37,7 +45,8 @@ def listen(node: Node, topics: list[str]) -> None:
         spec = TOPIC_BY_NAME[topic]
         text = spec.msgtype == "std_msgs/msg/String"
         node.create_subscription(message_class(spec.msgtype), topic,
-                                 lambda m, t=topic, s=text: emit(topic=t, text=m.data if s else None), LATCHED)
+                                 lambda m, t=topic, s=text: emit(topic=t, text=m.data if s else None),
+                                 subscription_qos(spec))
     emit(listening=True)
     while rclpy.ok():
         rclpy.spin_once(node, timeout_sec=0.1)
@@ -87,17 +96,40 @@ def bad_commands(node: Node, out_of_order_at: int) -> None:
     emit(final=statuses[-1], answered=len(answered), states=len({ns_from_stamp(s.header.stamp) for s in states}))
 
 
+def bad_chunks(node: Node) -> None:
+    robot = load_robot("robot8")
+    t = np.arange(9) * 1e-3
+    q = np.tile(robot.home, (9, 1))
+    plan = JointTrajectory(robot.joint_names, t, q, np.zeros_like(q), np.zeros_like(q))
+    info = {"duration": float(t[-1]), "samples": 9, "trajectory_chunks": 3, "chunk_waypoints": 4, "cutting_intervals": [],
+            "spindle_law": [[0.0, 0.0, 0.0]], "feed_mm_s": [], "tool_spin": "tangent", "feed_heading": [[0.0, 0.0]]}
+    node.create_publisher(String, "/millbot/plan_info", LATCHED_QOS).publish(String(data=yaml.safe_dump(info)))
+    publisher = node.create_publisher(JointTrajectoryMsg, "/millbot/trajectory", PLAN_QOS)
+    chunks = plan.chunks(4)
+    for chunk in (chunks[0], chunks[2]):
+        publisher.publish(encode_trajectory(chunk.joint_names, chunk.t, chunk.q, chunk.qd, chunk.qdd))
+    emit(published=2)
+    while True:
+        rclpy.spin_once(node, timeout_sec=0.1)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="mode", required=True)
     sub.add_parser("listen").add_argument("topics", nargs="+")
+    sub.add_parser("bad-chunks")
     sub.add_parser("bad-commands").add_argument("--out-of-order-at", type=int, default=0,
                                                  help="after the N-th answer, answer the previous state again")
     args = parser.parse_args()
     rclpy.init()
     node = rclpy.create_node("ros_probe")
     try:
-        listen(node, args.topics) if args.mode == "listen" else bad_commands(node, args.out_of_order_at)
+        if args.mode == "listen":
+            listen(node, args.topics)
+        elif args.mode == "bad-chunks":
+            bad_chunks(node)
+        else:
+            bad_commands(node, args.out_of_order_at)
     except KeyboardInterrupt:
         pass
     finally:

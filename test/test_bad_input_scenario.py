@@ -95,3 +95,18 @@ def test_nodes_stop_at_start_on_a_bad_parameter_file(ros_graph: RosGraph, tmp_pa
         assert code == 2, f"{case}: exit {code}\n{output}"
         assert re.search(BAD_PARAMETER_FILES[case][2], output), f"{case}:\n{output}"
         assert "[ERROR]" in output and "Traceback" not in output, f"{case}:\n{output}"
+
+
+def test_a_plan_chunk_after_a_gap_stops_the_controller_naming_it(ros_graph: RosGraph, tmp_path: Path) -> None:
+    """The planner's chunks must continue each other: a missing chunk is a named controller error (exit 1), not a jump."""
+    good = yaml.safe_load((ROOT / "config" / "controllers" / "fuzzy.yaml").read_text())["controller"]["ros__parameters"]
+    params = write_params_file(tmp_path / "controller.yaml", "controller", {**good, "robot": "robot8"})
+    controller = ros_graph.start("controller", node_command("controller", params))
+    planner = ros_graph.python("bad_chunks", str(ROOT / "test" / "ros_probe.py"), "bad-chunks")
+    planner.wait_for(r'"published": 2', timeout=60)
+    code = controller.wait(timeout=60)
+    output = controller.output()
+    assert code == 1, output
+    assert ("/millbot/trajectory: plan chunk 1 starts at t = 0.006000000 s but the plan received so far ends at "
+            "t = 0.003000000 s: a gap; exiting") in output, output
+    assert "Traceback" not in output, output
