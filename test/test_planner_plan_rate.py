@@ -1,8 +1,8 @@
 """Plan rate ≠ control rate: waypoints at 1 kHz, the reference at 16 kHz by quintic Hermite interpolation.
 
 Goal (issue "Plan at the plan's own rate"): the interpolated reference differs from the plan evaluated directly at
-the control instants by ≤ 1e-9 rad in q and ≤ 1e-6 rad/s in q̇ (measured on 5 s of the seed scenarios: ≤ 1.1e-11
-rad and ≤ 3.6e-8 rad/s), and a closed-loop run on interpolated waypoints differs from the run on the directly
+the control instants by ≤ 1e-9 rad in q and ≤ 1e-6 rad/s in q̇ (measured on 5 s of the seed scenarios: ≤ 1.05e-11
+rad and ≤ 4.9e-8 rad/s), and a closed-loop run on interpolated waypoints differs from the run on the directly
 planned reference by no more than that reference error (measured: Δq 1.0e-11 rad, Δq̇ 4.7e-8 rad/s)."""
 import numpy as np
 import pytest
