@@ -7,7 +7,7 @@ seed-000 pocket through the node graph.
 2. Pocket: ``millbot run`` (lockstep, LOCALHOST discovery as a user runs it, so with shared memory) of the
    seed-000 pocket (``toolpath.source: pocket``, ``redundancy.tool_spin: fixed``, the whole plan) in a private
    network namespace (test/rosproc); checks that every stream topic holds one message per plan step (0 lost
-   messages; the re-sent copies of step 0 collapse), that ``pymcap-cli doctor`` finds no error and that the run
+   messages; the re-sent copies of step 0 collapse) and both chunked plan topics every chunk plan_info announces, that ``pymcap-cli doctor`` finds no error and that the run
    left no unused Fast DDS file in /dev/shm; prints wall time, bag size and each node's peak RSS (VmHWM, read
    from /proc every 0.5 s while the node runs: the peak up to the last reading).
 
@@ -147,15 +147,20 @@ def pocket_run(out: Path) -> bool:
         print(f"pocket run failed ({runner.popen.returncode}):\n{runner.output()[-3000:]}")
         return False
     run = bagio.read_run(out / "run" / "bag")
-    steps = len(run.trajectory.t)
+    steps = int(round(run.plan_info["duration"] * POCKET["control_rate"])) + 1
     counts = {topic: len(np.unique(t)) for topic, t in stream_stamps(run).items()}
     lost = {topic: steps - count for topic, count in counts.items() if count != steps}
+    chunks = {topic: run.message_counts.get(topic, 0) for topic in ("/millbot/trajectory", "/millbot/tool_path")}
+    lost.update({topic: run.plan_info["trajectory_chunks"] - count for topic, count in chunks.items()
+                 if count != run.plan_info["trajectory_chunks"]})
     mcap = next((out / "run" / "bag").glob("*.mcap"))
     errors = doctor_errors(mcap)
     left = {name for name, _ in shm.fastdds_files() - shm_before} - shm.files_in_use()
     print(f"\npocket: {steps} plan steps ({run.t[-1]:.1f} s simulated) in {wall:.0f} s wall ({run.t[-1] / wall:.2f} sim s / wall s); "
           f"bag {mcap.stat().st_size / 2**20:.0f} MiB, complete: {run.complete}")
     print("messages per topic: " + ", ".join(f"{topic} {count}" for topic, count in counts.items()))
+    print(f"plan: {len(run.trajectory.t)} waypoints in " + ", ".join(f"{count} {topic} chunks" for topic, count in chunks.items())
+          + f" (largest message {max(run.plan_info['chunk_waypoints'], 1)} waypoints)")
     print("peak RSS: " + ", ".join(f"{name} {peaks.get(name, 0) / 1024:.0f} MiB" for name in NODE_NAMES))
     print(f"lost messages: {lost or 0}; pymcap-cli doctor errors: {errors or 'none'}; unused Fast DDS files left: {len(left)}")
     return run.complete and not lost and not errors and not left
