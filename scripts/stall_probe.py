@@ -26,6 +26,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 from millbot_graph import params_files, start_nodes, write_scenario  # noqa: E402  (test helpers)
 from rosproc import RosGraph  # noqa: E402
 from soak import cpu_burner  # noqa: E402
+from millbot_bringup import shm  # noqa: E402
 
 RATE, COMMAND_TIMEOUT, DURATION = 100.0, 0.1, 2.0
 GENTLE_ID_PD = (ROOT / "test" / "test_faults_controller.py").read_text().split('GENTLE_ID_PD = """')[1].split('"""')[0]
@@ -40,6 +41,7 @@ def one_run(work: Path, shared_memory: bool) -> dict[str, float]:
     log = work / "plant_timing.npz"
     files = params_files(scenario, work / "run", {"plant": {"latency_log": str(log)}})
     (work / "logs").mkdir()
+    before = shm.fastdds_files()
     with RosGraph(work / "logs", shared_memory=shared_memory) as graph:
         nodes = start_nodes(graph, files)
         nodes["plant"].wait_for(r"realtime clock started", timeout=60)
@@ -48,6 +50,7 @@ def one_run(work: Path, shared_memory: bool) -> dict[str, float]:
         nodes["controller"].stop(signal.SIGKILL)
         nodes["plant"].wait_for(r"finished: ", timeout=30)
         nodes["plant"].stop(signal.SIGINT)  # writes latency_log at exit
+    shm.remove_unused(before)  # the killed controller's segments (as `millbot run` does at its end)
     published = np.load(log)["state"][:, 1]
     published = np.unique(published)
     gaps = np.diff(published) / 1e9
