@@ -21,7 +21,7 @@ def _plan(args: argparse.Namespace) -> int:
 
     source = "default" if args.toolpath == "default" else ("gcode" if Path(args.toolpath).suffix.lower() in (".ngc", ".nc", ".gcode", ".tap") else "csv")
     values = validate(PLANNER_SCHEMA, {"robot": args.robot, "toolpath.source": source, "duration": args.duration,
-                                       "control_rate": args.rate, "spindle_rpm": args.spindle_rpm, "flutes": args.flutes,
+                                       "control_rate": args.rate, "plan_rate": args.rate, "spindle_rpm": args.spindle_rpm, "flutes": args.flutes,
                                        "feed_per_tooth_mm": args.feed_per_tooth_mm, "redundancy.tool_spin": args.tool_spin,
                                        **({"toolpath.file": args.toolpath} if source != "default" else {})}, "millbot plan")
     started = time.perf_counter()
@@ -134,7 +134,7 @@ def parser() -> argparse.ArgumentParser:
     plan.add_argument("-o", "--output", default="results/plan/trajectory.npz", help="trajectory file (.npz or .csv)")
     plan.add_argument("--plot", action="store_true", help="also write the q, q̇, q̈ figure (PNG)")
     plan.add_argument("--duration", type=float, default=0.0, help="plan only the first seconds (0: all)")
-    plan.add_argument("--rate", type=float, default=1000.0, help="sampling rate (Hz)")
+    plan.add_argument("--rate", type=float, default=1000.0, help="waypoint rate of the plan (Hz)")
     plan.add_argument("--spindle-rpm", type=float, default=4000.0)
     plan.add_argument("--flutes", type=int, default=2)
     plan.add_argument("--feed-per-tooth-mm", type=float, default=0.1)
