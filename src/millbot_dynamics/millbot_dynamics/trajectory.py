@@ -9,7 +9,7 @@ share their boundary waypoint; ``StreamedTrajectory`` re-assembles them in order
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -21,22 +21,10 @@ _BASIS = np.array([
     [1, 0, 0, -10, 15, -6], [0, 1, 0, -6, 8, -3], [0, 0, 0.5, -1.5, 1.5, -0.5],
     [0, 0, 0, 10, -15, 6], [0, 0, 0, -4, 7, -3], [0, 0, 0, 0.5, -1, 0.5]], dtype=float)
 _POWERS = np.arange(6)
-# _DERIVED[d, j, p]: coefficient of s^p in the d-th s-derivative of weight j (d = 0, 1, 2)
-_DERIVED = np.stack([_BASIS,
-                     np.c_[_BASIS[:, 1:] * _POWERS[1:], np.zeros(6)],
-                     np.c_[_BASIS[:, 2:] * (_POWERS[2:] * (_POWERS[2:] - 1)), np.zeros((6, 2))]])
-
-
-def _basis(s: np.ndarray) -> np.ndarray:
-    """Weights (K, 3, 6) of the six Hermite data for value, first and second s-derivative at s (K,).
-
-    Summed power by power (no matrix product), so one time gives the same bits alone or in a batch."""
-    weights = np.broadcast_to(_DERIVED[:, :, 0], (len(s), 3, 6)).copy()
-    power = np.ones_like(s)
-    for p in range(1, 6):
-        power = power * s
-        weights += _DERIVED[:, :, p] * power[:, None, None]
-    return weights
+# rows (d, j): coefficients of s^0..s^5 in the d-th s-derivative of weight j (d = 0, 1, 2)
+_DERIVED = np.vstack([_BASIS,
+                      np.c_[_BASIS[:, 1:] * _POWERS[1:], np.zeros(6)],
+                      np.c_[_BASIS[:, 2:] * (_POWERS[2:] * (_POWERS[2:] - 1)), np.zeros((6, 2))]])
 
 
 class TrajectoryChunkError(ValueError):
@@ -52,6 +40,7 @@ class JointTrajectory:
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+    _interval: dict = field(default_factory=dict, init=False, repr=False, compare=False)  # the last interval sampled
 
     def __post_init__(self) -> None:
         count, n = len(self.t), len(self.joint_names)
@@ -77,8 +66,7 @@ class JointTrajectory:
         index = min(max(int(np.searchsorted(self.t, time, side="right")) - 1, 0), last)
         if index == last or time <= self.t[index] or abs(time - self.t[index]) < 1e-12:
             return self.q[index], self.qd[index], self.qdd[index]
-        q, qd, qdd = self._hermite(np.array([index]), np.array([time]))
-        return q[0], qd[0], qdd[0]
+        return self._hermite(index, time)
 
     def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``sample`` at every time of ``times`` (K,) at once: arrays (K, n)."""
@@ -89,20 +77,26 @@ class JointTrajectory:
         index = np.where(np.abs(times - self.t[following]) < 1e-12, following, index)
         q, qd, qdd = (x[index].copy() for x in (self.q, self.qd, self.qdd))
         inside = (index < last) & (times > self.t[index]) & (np.abs(times - self.t[index]) >= 1e-12)
-        if inside.any():
-            q[inside], qd[inside], qdd[inside] = self._hermite(index[inside], times[inside])
+        for k in np.flatnonzero(inside):
+            q[k], qd[k], qdd[k] = self._hermite(int(index[k]), float(times[k]))
         return q, qd, qdd
 
-    def _hermite(self, index: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Quintic Hermite (q, q̇, q̈) at ``times`` inside the intervals [t_i, t_i+1] of ``index``."""
-        h = (self.t[index + 1] - self.t[index])[:, None]
-        data = np.stack([self.q[index], h * self.qd[index], h * h * self.qdd[index],
-                         self.q[index + 1], h * self.qd[index + 1], h * h * self.qdd[index + 1]], axis=1)
-        weights = _basis((times - self.t[index]) / h[:, 0])
-        values = weights[:, :, 0, None] * data[:, None, 0]  # term by term: the same sums for any K
-        for j in range(1, 6):
-            values += weights[:, :, j, None] * data[:, None, j]
-        return values[:, 0], values[:, 1] / h, values[:, 2] / (h * h)
+    def _hermite(self, index: int, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Quintic Hermite (q, q̇, q̈) at ``time`` inside [t_index, t_index+1]: weights of the six end data
+        (q, h q̇, h² q̈ at both ends) times the data; the scaled data of the last interval are kept (consecutive
+        control steps fall into one interval)."""
+        interval = self._interval
+        if interval.get("index") != index:
+            h = float(self.t[index + 1] - self.t[index])
+            data = np.stack([self.q[index], h * self.qd[index], h * h * self.qdd[index],
+                             self.q[index + 1], h * self.qd[index + 1], h * h * self.qdd[index + 1]])
+            interval.update(index=index, t0=float(self.t[index]), h=h, data=data)
+        h = interval["h"]
+        s = (time - interval["t0"]) / h
+        s2 = s * s
+        weights = (_DERIVED @ np.array([1.0, s, s2, s2 * s, s2 * s2, s2 * s2 * s])).reshape(3, 6)
+        values = weights @ interval["data"]
+        return values[0], values[1] / h, values[2] / (h * h)
 
     def as_transmitted(self) -> JointTrajectory:
         """The trajectory as a subscriber rebuilds it from the message: times rounded to whole nanoseconds."""
