@@ -296,6 +296,22 @@ def test_recover_reads_a_never_closed_bag_up_to_the_last_flush(tmp_path):
     assert "/millbot/command" in run.empty_topics
 
 
+def test_recover_of_a_live_bag_holding_commands_before_any_state(tmp_path):
+    """A recorder can get the controller's first command before the plant's first state (two writers, delivered
+    independently) and flush in between: recover reads that prefix instead of refusing its joint names (seen once
+    in 208 soak runs of the recorder-kill test, which polls its live bags with recover)."""
+    clock = FakeClock()
+    writer = bagio.BagWriter(tmp_path / "live", flush_period_s=1.0, clock=clock)
+    writer.write_run_info("scenario: live\n")
+    stamps = messages.seconds_to_ns(np.zeros(1))
+    writer.write("/millbot/command", 0, messages.encode_joint_states(stamps, ["a", "b"], *np.ones((3, 1, 2)), "fuzzy")[0])
+    clock.now += 1.0
+    writer.flush_if_due()
+    run = bagio.recover(tmp_path / "live")
+    assert run.command.joint_names == ("a", "b") and len(run.command.t) == 1 and len(run.t) == 0
+    assert not run.complete
+
+
 def test_recover_reads_every_whole_record_of_a_file_cut_anywhere(tmp_path):
     bag, flushed = killed_bag(tmp_path / "source", steps=400, flush_every=40)
     data = (bag / "source.mcap").read_bytes()

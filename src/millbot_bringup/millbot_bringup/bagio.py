@@ -538,7 +538,7 @@ def _build_run(bag: Path, raw: _RawBag, missing: Sequence[str], strict: bool) ->
     return Run(
         bag=bag,
         joint_states=joint_states,
-        command=_joint_series(bag, raw, "/millbot/command", names),
+        command=_joint_series(bag, raw, "/millbot/command", names or None),  # a cut bag may hold commands, no state
         controller_state=_controller_state(bag, raw, n),
         cutting_wrench=_wrench(bag, raw),
         generalized_force=_data_series(bag, raw, "/millbot/generalized_force", n),
