@@ -80,7 +80,7 @@ def repeat_tests(runs: int, out: Path, burn_limit: float) -> bool:
             subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", f"--junitxml={junit}", *TESTS],
                            cwd=ROOT, stdout=(out / f"run{run:02d}.log").open("w"), stderr=subprocess.STDOUT)
             outcomes = test_outcomes(junit)
-            seen.update(outcomes)
+            seen.update(outcomes.keys())  # (a dict would add its values: False would not count)
             passes.update(name for name, ok in outcomes.items() if ok)
             left = {name for name, _ in shm.fastdds_files() - shm_before} - shm.files_in_use()
             failed = [name for name, ok in outcomes.items() if not ok]
