@@ -5,8 +5,8 @@ command_timeout 0.1 s, 2 s of plan) ``--runs`` times per transport while a busy 
 ``cpu_burner``): Fast DDS over shared memory (LOCALHOST discovery, as `millbot run` runs a user's graph) and over
 UDPv4 on loopback only (the test graphs' profile). The plant writes the CLOCK_MONOTONIC time of every state it
 publishes (``latency_log``); the controller is SIGKILLed 0.6 s after the realtime clock started. Per run it prints
-the longest gap between two successive state publications before the kill and in the 2 s after it, and where
-the gap began relative to the kill; a stall is a gap of more than ``--stall`` s (default 0.5 s, 50 periods).
+the longest gap between two successive state publications between the clock start (the first command) and the
+kill, and in the 2 s after the kill, and where that gap began relative to the kill; a stall is a gap of more than ``--stall`` s (default 0.5 s, 50 periods).
 Exit code 0 always (an experiment, not a check); the table is the evidence.
 """
 from __future__ import annotations
@@ -51,10 +51,11 @@ def one_run(work: Path, shared_memory: bool) -> dict[str, float]:
         nodes["plant"].wait_for(r"finished: ", timeout=30)
         nodes["plant"].stop(signal.SIGINT)  # writes latency_log at exit
     shm.remove_unused(before)  # the killed controller's segments (as `millbot run` does at its end)
-    published = np.load(log)["state"][:, 1]
-    published = np.unique(published)
+    timing = np.load(log)
+    published = np.unique(timing["state"][:, 1])
+    clock_started = timing["command"][:, 1].min()  # step 0 is re-sent every 0.2 s until its command arrives
     gaps = np.diff(published) / 1e9
-    before = published[1:] <= killed_ns
+    before = (published[:-1] >= clock_started) & (published[1:] <= killed_ns)
     after = (published[:-1] >= killed_ns - 1e7) & (published[:-1] <= killed_ns + 2e9)
     worst = int(np.argmax(np.where(after, gaps, -1.0)))
     return {"before": float(gaps[before].max(initial=0.0)), "after": float(gaps[after].max(initial=0.0)),
