@@ -5,10 +5,13 @@ as for `millbot run`): a publisher process sends a 1 kB std_msgs/String on /prob
 depth 1000), a subscriber process takes them; the subscriber is SIGKILLed at a random moment 0.3–0.8 s after the
 first message arrived. The publisher reports the longest time one ``publish()`` call took in the 3 s after the
 kill, and how many calls took longer than 0.5 s. Fast DDS guards each SHM port's ring buffer with an
-interprocess mutex that is locked with a 1 s timeout (its bundled Boost: BOOST_INTERPROCESS_ENABLE_TIMEOUT_WHEN_
-LOCKING, BOOST_INTERPROCESS_TIMEOUT_WHEN_LOCKING_DURATION_MS 1000); a reader killed while it holds its port's
-mutex leaves it locked, and every push to that port then waits the full second. ``--udp`` runs the same trials
-over UDPv4 on loopback only (the test graphs' profile) for comparison.
+interprocess mutex locked with a 1 s timeout (its bundled Boost: thirdparty/boost/include/boostconfig.hpp sets
+BOOST_INTERPROCESS_ENABLE_TIMEOUT_WHEN_LOCKING and BOOST_INTERPROCESS_TIMEOUT_WHEN_LOCKING_DURATION_MS 1000), and
+re-opens a port under its named mutex (/dev/shm/sem.fastrtps_port*_mutex) with twice that timeout before it
+removes and re-creates a mutex whose owner died (SharedMemSegment::open_or_create_and_lock_named_mutex). A reader
+killed while it holds them leaves them locked: the writer's next sends wait the full 1 s, then 2 s. ``--udp`` runs
+the same trials over UDPv4 on loopback only (the test graphs' profile); ``--asynchronous`` publishes in
+rmw_fastrtps' asynchronous mode (a Fast DDS thread does the sending).
 """
 from __future__ import annotations
 
@@ -72,12 +75,12 @@ rclpy.spin(node)
 """
 
 
-def trial(work: Path, udp: bool, rng: random.Random) -> dict[str, float]:
+def trial(work: Path, udp: bool, rng: random.Random, publisher_env: dict[str, str]) -> dict[str, float]:
     """One publisher/subscriber pair, the subscriber SIGKILLed mid-stream; the publisher's longest call after it."""
     work.mkdir()
     before = shm.fastdds_files()
     with RosGraph(work, shared_memory=not udp) as graph:
-        publisher = graph.start("publisher", [sys.executable, "-c", PUBLISHER, str(work)])
+        publisher = graph.start("publisher", [sys.executable, "-c", PUBLISHER, str(work)], env=publisher_env)
         subscriber = graph.start("subscriber", [sys.executable, "-c", SUBSCRIBER])
         subscriber.wait_for("receiving", timeout=60)
         time.sleep(rng.uniform(0.3, 0.8))
@@ -100,16 +103,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=30)
     parser.add_argument("--udp", action="store_true", help="UDPv4 on loopback only instead of shared memory")
+    parser.add_argument("--asynchronous", action="store_true",
+                        help="the publisher in rmw_fastrtps' asynchronous publication mode (a Fast DDS thread sends)")
     args = parser.parse_args()
     rng = random.Random(12)
     results = []
     with cpu_burner(3600.0), tempfile.TemporaryDirectory(prefix="millbot-shmkill-") as tmp:
         for index in range(args.trials):
-            result = trial(Path(tmp) / f"t{index}", args.udp, rng)
+            env = {"RMW_FASTRTPS_PUBLICATION_MODE": "ASYNCHRONOUS"} if args.asynchronous else {}
+            result = trial(Path(tmp) / f"t{index}", args.udp, rng, env)
             results.append(result)
             print(json.dumps({"trial": index + 1, **result}), flush=True)
     longest = np.array([r["longest"] for r in results])
-    print(f"\n{'udp' if args.udp else 'shm'}: {len(results)} kills; longest publish() after the kill: median "
+    mode = ("udp" if args.udp else "shm") + (", asynchronous publication" if args.asynchronous else "")
+    print(f"\n{mode}: {len(results)} kills; longest publish() after the kill: median "
           f"{1e3 * np.median(longest):.2f} ms, max {1e3 * longest.max():.1f} ms; trials with a call > 0.5 s: "
           f"{int(np.sum(longest > 0.5))}; longest before the kill {1e3 * max(r['before'] for r in results):.1f} ms")
 
