@@ -83,11 +83,12 @@ def test_planner_node_exits_2_and_publishes_nothing_for_an_unreachable_point(ros
     assert bad.wait(timeout=60) == 2
     assert re.search(r"\[ERROR\] unreachable path sample \d+ .*position \[1500\.0,", bad.output()), bad.output()
     good = ros_graph.start("planner_good", node_command("planner", tmp_path / "good.csv.yaml"))
-    good.wait_for(r"planned \d+ samples", timeout=60)
+    chunks = int(good.wait_for(r"planned \d+ waypoints at 1000 Hz in (\d+) chunks", timeout=60).group(1))
     deadline = time.monotonic() + 20
-    while listener.output().count('"topic"') < 3 and time.monotonic() < deadline:
+    while listener.output().count('"topic"') < 1 + 2 * chunks and time.monotonic() < deadline:
         time.sleep(0.1)
     heard = [json.loads(line) for line in listener.output().splitlines() if '"topic"' in line]
-    assert sorted(m["topic"] for m in heard) == ["/millbot/plan_info", "/millbot/tool_path", "/millbot/trajectory"], heard
+    assert sorted(m["topic"] for m in heard) == (["/millbot/plan_info"] + ["/millbot/tool_path"] * chunks
+                                                 + ["/millbot/trajectory"] * chunks), heard
     (info,) = [m["text"] for m in heard if m["topic"] == "/millbot/plan_info"]
-    assert "good.csv" in info and "far.csv" not in info
+    assert "good.csv" in info and "far.csv" not in info and f"trajectory_chunks: {chunks}" in info
