@@ -3,7 +3,7 @@
 Definitions (every run separately, on its /joint_states samples t_k):
 
 - desired joint position q_d(t_k): the planned trajectory (/millbot/trajectory, time_from_start = simulation
-  time) interpolated with cubic Hermite splines through its q and q̇ (exact at the plan's own samples);
+  time) interpolated as the controller does (quintic Hermite through q, q̇, q̈; exact at the waypoints);
   samples outside the plan's time span are not evaluated. Without a trajectory in the bag, the q_d of the
   /millbot/command with the same stamp is used.
 - joint position error e = q − q_d (seed 000 Figs. 11, 13): RMS and max |e| per joint [rad, m].
@@ -32,7 +32,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from millbot_dynamics import RobotModel, load_robot  # noqa: E402
-from scipy.interpolate import CubicHermiteSpline  # noqa: E402
+from millbot_dynamics.trajectory import JointTrajectory  # noqa: E402
 
 from .bagio import BagError, Run, TruncatedBagError, read_run, recover  # noqa: E402
 from millbot_common.messages import MEMBERSHIP_TERMS, seconds_to_ns  # noqa: E402
@@ -171,11 +171,8 @@ def _desired(run: Run) -> tuple[np.ndarray, np.ndarray]:
             raise BagError(f"{run.bag}: /millbot/trajectory times are not increasing")
         stamps, plan_stamps = seconds_to_ns(run.t), seconds_to_ns(plan.t)
         mask = (stamps >= plan_stamps[0]) & (stamps <= plan_stamps[-1])
-        q_desired = CubicHermiteSpline(plan.t, plan.q, plan.qd, axis=0)(run.t[mask])
-        index = np.clip(np.searchsorted(plan_stamps, stamps[mask]), 0, len(plan_stamps) - 1)
-        on_knot = plan_stamps[index] == stamps[mask]
-        q_desired[on_knot] = plan.q[index[on_knot]]  # the plan's own samples, exactly
-        return mask, q_desired
+        reference = JointTrajectory(plan.joint_names, plan.t, plan.q, plan.qd, plan.qdd)
+        return mask, reference.sample_many(run.t[mask])[0]  # the controller's quintic Hermite, exact at waypoints
     command = run.command
     if len(command.t) == 0:
         raise BagError(f"{run.bag}: neither /millbot/trajectory nor /millbot/command gives the desired q_d")
