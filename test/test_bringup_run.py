@@ -72,3 +72,23 @@ def test_bad_scenario_is_refused_with_its_key(tmp_path):
     assert done.returncode == 2
     assert "bad.yaml" in done.stderr and "scenario.controler" in done.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_chunked_plan_at_a_lower_rate_than_control_runs_bit_identical_to_sim(tmp_path):
+    """4 kHz control from 1 kHz waypoints sent in chunks of 50 (5 chunks per plan topic): through DDS the controller
+    re-assembles the chunks and interpolates exactly as the in-process simulation does."""
+    settings = ["control_rate=4000", "planner.chunk_waypoints=50"]
+    with RosGraph(tmp_path) as graph:
+        runner = graph.start("millbot_run", [sys.executable, "-m", "millbot_bringup.cli", "run", "default", "--duration",
+                                             "0.2", *(a for s in settings for a in ("--set", s)), "-o", str(tmp_path / "run"),
+                                             "--quiet"])
+        assert runner.wait(timeout=180) == 0, runner.output()
+    scenario = load_scenario("default", {"duration": 0.2}, settings)
+    run, sim = read_run(tmp_path / "run" / "bag"), read_run(write_bag(simulate(scenario), scenario, tmp_path / "sim"))
+    assert run.plan_info["plan_rate"] == 1000.0 and run.plan_info["trajectory_chunks"] == 5
+    assert run.message_counts["/millbot/trajectory"] == run.message_counts["/millbot/tool_path"] == 5
+    assert len(run.trajectory.t) == 201 and np.array_equal(run.trajectory.q, sim.trajectory.q)
+    assert len(np.unique(run.t)) == 801
+    step = np.r_[True, np.diff(run.t) > 0]  # the re-sent copies of step 0 collapse
+    np.testing.assert_array_equal(run.q[step], sim.q)
+    np.testing.assert_array_equal(run.command.effort[np.r_[True, np.diff(run.command.t) > 0]], sim.command.effort)
