@@ -92,3 +92,19 @@ def test_planner_node_exits_2_and_publishes_nothing_for_an_unreachable_point(ros
                                                  + ["/millbot/trajectory"] * chunks), heard
     (info,) = [m["text"] for m in heard if m["topic"] == "/millbot/plan_info"]
     assert "good.csv" in info and "far.csv" not in info and f"trajectory_chunks: {chunks}" in info
+
+
+def test_a_subscriber_that_joins_after_the_planner_published_gets_every_chunk(ros_graph: RosGraph, tmp_path: Path) -> None:
+    """Transient local with PLAN_DEPTH: a late joiner (a recorder started after planning) receives all plan chunks."""
+    (tmp_path / "good.csv").write_text(csv_with(1))
+    write_params_file(tmp_path / "planner.yaml", "planner", {"robot": "robot8", "toolpath.source": "csv", "chunk_waypoints": 500,
+                                                             "toolpath.file": str(tmp_path / "good.csv")})
+    planner = ros_graph.start("planner", node_command("planner", tmp_path / "planner.yaml"))
+    chunks = int(planner.wait_for(r"planned \d+ waypoints at 1000 Hz in (\d+) chunks", timeout=60).group(1))
+    assert chunks == 11  # 5376 waypoints, 500 a chunk, one shared at each boundary
+    late = ros_graph.python("late_listener", str(HERE / "ros_probe.py"), "listen", "/millbot/trajectory", "/millbot/tool_path")
+    deadline = time.monotonic() + 30
+    while late.output().count('"topic"') < 2 * chunks and time.monotonic() < deadline:
+        time.sleep(0.1)
+    heard = [json.loads(line)["topic"] for line in late.output().splitlines() if '"topic"' in line]
+    assert heard.count("/millbot/trajectory") == heard.count("/millbot/tool_path") == chunks, heard
