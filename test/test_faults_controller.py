@@ -133,9 +133,11 @@ def test_lockstep_plant_faults_after_lockstep_timeout_and_the_bag_holds_everythi
     assert not run.complete and run.metadata[bagio.STOP_REASON_KEY].startswith("fault: no command for the state at t = ")
     contiguous(run.t, 1e-3)
     contiguous(run.command.t, 1e-3)
-    # every state but the last was answered; the answer to the one before reached the plant (it stepped) but misses
-    # in the bag if the SIGKILL fell between the controller's sends to its two readers (plant first, recorder second)
-    assert len(np.unique(run.t)) - 2 <= len(np.unique(run.command.t)) <= len(np.unique(run.t)) - 1
+    # every state but the last was answered, and nothing before the controller's last send is lost. The SIGKILL can
+    # fall between its sends to its two readers, in either order (DDS does not fix it): the answer to the second-last
+    # state reached the plant (it stepped) but not the bag, or the answer to the last state reached the bag but not
+    # the plant (it faulted waiting for it; seen once in 100 soak runs)
+    assert len(np.unique(run.t)) - 2 <= len(np.unique(run.command.t)) <= len(np.unique(run.t))
     fault = run.plant_status[-1]
     assert fault["state"] == "fault" and fault["timeouts"] == 1 and f"t = {run.t[-1]:.6f} s" in fault["message"]
     assert fault["step"] == len(run.t) - 1 and 0.1 < run.t[-1] < 3.0
