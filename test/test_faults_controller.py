@@ -81,7 +81,7 @@ def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
     # received (its own view: under load a command can reach the recorder and not the plant in time) ...
     assert COMMAND_TIMEOUT < t_detect - plant_last <= COMMAND_TIMEOUT + period + 1e-9, (t_detect, plant_last)
     # ... and the bag holds every command up to that one, or up to the one before it if the SIGKILL fell between
-    # the controller's sends to its two readers (plant first, recorder second)
+    # the controller's sends to its two readers (the recorder after the plant; the other order only adds one)
     assert last_command >= plant_last - period - 1e-9, (last_command, plant_last)
     final = run.plant_status[-1]
     assert final["state"] == "finished" and final["timeouts"] >= round((2.0 - t_detect) * RATE)
