@@ -272,8 +272,8 @@ def decode_rows(msgtype: str, raws: Records | Sequence[bytes]) -> Batch:
     return Batch(arrays, tuple(templates))
 
 
-def encode_rows(template: Template, arrays: Mapping[str, np.ndarray]) -> list[bytes]:
-    """Serialize N messages: the template's bytes with its numeric fields replaced row by row."""
+def _filled_rows(template: Template, arrays: Mapping[str, np.ndarray]) -> np.ndarray:
+    """(N, template.size) uint8: the template's bytes with its numeric fields replaced row by row."""
     lengths = {len(np.asarray(a)) for a in arrays.values()}
     if len(lengths) != 1:
         raise CdrError(f"arrays of different lengths {sorted(lengths)}")
@@ -284,13 +284,19 @@ def encode_rows(template: Template, arrays: Mapping[str, np.ndarray]) -> list[by
     rows = np.tile(np.frombuffer(template.skeleton, dtype=np.uint8), (n_rows, 1))
     for name, values in arrays.items():
         f = template.fields[name]
-        values = np.asarray(values, dtype=f.dtype).reshape(n_rows, -1)
+        values = np.ascontiguousarray(values, dtype=f.dtype).reshape(n_rows, -1)
         if values.shape[1] != f.count:
             raise CdrError(f"field '{name}' needs {f.count} values per message, got {values.shape[1]}")
-        rows[:, f.offset:f.offset + f.nbytes] = values.view(np.uint8).reshape(n_rows, f.nbytes)
-    flat = rows.tobytes()
+        begin = f.offset - template.start
+        rows[:, begin:begin + f.nbytes] = values.view(np.uint8).reshape(n_rows, f.nbytes)
+    return rows
+
+
+def encode_rows(template: Template, arrays: Mapping[str, np.ndarray]) -> list[bytes]:
+    """Serialize N messages: the template's bytes with its numeric fields replaced row by row."""
+    flat = _filled_rows(template, arrays).tobytes()
     size = template.size
-    return [flat[i * size:(i + 1) * size] for i in range(n_rows)]
+    return [flat[i * size:(i + 1) * size] for i in range(len(flat) // size)]
 
 
 def _single(buffer: bytes | memoryview, fields: Mapping[str, Field]) -> dict[str, np.ndarray]:
@@ -400,6 +406,67 @@ def decode_joint_trajectory(raw: bytes | memoryview) -> JointTrajectoryArrays:
 
     return JointTrajectoryArrays(names, _seconds(points["time_from_start_sec"], points["time_from_start_nanosec"]),
                                  joint_array("positions"), joint_array("velocities"), joint_array("accelerations"))
+
+
+SAMPLE_ELEMENTS = 9  # elements of a sample sequence: their 8-byte alignment phases repeat (``encode_joint_trajectory``)
+
+
+def _encode_sequence(sample: bytes | memoryview, start: int, element: Callable[[Cursor], None],
+                     arrays: Mapping[str, np.ndarray]) -> bytes:
+    """A message ending in a sequence of N structs, from ``sample``: the same message with min(N, SAMPLE_ELEMENTS)
+    elements whose length field ends at byte ``start``; element k's numbers are row k of ``arrays``.
+
+    As in ``_sequence``, an element's layout depends only on the alignment phase it starts at: the elements
+    before the first repeated phase are filled one by one, the periodic rest as rows of one template.
+    """
+    n = len(next(iter(arrays.values())))
+    cursor, starts, parsed = Cursor(sample, start), [], []
+    for _ in range(int.from_bytes(sample[start - 4:start], "little")):
+        sub = Cursor(sample, cursor.position)
+        element(sub)
+        starts.append(cursor.position)
+        parsed.append(sub.fields)
+        cursor.position = sub.position
+    if cursor.position != len(sample) or len(parsed) != min(n, SAMPLE_ELEMENTS):
+        raise CdrError(f"sample of {len(parsed)} elements ending at byte {cursor.position} of {len(sample)} "
+                       f"for {n} elements")
+    ends = starts[1:] + [cursor.position]
+    phases = [(position - HEADER_SIZE) % 8 for position in starts]
+    repeat = next((k for k, phase in enumerate(phases) if phase in phases[:k]), len(phases))  # first phase seen before
+    period_start = phases.index(phases[repeat]) if repeat < len(phases) else repeat
+    head = bytearray(sample[:start])
+    head[start - 4:start] = n.to_bytes(4, "little")
+    pieces: list = [bytes(head)]
+
+    def rows(first: int, last: int, index: int, count: int) -> np.ndarray:
+        """``count`` rows of the sample's elements first..last−1 taken as one template; row r, element j is
+        element index + r·(last − first) + j − first of the message."""
+        step, fields, values = last - first, {}, {}
+        for j in range(first, last):
+            for name, f in parsed[j].items():
+                begin = index + j - first
+                fields[f"{j}.{name}"], values[f"{j}.{name}"] = f, arrays[name][begin:begin + step * count:step]
+        return _filled_rows(Template(bytes(sample[starts[first]:ends[last - 1]]), fields, starts[first]), values)
+
+    pieces += [rows(k, k + 1, k, 1) for k in range(min(period_start, n))]
+    if n > period_start:  # the periodic rest (there is one: n > SAMPLE_ELEMENTS − 1 or a phase repeated)
+        groups, rest = divmod(n - period_start, repeat - period_start)
+        pieces += [rows(period_start, repeat, period_start, groups)] if groups else []
+        pieces += [rows(period_start, period_start + rest, n - rest, 1)] if rest else []
+    return b"".join(pieces)
+
+
+def encode_joint_trajectory(sample: bytes | memoryview, arrays: Mapping[str, np.ndarray]) -> bytes:
+    """trajectory_msgs/JointTrajectory of N points from ``sample``, the same message (header, joint names, sequence
+    lengths) serialized with its first min(N, SAMPLE_ELEMENTS) points; ``arrays``: positions, velocities,
+    accelerations, effort (N, count) and time_from_start_sec, time_from_start_nanosec (N,) of every point."""
+    _check_header(sample, "trajectory_msgs/msg/JointTrajectory")
+    c = Cursor(sample)
+    c.header()
+    for _ in range(c.uint32()):
+        c.string()
+    c.uint32()
+    return _encode_sequence(sample, c.position, _trajectory_point, arrays)
 
 
 @dataclass(frozen=True)

@@ -179,18 +179,32 @@ def decode_string(raw: bytes | memoryview) -> str:
     return TYPESTORE.deserialize_cdr(raw, STRING).data
 
 
-def encode_trajectory(joint_names: Sequence[str], time_from_start: np.ndarray, positions: np.ndarray,
-                      velocities: np.ndarray, accelerations: np.ndarray) -> bytes:
-    """/millbot/trajectory: trajectory_msgs/JointTrajectory of the whole plan."""
+def _serialized_trajectory(joint_names: Sequence[str], stamps_ns: np.ndarray, positions: np.ndarray,
+                           velocities: np.ndarray, accelerations: np.ndarray) -> bytes:
+    """trajectory_msgs/JointTrajectory serialized by rosbags, point by point."""
     t = TYPESTORE.types
-    stamps = seconds_to_ns(time_from_start)
     points = [t["trajectory_msgs/msg/JointTrajectoryPoint"](
-        positions=np.asarray(positions[i], float), velocities=np.asarray(velocities[i], float),
-        accelerations=np.asarray(accelerations[i], float), effort=np.zeros(0),
+        positions=positions[i], velocities=velocities[i], accelerations=accelerations[i], effort=np.zeros(0),
         time_from_start=t["builtin_interfaces/msg/Duration"](sec=int(s // NANOSECONDS), nanosec=int(s % NANOSECONDS)))
-        for i, s in enumerate(stamps)]
+        for i, s in enumerate(stamps_ns)]
     msg = t["trajectory_msgs/msg/JointTrajectory"](header=_header(""), joint_names=list(joint_names), points=points)
     return bytes(TYPESTORE.serialize_cdr(msg, "trajectory_msgs/msg/JointTrajectory"))
+
+
+def encode_trajectory(joint_names: Sequence[str], time_from_start: np.ndarray, positions: np.ndarray,
+                      velocities: np.ndarray, accelerations: np.ndarray) -> bytes:
+    """/millbot/trajectory: trajectory_msgs/JointTrajectory of the whole plan (rosbags serializes the first
+    points, numpy lays out all of them the same way: ``cdr.encode_joint_trajectory``)."""
+    stamps = seconds_to_ns(time_from_start)
+    arrays = {"positions": np.asarray(positions, float), "velocities": np.asarray(velocities, float),
+              "accelerations": np.asarray(accelerations, float)}
+    first = slice(0, cdr.SAMPLE_ELEMENTS)
+    sample = _serialized_trajectory(joint_names, stamps[first], *(values[first] for values in arrays.values()))
+    if len(stamps) <= cdr.SAMPLE_ELEMENTS:
+        return sample
+    return cdr.encode_joint_trajectory(sample, {**arrays, "effort": np.zeros((len(stamps), 0)),
+                                                "time_from_start_sec": stamps // NANOSECONDS,
+                                                "time_from_start_nanosec": stamps % NANOSECONDS})
 
 
 def encode_path(stamps_ns: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, frame_id: str = "jig") -> bytes:
