@@ -31,7 +31,7 @@ import enum
 import numpy as np
 
 from .frames import surface_frame, vee
-from .timelaw import Plan, describe_sample
+from .timelaw import SAMPLE_CHUNK, Plan, describe_sample
 
 HEADING_TOLERANCE = 1e-4  # rad (0.07 N of a 700 N force): largest deviation of the piecewise-linear ψ(t) from the sampled one
 _MIN_HEADING_SINE = np.sin(np.radians(10.0))  # the heading must stay at least 10° off the tool axis
@@ -52,56 +52,73 @@ class HeadingError(ValueError):
     """The fixed heading comes within 10° of the tool axis at some sample (the frame would be undefined)."""
 
 
+def _fix_window(plan: Plan, heading: np.ndarray, window: slice, out: dict[str, np.ndarray]) -> None:
+    """R, ω, ω̇ with x_E on the heading h and the wrapped ψ at the samples ``window`` (``fix_tool_heading``)."""
+    feed_frame = plan.rotation[window]
+    z = feed_frame[:, :, 2]
+    omega, alpha = plan.angular_velocity[window], plan.angular_acceleration[window]
+    z1 = np.cross(omega, z)
+    z2 = np.cross(alpha, z) + np.cross(omega, z1)
+    fixed = np.broadcast_to(heading, z.shape)
+    sine = np.linalg.norm(np.cross(fixed, z), axis=1)
+    close = np.flatnonzero(sine < _MIN_HEADING_SINE)
+    if close.size:
+        raise HeadingError(f"fixed tool heading at {describe_sample(plan, window.start + int(close[0]))}: the tool axis "
+                           f"comes within {np.degrees(np.arcsin(sine[close[0]])):.1f}° of the heading (limit 10°)")
+    zero = np.zeros_like(z)
+    rotation, rate, second = surface_frame((fixed, zero, zero), (z, z1, z2))
+    transpose = np.swapaxes(rotation, 1, 2)
+    x_feed = feed_frame[:, :, 0]
+    out["rotation"][window] = rotation
+    out["angular_velocity"][window] = vee(rate @ transpose)
+    out["angular_acceleration"][window] = vee(second @ transpose)
+    out["feed_heading"][window] = np.arctan2(np.einsum("ki,ki->k", rotation[:, :, 1], x_feed),
+                                             np.einsum("ki,ki->k", rotation[:, :, 0], x_feed))
+
+
 def fix_tool_heading(plan: Plan) -> Plan:
     """The plan with x_E held on the fixed heading h (module docstring) and the feed heading ψ(t) filled in.
 
     Angular velocity and acceleration follow from the frame's time derivatives: ω = vee(Ṙ Rᵀ), ω̇ = vee(R̈ Rᵀ) (the symmetric
-    part [ω]² of R̈ Rᵀ drops out).
+    part [ω]² of R̈ Rᵀ drops out). Computed SAMPLE_CHUNK samples at a time.
     """
-    feed_frame = plan.rotation
-    z = feed_frame[:, :, 2]
-    omega, alpha = plan.angular_velocity, plan.angular_acceleration
-    z1 = np.cross(omega, z)
-    z2 = np.cross(alpha, z) + np.cross(omega, z1)
-    heading = feed_frame[0, :, 0]
-    sine = np.linalg.norm(np.cross(np.broadcast_to(heading, z.shape), z), axis=1)
-    close = np.flatnonzero(sine < _MIN_HEADING_SINE)
-    if close.size:
-        raise HeadingError(f"fixed tool heading at {describe_sample(plan, int(close[0]))}: the tool axis comes within "
-                           f"{np.degrees(np.arcsin(sine[close[0]])):.1f}° of the heading (limit 10°)")
-    zero = np.zeros_like(z)
-    rotation, rate, second = surface_frame((np.broadcast_to(heading, z.shape), zero, zero), (z, z1, z2))
-    transpose = np.swapaxes(rotation, 1, 2)
-    x_feed = feed_frame[:, :, 0]
-    psi = np.unwrap(np.arctan2(np.einsum("ki,ki->k", rotation[:, :, 1], x_feed),
-                               np.einsum("ki,ki->k", rotation[:, :, 0], x_feed)))
-    arrays = {"rotation": rotation, "angular_velocity": vee(rate @ transpose),
-              "angular_acceleration": vee(second @ transpose), "feed_heading": psi}
-    for value in arrays.values():
+    count = len(plan.t)
+    out = {"rotation": np.empty((count, 3, 3)), "angular_velocity": np.empty((count, 3)),
+           "angular_acceleration": np.empty((count, 3)), "feed_heading": np.empty(count)}
+    for first in range(0, count, SAMPLE_CHUNK):
+        _fix_window(plan, plan.rotation[0, :, 0], slice(first, min(first + SAMPLE_CHUNK, count)), out)
+    out["feed_heading"] = np.unwrap(out["feed_heading"])
+    for value in out.values():
         value.setflags(write=False)
-    return dataclasses.replace(plan, **arrays)
+    return dataclasses.replace(plan, **out)
 
 
 def heading_breakpoints(t: np.ndarray, psi: np.ndarray, tolerance: float = HEADING_TOLERANCE) -> list[list[float]]:
     """[[t, ψ], …] whose linear interpolation stays within ``tolerance`` of ψ at every sample ([] if ψ ≡ 0).
 
-    Ramer–Douglas–Peucker on the samples (vertical distance), iterative.
+    Ramer–Douglas–Peucker on the samples (vertical distance), every open interval split in the same round.
     """
     if not np.any(np.abs(psi) > tolerance):
         return []
     keep = np.zeros(len(t), bool)
     keep[[0, -1]] = True
-    pending = [(0, len(t) - 1)]
-    while pending:
-        first, last = pending.pop()
-        if last - first < 2:
-            continue
-        inner = slice(first + 1, last)
-        line = psi[first] + (psi[last] - psi[first]) * (t[inner] - t[first]) / (t[last] - t[first])
+    first, last = np.array([0]), np.array([len(t) - 1])
+    while True:
+        wide = last - first >= 2
+        first, last = first[wide], last[wide]
+        if not first.size:
+            break
+        sizes = last - first - 1  # inner samples of each interval
+        starts = np.cumsum(sizes) - sizes
+        owner = np.repeat(np.arange(len(first)), sizes)
+        inner = np.arange(int(sizes.sum())) - starts[owner] + first[owner] + 1
+        a, b = first[owner], last[owner]
+        line = psi[a] + (psi[b] - psi[a]) * (t[inner] - t[a]) / (t[b] - t[a])
         deviation = np.abs(psi[inner] - line)
-        worst = int(np.argmax(deviation))
-        if deviation[worst] > tolerance:
-            split = first + 1 + worst
-            keep[split] = True
-            pending += [(first, split), (split, last)]
+        worst = np.maximum.reduceat(deviation, starts)
+        hits = np.flatnonzero(deviation == worst[owner])
+        split = inner[hits[np.searchsorted(hits, starts)]]  # the first sample of largest deviation
+        over = worst > tolerance
+        keep[split[over]] = True
+        first, last = np.r_[first[over], split[over]], np.r_[split[over], last[over]]
     return [[float(t[k]), float(psi[k])] for k in np.flatnonzero(keep)]

@@ -26,12 +26,13 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .frames import axis_angle_rotation, rotation_log, vee
-from .path_geometry import GeometrySettings, RunGeometry, build_run, run_bounds
+from .path_geometry import GeometrySettings, RunGeometry, _Piece, build_run, run_bounds
 from .profile import JerkProfile, build_profile
 from .toolpath import SegmentKind, ToolPath
 
 _LEVEL_RATIO = 0.95  # speed limits below the feed are rounded down to feed·0.95^k (fewer transitions)
 _LIMIT_MARGIN = 1.05  # geometric rates are inflated by this between limit samples
+SAMPLE_CHUNK = 8192  # samples evaluated at once (bounds the temporaries of the geometry)
 
 
 @dataclass(frozen=True)
@@ -183,7 +184,7 @@ def _segment_values(path: ToolPath, config: TimeLawConfig) -> tuple[np.ndarray, 
     return feed, spindle
 
 
-def _jerk_speed(kappa: np.ndarray, third: np.ndarray, accel: float, budget: float) -> np.ndarray:
+def _jerk_speed(kappa: np.ndarray, third: np.ndarray, accel: np.ndarray | float, budget: float) -> np.ndarray:
     """Largest v with 3κ·A·v + |P‴|·v³ ≤ budget (Newton from above on the convex increasing cubic)."""
     p, q = 3.0 * kappa * accel, third
     with np.errstate(divide="ignore"):
@@ -196,34 +197,40 @@ def _jerk_speed(kappa: np.ndarray, third: np.ndarray, accel: float, budget: floa
     return v
 
 
-def _intervals(run: RunGeometry, feed: np.ndarray, config: TimeLawConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(lengths, speed limits, tangential acceleration limits) of the run's limit intervals."""
+def _level(v: float, v_feed: float) -> float:
+    """A speed limit below the feed rounded down to v_feed·0.95^k (fewer speed transitions)."""
+    return v_feed * _LEVEL_RATIO ** math.ceil(math.log(v / v_feed) / math.log(_LEVEL_RATIO) - 1e-12)
+
+
+def _chunk_limits(piece: _Piece, v_feed: float, config: TimeLawConfig) -> tuple[int, np.ndarray, np.ndarray]:
+    """(number of chunks, speed limit, tangential acceleration limit of each chunk) of one piece (module docstring)."""
     limits = config.limits
-    a_t, a_n, j_t = limits.tangential_acceleration, limits.normal_acceleration, limits.tangential_jerk
-    j_rest = limits.max_jerk - j_t
     alpha_half = 0.5 * limits.max_angular_acceleration
+    chunks = max(1, math.ceil(piece.length / config.limit_chunk))
+    per_chunk = max(8, math.ceil(piece.length / chunks / config.limit_step))
+    sample = piece.evaluate(np.linspace(0.0, piece.length, chunks * per_chunk + 1))
+    transpose = np.swapaxes(sample.R, 1, 2)
+    windows = per_chunk * np.arange(chunks)[:, None] + np.arange(per_chunk + 1)  # chunk c: samples c·m … (c+1)·m
+    kappa = _LIMIT_MARGIN * np.linalg.norm(sample.P2, axis=1)[windows]
+    third = _LIMIT_MARGIN * np.linalg.norm(sample.P3, axis=1)[windows]
+    rate = np.maximum((_LIMIT_MARGIN * np.linalg.norm(vee(sample.R1 @ transpose), axis=1))[windows].max(axis=1), 1e-300)
+    rate1 = np.maximum((_LIMIT_MARGIN * np.linalg.norm(vee(sample.R2 @ transpose), axis=1))[windows].max(axis=1), 1e-300)
+    accel = np.minimum(limits.tangential_acceleration, alpha_half / rate)
+    speed = np.minimum.reduce([np.full(chunks, v_feed), np.sqrt(limits.normal_acceleration / np.maximum(kappa, 1e-300)).min(axis=1),
+                               limits.max_angular_velocity / rate, np.sqrt(alpha_half / rate1),
+                               _jerk_speed(kappa, third, accel[:, None], limits.max_jerk - limits.tangential_jerk).min(axis=1)])
+    return chunks, speed, accel
+
+
+def _intervals(run: RunGeometry, feed: np.ndarray, config: TimeLawConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lengths, speed limits, tangential acceleration limits) of the run's limit intervals: the chunks of its pieces,
+    equal neighbours merged."""
     lengths, speeds, accels = [], [], []
     for piece, info in zip(run.pieces, run.info):
-        chunks = max(1, math.ceil(piece.length / config.limit_chunk))
-        per_chunk = max(8, math.ceil(piece.length / chunks / config.limit_step))
-        s = np.linspace(0.0, piece.length, chunks * per_chunk + 1)
-        sample = piece.evaluate(s)
-        transpose = np.swapaxes(sample.R, 1, 2)
-        kappa = _LIMIT_MARGIN * np.linalg.norm(sample.P2, axis=1)
-        third = _LIMIT_MARGIN * np.linalg.norm(sample.P3, axis=1)
-        rate = _LIMIT_MARGIN * np.linalg.norm(vee(sample.R1 @ transpose), axis=1)
-        rate1 = _LIMIT_MARGIN * np.linalg.norm(vee(sample.R2 @ transpose), axis=1)
         v_feed = min(feed[info.segment_before], feed[info.segment_after])
-        for c in range(chunks):
-            window = slice(c * per_chunk, (c + 1) * per_chunk + 1)
-            accel = min(a_t, alpha_half / max(rate[window].max(), 1e-300))
-            v = min(v_feed,
-                    float(np.min(np.sqrt(a_n / np.maximum(kappa[window], 1e-300)))),
-                    limits.max_angular_velocity / max(rate[window].max(), 1e-300),
-                    math.sqrt(alpha_half / max(rate1[window].max(), 1e-300)),
-                    float(np.min(_jerk_speed(kappa[window], third[window], accel, j_rest))))
-            if v < v_feed:
-                v = v_feed * _LEVEL_RATIO ** math.ceil(math.log(v / v_feed) / math.log(_LEVEL_RATIO) - 1e-12)
+        chunks, chunk_speeds, chunk_accels = _chunk_limits(piece, v_feed, config)
+        for v, accel in zip(chunk_speeds.tolist(), chunk_accels.tolist()):
+            v = _level(v, v_feed) if v < v_feed else v
             if speeds and speeds[-1] == v and accels[-1] == accel:
                 lengths[-1] += piece.length / chunks
             else:
@@ -275,6 +282,40 @@ def _timeline(path: ToolPath, config: TimeLawConfig) -> tuple[list[_Block], list
     return blocks, runs
 
 
+def _sample_rest(block: _Block, local: np.ndarray, out: dict[str, np.ndarray], window: slice) -> None:
+    """Samples of a rest block: the tool stands (dwell) or turns in place, R = R_a exp(θ k×): ω = R_a k θ̇, ω̇ = R_a k θ̈."""
+    out["position"][window] = block.rest_position
+    out["arc_length"][window] = block.s_offset
+    if block.turn_axis is None:
+        out["rotation"][window] = block.rest_rotation
+        return
+    angle, rate, accel = block.profile.evaluate(local)
+    out["rotation"][window] = block.rest_rotation @ axis_angle_rotation(block.turn_axis, angle)
+    world_axis = block.rest_rotation @ block.turn_axis
+    out["angular_velocity"][window] = rate[:, None] * world_axis
+    out["angular_acceleration"][window] = accel[:, None] * world_axis
+
+
+def _sample_motion(block: _Block, local: np.ndarray, out: dict[str, np.ndarray], window: slice, path: ToolPath,
+                   feed: np.ndarray) -> None:
+    """Samples of a motion run through s(t): ṗ = P'ṡ, p̈ = P''ṡ² + P's̈, ω = ω_s ṡ, ω̇ = ω_s' ṡ² + ω_s s̈ (module docstring)."""
+    s, sd, sdd = block.profile.evaluate(local)
+    curve = block.run.evaluate(s)
+    transpose = np.swapaxes(curve.R, 1, 2)
+    omega_s, omega_s1 = vee(curve.R1 @ transpose), vee(curve.R2 @ transpose)
+    out["position"][window] = curve.P
+    out["rotation"][window] = curve.R
+    out["velocity"][window] = curve.P1 * sd[:, None]
+    out["acceleration"][window] = curve.P2 * (sd**2)[:, None] + curve.P1 * sdd[:, None]
+    out["angular_velocity"][window] = omega_s * sd[:, None]
+    out["angular_acceleration"][window] = omega_s1 * (sd**2)[:, None] + omega_s * sdd[:, None]
+    out["arc_length"][window] = block.s_offset + s
+    out["feed_speed"][window] = sd
+    segment = block.run.segment_at(s)
+    out["programmed_feed"][window] = feed[segment]
+    out["cutting"][window] = path.segment_kind[segment] == SegmentKind.CUT
+
+
 def plan_time_law(path: ToolPath, config: TimeLawConfig = TimeLawConfig()) -> Plan:
     """Sample the jerk-limited motion along ``path`` at ``config.control_rate`` (module docstring)."""
     blocks, runs = _timeline(path, config)
@@ -285,53 +326,31 @@ def plan_time_law(path: ToolPath, config: TimeLawConfig = TimeLawConfig()) -> Pl
     t = np.arange(count) * dt
     out = {name: np.zeros((count, 3)) for name in ("position", "velocity", "angular_velocity", "acceleration",
                                                    "angular_acceleration")}
-    rotation = np.zeros((count, 3, 3))
-    arc_length, feed_speed, programmed, spindle, theta = (np.zeros(count) for _ in range(5))
-    cutting = np.zeros(count, bool)
+    out["rotation"] = np.zeros((count, 3, 3))
+    out.update({name: np.zeros(count) for name in ("arc_length", "feed_speed", "programmed_feed", "spindle_angle",
+                                                   "spindle_speed_rpm", "feed_heading")})
+    out["cutting"] = np.zeros(count, bool)
     ends = np.array([b.t0 + b.duration for b in blocks])
     owner = np.minimum(np.searchsorted(ends, t, side="right"), len(blocks) - 1)
+    bounds = np.searchsorted(owner, np.arange(len(blocks) + 1))  # block i owns the samples bounds[i]..bounds[i+1]−1
     spindle_phase = 0.0
     for index, block in enumerate(blocks):
-        mask = owner == index
-        local = t[mask] - block.t0
-        spindle[mask] = block.spindle_rpm
-        theta[mask] = spindle_phase + 2.0 * math.pi * block.spindle_rpm / 60.0 * local
+        for first in range(bounds[index], bounds[index + 1], SAMPLE_CHUNK):
+            window = slice(first, min(first + SAMPLE_CHUNK, bounds[index + 1]))
+            local = t[window] - block.t0
+            out["spindle_speed_rpm"][window] = block.spindle_rpm
+            out["spindle_angle"][window] = spindle_phase + 2.0 * math.pi * block.spindle_rpm / 60.0 * local
+            if block.run is None:
+                _sample_rest(block, local, out, window)
+            else:
+                _sample_motion(block, local, out, window, path, feed)
         spindle_phase += 2.0 * math.pi * block.spindle_rpm / 60.0 * block.duration
-        if block.run is None:
-            out["position"][mask] = block.rest_position
-            arc_length[mask] = block.s_offset
-            if block.turn_axis is None:
-                rotation[mask] = block.rest_rotation
-            else:  # R = R_a exp(θ k×): ω = R_a k θ̇, ω̇ = R_a k θ̈
-                angle, rate, accel = block.profile.evaluate(local)
-                rotation[mask] = block.rest_rotation @ axis_angle_rotation(block.turn_axis, angle)
-                world_axis = block.rest_rotation @ block.turn_axis
-                out["angular_velocity"][mask] = rate[:, None] * world_axis
-                out["angular_acceleration"][mask] = accel[:, None] * world_axis
-            continue
-        s, sd, sdd = block.profile.evaluate(local)
-        curve = block.run.evaluate(s)
-        transpose = np.swapaxes(curve.R, 1, 2)
-        omega_s, omega_s1 = vee(curve.R1 @ transpose), vee(curve.R2 @ transpose)
-        out["position"][mask] = curve.P
-        rotation[mask] = curve.R
-        out["velocity"][mask] = curve.P1 * sd[:, None]
-        out["acceleration"][mask] = curve.P2 * (sd**2)[:, None] + curve.P1 * sdd[:, None]
-        out["angular_velocity"][mask] = omega_s * sd[:, None]
-        out["angular_acceleration"][mask] = omega_s1 * (sd**2)[:, None] + omega_s * sdd[:, None]
-        arc_length[mask] = block.s_offset + s
-        feed_speed[mask] = sd
-        segment = block.run.segment_at(s)
-        programmed[mask] = feed[segment]
-        cutting[mask] = path.segment_kind[segment] == SegmentKind.CUT
     metadata = {
         "source": path.source, "duration": duration, "length": float(sum(r.length for r in runs)),
         "runs": len(runs), "control_rate": config.control_rate,
         "feed_speed": config.cutting.feed_speed, "spindle_speed_rpm": config.cutting.spindle_speed_rpm,
         "limits": asdict(config.limits), "geometry": asdict(config.geometry),
     }
-    arrays = dict(t=t, rotation=rotation, arc_length=arc_length, feed_speed=feed_speed, programmed_feed=programmed,
-                  spindle_angle=theta, spindle_speed_rpm=spindle, cutting=cutting, feed_heading=np.zeros(count), **out)
-    for value in arrays.values():
+    for value in (t, *out.values()):
         value.setflags(write=False)
-    return Plan(metadata=metadata, **arrays)
+    return Plan(metadata=metadata, t=t, **out)
