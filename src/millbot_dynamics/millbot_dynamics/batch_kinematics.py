@@ -103,6 +103,11 @@ class RelativeKinematics:
     axes: np.ndarray          # (3, 6, N) arm joint axes z_i (the angular arm columns)
     levers: np.ndarray        # (3, 6, N) z_i × (p − p_i) (the linear arm columns)
 
+    def subset(self, rows: np.ndarray) -> RelativeKinematics:
+        """The kinematics of the configurations ``rows`` (an index or boolean array) only."""
+        return RelativeKinematics(self.rotation[rows], self.position[rows], self.jacobian[rows], self.axes[..., rows],
+                                  self.levers[..., rows])
+
     def bias_acceleration(self, qd: np.ndarray) -> np.ndarray:
         """(N, 6) J̇q̇ in the jig frame: relative tool acceleration at q̈ = 0 [linear; angular] (seed 002 Eq. 16).
 

@@ -106,26 +106,29 @@ class _Workspace:
     settings: IKSettings
     t: np.ndarray
     platform: np.ndarray     # (count, n − 6) prescribed platform positions
-    twist: np.ndarray        # (count, 6) [ṗ; ω] of the plan
-    accel: np.ndarray        # (count, 6) [p̈; ω̇] of the plan
     q: np.ndarray            # (count, n)
     qd: np.ndarray
     qdd: np.ndarray
-    jacobian: np.ndarray     # (count, 6, 6) arm columns of the relative Jacobian
-    condition: np.ndarray    # (count,)
+    condition: np.ndarray    # (count,) condition numbers of the arm columns of the relative Jacobian
 
     @classmethod
     def create(cls, robot: RobotModel, plan: Plan, settings: IKSettings) -> _Workspace:
         """Arrays for the plan's samples, the platform's prescribed motion filled in (seed 000 §2)."""
         n, count = robot.n_joints, len(plan.t)
         work = cls(robot, plan, settings, np.asarray(plan.t, float), np.zeros((count, n - ARM_JOINTS)),
-                   np.hstack((plan.velocity, plan.angular_velocity)), np.hstack((plan.acceleration, plan.angular_acceleration)),
-                   np.zeros((count, n)), np.zeros((count, n)), np.zeros((count, n)), np.zeros((count, 6, ARM_JOINTS)),
-                   np.zeros(count))
+                   np.zeros((count, n)), np.zeros((count, n)), np.zeros((count, n)), np.zeros(count))
         platform = _platform_motion(robot, plan, settings.redundancy)
         if platform is not None:  # the prescribed platform motion, then its contribution moves to the right-hand side
             work.platform, work.qd[:, ARM_JOINTS:], work.qdd[:, ARM_JOINTS:] = platform
         return work
+
+    def twist(self, samples: np.ndarray | slice | int) -> np.ndarray:
+        """[ṗ; ω] of the plan at ``samples``."""
+        return np.hstack((self.plan.velocity[samples], self.plan.angular_velocity[samples]))
+
+    def accel(self, samples: np.ndarray | slice | int) -> np.ndarray:
+        """[p̈; ω̇] of the plan at ``samples``."""
+        return np.hstack((self.plan.acceleration[samples], self.plan.angular_acceleration[samples]))
 
     def warm_start(self, samples: np.ndarray | int, previous: np.ndarray | int) -> np.ndarray:
         """q + q̇Δt + ½q̈Δt² of the samples ``previous`` at the times of ``samples`` (the Newton start of seed 004 Eq. 16)."""
@@ -158,8 +161,7 @@ def solve_joint_trajectory(robot: RobotModel, plan: Plan, settings: IKSettings =
 
 def _solve_segment(work: _Workspace, samples: range, previous: int | None) -> None:
     """Consecutive samples one by one, then their condition numbers."""
-    _solve_one_by_one(work, samples, previous)
-    work.condition[samples.start:samples.stop] = _condition_numbers(work.jacobian[samples.start:samples.stop])
+    work.condition[samples.start:samples.stop] = _condition_numbers(_solve_one_by_one(work, samples, previous))
 
 
 def _pose_error(rotation: np.ndarray, position: np.ndarray, target_rotation: np.ndarray, target_position: np.ndarray) -> np.ndarray:
@@ -167,14 +169,16 @@ def _pose_error(rotation: np.ndarray, position: np.ndarray, target_rotation: np.
     return np.concatenate((target_position - position, rotation @ pin.log3(rotation.T @ target_rotation)))
 
 
-def _solve_one_by_one(work: _Workspace, samples: range | tuple[int, ...], previous: int | None) -> None:
+def _solve_one_by_one(work: _Workspace, samples: range | tuple[int, ...], previous: int | None) -> np.ndarray:
     """The point-by-point solver: warm-started Newton (seed 004 Eq. 16), q̇ = J⁻¹ṗ, q̈ = J⁻¹(p̈ − J̇q̇) (seed 002 Eqs. 12–16).
 
     Each sample starts from the previous solved one (``previous``, then each sample in turn; the home
-    configuration for sample 0); raises PlanningError at the first sample that fails.
+    configuration for sample 0); raises PlanningError at the first sample that fails. Returns the arm
+    columns of the samples' Jacobians (K, 6, 6).
     """
     robot, plan, settings = work.robot, work.plan, work.settings
     tolerance = (settings.position_tolerance ** 2, settings.orientation_tolerance ** 2)
+    jacobians = []
     for k in samples:
         q = robot.home if previous is None else work.warm_start(k, previous)
         q[ARM_JOINTS:] = work.platform[k]
@@ -197,10 +201,12 @@ def _solve_one_by_one(work: _Workspace, samples: range | tuple[int, ...], previo
             raise PlanningError(f"singular configuration at {describe_sample(plan, k)}: the arm Jacobian is not invertible") from None
         qd, qdd = work.qd[k], work.qdd[k]
         platform_part = jacobian[:, ARM_JOINTS:]
-        qd[:ARM_JOINTS] = inverse @ (work.twist[k] - platform_part @ qd[ARM_JOINTS:])
-        qdd[:ARM_JOINTS] = inverse @ (work.accel[k] - robot.relative_bias_acceleration(q, qd) - platform_part @ qdd[ARM_JOINTS:])
-        work.q[k], work.jacobian[k] = q, jacobian[:, :ARM_JOINTS]
+        qd[:ARM_JOINTS] = inverse @ (work.twist(k) - platform_part @ qd[ARM_JOINTS:])
+        qdd[:ARM_JOINTS] = inverse @ (work.accel(k) - robot.relative_bias_acceleration(q, qd) - platform_part @ qdd[ARM_JOINTS:])
+        work.q[k] = q
+        jacobians.append(jacobian[:, :ARM_JOINTS])
         previous = k
+    return np.array(jacobians)
 
 
 def _solve_batched(work: _Workspace, start: int, stop: int) -> int:
@@ -226,7 +232,6 @@ def _solve_batched(work: _Workspace, start: int, stop: int) -> int:
         return start
     accepted &= np.abs(work.q[samples] - work.warm_start(samples, samples - 1)).max(axis=1) <= WARM_START_AGREEMENT
     samples = samples[: np.argmin(accepted)] if not accepted.all() else samples
-    work.condition[samples] = _condition_numbers(work.jacobian[samples])
     above = np.flatnonzero(work.condition[samples] > work.settings.max_condition)
     return int(samples[above[0]] - 1 if above.size else samples[-1] if samples.size else start)
 
@@ -258,9 +263,11 @@ def _solve(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
 
 
 def _refine(work: _Workspace, samples: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Newton iterations on consecutive samples at once from guesses q (seed 004 Eq. 16); stores q, q̇, q̈, J; converged mask.
+    """Newton iterations on consecutive samples at once from guesses q (seed 004 Eq. 16); stores q, q̇, q̈ and the
+    condition numbers; converged mask.
 
-    All samples are evaluated once; only those not yet within the tolerances take Newton steps, together.
+    All samples are evaluated once; only those not yet within the tolerances take Newton steps, together. The
+    samples converged at the first pass are stored then, the others when they finish.
     """
     plan, settings, geometry = work.plan, work.settings, robot_geometry(work.robot)
     converged, index, targets = np.zeros(len(samples), bool), np.arange(len(samples)), slice(samples[0], samples[-1] + 1)
@@ -269,14 +276,15 @@ def _refine(work: _Workspace, samples: np.ndarray, q: np.ndarray) -> np.ndarray:
         error, valid = _pose_errors(kinematics, plan.rotation[targets], plan.position[targets])
         converged[index] = (valid & (np.einsum("ni,ni->n", error[:, :3], error[:, :3]) < settings.position_tolerance ** 2)
                             & (np.einsum("ni,ni->n", error[:, 3:], error[:, 3:]) < settings.orientation_tolerance ** 2))
-        finished = converged[index].all() or iteration == REFINE_ITERATIONS
-        if iteration == 0 or finished:  # all samples at the first pass, then the ones that iterated on
+        if converged[index].all() or iteration == REFINE_ITERATIONS:
             work.q[targets] = q
             _store_rates(work, targets, kinematics)
-        if finished:
             return converged
         jacobian = kinematics.jacobian[:, :, :ARM_JOINTS]
         if iteration == 0:
+            if converged.any():
+                work.q[samples[converged]] = q[converged]
+                _store_rates(work, samples[converged], kinematics.subset(converged))
             off = ~converged
             index, q, error, jacobian = index[off], q[off], error[off], jacobian[off]
             targets = samples[index]
@@ -285,13 +293,15 @@ def _refine(work: _Workspace, samples: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def _store_rates(work: _Workspace, samples: slice | np.ndarray, kinematics: RelativeKinematics) -> None:
-    """Batched q̇ = J⁻¹(ṗ − J_p q̇_p), q̈ = J⁻¹(p̈ − J̇q̇ − J_p q̈_p) at solved samples (seed 002 Eqs. 12–16) and their J."""
+    """Batched q̇ = J⁻¹(ṗ − J_p q̇_p), q̈ = J⁻¹(p̈ − J̇q̇ − J_p q̈_p) at solved samples (seed 002 Eqs. 12–16) and the
+    condition numbers of their J."""
     arm, platform_part = kinematics.jacobian[:, :, :ARM_JOINTS], kinematics.jacobian[:, :, ARM_JOINTS:]
     qd, qdd = work.qd[samples], work.qdd[samples]
-    qd[:, :ARM_JOINTS] = _solve(arm, work.twist[samples] - np.einsum("nij,nj->ni", platform_part, qd[:, ARM_JOINTS:]))
-    qdd[:, :ARM_JOINTS] = _solve(arm, work.accel[samples] - kinematics.bias_acceleration(qd)
+    qd[:, :ARM_JOINTS] = _solve(arm, work.twist(samples) - np.einsum("nij,nj->ni", platform_part, qd[:, ARM_JOINTS:]))
+    qdd[:, :ARM_JOINTS] = _solve(arm, work.accel(samples) - kinematics.bias_acceleration(qd)
                                  - np.einsum("nij,nj->ni", platform_part, qdd[:, ARM_JOINTS:]))
-    work.qd[samples], work.qdd[samples], work.jacobian[samples] = qd, qdd, arm
+    work.qd[samples], work.qdd[samples] = qd, qdd
+    work.condition[samples] = _condition_numbers(np.ascontiguousarray(arm))
 
 
 def _condition_numbers(jacobians: np.ndarray) -> np.ndarray:
