@@ -152,7 +152,9 @@ class RobotModel:
         q = self._q(q)
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        return self._relative_jacobian_from_data(in_jig)
+        jig, tool = self.data.oMf[self.frames.jig], self.data.oMf[self.frames.tool]
+        relative = self._relative_jacobian_from_data(tool.translation - jig.translation)
+        return (jig.rotation.T @ relative.reshape(2, 3, -1)).reshape(6, -1) if in_jig else relative
 
     def relative_pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """({}^dC_E, {}^dr_E, relative Jacobian in the jig frame) in one kinematics pass (for IK, seed 004 Eq. 16)."""
@@ -160,20 +162,18 @@ class RobotModel:
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
         jig, tool = self.data.oMf[self.frames.jig], self.data.oMf[self.frames.tool]
-        rotation_t = jig.rotation.T
-        return rotation_t @ tool.rotation, rotation_t @ (tool.translation - jig.translation), self._relative_jacobian_from_data(True)
+        rotation_t, lever = jig.rotation.T, tool.translation - jig.translation
+        relative = self._relative_jacobian_from_data(lever)
+        return rotation_t @ tool.rotation, rotation_t @ lever, (rotation_t @ relative.reshape(2, 3, -1)).reshape(6, -1)
 
-    def _relative_jacobian_from_data(self, in_jig: bool) -> np.ndarray:
+    def _relative_jacobian_from_data(self, lever: np.ndarray) -> np.ndarray:
+        """Relative Jacobian in the base frame from the computed joint Jacobians; lever = tool point − jig origin."""
         relative = pin.getFrameJacobian(self.model, self.data, self.frames.tool, pin.LOCAL_WORLD_ALIGNED)
         if self.description.has_platform:  # the jig moves: subtract the motion of its point under the tool
             jig_j = pin.getFrameJacobian(self.model, self.data, self.frames.jig, pin.LOCAL_WORLD_ALIGNED)
-            lever = self.data.oMf[self.frames.tool].translation - self.data.oMf[self.frames.jig].translation
             relative = relative - jig_j
             relative[:3] += pin.skew(lever) @ jig_j[3:]
-        if not in_jig:
-            return relative
-        rotation_t = self.data.oMf[self.frames.jig].rotation.T
-        return np.vstack((rotation_t @ relative[:3], rotation_t @ relative[3:]))
+        return relative
 
     def relative_bias_acceleration(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """J̇_rel q̇ in the jig frame: relative tool acceleration at q̈ = 0 (for q̈ = J⁺(p̈ − J̇q̇), seed 002 Eq. 16).

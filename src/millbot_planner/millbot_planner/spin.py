@@ -96,29 +96,23 @@ def fix_tool_heading(plan: Plan) -> Plan:
 def heading_breakpoints(t: np.ndarray, psi: np.ndarray, tolerance: float = HEADING_TOLERANCE) -> list[list[float]]:
     """[[t, ψ], …] whose linear interpolation stays within ``tolerance`` of ψ at every sample ([] if ψ ≡ 0).
 
-    Ramer–Douglas–Peucker on the samples (vertical distance), every open interval split in the same round.
+    Ramer–Douglas–Peucker on the samples (vertical distance), iterative.
     """
     if not np.any(np.abs(psi) > tolerance):
         return []
     keep = np.zeros(len(t), bool)
     keep[[0, -1]] = True
-    first, last = np.array([0]), np.array([len(t) - 1])
-    while True:
-        wide = last - first >= 2
-        first, last = first[wide], last[wide]
-        if not first.size:
-            break
-        sizes = last - first - 1  # inner samples of each interval
-        starts = np.cumsum(sizes) - sizes
-        owner = np.repeat(np.arange(len(first)), sizes)
-        inner = np.arange(int(sizes.sum())) - starts[owner] + first[owner] + 1
-        a, b = first[owner], last[owner]
-        line = psi[a] + (psi[b] - psi[a]) * (t[inner] - t[a]) / (t[b] - t[a])
+    pending = [(0, len(t) - 1)]
+    while pending:
+        first, last = pending.pop()
+        if last - first < 2:
+            continue
+        inner = slice(first + 1, last)
+        line = psi[first] + (psi[last] - psi[first]) * (t[inner] - t[first]) / (t[last] - t[first])
         deviation = np.abs(psi[inner] - line)
-        worst = np.maximum.reduceat(deviation, starts)
-        hits = np.flatnonzero(deviation == worst[owner])
-        split = inner[hits[np.searchsorted(hits, starts)]]  # the first sample of largest deviation
-        over = worst > tolerance
-        keep[split[over]] = True
-        first, last = np.r_[first[over], split[over]], np.r_[split[over], last[over]]
+        worst = int(np.argmax(deviation))
+        if deviation[worst] > tolerance:
+            split = first + 1 + worst
+            keep[split] = True
+            pending += [(first, split), (split, last)]
     return [[float(t[k]), float(psi[k])] for k in np.flatnonzero(keep)]
