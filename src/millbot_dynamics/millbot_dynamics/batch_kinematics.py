@@ -27,6 +27,7 @@ import numpy as np
 
 from .description import RobotDescription
 from .model import RobotModel
+from .transforms import cross
 
 ARM_JOINTS = 6
 
@@ -88,11 +89,6 @@ def robot_geometry(robot: RobotModel) -> ChainGeometry:
     return geometry
 
 
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """u × v over axis 0 (component-first vectors, any trailing shape)."""
-    return np.stack((u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]))
-
-
 @dataclass(frozen=True)
 class RelativeKinematics:
     """Tool pose and relative Jacobian of N configurations in the jig frame, with the arm columns J̇q̇ needs."""
@@ -119,8 +115,8 @@ class RelativeKinematics:
         spin, sweep = self.axes * rates, self.levers * rates        # w_i, u_i
         before = np.cumsum(spin, axis=1) - spin                     # ω_{i−1}
         beyond = np.cumsum(sweep[:, ::-1], axis=1)[:, ::-1]         # Σ_{k≥i} u_k
-        linear = (_cross(before, sweep) + _cross(spin, beyond)).sum(axis=1)
-        return np.concatenate((linear, _cross(before, spin).sum(axis=1))).T
+        linear = (cross(before, sweep) + cross(spin, beyond)).sum(axis=1)
+        return np.concatenate((linear, cross(before, spin).sum(axis=1))).T
 
 
 def relative_kinematics(geometry: ChainGeometry, q: np.ndarray) -> RelativeKinematics:
@@ -143,7 +139,7 @@ def relative_kinematics(geometry: ChainGeometry, q: np.ndarray) -> RelativeKinem
     frame = np.stack((x, y, z), axis=1)                                           # (3, 3, N) {}^dC_6
     tool_point = position + np.einsum("icn,c->in", frame, geometry.tool_offset)
     rotation = np.einsum("icn,cj->nij", frame, geometry.tool_rotation)
-    levers = _cross(axes, tool_point[:, None] - origins)
+    levers = cross(axes, tool_point[:, None] - origins)
     jacobian = np.empty((count, 6, geometry.n_joints))
     jacobian[:, :3, :ARM_JOINTS] = levers.transpose(2, 0, 1)
     jacobian[:, 3:, :ARM_JOINTS] = axes.transpose(2, 0, 1)

@@ -6,11 +6,16 @@ R(α, β, η) = Rx(α)·Ry(β)·Rz(η), angles in rad.
 Surface frame (tool frame E must coincide with it, seed 004 Eq. 5): z = unit surface normal (out of the
 part), x = unit path heading projected onto the tangent plane (x ⟂ z exactly), y = z × x. The functions
 below also return the first and second derivatives of that frame with respect to a curve parameter u from
-the derivatives of the (not necessarily unit) heading h(u) and normal n(u), all vectorised over (K, 3).
+the derivatives of the (not necessarily unit) heading h(u) and normal n(u), vectorised over K points stored
+component first ((3, K): every operation runs over rows of K numbers), ``surface_frame`` over (K, 3).
 """
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
+
+from millbot_dynamics.transforms import cross
 
 
 def cardan_to_rotation(angles: np.ndarray) -> np.ndarray:
@@ -43,40 +48,66 @@ def vee(matrix: np.ndarray) -> np.ndarray:
                            matrix[..., 1, 0] - matrix[..., 0, 1]), axis=-1)
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("...i,...i->...", a, b)[..., None]
+def norm(v: np.ndarray) -> np.ndarray:
+    """|v| of component-first vectors (3, …): √((v₀² + v₁²) + v₂²), the sums of np.linalg.norm over a (…, 3) row."""
+    return np.sqrt((v[0] * v[0] + v[1] * v[1]) + v[2] * v[2])
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a·b of component-first vectors (3, …), summed (a₀b₀ + a₂b₂) + a₁b₁ as np.einsum sums two contiguous (…, 3)
+    rows (the frames' former row layout: same bits)."""
+    return (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1]
+
+
+def dot_in_order(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a·b of component-first vectors summed (a₀b₀ + a₁b₁) + a₂b₂, as np.einsum sums a strided (…, 3) row."""
+    return (a[0] * b[0] + a[1] * b[1]) + a[2] * b[2]
+
+
+def matrices(columns: np.ndarray) -> np.ndarray:
+    """(K, 3, 3) C-contiguous matrices of component-first ones (3, 3, K)."""
+    return np.ascontiguousarray(columns.transpose(2, 0, 1))
 
 
 def _normalized(v: np.ndarray, v1: np.ndarray, v2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Unit vector e = v/|v| and its first two derivatives from those of v (from v = r e)."""
-    r = np.linalg.norm(v, axis=-1, keepdims=True)
+    """Unit vector e = v/|v| and its first two derivatives from those of v (from v = r e), component first."""
+    r = norm(v)
     e = v / r
-    r1 = _dot(e, v1)
+    r1 = dot(e, v1)
     e1 = (v1 - r1 * e) / r
-    r2 = _dot(e1, v1) + _dot(e, v2)
+    r2 = dot(e1, v1) + dot(e, v2)
     e2 = (v2 - r2 * e - 2.0 * r1 * e1) / r
     return e, e1, e2
 
 
-def surface_frame(heading: tuple[np.ndarray, np.ndarray, np.ndarray],
-                  normal: tuple[np.ndarray, np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def surface_axes(heading: tuple[np.ndarray, np.ndarray, np.ndarray], normal: tuple[np.ndarray, np.ndarray, np.ndarray],
+                 heading_dot: Callable[[np.ndarray, np.ndarray], np.ndarray] = dot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """R = [x y z] with z = n/|n|, x = unit(h − (h·z)z), y = z × x, and dR/du, d²R/du² (seed 002 §III-a).
 
-    ``heading`` and ``normal`` are (value, first, second derivative) triples of (K, 3) arrays.
+    ``heading`` and ``normal`` are (value, first, second derivative) triples of component-first vectors (3, K)
+    (broadcastable); the three results are (3, 3, K): [i, j, k] = component i of axis j at point k. The products
+    h·z are summed by ``heading_dot`` (``dot_in_order`` for a heading that came as a strided row).
     """
     z, z1, z2 = _normalized(*normal)
     h, h1, h2 = heading
-    hz = _dot(h, z)
-    hz1 = _dot(h1, z) + _dot(h, z1)
-    hz2 = _dot(h2, z) + 2.0 * _dot(h1, z1) + _dot(h, z2)
+    hz = heading_dot(h, z)
+    hz1 = heading_dot(h1, z) + heading_dot(h, z1)
+    hz2 = heading_dot(h2, z) + 2.0 * heading_dot(h1, z1) + heading_dot(h, z2)
     p = h - hz * z
     p1 = h1 - hz1 * z - hz * z1
     p2 = h2 - hz2 * z - 2.0 * hz1 * z1 - hz * z2
     x, x1, x2 = _normalized(p, p1, p2)
-    y = np.cross(z, x)
-    y1 = np.cross(z1, x) + np.cross(z, x1)
-    y2 = np.cross(z2, x) + 2.0 * np.cross(z1, x1) + np.cross(z, x2)
-    return (np.stack((x, y, z), axis=-1), np.stack((x1, y1, z1), axis=-1), np.stack((x2, y2, z2), axis=-1))
+    y = cross(z, x)
+    y1 = cross(z1, x) + cross(z, x1)
+    y2 = cross(z2, x) + 2.0 * cross(z1, x1) + cross(z, x2)
+    return np.stack((x, y, z), axis=1), np.stack((x1, y1, z1), axis=1), np.stack((x2, y2, z2), axis=1)
+
+
+def surface_frame(heading: tuple[np.ndarray, np.ndarray, np.ndarray],
+                  normal: tuple[np.ndarray, np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``surface_axes`` for (value, first, second derivative) triples of (K, 3) arrays: R, R', R'' (K, 3, 3)."""
+    columns = [tuple(np.asarray(v, float).T for v in triple) for triple in (heading, normal)]
+    return tuple(matrices(axes) for axes in surface_axes(*columns))
 
 
 def axis_angle_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:

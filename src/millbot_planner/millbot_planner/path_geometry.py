@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import BSpline, make_interp_spline, make_splprep
 
-from .frames import surface_frame
+from .frames import dot, norm, surface_axes
 from .toolpath import ToolPath, ToolPathError
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)  # the arc-length table's intervals
@@ -84,7 +84,8 @@ class GeometrySettings:
 
 @dataclass(frozen=True)
 class CurveSample:
-    """Arc-length derivatives of the curve and frame at K points: P, P', P'', P''' (K, 3); R, R', R'' (K, 3, 3)."""
+    """Arc-length derivatives of the curve and frame at K points, component first: P, P', P'', P''' (3, K);
+    R, R', R'' (3, 3, K), [i, j, k] = component i of the frame's axis j (x, y, z) at point k (``frames.matrices``)."""
 
     P: np.ndarray
     P1: np.ndarray
@@ -93,10 +94,6 @@ class CurveSample:
     R: np.ndarray
     R1: np.ndarray
     R2: np.ndarray
-
-
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("...i,...i->...", a, b)[..., None]
 
 
 class _Piece:
@@ -110,11 +107,11 @@ class _Piece:
         self.length = float(self._s_nodes[-1])
 
     def local(self, u: np.ndarray) -> tuple[tuple[np.ndarray, ...], _Triple, _Triple]:
-        """((P, P_u, P_uu, P_uuu), (h, h_u, h_uu), (n, n_u, n_uu)) at parameters u."""
+        """((P, P_u, P_uu, P_uuu), (h, h_u, h_uu), (n, n_u, n_uu)) at parameters u, component first (3, K)."""
         raise NotImplementedError
 
     def _speed(self, u: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(self.local(u)[0][1], axis=-1)
+        return norm(self.local(u)[0][1])
 
     def _integral(self, a: np.ndarray, b: np.ndarray, rule: tuple[np.ndarray, np.ndarray] = (_GL_X, _GL_W)) -> np.ndarray:
         """∫_a^b |P_u| du by Gauss–Legendre (8 points unless ``rule`` says otherwise; vectorised over intervals)."""
@@ -143,16 +140,15 @@ class _Piece:
         """Arc-length derivatives of position and frame at local arc lengths s (chain rule through u(s))."""
         u = self.u_of_s(s)
         (P, Pu, Puu, Puuu), heading, normal = self.local(u)
-        sigma = np.linalg.norm(Pu, axis=-1, keepdims=True)
-        sigma1 = _dot(Pu, Puu) / sigma
-        sigma2 = (_dot(Puu, Puu) + _dot(Pu, Puuu)) / sigma - sigma1**2 / sigma
+        sigma = norm(Pu)
+        sigma1 = dot(Pu, Puu) / sigma
+        sigma2 = (dot(Puu, Puu) + dot(Pu, Puuu)) / sigma - sigma1**2 / sigma
         u1 = 1.0 / sigma
         u2 = -sigma1 / sigma**3
         u3 = -sigma2 / sigma**4 + 3.0 * sigma1**2 / sigma**5
-        R, Ru, Ruu = surface_frame(heading, normal)
-        w1, w2 = u1[..., None], u2[..., None]
+        R, Ru, Ruu = surface_axes(heading, normal)
         return CurveSample(P=P, P1=Pu * u1, P2=Puu * u1**2 + Pu * u2, P3=Puuu * u1**3 + 3 * Puu * u1 * u2 + Pu * u3,
-                           R=R, R1=Ru * w1, R2=Ruu * w1**2 + Ru * w2)
+                           R=R, R1=Ru * u1, R2=Ruu * u1**2 + Ru * u2)
 
 
 class _Line(_Piece):
@@ -180,12 +176,12 @@ class _Line(_Piece):
         return np.clip(np.asarray(s, float), 0.0, self.length)
 
     def local(self, u):
-        u = np.asarray(u, float)[:, None]
-        zero = np.zeros((len(u), 3))
-        P = self.a + u * self.direction
-        Pu = np.broadcast_to(self.direction, P.shape)
+        u = np.asarray(u, float)
+        zero = np.zeros((3, len(u)))
+        P = self.a[:, None] + u * self.direction[:, None]
+        Pu = np.broadcast_to(self.direction[:, None], P.shape)
         dn = (self.nb - self.na) / self.length
-        normal = (self.na + u * dn, np.broadcast_to(dn, P.shape), zero)
+        normal = (self.na[:, None] + u * dn[:, None], np.broadcast_to(dn[:, None], P.shape), zero)
         if self.turn is None:
             return (P, Pu, zero, zero), (Pu, zero, zero), normal
         tau = u / self.length
@@ -194,7 +190,8 @@ class _Line(_Piece):
         w2 = 60 * tau * (1 - tau) * (1 - 2 * tau) / self.length**2
         theta, theta1, theta2 = self._angle * w, self._angle * w1, self._angle * w2
         c, s = np.cos(theta), np.sin(theta)
-        along, across = c * self._h_in + s * self._axis_cross, -s * self._h_in + c * self._axis_cross
+        h_in, axis_cross = self._h_in[:, None], self._axis_cross[:, None]
+        along, across = c * h_in + s * axis_cross, -s * h_in + c * axis_cross
         heading = (along, theta1 * across, theta2 * across - theta1**2 * along)
         return (P, Pu, zero, zero), heading, normal
 
@@ -207,12 +204,12 @@ class _Spline(_Piece):
         super().__init__(u0, u1, 4 * knots)
 
     def _speed(self, u: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(self.position(u, 1), axis=-1)
+        return norm(self.position(u, 1).T)
 
     def local(self, u):
         u = np.asarray(u, float)
-        P = tuple(self.position(u, order) for order in range(4))
-        n = tuple(self.normal(u, order) for order in range(3))
+        P = tuple(np.ascontiguousarray(self.position(u, order).T) for order in range(4))
+        n = tuple(np.ascontiguousarray(self.normal(u, order).T) for order in range(3))
         return P, (P[1], P[2], P[3]), n
 
     def trimmed(self, s_start: float, s_end: float) -> _Spline:
@@ -236,20 +233,23 @@ class _Blend(_Piece):
             data = [value * scale**order for end in (end_a, end_b) for order, value in enumerate(end)]
             return _HERMITE @ np.stack(data)
 
-        self._position = coefficients((a.P[0], a.P1[0], a.P2[0], a.P3[0]), (b.P[0], b.P1[0], b.P2[0], b.P3[0]))
-        self._normal = coefficients((a.R[0, :, 2], a.R1[0, :, 2], a.R2[0, :, 2], zero),
-                                    (b.R[0, :, 2], b.R1[0, :, 2], b.R2[0, :, 2], zero))
-        self._heading = (coefficients((a.R[0, :, 0], a.R1[0, :, 0], a.R2[0, :, 0], zero),
-                                      (b.R[0, :, 0], b.R1[0, :, 0], b.R2[0, :, 0], zero))
+        self._position = coefficients((a.P[:, 0], a.P1[:, 0], a.P2[:, 0], a.P3[:, 0]),
+                                      (b.P[:, 0], b.P1[:, 0], b.P2[:, 0], b.P3[:, 0]))
+        self._normal = coefficients((a.R[:, 2, 0], a.R1[:, 2, 0], a.R2[:, 2, 0], zero),
+                                    (b.R[:, 2, 0], b.R1[:, 2, 0], b.R2[:, 2, 0], zero))
+        self._heading = (coefficients((a.R[:, 0, 0], a.R1[:, 0, 0], a.R2[:, 0, 0], zero),
+                                      (b.R[:, 0, 0], b.R1[:, 0, 0], b.R2[:, 0, 0], zero))
                          if interpolate_heading else None)
         super().__init__(0.0, 1.0, 32)
 
     def local(self, u):
         bases = [_powers(u, order) for order in range(_DERIVATIVES)]  # (K, 8) each
-        P = tuple(basis @ self._position for basis in bases)
-        n = tuple(basis @ self._normal for basis in bases[:3])
-        h = (P[1], P[2], P[3]) if self._heading is None else tuple(basis @ self._heading for basis in bases[:3])
-        return P, h, n
+
+        def values(coefficients: np.ndarray, orders: int) -> tuple[np.ndarray, ...]:
+            return tuple(np.ascontiguousarray((basis @ coefficients).T) for basis in bases[:orders])
+
+        P, n = values(self._position, _DERIVATIVES), values(self._normal, 3)
+        return P, (P[1], P[2], P[3]) if self._heading is None else values(self._heading, 3), n
 
 
 def blend_distance(deflection: float, tolerance: float) -> float:
@@ -277,6 +277,8 @@ class RunGeometry:
         self.first_point, self.last_point = first_point, last_point
         self.starts = np.array([i.start for i in info])
         self.length = float(info[-1].start + info[-1].length)
+        self._before, self._after = np.array([i.segment_before for i in info]), np.array([i.segment_after for i in info])
+        self._split = self.starts + np.array([i.split for i in info])
 
     def piece_index(self, s: np.ndarray) -> np.ndarray:
         """Index of the piece holding run arc length s."""
@@ -286,24 +288,23 @@ class RunGeometry:
         """ToolPath segment index at run arc length s (blends switch at their middle)."""
         s = np.asarray(s, float)
         k = self.piece_index(s)
-        before = np.array([i.segment_before for i in self.info])[k]
-        after = np.array([i.segment_after for i in self.info])[k]
-        split = (self.starts + np.array([i.split for i in self.info]))[k]
-        return np.where(s < split, before, after)
+        return np.where(s < self._split[k], self._before[k], self._after[k])
 
     def evaluate(self, s: np.ndarray) -> CurveSample:
         """CurveSample at run arc lengths s (any order)."""
         s = np.asarray(s, float)
         k = self.piece_index(s)
-        out = {name: np.empty((len(s), 3)) for name in ("P", "P1", "P2", "P3")}
-        out.update({name: np.empty((len(s), 3, 3)) for name in ("R", "R1", "R2")})
+        if (k == k[0]).all():  # one piece (most time-law chunks)
+            return self.pieces[k[0]].evaluate(s - self.starts[k[0]])
+        out = {name: np.empty((3, len(s))) for name in ("P", "P1", "P2", "P3")}
+        out.update({name: np.empty((3, 3, len(s))) for name in ("R", "R1", "R2")})
         order = np.argsort(k, kind="stable")
         bounds = np.r_[0, np.cumsum(np.bincount(k, minlength=len(self.pieces)))]
         for index in np.flatnonzero(np.diff(bounds)):
             chosen = order[bounds[index]:bounds[index + 1]]
             sample = self.pieces[index].evaluate(s[chosen] - self.starts[index])
             for name in out:
-                out[name][chosen] = getattr(sample, name)
+                out[name][..., chosen] = getattr(sample, name)
         return CurveSample(**out)
 
 
@@ -361,7 +362,7 @@ def _trim(piece: _Piece, start: float, end: float, turn) -> _Piece:
 
 def _end_tangent(piece: _Piece, at_end: bool) -> np.ndarray:
     """Unit tangent at the start or the end of a piece (no frame needed)."""
-    tangent = piece.local(np.array([piece.u1 if at_end else piece.u0]))[0][1][0]
+    tangent = piece.local(np.array([piece.u1 if at_end else piece.u0]))[0][1][:, 0]
     return tangent / np.linalg.norm(tangent)
 
 

@@ -30,7 +30,9 @@ import enum
 
 import numpy as np
 
-from .frames import surface_frame, vee
+from millbot_dynamics.transforms import cross
+
+from .frames import dot_in_order, matrices, norm, surface_axes, vee
 from .timelaw import SAMPLE_CHUNK, Plan, describe_sample
 
 HEADING_TOLERANCE = 1e-4  # rad (0.07 N of a 700 N force): largest deviation of the piecewise-linear ψ(t) from the sampled one
@@ -53,20 +55,24 @@ class HeadingError(ValueError):
 
 
 def _fix_window(plan: Plan, heading: np.ndarray, window: slice, out: dict[str, np.ndarray]) -> None:
-    """R, ω, ω̇ with x_E on the heading h and the wrapped ψ at the samples ``window`` (``fix_tool_heading``)."""
+    """R, ω, ω̇ with x_E on the heading h and the wrapped ψ at the samples ``window`` (``fix_tool_heading``).
+
+    z_E is the feed frame's: ż = ω × z, z̈ = ω̇ × z + ω × ż, component first (3, K).
+    """
     feed_frame = plan.rotation[window]
-    z = feed_frame[:, :, 2]
-    omega, alpha = plan.angular_velocity[window], plan.angular_acceleration[window]
-    z1 = np.cross(omega, z)
-    z2 = np.cross(alpha, z) + np.cross(omega, z1)
-    fixed = np.broadcast_to(heading, z.shape)
-    sine = np.linalg.norm(np.cross(fixed, z), axis=1)
+    z = feed_frame[:, :, 2].T
+    omega, alpha = plan.angular_velocity[window].T, plan.angular_acceleration[window].T
+    z1 = cross(omega, z)
+    z2 = cross(alpha, z) + cross(omega, z1)
+    fixed = heading[:, None]
+    sine = norm(cross(np.broadcast_to(fixed, z.shape), z))
     close = np.flatnonzero(sine < _MIN_HEADING_SINE)
     if close.size:
         raise HeadingError(f"fixed tool heading at {describe_sample(plan, window.start + int(close[0]))}: the tool axis "
                            f"comes within {np.degrees(np.arcsin(sine[close[0]])):.1f}° of the heading (limit 10°)")
-    zero = np.zeros_like(z)
-    rotation, rate, second = surface_frame((fixed, zero, zero), (z, z1, z2))
+    zero = np.zeros((3, 1))
+    axes = surface_axes((fixed, zero, zero), (z, z1, z2), heading_dot=dot_in_order)
+    rotation, rate, second = (matrices(a) for a in axes)
     transpose = np.swapaxes(rotation, 1, 2)
     x_feed = feed_frame[:, :, 0]
     out["rotation"][window] = rotation

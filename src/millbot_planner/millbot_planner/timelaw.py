@@ -25,8 +25,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .frames import axis_angle_rotation, rotation_log, vee
-from .path_geometry import GeometrySettings, RunGeometry, _Piece, build_run, run_bounds
+from .frames import axis_angle_rotation, matrices, norm, rotation_log, vee
+from .path_geometry import CurveSample, GeometrySettings, RunGeometry, _Piece, build_run, run_bounds
 from .profile import JerkProfile, build_profile
 from .toolpath import SegmentKind, ToolPath
 
@@ -202,6 +202,13 @@ def _level(v: float, v_feed: float) -> float:
     return v_feed * _LEVEL_RATIO ** math.ceil(math.log(v / v_feed) / math.log(_LEVEL_RATIO) - 1e-12)
 
 
+def _frame_rates(sample: CurveSample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(R (K, 3, 3), ω_s = vee(R'Rᵀ), ω_s' = vee(R''Rᵀ) (K, 3)): the frame's rates per unit arc length (module docstring)."""
+    rotation = matrices(sample.R)
+    transpose = np.swapaxes(rotation, 1, 2)
+    return rotation, vee(matrices(sample.R1) @ transpose), vee(matrices(sample.R2) @ transpose)
+
+
 def _chunk_limits(piece: _Piece, v_feed: float, config: TimeLawConfig) -> tuple[int, np.ndarray, np.ndarray]:
     """(number of chunks, speed limit, tangential acceleration limit of each chunk) of one piece (module docstring)."""
     limits = config.limits
@@ -209,12 +216,12 @@ def _chunk_limits(piece: _Piece, v_feed: float, config: TimeLawConfig) -> tuple[
     chunks = max(1, math.ceil(piece.length / config.limit_chunk))
     per_chunk = max(8, math.ceil(piece.length / chunks / config.limit_step))
     sample = piece.evaluate(np.linspace(0.0, piece.length, chunks * per_chunk + 1))
-    transpose = np.swapaxes(sample.R, 1, 2)
+    _, omega_s, omega_s1 = _frame_rates(sample)
     windows = per_chunk * np.arange(chunks)[:, None] + np.arange(per_chunk + 1)  # chunk c: samples c·m … (c+1)·m
-    kappa = _LIMIT_MARGIN * np.linalg.norm(sample.P2, axis=1)[windows]
-    third = _LIMIT_MARGIN * np.linalg.norm(sample.P3, axis=1)[windows]
-    rate = np.maximum((_LIMIT_MARGIN * np.linalg.norm(vee(sample.R1 @ transpose), axis=1))[windows].max(axis=1), 1e-300)
-    rate1 = np.maximum((_LIMIT_MARGIN * np.linalg.norm(vee(sample.R2 @ transpose), axis=1))[windows].max(axis=1), 1e-300)
+    kappa = _LIMIT_MARGIN * norm(sample.P2)[windows]
+    third = _LIMIT_MARGIN * norm(sample.P3)[windows]
+    rate = np.maximum((_LIMIT_MARGIN * np.linalg.norm(omega_s, axis=1))[windows].max(axis=1), 1e-300)
+    rate1 = np.maximum((_LIMIT_MARGIN * np.linalg.norm(omega_s1, axis=1))[windows].max(axis=1), 1e-300)
     accel = np.minimum(limits.tangential_acceleration, alpha_half / rate)
     speed = np.minimum.reduce([np.full(chunks, v_feed), np.sqrt(limits.normal_acceleration / np.maximum(kappa, 1e-300)).min(axis=1),
                                limits.max_angular_velocity / rate, np.sqrt(alpha_half / rate1),
@@ -242,7 +249,7 @@ def _intervals(run: RunGeometry, feed: np.ndarray, config: TimeLawConfig) -> tup
 
 def _frame_at(run: RunGeometry, at_end: bool) -> tuple[np.ndarray, np.ndarray]:
     sample = run.evaluate(np.array([run.length if at_end else 0.0]))
-    return sample.P[0], sample.R[0]
+    return sample.P[:, 0], matrices(sample.R)[0]
 
 
 def _timeline(path: ToolPath, config: TimeLawConfig) -> tuple[list[_Block], list[RunGeometry]]:
@@ -301,12 +308,11 @@ def _sample_motion(block: _Block, local: np.ndarray, out: dict[str, np.ndarray],
     """Samples of a motion run through s(t): ṗ = P'ṡ, p̈ = P''ṡ² + P's̈, ω = ω_s ṡ, ω̇ = ω_s' ṡ² + ω_s s̈ (module docstring)."""
     s, sd, sdd = block.profile.evaluate(local)
     curve = block.run.evaluate(s)
-    transpose = np.swapaxes(curve.R, 1, 2)
-    omega_s, omega_s1 = vee(curve.R1 @ transpose), vee(curve.R2 @ transpose)
-    out["position"][window] = curve.P
-    out["rotation"][window] = curve.R
-    out["velocity"][window] = curve.P1 * sd[:, None]
-    out["acceleration"][window] = curve.P2 * (sd**2)[:, None] + curve.P1 * sdd[:, None]
+    rotation, omega_s, omega_s1 = _frame_rates(curve)
+    out["position"][window] = curve.P.T
+    out["rotation"][window] = rotation
+    out["velocity"][window] = (curve.P1 * sd).T
+    out["acceleration"][window] = (curve.P2 * sd**2 + curve.P1 * sdd).T
     out["angular_velocity"][window] = omega_s * sd[:, None]
     out["angular_acceleration"][window] = omega_s1 * (sd**2)[:, None] + omega_s * sdd[:, None]
     out["arc_length"][window] = block.s_offset + s
