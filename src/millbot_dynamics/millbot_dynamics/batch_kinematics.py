@@ -111,7 +111,7 @@ class RelativeKinematics:
         columns, ż_i = ω_{i−1} × z_i and d/dt (p − p_i) = ω_{i−1} × (p − p_i) + Σ_{k≥i} u_k, give (with the
         Jacobi identity) J̇q̇ = Σ_i [ω_{i−1} × u_i + w_i × Σ_{k≥i} u_k;  ω_{i−1} × w_i].
         """
-        rates = np.asarray(qd, float).T[:ARM_JOINTS]
+        rates = np.ascontiguousarray(np.asarray(qd, float).T[:ARM_JOINTS])
         spin, sweep = self.axes * rates, self.levers * rates        # w_i, u_i
         before = np.cumsum(spin, axis=1) - spin                     # ω_{i−1}
         beyond = np.cumsum(sweep[:, ::-1], axis=1)[:, ::-1]         # Σ_{k≥i} u_k
@@ -129,7 +129,8 @@ def relative_kinematics(geometry: ChainGeometry, q: np.ndarray) -> RelativeKinem
     x, y, z = (np.repeat(geometry.base_rotation[:, c, None], count, axis=1) for c in range(3))
     position = np.broadcast_to(base, (3, count))
     axes, origins = np.empty((3, ARM_JOINTS, count)), np.empty((3, ARM_JOINTS, count))
-    cos_q, sin_q = np.cos(q[:, :ARM_JOINTS].T), np.sin(q[:, :ARM_JOINTS].T)
+    angles = np.ascontiguousarray(q[:, :ARM_JOINTS].T)
+    cos_q, sin_q = np.cos(angles), np.sin(angles)
     for i in range(ARM_JOINTS):  # frame i = frame i−1 · Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i)
         axes[:, i], origins[:, i] = z, position
         u = cos_q[i] * x + sin_q[i] * y
@@ -138,7 +139,10 @@ def relative_kinematics(geometry: ChainGeometry, q: np.ndarray) -> RelativeKinem
         x, y, z = u, geometry.cos_alpha[i] * v + geometry.sin_alpha[i] * z, geometry.cos_alpha[i] * z - geometry.sin_alpha[i] * v
     frame = np.stack((x, y, z), axis=1)                                           # (3, 3, N) {}^dC_6
     tool_point = position + np.einsum("icn,c->in", frame, geometry.tool_offset)
-    rotation = np.einsum("icn,cj->nij", frame, geometry.tool_rotation)
+    rotation = np.empty((count, 3, 3))
+    for i, j in np.ndindex(3, 3):  # Σ_c frame[i, c] C_E[c, j], summed in order
+        rotation[:, i, j] = (frame[i, 0] * geometry.tool_rotation[0, j] + frame[i, 1] * geometry.tool_rotation[1, j]
+                             + frame[i, 2] * geometry.tool_rotation[2, j])
     levers = cross(axes, tool_point[:, None] - origins)
     jacobian = np.empty((count, 6, geometry.n_joints))
     jacobian[:, :3, :ARM_JOINTS] = levers.transpose(2, 0, 1)

@@ -124,16 +124,17 @@ class _Workspace:
 
     def twist(self, samples: np.ndarray | slice | int) -> np.ndarray:
         """[ṗ; ω] of the plan at ``samples``."""
-        return np.hstack((self.plan.velocity[samples], self.plan.angular_velocity[samples]))
+        return np.concatenate((self.plan.velocity[samples], self.plan.angular_velocity[samples]), axis=-1)
 
     def accel(self, samples: np.ndarray | slice | int) -> np.ndarray:
         """[p̈; ω̇] of the plan at ``samples``."""
-        return np.hstack((self.plan.acceleration[samples], self.plan.angular_acceleration[samples]))
+        return np.concatenate((self.plan.acceleration[samples], self.plan.angular_acceleration[samples]), axis=-1)
 
     def warm_start(self, samples: np.ndarray | int, previous: np.ndarray | int) -> np.ndarray:
         """q + q̇Δt + ½q̈Δt² of the samples ``previous`` at the times of ``samples`` (the Newton start of seed 004 Eq. 16)."""
-        step = np.asarray(self.t[samples] - self.t[previous])[..., None]
-        return self.q[previous] + self.qd[previous] * step + 0.5 * self.qdd[previous] * step ** 2
+        step = self.t[samples] - self.t[previous]
+        step = step[:, None] if np.ndim(step) else float(step)
+        return self.q[previous] + self.qd[previous] * step + 0.5 * self.qdd[previous] * (step * step)
 
 
 def solve_joint_trajectory(robot: RobotModel, plan: Plan, settings: IKSettings = IKSettings()) -> tuple[JointTrajectory, np.ndarray]:
@@ -186,7 +187,7 @@ def _solve_one_by_one(work: _Workspace, samples: range | tuple[int, ...], previo
         for iteration in range(limit + 1):  # the last pass only checks the last step
             rotation, position, jacobian = robot.relative_pose_and_jacobian(q)
             error = _pose_error(rotation, position, plan.rotation[k], plan.position[k])
-            if error[:3] @ error[:3] < tolerance[0] and error[3:] @ error[3:] < tolerance[1]:
+            if np.dot(error[:3], error[:3]) < tolerance[0] and np.dot(error[3:], error[3:]) < tolerance[1]:
                 break
             if iteration == limit:
                 raise PlanningError(f"unreachable {describe_sample(plan, k)}: inverse kinematics did not converge in {limit} "
