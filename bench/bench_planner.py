@@ -123,7 +123,7 @@ def rss_main(duration: float) -> None:
 def main() -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--rss", action="store_true", help="internal: the peak-RSS child process")
-    p.add_argument("--duration", type=float, default=None, help="plan only the pocket's first seconds (default: all; quick 20)")
+    p.add_argument("--duration", type=float, default=None, help="the pocket's first seconds (default all, quick 20)")
     args = p.parse_args()
     duration = args.duration if args.duration is not None else (QUICK_DURATION if args.quick else 0.0)
     if args.rss:

@@ -125,8 +125,10 @@ def main() -> int:
         worst = max([worst, *numeric] + [float("inf")] * (len(diffs) - len(numeric)))
         largest = max(diffs, key=lambda k: diffs[k] if isinstance(diffs[k], float) else float("inf"))
         identical = all(d == 0.0 for d in diffs.values())
-        changed = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in diffs.items() if v != 0.0)
-        print(f"{name}: " + ("bit-identical" if identical else f"max difference {diffs[largest]} in {largest}; {changed}"))
+        changed = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
+                            for k, v in diffs.items() if v != 0.0)
+        summary = "bit-identical" if identical else f"max difference {diffs[largest]} in {largest}; {changed}"
+        print(f"{name}: {summary}")
     if args.action == "compare":
         print(f"largest difference over all cases: {worst:.3g}")
     return 0 if worst <= 1e-12 else 1

@@ -50,5 +50,5 @@ def dh_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
 
 
 def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """u × v over axis 0 (component-first vectors, any trailing shape); the same products and differences as np.cross."""
+    """u × v over axis 0 (component-first vectors, any trailing shape), with np.cross's products and differences."""
     return np.stack((u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]))

@@ -81,7 +81,8 @@ def _normalized(v: np.ndarray, v1: np.ndarray, v2: np.ndarray) -> tuple[np.ndarr
 
 
 def surface_axes(heading: tuple[np.ndarray, np.ndarray, np.ndarray], normal: tuple[np.ndarray, np.ndarray, np.ndarray],
-                 heading_dot: Callable[[np.ndarray, np.ndarray], np.ndarray] = dot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 heading_dot: Callable[[np.ndarray, np.ndarray], np.ndarray] = dot,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """R = [x y z] with z = n/|n|, x = unit(h − (h·z)z), y = z × x, and dR/du, d²R/du² (seed 002 §III-a).
 
     ``heading`` and ``normal`` are (value, first, second derivative) triples of component-first vectors (3, K)

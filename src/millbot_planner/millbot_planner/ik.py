@@ -203,7 +203,8 @@ def _solve_one_by_one(work: _Workspace, samples: range | tuple[int, ...], previo
         qd, qdd = work.qd[k], work.qdd[k]
         platform_part = jacobian[:, ARM_JOINTS:]
         qd[:ARM_JOINTS] = inverse @ (work.twist(k) - platform_part @ qd[ARM_JOINTS:])
-        qdd[:ARM_JOINTS] = inverse @ (work.accel(k) - robot.relative_bias_acceleration(q, qd) - platform_part @ qdd[ARM_JOINTS:])
+        qdd[:ARM_JOINTS] = inverse @ (work.accel(k) - robot.relative_bias_acceleration(q, qd)
+                                      - platform_part @ qdd[ARM_JOINTS:])
         work.q[k] = q
         jacobians.append(jacobian[:, :ARM_JOINTS])
         previous = k

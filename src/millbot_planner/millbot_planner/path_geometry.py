@@ -277,7 +277,8 @@ class RunGeometry:
         self.first_point, self.last_point = first_point, last_point
         self.starts = np.array([i.start for i in info])
         self.length = float(info[-1].start + info[-1].length)
-        self._before, self._after = np.array([i.segment_before for i in info]), np.array([i.segment_after for i in info])
+        self._before = np.array([i.segment_before for i in info])
+        self._after = np.array([i.segment_after for i in info])
         self._split = self.starts + np.array([i.split for i in info])
 
     def piece_index(self, s: np.ndarray) -> np.ndarray:

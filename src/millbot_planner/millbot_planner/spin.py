@@ -68,8 +68,9 @@ def _fix_window(plan: Plan, heading: np.ndarray, window: slice, out: dict[str, n
     sine = norm(cross(np.broadcast_to(fixed, z.shape), z))
     close = np.flatnonzero(sine < _MIN_HEADING_SINE)
     if close.size:
-        raise HeadingError(f"fixed tool heading at {describe_sample(plan, window.start + int(close[0]))}: the tool axis "
-                           f"comes within {np.degrees(np.arcsin(sine[close[0]])):.1f}° of the heading (limit 10°)")
+        where = describe_sample(plan, window.start + int(close[0]))
+        raise HeadingError(f"fixed tool heading at {where}: the tool axis comes within "
+                           f"{np.degrees(np.arcsin(sine[close[0]])):.1f}° of the heading (limit 10°)")
     zero = np.zeros((3, 1))
     axes = surface_axes((fixed, zero, zero), (z, z1, z2), heading_dot=dot_in_order)
     rotation, rate, second = (matrices(a) for a in axes)
@@ -85,8 +86,8 @@ def _fix_window(plan: Plan, heading: np.ndarray, window: slice, out: dict[str, n
 def fix_tool_heading(plan: Plan) -> Plan:
     """The plan with x_E held on the fixed heading h (module docstring) and the feed heading ψ(t) filled in.
 
-    Angular velocity and acceleration follow from the frame's time derivatives: ω = vee(Ṙ Rᵀ), ω̇ = vee(R̈ Rᵀ) (the symmetric
-    part [ω]² of R̈ Rᵀ drops out). Computed SAMPLE_CHUNK samples at a time.
+    Angular velocity and acceleration follow from the frame's time derivatives: ω = vee(Ṙ Rᵀ), ω̇ = vee(R̈ Rᵀ) (the
+    symmetric part [ω]² of R̈ Rᵀ drops out). Computed SAMPLE_CHUNK samples at a time.
     """
     count = len(plan.t)
     out = {"rotation": np.empty((count, 3, 3)), "angular_velocity": np.empty((count, 3)),

@@ -203,7 +203,8 @@ def _level(v: float, v_feed: float) -> float:
 
 
 def _frame_rates(sample: CurveSample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(R (K, 3, 3), ω_s = vee(R'Rᵀ), ω_s' = vee(R''Rᵀ) (K, 3)): the frame's rates per unit arc length (module docstring)."""
+    """(R (K, 3, 3), ω_s = vee(R'Rᵀ), ω_s' = vee(R''Rᵀ) (K, 3)): the frame and its rates per unit arc length
+    (module docstring)."""
     rotation = matrices(sample.R)
     transpose = np.swapaxes(rotation, 1, 2)
     return rotation, vee(matrices(sample.R1) @ transpose), vee(matrices(sample.R2) @ transpose)
@@ -223,9 +224,11 @@ def _chunk_limits(piece: _Piece, v_feed: float, config: TimeLawConfig) -> tuple[
     rate = np.maximum((_LIMIT_MARGIN * np.linalg.norm(omega_s, axis=1))[windows].max(axis=1), 1e-300)
     rate1 = np.maximum((_LIMIT_MARGIN * np.linalg.norm(omega_s1, axis=1))[windows].max(axis=1), 1e-300)
     accel = np.minimum(limits.tangential_acceleration, alpha_half / rate)
-    speed = np.minimum.reduce([np.full(chunks, v_feed), np.sqrt(limits.normal_acceleration / np.maximum(kappa, 1e-300)).min(axis=1),
+    jerk_budget = limits.max_jerk - limits.tangential_jerk
+    speed = np.minimum.reduce([np.full(chunks, v_feed),
+                               np.sqrt(limits.normal_acceleration / np.maximum(kappa, 1e-300)).min(axis=1),
                                limits.max_angular_velocity / rate, np.sqrt(alpha_half / rate1),
-                               _jerk_speed(kappa, third, accel[:, None], limits.max_jerk - limits.tangential_jerk).min(axis=1)])
+                               _jerk_speed(kappa, third, accel[:, None], jerk_budget).min(axis=1)])
     return chunks, speed, accel
 
 
@@ -290,7 +293,8 @@ def _timeline(path: ToolPath, config: TimeLawConfig) -> tuple[list[_Block], list
 
 
 def _sample_rest(block: _Block, local: np.ndarray, out: dict[str, np.ndarray], window: slice) -> None:
-    """Samples of a rest block: the tool stands (dwell) or turns in place, R = R_a exp(θ k×): ω = R_a k θ̇, ω̇ = R_a k θ̈."""
+    """Samples of a rest block: the tool stands (dwell) or turns in place, R = R_a exp(θ k×): ω = R_a k θ̇,
+    ω̇ = R_a k θ̈."""
     out["position"][window] = block.rest_position
     out["arc_length"][window] = block.s_offset
     if block.turn_axis is None:
@@ -305,7 +309,8 @@ def _sample_rest(block: _Block, local: np.ndarray, out: dict[str, np.ndarray], w
 
 def _sample_motion(block: _Block, local: np.ndarray, out: dict[str, np.ndarray], window: slice, path: ToolPath,
                    feed: np.ndarray) -> None:
-    """Samples of a motion run through s(t): ṗ = P'ṡ, p̈ = P''ṡ² + P's̈, ω = ω_s ṡ, ω̇ = ω_s' ṡ² + ω_s s̈ (module docstring)."""
+    """Samples of a motion run through s(t): ṗ = P'ṡ, p̈ = P''ṡ² + P's̈, ω = ω_s ṡ, ω̇ = ω_s' ṡ² + ω_s s̈
+    (module docstring)."""
     s, sd, sdd = block.profile.evaluate(local)
     curve = block.run.evaluate(s)
     rotation, omega_s, omega_s1 = _frame_rates(curve)
