@@ -113,8 +113,12 @@ class RelativeKinematics:
         """
         rates = np.ascontiguousarray(np.asarray(qd, float).T[:ARM_JOINTS])
         spin, sweep = self.axes * rates, self.levers * rates        # w_i, u_i
-        before = np.cumsum(spin, axis=1) - spin                     # ω_{i−1}
-        beyond = np.cumsum(sweep[:, ::-1], axis=1)[:, ::-1]         # Σ_{k≥i} u_k
+        before, beyond = np.empty_like(spin), np.empty_like(sweep)  # ω_i = ω_{i−1} + w_i (then − w_i), Σ_{k≥i} u_k
+        before[:, 0], beyond[:, -1] = spin[:, 0], sweep[:, -1]
+        for i in range(1, ARM_JOINTS):  # the running sums of np.cumsum, joint by joint
+            before[:, i] = before[:, i - 1] + spin[:, i]
+            beyond[:, -1 - i] = beyond[:, -i] + sweep[:, -1 - i]
+        before -= spin
         linear = (cross(before, sweep) + cross(spin, beyond)).sum(axis=1)
         return np.concatenate((linear, cross(before, spin).sum(axis=1))).T
 

@@ -51,4 +51,6 @@ def dh_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
 
 def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """u × v over axis 0 (component-first vectors, any trailing shape), with np.cross's products and differences."""
-    return np.stack((u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]))
+    out = np.empty(np.broadcast_shapes(np.shape(u), np.shape(v)))
+    out[0], out[1], out[2] = u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]
+    return out
