@@ -27,6 +27,7 @@ run() {  # name, then the command; its output is shown and kept in results/bench
 run bench_fuzzy python bench/bench_fuzzy.py --json
 python bench/benchlib.py --fuzzy "$out/bench_fuzzy.txt" "$summary" || failed+=(bench_fuzzy)
 run bench_ik python bench/bench_ik.py "${quick[@]}" "${whole[@]}" --summary "$summary"
+run bench_planner python bench/bench_planner.py "${quick[@]}" --summary "$summary"
 run bench_sim python bench/bench_sim.py "${quick[@]}" --summary "$summary"
 run bench_graph python bench/bench_graph.py "${quick[@]}" "${graph[@]}" --summary "$summary"
 run bench_compare python bench/bench_compare.py "${quick[@]}" --summary "$summary"

@@ -4,7 +4,6 @@ Units at this edge follow the seeds (mm, mm/s, rpm); everything passed on is SI.
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
@@ -108,15 +107,6 @@ def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
     return with_approach(path, clearance=values["toolpath.approach_mm"] * MM) if values["toolpath.approach_mm"] > 0 else path
 
 
-def truncated(plan: Plan, duration: float) -> Plan:
-    """The first ``duration`` seconds of a plan (all of it for 0)."""
-    if duration <= 0 or duration >= plan.t[-1]:
-        return plan
-    count = int(np.searchsorted(plan.t, duration + 1e-9, side="right"))
-    fields = {f.name: getattr(plan, f.name) for f in dataclasses.fields(plan)}
-    return Plan(**{k: (v[:count] if isinstance(v, np.ndarray) else v) for k, v in fields.items()})
-
-
 def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
     """Tool path → jerk-limited time law at the control rate → IK (seed 002 Eqs. 10–23)."""
     toolpath = load_toolpath(values)
@@ -127,7 +117,7 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
     if values["duration"] > 0:  # time-law only the part of the path reachable in the duration (plus a stopping margin)
         top_speed = max(cutting.feed_speed, limits.rapid_speed, float(np.nanmax(toolpath.segment_feed, initial=0.0)))
         toolpath = toolpath.prefix(top_speed * values["duration"] * PREFIX_MARGIN + PREFIX_EXTRA)
-    plan = truncated(plan_time_law(toolpath, config), values["duration"])
+    plan = plan_time_law(toolpath, config, until=values["duration"])
     spin = ToolSpin(values["redundancy.tool_spin"])
     if spin is ToolSpin.FIXED:
         plan = fix_tool_heading(plan)

@@ -327,14 +327,17 @@ def _sample_motion(block: _Block, local: np.ndarray, out: dict[str, np.ndarray],
     out["cutting"][window] = path.segment_kind[segment] == SegmentKind.CUT
 
 
-def plan_time_law(path: ToolPath, config: TimeLawConfig = TimeLawConfig()) -> Plan:
-    """Sample the jerk-limited motion along ``path`` at ``config.control_rate`` (module docstring)."""
+def plan_time_law(path: ToolPath, config: TimeLawConfig = TimeLawConfig(), until: float = 0.0) -> Plan:
+    """Sample the jerk-limited motion along ``path`` at ``config.control_rate`` (module docstring), all of it or only
+    the samples t_k ≤ ``until`` (> 0; the motion is still planned over the whole path)."""
     blocks, runs = _timeline(path, config)
     feed, _ = _segment_values(path, config)
     duration = blocks[-1].t0 + blocks[-1].duration
     dt = 1.0 / config.control_rate
-    count = int(math.ceil(duration / dt - 1e-9)) + 1
-    t = np.arange(count) * dt
+    t = np.arange(int(math.ceil(duration / dt - 1e-9)) + 1) * dt
+    if 0 < until < t[-1]:
+        t = t[:int(np.searchsorted(t, until + 1e-9, side="right"))]
+    count = len(t)
     out = {name: np.zeros((count, 3)) for name in ("position", "velocity", "angular_velocity", "acceleration",
                                                    "angular_acceleration")}
     out["rotation"] = np.zeros((count, 3, 3))
