@@ -49,15 +49,15 @@ def _factorial_power(k: np.ndarray, order: int) -> np.ndarray:
     return out
 
 
-def _powers(u: np.ndarray, order: int) -> np.ndarray:
-    """d^order/du^order of (u^0 … u^7), shape (K, 8)."""
+def _powers(u: np.ndarray, orders: int) -> list[np.ndarray]:
+    """d^m/du^m of (u^0 … u^7) for m = 0 … orders − 1, shape (K, 8) each (the powers u^j taken once)."""
     k = np.arange(_HERMITE_DEGREE + 1)
-    u = np.asarray(u, float)[:, None]
-    return _factorial_power(k, order) * np.where(k >= order, u ** np.maximum(k - order, 0), 0.0)
+    power = np.asarray(u, float)[:, None] ** k
+    return [_factorial_power(k, m) * np.where(k >= m, power[:, np.maximum(k - m, 0)], 0.0) for m in range(orders)]
 
 
 # Hermite coefficients: polynomial coefficients = _HERMITE @ [q(0), q'(0), q''(0), q'''(0), q(1), q'(1), q''(1), q'''(1)]
-_HERMITE = np.linalg.inv(np.vstack([_powers(np.array([end]), order) for end in (0.0, 1.0) for order in range(_DERIVATIVES)]))
+_HERMITE = np.linalg.inv(np.vstack([basis for end in (0.0, 1.0) for basis in _powers(np.array([end]), _DERIVATIVES)]))
 
 
 @dataclass(frozen=True)
@@ -243,7 +243,7 @@ class _Blend(_Piece):
         super().__init__(0.0, 1.0, 32)
 
     def local(self, u):
-        bases = [_powers(u, order) for order in range(_DERIVATIVES)]  # (K, 8) each
+        bases = _powers(u, _DERIVATIVES)  # (K, 8) each
 
         def values(coefficients: np.ndarray, orders: int) -> tuple[np.ndarray, ...]:
             return tuple(np.ascontiguousarray((basis @ coefficients).T) for basis in bases[:orders])
