@@ -23,9 +23,13 @@ import json
 import subprocess
 import sys
 from contextlib import ExitStack
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from benchlib import Timers, machine_note, median, parser, print_table, record, timed
+
+if TYPE_CHECKING:  # the project's modules are imported where they are used (--help stays fast)
+    from millbot_dynamics.model import RobotModel
+    from millbot_planner.planner_config import PlannedRun
 
 GOAL_RATE = 100_000.0    # waypoints per second end to end (issue 14)
 GOAL_RSS_MB = 500.0      # peak RSS of planning the whole pocket
@@ -59,7 +63,7 @@ def pocket_values(duration: float = 0.0) -> dict[str, Any]:
 # message building hook: what turns a planned run into messages (timed as its own stage)
 
 
-def build_messages(planned) -> list[bytes]:
+def build_messages(planned: PlannedRun) -> list[bytes]:
     """/millbot/trajectory messages of the planned joint trajectory, one per MESSAGE_CHUNK_S of plan."""
     from millbot_bringup.messages import encode_trajectory
 
@@ -73,7 +77,7 @@ def build_messages(planned) -> list[bytes]:
 # ------------------------------------------------------------------------------------------------
 
 
-def one_run(robot, values: dict[str, Any]) -> tuple[dict[str, float], int]:
+def one_run(robot: RobotModel, values: dict[str, Any]) -> tuple[dict[str, float], int]:
     """Seconds per stage of one plan_run + message building, and the number of waypoints."""
     from millbot_planner import planner_config
 
