@@ -27,6 +27,7 @@ import numpy as np
 
 from .description import RobotDescription
 from .model import RobotModel
+from .transforms import cross
 
 ARM_JOINTS = 6
 
@@ -88,11 +89,6 @@ def robot_geometry(robot: RobotModel) -> ChainGeometry:
     return geometry
 
 
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """u × v over axis 0 (component-first vectors, any trailing shape)."""
-    return np.stack((u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]))
-
-
 @dataclass(frozen=True)
 class RelativeKinematics:
     """Tool pose and relative Jacobian of N configurations in the jig frame, with the arm columns J̇q̇ needs."""
@@ -103,6 +99,11 @@ class RelativeKinematics:
     axes: np.ndarray          # (3, 6, N) arm joint axes z_i (the angular arm columns)
     levers: np.ndarray        # (3, 6, N) z_i × (p − p_i) (the linear arm columns)
 
+    def subset(self, rows: np.ndarray) -> RelativeKinematics:
+        """The kinematics of the configurations ``rows`` (an index or boolean array) only."""
+        return RelativeKinematics(self.rotation[rows], self.position[rows], self.jacobian[rows], self.axes[..., rows],
+                                  self.levers[..., rows])
+
     def bias_acceleration(self, qd: np.ndarray) -> np.ndarray:
         """(N, 6) J̇q̇ in the jig frame: relative tool acceleration at q̈ = 0 [linear; angular] (seed 002 Eq. 16).
 
@@ -110,12 +111,16 @@ class RelativeKinematics:
         columns, ż_i = ω_{i−1} × z_i and d/dt (p − p_i) = ω_{i−1} × (p − p_i) + Σ_{k≥i} u_k, give (with the
         Jacobi identity) J̇q̇ = Σ_i [ω_{i−1} × u_i + w_i × Σ_{k≥i} u_k;  ω_{i−1} × w_i].
         """
-        rates = np.asarray(qd, float).T[:ARM_JOINTS]
+        rates = np.ascontiguousarray(np.asarray(qd, float).T[:ARM_JOINTS])
         spin, sweep = self.axes * rates, self.levers * rates        # w_i, u_i
-        before = np.cumsum(spin, axis=1) - spin                     # ω_{i−1}
-        beyond = np.cumsum(sweep[:, ::-1], axis=1)[:, ::-1]         # Σ_{k≥i} u_k
-        linear = (_cross(before, sweep) + _cross(spin, beyond)).sum(axis=1)
-        return np.concatenate((linear, _cross(before, spin).sum(axis=1))).T
+        before, beyond = np.empty_like(spin), np.empty_like(sweep)  # ω_i = ω_{i−1} + w_i (then − w_i), Σ_{k≥i} u_k
+        before[:, 0], beyond[:, -1] = spin[:, 0], sweep[:, -1]
+        for i in range(1, ARM_JOINTS):  # the running sums of np.cumsum, joint by joint
+            before[:, i] = before[:, i - 1] + spin[:, i]
+            beyond[:, -1 - i] = beyond[:, -i] + sweep[:, -1 - i]
+        before -= spin
+        linear = (cross(before, sweep) + cross(spin, beyond)).sum(axis=1)
+        return np.concatenate((linear, cross(before, spin).sum(axis=1))).T
 
 
 def relative_kinematics(geometry: ChainGeometry, q: np.ndarray) -> RelativeKinematics:
@@ -128,7 +133,8 @@ def relative_kinematics(geometry: ChainGeometry, q: np.ndarray) -> RelativeKinem
     x, y, z = (np.repeat(geometry.base_rotation[:, c, None], count, axis=1) for c in range(3))
     position = np.broadcast_to(base, (3, count))
     axes, origins = np.empty((3, ARM_JOINTS, count)), np.empty((3, ARM_JOINTS, count))
-    cos_q, sin_q = np.cos(q[:, :ARM_JOINTS].T), np.sin(q[:, :ARM_JOINTS].T)
+    angles = np.ascontiguousarray(q[:, :ARM_JOINTS].T)
+    cos_q, sin_q = np.cos(angles), np.sin(angles)
     for i in range(ARM_JOINTS):  # frame i = frame i−1 · Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i)
         axes[:, i], origins[:, i] = z, position
         u = cos_q[i] * x + sin_q[i] * y
@@ -137,8 +143,11 @@ def relative_kinematics(geometry: ChainGeometry, q: np.ndarray) -> RelativeKinem
         x, y, z = u, geometry.cos_alpha[i] * v + geometry.sin_alpha[i] * z, geometry.cos_alpha[i] * z - geometry.sin_alpha[i] * v
     frame = np.stack((x, y, z), axis=1)                                           # (3, 3, N) {}^dC_6
     tool_point = position + np.einsum("icn,c->in", frame, geometry.tool_offset)
-    rotation = np.einsum("icn,cj->nij", frame, geometry.tool_rotation)
-    levers = _cross(axes, tool_point[:, None] - origins)
+    rotation = np.empty((count, 3, 3))
+    for i, j in np.ndindex(3, 3):  # Σ_c frame[i, c] C_E[c, j], summed in order
+        rotation[:, i, j] = (frame[i, 0] * geometry.tool_rotation[0, j] + frame[i, 1] * geometry.tool_rotation[1, j]
+                             + frame[i, 2] * geometry.tool_rotation[2, j])
+    levers = cross(axes, tool_point[:, None] - origins)
     jacobian = np.empty((count, 6, geometry.n_joints))
     jacobian[:, :3, :ARM_JOINTS] = levers.transpose(2, 0, 1)
     jacobian[:, 3:, :ARM_JOINTS] = axes.transpose(2, 0, 1)

@@ -30,8 +30,10 @@ import enum
 
 import numpy as np
 
-from .frames import surface_frame, vee
-from .timelaw import Plan, describe_sample
+from millbot_dynamics.transforms import cross
+
+from .frames import dot_in_order, matrices, norm, surface_axes, vee
+from .timelaw import SAMPLE_CHUNK, Plan, describe_sample
 
 HEADING_TOLERANCE = 1e-4  # rad (0.07 N of a 700 N force): largest deviation of the piecewise-linear ψ(t) from the sampled one
 _MIN_HEADING_SINE = np.sin(np.radians(10.0))  # the heading must stay at least 10° off the tool axis
@@ -52,34 +54,50 @@ class HeadingError(ValueError):
     """The fixed heading comes within 10° of the tool axis at some sample (the frame would be undefined)."""
 
 
+def _fix_window(plan: Plan, heading: np.ndarray, window: slice, out: dict[str, np.ndarray]) -> None:
+    """R, ω, ω̇ with x_E on the heading h and the wrapped ψ at the samples ``window`` (``fix_tool_heading``).
+
+    z_E is the feed frame's: ż = ω × z, z̈ = ω̇ × z + ω × ż, component first (3, K).
+    """
+    feed_frame = plan.rotation[window]
+    z = feed_frame[:, :, 2].T
+    omega, alpha = plan.angular_velocity[window].T, plan.angular_acceleration[window].T
+    z1 = cross(omega, z)
+    z2 = cross(alpha, z) + cross(omega, z1)
+    fixed = heading[:, None]
+    sine = norm(cross(np.broadcast_to(fixed, z.shape), z))
+    close = np.flatnonzero(sine < _MIN_HEADING_SINE)
+    if close.size:
+        where = describe_sample(plan, window.start + int(close[0]))
+        raise HeadingError(f"fixed tool heading at {where}: the tool axis comes within "
+                           f"{np.degrees(np.arcsin(sine[close[0]])):.1f}° of the heading (limit 10°)")
+    zero = np.zeros((3, 1))
+    axes = surface_axes((fixed, zero, zero), (z, z1, z2), heading_dot=dot_in_order)
+    rotation, rate, second = (matrices(a) for a in axes)
+    transpose = np.swapaxes(rotation, 1, 2)
+    x_feed = feed_frame[:, :, 0]
+    out["rotation"][window] = rotation
+    out["angular_velocity"][window] = vee(rate @ transpose)
+    out["angular_acceleration"][window] = vee(second @ transpose)
+    out["feed_heading"][window] = np.arctan2(np.einsum("ki,ki->k", rotation[:, :, 1], x_feed),
+                                             np.einsum("ki,ki->k", rotation[:, :, 0], x_feed))
+
+
 def fix_tool_heading(plan: Plan) -> Plan:
     """The plan with x_E held on the fixed heading h (module docstring) and the feed heading ψ(t) filled in.
 
-    Angular velocity and acceleration follow from the frame's time derivatives: ω = vee(Ṙ Rᵀ), ω̇ = vee(R̈ Rᵀ) (the symmetric
-    part [ω]² of R̈ Rᵀ drops out).
+    Angular velocity and acceleration follow from the frame's time derivatives: ω = vee(Ṙ Rᵀ), ω̇ = vee(R̈ Rᵀ) (the
+    symmetric part [ω]² of R̈ Rᵀ drops out). Computed SAMPLE_CHUNK samples at a time.
     """
-    feed_frame = plan.rotation
-    z = feed_frame[:, :, 2]
-    omega, alpha = plan.angular_velocity, plan.angular_acceleration
-    z1 = np.cross(omega, z)
-    z2 = np.cross(alpha, z) + np.cross(omega, z1)
-    heading = feed_frame[0, :, 0]
-    sine = np.linalg.norm(np.cross(np.broadcast_to(heading, z.shape), z), axis=1)
-    close = np.flatnonzero(sine < _MIN_HEADING_SINE)
-    if close.size:
-        raise HeadingError(f"fixed tool heading at {describe_sample(plan, int(close[0]))}: the tool axis comes within "
-                           f"{np.degrees(np.arcsin(sine[close[0]])):.1f}° of the heading (limit 10°)")
-    zero = np.zeros_like(z)
-    rotation, rate, second = surface_frame((np.broadcast_to(heading, z.shape), zero, zero), (z, z1, z2))
-    transpose = np.swapaxes(rotation, 1, 2)
-    x_feed = feed_frame[:, :, 0]
-    psi = np.unwrap(np.arctan2(np.einsum("ki,ki->k", rotation[:, :, 1], x_feed),
-                               np.einsum("ki,ki->k", rotation[:, :, 0], x_feed)))
-    arrays = {"rotation": rotation, "angular_velocity": vee(rate @ transpose),
-              "angular_acceleration": vee(second @ transpose), "feed_heading": psi}
-    for value in arrays.values():
+    count = len(plan.t)
+    out = {"rotation": np.empty((count, 3, 3)), "angular_velocity": np.empty((count, 3)),
+           "angular_acceleration": np.empty((count, 3)), "feed_heading": np.empty(count)}
+    for first in range(0, count, SAMPLE_CHUNK):
+        _fix_window(plan, plan.rotation[0, :, 0], slice(first, min(first + SAMPLE_CHUNK, count)), out)
+    out["feed_heading"] = np.unwrap(out["feed_heading"])
+    for value in out.values():
         value.setflags(write=False)
-    return dataclasses.replace(plan, **arrays)
+    return dataclasses.replace(plan, **out)
 
 
 def heading_breakpoints(t: np.ndarray, psi: np.ndarray, tolerance: float = HEADING_TOLERANCE) -> list[list[float]]:
