@@ -122,8 +122,9 @@ def test_the_same_sweep_on_a_loopback_ray_cluster_gives_the_same_rows(local_swee
 
 
 def test_an_interrupted_sweep_keeps_its_finished_points_leaves_no_process_and_resumes(tmp_path):
-    sweep_file = _write(tmp_path / "three.yaml", {"scenario": "seed000_pd1", "duration": 0.05,
-                                                  "grid": {"control_rate": [1000, 2000, 4000]}})
+    # the points after the first take seconds (4800 and 9600 steps), so the Ctrl-C lands while one runs
+    sweep_file = _write(tmp_path / "three.yaml", {"scenario": "seed000_pd1", "duration": 0.3,
+                                                  "grid": {"control_rate": [1000, 16000, 32000]}})
     out = tmp_path / "out"
     command = [sys.executable, "-m", "millbot_bringup.cli", "sweep", str(sweep_file), "-o", str(out), "--workers", "1", "--quiet"]
     sweep = subprocess.Popen(command, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
