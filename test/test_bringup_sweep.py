@@ -121,6 +121,13 @@ def test_the_same_sweep_on_a_loopback_ray_cluster_gives_the_same_rows(local_swee
     assert not any(group_members(p.pid) for p in started)
 
 
+def _interruptible_child() -> None:
+    """Ctrl-C reaches the child even if pytest runs with SIGINT ignored (a background job of a non-interactive
+    shell: Python then installs no KeyboardInterrupt handler, and the sweep ran to its end, exit 0)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    _die_with_parent()
+
+
 def test_an_interrupted_sweep_keeps_its_finished_points_leaves_no_process_and_resumes(tmp_path):
     # the points after the first take seconds (4800 and 9600 steps), so the Ctrl-C lands while one runs
     sweep_file = _write(tmp_path / "three.yaml", {"scenario": "seed000_pd1", "duration": 0.3,
@@ -128,7 +135,7 @@ def test_an_interrupted_sweep_keeps_its_finished_points_leaves_no_process_and_re
     out = tmp_path / "out"
     command = [sys.executable, "-m", "millbot_bringup.cli", "sweep", str(sweep_file), "-o", str(out), "--workers", "1", "--quiet"]
     sweep = subprocess.Popen(command, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             preexec_fn=_die_with_parent)
+                             preexec_fn=_interruptible_child)
     children: set[int] = set()
 
     def finished() -> list[Path]:
