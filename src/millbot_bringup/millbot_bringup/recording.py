@@ -89,29 +89,22 @@ class Recorder:
             return f"{topic}: malformed message not recorded ({exc})"
         self.writer.write(topic, log_time, raw)
         self.streaming = self.streaming or TOPIC_BY_NAME[topic].stamp != "none"
-        if topic == "/millbot/plant_status":
-            return self._status(decode_string(raw))
-        if topic == "/millbot/plan_info":
-            return self._plan_info(decode_string(raw))
+        if topic in ("/millbot/plant_status", "/millbot/plan_info"):
+            try:
+                value = yaml.safe_load(decode_string(raw))
+            except yaml.YAMLError as exc:
+                return f"{topic}: not YAML ({exc})"
+            if isinstance(value, dict):
+                (self._status if topic == "/millbot/plant_status" else self._plan_info)(value)
         return None
 
-    def _plan_info(self, text: str) -> str | None:
-        try:
-            info = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            return f"/millbot/plan_info: not YAML ({exc})"
-        chunks = info.get("trajectory_chunks", 1) if isinstance(info, dict) else 1
+    def _plan_info(self, info: dict) -> None:
+        chunks = info.get("trajectory_chunks", 1)
         self.expected_chunks = chunks if isinstance(chunks, int) and chunks >= 1 else 1
-        return None
 
-    def _status(self, text: str) -> str | None:
-        try:
-            status = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            return f"/millbot/plant_status: not YAML ({exc})"
-        if isinstance(status, dict) and status.get("state") in END_STATES and self.end_state is None:
+    def _status(self, status: dict) -> None:
+        if status.get("state") in END_STATES and self.end_state is None:
             self.end_state = status
-        return None
 
     @property
     def silent(self) -> bool:
