@@ -166,6 +166,28 @@ def test_an_interrupted_sweep_keeps_its_finished_points_leaves_no_process_and_re
     assert {name: (out / "points" / name / "bag").stat().st_mtime_ns for name in finished} == finished
 
 
+def test_a_ctrl_c_while_a_point_starts_leaves_no_log_and_no_process(tmp_path, monkeypatch):
+    """The Ctrl-C lands inside Popen (the CI failure: the point's .partial.log was never cleaned up)."""
+    from millbot_bringup import sweep as sweep_module
+    real_popen, started = subprocess.Popen, []
+
+    def interrupted_popen(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)  # pending while the spawn is deferred, raised at once otherwise
+        started.append(real_popen(*args, **kwargs))
+        return started[-1]
+    monkeypatch.setattr(sweep_module.subprocess, "Popen", interrupted_popen)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # even when pytest runs with SIGINT ignored
+    try:
+        sweep = load_sweep(_write(tmp_path / "one.yaml", {"scenario": "seed000_pd1", "duration": 0.3,
+                                                                        "points": [{"control_rate": 1000}]}))
+        with pytest.raises(KeyboardInterrupt):
+            sweep_module.run_sweep(sweep, tmp_path / "out", workers=1, quiet=True)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert not list((tmp_path / "out" / "points").iterdir())
+    assert len(started) == 1 and started[0].poll() is not None  # started, then stopped by the deferred Ctrl-C
+
+
 def test_a_failing_point_is_reported_and_the_others_run(tmp_path):
     sweep_file = _write(tmp_path / "fails.yaml", {"scenario": "seed000_pd1", "duration": 0.05, "points": [
         {"control_rate": 1000}, {"toolpath.source": "gcode", "toolpath.file": "missing.ngc"}]})

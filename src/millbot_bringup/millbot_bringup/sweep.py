@@ -246,6 +246,20 @@ def _die_with_parent() -> None:
     ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)
 
 
+@contextlib.contextmanager
+def _sigint_deferred():
+    """A Ctrl-C that lands while a point is being started takes effect once the point is registered for `_stop` (one
+    that landed inside Popen left the point's log and process unknown to the cleanup). Main thread only."""
+    received: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, _frame: received.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if received:
+            signal.raise_signal(signal.SIGINT)  # now handled as the caller's handler says (KeyboardInterrupt by default)
+
+
 class _Progress:
     """One status line on stderr: points done / total, failures, elapsed."""
 
@@ -308,13 +322,14 @@ def _run_local(sweep: Sweep, todo: list[Point], points_dir: Path, workers: int, 
     try:
         while pending or running:
             while pending and len(running) < workers:
-                point = pending.pop(0)
-                partial = points_dir / f"{point.name}.partial"
-                log = open(points_dir / f"{point.name}.partial.log", "w+")
-                child = subprocess.Popen(sim_command(sweep, point, partial), stdout=log, stderr=subprocess.STDOUT,
-                                         start_new_session=True,  # its own group: Ctrl-C here stops it through us
-                                         preexec_fn=_die_with_parent)
-                running[point] = (child, log, time.monotonic())
+                with _sigint_deferred():
+                    point = pending.pop(0)
+                    partial = points_dir / f"{point.name}.partial"
+                    log = open(points_dir / f"{point.name}.partial.log", "w+")
+                    child = subprocess.Popen(sim_command(sweep, point, partial), stdout=log, stderr=subprocess.STDOUT,
+                                             start_new_session=True,  # its own group: Ctrl-C here stops it through us
+                                             preexec_fn=_die_with_parent)
+                    running[point] = (child, log, time.monotonic())
             time.sleep(0.05)
             for point, (child, log, started) in list(running.items()):
                 if child.poll() is None:
