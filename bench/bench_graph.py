@@ -97,11 +97,11 @@ def publish_main(subscribers: int, messages: int) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from millbot_dynamics.ros_support import STREAM_QOS
+    from millbot_dynamics.ros_support import topic_qos
 
     rclpy.init()
     node = rclpy.create_node("millbot_bench_publisher")
-    publisher = node.create_publisher(JointState, "/millbot_bench/joint_states", STREAM_QOS)
+    publisher = node.create_publisher(JointState, "/millbot_bench/joint_states", topic_qos("/joint_states"))
     values = np.linspace(0.1, 0.8, 8).tolist()
     message = JointState(name=[f"joint_{i}" for i in range(8)], position=values, velocity=values, effort=values)
     deadline = time.monotonic() + 30.0
@@ -124,11 +124,11 @@ def subscribe_main(seconds: float) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from millbot_dynamics.ros_support import STREAM_QOS
+    from millbot_dynamics.ros_support import topic_qos
 
     rclpy.init()
     node = rclpy.create_node("millbot_bench_subscriber")
-    node.create_subscription(JointState, "/millbot_bench/joint_states", lambda raw: None, STREAM_QOS, raw=True)
+    node.create_subscription(JointState, "/millbot_bench/joint_states", lambda raw: None, topic_qos("/joint_states"), raw=True)
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)

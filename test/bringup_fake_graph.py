@@ -39,7 +39,7 @@ def main() -> None:
     from builtin_interfaces.msg import Duration, Time
     from geometry_msgs.msg import PoseStamped, WrenchStamped
     from nav_msgs.msg import Path as PathMsg
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from millbot_dynamics.ros_support import publisher
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
@@ -47,16 +47,12 @@ def main() -> None:
 
     rclpy.init()
     node = rclpy.create_node("fake_graph")
-    stream = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    topics = {"/clock": (Clock, stream), "/joint_states": (JointState, stream), "/millbot/command": (JointState, stream),
-              "/millbot/controller_state": (Float64MultiArray, stream),
-              "/millbot/cutting_wrench": (WrenchStamped, stream),
-              "/millbot/generalized_force": (Float64MultiArray, stream),
-              "/millbot/trajectory": (JointTrajectory, latched), "/millbot/tool_path": (PathMsg, latched),
-              "/millbot/plan_info": (String, latched), "/millbot/plant_status": (String, latched),
-              "/robot_description": (String, latched)}
-    pub = {name: node.create_publisher(cls, name, qos) for name, (cls, qos) in topics.items()}
+    topics = {"/clock": Clock, "/joint_states": JointState, "/millbot/command": JointState,
+              "/millbot/controller_state": Float64MultiArray, "/millbot/cutting_wrench": WrenchStamped,
+              "/millbot/generalized_force": Float64MultiArray, "/millbot/trajectory": JointTrajectory,
+              "/millbot/tool_path": PathMsg, "/millbot/plan_info": String, "/millbot/plant_status": String,
+              "/robot_description": String}
+    pub = {name: publisher(node, cls, name) for name, cls in topics.items()}  # the topic table's QoS
     deadline = time.monotonic() + 30.0
     while any(p.get_subscription_count() < args.subscribers for p in pub.values()):
         if time.monotonic() > deadline:

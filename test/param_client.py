@@ -15,14 +15,14 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
 
-from millbot_dynamics.ros_support import STREAM_QOS
+from millbot_dynamics.ros_support import subscription
 
 
 def main() -> None:
     rclpy.init()
     node = Node("param_client")
     sim_time = [0.0]
-    node.create_subscription(Clock, "/clock", lambda m: sim_time.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9), STREAM_QOS)
+    subscription(node, Clock, "/clock", lambda m: sim_time.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9))
     client = AsyncParameterClient(node, "controller")
     deadline = time.monotonic() + 60
     while sim_time[0] < float(sys.argv[1]) and time.monotonic() < deadline:

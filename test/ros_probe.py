@@ -25,10 +25,10 @@ import numpy as np
 import rclpy
 import yaml
 from millbot_common.messages import TOPIC_BY_NAME
-from millbot_bringup.recorder_node import message_class, subscription_qos
+from millbot_bringup.recorder_node import message_class
 from millbot_common.messages import encode_trajectory
 from millbot_dynamics.model import load_robot
-from millbot_dynamics.ros_support import LATCHED_QOS, PLAN_QOS, STREAM_QOS, ns_from_stamp, stamp_from_ns
+from millbot_dynamics.ros_support import ns_from_stamp, publisher, stamp_from_ns, subscription
 from millbot_dynamics.trajectory import JointTrajectory
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from rclpy.node import Node
@@ -44,9 +44,8 @@ def listen(node: Node, topics: list[str]) -> None:
     for topic in topics:
         spec = TOPIC_BY_NAME[topic]
         text = spec.msgtype == "std_msgs/msg/String"
-        node.create_subscription(message_class(spec.msgtype), topic,
-                                 lambda m, t=topic, s=text: emit(topic=t, text=m.data if s else None),
-                                 subscription_qos(spec))
+        subscription(node, message_class(spec.msgtype), topic,
+                     lambda m, t=topic, s=text: emit(topic=t, text=m.data if s else None))
     emit(listening=True)
     while rclpy.ok():
         rclpy.spin_once(node, timeout_sec=0.1)
@@ -55,9 +54,9 @@ def listen(node: Node, topics: list[str]) -> None:
 def bad_commands(node: Node, out_of_order_at: int) -> None:
     states: list[JointState] = []
     statuses: list[dict] = []
-    node.create_subscription(JointState, "/joint_states", states.append, STREAM_QOS)
-    node.create_subscription(String, "/millbot/plant_status", lambda m: statuses.append(yaml.safe_load(m.data)), LATCHED_QOS)
-    publisher = node.create_publisher(JointState, "/millbot/command", STREAM_QOS)
+    subscription(node, JointState, "/joint_states", states.append)
+    subscription(node, String, "/millbot/plant_status", lambda m: statuses.append(yaml.safe_load(m.data)))
+    commands = publisher(node, JointState, "/millbot/command")
 
     def spin_until(condition, timeout: float, what: str) -> None:
         deadline = time.monotonic() + timeout
@@ -70,9 +69,9 @@ def bad_commands(node: Node, out_of_order_at: int) -> None:
     def send(stamp_ns: int, effort: list[float]) -> None:
         command = JointState(name=list(states[0].name), effort=effort)
         command.header.stamp = stamp_from_ns(stamp_ns)
-        publisher.publish(command)
+        commands.publish(command)
 
-    spin_until(lambda: states and publisher.get_subscription_count() > 0, 60, "the state of step 0")
+    spin_until(lambda: states and commands.get_subscription_count() > 0, 60, "the state of step 0")
     n = len(states[0].name)
     for stamp_ns, effort in ((0, [0.0] * (n - 1)), (0, [math.nan] + [0.0] * (n - 1)), (0, [0.0] * (n - 1) + [math.inf]),
                              (5_000_000, [0.0] * n)):
@@ -103,11 +102,11 @@ def bad_chunks(node: Node) -> None:
     plan = JointTrajectory(robot.joint_names, t, q, np.zeros_like(q), np.zeros_like(q))
     info = {"duration": float(t[-1]), "samples": 9, "trajectory_chunks": 3, "chunk_waypoints": 4, "cutting_intervals": [],
             "spindle_law": [[0.0, 0.0, 0.0]], "feed_mm_s": [], "tool_spin": "tangent", "feed_heading": [[0.0, 0.0]]}
-    node.create_publisher(String, "/millbot/plan_info", LATCHED_QOS).publish(String(data=yaml.safe_dump(info)))
-    publisher = node.create_publisher(JointTrajectoryMsg, "/millbot/trajectory", PLAN_QOS)
+    publisher(node, String, "/millbot/plan_info").publish(String(data=yaml.safe_dump(info)))
+    chunk_publisher = publisher(node, JointTrajectoryMsg, "/millbot/trajectory")
     chunks = plan.chunks(4)
     for chunk in (chunks[0], chunks[2]):
-        publisher.publish(encode_trajectory(chunk.joint_names, chunk.t, chunk.q, chunk.qd, chunk.qdd))
+        chunk_publisher.publish(encode_trajectory(chunk.joint_names, chunk.t, chunk.q, chunk.qd, chunk.qdd))
     emit(published=2)
     while True:
         rclpy.spin_once(node, timeout_sec=0.1)

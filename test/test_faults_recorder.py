@@ -9,6 +9,7 @@ The moments are drawn from a seeded generator; the seed is printed.
 """
 from __future__ import annotations
 
+import os
 import random
 import signal
 import time
@@ -23,7 +24,7 @@ from millbot_common.messages import (encode_clock, encode_generalized_force, enc
                                       encode_string, encode_trajectory, encode_wrenches)
 from millbot_bringup.recording import Recorder
 from millbot_bringup.runner import node_command
-from millbot_graph import params_files, raw_payloads, start_nodes, write_scenario
+from millbot_graph import params_files, raw_payloads, start_nodes, wait_for_steps, write_scenario
 from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
 
 STREAMS = ("/clock", "/joint_states", "/millbot/command", "/millbot/controller_state", "/millbot/cutting_wrench",
@@ -195,3 +196,44 @@ def test_at_the_end_the_recorder_waits_longer_for_plant_streams_behind_the_newes
     assert recorder.missing_at_end() == []
     now[0] += 0.5
     assert recorder.done and recorder.close() == "finished"
+
+
+def test_a_plant_stream_that_skipped_a_step_leaves_the_bag_incomplete_and_says_which(tmp_path: Path) -> None:
+    """A sample that fell out of the writer's history is never repaired: newest stamp current, a step missing."""
+    now = [0.0]
+    recorder = Recorder(tmp_path / "gap", "{scenario: {name: gap}}", stop_when_finished=True, drain_s=0.5, end_wait_s=3.0,
+                        clock=lambda: now[0])
+    for topic, raw in (("/millbot/plan_info", encode_string("{robot: robot8}")), ("/robot_description", encode_string("<r/>")),
+                       ("/millbot/trajectory", encode_trajectory(["j"], np.zeros(1), *[np.zeros((1, 1))] * 3)),
+                       ("/millbot/tool_path", encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]])))):
+        recorder.on_message(topic, raw)
+    for topic, raws in plant_streams(np.arange(4) * 1_000_000, 4).items():
+        for k, raw in enumerate([raws[0], *raws]):  # step 0 republished once: one step, not two
+            if not (topic == "/joint_states" and k == 2):  # /joint_states skipped step 1
+                recorder.on_message(topic, raw)
+    recorder.on_message("/millbot/plant_status", encode_string("{state: finished, step: 3, message: done}"))
+    assert recorder.missing_at_end() == ["/joint_states (3 of 4 steps)"]
+    now[0] += 3.5
+    assert recorder.done
+    assert recorder.close() == "finished, but /joint_states (3 of 4 steps) did not arrive completely"
+    assert bagio.recover(tmp_path / "gap").metadata[bagio.COMPLETE_KEY] == "false"
+
+
+def test_a_recorder_paused_for_seconds_mid_run_loses_no_message(ros_graph: RosGraph, tmp_path: Path) -> None:
+    """SIGSTOP the recorder for 3 s of a lockstep run (it takes nothing, its DDS threads too): the writers' and its
+    readers' histories (STREAM_DEPTH) hold what came meanwhile (the plant and the controller stay until the runner
+    stops them, after the recorder). A depth of 1000 lost about 2000 messages per topic here."""
+    scenario = write_scenario(tmp_path / "paused.yaml", duration=4.0)
+    files = params_files(scenario, tmp_path, {"plant": {"wait_for_recorders": 1}, "controller": {"wait_for_recorders": 1}})
+    nodes = start_nodes(ros_graph, files)
+    wait_for_steps(tmp_path / "bag", 100, nodes["recorder"])
+    os.kill(nodes["recorder"].pid, signal.SIGSTOP)
+    try:
+        time.sleep(3.0)
+    finally:
+        os.kill(nodes["recorder"].pid, signal.SIGCONT)
+    assert nodes["recorder"].wait(timeout=60) == 0, nodes["recorder"].output()
+    run = bagio.read_run(tmp_path / "bag")
+    assert run.complete and not run.missing, run.missing
+    steps = {topic: len(messages) for topic, messages in stream_payloads(run.bag).items()}
+    assert steps == dict.fromkeys(STREAMS, 4001), steps

@@ -16,9 +16,8 @@ from __future__ import annotations
 import importlib
 
 from millbot_dynamics.parameters import Parameter, non_negative, positive
-from millbot_dynamics.ros_support import read_parameters, run
+from millbot_dynamics.ros_support import read_parameters, run, subscription
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from millbot_common.messages import RECORDED_TOPICS, TopicSpec
 from .recording import Recorder
@@ -34,14 +33,6 @@ RECORDER_SCHEMA = (
     Parameter("data_timeout_s", 10.0, "close and exit when no message came for this long mid-run [s] (0: never)",
               non_negative),
 )
-
-
-def subscription_qos(spec: TopicSpec) -> QoSProfile:
-    """Reliable, keep last (at least 10 for the latched status history, PLAN_DEPTH for plan chunks), transient local
-    for latched topics."""
-    return QoSProfile(depth=max(spec.depth, 10) if spec.latched else spec.depth, reliability=ReliabilityPolicy.RELIABLE,
-                      history=HistoryPolicy.KEEP_LAST,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.latched else DurabilityPolicy.VOLATILE)
 
 
 def message_class(msgtype: str) -> type:
@@ -61,8 +52,7 @@ class RecorderNode(Node):
                                  drain_s=values["drain_s"], flush_period_s=values["flush_period_s"],
                                  data_timeout_s=values["data_timeout_s"], end_wait_s=values["end_wait_s"])
         for spec in RECORDED_TOPICS:
-            self.create_subscription(message_class(spec.msgtype), spec.name, self._callback(spec),
-                                     subscription_qos(spec), raw=True)
+            subscription(self, message_class(spec.msgtype), spec.name, self._callback(spec), raw=True)
         self.create_timer(min(0.1, values["flush_period_s"]), self.recorder.writer.flush_if_due)
         self.get_logger().info(f"recording {len(RECORDED_TOPICS)} topics to {self.recorder.path}")
 

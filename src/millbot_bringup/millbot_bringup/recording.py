@@ -15,7 +15,9 @@ plan_info, robot_description) has not arrived or one of the plant's streams (/cl
 /millbot/cutting_wrench, /millbot/generalized_force — all stamped every step) lags behind the latest
 stamp: the plan is transient local and reaches a recorder whose DDS discovery of the planner was slow once
 matched; samples lost in transport are repaired after the writer's next heartbeat (Fast DDS default: 3 s).
-What is still missing after that wait is named in the stop reason and the bag is marked incomplete.
+What is still missing after that wait is named in the stop reason and the bag is marked incomplete; so is a
+plant stream with fewer distinct stamps than the steps the plant reported (a sample that fell out of a
+STREAM_DEPTH history before the recorder took it).
 
 With ``data_timeout_s`` > 0 the recording also ends when the stamped streams have started and then nothing
 at all has arrived for that long while the plant has not reported its end (the plant is gone): stop
@@ -57,6 +59,7 @@ class Recorder:
         self.data_timeout_s = data_timeout_s
         self.end_wait_s = end_wait_s
         self.latest_by_topic: dict[str, int] = {}
+        self.steps_by_topic: dict[str, int] = {}  # distinct stamps (a republished state of step 0 counts once)
         self.streaming = False  # a stamped stream message (/clock, /joint_states, ...) has arrived
         self.clock = clock
         self.latest_ns = 0
@@ -76,7 +79,9 @@ class Recorder:
         if stamp is None:
             return self.latest_ns
         self.latest_ns = max(self.latest_ns, stamp)
-        self.latest_by_topic[topic] = max(self.latest_by_topic.get(topic, stamp), stamp)
+        if stamp > self.latest_by_topic.get(topic, -1):
+            self.latest_by_topic[topic] = stamp
+            self.steps_by_topic[topic] = self.steps_by_topic.get(topic, 0) + 1
         return stamp
 
     def on_message(self, topic: str, raw: bytes | memoryview) -> str | None:
@@ -135,8 +140,18 @@ class Recorder:
         return missing
 
     def missing_at_end(self) -> list[str]:
-        """Plan topics not recorded yet, and plant streams whose newest stamp is older than the newest seen."""
-        return self.plan_missing() + [topic for topic in PLANT_STREAMS if self.latest_by_topic.get(topic, -1) < self.latest_ns]
+        """Plan topics not recorded yet, and plant streams that lack steps: newest stamp older than the newest seen,
+        or, once the plant finished, fewer distinct stamps than its steps 0..step (a sample lost on the way)."""
+        finished = (self.end_state or {}).get("state") == "finished"
+        steps = (self.end_state or {}).get("step")
+        lacking = []
+        for topic in PLANT_STREAMS:
+            count = self.steps_by_topic.get(topic, 0)
+            if self.latest_by_topic.get(topic, -1) < self.latest_ns:
+                lacking.append(topic)
+            elif finished and isinstance(steps, int) and count < steps + 1:
+                lacking.append(f"{topic} ({count} of {steps + 1} steps)")
+        return self.plan_missing() + lacking
 
     def close(self) -> str:
         """Close the bag, marking it complete iff the plant reported ``finished`` (and, with ``end_wait_s`` > 0,

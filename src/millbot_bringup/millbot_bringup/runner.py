@@ -32,7 +32,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from millbot_dynamics.ros_support import LATCHED_QOS
+from millbot_dynamics.ros_support import subscription
 
 from . import shm
 from .scenario import RunError, Scenario
@@ -106,7 +106,7 @@ class Progress:
 
 def _monitor(progress: Progress) -> Node:
     node = Node("millbot_run_monitor")
-    node.create_subscription(String, "/millbot/plant_status", lambda m: setattr(progress, "status", yaml.safe_load(m.data)), LATCHED_QOS)
+    subscription(node, String, "/millbot/plant_status", lambda m: setattr(progress, "status", yaml.safe_load(m.data)))
     return node
 
 

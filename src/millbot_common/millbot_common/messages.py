@@ -26,6 +26,11 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
 PLAN_DEPTH = 10_000  # plan chunks kept for late joiners (5000 waypoints each: 13.9 h of plan at 1 kHz)
+# Stream samples a reliable writer and reader keep: a reader (the recorder) that stops taking messages for longer than
+# STREAM_DEPTH / rate loses the oldest silently (1000 lost 212-403 per topic in a loaded whole-pocket run); 20 000 is
+# 10-20 s of a lockstep graph (scripts/reader_stall_probe.py: 0 of 20 000 lost after an 8 s stall, +7 MiB RSS).
+STREAM_DEPTH = 20_000
+STATUS_DEPTH = 10  # /millbot/plant_status: a late subscriber still gets the whole story
 
 
 @dataclass(frozen=True)
@@ -41,12 +46,8 @@ class TopicSpec:
     msgtype: str
     latched: bool
     stamp: str
+    depth: int = STREAM_DEPTH  # history of every publisher and subscriber of the topic (keep last)
     chunked: bool = False  # the plan in chunks: transient local, keep the last PLAN_DEPTH messages
-
-    @property
-    def depth(self) -> int:
-        """History depth of publishers and subscribers: PLAN_DEPTH (chunked), 1 (latched) or 1000 (streams)."""
-        return PLAN_DEPTH if self.chunked else 1 if self.latched else 1000
 
 
 TOPICS: tuple[TopicSpec, ...] = (
@@ -56,12 +57,12 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec("/millbot/controller_state", FLOAT64_MULTI_ARRAY, False, "data0"),
     TopicSpec("/millbot/cutting_wrench", "geometry_msgs/msg/WrenchStamped", False, "header"),
     TopicSpec("/millbot/generalized_force", FLOAT64_MULTI_ARRAY, False, "data0"),
-    TopicSpec("/millbot/trajectory", "trajectory_msgs/msg/JointTrajectory", True, "none", chunked=True),
-    TopicSpec("/millbot/tool_path", "nav_msgs/msg/Path", True, "none", chunked=True),
-    TopicSpec("/millbot/plan_info", STRING, True, "none"),
-    TopicSpec("/millbot/plant_status", STRING, True, "none"),
-    TopicSpec("/robot_description", STRING, True, "none"),
-    TopicSpec("/millbot/run_info", STRING, True, "none"),
+    TopicSpec("/millbot/trajectory", "trajectory_msgs/msg/JointTrajectory", True, "none", PLAN_DEPTH, chunked=True),
+    TopicSpec("/millbot/tool_path", "nav_msgs/msg/Path", True, "none", PLAN_DEPTH, chunked=True),
+    TopicSpec("/millbot/plan_info", STRING, True, "none", 1),
+    TopicSpec("/millbot/plant_status", STRING, True, "none", STATUS_DEPTH),
+    TopicSpec("/robot_description", STRING, True, "none", 1),
+    TopicSpec("/millbot/run_info", STRING, True, "none", 1),
 )
 TOPIC_BY_NAME = {spec.name: spec for spec in TOPICS}
 RUN_INFO_TOPIC = "/millbot/run_info"

@@ -33,7 +33,6 @@ import numpy as np
 import yaml
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -45,15 +44,13 @@ from .model import load_robot
 from .parameters import Parameter
 from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from .plant_run import PlanSummary, PlantRun
-from .ros_support import (LATCHED_QOS, PLAN_QOS, STREAM_QOS, ns_from_stamp, read_parameters, recorders_subscribed,
-                          run, stamp_from_ns, stamped_array, trajectory_chunk)
+from .ros_support import (ns_from_stamp, publisher, read_parameters, recorders_subscribed, run, stamp_from_ns,
+                          stamped_array, subscription, trajectory_chunk)
 from .trajectory import JointTrajectory
 from .urdf import to_urdf
 
 PROGRESS_PERIOD = 0.25  # s of simulated time between progress updates on /millbot/plant_status (deterministic)
 REPUBLISH_PERIOD = 0.2  # s: re-send the waiting state so late-discovered controllers get it
-STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)  # a late subscriber still gets the whole story
 STREAM_TOPICS = ("/joint_states", "/clock", "/millbot/cutting_wrench", "/millbot/generalized_force")
 NODE_SCHEMA = (
     Parameter("wait_for_recorders", 0, "hold step 0 until this many 'recorder' nodes subscribe to every stream topic",
@@ -85,15 +82,15 @@ class PlantNode(Node):
         self.realtime_timer = None  # realtime: created when the command for step 0 arrives
         self.last_publish = time.monotonic()
         self.started = time.monotonic()
-        self.pub_state = self.create_publisher(JointState, "/joint_states", STREAM_QOS)
-        self.pub_clock = self.create_publisher(Clock, "/clock", STREAM_QOS)
-        self.pub_wrench = self.create_publisher(WrenchStamped, "/millbot/cutting_wrench", STREAM_QOS)
-        self.pub_force = self.create_publisher(Float64MultiArray, "/millbot/generalized_force", STREAM_QOS)
-        self.pub_status = self.create_publisher(String, "/millbot/plant_status", STATUS_QOS)
-        self.create_publisher(String, "/robot_description", LATCHED_QOS).publish(String(data=to_urdf(self.robot)))
-        self.create_subscription(JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, PLAN_QOS, raw=True)
-        self.create_subscription(String, "/millbot/plan_info", self.on_plan_info, LATCHED_QOS)
-        self.create_subscription(JointState, "/millbot/command", self.on_command, STREAM_QOS)
+        self.pub_state = publisher(self, JointState, "/joint_states")
+        self.pub_clock = publisher(self, Clock, "/clock")
+        self.pub_wrench = publisher(self, WrenchStamped, "/millbot/cutting_wrench")
+        self.pub_force = publisher(self, Float64MultiArray, "/millbot/generalized_force")
+        self.pub_status = publisher(self, String, "/millbot/plant_status")
+        publisher(self, String, "/robot_description").publish(String(data=to_urdf(self.robot)))
+        subscription(self, JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, raw=True)
+        subscription(self, String, "/millbot/plan_info", self.on_plan_info)
+        subscription(self, JointState, "/millbot/command", self.on_command)
         self.watchdog = self.create_timer(0.05, self.on_watchdog)
         self.status("waiting", "waiting for the plan")
 

@@ -1,4 +1,5 @@
-"""ROS shell helpers shared by the millbot nodes: parameters from a schema, QoS profiles, stamps, main loop.
+"""ROS shell helpers shared by the millbot nodes: parameters from a schema, publishers and subscriptions with the topic
+table's QoS, stamps, main loop.
 
 Quirks of the PyPI Jazzy wheels handled here: the MultiThreadedExecutor stalls, so nodes spin rclpy's
 EventsExecutor (single-threaded, C++; measured about 2× the lockstep throughput of the SingleThreadedExecutor
@@ -19,23 +20,36 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from millbot_common.cdr import decode_joint_trajectory
-from millbot_common.messages import PLAN_DEPTH
+from millbot_common.messages import TOPIC_BY_NAME
 
 from .parameters import Parameter, ParameterError, validate
 from .plant_run import NANOSECONDS
 from .trajectory import JointTrajectory
 
-STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-PLAN_QOS = QoSProfile(depth=PLAN_DEPTH, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)  # plan chunks: a late joiner gets all of them
 
+def topic_qos(topic: str) -> QoSProfile:
+    """The QoS of every publisher and subscriber of ``topic`` (the topic table): reliable, keep last ``depth``,
+    transient local if latched (a late joiner gets the plan chunks and the status history)."""
+    spec = TOPIC_BY_NAME[topic]
+    return QoSProfile(depth=spec.depth, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.latched else DurabilityPolicy.VOLATILE)
+
+
+def publisher(node: Node, msg_type: type, topic: str) -> Publisher:
+    """A publisher of ``topic`` with the topic table's QoS (`topic_qos`)."""
+    return node.create_publisher(msg_type, topic, topic_qos(topic))
+
+
+def subscription(node: Node, msg_type: type, topic: str, callback: Callable[[Any], None], raw: bool = False) -> Subscription:
+    """A subscription to ``topic`` with the topic table's QoS (`topic_qos`); ``raw``: the callback gets CDR bytes."""
+    return node.create_subscription(msg_type, topic, callback, topic_qos(topic), raw=raw)
 
 
 def trajectory_chunk(raw: bytes) -> JointTrajectory:

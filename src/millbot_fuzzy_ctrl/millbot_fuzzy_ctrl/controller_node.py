@@ -32,8 +32,8 @@ from millbot_dynamics.parameters import Parameter, positive
 from millbot_dynamics.plant_config import CUTTING_SCHEMA
 from millbot_dynamics.plant_node import NODE_SCHEMA as PLANT_NODE_SCHEMA
 from millbot_common.cdr import CdrError
-from millbot_dynamics.ros_support import (LATCHED_QOS, PLAN_QOS, STREAM_QOS, ns_from_stamp, read_parameters,
-                                         recorders_subscribed, run, stamped_array, trajectory_chunk)
+from millbot_dynamics.ros_support import (ns_from_stamp, publisher, read_parameters, recorders_subscribed, run,
+                                         stamped_array, subscription, trajectory_chunk)
 from millbot_dynamics.trajectory import StreamedTrajectory
 
 from .controller_run import STATE_ROWS, ControllerRun, relevant_parameters
@@ -84,12 +84,12 @@ class ControllerNode(Node):
         self.last_state_time: float | None = None
         self.plant_finished = False
         self.recorders_ready = self.values["wait_for_recorders"] == 0
-        self.pub_command = self.create_publisher(JointStateMsg, "/millbot/command", STREAM_QOS)
-        self.pub_state = self.create_publisher(Float64MultiArray, "/millbot/controller_state", STREAM_QOS)
-        self.create_subscription(JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, PLAN_QOS, raw=True)
-        self.create_subscription(String, "/millbot/plan_info", self.on_plan_info, LATCHED_QOS)
-        self.create_subscription(String, "/millbot/plant_status", self.on_plant_status, LATCHED_QOS)
-        self.create_subscription(JointStateMsg, "/joint_states", self.on_state, STREAM_QOS)
+        self.pub_command = publisher(self, JointStateMsg, "/millbot/command")
+        self.pub_state = publisher(self, Float64MultiArray, "/millbot/controller_state")
+        subscription(self, JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, raw=True)
+        subscription(self, String, "/millbot/plan_info", self.on_plan_info)
+        subscription(self, String, "/millbot/plant_status", self.on_plant_status)
+        subscription(self, JointStateMsg, "/joint_states", self.on_state)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.create_timer(0.2, self.on_watchdog)
         self.get_logger().info(f"law {self.config.kind} on {self.values['robot']} ({self.robot.n_joints} joints)")

@@ -21,7 +21,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from millbot_common.messages import PLAN_DEPTH, chunk_bounds, encode_path, encode_trajectory, seconds_to_ns
 from millbot_dynamics.model import load_robot
-from millbot_dynamics.ros_support import LATCHED_QOS, PLAN_QOS, read_parameters, run
+from millbot_dynamics.ros_support import publisher, read_parameters, run
 
 from .planner_config import PLANNER_SCHEMA, PlannedRun, plan_run
 
@@ -52,11 +52,11 @@ class PlannerNode(Node):
         if chunks > PLAN_DEPTH:
             raise ValueError(f"parameter 'chunk_waypoints' ({values['chunk_waypoints']}) splits the plan into {chunks} "
                              f"chunks, more than the {PLAN_DEPTH} a late joiner can get: raise it")
-        self.create_publisher(String, "/millbot/plan_info", LATCHED_QOS).publish(String(data=yaml.safe_dump(planned.info)))
-        trajectory = self.create_publisher(JointTrajectory, "/millbot/trajectory", PLAN_QOS)
+        publisher(self, String, "/millbot/plan_info").publish(String(data=yaml.safe_dump(planned.info)))
+        trajectory = publisher(self, JointTrajectory, "/millbot/trajectory")
         for message in trajectory_messages(planned, values["chunk_waypoints"]):
             trajectory.publish(message)
-        tool_path = self.create_publisher(Path, "/millbot/tool_path", PLAN_QOS)
+        tool_path = publisher(self, Path, "/millbot/tool_path")
         for message in tool_path_messages(planned, values["chunk_waypoints"]):
             tool_path.publish(message)
         self.get_logger().info(f"planned {planned.info['samples']} waypoints at {values['plan_rate']:g} Hz in {chunks} "
