@@ -7,7 +7,7 @@ SRC_FILES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setu
 BUILD_STAMP := ros2_ws/install/.millbot-built
 ENV := source scripts/env.sh &&
 
-.PHONY: venv build test test-fast reproduce bench soak clean
+.PHONY: venv build lint format test reproduce bench soak clean
 
 venv: $(REQ_STAMP)
 
@@ -25,7 +25,13 @@ $(BUILD_STAMP): $(REQ_STAMP) $(SRC_FILES) $(shell find config -type f)
 	cd ros2_ws && source ../scripts/env.sh && colcon --log-base log build --symlink-install --base-paths src --event-handlers console_direct- > build.log 2>&1 || { tail -40 build.log; exit 1; }
 	touch $@
 
-test: build
+lint: $(REQ_STAMP)  # ruff (pyproject.toml): pycodestyle, pyflakes, import order, lines <= 120; part of `make test`
+	$(VENV)/bin/ruff check .
+
+format: $(REQ_STAMP)  # reformat the tree (ruff format) and sort imports
+	$(VENV)/bin/ruff format . && $(VENV)/bin/ruff check --select I --fix .
+
+test: build lint
 	$(ENV) python -m pytest -q test
 
 reproduce: build

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark: `millbot compare` on three 60 s bags (default scenario with the fuzzy, PD1 and PD2 controllers): wall time.
+"""Benchmark: `millbot compare` on three 60 s bags (default scenario with the fuzzy, PD1 and PD2 controllers): wall
+time.
 
 The three bags are made first with the in-process simulation (simulate + write_bag, what `millbot sim`
 does; 60 s at 1 kHz each, 60,001 steps per topic). Then the `millbot compare BAG BAG BAG -o DIR`
@@ -7,6 +8,7 @@ command (process start, reading, metrics, summary, figures) is timed end to end,
 runs, and `compare_runs` in this process is timed with its parts (load_runs: reading and decoding the
 bags; analyse_run: tool poses and errors; the figures) and without figures. Prints tables; asserts nothing.
 """
+
 from __future__ import annotations
 
 import subprocess
@@ -46,15 +48,22 @@ def main() -> int:
     duration = args.duration or (2.0 if args.quick else 60.0)
     figures = not args.quick  # --quick: no PNGs (matplotlib alone takes seconds)
     repeats = args.repeats or (1 if args.quick else 3)
-    print(f"{__doc__.splitlines()[0]}\n{machine_note()}\nbags: {args.scenario} × {CONTROLLERS}, {duration:g} s each; "
-          f"medians of {repeats} runs")
+    print(
+        f"{__doc__.splitlines()[0]}\n{machine_note()}\nbags: {args.scenario} × {CONTROLLERS}, {duration:g} s each; "
+        f"medians of {repeats} runs"
+    )
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         bags, bag_rows = make_bags(tmp, args.scenario, duration)
-        print_table("The bags (made with simulate + write_bag)",
-                    ("controller", "steps", "simulate s", "write_bag s", "bag MB"), bag_rows)
+        print_table(
+            "The bags (made with simulate + write_bag)",
+            ("controller", "steps", "simulate s", "write_bag s", "bag MB"),
+            bag_rows,
+        )
 
-        command = ["millbot", "compare", *map(str, bags), "-o", str(tmp / "compare_cli")] + ([] if figures else ["--no-figures"])
+        command = ["millbot", "compare", *map(str, bags), "-o", str(tmp / "compare_cli")] + (
+            [] if figures else ["--no-figures"]
+        )
         cli = []
         for _ in range(repeats):
             seconds, proc = timed(lambda: subprocess.run(command, capture_output=True, text=True, check=False))
@@ -67,8 +76,11 @@ def main() -> int:
         for _ in range(repeats):
             timers = Timers()
             with ExitStack() as stack:
-                for owner, attribute, label in ((compare, "load_runs", "read"), (compare, "analyse_run", "analyse"),
-                                                (compare._Figures, "all", "figures")):
+                for owner, attribute, label in (
+                    (compare, "load_runs", "read"),
+                    (compare, "analyse_run", "analyse"),
+                    (compare._Figures, "all", "figures"),
+                ):
                     stack.enter_context(timers.wrap(owner, attribute, label))
                 total, _ = timed(lambda: compare.compare_runs(bags, tmp / "compare_api", figures=figures))
             measured = (timers.seconds["read"], timers.seconds["analyse"], timers.seconds["figures"])
@@ -81,19 +93,29 @@ def main() -> int:
 
     total = part(0)
     with_figures = "with figures" if figures else "--no-figures (--quick)"
-    rows = [(f"`millbot compare` command, 3 bags, {with_figures} (the figure)", median(cli), ""),
-            (f"compare_runs() in-process, {with_figures}", total, "100%"),
-            ("  load_runs: read + decode the bags", part(1), f"{part(1) / total:.0%}"),
-            ("  analyse_run: tool poses, errors", part(2), f"{part(2) / total:.0%}"),
-            ("  figures (PNG)", part(3), f"{part(3) / total:.0%}"),
-            ("  metrics, summary.md/csv (rest)", part(4), f"{part(4) / total:.0%}")]
+    rows = [
+        (f"`millbot compare` command, 3 bags, {with_figures} (the figure)", median(cli), ""),
+        (f"compare_runs() in-process, {with_figures}", total, "100%"),
+        ("  load_runs: read + decode the bags", part(1), f"{part(1) / total:.0%}"),
+        ("  analyse_run: tool poses, errors", part(2), f"{part(2) / total:.0%}"),
+        ("  figures (PNG)", part(3), f"{part(3) / total:.0%}"),
+        ("  metrics, summary.md/csv (rest)", part(4), f"{part(4) / total:.0%}"),
+    ]
     if without:
         rows.append(("compare_runs() in-process, figures=False", median(without), ""))
-    print_table(f"millbot compare on 3 × {duration:g} s bags (wall s, medians of {repeats} runs)",
-                ("measurement", "wall s", "share"), rows)
+    print_table(
+        f"millbot compare on 3 × {duration:g} s bags (wall s, medians of {repeats} runs)",
+        ("measurement", "wall s", "share"),
+        rows,
+    )
     record(args.summary, f"`millbot compare` on three {duration:g} s bags ({with_figures})", median(cli), "s wall")
     if without:
-        record(args.summary, f"compare_runs on three {duration:g} s bags, figures=False (in-process)", median(without), "s wall")
+        record(
+            args.summary,
+            f"compare_runs on three {duration:g} s bags, figures=False (in-process)",
+            median(without),
+            "s wall",
+        )
     return 0
 
 

@@ -1,11 +1,18 @@
 """Cutting-force model: closed-form vs simulated averages for the seeds' examples, and call timings."""
+
 import math
 import timeit
 
 import numpy as np
 
 from millbot_cutting import (
-    Disturbance, average_forces, cutting_model, cutting_wrench, seed000_setup, seed004_setup, tool_forces,
+    Disturbance,
+    average_forces,
+    cutting_model,
+    cutting_wrench,
+    seed000_setup,
+    seed004_setup,
+    tool_forces,
     tool_forces_at,
 )
 
@@ -30,17 +37,23 @@ def main() -> None:
         print(f"{case:>4} {'rel. diff':>10} " + " ".join(f"{v:10.2e}" for v in (simulated - closed) / np.abs(closed)))
     ball = seed004_setup()
     forces = tool_forces(ball.tool, ball.coefficients, ball.cut, np.linspace(0, 2 * math.pi, 3600, endpoint=False))
-    print("seed 004 ball (D 8 mm, Z 2, h0 0.2 mm, slot B = D, case 1): mean", np.round(forces.mean(axis=0), 3),
-          "max", np.round(forces.max(axis=0), 3))
+    print(
+        "seed 004 ball (D 8 mm, Z 2, h0 0.2 mm, slot B = D, case 1): mean",
+        np.round(forces.mean(axis=0), 3),
+        "max",
+        np.round(forces.max(axis=0), 3),
+    )
 
     print("\ntimings (us per call, best of 5)")
     for name, setup in (("seed000", seed000_setup()), ("seed004", ball)):
         tool, k, cut = setup.tool, setup.coefficients, setup.cut
         model, workspace = cutting_model(tool, k, cut)
-        print(f"  {name} elements {model.offsets.size}: "
-              f"tool_forces_at {per_call_us(lambda: tool_forces_at(tool, k, cut, 0.3)):.1f}, "
-              f"model.force_at {per_call_us(lambda: model.force_at(0.3, workspace)):.1f}, "
-              f"cutting_wrench {per_call_us(lambda: cutting_wrench(tool, k, cut, 0.3, True)):.1f}")
+        print(
+            f"  {name} elements {model.offsets.size}: "
+            f"tool_forces_at {per_call_us(lambda: tool_forces_at(tool, k, cut, 0.3)):.1f}, "
+            f"model.force_at {per_call_us(lambda: model.force_at(0.3, workspace)):.1f}, "
+            f"cutting_wrench {per_call_us(lambda: cutting_wrench(tool, k, cut, 0.3, True)):.1f}"
+        )
     setup = seed000_setup()
     angles = np.linspace(0.0, 2 * math.pi, 10000)
     batch = per_call_us(lambda: tool_forces(setup.tool, setup.coefficients, setup.cut, angles), number=20)

@@ -9,6 +9,7 @@ numpy < 2; build it with bench/setup_bench_venv.sh) and run there in a subproces
 inputs and prints its outputs and timings as JSON (``--reference`` mode).  Prints a table; asserts
 nothing.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,9 +24,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH_PYTHON = ROOT / ".venv-bench" / "bin" / "python"
-GRID = 1001            # scikit-fuzzy universe samples (breakpoints h = width/4 lie on the grid)
-RESOLUTION = 1000      # pyfuzzylite Centroid midpoints (its default)
-STEPS = 200            # distinct 8-joint input vectors
+GRID = 1001  # scikit-fuzzy universe samples (breakpoints h = width/4 lie on the grid)
+RESOLUTION = 1000  # pyfuzzylite Centroid midpoints (its default)
+STEPS = 200  # distinct 8-joint input vectors
 
 
 def per_call_us(fn, inputs, batches: int = 30) -> float:
@@ -68,33 +69,48 @@ def reference_main() -> None:
     def sk_system(j):
         e, de = sk_variable(ctrl.Antecedent, e_half[j], "e"), sk_variable(ctrl.Antecedent, de_half[j], "de")
         u = sk_variable(ctrl.Consequent, u_half[j], "u")
-        system = ctrl.ControlSystem([ctrl.Rule(e[te] & de[tde], u[out])
-                                     for te, row in zip(terms, rules) for tde, out in zip(terms, row)])
+        system = ctrl.ControlSystem(
+            [ctrl.Rule(e[te] & de[tde], u[out]) for te, row in zip(terms, rules) for tde, out in zip(terms, row)]
+        )
         return ctrl.ControlSystemSimulation(system, clip_to_bounds=True, cache=False)
 
     def fl_variable(cls, half, name, **kwargs):
         h = half / 2
-        return cls(name=name, minimum=-half, maximum=half, lock_range=cls is fl.InputVariable,
-                   terms=[fl.Triangle(t, -half + k * h - h, -half + k * h, -half + k * h + h)
-                          for k, t in enumerate(terms)], **kwargs)
+        return cls(
+            name=name,
+            minimum=-half,
+            maximum=half,
+            lock_range=cls is fl.InputVariable,
+            terms=[fl.Triangle(t, -half + k * h - h, -half + k * h, -half + k * h + h) for k, t in enumerate(terms)],
+            **kwargs,
+        )
 
     def fl_engine(e_r, de_r, u_r):
         engine = fl.Engine(
             name="joint",
             input_variables=[fl_variable(fl.InputVariable, e_r, "e"), fl_variable(fl.InputVariable, de_r, "de")],
-            output_variables=[fl_variable(fl.OutputVariable, u_r, "u", aggregation=fl.Maximum(),
-                                          defuzzifier=fl.Centroid(RESOLUTION))],
+            output_variables=[
+                fl_variable(fl.OutputVariable, u_r, "u", aggregation=fl.Maximum(), defuzzifier=fl.Centroid(RESOLUTION))
+            ],
         )
-        engine.rule_blocks = [fl.RuleBlock(name="table3", conjunction=fl.Minimum(), implication=fl.Minimum(),
-                                           activation=fl.General(),
-                                           rules=[fl.Rule.create(f"if e is {te} and de is {tde} then u is {out}",
-                                                                 engine)
-                                                  for te, row in zip(terms, rules) for tde, out in zip(terms, row)])]
+        engine.rule_blocks = [
+            fl.RuleBlock(
+                name="table3",
+                conjunction=fl.Minimum(),
+                implication=fl.Minimum(),
+                activation=fl.General(),
+                rules=[
+                    fl.Rule.create(f"if e is {te} and de is {tde} then u is {out}", engine)
+                    for te, row in zip(terms, rules)
+                    for tde, out in zip(terms, row)
+                ],
+            )
+        ]
         return engine
 
     simulations = [sk_system(j) for j in range(n)]
     engines = [fl_engine(e_half[j], de_half[j], u_half[j]) for j in range(n)]
-    normalised = fl_engine(1.0, 1.0, 1.0)   # one engine, 8 inputs at once (the law is scale-equivariant)
+    normalised = fl_engine(1.0, 1.0, 1.0)  # one engine, 8 inputs at once (the law is scale-equivariant)
 
     def skfuzzy_step(e, de):
         out = np.empty(n)
@@ -183,17 +199,34 @@ def main() -> None:
     ours = np.array([controller.adjustment(e, de) for e, de in steps])
 
     rows = [("ours: MamdaniController.adjustment (exact)", per_call_us(controller.adjustment, steps), 0.0)]
-    rows.append(("ours: fuzzy_adjustment one-shot (builds domains)",
-                 per_call_us(lambda e, de: fuzzy_adjustment(e, de, params.e_range, params.de_range, params.u_range),
-                             steps, 10), 0.0))
+    rows.append(
+        (
+            "ours: fuzzy_adjustment one-shot (builds domains)",
+            per_call_us(
+                lambda e, de: fuzzy_adjustment(e, de, params.e_range, params.de_range, params.u_range), steps, 10
+            ),
+            0.0,
+        )
+    )
 
     reference_note = None
     if BENCH_PYTHON.exists():
-        job = {"terms": list(TERMS), "rules": [list(r) for r in RULE_TABLE], "e_half": params.e_range.tolist(),
-               "de_half": params.de_range.tolist(), "u_half": params.u_range.tolist(),
-               "e": e_steps.tolist(), "de": de_steps.tolist()}
-        proc = subprocess.run([str(BENCH_PYTHON), __file__, "--reference"], input=json.dumps(job),
-                              capture_output=True, text=True, check=False)
+        job = {
+            "terms": list(TERMS),
+            "rules": [list(r) for r in RULE_TABLE],
+            "e_half": params.e_range.tolist(),
+            "de_half": params.de_range.tolist(),
+            "u_half": params.u_range.tolist(),
+            "e": e_steps.tolist(),
+            "de": de_steps.tolist(),
+        }
+        proc = subprocess.run(
+            [str(BENCH_PYTHON), __file__, "--reference"],
+            input=json.dumps(job),
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         if proc.returncode:
             reference_note = f"reference run failed:\n{proc.stderr[-2000:]}"
         else:
@@ -219,6 +252,7 @@ def main() -> None:
     models = [("decoupled model", Decoupled(n))]
     try:
         from millbot_dynamics import load_robot
+
         models.append(("pinocchio robot8", load_robot("robot8")))
     except Exception as exc:  # the bench still reports what it can
         reference_note = (reference_note or "") + f"\nrobot8 unavailable: {exc}"

@@ -25,6 +25,7 @@ answered stale: the tick uses the previous one). With ``--realtime-priority N`` 
 with MILLBOT_REALTIME_PRIORITY = N (every node process at SCHED_FIFO N, threads included; needs root).
 Prints tables; asserts nothing; exits 1 if a run failed.
 """
+
 from __future__ import annotations
 
 import os
@@ -37,12 +38,12 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-
 from benchlib import ROOT, machine_note, median, parser, print_table, record
+
 from millbot_dynamics.ros_support import REALTIME_PRIORITY_ENV
 
-LOCKSTEP_GOAL = 2.0        # sim s / wall s (issue 7)
-MISS_GOAL = 0.001          # deadline-miss rate at 500 Hz (issue 7)
+LOCKSTEP_GOAL = 2.0  # sim s / wall s (issue 7)
+MISS_GOAL = 0.001  # deadline-miss rate at 500 Hz (issue 7)
 
 
 def scenario_file(directory: Path, name: str, overrides: dict, latency_log: Path) -> Path:
@@ -71,10 +72,13 @@ def run_graph(directory: Path, label: str, scenario: str, overrides: dict, domai
     script = f"ip link set lo up || exit 97\nexec {shlex.join(command)}\n"
     started = time.monotonic()
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), **({REALTIME_PRIORITY_ENV: str(priority)} if priority else {})}
-    proc = subprocess.run(["unshare", "-n", "bash", "-c", script], env=env,
-                          capture_output=True, text=True, check=False)
-    result = {"label": label, "wall": time.monotonic() - started, "code": proc.returncode,
-              "output": (proc.stdout + proc.stderr)[-2000:]}
+    proc = subprocess.run(["unshare", "-n", "bash", "-c", script], env=env, capture_output=True, text=True, check=False)
+    result = {
+        "label": label,
+        "wall": time.monotonic() - started,
+        "code": proc.returncode,
+        "output": (proc.stdout + proc.stderr)[-2000:],
+    }
     if timing.exists():
         with np.load(timing) as log:
             result["state"], result["command"] = first_times(log["state"]), first_times(log["command"])
@@ -114,8 +118,15 @@ def publish_main(subscribers: int, messages: int) -> None:
         publisher.publish(message)
         seconds.append(time.perf_counter() - start)
         time.sleep(0.0005)  # about the lockstep step period: the readers keep up
-    print(json.dumps({"matched": publisher.get_subscription_count(), "median": float(np.median(seconds) * 1e6),
-                      "p90": float(np.percentile(seconds, 90) * 1e6)}))
+    print(
+        json.dumps(
+            {
+                "matched": publisher.get_subscription_count(),
+                "median": float(np.median(seconds) * 1e6),
+                "p90": float(np.percentile(seconds, 90) * 1e6),
+            }
+        )
+    )
     rclpy.try_shutdown()
 
 
@@ -128,7 +139,9 @@ def subscribe_main(seconds: float) -> None:
 
     rclpy.init()
     node = rclpy.create_node("millbot_bench_subscriber")
-    node.create_subscription(JointState, "/millbot_bench/joint_states", lambda raw: None, topic_qos("/joint_states"), raw=True)
+    node.create_subscription(
+        JointState, "/millbot_bench/joint_states", lambda raw: None, topic_qos("/joint_states"), raw=True
+    )
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
@@ -142,10 +155,18 @@ def publish_costs(counts: tuple[int, ...], messages: int, domain: int) -> list[t
     me = shlex.join([sys.executable, str(Path(__file__).resolve())])
     rows = []
     for count in counts:
-        script = ("ip link set lo up || exit 97\n" + "".join(f"{me} --subscriber 40 & \n" for _ in range(count))
-                  + f"{me} --publisher {count} {messages}; code=$?\nkill $(jobs -p) 2>/dev/null; wait\nexit $code\n")
-        proc = subprocess.run(["unshare", "-n", "bash", "-c", script], env={**os.environ, "ROS_DOMAIN_ID": str(domain)},
-                              capture_output=True, text=True, check=False)
+        script = (
+            "ip link set lo up || exit 97\n"
+            + "".join(f"{me} --subscriber 40 & \n" for _ in range(count))
+            + f"{me} --publisher {count} {messages}; code=$?\nkill $(jobs -p) 2>/dev/null; wait\nexit $code\n"
+        )
+        proc = subprocess.run(
+            ["unshare", "-n", "bash", "-c", script],
+            env={**os.environ, "ROS_DOMAIN_ID": str(domain)},
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
         if proc.returncode or not lines:
             rows.append((count, "failed", proc.stderr[-300:], ""))
@@ -158,13 +179,23 @@ def publish_costs(counts: tuple[int, ...], messages: int, domain: int) -> list[t
 def main() -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=None, help="lockstep simulated seconds (default 5, quick 1)")
-    p.add_argument("--realtime-duration", type=float, default=None,
-                   help="realtime seconds per rate (default 20, quick 2; issue 7 asks for 60)")
+    p.add_argument(
+        "--realtime-duration",
+        type=float,
+        default=None,
+        help="realtime seconds per rate (default 20, quick 2; issue 7 asks for 60)",
+    )
     p.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0], help="realtime control rates (Hz)")
     p.add_argument("--scenario", default="default")
-    p.add_argument("--realtime-priority", type=int, default=0,
-                   help=f"also run the realtime rates with {REALTIME_PRIORITY_ENV} = this SCHED_FIFO priority (needs root)")
-    p.add_argument("--publisher", nargs=2, type=int, metavar=("SUBSCRIBERS", "MESSAGES"), help="internal: publish benchmark")
+    p.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=0,
+        help=f"also run the realtime rates with {REALTIME_PRIORITY_ENV} = this SCHED_FIFO priority (needs root)",
+    )
+    p.add_argument(
+        "--publisher", nargs=2, type=int, metavar=("SUBSCRIBERS", "MESSAGES"), help="internal: publish benchmark"
+    )
     p.add_argument("--subscriber", type=float, metavar="SECONDS", help="internal: publish benchmark reader")
     args = p.parse_args()
     if args.publisher:
@@ -174,23 +205,36 @@ def main() -> int:
         subscribe_main(args.subscriber)
         return 0
     from bench_sim import instrumented
+
     from millbot_bringup.scenario import load_scenario
 
     duration = args.duration or (1.0 if args.quick else 5.0)
     rt_duration = args.realtime_duration or (2.0 if args.quick else 20.0)
     repeats = args.repeats or (1 if args.quick else 3)
     domain = 100 + os.getpid() % 100
-    print(f"{__doc__.splitlines()[0]}\n{machine_note()}\nscenario {args.scenario}: lockstep {duration:g} s simulated "
-          f"× {repeats} runs, realtime {rt_duration:g} s at {', '.join(f'{r:g}' for r in args.rates)} Hz")
+    print(
+        f"{__doc__.splitlines()[0]}\n{machine_note()}\nscenario {args.scenario}: lockstep {duration:g} s simulated "
+        f"× {repeats} runs, realtime {rt_duration:g} s at {', '.join(f'{r:g}' for r in args.rates)} Hz"
+    )
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        runs = [run_graph(tmp, f"lockstep{i + 1}", args.scenario, {"duration": duration, "mode": "lockstep"}, domain)
-                for i in range(repeats)]
+        runs = [
+            run_graph(tmp, f"lockstep{i + 1}", args.scenario, {"duration": duration, "mode": "lockstep"}, domain)
+            for i in range(repeats)
+        ]
         priorities = [0] + ([args.realtime_priority] if args.realtime_priority else [])
-        realtime = {(rate, priority): run_graph(tmp, f"realtime{rate:g}-{priority}", args.scenario,
-                                                {"duration": rt_duration, "mode": "realtime", "control_rate": rate}, domain,
-                                                priority)
-                    for priority in priorities for rate in args.rates}
+        realtime = {
+            (rate, priority): run_graph(
+                tmp,
+                f"realtime{rate:g}-{priority}",
+                args.scenario,
+                {"duration": rt_duration, "mode": "realtime", "control_rate": rate},
+                domain,
+                priority,
+            )
+            for priority in priorities
+            for rate in args.rates
+        }
     scenario = load_scenario(args.scenario, {"duration": duration})
     period_ns = int(round(1e9 / float(scenario.node_parameters["plant"]["control_rate"])))
     sim_result, timers = instrumented(scenario)
@@ -207,20 +251,43 @@ def main() -> int:
         span = (state[last] - state[period_ns]) / 1e9
         rows.append((run["label"], steps, span, steps * period_ns / 1e9 / span, span / steps * 1e6, run["wall"]))
         ks = [k for k in range(period_ns, last, period_ns) if k in command]
-        sides.append((np.array([command[k] - state[k] for k in ks]) / 1e3,
-                      np.array([state[k + period_ns] - command[k] for k in ks]) / 1e3))
+        sides.append(
+            (
+                np.array([command[k] - state[k] for k in ks]) / 1e3,
+                np.array([state[k + period_ns] - command[k] for k in ks]) / 1e3,
+            )
+        )
     if rows:
         figure = median([r[3] for r in rows])
-        rows.append(("median", rows[0][1], median([r[2] for r in rows]), figure, median([r[4] for r in rows]),
-                     median([r[5] for r in rows])))
-        record(args.summary, f"node graph lockstep (`millbot run`), {args.scenario}, first answered step → end", figure,
-               "sim s / wall s", f"≥ {LOCKSTEP_GOAL:g}", figure >= LOCKSTEP_GOAL)
-    print_table(f"Lockstep speed: state 1 published → last state published ({duration:g} s simulated per run)",
-                ("run", "steps", "wall s", "sim s / wall s", "µs / step", "whole command s"), rows)
+        rows.append(
+            (
+                "median",
+                rows[0][1],
+                median([r[2] for r in rows]),
+                figure,
+                median([r[4] for r in rows]),
+                median([r[5] for r in rows]),
+            )
+        )
+        record(
+            args.summary,
+            f"node graph lockstep (`millbot run`), {args.scenario}, first answered step → end",
+            figure,
+            "sim s / wall s",
+            f"≥ {LOCKSTEP_GOAL:g}",
+            figure >= LOCKSTEP_GOAL,
+        )
+    print_table(
+        f"Lockstep speed: state 1 published → last state published ({duration:g} s simulated per run)",
+        ("run", "steps", "wall s", "sim s / wall s", "µs / step", "whole command s"),
+        rows,
+    )
 
     if sides:
-        compute = {"controller": timers.seconds["controller"] / len(sim_result.stamps_ns) * 1e6,
-                   "plant": timers.seconds["plant"] / len(sim_result.stamps_ns) * 1e6}
+        compute = {
+            "controller": timers.seconds["controller"] / len(sim_result.stamps_ns) * 1e6,
+            "plant": timers.seconds["plant"] / len(sim_result.stamps_ns) * 1e6,
+        }
         controller_side = np.concatenate([c for c, _ in sides])
         plant_side = np.concatenate([p for _, p in sides])
         step = float(np.mean(controller_side) + np.mean(plant_side))
@@ -229,25 +296,44 @@ def main() -> int:
             mean = float(np.mean(values))
             return (name, float(np.median(values)), mean, f"{mean / step:.1%}")
 
-        split = [row("controller side: state k published → command k received", controller_side),
-                 row("  compute: ControllerRun.compute (in-process)", compute["controller"]),
-                 row("  DDS round trip + rclpy, both ways (rest)", controller_side - compute["controller"]),
-                 row("plant side: command k received → state k+1 published", plant_side),
-                 row("  compute: PlantRun.step incl. cutting (in-process)", compute["plant"]),
-                 row("  messages: build + 4 publishes + rclpy (rest)", plant_side - compute["plant"]),
-                 ("step", float(np.median(controller_side + plant_side)), step, "100.0%")]
-        print_table(f"Lockstep per-step split ({len(controller_side)} steps of {len(sides)} runs, plant timing log; "
-                    "compute timed in-process)", ("part", "median µs", "mean µs", "share of mean"), split)
-        record(args.summary, "node graph lockstep: DDS round trip + rclpy per step (controller side, rest)",
-               float(np.mean(controller_side)) - compute["controller"], "µs")
-        record(args.summary, "node graph lockstep: compute per step (controller + plant)",
-               compute["controller"] + compute["plant"], "µs")
+        split = [
+            row("controller side: state k published → command k received", controller_side),
+            row("  compute: ControllerRun.compute (in-process)", compute["controller"]),
+            row("  DDS round trip + rclpy, both ways (rest)", controller_side - compute["controller"]),
+            row("plant side: command k received → state k+1 published", plant_side),
+            row("  compute: PlantRun.step incl. cutting (in-process)", compute["plant"]),
+            row("  messages: build + 4 publishes + rclpy (rest)", plant_side - compute["plant"]),
+            ("step", float(np.median(controller_side + plant_side)), step, "100.0%"),
+        ]
+        print_table(
+            f"Lockstep per-step split ({len(controller_side)} steps of {len(sides)} runs, plant timing log; "
+            "compute timed in-process)",
+            ("part", "median µs", "mean µs", "share of mean"),
+            split,
+        )
+        record(
+            args.summary,
+            "node graph lockstep: DDS round trip + rclpy per step (controller side, rest)",
+            float(np.mean(controller_side)) - compute["controller"],
+            "µs",
+        )
+        record(
+            args.summary,
+            "node graph lockstep: compute per step (controller + plant)",
+            compute["controller"] + compute["plant"],
+            "µs",
+        )
 
     costs = publish_costs((0, 1, 2, 3), 300 if args.quick else 3000, domain)
-    print_table("rclpy publish() of one 8-joint JointState (reliable, depth 1000) with n subscriber processes: µs per call",
-                ("subscribers", "matched", "median µs", "p90 µs"), costs)
-    print("(per step the plant publishes 4 stream messages: /joint_states, /clock, /millbot/cutting_wrench,\n"
-          "/millbot/generalized_force; each publish costs about the row of its number of subscriber processes)")
+    print_table(
+        "rclpy publish() of one 8-joint JointState (reliable, depth 1000) with n subscriber processes: µs per call",
+        ("subscribers", "matched", "median µs", "p90 µs"),
+        costs,
+    )
+    print(
+        "(per step the plant publishes 4 stream messages: /joint_states, /clock, /millbot/cutting_wrench,\n"
+        "/millbot/generalized_force; each publish costs about the row of its number of subscriber processes)"
+    )
     notes += [f"publish benchmark with {row[0]} subscribers failed: {row[2]}" for row in costs if row[1] == "failed"]
 
     # --- realtime -----------------------------------------------------------------------------------
@@ -266,22 +352,63 @@ def main() -> int:
         miss = status["missed_deadlines"] / n
         p50, p90, p99, p999 = np.percentile(latency, [50, 90, 99, 99.9])
         policy = f"SCHED_FIFO {priority}" if priority else "normal"
-        rt_rows.append((f"{rate:g}", policy, n, pace, f"{miss:.3%}", f"{status['stale_commands'] / n:.2%}", status["timeouts"],
-                        p50, p90, p99, p999, float(latency.max()), f"{np.mean(latency > period_us):.2%}",
-                        float(np.percentile(np.abs(ticks - period_us), 99))))
+        rt_rows.append(
+            (
+                f"{rate:g}",
+                policy,
+                n,
+                pace,
+                f"{miss:.3%}",
+                f"{status['stale_commands'] / n:.2%}",
+                status["timeouts"],
+                p50,
+                p90,
+                p99,
+                p999,
+                float(latency.max()),
+                f"{np.mean(latency > period_us):.2%}",
+                float(np.percentile(np.abs(ticks - period_us), 99)),
+            )
+        )
         goal = f"≤ {MISS_GOAL:.1%}" if rate == 500.0 else "(≤ 0.1 % at 500 Hz)"
         where = f"{rate:g} Hz" + (f" ({policy})" if priority else "")
-        record(args.summary, f"node graph realtime {where}, {rt_duration:g} s: deadline-miss rate", miss * 100, "%",
-               goal, miss <= MISS_GOAL if rate == 500.0 else None)
+        record(
+            args.summary,
+            f"node graph realtime {where}, {rt_duration:g} s: deadline-miss rate",
+            miss * 100,
+            "%",
+            goal,
+            miss <= MISS_GOAL if rate == 500.0 else None,
+        )
         record(args.summary, f"node graph realtime {where}: command latency p50 (p99 {p99:,.0f} µs)", p50, "µs")
-    print_table(f"Realtime ({rt_duration:g} s per rate): plant counters and command latency in µs "
-                "(state k published → command k received, at the plant)",
-                ("Hz", "scheduling", "steps", "wall ÷ sim", "missed deadlines", "stale commands", "timeouts", "p50", "p90", "p99", "p99.9", "max",
-                 "> 1 period", "tick jitter p99"), rt_rows)
-    print("wall ÷ sim: wall time per simulated time from state 1 to the end (1 = kept pace; the timer skips missed periods);\n"
-          "missed deadline: a tick ran more than one period late; stale command: the command of the current state had\n"
-          "not arrived at the tick (the previous one was applied); timeouts: ticks with the safe reaction (no command\n"
-          "younger than command_timeout); tick jitter: |interval between state publishes − period|")
+    print_table(
+        f"Realtime ({rt_duration:g} s per rate): plant counters and command latency in µs "
+        "(state k published → command k received, at the plant)",
+        (
+            "Hz",
+            "scheduling",
+            "steps",
+            "wall ÷ sim",
+            "missed deadlines",
+            "stale commands",
+            "timeouts",
+            "p50",
+            "p90",
+            "p99",
+            "p99.9",
+            "max",
+            "> 1 period",
+            "tick jitter p99",
+        ),
+        rt_rows,
+    )
+    print(
+        "wall ÷ sim: wall time per simulated time from state 1 to the end (1 = kept pace; the timer skips missed "
+        "periods);\n"
+        "missed deadline: a tick ran more than one period late; stale command: the command of the current state had\n"
+        "not arrived at the tick (the previous one was applied); timeouts: ticks with the safe reaction (no command\n"
+        "younger than command_timeout); tick jitter: |interval between state publishes − period|"
+    )
     for note in notes:
         print(note)
     return 1 if notes else 0

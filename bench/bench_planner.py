@@ -7,7 +7,8 @@ the seed-000 cutting data (spindle speed, Z, S_z) through the scenario's preset,
 plan_run looks them up: tool path (load_toolpath), time law (plan_time_law; of which the run geometry,
 path_geometry.build_run), tool spin (fix_tool_heading), IK alone (solve_joint_trajectory) and the rest of plan_run
 (plan_info). Then the message building stage (``build_messages``): the planner node's serialized /millbot/trajectory
-and /millbot/tool_path chunks (``chunk_waypoints`` waypoints each, from the arrays). End to end = plan_run + message building. Every rate is
+and /millbot/tool_path chunks (``chunk_waypoints`` waypoints each, from the arrays). End to end = plan_run + message
+building. Every rate is
 waypoints (plan samples) per second of that stage; medians over repeated runs.
 
 Peak RSS: a child process (this script with ``--rss``) imports everything, plans the pocket once, then builds the
@@ -16,6 +17,7 @@ messages; it reports its resident set after the imports (VmRSS) and the kernel's
 mark reset before each (5 > /proc/self/clear_refs). (ru_maxrss would not do: a child starts with its parent's.)
 Prints tables; asserts nothing.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -31,9 +33,9 @@ if TYPE_CHECKING:  # the project's modules are imported where they are used (--h
     from millbot_dynamics.model import RobotModel
     from millbot_planner.planner_config import PlannedRun
 
-GOAL_RATE = 100_000.0    # waypoints per second end to end (issue 14)
-GOAL_RSS_MB = 500.0      # peak RSS of planning the whole pocket
-QUICK_DURATION = 20.0    # --quick: the pocket's first 20 s
+GOAL_RATE = 100_000.0  # waypoints per second end to end (issue 14)
+GOAL_RSS_MB = 500.0  # peak RSS of planning the whole pocket
+QUICK_DURATION = 20.0  # --quick: the pocket's first 20 s
 STAGES = (  # (label, module, attribute): the functions plan_run calls, timed where they are looked up
     ("tool path", "millbot_planner.planner_config", "load_toolpath"),
     ("time law", "millbot_planner.planner_config", "plan_time_law"),
@@ -51,11 +53,21 @@ def pocket_values(duration: float = 0.0) -> dict[str, Any]:
     from millbot_planner.planner_config import PLANNER_SCHEMA
 
     cutting, spindle_rpm = preset_parameters("seed000")
-    return validate(PLANNER_SCHEMA, {"robot": "robot8", "control_rate": 1000.0, "duration": duration,
-                                     "spindle_rpm": spindle_rpm, "flutes": cutting["cutting.flutes"],
-                                     "feed_per_tooth_mm": cutting["cutting.feed_per_tooth_mm"],
-                                     "toolpath.source": "pocket", "toolpath.approach_mm": 0.0,
-                                     "redundancy.tool_spin": "fixed"}, "bench_planner")
+    return validate(
+        PLANNER_SCHEMA,
+        {
+            "robot": "robot8",
+            "control_rate": 1000.0,
+            "duration": duration,
+            "spindle_rpm": spindle_rpm,
+            "flutes": cutting["cutting.flutes"],
+            "feed_per_tooth_mm": cutting["cutting.feed_per_tooth_mm"],
+            "toolpath.source": "pocket",
+            "toolpath.approach_mm": 0.0,
+            "redundancy.tool_spin": "fixed",
+        },
+        "bench_planner",
+    )
 
 
 # ------------------------------------------------------------------------------------------------
@@ -136,36 +148,67 @@ def main() -> int:
     values = pocket_values(duration)
     robot = load_robot(values["robot"])
     what = f"first {duration:g} s of the pocket" if duration else "the whole pocket"
-    print(f"{__doc__.splitlines()[0]}\n{machine_note()}\nrobot8, {what} (seed 000: {values['spindle_rpm']:g} rpm, "
-          f"Z = {values['flutes']}, S_z = {values['feed_per_tooth_mm']:g} mm), {values['control_rate']:g} Hz, "
-          f"fixed tool spin; medians of {repeats} runs")
+    print(
+        f"{__doc__.splitlines()[0]}\n{machine_note()}\nrobot8, {what} (seed 000: {values['spindle_rpm']:g} rpm, "
+        f"Z = {values['flutes']}, S_z = {values['feed_per_tooth_mm']:g} mm), {values['control_rate']:g} Hz, "
+        f"fixed tool spin; medians of {repeats} runs"
+    )
     runs = [one_run(robot, values) for _ in range(repeats)]
     count = runs[-1][1]
     labels = list(runs[0][0])
     seconds = {label: median([run[label] for run, _ in runs]) for label in labels}
     total = seconds["end to end"]
-    rows = [(label, count, seconds[label], count / seconds[label] if seconds[label] > 0 else float("inf"),
-             100.0 * seconds[label] / total) for label in labels]
+    rows = [
+        (
+            label,
+            count,
+            seconds[label],
+            count / seconds[label] if seconds[label] > 0 else float("inf"),
+            100.0 * seconds[label] / total,
+        )
+        for label in labels
+    ]
     print_table(f"Stages ({count:,} waypoints)", ("stage", "waypoints", "s", "waypoints/s", "% of end to end"), rows)
 
-    proc = subprocess.run([sys.executable, __file__, "--rss", "--duration", str(duration)], capture_output=True,
-                          text=True, check=False)
+    proc = subprocess.run(
+        [sys.executable, __file__, "--rss", "--duration", str(duration)], capture_output=True, text=True, check=False
+    )
     rss = json.loads(proc.stdout) if proc.returncode == 0 else None
     if rss is None:
         print(f"peak RSS child failed (exit {proc.returncode}):\n{proc.stderr[-2000:]}")
     else:
-        print_table("RSS of a child process (/proc/self/status, imports included)", ("", "MB"),
-                    [("after the imports (VmRSS)", rss["imports"]), ("peak during plan_run (VmHWM)", rss["plan_run"]),
-                     ("peak during message building (VmHWM)", rss["messages"])])
+        print_table(
+            "RSS of a child process (/proc/self/status, imports included)",
+            ("", "MB"),
+            [
+                ("after the imports (VmRSS)", rss["imports"]),
+                ("peak during plan_run (VmHWM)", rss["plan_run"]),
+                ("peak during message building (VmHWM)", rss["messages"]),
+            ],
+        )
     rate = count / total
-    print(f"\nend to end {rate:,.0f} waypoints/s (goal ≥ {GOAL_RATE:,.0f}); IK alone "
-          f"{count / seconds['IK alone']:,.0f} waypoints/s")
-    record(args.summary, f"planner end to end (tool path + time law + spin + IK + messages), robot8, {what}", rate,
-           "waypoints/s", "≥ 100,000 waypoints/s", rate >= GOAL_RATE)
+    print(
+        f"\nend to end {rate:,.0f} waypoints/s (goal ≥ {GOAL_RATE:,.0f}); IK alone "
+        f"{count / seconds['IK alone']:,.0f} waypoints/s"
+    )
+    record(
+        args.summary,
+        f"planner end to end (tool path + time law + spin + IK + messages), robot8, {what}",
+        rate,
+        "waypoints/s",
+        "≥ 100,000 waypoints/s",
+        rate >= GOAL_RATE,
+    )
     record(args.summary, f"planner IK alone, robot8, {what}", count / seconds["IK alone"], "waypoints/s")
     if rss is not None:
-        record(args.summary, f"planner peak RSS, robot8, {what}", rss["plan_run"], "MB", "< 500 MB",
-               rss["plan_run"] < GOAL_RSS_MB)
+        record(
+            args.summary,
+            f"planner peak RSS, robot8, {what}",
+            rss["plan_run"],
+            "MB",
+            "< 500 MB",
+            rss["plan_run"] < GOAL_RSS_MB,
+        )
     return 0 if rss is not None else 1
 
 

@@ -13,6 +13,7 @@ calls (ControllerRun.compute: trajectory sample, law, τ_d, controller-state blo
 bookkeeping is the rest of the loop (storing the series, progress). The timers' own overhead shows as the
 instrumented loop's excess over the uninstrumented median. Prints tables; asserts nothing.
 """
+
 from __future__ import annotations
 
 import subprocess
@@ -53,8 +54,11 @@ def instrumented(scenario):
 
     timers = Timers()
     with ExitStack() as stack:
-        for owner, attribute, label in ((ControllerRun, "compute", "controller"), (PlantRun, "step", "plant"),
-                                        (Plant, "_load", "cutting")):
+        for owner, attribute, label in (
+            (ControllerRun, "compute", "controller"),
+            (PlantRun, "step", "plant"),
+            (Plant, "_load", "cutting"),
+        ):
             stack.enter_context(timers.wrap(owner, attribute, label))
         result = simulate(scenario)
     return result, timers
@@ -73,9 +77,11 @@ def main() -> int:
     scenario = load_scenario(args.scenario, {"duration": duration})
     plant = scenario.node_parameters["plant"]
     rate = float(plant["control_rate"])
-    print(f"{__doc__.splitlines()[0]}\n{machine_note()}\nscenario {scenario.name} ({plant['robot']}, "
-          f"{scenario.node_parameters['controller']['controller.type']}, {rate:g} Hz, {duration:g} s simulated), "
-          f"medians of {repeats} runs")
+    print(
+        f"{__doc__.splitlines()[0]}\n{machine_note()}\nscenario {scenario.name} ({plant['robot']}, "
+        f"{scenario.node_parameters['controller']['controller.type']}, {rate:g} Hz, {duration:g} s simulated), "
+        f"medians of {repeats} runs"
+    )
 
     with planned_once():
         first, result = timed(lambda: simulate(scenario))
@@ -85,20 +91,34 @@ def main() -> int:
     steps = len(result.stamps_ns)
     loop_rate = simulated / median(loops)
 
-    speed_rows = [("simulate(): stepping loop (the figure)", median(loops), loop_rate, "yes" if loop_rate >= GOAL else "no"),
-                  ("simulate(): first run, with planning", first, simulated / first, "")]
+    speed_rows = [
+        ("simulate(): stepping loop (the figure)", median(loops), loop_rate, "yes" if loop_rate >= GOAL else "no"),
+        ("simulate(): first run, with planning", first, simulated / first, ""),
+    ]
     cli_note, cli_failed = "(--quick: the `millbot sim` command is not run)", False
     if not args.quick:
         with tempfile.TemporaryDirectory() as tmp:
             command = ["millbot", "sim", args.scenario, "--duration", str(duration), "-o", tmp]
             cli_seconds, proc = timed(lambda: subprocess.run(command, capture_output=True, text=True, check=False))
         cli_failed = proc.returncode != 0
-        cli_note = "millbot sim said: " + (f"failed: {proc.stderr[-500:]}" if cli_failed else proc.stdout.strip().splitlines()[-1])
-        speed_rows.append(("`millbot sim` command, once (start-up, planning, bag)", cli_seconds, simulated / cli_seconds, ""))
-    print_table("Speed (simulated s per wall s)", ("measurement", "wall s", "sim s / wall s", f"goal ≥ {GOAL:g}"), speed_rows)
+        cli_note = "millbot sim said: " + (
+            f"failed: {proc.stderr[-500:]}" if cli_failed else proc.stdout.strip().splitlines()[-1]
+        )
+        speed_rows.append(
+            ("`millbot sim` command, once (start-up, planning, bag)", cli_seconds, simulated / cli_seconds, "")
+        )
+    print_table(
+        "Speed (simulated s per wall s)", ("measurement", "wall s", "sim s / wall s", f"goal ≥ {GOAL:g}"), speed_rows
+    )
     print(f"  {cli_note}")
-    record(args.summary, f"in-process sim (`millbot sim`), {scenario.name} {plant['robot']} fuzzy, {rate:g} Hz",
-           loop_rate, "sim s / wall s", f"≥ {GOAL:g}", loop_rate >= GOAL)
+    record(
+        args.summary,
+        f"in-process sim (`millbot sim`), {scenario.name} {plant['robot']} fuzzy, {rate:g} Hz",
+        loop_rate,
+        "sim s / wall s",
+        f"≥ {GOAL:g}",
+        loop_rate >= GOAL,
+    )
 
     loop = median([r.wall_time for r, _ in splits])
 
@@ -106,16 +126,26 @@ def main() -> int:
         return median([t.seconds[label] for _, t in splits])
 
     controller, plant_step, cutting = part("controller"), part("plant"), part("cutting")
-    rows = [("controller compute (ControllerRun.compute)", controller),
-            ("plant step without cutting load (RK4)", plant_step - cutting),
-            ("cutting load (Plant._load: wrench, Q_cut = Jᵀ W)", cutting),
-            ("bookkeeping (rest of the loop)", loop - controller - plant_step)]
-    print_table(f"Time split per control step ({len(splits)} instrumented runs, {steps} steps each)",
-                ("part", "µs / step", "share of loop"),
-                [(name, seconds / steps * 1e6, f"{seconds / loop:.1%}") for name, seconds in rows]
-                + [("loop total (instrumented)", loop / steps * 1e6, "100.0%"),
-                   ("loop total (uninstrumented median)", median(loops) / steps * 1e6, f"{median(loops) / loop:.1%}")])
-    for label, name in (("controller", "controller compute"), ("plant", "plant step incl. cutting load"), ("cutting", "cutting load")):
+    rows = [
+        ("controller compute (ControllerRun.compute)", controller),
+        ("plant step without cutting load (RK4)", plant_step - cutting),
+        ("cutting load (Plant._load: wrench, Q_cut = Jᵀ W)", cutting),
+        ("bookkeeping (rest of the loop)", loop - controller - plant_step),
+    ]
+    print_table(
+        f"Time split per control step ({len(splits)} instrumented runs, {steps} steps each)",
+        ("part", "µs / step", "share of loop"),
+        [(name, seconds / steps * 1e6, f"{seconds / loop:.1%}") for name, seconds in rows]
+        + [
+            ("loop total (instrumented)", loop / steps * 1e6, "100.0%"),
+            ("loop total (uninstrumented median)", median(loops) / steps * 1e6, f"{median(loops) / loop:.1%}"),
+        ],
+    )
+    for label, name in (
+        ("controller", "controller compute"),
+        ("plant", "plant step incl. cutting load"),
+        ("cutting", "cutting load"),
+    ):
         record(args.summary, f"in-process sim: {name} per step", part(label) / steps * 1e6, "µs")
     return 1 if cli_failed else 0
 

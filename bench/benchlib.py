@@ -4,6 +4,7 @@ Every benchmark prints its own table; with ``--summary FILE`` it also appends on
 figure (name, value, unit, goal, met) to FILE, and ``python bench/benchlib.py FILE`` prints those lines as
 the Markdown table that bench/bench_all.sh ends with. Nothing here asserts anything.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,7 +41,8 @@ class Timers:
 
     @contextmanager
     def wrap(self, owner: object, attribute: str, label: str):
-        """Time every call of owner.attribute (a class or module attribute) under ``label`` while the context is open."""
+        """Time every call of owner.attribute (a class or module attribute) under ``label`` while the context is
+        open."""
         original = getattr(owner, attribute)
 
         def timed_call(*args, **kwargs):
@@ -92,8 +94,10 @@ def _cell(value: object) -> str:
 def machine_note() -> str:
     """One line describing the machine state the figures were taken in (cores, load average)."""
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
-    return (f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-            f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, python {platform.python_version()}")
+    return (
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, python {platform.python_version()}"
+    )
 
 
 def record(summary: Path | None, name: str, value: float, unit: str, goal: str = "", met: bool | None = None) -> None:
@@ -130,9 +134,13 @@ def fuzzy_records(summary: Path, rows: Sequence[dict]) -> None:
 
 if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "--fuzzy":  # bench_all.sh: last line of bench_fuzzy.py --json
-        fuzzy_records(Path(sys.argv[3]), json.loads(Path(sys.argv[2]).read_text(encoding="utf-8").strip().splitlines()[-1]))
+        fuzzy_records(
+            Path(sys.argv[3]), json.loads(Path(sys.argv[2]).read_text(encoding="utf-8").strip().splitlines()[-1])
+        )
     elif len(sys.argv) == 2:
         print(markdown(Path(sys.argv[1]).read_text(encoding="utf-8").splitlines()))
     else:
-        sys.exit("usage: python bench/benchlib.py SUMMARY_FILE          (prints the Markdown table)\n"
-                 "       python bench/benchlib.py --fuzzy LOG SUMMARY_FILE (adds bench_fuzzy.py --json figures)")
+        sys.exit(
+            "usage: python bench/benchlib.py SUMMARY_FILE          (prints the Markdown table)\n"
+            "       python bench/benchlib.py --fuzzy LOG SUMMARY_FILE (adds bench_fuzzy.py --json figures)"
+        )

@@ -7,6 +7,7 @@ of it; the default raster (planner defaults, whole path) on robot8 and robot6; e
 config (their planner parameters, their durations). Saved per case: every array field of the Plan, the joint
 trajectory (t, q, q̇, q̈), the condition numbers and plan_info (JSON), or the planner's error message.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -17,7 +18,6 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
-
 from bench_planner import pocket_values
 
 
@@ -46,8 +46,11 @@ def planned_arrays(values: dict[str, Any]) -> dict[str, np.ndarray]:
         run = plan_run(load_robot(values["robot"]), values)
     except ValueError as error:
         return {"error": np.array(f"{type(error).__name__}: {error}")}
-    arrays = {f"plan.{f.name}": getattr(run.plan, f.name) for f in dataclasses.fields(run.plan)
-              if isinstance(getattr(run.plan, f.name), np.ndarray)}
+    arrays = {
+        f"plan.{f.name}": getattr(run.plan, f.name)
+        for f in dataclasses.fields(run.plan)
+        if isinstance(getattr(run.plan, f.name), np.ndarray)
+    }
     arrays.update({f"trajectory.{name}": getattr(run.trajectory, name) for name in ("t", "q", "qd", "qdd")})
     arrays["condition"] = run.condition
     arrays["info"] = np.array(json.dumps(run.info, sort_keys=True))
@@ -125,8 +128,9 @@ def main() -> int:
         worst = max([worst, *numeric] + [float("inf")] * (len(diffs) - len(numeric)))
         largest = max(diffs, key=lambda k: diffs[k] if isinstance(diffs[k], float) else float("inf"))
         identical = all(d == 0.0 for d in diffs.values())
-        changed = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
-                            for k, v in diffs.items() if v != 0.0)
+        changed = ", ".join(
+            f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in diffs.items() if v != 0.0
+        )
         summary = "bit-identical" if identical else f"max difference {diffs[largest]} in {largest}; {changed}"
         print(f"{name}: {summary}")
     if args.action == "compare":

@@ -4,6 +4,7 @@ A publisher sends N JointStates (one every 0.5 ms, as a lockstep plant does); it
 STALL seconds after the 3000th. Prints, per history depth, how many of the N arrived and each process's peak RSS.
 Usage: python scripts/reader_stall_probe.py STALL_S DEPTH [DEPTH ...]   (0 as DEPTH: keep all)
 """
+
 from __future__ import annotations
 
 import multiprocessing as mp
@@ -20,8 +21,12 @@ STALL_AFTER = 3000
 
 def _qos(depth: int):
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(depth=max(depth, 1), reliability=ReliabilityPolicy.RELIABLE,
-                      history=HistoryPolicy.KEEP_ALL if depth == 0 else HistoryPolicy.KEEP_LAST)
+
+    return QoSProfile(
+        depth=max(depth, 1),
+        reliability=ReliabilityPolicy.RELIABLE,
+        history=HistoryPolicy.KEEP_ALL if depth == 0 else HistoryPolicy.KEEP_LAST,
+    )
 
 
 def _peak_rss_mib() -> float:
@@ -31,6 +36,7 @@ def _peak_rss_mib() -> float:
 def publisher(depth: int, ready, done) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
+
     rclpy.init()
     node = rclpy.create_node("stall_probe_publisher")
     pub = node.create_publisher(JointState, "/stall_probe", _qos(depth))
@@ -45,8 +51,11 @@ def publisher(depth: int, ready, done) -> None:
         pub.publish(message)
         longest = max(longest, time.monotonic() - before)
         time.sleep(0.0005)
-    print(f"  depth {depth}: published {MESSAGES} in {time.monotonic() - started:.1f} s, longest publish "
-          f"{longest * 1e3:.1f} ms, publisher peak RSS {_peak_rss_mib():.0f} MiB", flush=True)
+    print(
+        f"  depth {depth}: published {MESSAGES} in {time.monotonic() - started:.1f} s, longest publish "
+        f"{longest * 1e3:.1f} ms, publisher peak RSS {_peak_rss_mib():.0f} MiB",
+        flush=True,
+    )
     done.wait()
     node.destroy_node()
     rclpy.shutdown()
@@ -55,6 +64,7 @@ def publisher(depth: int, ready, done) -> None:
 def subscriber(depth: int, stall: float, ready, done) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
+
     rclpy.init()
     node = rclpy.create_node("stall_probe_subscriber")
     seen: list[int] = []
@@ -70,8 +80,11 @@ def subscriber(depth: int, stall: float, ready, done) -> None:
             stalled = True
             time.sleep(stall)
             last = time.monotonic()
-    print(f"  depth {depth}, reader stalled {stall} s: received {len(set(seen))} of {MESSAGES}, "
-          f"lost {MESSAGES - len(set(seen))}, subscriber peak RSS {_peak_rss_mib():.0f} MiB", flush=True)
+    print(
+        f"  depth {depth}, reader stalled {stall} s: received {len(set(seen))} of {MESSAGES}, "
+        f"lost {MESSAGES - len(set(seen))}, subscriber peak RSS {_peak_rss_mib():.0f} MiB",
+        flush=True,
+    )
     done.set()
     node.destroy_node()
     rclpy.shutdown()
@@ -81,8 +94,10 @@ if __name__ == "__main__":
     stall_s = float(sys.argv[1])
     for depth in (int(a) for a in sys.argv[2:]):
         ready, done = mp.Event(), mp.Event()
-        processes = [mp.Process(target=publisher, args=(depth, ready, done)),
-                     mp.Process(target=subscriber, args=(depth, stall_s, ready, done))]
+        processes = [
+            mp.Process(target=publisher, args=(depth, ready, done)),
+            mp.Process(target=subscriber, args=(depth, stall_s, ready, done)),
+        ]
         for process in processes:
             process.start()
         for process in processes:

@@ -13,6 +13,7 @@ killed while it holds them leaves them locked: the writer's next sends wait the 
 the same trials over UDPv4 on loopback only (the test graphs' profile); ``--asynchronous`` publishes in
 rmw_fastrtps' asynchronous mode (a Fast DDS thread does the sending).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,9 +30,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "test"))
 sys.path.insert(0, str(ROOT / "scripts"))
-from rosproc import RosGraph  # noqa: E402
 from soak import cpu_burner  # noqa: E402
+
 from millbot_bringup import shm  # noqa: E402
+from rosproc import RosGraph  # noqa: E402
 
 PUBLISHER = r"""
 import sys, time
@@ -94,17 +96,24 @@ def trial(work: Path, udp: bool, rng: random.Random, publisher_env: dict[str, st
     after = data["start"] >= killed
     durations = data["duration"][after] / 1e9
     worst = int(np.argmax(durations)) if durations.size else 0
-    return {"longest": float(durations.max(initial=0.0)), "slow": int(np.sum(durations > 0.5)),
-            "calls": int(durations.size), "at": float((data["start"][after][worst] - killed) / 1e9) if durations.size else 0.0,
-            "before": float(data["duration"][~after].max(initial=0) / 1e9)}
+    return {
+        "longest": float(durations.max(initial=0.0)),
+        "slow": int(np.sum(durations > 0.5)),
+        "calls": int(durations.size),
+        "at": float((data["start"][after][worst] - killed) / 1e9) if durations.size else 0.0,
+        "before": float(data["duration"][~after].max(initial=0) / 1e9),
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=30)
     parser.add_argument("--udp", action="store_true", help="UDPv4 on loopback only instead of shared memory")
-    parser.add_argument("--asynchronous", action="store_true",
-                        help="the publisher in rmw_fastrtps' asynchronous publication mode (a Fast DDS thread sends)")
+    parser.add_argument(
+        "--asynchronous",
+        action="store_true",
+        help="the publisher in rmw_fastrtps' asynchronous publication mode (a Fast DDS thread sends)",
+    )
     args = parser.parse_args()
     rng = random.Random(12)
     results = []
@@ -116,9 +125,11 @@ def main() -> None:
             print(json.dumps({"trial": index + 1, **result}), flush=True)
     longest = np.array([r["longest"] for r in results])
     mode = ("udp" if args.udp else "shm") + (", asynchronous publication" if args.asynchronous else "")
-    print(f"\n{mode}: {len(results)} kills; longest publish() after the kill: median "
-          f"{1e3 * np.median(longest):.2f} ms, max {1e3 * longest.max():.1f} ms; trials with a call > 0.5 s: "
-          f"{int(np.sum(longest > 0.5))}; longest before the kill {1e3 * max(r['before'] for r in results):.1f} ms")
+    print(
+        f"\n{mode}: {len(results)} kills; longest publish() after the kill: median "
+        f"{1e3 * np.median(longest):.2f} ms, max {1e3 * longest.max():.1f} ms; trials with a call > 0.5 s: "
+        f"{int(np.sum(longest > 0.5))}; longest before the kill {1e3 * max(r['before'] for r in results):.1f} ms"
+    )
 
 
 if __name__ == "__main__":

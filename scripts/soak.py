@@ -7,12 +7,14 @@ seed-000 pocket through the node graph.
 2. Pocket: ``millbot run`` (lockstep, LOCALHOST discovery as a user runs it, so with shared memory) of the
    seed-000 pocket (``toolpath.source: pocket``, ``redundancy.tool_spin: fixed``, the whole plan) in a private
    network namespace (test/rosproc); checks that every stream topic holds one message per plan step (0 lost
-   messages; the re-sent copies of step 0 collapse) and both chunked plan topics every chunk plan_info announces, that ``pymcap-cli doctor`` finds no error and that the run
+   messages; the re-sent copies of step 0 collapse) and both chunked plan topics every chunk plan_info announces, that
+   ``pymcap-cli doctor`` finds no error and that the run
    left no unused Fast DDS file in /dev/shm; prints wall time, bag size and each node's peak RSS (VmHWM, read
    from /proc every 0.5 s while the node runs: the peak up to the last reading).
 
 Exit code 0 only if every test passed every run and the pocket run passed every check.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,15 +35,29 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "test"))
-from rosproc import RosGraph, child_pids  # noqa: E402  (test helpers: namespace, environment, cleanup)
 from millbot_bringup import bagio, shm  # noqa: E402
+from rosproc import RosGraph, child_pids  # noqa: E402  (test helpers: namespace, environment, cleanup)
 
-TESTS = ("test/test_faults_controller.py", "test/test_faults_plant.py", "test/test_faults_recorder.py",
-         "test/test_faults_runner.py", "test/test_faults_determinism.py", "test/test_multihost.py")
-POCKET = {"name": "soak_pocket", "robot": "robot8", "duration": 0.0, "control_rate": 1000.0, "mode": "lockstep",
-          "toolpath": {"source": "pocket", "approach_mm": 0.0}, "cutting": {"preset": "seed000", "coefficients": "case1"},
-          "controller": "fuzzy.yaml", "planner": {"redundancy.tool_spin": "fixed"},
-          "plant": {"startup_timeout": 900.0}}  # planning 447.7 s of path takes minutes on a loaded machine
+TESTS = (
+    "test/test_faults_controller.py",
+    "test/test_faults_plant.py",
+    "test/test_faults_recorder.py",
+    "test/test_faults_runner.py",
+    "test/test_faults_determinism.py",
+    "test/test_multihost.py",
+)
+POCKET = {
+    "name": "soak_pocket",
+    "robot": "robot8",
+    "duration": 0.0,
+    "control_rate": 1000.0,
+    "mode": "lockstep",
+    "toolpath": {"source": "pocket", "approach_mm": 0.0},
+    "cutting": {"preset": "seed000", "coefficients": "case1"},
+    "controller": "fuzzy.yaml",
+    "planner": {"redundancy.tool_spin": "fixed"},
+    "plant": {"startup_timeout": 900.0},
+}  # planning 447.7 s of path takes minutes on a loaded machine
 NODE_NAMES = ("recorder", "plant", "controller", "planner")
 BURN = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n"
 
@@ -50,8 +66,9 @@ BURN = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() 
 def cpu_burner(seconds: float) -> Iterator[int]:
     """A busy loop on the last CPU for at most ``seconds`` (it ends by itself), killed by pid on exit; its pid."""
     cpu = max(os.sched_getaffinity(0))
-    burner = subprocess.Popen([sys.executable, "-c", BURN.format(seconds=seconds)],
-                              preexec_fn=lambda: os.sched_setaffinity(0, {cpu}))
+    burner = subprocess.Popen(
+        [sys.executable, "-c", BURN.format(seconds=seconds)], preexec_fn=lambda: os.sched_setaffinity(0, {cpu})
+    )
     try:
         yield burner.pid
     finally:
@@ -77,16 +94,24 @@ def repeat_tests(runs: int, out: Path, burn_limit: float) -> bool:
             shm_before = shm.fastdds_files()
             junit = out / f"run{run:02d}.xml"
             started = time.monotonic()
-            subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", f"--junitxml={junit}", *TESTS],
-                           cwd=ROOT, stdout=(out / f"run{run:02d}.log").open("w"), stderr=subprocess.STDOUT)
+            subprocess.run(
+                [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", f"--junitxml={junit}", *TESTS],
+                cwd=ROOT,
+                stdout=(out / f"run{run:02d}.log").open("w"),
+                stderr=subprocess.STDOUT,
+            )
             outcomes = test_outcomes(junit)
             seen.update(outcomes.keys())  # (a dict would add its values: False would not count)
             passes.update(name for name, ok in outcomes.items() if ok)
             left = {name for name, _ in shm.fastdds_files() - shm_before} - shm.files_in_use()
             failed = [name for name, ok in outcomes.items() if not ok]
-            print(f"run {run}/{runs}: {len(outcomes) - len(failed)}/{len(outcomes)} passed in {time.monotonic() - started:.0f} s, "
-                  f"{len(left)} unused Fast DDS files left in /dev/shm{'; failed: ' + ', '.join(failed) if failed else ''}",
-                  flush=True)
+            print(
+                f"run {run}/{runs}: {len(outcomes) - len(failed)}/{len(outcomes)} passed in "
+                f"{time.monotonic() - started:.0f} s, "
+                f"{len(left)} unused Fast DDS files left in "
+                f"/dev/shm{'; failed: ' + ', '.join(failed) if failed else ''}",
+                flush=True,
+            )
     print(f"\n| test | passed (of {runs}, CPU burner on one core) |\n|---|---|")
     for name in sorted(seen):
         print(f"| `{name}` | {passes[name]}/{seen[name]} |")
@@ -113,8 +138,12 @@ def node_name(pid: int) -> str:
 
 def doctor_errors(mcap: Path) -> list[str]:
     """Codes of the error findings of ``pymcap-cli doctor`` (non-zero exit without a finding: its output)."""
-    done = subprocess.run([str(Path(sys.executable).parent / "pymcap-cli"), "doctor", "--format", "jsonl", str(mcap)],
-                          capture_output=True, text=True, timeout=3600)
+    done = subprocess.run(
+        [str(Path(sys.executable).parent / "pymcap-cli"), "doctor", "--format", "jsonl", str(mcap)],
+        capture_output=True,
+        text=True,
+        timeout=3600,
+    )
     findings = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
     errors = [f["code"] for f in findings if f.get("severity") == "error"]
     return errors or ([] if done.returncode == 0 else [done.stdout[-500:] + done.stderr[-500:]])
@@ -122,9 +151,14 @@ def doctor_errors(mcap: Path) -> list[str]:
 
 def stream_stamps(run: bagio.Run) -> dict[str, np.ndarray]:
     """The stamps [s] of every stream topic's messages (the plant re-sends step 0 until it is answered)."""
-    return {"/joint_states": run.joint_states.t, "/clock": run.clock, "/millbot/cutting_wrench": run.cutting_wrench.t,
-            "/millbot/generalized_force": run.generalized_force.t, "/millbot/command": run.command.t,
-            "/millbot/controller_state": run.controller_state.t}
+    return {
+        "/joint_states": run.joint_states.t,
+        "/clock": run.clock,
+        "/millbot/cutting_wrench": run.cutting_wrench.t,
+        "/millbot/generalized_force": run.generalized_force.t,
+        "/millbot/command": run.command.t,
+        "/millbot/controller_state": run.controller_state.t,
+    }
 
 
 def pocket_run(out: Path) -> bool:
@@ -151,18 +185,32 @@ def pocket_run(out: Path) -> bool:
     counts = {topic: len(np.unique(t)) for topic, t in stream_stamps(run).items()}
     lost = {topic: steps - count for topic, count in counts.items() if count != steps}
     chunks = {topic: run.message_counts.get(topic, 0) for topic in ("/millbot/trajectory", "/millbot/tool_path")}
-    lost.update({topic: run.plan_info["trajectory_chunks"] - count for topic, count in chunks.items()
-                 if count != run.plan_info["trajectory_chunks"]})
+    lost.update(
+        {
+            topic: run.plan_info["trajectory_chunks"] - count
+            for topic, count in chunks.items()
+            if count != run.plan_info["trajectory_chunks"]
+        }
+    )
     mcap = next((out / "run" / "bag").glob("*.mcap"))
     errors = doctor_errors(mcap)
     left = {name for name, _ in shm.fastdds_files() - shm_before} - shm.files_in_use()
-    print(f"\npocket: {steps} plan steps ({run.t[-1]:.1f} s simulated) in {wall:.0f} s wall ({run.t[-1] / wall:.2f} sim s / wall s); "
-          f"bag {mcap.stat().st_size / 2**20:.0f} MiB, complete: {run.complete}")
+    print(
+        f"\npocket: {steps} plan steps ({run.t[-1]:.1f} s simulated) in {wall:.0f} s wall ({run.t[-1] / wall:.2f} sim "
+        "s / wall s); "
+        f"bag {mcap.stat().st_size / 2**20:.0f} MiB, complete: {run.complete}"
+    )
     print("messages per topic: " + ", ".join(f"{topic} {count}" for topic, count in counts.items()))
-    print(f"plan: {len(run.trajectory.t)} waypoints in " + ", ".join(f"{count} {topic} chunks" for topic, count in chunks.items())
-          + f" (largest message {max(run.plan_info['chunk_waypoints'], 1)} waypoints)")
+    print(
+        f"plan: {len(run.trajectory.t)} waypoints in "
+        + ", ".join(f"{count} {topic} chunks" for topic, count in chunks.items())
+        + f" (largest message {max(run.plan_info['chunk_waypoints'], 1)} waypoints)"
+    )
     print("peak RSS: " + ", ".join(f"{name} {peaks.get(name, 0) / 1024:.0f} MiB" for name in NODE_NAMES))
-    print(f"lost messages: {lost or 0}; pymcap-cli doctor errors: {errors or 'none'}; unused Fast DDS files left: {len(left)}")
+    print(
+        f"lost messages: {lost or 0}; pymcap-cli doctor errors: {errors or 'none'}; unused Fast DDS files left: "
+        f"{len(left)}"
+    )
     return run.complete and not lost and not errors and not left
 
 
@@ -173,7 +221,9 @@ def main() -> int:
     parser.add_argument("--burn-limit", type=float, default=7200.0, help="the burner ends by itself after this many s")
     parser.add_argument("--skip-tests", action="store_true", help="only the pocket run")
     parser.add_argument("--skip-pocket", action="store_true", help="only the repeated tests")
-    parser.add_argument("-o", "--out", type=Path, default=None, help="logs, JUnit reports and the pocket bag (default: a temp dir)")
+    parser.add_argument(
+        "-o", "--out", type=Path, default=None, help="logs, JUnit reports and the pocket bag (default: a temp dir)"
+    )
     args = parser.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="millbot_soak_"))
     out.mkdir(parents=True, exist_ok=True)

@@ -5,6 +5,7 @@ K subscribers match every topic, publishes the latched plan topics and a ``runni
 steps of the stamped streams (values from ``expected``), prints "published N steps", and publishes
 ``state: finished`` once the file F exists. The test compares the recorded bags with ``expected``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,9 +24,18 @@ def expected(steps: int) -> dict[str, np.ndarray]:
     k = np.arange(steps, dtype=float)[:, None]
     j = np.arange(len(JOINTS), dtype=float)[None, :]
     block = np.arange(9 * len(JOINTS), dtype=float).reshape(1, 9, -1) + 0.5 * k[:, :, None]
-    return {"t": k[:, 0] * DT, "q": 0.1 * j + 0.001 * k, "qd": j + k, "effort": k * j, "q_d": 0.1 * j + 0.001 * k - 1e-4,
-            "qd_d": j - k, "tau": 2.0 * k * j, "block": block, "wrench": k * np.array([1.0, 2.0, 3.0, 0.1, 0.2, 0.3]),
-            "generalized_force": 3.0 * k * j}
+    return {
+        "t": k[:, 0] * DT,
+        "q": 0.1 * j + 0.001 * k,
+        "qd": j + k,
+        "effort": k * j,
+        "q_d": 0.1 * j + 0.001 * k - 1e-4,
+        "qd_d": j - k,
+        "tau": 2.0 * k * j,
+        "block": block,
+        "wrench": k * np.array([1.0, 2.0, 3.0, 0.1, 0.2, 0.3]),
+        "generalized_force": 3.0 * k * j,
+    }
 
 
 def main() -> None:
@@ -39,19 +49,28 @@ def main() -> None:
     from builtin_interfaces.msg import Duration, Time
     from geometry_msgs.msg import PoseStamped, WrenchStamped
     from nav_msgs.msg import Path as PathMsg
-    from millbot_dynamics.ros_support import publisher
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+    from millbot_dynamics.ros_support import publisher
+
     rclpy.init()
     node = rclpy.create_node("fake_graph")
-    topics = {"/clock": Clock, "/joint_states": JointState, "/millbot/command": JointState,
-              "/millbot/controller_state": Float64MultiArray, "/millbot/cutting_wrench": WrenchStamped,
-              "/millbot/generalized_force": Float64MultiArray, "/millbot/trajectory": JointTrajectory,
-              "/millbot/tool_path": PathMsg, "/millbot/plan_info": String, "/millbot/plant_status": String,
-              "/robot_description": String}
+    topics = {
+        "/clock": Clock,
+        "/joint_states": JointState,
+        "/millbot/command": JointState,
+        "/millbot/controller_state": Float64MultiArray,
+        "/millbot/cutting_wrench": WrenchStamped,
+        "/millbot/generalized_force": Float64MultiArray,
+        "/millbot/trajectory": JointTrajectory,
+        "/millbot/tool_path": PathMsg,
+        "/millbot/plan_info": String,
+        "/millbot/plant_status": String,
+        "/robot_description": String,
+    }
     pub = {name: publisher(node, cls, name) for name, cls in topics.items()}  # the topic table's QoS
     deadline = time.monotonic() + 30.0
     while any(p.get_subscription_count() < args.subscribers for p in pub.values()):
@@ -67,16 +86,26 @@ def main() -> None:
 
     def array(t: float, row: np.ndarray, rows: int) -> Float64MultiArray:
         msg = Float64MultiArray()
-        msg.layout.dim = [MultiArrayDimension(label="rows", size=rows, stride=rows * n),
-                          MultiArrayDimension(label="joints", size=n, stride=n)]
+        msg.layout.dim = [
+            MultiArrayDimension(label="rows", size=rows, stride=rows * n),
+            MultiArrayDimension(label="joints", size=n, stride=n),
+        ]
         msg.layout.data_offset = 1
         msg.data = [float(t)] + row.ravel().tolist()
         return msg
 
-    plan = JointTrajectory(joint_names=list(JOINTS), points=[
-        JointTrajectoryPoint(positions=values["q_d"][k].tolist(), velocities=values["qd_d"][k].tolist(),
-                             accelerations=[0.0] * n, time_from_start=Duration(sec=0, nanosec=k * 1_000_000))
-        for k in range(args.steps)])
+    plan = JointTrajectory(
+        joint_names=list(JOINTS),
+        points=[
+            JointTrajectoryPoint(
+                positions=values["q_d"][k].tolist(),
+                velocities=values["qd_d"][k].tolist(),
+                accelerations=[0.0] * n,
+                time_from_start=Duration(sec=0, nanosec=k * 1_000_000),
+            )
+            for k in range(args.steps)
+        ],
+    )
     path = PathMsg()
     path.header.frame_id = "jig"
     for k in range(3):
@@ -92,20 +121,34 @@ def main() -> None:
     for k in range(args.steps):
         t = float(values["t"][k])
         pub["/clock"].publish(Clock(clock=stamp(k)))
-        state = JointState(name=list(JOINTS), position=values["q"][k].tolist(), velocity=values["qd"][k].tolist(),
-                           effort=values["effort"][k].tolist())
+        state = JointState(
+            name=list(JOINTS),
+            position=values["q"][k].tolist(),
+            velocity=values["qd"][k].tolist(),
+            effort=values["effort"][k].tolist(),
+        )
         state.header.stamp = stamp(k)
         pub["/joint_states"].publish(state)
-        command = JointState(name=list(JOINTS), position=values["q_d"][k].tolist(),
-                             velocity=values["qd_d"][k].tolist(), effort=values["tau"][k].tolist())
+        command = JointState(
+            name=list(JOINTS),
+            position=values["q_d"][k].tolist(),
+            velocity=values["qd_d"][k].tolist(),
+            effort=values["tau"][k].tolist(),
+        )
         command.header.stamp, command.header.frame_id = stamp(k), LAW
         pub["/millbot/command"].publish(command)
         pub["/millbot/controller_state"].publish(array(t, values["block"][k], 9))
         wrench = WrenchStamped()
         wrench.header.stamp, wrench.header.frame_id = stamp(k), "tool"
         w = values["wrench"][k]
-        (wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z,
-         wrench.wrench.torque.x, wrench.wrench.torque.y, wrench.wrench.torque.z) = w.tolist()
+        (
+            wrench.wrench.force.x,
+            wrench.wrench.force.y,
+            wrench.wrench.force.z,
+            wrench.wrench.torque.x,
+            wrench.wrench.torque.y,
+            wrench.wrench.torque.z,
+        ) = w.tolist()
         pub["/millbot/cutting_wrench"].publish(wrench)
         pub["/millbot/generalized_force"].publish(array(t, values["generalized_force"][k], 1))
     print(f"published {args.steps} steps", flush=True)

@@ -1,4 +1,5 @@
 """Synthetic millbot runs with known content, for the bag and compare tests (no DDS, no simulation)."""
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -6,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from millbot_bringup.bagio import (ControllerState, JointSeries, Run, Series, ToolPath, Trajectory)
+
+from millbot_bringup.bagio import ControllerState, JointSeries, Run, Series, ToolPath, Trajectory
 from millbot_dynamics import load_robot
 
 JOINTS6 = tuple(f"joint_{i}" for i in range(1, 7))
@@ -18,9 +20,17 @@ def planned(t: np.ndarray, home: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
     return home + 0.05 * np.sin(phase), 0.025 * np.cos(phase), -0.0125 * np.sin(phase)
 
 
-def make_run(name: str = "run", *, duration: float = 1.0, dt: float = 1e-3, law: str = "id_pd", robot: str = "robot6",
-             error: Callable[[np.ndarray], np.ndarray] | None = None,
-             effort: Callable[[np.ndarray], np.ndarray] | None = None, tool_path: bool = True) -> Run:
+def make_run(
+    name: str = "run",
+    *,
+    duration: float = 1.0,
+    dt: float = 1e-3,
+    law: str = "id_pd",
+    robot: str = "robot6",
+    error: Callable[[np.ndarray], np.ndarray] | None = None,
+    effort: Callable[[np.ndarray], np.ndarray] | None = None,
+    tool_path: bool = True,
+) -> Run:
     """A run on t_k = k·dt, k = 0..N-1 with q = q_d + error(t) and applied effort(t) (zeros at k = 0)."""
     model = load_robot(robot)
     n = model.n_joints
@@ -36,8 +46,16 @@ def make_run(name: str = "run", *, duration: float = 1.0, dt: float = 1e-3, law:
         block[:, 4 + 3] = 0.1 * np.abs(np.sin(t))[:, None]
     wrench = np.column_stack([np.sin(t + i) * 100 * (i < 3) + (i == 5) * 2.0 for i in range(6)])
     poses = [model.tool_pose_in_jig(q) for q in q_d[:: max(1, len(t) // 50)]] if tool_path else []
-    path = ToolPath("jig", t[:: max(1, len(t) // 50)][:len(poses)], np.array([p[:3, 3] for p in poses]).reshape(-1, 3),
-                    np.array([pin.Quaternion(p[:3, :3]).coeffs() for p in poses]).reshape(-1, 4)) if tool_path else None
+    path = (
+        ToolPath(
+            "jig",
+            t[:: max(1, len(t) // 50)][: len(poses)],
+            np.array([p[:3, 3] for p in poses]).reshape(-1, 3),
+            np.array([pin.Quaternion(p[:3, :3]).coeffs() for p in poses]).reshape(-1, 4),
+        )
+        if tool_path
+        else None
+    )
     names = model.joint_names
     return Run(
         bag=Path(name),
@@ -49,11 +67,20 @@ def make_run(name: str = "run", *, duration: float = 1.0, dt: float = 1e-3, law:
         clock=t,
         trajectory=Trajectory(names, t, q_d, qd_d, qdd_d),
         tool_path=path,
-        plan_info={"robot": robot, "duration": float(t[-1]), "control_rate": 1.0 / dt, "spindle_speed_rpm": 5000.0,
-                   "spindle_direction": "cw", "cutting_intervals": [[0.1, float(t[-1])]], "tool_path_source": "synthetic"},
+        plan_info={
+            "robot": robot,
+            "duration": float(t[-1]),
+            "control_rate": 1.0 / dt,
+            "spindle_speed_rpm": 5000.0,
+            "spindle_direction": "cw",
+            "cutting_intervals": [[0.1, float(t[-1])]],
+            "tool_path_source": "synthetic",
+        },
         run_info={"scenario": {"name": f"synthetic-{name}"}, "controller": {"law": law}},
-        plant_status=({"state": "running", "step": 0, "message": ""},
-                      {"state": "finished", "step": len(t) - 1, "message": "done"}),
+        plant_status=(
+            {"state": "running", "step": 0, "message": ""},
+            {"state": "finished", "step": len(t) - 1, "message": "done"},
+        ),
         robot_description="<robot name='millbot'/>",
         metadata={},
         message_counts={},

@@ -1,4 +1,5 @@
 """Loop-over-elements reference of seed 000 Eqs. 21-26 for the cutting tests (a second evaluation method)."""
+
 import math
 
 import numpy as np

@@ -6,6 +6,7 @@ inside a ``rosproc.RosGraph`` (private network namespace, unique ROS_DOMAIN_ID, 
 test can kill, stop or replace single nodes. ``raw_payloads`` reads a bag's serialized messages per topic
 for byte-level comparisons of two runs.
 """
+
 from __future__ import annotations
 
 import re
@@ -14,11 +15,12 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from rosbags.rosbag2 import Reader
+
 from millbot_bringup import bagio
-from millbot_common.messages import TOPICS, decode_string
 from millbot_bringup.runner import NODES, node_command, write_node_params
 from millbot_bringup.scenario import load_scenario
-from rosbags.rosbag2 import Reader
+from millbot_common.messages import TOPICS, decode_string
 from rosproc import NodeProcess, RosGraph
 
 # Wall-clock margin of the fault tests' detection checks (timeout ≤ detection < timeout + margin): the watchdogs
@@ -33,14 +35,23 @@ LOG_LINE = re.compile(r"^\[(?P<level>\w+)\] \[(?P<time>\d+\.\d+)\] \[(?P<node>[\
 
 def write_scenario(path: Path, **scenario: Any) -> Path:
     """A scenario file: the default 8-DOF fuzzy scenario's settings, replaced/extended by ``scenario``."""
-    base = {"name": path.stem, "robot": "robot8", "duration": 0.3, "control_rate": 1000.0, "mode": "lockstep",
-            "toolpath": {"source": "default", "approach_mm": 0.0}, "cutting": {"preset": "seed000", "coefficients": "case1"},
-            "controller": "fuzzy.yaml"}
+    base = {
+        "name": path.stem,
+        "robot": "robot8",
+        "duration": 0.3,
+        "control_rate": 1000.0,
+        "mode": "lockstep",
+        "toolpath": {"source": "default", "approach_mm": 0.0},
+        "cutting": {"preset": "seed000", "coefficients": "case1"},
+        "controller": "fuzzy.yaml",
+    }
     path.write_text(yaml.safe_dump({"scenario": {**base, **scenario}}, sort_keys=False))
     return path
 
 
-def params_files(scenario_path: Path, out_dir: Path, overrides: dict[str, dict[str, Any]] | None = None) -> dict[str, Path]:
+def params_files(
+    scenario_path: Path, out_dir: Path, overrides: dict[str, dict[str, Any]] | None = None
+) -> dict[str, Path]:
     """The runner's params files for the scenario, with ``overrides`` ({node: {parameter: value}}) merged in."""
     files = write_node_params(load_scenario(str(scenario_path)), out_dir)
     for node, values in (overrides or {}).items():
@@ -112,5 +123,7 @@ def payload_differences(a: dict[str, list[bytes]], b: dict[str, list[bytes]]) ->
             texts = [[decode_string(m) for m in side] for side in (left, right)] if topic in STRING_TOPICS else ""
             problems.append(f"{topic}: {len(left)} vs {len(right)} messages {texts}")
         elif left != right:
-            problems.append(f"{topic}: message {next(i for i, (x, y) in enumerate(zip(left, right)) if x != y)} differs")
+            problems.append(
+                f"{topic}: message {next(i for i, (x, y) in enumerate(zip(left, right)) if x != y)} differs"
+            )
     return problems

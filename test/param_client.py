@@ -4,6 +4,7 @@ Usage: python param_client.py <sim time s> <changes.yaml> ... — each YAML file
 (a mapping parameter → value), tried in order after /clock passes the given time; prints one JSON line per
 change: {"file": ..., "successful": bool, "reason": str}.
 """
+
 import json
 import sys
 import time
@@ -33,7 +34,12 @@ def main() -> None:
         future = client.set_parameters_atomically([Parameter(k, value=v) for k, v in changes.items()])
         rclpy.spin_until_future_complete(node, future, timeout_sec=10)
         result = future.result().result
-        print(json.dumps({"file": path, "successful": result.successful, "reason": result.reason, "sim_time": sim_time[0]}), flush=True)
+        print(
+            json.dumps(
+                {"file": path, "successful": result.successful, "reason": result.reason, "sim_time": sim_time[0]}
+            ),
+            flush=True,
+        )
     node.destroy_node()
     rclpy.shutdown()
 

@@ -13,6 +13,7 @@ those four rejections, then answers step 0 properly (zero torque), sends that an
 duplicate for an old step) and answers every further state until the plant reports ``finished``; with
 ``--out-of-order-at N`` it answers the previous state once more right after its N-th answer.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,16 +25,16 @@ import time
 import numpy as np
 import rclpy
 import yaml
-from millbot_common.messages import TOPIC_BY_NAME
-from millbot_bringup.recorder_node import message_class
-from millbot_common.messages import encode_trajectory
-from millbot_dynamics.model import load_robot
-from millbot_dynamics.ros_support import ns_from_stamp, publisher, stamp_from_ns, subscription
-from millbot_dynamics.trajectory import JointTrajectory
-from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
+
+from millbot_bringup.recorder_node import message_class
+from millbot_common.messages import TOPIC_BY_NAME, encode_trajectory
+from millbot_dynamics.model import load_robot
+from millbot_dynamics.ros_support import ns_from_stamp, publisher, stamp_from_ns, subscription
+from millbot_dynamics.trajectory import JointTrajectory
 
 
 def emit(**fields) -> None:
@@ -44,8 +45,12 @@ def listen(node: Node, topics: list[str]) -> None:
     for topic in topics:
         spec = TOPIC_BY_NAME[topic]
         text = spec.msgtype == "std_msgs/msg/String"
-        subscription(node, message_class(spec.msgtype), topic,
-                     lambda m, t=topic, s=text: emit(topic=t, text=m.data if s else None))
+        subscription(
+            node,
+            message_class(spec.msgtype),
+            topic,
+            lambda m, t=topic, s=text: emit(topic=t, text=m.data if s else None),
+        )
     emit(listening=True)
     while rclpy.ok():
         rclpy.spin_once(node, timeout_sec=0.1)
@@ -73,8 +78,12 @@ def bad_commands(node: Node, out_of_order_at: int) -> None:
 
     spin_until(lambda: states and commands.get_subscription_count() > 0, 60, "the state of step 0")
     n = len(states[0].name)
-    for stamp_ns, effort in ((0, [0.0] * (n - 1)), (0, [math.nan] + [0.0] * (n - 1)), (0, [0.0] * (n - 1) + [math.inf]),
-                             (5_000_000, [0.0] * n)):
+    for stamp_ns, effort in (
+        (0, [0.0] * (n - 1)),
+        (0, [math.nan] + [0.0] * (n - 1)),
+        (0, [0.0] * (n - 1) + [math.inf]),
+        (5_000_000, [0.0] * n),
+    ):
         send(stamp_ns, effort)
     emit(sent_bad=4)
     spin_until(lambda: statuses and statuses[-1].get("rejected_commands") == 4, 10, "the four rejections in the status")
@@ -90,8 +99,11 @@ def bad_commands(node: Node, out_of_order_at: int) -> None:
             answered.append(stamp)
             if len(answered) == out_of_order_at:
                 send(answered[-2], [0.0] * n)  # an answer to the previous state, after the newer one
-        spin_until(lambda: statuses[-1].get("state") == "finished" or ns_from_stamp(states[-1].header.stamp) > answered[-1],
-                   10, f"the state after {answered[-1]} ns")
+        spin_until(
+            lambda: statuses[-1].get("state") == "finished" or ns_from_stamp(states[-1].header.stamp) > answered[-1],
+            10,
+            f"the state after {answered[-1]} ns",
+        )
     emit(final=statuses[-1], answered=len(answered), states=len({ns_from_stamp(s.header.stamp) for s in states}))
 
 
@@ -100,8 +112,17 @@ def bad_chunks(node: Node) -> None:
     t = np.arange(9) * 1e-3
     q = np.tile(robot.home, (9, 1))
     plan = JointTrajectory(robot.joint_names, t, q, np.zeros_like(q), np.zeros_like(q))
-    info = {"duration": float(t[-1]), "samples": 9, "trajectory_chunks": 3, "chunk_waypoints": 4, "cutting_intervals": [],
-            "spindle_law": [[0.0, 0.0, 0.0]], "feed_mm_s": [], "tool_spin": "tangent", "feed_heading": [[0.0, 0.0]]}
+    info = {
+        "duration": float(t[-1]),
+        "samples": 9,
+        "trajectory_chunks": 3,
+        "chunk_waypoints": 4,
+        "cutting_intervals": [],
+        "spindle_law": [[0.0, 0.0, 0.0]],
+        "feed_mm_s": [],
+        "tool_spin": "tangent",
+        "feed_heading": [[0.0, 0.0]],
+    }
     publisher(node, String, "/millbot/plan_info").publish(String(data=yaml.safe_dump(info)))
     chunk_publisher = publisher(node, JointTrajectoryMsg, "/millbot/trajectory")
     chunks = plan.chunks(4)
@@ -117,8 +138,9 @@ def main() -> None:
     sub = parser.add_subparsers(dest="mode", required=True)
     sub.add_parser("listen").add_argument("topics", nargs="+")
     sub.add_parser("bad-chunks")
-    sub.add_parser("bad-commands").add_argument("--out-of-order-at", type=int, default=0,
-                                                 help="after the N-th answer, answer the previous state again")
+    sub.add_parser("bad-commands").add_argument(
+        "--out-of-order-at", type=int, default=0, help="after the N-th answer, answer the previous state again"
+    )
     args = parser.parse_args()
     rclpy.init()
     node = rclpy.create_node("ros_probe")

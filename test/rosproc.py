@@ -34,6 +34,7 @@ discovery by unicast peers works either with ``ROS_STATIC_PEERS`` or with a Fast
 socket at all) loaded through ``FASTRTPS_DEFAULT_PROFILES_FILE`` with ``ROS_AUTOMATIC_DISCOVERY_RANGE=
 SYSTEM_DEFAULT`` (otherwise rmw_fastrtps overrides the profile's discovery settings).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -106,8 +107,9 @@ def shm_domain_id() -> int:
 
 def ros_environment(domain_id: int) -> dict[str, str]:
     """The environment of scripts/env.sh, the source packages on PYTHONPATH and ``domain_id``."""
-    dump = subprocess.run(["bash", "-c", f"source {ROOT / 'scripts' / 'env.sh'} && env -0"], check=True,
-                          capture_output=True).stdout
+    dump = subprocess.run(
+        ["bash", "-c", f"source {ROOT / 'scripts' / 'env.sh'} && env -0"], check=True, capture_output=True
+    ).stdout
     env = dict(item.split("=", 1) for item in dump.decode().split("\0") if "=" in item)
     sources = [str(p) for p in sorted((ROOT / "src").iterdir()) if p.is_dir()]
     env["PYTHONPATH"] = os.pathsep.join(sources + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
@@ -120,14 +122,21 @@ def ros_environment(domain_id: int) -> dict[str, str]:
 class NodeProcess:
     """One process of the graph; its stdout and stderr go to ``log_path``."""
 
-    def __init__(self, name: str, argv: Sequence[str], env: dict[str, str], log_path: Path,
-                 new_session: bool = False) -> None:
+    def __init__(
+        self, name: str, argv: Sequence[str], env: dict[str, str], log_path: Path, new_session: bool = False
+    ) -> None:
         self.name = name
         self.log_path = log_path
         self._log = log_path.open("wb")
-        self.popen = subprocess.Popen(argv, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                      stdin=subprocess.DEVNULL, start_new_session=new_session,
-                                      preexec_fn=_die_with_parent)
+        self.popen = subprocess.Popen(
+            argv,
+            env=env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=new_session,
+            preexec_fn=_die_with_parent,
+        )
 
     @property
     def pid(self) -> int:
@@ -147,7 +156,9 @@ class NodeProcess:
             if match:
                 return match
             if self.popen.poll() is not None:
-                pytest.fail(f"{self.name} exited with {self.popen.returncode} before printing {pattern!r}:\n{self.output()}")
+                pytest.fail(
+                    f"{self.name} exited with {self.popen.returncode} before printing {pattern!r}:\n{self.output()}"
+                )
             if time.monotonic() > deadline:
                 pytest.fail(f"{self.name} did not print {pattern!r} within {timeout} s:\n{self.output()}")
             time.sleep(0.05)
@@ -176,8 +187,12 @@ class Namespace:
     """A network namespace with loopback up, owned by a holder process (gone when the holder is killed)."""
 
     def __init__(self) -> None:
-        self.holder = subprocess.Popen(["unshare", "-n", "bash", "-c", "ip link set lo up && echo ready && exec sleep infinity"],
-                                       stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+        self.holder = subprocess.Popen(
+            ["unshare", "-n", "bash", "-c", "ip link set lo up && echo ready && exec sleep infinity"],
+            stdout=subprocess.PIPE,
+            stdin=subprocess.DEVNULL,
+            preexec_fn=_die_with_parent,
+        )
         if self.holder.stdout.readline().strip() != b"ready":
             self.holder.kill()
             self.holder.wait()
@@ -210,15 +225,24 @@ class RosGraph:
     """A private network namespace and the node processes started in it (see module docstring); DDS over UDP
     unless ``shared_memory``."""
 
-    def __init__(self, log_dir: Path, domain_id: int | None = None, env: dict[str, str] | None = None,
-                 prefix: str = "", shared_memory: bool = False) -> None:
+    def __init__(
+        self,
+        log_dir: Path,
+        domain_id: int | None = None,
+        env: dict[str, str] | None = None,
+        prefix: str = "",
+        shared_memory: bool = False,
+    ) -> None:
         self.log_dir = log_dir
         self.prefix = prefix
         if shared_memory:  # as a user runs the graph: scripts/env.sh's LOCALHOST discovery, shared memory included
             self.env = {**ros_environment(shm_domain_id() if domain_id is None else domain_id), **(env or {})}
         else:
-            self.env = {**ros_environment(unique_domain_id() if domain_id is None else domain_id),
-                        **self.udp_environment(LOOPBACK, (LOOPBACK,)), **(env or {})}
+            self.env = {
+                **ros_environment(unique_domain_id() if domain_id is None else domain_id),
+                **self.udp_environment(LOOPBACK, (LOOPBACK,)),
+                **(env or {}),
+            }
         self.namespace = Namespace()
         self.holder = self.namespace.holder
         self.processes: list[NodeProcess] = []
@@ -230,11 +254,17 @@ class RosGraph:
         profile = fastdds_udp_profile(self.log_dir / f"{self.prefix}fastdds_udp.xml", own_address, peers)
         return {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT", "FASTRTPS_DEFAULT_PROFILES_FILE": str(profile)}
 
-    def start(self, name: str, argv: Sequence[str], new_session: bool = False,
-              env: dict[str, str] | None = None) -> NodeProcess:
+    def start(
+        self, name: str, argv: Sequence[str], new_session: bool = False, env: dict[str, str] | None = None
+    ) -> NodeProcess:
         """Start ``argv`` inside the namespace with the graph's environment (plus ``env``)."""
-        process = NodeProcess(self.prefix + name, self.namespace.command(argv), {**self.env, **(env or {})},
-                              self.log_dir / f"{self.prefix}{name}.log", new_session)
+        process = NodeProcess(
+            self.prefix + name,
+            self.namespace.command(argv),
+            {**self.env, **(env or {})},
+            self.log_dir / f"{self.prefix}{name}.log",
+            new_session,
+        )
         self.processes.append(process)
         return process
 

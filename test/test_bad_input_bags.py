@@ -4,9 +4,11 @@ A short `millbot sim` bag is the source. Truncated copies (the MCAP file cut in 
 with or without metadata.yaml) are refused with exit 2 and a message naming the bag, what is missing and
 the --recover option, and no summary is written; with --recover the comparison runs, says on stderr which
 bag is incomplete and what it lacks, marks it incomplete in the table and holds fewer messages than the
-whole bag (the cut-off last chunk), the kept ones exact. A well-formed rosbag2 bag with other topics, a directory without a bag and a file that is not MCAP
+whole bag (the cut-off last chunk), the kept ones exact. A well-formed rosbag2 bag with other topics, a directory
+without a bag and a file that is not MCAP
 are refused (exit 2, naming the bag), with or without --recover.
 """
+
 from __future__ import annotations
 
 import re
@@ -15,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
+
 from millbot_bringup import bagio
 from millbot_bringup.cli import main as millbot
 from millbot_common.messages import TYPESTORE
 from millbot_graph import write_scenario
-from rosbags.rosbag2 import StoragePlugin, Writer
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +51,9 @@ def compare(capsys, *args: str) -> tuple[int, str, str]:
 
 
 @pytest.mark.parametrize("keep_metadata", [False, True], ids=["no_metadata", "metadata_kept"])
-def test_a_truncated_bag_is_refused_and_recovered_only_on_request(sim_bag: Path, tmp_path: Path, capsys, keep_metadata: bool) -> None:
+def test_a_truncated_bag_is_refused_and_recovered_only_on_request(
+    sim_bag: Path, tmp_path: Path, capsys, keep_metadata: bool
+) -> None:
     bag = truncated_copy(sim_bag, tmp_path / "cut", keep_metadata)
     code, _, err = compare(capsys, str(bag), "-o", str(tmp_path / "refused"))
     assert code == 2 and f"{bag}: incomplete bag" in err and "recover" in err, err
@@ -85,8 +90,11 @@ def test_a_directory_without_a_bag_and_a_file_that_is_not_mcap_are_refused(tmp_p
     garbage = tmp_path / "garbage"
     garbage.mkdir()
     (garbage / "garbage.mcap").write_bytes(b"this is not an MCAP file" * 10)
-    for bag, pattern in ((empty, "expected exactly one .mcap file, found none"), (garbage, "not an MCAP file|incomplete bag"),
-                         (tmp_path / "missing", "not a bag directory")):
+    for bag, pattern in (
+        (empty, "expected exactly one .mcap file, found none"),
+        (garbage, "not an MCAP file|incomplete bag"),
+        (tmp_path / "missing", "not a bag directory"),
+    ):
         for extra in ((), ("--recover",)):
             code, _, err = compare(capsys, str(bag), "-o", str(tmp_path / "out"), *extra)
             assert code == 2 and str(bag) in err and re.search(pattern, err), (bag, extra, err)

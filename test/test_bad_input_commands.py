@@ -8,18 +8,22 @@ counted: a duplicate answer to a re-sent state is normal), and after its third a
 the previous state again: in lockstep that is the same harmless duplicate, in realtime a command older
 than the one in use (out of order), rejected and counted. The run finishes with the counters.
 """
+
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
 import pytest
+
 from millbot_graph import params_files, start_nodes, write_scenario
-from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
+from rosproc import RosGraph
 
 HERE = Path(__file__).resolve().parent
-SCENARIOS = {"lockstep": {"duration": 0.01},  # 10 steps of 1 ms
-             "realtime": {"duration": 0.3, "control_rate": 100.0, "plant": {"command_timeout": 0.05}}}
+SCENARIOS = {
+    "lockstep": {"duration": 0.01},  # 10 steps of 1 ms
+    "realtime": {"duration": 0.3, "control_rate": 100.0, "plant": {"command_timeout": 0.05}},
+}
 
 
 @pytest.mark.parametrize("mode", sorted(SCENARIOS))
@@ -40,8 +44,12 @@ def test_plant_rejects_and_counts_bad_commands_and_keeps_going(ros_graph: RosGra
     if mode == "lockstep":
         assert final["answered"] == 11 and final["final"]["timeouts"] == 0  # states 0..10, each answered once
     log = nodes["plant"].output()
-    problems = ["7 efforts, expected 8", "non-finite effort", "non-finite effort",
-                "stamp 0.005000 s does not answer the state at 0.000000 s"]
+    problems = [
+        "7 efforts, expected 8",
+        "non-finite effort",
+        "non-finite effort",
+        "stamp 0.005000 s does not answer the state at 0.000000 s",
+    ]
     if mode == "realtime":
         problems.append("stamp 0.010000 s is older than the command in use (0.020000 s)")
     for number, problem in enumerate(problems, start=1):

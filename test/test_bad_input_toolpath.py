@@ -6,6 +6,7 @@ position, and write no trajectory file. The planner node given the unreachable p
 publish nothing: a listener on its three latched topics (transient local, so it would get even a plan
 published before it subscribed) hears only the plan of a good planner started afterwards.
 """
+
 from __future__ import annotations
 
 import json
@@ -14,9 +15,10 @@ import time
 from pathlib import Path
 
 import pytest
+
 from millbot_bringup.cli import main as millbot
 from millbot_bringup.runner import node_command, write_params_file
-from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
+from rosproc import RosGraph
 
 ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
@@ -24,8 +26,13 @@ CSV = (ROOT / "config" / "toolpaths" / "table1_example.csv").read_text().splitli
 GCODE = (ROOT / "config" / "toolpaths" / "arc.ngc").read_text()
 
 
-def csv_with(point: int, column: str | None = None, value: str | None = None, drop: str | None = None,
-             copy_previous: bool = False) -> str:
+def csv_with(
+    point: int,
+    column: str | None = None,
+    value: str | None = None,
+    drop: str | None = None,
+    copy_previous: bool = False,
+) -> str:
     """The 10-point CSV with one defect at data row ``point`` (1-based, file line point + 2)."""
     header = CSV[1].split(",")
     rows = [line.split(",") for line in CSV[2:]]
@@ -39,15 +46,36 @@ def csv_with(point: int, column: str | None = None, value: str | None = None, dr
 
 CASES = {  # name: (file name, content, expected message pattern)
     "csv_missing_column": ("path.csv", csv_with(1, drop="y_mm"), r"path\.csv:2: missing column 'y_mm'"),
-    "csv_text_in_number": ("path.csv", csv_with(3, "z_mm", "deep"), r"path\.csv:5, column 4 'z_mm': not a number: 'deep'"),
-    "csv_nan": ("path.csv", csv_with(4, "x_mm", "nan"), r"path\.csv:6, column 2 'x_mm': value must be finite, got 'nan'"),
-    "csv_duplicate_point": ("path.csv", csv_with(5, copy_previous=True),
-                            r"path\.csv:7: point 5 duplicates the previous point \(.*path\.csv:6\)"),
-    "csv_unreachable_point": ("path.csv", csv_with(1, "x_mm", "1500.0"),
-                              r"unreachable path sample \d+ \(t = [\d.]+ s, position \[1500\.0, -30\.0, [\d.]+\] mm in the jig frame\)"),
-    "gcode_unsupported_word": ("path.ngc", GCODE.replace("G0 Z2\n", "G0 Z2 Q3\n"), r"path\.ngc:9: word 'Q3': letter Q is not supported"),
-    "gcode_no_first_feed": ("path.ngc", GCODE.replace("G1 Z-0.2 F800\n", "G1 Z-0.2\n"),
-                            r"path\.ngc:5: word 'G1': cutting move without a feed"),
+    "csv_text_in_number": (
+        "path.csv",
+        csv_with(3, "z_mm", "deep"),
+        r"path\.csv:5, column 4 'z_mm': not a number: 'deep'",
+    ),
+    "csv_nan": (
+        "path.csv",
+        csv_with(4, "x_mm", "nan"),
+        r"path\.csv:6, column 2 'x_mm': value must be finite, got 'nan'",
+    ),
+    "csv_duplicate_point": (
+        "path.csv",
+        csv_with(5, copy_previous=True),
+        r"path\.csv:7: point 5 duplicates the previous point \(.*path\.csv:6\)",
+    ),
+    "csv_unreachable_point": (
+        "path.csv",
+        csv_with(1, "x_mm", "1500.0"),
+        r"unreachable path sample \d+ \(t = [\d.]+ s, position \[1500\.0, -30\.0, [\d.]+\] mm in the jig frame\)",
+    ),
+    "gcode_unsupported_word": (
+        "path.ngc",
+        GCODE.replace("G0 Z2\n", "G0 Z2 Q3\n"),
+        r"path\.ngc:9: word 'Q3': letter Q is not supported",
+    ),
+    "gcode_no_first_feed": (
+        "path.ngc",
+        GCODE.replace("G1 Z-0.2 F800\n", "G1 Z-0.2\n"),
+        r"path\.ngc:5: word 'G1': cutting move without a feed",
+    ),
 }
 
 
@@ -71,14 +99,25 @@ def test_the_good_base_files_plan(tmp_path: Path) -> None:
         assert millbot(["plan", str(tmp_path / name), "--robot", "robot8", "-o", str(tmp_path / f"{name}.npz")]) == 0
 
 
-def test_planner_node_exits_2_and_publishes_nothing_for_an_unreachable_point(ros_graph: RosGraph, tmp_path: Path) -> None:
-    listener = ros_graph.python("listener", str(HERE / "ros_probe.py"), "listen", "/millbot/trajectory",
-                                "/millbot/tool_path", "/millbot/plan_info")
+def test_planner_node_exits_2_and_publishes_nothing_for_an_unreachable_point(
+    ros_graph: RosGraph, tmp_path: Path
+) -> None:
+    listener = ros_graph.python(
+        "listener",
+        str(HERE / "ros_probe.py"),
+        "listen",
+        "/millbot/trajectory",
+        "/millbot/tool_path",
+        "/millbot/plan_info",
+    )
     listener.wait_for(r'"listening": true')
     for name, content in (("far.csv", csv_with(1, "x_mm", "1500.0")), ("good.csv", csv_with(1))):
         (tmp_path / name).write_text(content)
-        write_params_file(tmp_path / f"{name}.yaml", "planner", {"robot": "robot8", "toolpath.source": "csv",
-                                                                 "toolpath.file": str(tmp_path / name)})
+        write_params_file(
+            tmp_path / f"{name}.yaml",
+            "planner",
+            {"robot": "robot8", "toolpath.source": "csv", "toolpath.file": str(tmp_path / name)},
+        )
     bad = ros_graph.start("planner_far", node_command("planner", tmp_path / "far.csv.yaml"))
     assert bad.wait(timeout=60) == 2
     assert re.search(r"\[ERROR\] unreachable path sample \d+ .*position \[1500\.0,", bad.output()), bad.output()
@@ -88,21 +127,34 @@ def test_planner_node_exits_2_and_publishes_nothing_for_an_unreachable_point(ros
     while listener.output().count('"topic"') < 1 + 2 * chunks and time.monotonic() < deadline:
         time.sleep(0.1)
     heard = [json.loads(line) for line in listener.output().splitlines() if '"topic"' in line]
-    assert sorted(m["topic"] for m in heard) == (["/millbot/plan_info"] + ["/millbot/tool_path"] * chunks
-                                                 + ["/millbot/trajectory"] * chunks), heard
+    assert sorted(m["topic"] for m in heard) == (
+        ["/millbot/plan_info"] + ["/millbot/tool_path"] * chunks + ["/millbot/trajectory"] * chunks
+    ), heard
     (info,) = [m["text"] for m in heard if m["topic"] == "/millbot/plan_info"]
     assert "good.csv" in info and "far.csv" not in info and f"trajectory_chunks: {chunks}" in info
 
 
-def test_a_subscriber_that_joins_after_the_planner_published_gets_every_chunk(ros_graph: RosGraph, tmp_path: Path) -> None:
+def test_a_subscriber_that_joins_after_the_planner_published_gets_every_chunk(
+    ros_graph: RosGraph, tmp_path: Path
+) -> None:
     """Transient local with PLAN_DEPTH: a late joiner (a recorder started after planning) receives all plan chunks."""
     (tmp_path / "good.csv").write_text(csv_with(1))
-    write_params_file(tmp_path / "planner.yaml", "planner", {"robot": "robot8", "toolpath.source": "csv", "chunk_waypoints": 500,
-                                                             "toolpath.file": str(tmp_path / "good.csv")})
+    write_params_file(
+        tmp_path / "planner.yaml",
+        "planner",
+        {
+            "robot": "robot8",
+            "toolpath.source": "csv",
+            "chunk_waypoints": 500,
+            "toolpath.file": str(tmp_path / "good.csv"),
+        },
+    )
     planner = ros_graph.start("planner", node_command("planner", tmp_path / "planner.yaml"))
     chunks = int(planner.wait_for(r"planned \d+ waypoints at 1000 Hz in (\d+) chunks", timeout=60).group(1))
     assert chunks == 11  # 5376 waypoints, 500 a chunk, one shared at each boundary
-    late = ros_graph.python("late_listener", str(HERE / "ros_probe.py"), "listen", "/millbot/trajectory", "/millbot/tool_path")
+    late = ros_graph.python(
+        "late_listener", str(HERE / "ros_probe.py"), "listen", "/millbot/trajectory", "/millbot/tool_path"
+    )
     deadline = time.monotonic() + 30
     while late.output().count('"topic"') < 2 * chunks and time.monotonic() < deadline:
         time.sleep(0.1)

@@ -3,6 +3,7 @@
 pymcap-cli is not a project requirement (yet): the test runs when the ``pymcap-cli`` executable is
 next to the test interpreter or on PATH, and is skipped otherwise.
 """
+
 from __future__ import annotations
 
 import json
@@ -14,17 +15,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from bringup_synthetic import make_run
 from millbot_bringup import bagio
 from millbot_common import messages
 
-DOCTOR = shutil.which("pymcap-cli", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
+DOCTOR = shutil.which(
+    "pymcap-cli", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
+)
 pytestmark = pytest.mark.skipif(DOCTOR is None, reason="pymcap-cli is not installed")
 
 
 def doctor(mcap: Path) -> tuple[int, set[str], dict]:
     """Exit code, finding codes of severity error, and the summary line of ``pymcap-cli doctor --format jsonl``."""
-    result = subprocess.run([DOCTOR, "doctor", "--format", "jsonl", str(mcap)], capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [DOCTOR, "doctor", "--format", "jsonl", str(mcap)], capture_output=True, text=True, timeout=60
+    )
     lines = [json.loads(line) for line in result.stdout.splitlines() if line.startswith("{")]
     errors = {line["code"] for line in lines if line.get("severity") == "error"}
     summary = next(line for line in lines if line.get("type") == "summary")

@@ -1,6 +1,7 @@
 """Bag IO core: the vectorised CDR codec against rosbags' own (per-message) serializer, the round trip
 write_run → read_run, cut-off bags (SIGKILL-style: never closed, bytes truncated) read by recover, and
 bags that are not millbot runs."""
+
 from __future__ import annotations
 
 import shutil
@@ -9,11 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
+
 from bringup_synthetic import make_run
 from millbot_bringup import bagio, mcap_index
 from millbot_common import cdr, messages
 from millbot_common.messages import TYPESTORE
-from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 
 T = TYPESTORE.types
 RNG = np.random.default_rng(7)
@@ -32,8 +34,13 @@ def test_joint_states_decode_like_rosbags_even_when_names_and_frames_change_with
         n = 6 if k < 25 else 8
         frame = ["", "fuzzy", "id_pd"][k % 3]
         position, velocity, effort = RNG.normal(size=(3, n))
-        msg = T[messages.JOINT_STATE](header=_header(k, 1000 * k, frame), name=[f"j{i}" for i in range(n)],
-                                      position=position, velocity=velocity, effort=effort)
+        msg = T[messages.JOINT_STATE](
+            header=_header(k, 1000 * k, frame),
+            name=[f"j{i}" for i in range(n)],
+            position=position,
+            velocity=velocity,
+            effort=effort,
+        )
         raws.append(bytes(TYPESTORE.serialize_cdr(msg, messages.JOINT_STATE)))
         truth.append(msg)
     with pytest.raises(cdr.CdrError, match="length of .* changes"):
@@ -89,22 +96,38 @@ def test_struct_sequences_decode_at_every_alignment_phase(n_joints, frame_id, n_
 
 
 def _rosbags_trajectory(names, stamps, q, qd, qdd, frame_id):
-    points = [T["trajectory_msgs/msg/JointTrajectoryPoint"](
-        positions=q[i], velocities=qd[i], accelerations=qdd[i], effort=np.zeros(0),
-        time_from_start=T["builtin_interfaces/msg/Duration"](sec=int(s // 10**9), nanosec=int(s % 10**9)))
-        for i, s in enumerate(stamps)]
-    msg = T["trajectory_msgs/msg/JointTrajectory"](header=_header(0, 0, frame_id), joint_names=list(names), points=points)
+    points = [
+        T["trajectory_msgs/msg/JointTrajectoryPoint"](
+            positions=q[i],
+            velocities=qd[i],
+            accelerations=qdd[i],
+            effort=np.zeros(0),
+            time_from_start=T["builtin_interfaces/msg/Duration"](sec=int(s // 10**9), nanosec=int(s % 10**9)),
+        )
+        for i, s in enumerate(stamps)
+    ]
+    msg = T["trajectory_msgs/msg/JointTrajectory"](
+        header=_header(0, 0, frame_id), joint_names=list(names), points=points
+    )
     return bytes(TYPESTORE.serialize_cdr(msg, "trajectory_msgs/msg/JointTrajectory"))
 
 
 def _rosbags_path(stamps, positions, quaternions, frame_id):
-    poses = [T["geometry_msgs/msg/PoseStamped"](header=_header(int(s // 10**9), int(s % 10**9), frame_id),
-                                                pose=T["geometry_msgs/msg/Pose"](
-        position=T["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
-        orientation=T["geometry_msgs/msg/Quaternion"](x=o[0], y=o[1], z=o[2], w=o[3])))
-        for s, p, o in zip(stamps, positions, quaternions)]
-    return bytes(TYPESTORE.serialize_cdr(T["nav_msgs/msg/Path"](header=_header(0, 0, frame_id), poses=poses),
-                                         "nav_msgs/msg/Path"))
+    poses = [
+        T["geometry_msgs/msg/PoseStamped"](
+            header=_header(int(s // 10**9), int(s % 10**9), frame_id),
+            pose=T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=o[0], y=o[1], z=o[2], w=o[3]),
+            ),
+        )
+        for s, p, o in zip(stamps, positions, quaternions)
+    ]
+    return bytes(
+        TYPESTORE.serialize_cdr(
+            T["nav_msgs/msg/Path"](header=_header(0, 0, frame_id), poses=poses), "nav_msgs/msg/Path"
+        )
+    )
 
 
 @pytest.mark.parametrize("n_joints", [1, 2, 3, 6, 8])
@@ -116,11 +139,13 @@ def test_array_encoders_give_rosbags_serializer_bytes(n_joints, frame_id, n_poin
     names = [f"joint_{i}" for i in range(n_joints)]
     stamps = messages.seconds_to_ns(np.arange(n_points) * 1.25e-3 + 7.0)
     q, qd, qdd = RNG.normal(size=(3, n_points, n_joints))
-    assert (messages.encode_trajectory(names, stamps * 1e-9, q, qd, qdd, frame_id)
-            == _rosbags_trajectory(names, stamps, q, qd, qdd, frame_id))
+    assert messages.encode_trajectory(names, stamps * 1e-9, q, qd, qdd, frame_id) == _rosbags_trajectory(
+        names, stamps, q, qd, qdd, frame_id
+    )
     positions, quaternions = RNG.normal(size=(n_points, 3)), RNG.normal(size=(n_points, 4))
-    assert messages.encode_path(stamps, positions, quaternions, frame_id) == _rosbags_path(stamps, positions, quaternions,
-                                                                                           frame_id)
+    assert messages.encode_path(stamps, positions, quaternions, frame_id) == _rosbags_path(
+        stamps, positions, quaternions, frame_id
+    )
 
 
 def test_chunk_bounds_cover_every_sample_once_sharing_boundaries():
@@ -134,12 +159,23 @@ def test_chunk_bounds_cover_every_sample_once_sharing_boundaries():
         messages.chunk_bounds(10, 1)
 
 
-@pytest.mark.parametrize("frames", [("jig", "jig", "j", "jig", "jig"), ("ab", "xb", "ab", "xb"), ("a",) * 9 + ("abcde",)])
+@pytest.mark.parametrize(
+    "frames", [("jig", "jig", "j", "jig", "jig"), ("ab", "xb", "ab", "xb"), ("a",) * 9 + ("abcde",)]
+)
 def test_path_poses_with_different_frames_are_decoded_one_by_one_not_misread(frames):
-    poses = [T["geometry_msgs/msg/PoseStamped"](header=_header(i, 7 * i, f), pose=T["geometry_msgs/msg/Pose"](
-        position=T["geometry_msgs/msg/Point"](x=float(i), y=2.0 * i, z=-1.0),
-        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.5 * i, w=1.0))) for i, f in enumerate(frames)]
-    raw = bytes(TYPESTORE.serialize_cdr(T["nav_msgs/msg/Path"](header=_header(0, 0, "jig"), poses=poses), "nav_msgs/msg/Path"))
+    poses = [
+        T["geometry_msgs/msg/PoseStamped"](
+            header=_header(i, 7 * i, f),
+            pose=T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=float(i), y=2.0 * i, z=-1.0),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.5 * i, w=1.0),
+            ),
+        )
+        for i, f in enumerate(frames)
+    ]
+    raw = bytes(
+        TYPESTORE.serialize_cdr(T["nav_msgs/msg/Path"](header=_header(0, 0, "jig"), poses=poses), "nav_msgs/msg/Path")
+    )
     path = cdr.decode_path(raw)
     assert np.array_equal(path.positions[:, 0], np.arange(len(frames)))
     assert np.array_equal(path.quaternions[:, 2], 0.5 * np.arange(len(frames)))
@@ -150,7 +186,9 @@ def test_truncated_messages_raise_cdr_errors():
     raw = messages.encode_trajectory(["a", "b"], np.arange(4.0), np.ones((4, 2)), np.ones((4, 2)), np.ones((4, 2)))
     with pytest.raises(cdr.CdrError):
         cdr.decode_joint_trajectory(raw[:-40])
-    state = messages.encode_joint_states(np.zeros(1, np.int64), ["a"], np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1)))[0]
+    state = messages.encode_joint_states(
+        np.zeros(1, np.int64), ["a"], np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1))
+    )[0]
     with pytest.raises(cdr.CdrError):
         cdr.decode_rows(messages.JOINT_STATE, [state[:-3]])
     with pytest.raises(cdr.CdrError, match="trailing"):
@@ -173,13 +211,19 @@ def test_write_run_then_read_run_gives_back_every_array(synthetic):
     back = bagio.read_run(bag)
     assert back.complete and not back.missing and back.empty_topics == ()
     assert np.array_equal(messages.seconds_to_ns(back.t), messages.seconds_to_ns(run.t))
-    for got, want in ((back.q, run.q), (back.qd, run.qd), (back.applied_effort, run.applied_effort),
-                      (back.command.position, run.command.position), (back.command.effort, run.command.effort),
-                      (back.controller_state.block, run.controller_state.block),
-                      (back.cutting_wrench.values, run.cutting_wrench.values),
-                      (back.generalized_force.values, run.generalized_force.values),
-                      (back.trajectory.q, run.trajectory.q), (back.trajectory.qdd, run.trajectory.qdd),
-                      (back.tool_path.quaternions, run.tool_path.quaternions)):
+    for got, want in (
+        (back.q, run.q),
+        (back.qd, run.qd),
+        (back.applied_effort, run.applied_effort),
+        (back.command.position, run.command.position),
+        (back.command.effort, run.command.effort),
+        (back.controller_state.block, run.controller_state.block),
+        (back.cutting_wrench.values, run.cutting_wrench.values),
+        (back.generalized_force.values, run.generalized_force.values),
+        (back.trajectory.q, run.trajectory.q),
+        (back.trajectory.qdd, run.trajectory.qdd),
+        (back.tool_path.quaternions, run.tool_path.quaternions),
+    ):
         assert np.array_equal(got, want)
     assert back.law == "fuzzy" and back.joint_names == run.joint_names
     assert back.controller_state.memberships.shape == (len(run.t), 5, 6)
@@ -215,8 +259,12 @@ def test_vectorised_index_reader_returns_what_rosbags_reader_returns(synthetic, 
     writer = Writer(compressed, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     with writer:
-        connections = {t: writer.add_connection(t, messages.TOPIC_BY_NAME[t].msgtype, typestore=TYPESTORE) for t in reference}
-        order = sorted(((t, k) for t in reference for k in range(len(reference[t]))), key=lambda tk: (tk[1] % 97, tk[0]))
+        connections = {
+            t: writer.add_connection(t, messages.TOPIC_BY_NAME[t].msgtype, typestore=TYPESTORE) for t in reference
+        }
+        order = sorted(
+            ((t, k) for t in reference for k in range(len(reference[t]))), key=lambda tk: (tk[1] % 97, tk[0])
+        )
         for topic, k in order:  # interleaved, log times out of order across chunks
             writer.write(connections[topic], 10_000 - k, reference[topic][k])
     indexed = mcap_index.read_indexed(compressed / "zstd.mcap")  # no fallback hidden in raw_messages
@@ -304,7 +352,9 @@ def test_recover_of_a_live_bag_holding_commands_before_any_state(tmp_path):
     writer = bagio.BagWriter(tmp_path / "live", flush_period_s=1.0, clock=clock)
     writer.write_run_info("scenario: live\n")
     stamps = messages.seconds_to_ns(np.zeros(1))
-    writer.write("/millbot/command", 0, messages.encode_joint_states(stamps, ["a", "b"], *np.ones((3, 1, 2)), "fuzzy")[0])
+    writer.write(
+        "/millbot/command", 0, messages.encode_joint_states(stamps, ["a", "b"], *np.ones((3, 1, 2)), "fuzzy")[0]
+    )
     clock.now += 1.0
     writer.flush_if_due()
     run = bagio.recover(tmp_path / "live")
@@ -359,12 +409,16 @@ def test_bags_that_are_not_millbot_runs_are_refused_naming_bag_and_topics(tmp_pa
     with Writer(chatter, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         connection = writer.add_connection("/chatter", messages.STRING, typestore=TYPESTORE)
         writer.write(connection, 0, messages.encode_string("hello"))
-    with pytest.raises(bagio.NotAMillbotBagError, match=r"chatter is not a millbot run.*/millbot/run_info and no /joint_states"):
+    with pytest.raises(
+        bagio.NotAMillbotBagError, match=r"chatter is not a millbot run.*/millbot/run_info and no /joint_states"
+    ):
         bagio.read_run(chatter)
     only_info = tmp_path / "only_info"
     with bagio.BagWriter(only_info) as writer:
         writer.write_run_info("scenario: empty\n")
-    with pytest.raises(bagio.NotAMillbotBagError, match=r"only_info is not a millbot run: it has no /joint_states messages"):
+    with pytest.raises(
+        bagio.NotAMillbotBagError, match=r"only_info is not a millbot run: it has no /joint_states messages"
+    ):
         bagio.read_run(only_info)
     assert len(bagio.recover(only_info).t) == 0  # recover still shows what there is
 
@@ -376,5 +430,7 @@ def test_a_topic_with_the_wrong_type_is_refused(tmp_path):
         writer.write(info, 0, messages.encode_string("{}"))
         states = writer.add_connection("/joint_states", messages.STRING, typestore=TYPESTORE)
         writer.write(states, 0, messages.encode_string("q"))
-    with pytest.raises(bagio.BagError, match="/joint_states has type std_msgs/msg/String, expected sensor_msgs/msg/JointState"):
+    with pytest.raises(
+        bagio.BagError, match="/joint_states has type std_msgs/msg/String, expected sensor_msgs/msg/JointState"
+    ):
         bagio.read_run(bag)

@@ -1,6 +1,7 @@
 """The recorder node through real DDS: four recorders hear one fake graph (bringup_fake_graph.py) in one
 private network namespace, then stop differently: SIGINT, SIGTERM (complete bags, exit 0), SIGKILL
 (recover reads everything flushed), and on its own after the plant's ``finished`` (complete, marked so)."""
+
 from __future__ import annotations
 
 import signal
@@ -9,11 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import Reader
+
 from bringup_fake_graph import JOINTS, LAW, expected
 from millbot_bringup import bagio
 from millbot_common.messages import TOPIC_BY_NAME, message_time_ns
-from rosbags.rosbag2 import Reader
-from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
+from rosproc import RosGraph
 
 STEPS = 200
 HERE = Path(__file__).resolve().parent
@@ -23,10 +25,17 @@ def check_recorded(run: bagio.Run) -> None:
     want = expected(STEPS)
     assert run.joint_names == JOINTS
     np.testing.assert_allclose(run.t, want["t"], rtol=0, atol=1e-12)
-    for got, key in ((run.q, "q"), (run.qd, "qd"), (run.applied_effort, "effort"), (run.command.position, "q_d"),
-                     (run.command.velocity, "qd_d"), (run.command.effort, "tau"),
-                     (run.controller_state.block, "block"), (run.cutting_wrench.values, "wrench"),
-                     (run.generalized_force.values, "generalized_force")):
+    for got, key in (
+        (run.q, "q"),
+        (run.qd, "qd"),
+        (run.applied_effort, "effort"),
+        (run.command.position, "q_d"),
+        (run.command.velocity, "qd_d"),
+        (run.command.effort, "tau"),
+        (run.controller_state.block, "block"),
+        (run.cutting_wrench.values, "wrench"),
+        (run.generalized_force.values, "generalized_force"),
+    ):
         np.testing.assert_array_equal(got, want[key], err_msg=key)
     assert run.law == LAW
     np.testing.assert_array_equal(run.trajectory.q, want["q_d"])
@@ -65,15 +74,34 @@ def test_recorder_stops_cleanly_on_signals_and_at_the_end_of_the_run(ros_graph: 
     run_info = "{scenario: {name: recorder-test}, dt: 0.001}"
     recorders = {}
     for name in ("sigint", "sigterm", "sigkill", "finished"):
-        args = ["-m", "millbot_bringup.recorder_node", "--ros-args", "-p", f"output:={tmp_path / name}",
-                "-p", f"run_info:='{run_info}'", "-p", "flush_period_s:=0.2", "-p", "drain_s:=0.3"]
+        args = [
+            "-m",
+            "millbot_bringup.recorder_node",
+            "--ros-args",
+            "-p",
+            f"output:={tmp_path / name}",
+            "-p",
+            f"run_info:='{run_info}'",
+            "-p",
+            "flush_period_s:=0.2",
+            "-p",
+            "drain_s:=0.3",
+        ]
         if name == "finished":
             args += ["-p", "stop_when_finished:=true"]
         recorders[name] = ros_graph.python(name, *args)
     for process in recorders.values():
         process.wait_for(r"recording \d+ topics to")
-    graph = ros_graph.python("fake_graph", str(HERE / "bringup_fake_graph.py"), "--steps", str(STEPS),
-                             "--subscribers", str(len(recorders)), "--finish-file", str(finish))
+    graph = ros_graph.python(
+        "fake_graph",
+        str(HERE / "bringup_fake_graph.py"),
+        "--steps",
+        str(STEPS),
+        "--subscribers",
+        str(len(recorders)),
+        "--finish-file",
+        str(finish),
+    )
     graph.wait_for(f"published {STEPS} steps", timeout=30)
     wait_until_flushed(tmp_path / "sigkill")
     assert recorders["sigint"].stop(signal.SIGINT) == 0

@@ -1,13 +1,15 @@
 """Recorder core without DDS: log times (stamp, t_k in data[0], else the latest simulation time), malformed
 messages, the end of a run (finished/fault + drain) and how the bag is marked."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from millbot_bringup import bagio
-from millbot_common import messages
-from millbot_bringup.recording import Recorder
 from rosbags.rosbag2 import Reader
+
+from millbot_bringup import bagio
+from millbot_bringup.recording import Recorder
+from millbot_common import messages
 
 
 class FakeClock:
@@ -41,27 +43,38 @@ def test_log_times_are_simulation_times(tmp_path):
     recorder.on_message("/millbot/plan_info", messages.encode_string("robot: robot6"))  # before any time: 0
     recorder.on_message("/clock", messages.encode_clock(ns(0.25))[0])
     recorder.on_message("/joint_states", joint_state(0.5))
-    recorder.on_message("/millbot/controller_state",
-                        messages.encode_controller_state(np.array([0.75]), np.zeros((1, 9, 1)))[0])
-    recorder.on_message("/millbot/generalized_force", messages.encode_generalized_force(np.array([0.125]), np.zeros((1, 1)))[0])
+    recorder.on_message(
+        "/millbot/controller_state", messages.encode_controller_state(np.array([0.75]), np.zeros((1, 9, 1)))[0]
+    )
+    recorder.on_message(
+        "/millbot/generalized_force", messages.encode_generalized_force(np.array([0.125]), np.zeros((1, 1)))[0]
+    )
     recorder.on_message("/millbot/plant_status", status("running"))  # latest seen: 0.75 s (not 0.125)
     recorder.on_message("/millbot/cutting_wrench", messages.encode_wrenches(ns(1.0), np.zeros((1, 6)))[0])
     recorder.on_message("/robot_description", messages.encode_string("<robot/>"))
     assert recorder.close() == "stopped"
     assert sorted(logged(tmp_path / "bag"), key=lambda x: x[1]) == [
-        ("/millbot/run_info", 0), ("/millbot/plan_info", 0), ("/millbot/generalized_force", 125_000_000),
-        ("/clock", 250_000_000), ("/joint_states", 500_000_000), ("/millbot/controller_state", 750_000_000),
-        ("/millbot/plant_status", 750_000_000), ("/millbot/cutting_wrench", 1_000_000_000),
-        ("/robot_description", 1_000_000_000)]
+        ("/millbot/run_info", 0),
+        ("/millbot/plan_info", 0),
+        ("/millbot/generalized_force", 125_000_000),
+        ("/clock", 250_000_000),
+        ("/joint_states", 500_000_000),
+        ("/millbot/controller_state", 750_000_000),
+        ("/millbot/plant_status", 750_000_000),
+        ("/millbot/cutting_wrench", 1_000_000_000),
+        ("/robot_description", 1_000_000_000),
+    ]
 
 
 def test_malformed_messages_are_reported_and_skipped(tmp_path):
     recorder = Recorder(tmp_path / "bag", clock=FakeClock())
     assert "malformed" in recorder.on_message("/joint_states", b"\x00\x01\x00\x00\x01")
-    assert "malformed" in recorder.on_message("/millbot/controller_state",
-                                              messages.float64_multi_array(np.zeros((1, 0)), [], 1)[0])
+    assert "malformed" in recorder.on_message(
+        "/millbot/controller_state", messages.float64_multi_array(np.zeros((1, 0)), [], 1)[0]
+    )
     assert recorder.on_message("/millbot/plant_status", messages.encode_string("state: [unclosed")).startswith(
-        "/millbot/plant_status: not YAML")
+        "/millbot/plant_status: not YAML"
+    )
     assert recorder.rejected == {"/joint_states": 1, "/millbot/controller_state": 1}
     recorder.close()
     recorded = bagio.raw_messages(tmp_path / "bag")
@@ -70,8 +83,9 @@ def test_malformed_messages_are_reported_and_skipped(tmp_path):
         bagio.recover(tmp_path / "bag")  # the reader names the bad topic instead of guessing
 
 
-@pytest.mark.parametrize(("end", "complete", "reason"), [("finished", "true", "finished"),
-                                                          ("fault", "false", "fault: command timeout")])
+@pytest.mark.parametrize(
+    ("end", "complete", "reason"), [("finished", "true", "finished"), ("fault", "false", "fault: command timeout")]
+)
 def test_stop_when_finished_waits_for_the_drain_then_marks_the_bag(tmp_path, end, complete, reason):
     clock = FakeClock()
     recorder = Recorder(tmp_path / "bag", "{scenario: unit}", stop_when_finished=True, drain_s=0.5, clock=clock)
@@ -141,7 +155,10 @@ def test_a_silent_graph_still_waits_end_wait_for_a_plan_that_has_not_arrived(tmp
     for topic in ("/millbot/plan_info", "/robot_description"):
         full.on_message(topic, messages.encode_string("robot: robot6"))
     full.on_message("/millbot/trajectory", messages.encode_trajectory(["a"], np.zeros(1), *np.zeros((3, 1, 1))))
-    full.on_message("/millbot/tool_path", messages.encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])))
+    full.on_message(
+        "/millbot/tool_path",
+        messages.encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])),
+    )
     full.on_message("/joint_states", joint_state(0.0))
     clock.now += 2.1
     assert full.done  # with the whole plan recorded, silence ends the recording after data_timeout_s

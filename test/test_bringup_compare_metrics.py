@@ -1,6 +1,7 @@
 """compare: metrics against closed forms (joint errors, tool-path error through joint 6 only, settling of
 an exponential decay, torques), on two synthetic runs of different lengths and laws; the summary files
 and figures; the desired trajectory from the plan equals the one from the commands."""
+
 from __future__ import annotations
 
 import csv
@@ -9,10 +10,11 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
+
 from bringup_synthetic import make_run
 from millbot_bringup import bagio, compare
 from millbot_dynamics import load_robot
-from scipy.spatial.transform import Rotation
 
 DT = 1e-3
 A6 = 0.256  # |a_6| of the DH table (config/robots/millbot.yaml): the tool point's distance from joint 6's axis
@@ -34,10 +36,20 @@ def sine(t: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory):
     root = tmp_path_factory.mktemp("compare")
-    run_a = make_run("runA", duration=1.001, law="fuzzy", error=lambda t: joint6(AMPLITUDE * sine(t)),
-                     effort=lambda t: np.outer(np.cos(2 * np.pi * 5.0 * t), TORQUE))
-    run_b = make_run("runB", duration=0.7, law="id_pid", error=lambda t: joint6(DECAY * np.exp(-t / TAU)),
-                     effort=lambda t: -np.tile(TORQUE, (len(t), 1)))
+    run_a = make_run(
+        "runA",
+        duration=1.001,
+        law="fuzzy",
+        error=lambda t: joint6(AMPLITUDE * sine(t)),
+        effort=lambda t: np.outer(np.cos(2 * np.pi * 5.0 * t), TORQUE),
+    )
+    run_b = make_run(
+        "runB",
+        duration=0.7,
+        law="id_pid",
+        error=lambda t: joint6(DECAY * np.exp(-t / TAU)),
+        effort=lambda t: -np.tile(TORQUE, (len(t), 1)),
+    )
     paths = [bagio.write_run(root / "runA", run_a), bagio.write_run(root / "runB", run_b)]
     return root, paths
 
@@ -112,9 +124,18 @@ def test_summary_files_hold_the_same_numbers(summary, bags):
 def test_every_figure_is_written_as_png(summary, bags):
     root, _ = bags
     names = {p.name for p in summary.files}
-    assert names == {"summary.md", "summary.csv", "joint_position_errors.png", "tool_path_error.png", "tool_path.png",
-                     "joint_torques.png", "cutting_wrench.png", "joint_trajectories.png", "joint_trajectories_runB.png",
-                     "memberships_runA.png"}  # two plans (different lengths); one fuzzy run
+    assert names == {
+        "summary.md",
+        "summary.csv",
+        "joint_position_errors.png",
+        "tool_path_error.png",
+        "tool_path.png",
+        "joint_torques.png",
+        "cutting_wrench.png",
+        "joint_trajectories.png",
+        "joint_trajectories_runB.png",
+        "memberships_runA.png",
+    }  # two plans (different lengths); one fuzzy run
     for path in summary.files:
         assert path.parent == root / "out" and path.is_file()
         if path.suffix == ".png":
@@ -128,8 +149,9 @@ def test_desired_from_the_commands_or_from_a_coarse_plan_gives_the_same_metrics(
     run = bagio.read_run(paths[1])
     no_plan = dataclasses.replace(run, trajectory=None)
     plan = run.trajectory
-    coarse = dataclasses.replace(run, trajectory=bagio.Trajectory(plan.joint_names, plan.t[::10], plan.q[::10],
-                                                                  plan.qd[::10], plan.qdd[::10]))
+    coarse = dataclasses.replace(
+        run, trajectory=bagio.Trajectory(plan.joint_names, plan.t[::10], plan.q[::10], plan.qd[::10], plan.qdd[::10])
+    )
     reference = summary.runs[1]
     for variant in (no_plan, coarse):
         got = compare.metrics(compare.analyse_run(variant, "b"))

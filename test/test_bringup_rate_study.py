@@ -1,4 +1,5 @@
 """Control-rate study: `--set` overrides, the doubling-rate convergence loop, and the ZOH critical-rate formula."""
+
 from __future__ import annotations
 
 import math
@@ -6,48 +7,67 @@ import math
 import numpy as np
 import pytest
 import yaml
+
 from millbot_bringup.cli import main as millbot
-from millbot_bringup.rate_study import (ConvergenceRule, chatter, converge, fuzzy_slopes, scan_rates,
-                                        zoh_pd_critical_rate, zoh_pd_limits)
+from millbot_bringup.rate_study import (
+    ConvergenceRule,
+    chatter,
+    converge,
+    fuzzy_slopes,
+    scan_rates,
+    zoh_pd_critical_rate,
+    zoh_pd_limits,
+)
 from millbot_bringup.scenario import load_scenario, parse_setting
 from millbot_dynamics.parameters import ParameterError
 from millbot_fuzzy_ctrl.fuzzy import FuzzyDomains, MamdaniController
 from rosproc import unique_domain_id
 
-
 # ------------------------------------------------------------------------------------------------ --set
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("control_rate=16000", ("control_rate", None, 16000)),
-    ("control_rate=16e3", ("control_rate", None, 16000.0)),
-    ("duration=0.5", ("duration", None, 0.5)),
-    ("controller_overrides.controller.u_scale=5", ("controller_overrides", "controller.u_scale", 5)),
-    ("planner.redundancy.tool_spin=fixed", ("planner", "redundancy.tool_spin", "fixed")),
-    ("initial_deviation.joint=[0.01, 0, 0, 0, 0, 0, 0, 0]", ("initial_deviation", "joint", [0.01, 0, 0, 0, 0, 0, 0, 0])),
-    ("cutting.down_milling=false", ("cutting", "down_milling", False)),
-    ("control_rate=abc", ("control_rate", None, "abc")),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("control_rate=16000", ("control_rate", None, 16000)),
+        ("control_rate=16e3", ("control_rate", None, 16000.0)),
+        ("duration=0.5", ("duration", None, 0.5)),
+        ("controller_overrides.controller.u_scale=5", ("controller_overrides", "controller.u_scale", 5)),
+        ("planner.redundancy.tool_spin=fixed", ("planner", "redundancy.tool_spin", "fixed")),
+        (
+            "initial_deviation.joint=[0.01, 0, 0, 0, 0, 0, 0, 0]",
+            ("initial_deviation", "joint", [0.01, 0, 0, 0, 0, 0, 0, 0]),
+        ),
+        ("cutting.down_milling=false", ("cutting", "down_milling", False)),
+        ("control_rate=abc", ("control_rate", None, "abc")),
+    ],
+)
 def test_a_setting_is_a_dotted_key_and_a_yaml_value(text, expected):
     assert parse_setting(text) == expected
 
 
-@pytest.mark.parametrize("text, message", [
-    ("nonsense=1", r"--set nonsense=1: unknown key 'nonsense'"),
-    ("control_rate", r"expected KEY=VALUE"),
-    ("=3", r"expected KEY=VALUE"),
-    ("cutting=case2", r"key 'cutting' is a section"),
-    ("control_rate.x=1", r"'control_rate' is a single value"),
-    ("duration=[1, 2", r"key 'duration': value is not valid YAML"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("nonsense=1", r"--set nonsense=1: unknown key 'nonsense'"),
+        ("control_rate", r"expected KEY=VALUE"),
+        ("=3", r"expected KEY=VALUE"),
+        ("cutting=case2", r"key 'cutting' is a section"),
+        ("control_rate.x=1", r"'control_rate' is a single value"),
+        ("duration=[1, 2", r"key 'duration': value is not valid YAML"),
+    ],
+)
 def test_a_malformed_setting_names_itself(text, message):
     with pytest.raises(ParameterError, match=message):
         parse_setting(text)
 
 
 def test_settings_merge_into_sections_and_are_recorded_in_run_info():
-    scenario = load_scenario("seed000_fuzzy_u5", {"duration": 0.01},
-                             ["control_rate=16000", "cutting.coefficients=case2", "controller_overrides.controller.u_scale=3"])
+    scenario = load_scenario(
+        "seed000_fuzzy_u5",
+        {"duration": 0.01},
+        ["control_rate=16000", "cutting.coefficients=case2", "controller_overrides.controller.u_scale=3"],
+    )
     assert scenario.node_parameters["plant"]["control_rate"] == 16000.0
     assert scenario.node_parameters["planner"]["control_rate"] == 16000.0
     assert scenario.node_parameters["plant"]["cutting.coefficients"] == "case2"
@@ -55,17 +75,28 @@ def test_settings_merge_into_sections_and_are_recorded_in_run_info():
     assert scenario.node_parameters["controller"]["controller.u_scale"] == 3
     assert scenario.raw["cutting"] == {"preset": "seed000", "coefficients": "case2"}
     info = yaml.safe_load(scenario.to_yaml())
-    assert info["settings"] == ["control_rate=16000", "cutting.coefficients=case2", "controller_overrides.controller.u_scale=3"]
+    assert info["settings"] == [
+        "control_rate=16000",
+        "cutting.coefficients=case2",
+        "controller_overrides.controller.u_scale=3",
+    ]
     assert info["scenario"]["control_rate"] == 16000
 
 
-@pytest.mark.parametrize("setting, named", [
-    ("nonsense=1", "'nonsense'"), ("control_rate=abc", "'control_rate' must be a finite number, got 'abc'"),
-    ("cutting.nonsense=1", "'cutting.nonsense'"), ("controller_overrides.controller.u_scale=-5", "'controller.u_scale'"),
-    ("disturbance.noise_period=0", "'disturbance.noise_period'"),
-])
+@pytest.mark.parametrize(
+    "setting, named",
+    [
+        ("nonsense=1", "'nonsense'"),
+        ("control_rate=abc", "'control_rate' must be a finite number, got 'abc'"),
+        ("cutting.nonsense=1", "'cutting.nonsense'"),
+        ("controller_overrides.controller.u_scale=-5", "'controller.u_scale'"),
+        ("disturbance.noise_period=0", "'disturbance.noise_period'"),
+    ],
+)
 @pytest.mark.parametrize("command", ["sim", "run"])
-def test_a_bad_setting_exits_2_naming_the_key_before_anything_starts(tmp_path, capsys, monkeypatch, setting, named, command):
+def test_a_bad_setting_exits_2_naming_the_key_before_anything_starts(
+    tmp_path, capsys, monkeypatch, setting, named, command
+):
     # should a case ever get past validation, its nodes stay on loopback in a domain of their own
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.setenv("ROS_DOMAIN_ID", str(unique_domain_id()))
@@ -79,7 +110,10 @@ def test_a_bad_setting_exits_2_naming_the_key_before_anything_starts(tmp_path, c
 def test_sim_runs_at_the_rate_set_on_the_command_line(tmp_path):
     from millbot_bringup.bagio import read_run
 
-    assert millbot(["sim", "seed000_fuzzy_u5", "--set", "control_rate=16000", "--duration", "0.01", "-o", str(tmp_path)]) == 0
+    assert (
+        millbot(["sim", "seed000_fuzzy_u5", "--set", "control_rate=16000", "--duration", "0.01", "-o", str(tmp_path)])
+        == 0
+    )
     run = read_run(tmp_path / "bag")
     assert len(run.t) == 161 and np.allclose(np.diff(run.t), 1 / 16000)
     assert run.run_info["settings"] == ["control_rate=16000"]
@@ -140,10 +174,13 @@ def _zoh_pd_growth(mass: float, k_e: float, k_de: float, rate: float, periods: i
     return float(history[-200:].max() / history[:200].max())
 
 
-@pytest.mark.parametrize("mass, k_e, k_de", [
-    (0.49, 4.9e6, 3900.0),   # wrist joint 6 of the ×5 law: the flip limit k_ė/2m ≈ 4 kHz binds
-    (508.0, 6.6e7, 2.75e4),  # joint 2 of the ×1 law: the oscillatory limit k_e/2k_ė = 1.2 kHz binds
-])
+@pytest.mark.parametrize(
+    "mass, k_e, k_de",
+    [
+        (0.49, 4.9e6, 3900.0),  # wrist joint 6 of the ×5 law: the flip limit k_ė/2m ≈ 4 kHz binds
+        (508.0, 6.6e7, 2.75e4),  # joint 2 of the ×1 law: the oscillatory limit k_e/2k_ė = 1.2 kHz binds
+    ],
+)
 def test_the_critical_rate_is_the_stability_limit_of_a_sampled_double_integrator_under_pd(mass, k_e, k_de):
     critical = float(zoh_pd_critical_rate(mass, k_e, k_de))
     flip, oscillatory = zoh_pd_limits(mass, k_e, k_de)
@@ -199,7 +236,9 @@ def test_the_coupled_flip_limit_is_the_decoupled_one_for_a_diagonal_mass_matrix_
 
     k_de = np.array([2.0e4, 3.9e3])
     diagonal = np.diag([500.0, 0.49])
-    assert coupled_flip_limit(diagonal, k_de) == pytest.approx(float(zoh_pd_limits(np.diag(diagonal), 0.0 * k_de + 1, k_de)[0].max()))
+    assert coupled_flip_limit(diagonal, k_de) == pytest.approx(
+        float(zoh_pd_limits(np.diag(diagonal), 0.0 * k_de + 1, k_de)[0].max())
+    )
     coupled = np.array([[500.0, 10.0], [10.0, 0.49]])  # positive definite, strong coupling into the light joint
     expected = np.linalg.eigvals(np.linalg.solve(coupled, np.diag(k_de))).real.max() / 2
     assert coupled_flip_limit(np.stack([diagonal, coupled]), k_de) == pytest.approx(expected)

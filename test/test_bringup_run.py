@@ -1,4 +1,5 @@
 """`millbot run` (node graph, separate processes) vs `millbot sim` (same cores in-process) and `millbot compare`."""
+
 import subprocess
 import sys
 
@@ -20,8 +21,21 @@ def bags(tmp_path_factory):
     """One short default-scenario run through the node graph and the same scenario simulated in-process."""
     tmp = tmp_path_factory.mktemp("run")
     with RosGraph(tmp) as graph:
-        runner = graph.start("millbot_run", [sys.executable, "-m", "millbot_bringup.cli", "run", "default",
-                                             "--duration", str(DURATION), "-o", str(tmp / "run"), "--quiet"])
+        runner = graph.start(
+            "millbot_run",
+            [
+                sys.executable,
+                "-m",
+                "millbot_bringup.cli",
+                "run",
+                "default",
+                "--duration",
+                str(DURATION),
+                "-o",
+                str(tmp / "run"),
+                "--quiet",
+            ],
+        )
         assert runner.wait(timeout=120) == 0, runner.output()
     scenario = load_scenario("default", {"duration": DURATION})
     sim_bag = write_bag(simulate(scenario), scenario, tmp / "sim" / "bag")
@@ -32,9 +46,20 @@ def test_run_writes_a_complete_bag_of_every_topic(bags):
     run = read_run(bags[0])
     assert run.complete and run.metadata["millbot.complete"] == "true"
     assert len(run.t) == int(DURATION * 1000) + 1 and run.t[-1] == pytest.approx(DURATION)
-    for topic in ("/clock", "/joint_states", "/millbot/command", "/millbot/controller_state", "/millbot/cutting_wrench",
-                  "/millbot/generalized_force", "/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info",
-                  "/robot_description", "/millbot/run_info", "/millbot/plant_status"):
+    for topic in (
+        "/clock",
+        "/joint_states",
+        "/millbot/command",
+        "/millbot/controller_state",
+        "/millbot/cutting_wrench",
+        "/millbot/generalized_force",
+        "/millbot/trajectory",
+        "/millbot/tool_path",
+        "/millbot/plan_info",
+        "/robot_description",
+        "/millbot/run_info",
+        "/millbot/plant_status",
+    ):
         assert run.message_counts.get(topic, 0) > 0, topic
     assert run.run_info["scenario"]["name"] == "default"
     assert "<robot" in run.robot_description
@@ -61,14 +86,23 @@ def test_compare_reads_both_bags_and_writes_tables_and_figures(bags, tmp_path):
     np.testing.assert_allclose(first.position_error_rms, second.position_error_rms, rtol=0, atol=1e-12)
     assert first.tool_position_error_rms_m > 0
     names = {f.name for f in summary.files}
-    assert {"summary.md", "summary.csv", "joint_position_errors.png", "tool_path_error.png", "cutting_wrench.png"} <= names
+    assert {
+        "summary.md",
+        "summary.csv",
+        "joint_position_errors.png",
+        "tool_path_error.png",
+        "cutting_wrench.png",
+    } <= names
 
 
 def test_bad_scenario_is_refused_with_its_key(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("scenario:\n  name: bad\n  robot: robot8\n  duration: 0.1\n  controler: fuzzy.yaml\n")
-    done = subprocess.run([sys.executable, "-m", "millbot_bringup.cli", "sim", str(bad), "-o", str(tmp_path / "x")],
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "millbot_bringup.cli", "sim", str(bad), "-o", str(tmp_path / "x")],
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 2
     assert "bad.yaml" in done.stderr and "scenario.controler" in done.stderr
     assert not (tmp_path / "x").exists()
@@ -79,9 +113,22 @@ def test_chunked_plan_at_a_lower_rate_than_control_runs_bit_identical_to_sim(tmp
     re-assembles the chunks and interpolates exactly as the in-process simulation does."""
     settings = ["control_rate=4000", "planner.chunk_waypoints=50"]
     with RosGraph(tmp_path) as graph:
-        runner = graph.start("millbot_run", [sys.executable, "-m", "millbot_bringup.cli", "run", "default", "--duration",
-                                             "0.2", *(a for s in settings for a in ("--set", s)), "-o", str(tmp_path / "run"),
-                                             "--quiet"])
+        runner = graph.start(
+            "millbot_run",
+            [
+                sys.executable,
+                "-m",
+                "millbot_bringup.cli",
+                "run",
+                "default",
+                "--duration",
+                "0.2",
+                *(a for s in settings for a in ("--set", s)),
+                "-o",
+                str(tmp_path / "run"),
+                "--quiet",
+            ],
+        )
         assert runner.wait(timeout=180) == 0, runner.output()
     scenario = load_scenario("default", {"duration": 0.2}, settings)
     run, sim = read_run(tmp_path / "run" / "bag"), read_run(write_bag(simulate(scenario), scenario, tmp_path / "sim"))

@@ -1,14 +1,16 @@
-"""Each control law closes the loop through the node graph; parameter-file swap; runtime swap via the parameter service."""
+"""Each control law closes the loop through the node graph; parameter-file swap; runtime swap via the parameter
+service."""
+
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from millbot_graph import params_files, start_nodes, write_scenario
 
 from millbot_bringup.bagio import read_run
 from millbot_bringup.compare import analyse_run
+from millbot_graph import params_files, start_nodes, write_scenario
 from rosproc import RosGraph
 
 HERE = Path(__file__).resolve().parent
@@ -36,8 +38,13 @@ def run_graph(tmp: Path, controller: str, duration: float, initial_tool_mm=None,
 def test_every_law_closes_the_loop_from_an_initial_deviation(controller, tmp_path):
     """Swap laws by parameter file; from a 3 mm tool deviation every law pulls the tool back to the path."""
     run, _, log = run_graph(tmp_path, controller, duration=0.5, initial_tool_mm=[2.0, 2.0, 1.0])
-    assert run.complete and run.law == yaml.safe_load(open(HERE.parent / "config" / "controllers" / controller))[
-        "controller"]["ros__parameters"]["controller.type"]
+    assert (
+        run.complete
+        and run.law
+        == yaml.safe_load(open(HERE.parent / "config" / "controllers" / controller))["controller"]["ros__parameters"][
+            "controller.type"
+        ]
+    )
     error = analyse_run(run, controller).tool_position_error_norm  # m, per step
     assert error[0] == pytest.approx(3e-3, rel=0.05)
     assert error[-100:].max() < 0.3 * error[0], f"{controller}: tool error {error[0]:.3g} → {error[-100:].max():.3g} m"
@@ -61,7 +68,7 @@ def test_runtime_swap_is_bumpless_and_a_rejected_change_leaves_the_law(tmp_path)
     assert 0 < switch < len(run.t) - 1
     effort = run.command.effort
     jump_at_switch = np.abs(effort[switch] - effort[switch - 1]).max()
-    before = np.abs(np.diff(effort[switch - 200:switch], axis=0)).max()
+    before = np.abs(np.diff(effort[switch - 200 : switch], axis=0)).max()
     assert jump_at_switch <= before + 1e-6 * np.abs(effort).max(), (jump_at_switch, before)
 
 

@@ -1,11 +1,12 @@
 """Ball-end mill (seed 004 Eqs. 24-26): disk geometry, closed-form slot averages, flat-flute limit."""
+
 import math
 
 import numpy as np
 import pytest
 
-from millbot_cutting import BallEndMill, Coefficients, Cut, EndMill, seed004_setup, tool_forces
 from cutting_reference import reference_forces
+from millbot_cutting import BallEndMill, Coefficients, Cut, EndMill, seed004_setup, tool_forces
 
 MM = 1e-3
 BALL = BallEndMill(8 * MM, 2)  # seed 004 Table 5, helix 30 deg (assumed)
@@ -34,11 +35,14 @@ def slot_average(coefficients, feed, flutes, kappa_top):
     i_cs = R * math.sin(kappa_top)  # int cos(kappa) dS
     i_s = R * kappa_top  # int dS (arc length)
     # phi over [0, pi]: int sin = 2, int sin^2 = pi/2, int sin cos = int cos = 0, int 1 = pi
-    fx = -(math.pi / 2 * feed * (k.radial_cutting * i_sz + k.axial_cutting * i_cz)
-           + 2 * (k.radial_edge * i_ss + k.axial_edge * i_cs))
+    fx = -(
+        math.pi / 2 * feed * (k.radial_cutting * i_sz + k.axial_cutting * i_cz)
+        + 2 * (k.radial_edge * i_ss + k.axial_edge * i_cs)
+    )
     fy = math.pi / 2 * k.tangential_cutting * feed * i_z + 2 * k.tangential_edge * i_s
-    fz = (2 * feed * (k.radial_cutting * i_cz - k.axial_cutting * i_sz)
-          + math.pi * (k.radial_edge * i_cs - k.axial_edge * i_ss))
+    fz = 2 * feed * (k.radial_cutting * i_cz - k.axial_cutting * i_sz) + math.pi * (
+        k.radial_edge * i_cs - k.axial_edge * i_ss
+    )
     mz = 2 * k.tangential_cutting * feed * R * i_sz + math.pi * k.tangential_edge * R * i_ss  # r = R sin(kappa)
     return flutes / (2 * math.pi) * np.array([fx, fy, fz, mz])
 

@@ -1,4 +1,5 @@
 """Disturbance pipeline: seeded noise held per noise period (seed 000 §6.3), scale, recorded CSV forces."""
+
 import numpy as np
 import pytest
 
@@ -80,16 +81,22 @@ def test_columns_may_come_in_any_order(tmp_path):
     np.testing.assert_allclose(RecordedWrench.from_csv(path).at(0.5), [6.0, 5.0, 4.0, 0.0, 0.0, 3.0])
 
 
-@pytest.mark.parametrize("body, message", [
-    ("t [s],Fx [N],Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n1,1,2,x,4\n", r":3: column 'Fz \[N\]' value 'x' is not a number"),
-    ("t [s],Fx [N],Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n1,1,2,3\n", ":3: expected 5 values, got 4"),
-    ("t [s],Fx [N],Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n1,1,2,3,4\n1,1,2,3,4\n", ":4: time must increase strictly"),
-    ("t [s],Fx [lbf],Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n1,1,2,3,4\n", ":1: column 'Fx' unit 'lbf' is not one of"),
-    ("t [s],Fx,Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n1,1,2,3,4\n", ":1: header cell 'Fx' must look like"),
-    ("t [s],Fx [N],Fy [N],Mz [N*m]\n0,1,2,4\n1,1,2,4\n", ":1: missing column.* Fz"),
-    ("t [s],Fx [N],Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n", "need at least 2 data rows"),
-    ("# nothing\n", "empty force recording"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        (
+            "t [s],Fx [N],Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n1,1,2,x,4\n",
+            r":3: column 'Fz \[N\]' value 'x' is not a number",
+        ),
+        ("t [s],Fx [N],Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n1,1,2,3\n", ":3: expected 5 values, got 4"),
+        ("t [s],Fx [N],Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n1,1,2,3,4\n1,1,2,3,4\n", ":4: time must increase strictly"),
+        ("t [s],Fx [lbf],Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n1,1,2,3,4\n", ":1: column 'Fx' unit 'lbf' is not one of"),
+        ("t [s],Fx,Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n1,1,2,3,4\n", ":1: header cell 'Fx' must look like"),
+        ("t [s],Fx [N],Fy [N],Mz [N*m]\n0,1,2,4\n1,1,2,4\n", ":1: missing column.* Fz"),
+        ("t [s],Fx [N],Fy [N],Fz [N],Mz [N*m]\n0,1,2,3,4\n", "need at least 2 data rows"),
+        ("# nothing\n", "empty force recording"),
+    ],
+)
 def test_bad_recordings_name_file_and_line(tmp_path, body, message):
     path = tmp_path / "bad.csv"
     path.write_text(body)

@@ -1,14 +1,24 @@
 """Flat end-mill force model (seed 000 Eqs. 21-26) against closed forms, identities and a loop reference."""
+
 import math
 
 import numpy as np
 import pytest
 
-from millbot_cutting import (
-    BallEndMill, Coefficients, Cut, CuttingModel, EndMill, average_forces, cutting_model, cutting_wrench, seed000_setup,
-    tool_forces, tool_forces_at,
-)
 from cutting_reference import reference_forces
+from millbot_cutting import (
+    BallEndMill,
+    Coefficients,
+    Cut,
+    CuttingModel,
+    EndMill,
+    average_forces,
+    cutting_model,
+    cutting_wrench,
+    seed000_setup,
+    tool_forces,
+    tool_forces_at,
+)
 
 MM = 1e-3
 SEED000 = seed000_setup()
@@ -103,8 +113,12 @@ def test_torque_is_radius_times_tangential_force_for_a_single_straight_flute():
     radial = -fx * np.sin(phi) - fy * np.cos(phi)
     h = cut.axial_depth
     np.testing.assert_allclose(mz, STRAIGHT.radius * tangential, rtol=1e-12)
-    np.testing.assert_allclose(tangential, h * (k.tangential_cutting * cut.feed_per_tooth * np.sin(phi) + k.tangential_edge), rtol=1e-12)
-    np.testing.assert_allclose(radial, h * (k.radial_cutting * cut.feed_per_tooth * np.sin(phi) + k.radial_edge), rtol=1e-12)
+    np.testing.assert_allclose(
+        tangential, h * (k.tangential_cutting * cut.feed_per_tooth * np.sin(phi) + k.tangential_edge), rtol=1e-12
+    )
+    np.testing.assert_allclose(
+        radial, h * (k.radial_cutting * cut.feed_per_tooth * np.sin(phi) + k.radial_edge), rtol=1e-12
+    )
 
 
 @pytest.mark.parametrize("down", [True, False])

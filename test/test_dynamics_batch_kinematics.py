@@ -1,4 +1,5 @@
 """Batched kinematics against Pinocchio (RobotModel, one configuration at a time) and against finite differences."""
+
 import numpy as np
 import pytest
 

@@ -1,4 +1,5 @@
 """Robot model checks against independent truths: DH products, seed formulas by finite differences, identities."""
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -168,7 +169,10 @@ def test_coriolis_equals_christoffel_sum_and_mdot_minus_2c_is_skew(name):
 def test_gravity_is_gradient_of_potential_energy(name):
     robot = ROBOTS[name]
     for q in configurations(robot):
-        gradient = [(robot.potential_energy(q + dq) - robot.potential_energy(q - dq)) / 2e-6 for dq in 1e-6 * np.eye(robot.n_joints)]
+        gradient = [
+            (robot.potential_energy(q + dq) - robot.potential_energy(q - dq)) / 2e-6
+            for dq in 1e-6 * np.eye(robot.n_joints)
+        ]
         np.testing.assert_allclose(robot.gravity(q), gradient, atol=1e-5 * np.abs(gradient).max())
     if robot.n_joints == 8:  # the platform moves horizontally: gravity does no work on it
         assert np.allclose(robot.gravity(robot.home)[6:], 0.0, atol=1e-9)
@@ -179,10 +183,20 @@ def test_inverse_dynamics_inverts_forward_dynamics(name):
     robot = ROBOTS[name]
     rng = np.random.default_rng(2)
     for q in configurations(robot):
-        qd, tau, wrench = rng.normal(size=robot.n_joints), rng.normal(size=robot.n_joints) * 500, rng.normal(size=6) * 300
+        qd, tau, wrench = (
+            rng.normal(size=robot.n_joints),
+            rng.normal(size=robot.n_joints) * 500,
+            rng.normal(size=6) * 300,
+        )
         qdd = robot.forward_dynamics(q, qd, tau, wrench)
         np.testing.assert_allclose(robot.inverse_dynamics(q, qd, qdd, wrench), tau, atol=1e-7 * 500)
-        residual = robot.mass_matrix(q) @ qdd + robot.coriolis(q, qd) + robot.gravity(q) - tau - robot.generalized_force(q, wrench)
+        residual = (
+            robot.mass_matrix(q) @ qdd
+            + robot.coriolis(q, qd)
+            + robot.gravity(q)
+            - tau
+            - robot.generalized_force(q, wrench)
+        )
         assert np.abs(residual).max() < 1e-6 * 500
 
 
@@ -194,7 +208,11 @@ def test_generalized_force_satisfies_power_identity(name):
     for q in configurations(robot)[1:]:
         qd, wrench = rng.normal(size=robot.n_joints), rng.normal(size=6) * 100
         h = 1e-6
-        plus, minus, now = robot.tool_pose_in_jig(q + h * qd), robot.tool_pose_in_jig(q - h * qd), robot.tool_pose_in_jig(q)
+        plus, minus, now = (
+            robot.tool_pose_in_jig(q + h * qd),
+            robot.tool_pose_in_jig(q - h * qd),
+            robot.tool_pose_in_jig(q),
+        )
         jig_rotation = robot.jig_pose(q)[:3, :3]
         v_rel = jig_rotation @ (plus[:3, 3] - minus[:3, 3]) / (2 * h)
         w_rel = jig_rotation @ vee((plus[:3, :3] - minus[:3, :3]) / (2 * h) @ now[:3, :3].T)
@@ -211,10 +229,15 @@ def test_free_motion_conserves_energy(name):
     q, qd = robot.home.copy(), np.full(robot.n_joints, 0.2)
 
     def rhs(state):
-        return np.r_[state[robot.n_joints:], robot.forward_dynamics(state[: robot.n_joints], state[robot.n_joints:], np.zeros(robot.n_joints))]
+        return np.r_[
+            state[robot.n_joints :],
+            robot.forward_dynamics(state[: robot.n_joints], state[robot.n_joints :], np.zeros(robot.n_joints)),
+        ]
 
     def energy(state):
-        return robot.kinetic_energy(state[: robot.n_joints], state[robot.n_joints:]) + robot.potential_energy(state[: robot.n_joints])
+        return robot.kinetic_energy(state[: robot.n_joints], state[robot.n_joints :]) + robot.potential_energy(
+            state[: robot.n_joints]
+        )
 
     state, dt = np.r_[q, qd], 5e-4
     start = energy(state)
@@ -224,8 +247,10 @@ def test_free_motion_conserves_energy(name):
         k3 = rhs(state + dt / 2 * k2)
         k4 = rhs(state + dt * k3)
         state = state + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    assert abs(energy(state) - start) < 1e-6 * (abs(start) + robot.kinetic_energy(state[: robot.n_joints], state[robot.n_joints:]))
-    assert np.linalg.norm(state[robot.n_joints:]) > 1.0  # it really moved
+    assert abs(energy(state) - start) < 1e-6 * (
+        abs(start) + robot.kinetic_energy(state[: robot.n_joints], state[robot.n_joints :])
+    )
+    assert np.linalg.norm(state[robot.n_joints :]) > 1.0  # it really moved
 
 
 def test_singularity_is_reported_at_q_zero():
@@ -247,7 +272,9 @@ def test_urdf_export_parses_back_to_the_same_dynamics(name):
     for q in configurations(robot, count=2):
         upper = pin.crba(parsed, data, q)
         np.testing.assert_allclose(np.triu(upper) + np.triu(upper, 1).T, robot.mass_matrix(q), rtol=1e-9, atol=1e-6)
-        np.testing.assert_allclose(pin.computeGeneralizedGravity(parsed, data, q), robot.gravity(q), rtol=1e-9, atol=1e-6)
+        np.testing.assert_allclose(
+            pin.computeGeneralizedGravity(parsed, data, q), robot.gravity(q), rtol=1e-9, atol=1e-6
+        )
         pin.framesForwardKinematics(parsed, data, q)
         np.testing.assert_allclose(data.oMf[tool_id].homogeneous, robot.tool_pose(q), atol=1e-9)
 

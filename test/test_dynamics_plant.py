@@ -1,7 +1,7 @@
 """Plant core: energy conservation, open-loop tracking of inverse dynamics, cutting load mapping."""
+
 import numpy as np
 import pytest
-from test_planner_ik import circle
 
 from millbot_cutting import tool_forces_at
 from millbot_cutting.presets import seed004_setup
@@ -9,6 +9,7 @@ from millbot_dynamics import load_robot
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule, CuttingSetup
 from millbot_dynamics.plant import Plant, PlantSettings
 from millbot_planner.ik import solve_joint_trajectory
+from test_planner_ik import circle
 
 ROBOT6 = load_robot("robot6")
 
@@ -57,15 +58,21 @@ def test_inverse_dynamics_torque_tracks_open_loop_with_second_order_convergence(
 
 def test_cutting_load_maps_the_tool_wrench_through_the_jacobian():
     setup = seed004_setup()
-    cutting = CuttingSetup(setup.tool, setup.coefficients, setup.cut, CuttingSchedule(((0.0, 0.0, setup.spindle_speed),), ((0.0, 1.0),)))
+    cutting = CuttingSetup(
+        setup.tool, setup.coefficients, setup.cut, CuttingSchedule(((0.0, 0.0, setup.spindle_speed),), ((0.0, 1.0),))
+    )
     load = CuttingLoad(ROBOT6, cutting)
     q = ROBOT6.home
     rotation = ROBOT6.tool_pose(q)[:3, :3]
     generalized, wrench = load.evaluate(0.01, q)
     assert np.linalg.norm(wrench[:3]) > 1.0
-    np.testing.assert_allclose(generalized, ROBOT6.generalized_force(q, np.r_[rotation @ wrench[:3], rotation @ wrench[3:]]), atol=1e-9)
+    np.testing.assert_allclose(
+        generalized, ROBOT6.generalized_force(q, np.r_[rotation @ wrench[:3], rotation @ wrench[3:]]), atol=1e-9
+    )
     # the wrench in E is the cutting model's at the planned spindle angle θ = Ωt
-    np.testing.assert_allclose(wrench[[0, 1, 2, 5]], tool_forces_at(setup.tool, setup.coefficients, setup.cut, setup.spindle_speed * 0.01))
+    np.testing.assert_allclose(
+        wrench[[0, 1, 2, 5]], tool_forces_at(setup.tool, setup.coefficients, setup.cut, setup.spindle_speed * 0.01)
+    )
     # outside the cutting interval: no load
     assert not np.any(load.evaluate(1.5, q)[0])
 

@@ -1,4 +1,5 @@
 """The joint trajectory core: quintic Hermite sampling between waypoints, chunks and their re-assembly."""
+
 import numpy as np
 import pytest
 
@@ -37,10 +38,15 @@ def test_hermite_reproduces_a_quintic_polynomial_between_its_waypoints(polynomia
 def test_waypoints_are_returned_exactly_and_the_ends_are_held(polynomial):
     _, trajectory = polynomial
     for k in (0, 3, 10):
-        for got, wanted in zip(trajectory.sample(float(trajectory.t[k])), (trajectory.q, trajectory.qd, trajectory.qdd)):
+        for got, wanted in zip(
+            trajectory.sample(float(trajectory.t[k])), (trajectory.q, trajectory.qd, trajectory.qdd)
+        ):
             assert got is wanted[k] or np.array_equal(got, wanted[k])
     for time, k in ((-1.0, 0), (1.0, 10)):
-        assert all(np.array_equal(g, w[k]) for g, w in zip(trajectory.sample(time), (trajectory.q, trajectory.qd, trajectory.qdd)))
+        assert all(
+            np.array_equal(g, w[k])
+            for g, w in zip(trajectory.sample(time), (trajectory.q, trajectory.qd, trajectory.qdd))
+        )
 
 
 def test_one_time_gives_the_same_bits_alone_and_in_a_batch(polynomial):
@@ -53,7 +59,8 @@ def test_one_time_gives_the_same_bits_alone_and_in_a_batch(polynomial):
 
 
 def test_rate_and_acceleration_are_the_derivatives_of_the_interpolated_position():
-    """Consistent derivatives (unlike independent linear interpolation): central differences of q give q̇, of q̇ give q̈."""
+    """Consistent derivatives (unlike independent linear interpolation): central differences of q give q̇, of q̇ give
+    q̈."""
     t = np.arange(6) * 1e-3
     q, qd, qdd = RNG.normal(size=(3, 6, 3)) * np.array([1.0, 1e3, 1e6])[:, None, None]
     trajectory = JointTrajectory(NAMES, t, q, qd, qdd)
@@ -80,13 +87,24 @@ def test_chunks_reassemble_into_the_same_trajectory(polynomial):
     assert all(np.array_equal(a, b) for a, b in zip(stream.sample(4.5e-3), trajectory.sample(4.5e-3)))
 
 
-@pytest.mark.parametrize("order, message", [
-    ((1, 0, 2, 3), "plan chunk 0 starts at t = 0.003000000 s, not at 0: chunks are missing before it (out of order "
-                   "or lost)"),
-    ((0, 2, 1, 3), "plan chunk 1 starts at t = 0.006000000 s but the plan received so far ends at t = 0.003000000 s: a gap"),
-    ((0, 1, 1, 2), "plan chunk 2 starts at t = 0.003000000 s but the plan received so far ends at t = 0.006000000 s: "
-                   "out of order"),
-])
+@pytest.mark.parametrize(
+    "order, message",
+    [
+        (
+            (1, 0, 2, 3),
+            "plan chunk 0 starts at t = 0.003000000 s, not at 0: chunks are missing before it (out of order or lost)",
+        ),
+        (
+            (0, 2, 1, 3),
+            "plan chunk 1 starts at t = 0.006000000 s but the plan received so far ends at t = 0.003000000 s: a gap",
+        ),
+        (
+            (0, 1, 1, 2),
+            "plan chunk 2 starts at t = 0.003000000 s but the plan received so far ends at t = 0.006000000 s: "
+            "out of order",
+        ),
+    ],
+)
 def test_a_chunk_out_of_order_or_after_a_gap_is_a_named_error(polynomial, order, message):
     _, trajectory = polynomial
     chunks = trajectory.chunks(4)

@@ -6,6 +6,7 @@ switches to the safe reaction τ = G(q) − D q̇ (checked against the model, st
 state it waited for. Either way the recorder keeps everything up to the end, the bag opens and
 `millbot compare` works on it.
 """
+
 from __future__ import annotations
 
 import signal
@@ -13,13 +14,14 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 from millbot_bringup import bagio
 from millbot_bringup.cli import main as millbot
 from millbot_dynamics.model import load_robot
 from millbot_graph import DETECTION_MARGIN_S, log_time, params_files, start_nodes, wait_for_steps, write_scenario
-from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
+from rosproc import RosGraph
 
-RATE = 100.0           # realtime test rate (Hz) and command timeout (s): generous, because the 2-core
+RATE = 100.0  # realtime test rate (Hz) and command timeout (s): generous, because the 2-core
 COMMAND_TIMEOUT = 0.1  # machine is shared (jitter episodes before the kill are tolerated and reported)
 SAFE_DAMPING = 200.0
 LOCKSTEP_TIMEOUT = 1.0  # s
@@ -50,12 +52,20 @@ def contiguous(t: np.ndarray, period: float) -> None:
     np.testing.assert_allclose(distinct, np.arange(len(distinct)) * period, rtol=0, atol=1e-9)
 
 
-def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(ros_graph: RosGraph, tmp_path: Path, capsys) -> None:
+def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
+    ros_graph: RosGraph, tmp_path: Path, capsys
+) -> None:
     controller = tmp_path / "gentle_id_pd.yaml"
     controller.write_text(GENTLE_ID_PD)
     # cutting: the safe reaction holds the feed (no cutting load from the detection on), holds against gravity and damps
-    scenario = write_scenario(tmp_path / "rt.yaml", mode="realtime", control_rate=RATE, duration=2.0, controller=str(controller),
-                              plant={"command_timeout": COMMAND_TIMEOUT, "safe_damping": SAFE_DAMPING})
+    scenario = write_scenario(
+        tmp_path / "rt.yaml",
+        mode="realtime",
+        control_rate=RATE,
+        duration=2.0,
+        controller=str(controller),
+        plant={"command_timeout": COMMAND_TIMEOUT, "safe_damping": SAFE_DAMPING},
+    )
     files = params_files(scenario, tmp_path / "run")
     nodes = start_nodes(ros_graph, files)
     nodes["plant"].wait_for(r"realtime clock started", timeout=40)
@@ -100,7 +110,7 @@ def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
         np.testing.assert_allclose(effort[k + 1], safe(k), rtol=1e-12, atol=1e-9, err_msg=f"step {k}")
     wrench = run.cutting_wrench.values[np.r_[True, np.diff(run.cutting_wrench.t) > 0]]
     assert np.abs(wrench[:k0, :3]).max() > 100.0  # it cut until the controller died ...
-    assert not wrench[k0 + 1:].any()  # ... and the feed hold stopped the cut
+    assert not wrench[k0 + 1 :].any()  # ... and the feed hold stopped the cut
     assert not np.allclose(effort[k0], safe(k0 - 1))  # before: the last command, held
     # the damping takes energy out: kinetic energy never rises above its value at the detection (+1 J) and
     # falls to a few % of it (the heavy platform axes decay slowest: M/D = 650 kg / 200 N s/m = 3.3 s)
@@ -109,15 +119,20 @@ def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
     assert energy[-1] <= 0.05 * energy[0] + 1.0, (energy[0], energy[-1])
     latency = detected_at - killed_at
     with capsys.disabled():
-        print(f"\nrealtime {RATE:.0f} Hz ({final['missed_deadlines']} missed deadlines, {sum(m.startswith('command timeout') for m in episodes) - 1} jitter timeouts "
-              f"before the kill): timeout detected {1e3 * (t_detect - last_command):.1f} ms sim after the last "
-              f"command, {1e3 * latency:.1f} ms wall after SIGKILL (command_timeout {1e3 * COMMAND_TIMEOUT:.0f} ms)")
+        print(
+            f"\nrealtime {RATE:.0f} Hz ({final['missed_deadlines']} missed deadlines, "
+            f"{sum(m.startswith('command timeout') for m in episodes) - 1} jitter timeouts "
+            f"before the kill): timeout detected {1e3 * (t_detect - last_command):.1f} ms sim after the last "
+            f"command, {1e3 * latency:.1f} ms wall after SIGKILL (command_timeout {1e3 * COMMAND_TIMEOUT:.0f} ms)"
+        )
     # wall latency: a safety net, the detection itself is checked exactly in plant time above
     assert latency < COMMAND_TIMEOUT + DETECTION_MARGIN_S, latency
     assert "id_pd" in compare_works(run.bag, tmp_path / "compare", capsys)
 
 
-def test_lockstep_plant_faults_after_lockstep_timeout_and_the_bag_holds_everything_before(ros_graph: RosGraph, tmp_path: Path, capsys) -> None:
+def test_lockstep_plant_faults_after_lockstep_timeout_and_the_bag_holds_everything_before(
+    ros_graph: RosGraph, tmp_path: Path, capsys
+) -> None:
     scenario = write_scenario(tmp_path / "ls.yaml", duration=3.0, plant={"lockstep_timeout": LOCKSTEP_TIMEOUT})
     files = params_files(scenario, tmp_path / "run")
     nodes = start_nodes(ros_graph, files)
@@ -126,11 +141,13 @@ def test_lockstep_plant_faults_after_lockstep_timeout_and_the_bag_holds_everythi
     nodes["controller"].stop(signal.SIGKILL)
     faulted_at = log_time(nodes["plant"], r"fault: no command for the state at t = ", timeout=10)
     assert nodes["recorder"].wait(timeout=15) == 0  # drains after the fault and closes the bag by itself
-    assert nodes["plant"].popen.poll() is None      # the plant keeps its latched status until stopped ...
+    assert nodes["plant"].popen.poll() is None  # the plant keeps its latched status until stopped ...
     assert nodes["plant"].stop(signal.SIGINT) == 1  # ... and then exits with 1 (fault)
 
     run = bagio.read_run(tmp_path / "run" / "bag")
-    assert not run.complete and run.metadata[bagio.STOP_REASON_KEY].startswith("fault: no command for the state at t = ")
+    assert not run.complete and run.metadata[bagio.STOP_REASON_KEY].startswith(
+        "fault: no command for the state at t = "
+    )
     contiguous(run.t, 1e-3)
     contiguous(run.command.t, 1e-3)
     # every state but the last was answered, and nothing before the controller's last send is lost. The SIGKILL can

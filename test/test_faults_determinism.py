@@ -8,13 +8,14 @@ consecutive byte-identical copies are collapsed (the plant re-sends the state of
 controller answers; how often depends on timing — see millbot_graph.raw_payloads). The bag metadata
 (file names, wall-clock start time in metadata.yaml) is not a message payload and is not compared.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
 
 from millbot_bringup import bagio
 from millbot_graph import payload_differences, raw_payloads, write_scenario
-from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
+from rosproc import RosGraph
 
 
 def run(graph: RosGraph, scenario: Path, out: Path) -> Path:

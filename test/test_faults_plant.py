@@ -5,6 +5,7 @@ the bag after ``data_timeout_s`` s without any message (stop reason ``no data �
 exits 0. Both timeouts are set to 1 s here (defaults 5 s and 10 s). The bag holds every step up to the
 kill and `millbot compare` reads it.
 """
+
 from __future__ import annotations
 
 import signal
@@ -12,18 +13,30 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 from millbot_bringup import bagio, shm
 from millbot_bringup.cli import main as millbot
-from millbot_graph import DETECTION_MARGIN_S, log_time, params_files, start_nodes, wait_exit, wait_for_steps, write_scenario
-from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
+from millbot_graph import (
+    DETECTION_MARGIN_S,
+    log_time,
+    params_files,
+    start_nodes,
+    wait_exit,
+    wait_for_steps,
+    write_scenario,
+)
+from rosproc import RosGraph
 
 TIMEOUT = 1.0  # s: controller state_timeout and recorder data_timeout_s
 
 
-def test_controller_and_recorder_exit_cleanly_when_the_plant_is_killed(ros_graph: RosGraph, tmp_path: Path, capsys) -> None:
+def test_controller_and_recorder_exit_cleanly_when_the_plant_is_killed(
+    ros_graph: RosGraph, tmp_path: Path, capsys
+) -> None:
     scenario = write_scenario(tmp_path / "plant_killed.yaml", duration=3.0)
-    files = params_files(scenario, tmp_path / "run", {"controller": {"state_timeout": TIMEOUT},
-                                                      "recorder": {"data_timeout_s": TIMEOUT}})
+    files = params_files(
+        scenario, tmp_path / "run", {"controller": {"state_timeout": TIMEOUT}, "recorder": {"data_timeout_s": TIMEOUT}}
+    )
     nodes = start_nodes(ros_graph, files)
     wait_for_steps(tmp_path / "run" / "bag", 100, nodes["plant"])
     killed_at = time.time()
@@ -46,8 +59,11 @@ def test_controller_and_recorder_exit_cleanly_when_the_plant_is_killed(ros_graph
     assert answered <= steps | {max(steps) + 1}
     assert millbot(["compare", str(run.bag), "-o", str(tmp_path / "compare"), "--no-figures"]) == 0
     with capsys.disabled():
-        print(f"\nplant SIGKILL → controller noticed after {noticed - killed_at:.2f} s (exit at {controller_exit - killed_at:.2f} s), "
-              f"recorder closed the bag after {closed - killed_at:.2f} s (exit at {recorder_exit - killed_at:.2f} s); "
-              f"timeouts {TIMEOUT} s, last step t = {distinct[-1]:.3f} s")
+        print(
+            f"\nplant SIGKILL → controller noticed after {noticed - killed_at:.2f} s (exit at "
+            f"{controller_exit - killed_at:.2f} s), "
+            f"recorder closed the bag after {closed - killed_at:.2f} s (exit at {recorder_exit - killed_at:.2f} s); "
+            f"timeouts {TIMEOUT} s, last step t = {distinct[-1]:.3f} s"
+        )
     for moment in (noticed, closed):
         assert TIMEOUT <= moment - killed_at < TIMEOUT + DETECTION_MARGIN_S, moment - killed_at

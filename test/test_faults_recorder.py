@@ -7,6 +7,7 @@ message (byte-identical payloads). SIGKILL: read_run refuses it and names recove
 `millbot compare --recover` read what was flushed (again a byte-identical prefix) and say what is missing.
 The moments are drawn from a seeded generator; the seed is printed.
 """
+
 from __future__ import annotations
 
 import os
@@ -18,17 +19,31 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+
 from millbot_bringup import bagio
 from millbot_bringup.cli import main as millbot
-from millbot_common.messages import (encode_clock, encode_generalized_force, encode_joint_states, encode_path,
-                                      encode_string, encode_trajectory, encode_wrenches)
 from millbot_bringup.recording import Recorder
 from millbot_bringup.runner import node_command
+from millbot_common.messages import (
+    encode_clock,
+    encode_generalized_force,
+    encode_joint_states,
+    encode_path,
+    encode_string,
+    encode_trajectory,
+    encode_wrenches,
+)
 from millbot_graph import params_files, raw_payloads, start_nodes, wait_for_steps, write_scenario
-from rosproc import RosGraph, ros_graph  # noqa: F401  (fixture)
+from rosproc import RosGraph
 
-STREAMS = ("/clock", "/joint_states", "/millbot/command", "/millbot/controller_state", "/millbot/cutting_wrench",
-           "/millbot/generalized_force")
+STREAMS = (
+    "/clock",
+    "/joint_states",
+    "/millbot/command",
+    "/millbot/controller_state",
+    "/millbot/cutting_wrench",
+    "/millbot/generalized_force",
+)
 
 
 def stream_payloads(bag: Path) -> dict[str, list[bytes]]:
@@ -40,9 +55,12 @@ def stream_payloads(bag: Path) -> dict[str, list[bytes]]:
 def plant_streams(stamps: np.ndarray, steps: int) -> dict[str, list[bytes]]:
     """Serialized messages of the plant's four stamped streams for one joint at ``stamps`` [ns]."""
     zeros = np.zeros((steps, 1))
-    return {"/clock": encode_clock(stamps), "/joint_states": encode_joint_states(stamps, ["j"], zeros, zeros, zeros),
-            "/millbot/cutting_wrench": encode_wrenches(stamps, np.zeros((steps, 6))),
-            "/millbot/generalized_force": encode_generalized_force(stamps / 1e9, zeros)}
+    return {
+        "/clock": encode_clock(stamps),
+        "/joint_states": encode_joint_states(stamps, ["j"], zeros, zeros, zeros),
+        "/millbot/cutting_wrench": encode_wrenches(stamps, np.zeros((steps, 6))),
+        "/millbot/generalized_force": encode_generalized_force(stamps / 1e9, zeros),
+    }
 
 
 def wait_for_plan(bag: Path, timeout: float = 20.0) -> None:
@@ -59,23 +77,36 @@ def wait_for_plan(bag: Path, timeout: float = 20.0) -> None:
 def assert_prefix(part: dict[str, list[bytes]], whole: dict[str, list[bytes]], name: str) -> int:
     """Every stream of ``part`` is the beginning of the same stream of ``whole``; returns the /joint_states count."""
     for topic in STREAMS:
-        assert part[topic] == whole[topic][:len(part[topic])], f"{name}: {topic} is not a prefix of the reference"
+        assert part[topic] == whole[topic][: len(part[topic])], f"{name}: {topic} is not a prefix of the reference"
     return len(part["/joint_states"])
 
 
-def test_recorders_stopped_at_random_moments_keep_a_readable_prefix_of_the_run(ros_graph: RosGraph, tmp_path: Path, capsys) -> None:
+def test_recorders_stopped_at_random_moments_keep_a_readable_prefix_of_the_run(
+    ros_graph: RosGraph, tmp_path: Path, capsys
+) -> None:
     seed = random.SystemRandom().randrange(10**6)
-    moments = dict(zip(("sigint", "sigterm", "sigkill"), random.Random(seed).sample([0.3 + 0.25 * i for i in range(8)], 3)))
+    moments = dict(
+        zip(("sigint", "sigterm", "sigkill"), random.Random(seed).sample([0.3 + 0.25 * i for i in range(8)], 3))
+    )
     scenario = write_scenario(tmp_path / "recorders.yaml", duration=1.5)
-    files = params_files(scenario, tmp_path / "reference", {"recorder": {"flush_period_s": 0.2},  # step 0 waits for all four
-                                                            "plant": {"wait_for_recorders": 4}, "controller": {"wait_for_recorders": 4}})
+    files = params_files(
+        scenario,
+        tmp_path / "reference",
+        {
+            "recorder": {"flush_period_s": 0.2},  # step 0 waits for all four
+            "plant": {"wait_for_recorders": 4},
+            "controller": {"wait_for_recorders": 4},
+        },
+    )
     recorders = {}
     for name in moments:  # more recorders of the same run, each with its own output
         document = yaml.safe_load(files["recorder"].read_text())
         document["recorder"]["ros__parameters"].update(output=str(tmp_path / name / "bag"), stop_when_finished=False)
         (tmp_path / name).mkdir()
         (tmp_path / name / "recorder.yaml").write_text(yaml.safe_dump(document))
-        recorders[name] = ros_graph.start(f"recorder_{name}", node_command("recorder", tmp_path / name / "recorder.yaml"))
+        recorders[name] = ros_graph.start(
+            f"recorder_{name}", node_command("recorder", tmp_path / name / "recorder.yaml")
+        )
     nodes = start_nodes(ros_graph, files)
     for process in recorders.values():
         process.wait_for(r"recording \d+ topics to")
@@ -106,15 +137,23 @@ def test_recorders_stopped_at_random_moments_keep_a_readable_prefix_of_the_run(r
     assert not recovered.complete and any("metadata.yaml is missing" in m for m in recovered.missing)
     assert recovered.run_info == reference.run_info  # written and flushed first
     counts["sigkill"] = len(np.unique(recovered.t))
-    np.testing.assert_array_equal(recovered.q, reference.q[:len(recovered.q)])
-    np.testing.assert_array_equal(recovered.command.effort, reference.command.effort[:len(recovered.command.effort)])
+    np.testing.assert_array_equal(recovered.q, reference.q[: len(recovered.q)])
+    np.testing.assert_array_equal(recovered.command.effort, reference.command.effort[: len(recovered.command.effort)])
     assert millbot(["compare", str(killed), "-o", str(tmp_path / "compare_refused"), "--no-figures"]) == 2
     assert "incomplete bag" in capsys.readouterr().err
-    assert millbot(["compare", str(killed), str(reference.bag), "-o", str(tmp_path / "compare"), "--no-figures", "--recover"]) == 0
+    assert (
+        millbot(
+            ["compare", str(killed), str(reference.bag), "-o", str(tmp_path / "compare"), "--no-figures", "--recover"]
+        )
+        == 0
+    )
     output = capsys.readouterr()
     assert "is incomplete (metadata.yaml is missing" in output.err and "| no |" in output.out
     with capsys.disabled():
-        print(f"\nseed {seed}: stop moments {moments} s after the clock start; steps kept {counts} of 1501 (clock started once every recorder had the plan)")
+        print(
+            f"\nseed {seed}: stop moments {moments} s after the clock start; steps kept {counts} of 1501 (clock "
+            "started once every recorder had the plan)"
+        )
 
 
 def test_recorder_ends_on_silence_only_after_the_streams_started_and_before_the_plant_ended(tmp_path: Path) -> None:
@@ -136,20 +175,35 @@ def test_recorder_ends_on_silence_only_after_the_streams_started_and_before_the_
     assert silent.done and not ended.done and not never.done  # after the end, silence is no loss; 0 = never
     now[0] += 1000.0
     assert not ended.done and not never.done
-    assert silent.close() == "no data for 2 s (plant gone?)" and ended.close() == "finished" and never.close() == "stopped"
+    assert (
+        silent.close() == "no data for 2 s (plant gone?)" and ended.close() == "finished" and never.close() == "stopped"
+    )
     metadata = bagio.recover(tmp_path / "silent").metadata
-    assert metadata[bagio.COMPLETE_KEY] == "false" and metadata[bagio.STOP_REASON_KEY] == "no data for 2 s (plant gone?)"
+    assert (
+        metadata[bagio.COMPLETE_KEY] == "false" and metadata[bagio.STOP_REASON_KEY] == "no data for 2 s (plant gone?)"
+    )
 
 
 def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arrived(tmp_path: Path) -> None:
     now = [0.0]
-    plan = {"/millbot/plan_info": encode_string("{robot: robot8}"), "/robot_description": encode_string("<robot/>"),
-            "/millbot/trajectory": encode_trajectory(["j"], np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1))),
-            "/millbot/tool_path": encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]]))}
+    plan = {
+        "/millbot/plan_info": encode_string("{robot: robot8}"),
+        "/robot_description": encode_string("<robot/>"),
+        "/millbot/trajectory": encode_trajectory(
+            ["j"], np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1))
+        ),
+        "/millbot/tool_path": encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])),
+    }
 
     def ended(name: str) -> Recorder:
-        recorder = Recorder(tmp_path / name, "{scenario: {name: plan}}", stop_when_finished=True, drain_s=0.5,
-                            end_wait_s=3.0, clock=lambda: now[0])
+        recorder = Recorder(
+            tmp_path / name,
+            "{scenario: {name: plan}}",
+            stop_when_finished=True,
+            drain_s=0.5,
+            end_wait_s=3.0,
+            clock=lambda: now[0],
+        )
         for topic, raw in plant_streams(np.array([0]), 1).items():
             recorder.on_message(topic, raw[0])
         recorder.on_message("/millbot/plant_status", encode_string("{state: finished, step: 0, message: done}"))
@@ -167,8 +221,10 @@ def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arri
     now[0] += 0.001
     assert never.done  # drain + end_wait_s after the last message: closes without the plan, says so
     assert late.close() == "finished"
-    assert never.close() == ("finished, but /millbot/trajectory, /millbot/tool_path, /millbot/plan_info, "
-                             "/robot_description did not arrive completely")
+    assert never.close() == (
+        "finished, but /millbot/trajectory, /millbot/tool_path, /millbot/plan_info, "
+        "/robot_description did not arrive completely"
+    )
     assert bagio.recover(tmp_path / "never").metadata[bagio.COMPLETE_KEY] == "false"
     assert bagio.recover(tmp_path / "late").metadata[bagio.COMPLETE_KEY] == "true"
     assert set(plan) <= set(bagio.recover(tmp_path / "late").message_counts)
@@ -177,11 +233,20 @@ def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arri
 def test_at_the_end_the_recorder_waits_longer_for_plant_streams_behind_the_newest_stamp(tmp_path: Path) -> None:
     """Samples lost in transport come back after the writer's next heartbeat: the bag waits for them."""
     now = [0.0]
-    recorder = Recorder(tmp_path / "lag", "{scenario: {name: lag}}", stop_when_finished=True, drain_s=0.5, end_wait_s=3.0,
-                        clock=lambda: now[0])
-    for topic, raw in (("/millbot/plan_info", encode_string("{robot: robot8}")), ("/robot_description", encode_string("<r/>")),
-                       ("/millbot/trajectory", encode_trajectory(["j"], np.zeros(1), *[np.zeros((1, 1))] * 3)),
-                       ("/millbot/tool_path", encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]])))):
+    recorder = Recorder(
+        tmp_path / "lag",
+        "{scenario: {name: lag}}",
+        stop_when_finished=True,
+        drain_s=0.5,
+        end_wait_s=3.0,
+        clock=lambda: now[0],
+    )
+    for topic, raw in (
+        ("/millbot/plan_info", encode_string("{robot: robot8}")),
+        ("/robot_description", encode_string("<r/>")),
+        ("/millbot/trajectory", encode_trajectory(["j"], np.zeros(1), *[np.zeros((1, 1))] * 3)),
+        ("/millbot/tool_path", encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]]))),
+    ):
         recorder.on_message(topic, raw)
     stamps = np.arange(3) * 1_000_000
     for topic, raws in plant_streams(stamps, 3).items():
@@ -201,11 +266,20 @@ def test_at_the_end_the_recorder_waits_longer_for_plant_streams_behind_the_newes
 def test_a_plant_stream_that_skipped_a_step_leaves_the_bag_incomplete_and_says_which(tmp_path: Path) -> None:
     """A sample that fell out of the writer's history is never repaired: newest stamp current, a step missing."""
     now = [0.0]
-    recorder = Recorder(tmp_path / "gap", "{scenario: {name: gap}}", stop_when_finished=True, drain_s=0.5, end_wait_s=3.0,
-                        clock=lambda: now[0])
-    for topic, raw in (("/millbot/plan_info", encode_string("{robot: robot8}")), ("/robot_description", encode_string("<r/>")),
-                       ("/millbot/trajectory", encode_trajectory(["j"], np.zeros(1), *[np.zeros((1, 1))] * 3)),
-                       ("/millbot/tool_path", encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]])))):
+    recorder = Recorder(
+        tmp_path / "gap",
+        "{scenario: {name: gap}}",
+        stop_when_finished=True,
+        drain_s=0.5,
+        end_wait_s=3.0,
+        clock=lambda: now[0],
+    )
+    for topic, raw in (
+        ("/millbot/plan_info", encode_string("{robot: robot8}")),
+        ("/robot_description", encode_string("<r/>")),
+        ("/millbot/trajectory", encode_trajectory(["j"], np.zeros(1), *[np.zeros((1, 1))] * 3)),
+        ("/millbot/tool_path", encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]]))),
+    ):
         recorder.on_message(topic, raw)
     for topic, raws in plant_streams(np.arange(4) * 1_000_000, 4).items():
         for k, raw in enumerate([raws[0], *raws]):  # step 0 republished once: one step, not two
@@ -224,7 +298,9 @@ def test_a_recorder_paused_for_seconds_mid_run_loses_no_message(ros_graph: RosGr
     readers' histories (STREAM_DEPTH) hold what came meanwhile (the plant and the controller stay until the runner
     stops them, after the recorder). A depth of 1000 lost about 2000 messages per topic here."""
     scenario = write_scenario(tmp_path / "paused.yaml", duration=4.0)
-    files = params_files(scenario, tmp_path, {"plant": {"wait_for_recorders": 1}, "controller": {"wait_for_recorders": 1}})
+    files = params_files(
+        scenario, tmp_path, {"plant": {"wait_for_recorders": 1}, "controller": {"wait_for_recorders": 1}}
+    )
     nodes = start_nodes(ros_graph, files)
     wait_for_steps(tmp_path / "bag", 100, nodes["recorder"])
     os.kill(nodes["recorder"].pid, signal.SIGSTOP)

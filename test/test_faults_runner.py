@@ -8,6 +8,7 @@ Two moments: while the nodes are still starting (importing: a SIGINT there can b
 the runner repeats it every second) and in the middle of the run. Nodes SIGKILLed during a run with shared
 memory (LOCALHOST discovery) leave no file of theirs in /dev/shm once the runner has ended.
 """
+
 from __future__ import annotations
 
 import os
@@ -17,9 +18,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+
 from millbot_bringup import bagio, shm
 from millbot_graph import wait_for_steps, write_scenario
-from rosproc import RosGraph, alive, child_pids, group_members, ros_graph  # noqa: F401  (fixture)
+from rosproc import RosGraph, alive, child_pids, group_members
 
 
 def wait_for_children(pid: int, count: int, timeout: float = 60.0) -> list[int]:
@@ -37,7 +39,9 @@ def wait_for_children(pid: int, count: int, timeout: float = 60.0) -> list[int]:
 def test_ctrl_c_stops_every_node_and_closes_the_bag(ros_graph: RosGraph, tmp_path: Path, moment: str) -> None:
     scenario = write_scenario(tmp_path / "interrupted.yaml", duration=5.0)
     out = tmp_path / "run"
-    runner = ros_graph.start("millbot_run", ["millbot", "run", str(scenario), "-o", str(out), "--quiet"], new_session=True)
+    runner = ros_graph.start(
+        "millbot_run", ["millbot", "run", str(scenario), "-o", str(out), "--quiet"], new_session=True
+    )
     children = wait_for_children(runner.pid, 4)
     if moment == "running":  # until the live bag (flushed every 0.5 s) holds 100 steps
         wait_for_steps(out / "bag", 100, runner)
@@ -88,10 +92,19 @@ def test_killed_nodes_leave_no_shared_memory_behind(shm_graph: RosGraph, tmp_pat
 def test_remove_unused_keeps_older_files_and_files_in_use(tmp_path: Path) -> None:
     (tmp_path / "fastrtps_port7000").write_bytes(b"old")
     before = shm.fastdds_files(tmp_path)
-    for name in ("fastrtps_port7001", "fastrtps_port7001_el", "sem.fastrtps_port7001_mutex", "fastrtps_0123456789abcdef",
-                 "other_file"):
+    for name in (
+        "fastrtps_port7001",
+        "fastrtps_port7001_el",
+        "sem.fastrtps_port7001_mutex",
+        "fastrtps_0123456789abcdef",
+        "other_file",
+    ):
         (tmp_path / name).write_bytes(b"new")
     with open(tmp_path / "fastrtps_0123456789abcdef", "rb"):  # held open by this live process
         removed = shm.remove_unused(before, tmp_path)
     assert removed == ["fastrtps_port7001", "fastrtps_port7001_el", "sem.fastrtps_port7001_mutex"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["fastrtps_0123456789abcdef", "fastrtps_port7000", "other_file"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "fastrtps_0123456789abcdef",
+        "fastrtps_port7000",
+        "other_file",
+    ]

@@ -1,4 +1,5 @@
 """Exact Mamdani fuzzy law (seed 000 Eqs. 36–45, Table 3) against an independent fine-grid evaluation."""
+
 import numpy as np
 import pytest
 
@@ -23,7 +24,7 @@ TABLE_3 = """PB PB PB PS Z
 def membership_eq36_40(y: float, y_min: float, y_max: float) -> dict[str, float]:
     """Memberships of the five terms, transcribed from the piecewise formulas Eqs. 36–40."""
     q1, q2, q3 = 0.75 * y_min + 0.25 * y_max, 0.5 * y_min + 0.5 * y_max, 0.25 * y_min + 0.75 * y_max
-    d = 0.25 * y_min - 0.25 * y_max           # negative
+    d = 0.25 * y_min - 0.25 * y_max  # negative
     mu = dict.fromkeys(TERMS, 0.0)
     if y <= y_min:
         mu["NB"] = 1.0
@@ -89,7 +90,7 @@ def test_exact_centroid_matches_fine_grid(case):
 def test_grid_error_shrinks_quadratically_towards_the_exact_value():
     """The remaining difference is the grid's O(Δy²) error, not a bias of the closed form."""
     dom = ((-0.001, 0.001), (-0.5, 0.5), (-18000.0, 18000.0))
-    e, de = 0.0006, 0.2   # clip points off the grid nodes, so the grid error is visible
+    e, de = 0.0006, 0.2  # clip points off the grid nodes, so the grid error is visible
     u = fuzzy_adjustment(np.array([e]), np.array([de]), np.array([dom[0]]), np.array([dom[1]]), np.array([dom[2]]))[0]
     coarse, fine = (abs(grid_reference(e, de, *dom, points=p)[0] - u) for p in (20_001, 200_001))
     assert 1e-10 < coarse / 36000.0 and 70.0 < coarse / fine < 130.0

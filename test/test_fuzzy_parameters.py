@@ -1,4 +1,5 @@
 """Controller parameter schema, ROS 2 params files and their error messages."""
+
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +47,9 @@ class Decoupled:
 
 def write(tmp_path, params, name="params.yaml"):
     path = tmp_path / name
-    path.write_text(yaml.safe_dump({"controller": {"ros__parameters": params}}, sort_keys=False, default_flow_style=None))
+    path.write_text(
+        yaml.safe_dump({"controller": {"ros__parameters": params}}, sort_keys=False, default_flow_style=None)
+    )
     return path
 
 
@@ -65,8 +68,8 @@ def test_shipped_files_hold_the_seed_values():
             np.testing.assert_array_equal(getattr(fuzzy, key), values)
     assert configs["fuzzy"].cutting_coefficients is None and configs["fuzzy_pid"].cutting_coefficients is None
     six = configs["id_pd_robot6"].parameters
-    np.testing.assert_array_equal(six.kp, [6400] * 6)      # seed 004 Eq. 34
-    np.testing.assert_array_equal(six.kv, [160] * 6)       # seed 004 Eq. 35
+    np.testing.assert_array_equal(six.kp, [6400] * 6)  # seed 004 Eq. 34
+    np.testing.assert_array_equal(six.kv, [160] * 6)  # seed 004 Eq. 35
     for key, values in TABLE_6.items():
         np.testing.assert_array_equal(getattr(configs["fuzzy_robot6"].parameters, key), values[:6])
 
@@ -89,13 +92,19 @@ def test_shipped_files_are_ros2_params_files_with_double_arrays():
         ({"controller.type": "pid"}, r"params.yaml:4: parameter 'controller.type': unknown value 'pid'"),
         ({"controller.e_range": [0.001] * 7}, r"params.yaml:5: parameter 'controller.e_range': expected 8 values"),
         ({"controller.robot": "robot6"}, r"parameter 'controller.e_range': expected 6 values"),
-        ({"controller.u_range": [-1.0] + [1.0] * 7}, r"'controller.u_range': every value must be positive.*joint index 0"),
+        (
+            {"controller.u_range": [-1.0] + [1.0] * 7},
+            r"'controller.u_range': every value must be positive.*joint index 0",
+        ),
         ({"controller.de_range": [float("nan")] * 8}, r"'controller.de_range': every value must be positive"),
         ({"controller.de_range": None}, r"'controller.de_range': missing; required by controller.type 'fuzzy'"),
         ({"controller.u_sacle": 3.0}, r"'controller.u_sacle': unknown parameter"),
         ({"controller.u_scale": 0.0}, r"'controller.u_scale': must be > 0"),
         ({"controller.u_range": "big"}, r"'controller.u_range': expected a list of numbers"),
-        ({"controller.cutting_coefficients": "case1"}, r"'controller.cutting_coefficients': not used by controller.type 'fuzzy'"),
+        (
+            {"controller.cutting_coefficients": "case1"},
+            r"'controller.cutting_coefficients': not used by controller.type 'fuzzy'",
+        ),
         ({"controller.blend_time": -0.1}, r"'controller.blend_time': must be >= 0"),
     ],
 )
@@ -108,7 +117,7 @@ def test_bad_parameters_name_file_line_and_key(tmp_path, change, message):
 
 def test_id_law_parameters_and_coefficient_files(tmp_path):
     base = {"controller.type": "id_pd", "controller.kp": [1.0, 2.0], "controller.kv": [3.0, 4.0]}
-    assert parse_parameters(base).cutting_coefficients is None            # default "none"
+    assert parse_parameters(base).cutting_coefficients is None  # default "none"
     with pytest.raises(ParameterError, match="'controller.kv': missing"):
         parse_parameters({k: v for k, v in base.items() if k != "controller.kv"})
     with pytest.raises(ParameterError, match="'controller.ki': not used by controller.type 'id_pd'"):
@@ -173,7 +182,9 @@ def test_build_makes_the_law_and_requires_a_predictor_for_coefficients():
 
 def test_schema_is_complete_for_every_law():
     assert {spec.ros_type for spec in PARAMETER_SCHEMA.values()} <= {"string", "double", "double_array"}
-    required = {kind: sorted(s.name for s in PARAMETER_SCHEMA.values() if s.required and kind in s.laws)
-                for kind in ("id_pd", "id_pid", "fuzzy", "fuzzy_pid")}
+    required = {
+        kind: sorted(s.name for s in PARAMETER_SCHEMA.values() if s.required and kind in s.laws)
+        for kind in ("id_pd", "id_pid", "fuzzy", "fuzzy_pid")
+    }
     assert required["id_pd"] == ["controller.kp", "controller.kv", "controller.type"]
     assert set(required["fuzzy_pid"]) == set(required["fuzzy"]) | set(required["id_pid"])

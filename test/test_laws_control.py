@@ -1,4 +1,5 @@
 """Control laws (seed 000 §4–6, seed 004 §IV) on a closed-form 2-link planar arm."""
+
 import numpy as np
 import pytest
 
@@ -42,8 +43,9 @@ class TwoLinkArm:
 
     def gravity(self, q):
         c1, c12 = np.cos(q[0]), np.cos(q[0] + q[1])
-        return GRAVITY * np.array([(self.m1 + self.m2) * self.l1 * c1 + self.m2 * self.l2 * c12,
-                                   self.m2 * self.l2 * c12])
+        return GRAVITY * np.array(
+            [(self.m1 + self.m2) * self.l1 * c1 + self.m2 * self.l2 * c12, self.m2 * self.l2 * c12]
+        )
 
     def inverse_dynamics(self, q, qd, qdd):
         return self.mass_matrix(q) @ qdd + self.coriolis(q, qd) + self.gravity(q)
@@ -102,7 +104,9 @@ def test_id_pid_integrates_error_and_clamps_windup():
         np.testing.assert_allclose(term, expected, rtol=1e-9, atol=1e-9)
     assert term[0] == pytest.approx(gains.i_clamp[0]) and abs(term[1]) < gains.i_clamp[1]
     pid.compute(4000 * dt, state, ref)  # a repeated time does not integrate again
-    np.testing.assert_allclose(pid.compute(4000 * dt, state, ref) - pd.compute(0, state, ref), mass @ pid.integrator.term)
+    np.testing.assert_allclose(
+        pid.compute(4000 * dt, state, ref) - pd.compute(0, state, ref), mass @ pid.integrator.term
+    )
     with pytest.raises(ValueError, match="time went backwards"):
         pid.compute(1.0, state, ref)
     pid.reset(state)
@@ -120,7 +124,9 @@ def test_fuzzy_law_is_desired_inverse_dynamics_plus_fuzzy_adjustment():
         np.testing.assert_allclose(law.last_output.u, u, atol=1e-12)
         assert law.last_output.activation.shape == (2, 5)
     on_track = JointState(ref.q, ref.qd)
-    np.testing.assert_allclose(law.compute(0.0, on_track, ref), ARM.inverse_dynamics(ref.q, ref.qd, ref.qdd), atol=1e-12)
+    np.testing.assert_allclose(
+        law.compute(0.0, on_track, ref), ARM.inverse_dynamics(ref.q, ref.qd, ref.qdd), atol=1e-12
+    )
 
 
 def test_fuzzy_pid_adds_mass_scaled_pid_unit():
@@ -160,10 +166,14 @@ def test_invalid_parameters_and_inputs_raise_naming_the_culprit(build, message):
 
 def simulate(law, t_end, dt=1e-3, disturbance=np.zeros(2), switch=None):
     """Semi-implicit Euler closed loop from an initial deviation, tracking a smooth reference."""
+
     def reference(t):
-        return JointReference(np.array([0.4 + 0.2 * np.sin(2 * t), -0.6 + 0.1 * np.cos(3 * t)]),
-                              np.array([0.4 * np.cos(2 * t), -0.3 * np.sin(3 * t)]),
-                              np.array([-0.8 * np.sin(2 * t), -0.9 * np.cos(3 * t)]))
+        return JointReference(
+            np.array([0.4 + 0.2 * np.sin(2 * t), -0.6 + 0.1 * np.cos(3 * t)]),
+            np.array([0.4 * np.cos(2 * t), -0.3 * np.sin(3 * t)]),
+            np.array([-0.8 * np.sin(2 * t), -0.9 * np.cos(3 * t)]),
+        )
+
     q, qd = reference(0.0).q + np.array([0.03, -0.04]), np.zeros(2)
     law.reset(JointState(q, qd))
     errors, torques = [], []
@@ -191,7 +201,7 @@ def test_integral_removes_offset_of_unmodelled_constant_load():
     load = np.array([4.0, -3.0])
     pd_err, _ = simulate(make_law("id_pd", ARM, PD), 3.0, disturbance=load)
     pid_err, _ = simulate(make_law("id_pid", ARM, PID), 3.0, disturbance=load)
-    assert pd_err[-300:].max() > 5e-3           # ID+PD keeps a steady offset ~ M⁻¹ load / K_P
+    assert pd_err[-300:].max() > 5e-3  # ID+PD keeps a steady offset ~ M⁻¹ load / K_P
     assert pid_err[-300:].max() < 0.1 * pd_err[-300:].max()
 
 
@@ -213,7 +223,7 @@ class Recorded:
 @pytest.mark.parametrize("blend_time", [0.0, 0.05])
 def test_bumpless_switch_bounds_the_torque_jump(blend_time):
     dt, k_switch = 1e-3, 300
-    load = np.array([6.0, -4.0])              # makes the two laws' torques differ at the switch
+    load = np.array([6.0, -4.0])  # makes the two laws' torques differ at the switch
     new_law = Recorded(make_law("fuzzy", ARM, FUZZY))
     switch = BumplessSwitch(make_law("id_pid", ARM, PID), blend_time)
     _, tau = simulate(switch, 0.6, dt, load, switch=(k_switch, new_law))
@@ -221,12 +231,12 @@ def test_bumpless_switch_bounds_the_torque_jump(blend_time):
     offset = tau[k_switch - 1] - raw[0]
     assert np.abs(offset).max() > 1.0, "the laws must disagree at the switch, else the test proves nothing"
     if blend_time == 0.0:
-        np.testing.assert_allclose(tau[k_switch:], raw, atol=0)        # hard switch: the jump is the offset
+        np.testing.assert_allclose(tau[k_switch:], raw, atol=0)  # hard switch: the jump is the offset
         return
-    np.testing.assert_allclose(tau[k_switch], tau[k_switch - 1], atol=1e-12)   # no jump at the boundary
+    np.testing.assert_allclose(tau[k_switch], tau[k_switch - 1], atol=1e-12)  # no jump at the boundary
     applied_steps = np.abs(np.diff(tau[k_switch:], axis=0))
     own_steps = np.abs(np.diff(raw, axis=0))
     assert np.all(applied_steps <= own_steps + np.abs(offset) * dt / blend_time + 1e-9)
     done = int(round(blend_time / dt))
-    np.testing.assert_allclose(tau[k_switch + done:], raw[done:], atol=0)     # blend over after blend_time
+    np.testing.assert_allclose(tau[k_switch + done :], raw[done:], atol=0)  # blend over after blend_time
     assert not switch.blending

@@ -1,4 +1,5 @@
 """Closed loop of every shipped controller file on the Pinocchio robot8 model (seed 000 §6, Figs. 15b–16)."""
+
 from pathlib import Path
 
 import numpy as np
@@ -10,9 +11,9 @@ from millbot_fuzzy_ctrl.parameters import load_parameters_file
 millbot_dynamics = pytest.importorskip("millbot_dynamics")
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "controllers"
-RATE = 2000.0          # control rate (Hz); see test_fuzzy_table6_limit_cycles_at_1khz
-SUBSTEPS = 2           # RK4 substeps per zero-order-hold control period
-INITIAL_DEVIATION = np.array([2e-3, -2e-3, 3e-3, -5e-3, 4e-3, -4e-3, 5e-4, -5e-4])   # rad ×6, m ×2
+RATE = 2000.0  # control rate (Hz); see test_fuzzy_table6_limit_cycles_at_1khz
+SUBSTEPS = 2  # RK4 substeps per zero-order-hold control period
+INITIAL_DEVIATION = np.array([2e-3, -2e-3, 3e-3, -5e-3, 4e-3, -4e-3, 5e-4, -5e-4])  # rad ×6, m ×2
 LOAD = np.array([40.0, 250.0, 150.0, 20.0, 10.0, 4.0, 80.0, 60.0])  # constant generalized cutting load
 
 
@@ -25,8 +26,9 @@ def reference(robot, t):
     """Slow sinusoids about the home posture (amplitudes 0.02 rad / 5 mm)."""
     w = np.linspace(1.0, 2.0, robot.n_joints)
     amplitude = np.array([0.02] * 6 + [0.005] * 2)
-    return JointReference(robot.home + amplitude * np.sin(w * t), amplitude * w * np.cos(w * t),
-                          -amplitude * w**2 * np.sin(w * t))
+    return JointReference(
+        robot.home + amplitude * np.sin(w * t), amplitude * w * np.cos(w * t), -amplitude * w**2 * np.sin(w * t)
+    )
 
 
 def closed_loop(robot, law, t_end, rate=RATE, load=np.zeros(8)):
@@ -39,8 +41,10 @@ def closed_loop(robot, law, t_end, rate=RATE, load=np.zeros(8)):
         tau = law.compute(k * dt, JointState(q, qd), reference(robot, k * dt)) + load
         h = dt / SUBSTEPS
         for _ in range(SUBSTEPS):
+
             def f(x, v):
                 return v, robot.forward_dynamics(x, v, tau)
+
             k1 = f(q, qd)
             k2 = f(q + h / 2 * k1[0], qd + h / 2 * k1[1])
             k3 = f(q + h / 2 * k2[0], qd + h / 2 * k2[1])
@@ -60,7 +64,7 @@ def build(robot, name, predicted_load=None):
 def test_every_controller_file_converges_on_robot8(robot, name):
     errors = closed_loop(robot, build(robot, name, np.zeros(8)), 0.8)
     assert errors[0].max() > 1e-3
-    assert errors[-int(0.1 * RATE):].max() < 2e-5, f"{name}: {errors[-int(0.1 * RATE):].max(0)}"
+    assert errors[-int(0.1 * RATE) :].max() < 2e-5, f"{name}: {errors[-int(0.1 * RATE) :].max(0)}"
 
 
 def test_integral_and_fuzzy_units_cope_with_a_mispredicted_load(robot):
@@ -81,5 +85,5 @@ def test_fuzzy_table6_limit_cycles_at_1khz(robot):
     a 1 kHz zero-order hold: the error settles into a bounded limit cycle instead of converging."""
     law = build(robot, "fuzzy")
     slow = closed_loop(robot, law, 0.8, rate=1000.0)[-100:].max()
-    fast = closed_loop(robot, law, 0.8, rate=RATE)[-int(0.1 * RATE):].max()
+    fast = closed_loop(robot, law, 0.8, rate=RATE)[-int(0.1 * RATE) :].max()
     assert fast < 2e-5 and 1e-5 < slow < 2e-3

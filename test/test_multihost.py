@@ -12,6 +12,7 @@ discovery port, that the bytes on every host's eth0 are those of a real run, and
 byte-identical to those of a single-host `millbot run` (see test_faults_determinism for what is compared).
 The nodes are the runner's executables with the runner's params files (runner.write_node_params).
 """
+
 from __future__ import annotations
 
 import time
@@ -20,14 +21,16 @@ from pathlib import Path
 from millbot_bringup import bagio
 from millbot_bringup.runner import node_command
 from millbot_graph import params_files, payload_differences, raw_payloads, write_scenario
-from rosproc import HostNetwork, RosGraph, ros_graph, unique_domain_id  # noqa: F401
+from rosproc import HostNetwork, RosGraph, unique_domain_id
 
 PLACEMENT = {"recorder": "a", "plant": "a", "controller": "b", "planner": "c"}
 
 
 def test_multihost_lockstep_bag_equals_the_single_host_bag(ros_graph: RosGraph, tmp_path: Path) -> None:
     scenario = write_scenario(tmp_path / "multihost.yaml", duration=0.5)
-    single = ros_graph.start("single_host_run", ["millbot", "run", str(scenario), "-o", str(tmp_path / "single"), "--quiet"])
+    single = ros_graph.start(
+        "single_host_run", ["millbot", "run", str(scenario), "-o", str(tmp_path / "single"), "--quiet"]
+    )
     assert single.wait(timeout=90) == 0, single.output()
 
     domain = unique_domain_id()
@@ -43,7 +46,9 @@ def test_multihost_lockstep_bag_equals_the_single_host_bag(ros_graph: RosGraph, 
         elapsed = time.monotonic() - started
         traffic = {host: tuple(n - b for n, b in zip(net.interface_bytes(host), before[host])) for host in net.hosts}
     assert all(multicast_port not in ports for ports in bound.values()), (multicast_port, bound)
-    assert all(any(7410 + 250 * domain <= p < 7410 + 250 * domain + 20 for p in ports) for ports in bound.values()), bound
+    assert all(any(7410 + 250 * domain <= p < 7410 + 250 * domain + 20 for p in ports) for ports in bound.values()), (
+        bound
+    )
     # B gets 501 states and sends 501 commands (+ controller states); C sends the plan; A carries both
     assert all(received > 100_000 and sent > 10_000 for received, sent in (traffic["a"], traffic["b"])), traffic
     assert traffic["c"][1] > 100_000, traffic  # the plan: 501 trajectory points, the tool path
@@ -53,5 +58,7 @@ def test_multihost_lockstep_bag_equals_the_single_host_bag(ros_graph: RosGraph, 
     a, b = raw_payloads(tmp_path / "single" / "bag"), raw_payloads(multi.bag)
     assert not payload_differences(a, b), payload_differences(a, b)
     assert len(b["/joint_states"]) == 501
-    print(f"multi-host run (3 hosts, unicast discovery): {elapsed:.1f} s wall incl. start-up; bytes (rx, tx) per host "
-          f"{traffic}")
+    print(
+        f"multi-host run (3 hosts, unicast discovery): {elapsed:.1f} s wall incl. start-up; bytes (rx, tx) per host "
+        f"{traffic}"
+    )

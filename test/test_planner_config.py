@@ -1,4 +1,5 @@
 """The planner from its parameters: default paths on both robots, a CSV path, a G-code file, the CLI."""
+
 import subprocess
 import sys
 
@@ -44,7 +45,10 @@ def test_plan_info_names_the_spindle_law_and_the_cutting_intervals(planned):
         assert 0.0 <= start < end <= run.info["duration"] + period + 1e-12
         inside = (run.plan.t >= start) & (run.plan.t < end)
         assert run.plan.cutting[inside].all()
-    assert sum(((run.plan.t >= a) & (run.plan.t < b)).sum() for a, b in run.info["cutting_intervals"]) == run.plan.cutting.sum()
+    assert (
+        sum(((run.plan.t >= a) & (run.plan.t < b)).sum() for a, b in run.info["cutting_intervals"])
+        == run.plan.cutting.sum()
+    )
 
 
 def test_eight_dof_platform_moves(planned):
@@ -71,8 +75,11 @@ def test_a_whole_csv_path_and_a_whole_gcode_file_plan(source, file):
 
 def test_prefix_planning_equals_planning_the_whole_path():
     """Only the reachable prefix of the path is time-lawed for a short duration; the samples agree to 1e-12."""
-    values = validate(PLANNER_SCHEMA, {"robot": "robot6", "duration": 2.0, "spindle_rpm": 498.155, "flutes": 4,
-                                       "toolpath.approach_mm": 0.0}, "test")
+    values = validate(
+        PLANNER_SCHEMA,
+        {"robot": "robot6", "duration": 2.0, "spindle_rpm": 498.155, "flutes": 4, "toolpath.approach_mm": 0.0},
+        "test",
+    )
     short = plan_run(load_robot("robot6"), values)
     full = plan_time_law(load_toolpath(values), TimeLawConfig(cutting=CuttingData(498.155, 4, 1e-4)))
     count = len(short.plan.t)
@@ -83,8 +90,24 @@ def test_prefix_planning_equals_planning_the_whole_path():
 def test_millbot_plan_cli_writes_trajectory_and_figure(tmp_path):
     """The whole G-code square, with the tool at a fixed heading (the seed's tangent frame winds the wrist up)."""
     out = tmp_path / "square.csv"
-    done = subprocess.run([sys.executable, "-m", "millbot_bringup.cli", "plan", "square.ngc", "--robot", "robot6",
-                           "--tool-spin", "fixed", "-o", str(out), "--plot"], capture_output=True, text=True)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "millbot_bringup.cli",
+            "plan",
+            "square.ngc",
+            "--robot",
+            "robot6",
+            "--tool-spin",
+            "fixed",
+            "-o",
+            str(out),
+            "--plot",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0, done.stderr
     table = np.loadtxt(out, delimiter=",", skiprows=1)
     assert table.shape[1] == 1 + 3 * 6 and table[-1, 0] > 19.0
@@ -94,7 +117,10 @@ def test_millbot_plan_cli_writes_trajectory_and_figure(tmp_path):
 def test_millbot_plan_cli_reports_a_bad_file(tmp_path):
     bad = tmp_path / "bad.ngc"
     bad.write_text("G21 G90\nG1 X10 Y0\nM30\n")
-    done = subprocess.run([sys.executable, "-m", "millbot_bringup.cli", "plan", str(bad), "-o", str(tmp_path / "t.npz")],
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "millbot_bringup.cli", "plan", str(bad), "-o", str(tmp_path / "t.npz")],
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 2 and "bad.ngc:2: word 'G1'" in done.stderr
     assert not (tmp_path / "t.npz").exists()

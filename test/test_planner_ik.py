@@ -1,4 +1,5 @@
 """Inverse kinematics against an analytic tool motion: FK round trip, derivatives, redundancy, failures."""
+
 from dataclasses import dataclass
 
 import numpy as np

@@ -1,5 +1,6 @@
 """The batched IK (coarse points one by one, the rest interpolated and refined at once) against the point-by-point
 solver (coarse_step = 1): same q, q̇, q̈ and condition numbers on a real plan, same error at the same first sample."""
+
 import dataclasses
 
 import numpy as np
@@ -7,10 +8,10 @@ import pytest
 
 from millbot_dynamics import RobotModel, load_robot
 from millbot_dynamics.parameters import validate
+from millbot_dynamics.transforms import rot_z
 from millbot_planner import ik
 from millbot_planner.ik import IKSettings, PlanningError, solve_joint_trajectory
 from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
-from millbot_dynamics.transforms import rot_z
 from test_planner_ik import circle
 
 POINT_BY_POINT = IKSettings(coarse_step=1)
@@ -51,7 +52,8 @@ def narrowed_limit(robot, joint, upper):
 
 
 def failing_cases():
-    """(name, robot, plan, settings, expected message pattern) of each kind of failure, in the middle of a 1 s circle."""
+    """(name, robot, plan, settings, expected message pattern) of each kind of failure, in the middle of a 1 s
+    circle."""
     robot6, motion = load_robot("robot6"), circle(duration=1.0)
     trajectory, condition = solve_joint_trajectory(robot6, motion, POINT_BY_POINT)
     unreachable = circle(duration=1.0)
@@ -59,15 +61,33 @@ def failing_cases():
     turned = circle(duration=1.0)
     turned.rotation[600:] = turned.rotation[600:] @ rot_z(0.3)  # the tool turns by 0.3 rad in one sample
     steps = np.abs(np.diff(trajectory.q, axis=0)).max(axis=1)
-    assert np.all(np.diff(trajectory.q[:, 0]) > 0) and condition[0] < condition.max()  # joint_1 rises, the condition too at first
+    assert (
+        np.all(np.diff(trajectory.q[:, 0]) > 0) and condition[0] < condition.max()
+    )  # joint_1 rises, the condition too at first
     return [
         ("unreachable", robot6, unreachable, IKSettings(), r"unreachable path sample 700 "),
         ("branch jump", robot6, turned, IKSettings(), r"branch jump at path sample 600 "),
-        ("near-singular", robot6, motion, IKSettings(max_condition=0.5 * float(condition[0] + condition.max())),
-         r"near-singular configuration at path sample [1-9]"),
-        ("joint step", robot6, motion, IKSettings(max_joint_step=float(np.quantile(steps, 0.7))), "branch jump at path sample [1-9]"),
-        ("joint limit", narrowed_limit(robot6, 0, float(trajectory.q[600, 0])), motion, IKSettings(),
-         "joint limit violated at path sample 601 .* joint_1"),
+        (
+            "near-singular",
+            robot6,
+            motion,
+            IKSettings(max_condition=0.5 * float(condition[0] + condition.max())),
+            r"near-singular configuration at path sample [1-9]",
+        ),
+        (
+            "joint step",
+            robot6,
+            motion,
+            IKSettings(max_joint_step=float(np.quantile(steps, 0.7))),
+            "branch jump at path sample [1-9]",
+        ),
+        (
+            "joint limit",
+            narrowed_limit(robot6, 0, float(trajectory.q[600, 0])),
+            motion,
+            IKSettings(),
+            "joint limit violated at path sample 601 .* joint_1",
+        ),
     ]
 
 
@@ -82,7 +102,8 @@ def test_a_failure_names_the_same_first_sample_with_the_same_message(case):
 
 
 def test_a_batched_sample_on_another_branch_is_solved_again_one_by_one(monkeypatch):
-    """Newton guesses on the flipped wrist (θ4 + π, −θ5, θ6 + π: the same tool pose) converge at once, on the wrong branch."""
+    """Newton guesses on the flipped wrist (θ4 + π, −θ5, θ6 + π: the same tool pose) converge at once, on the wrong
+    branch."""
     robot, motion = load_robot("robot6"), circle(duration=0.5)
     interpolate = ik._interpolate
 

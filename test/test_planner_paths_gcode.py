@@ -1,4 +1,5 @@
 """Strict G-code interpreter: geometry of squares and arcs, preamble words, modal state, and every rejection."""
+
 import math
 from pathlib import Path
 
@@ -67,8 +68,12 @@ def test_cam_program_preamble_dwell_tool_change_and_units():
 
 
 def test_units_incremental_arcs_by_radius_and_work_offset():
-    settings = GCodeSettings(work_offsets={"G54": WorkOffset((0.0, 0.0, 0.0)),
-                                           "G55": WorkOffset((0.1, 0.0, 0.0), ((0, -1, 0), (1, 0, 0), (0, 0, 1)))})
+    settings = GCodeSettings(
+        work_offsets={
+            "G54": WorkOffset((0.0, 0.0, 0.0)),
+            "G55": WorkOffset((0.1, 0.0, 0.0), ((0, -1, 0), (1, 0, 0), (0, 0, 1))),
+        }
+    )
     text = program("G20 G0 X0 Y0 Z0\nG91 G1 X1 F10\nG90 G21 G2 X50.8 Y0 R12.7\nG55 G0 X0 Y0 Z0\nG0 X10")
     path = parse_gcode(text, settings=settings)
     assert np.allclose(path.points[1], [0.0254, 0, 0])
@@ -91,40 +96,45 @@ def test_plane_g18_arc_and_full_circle_and_m4():
 
 
 def test_lowercase_spaces_comments_and_line_numbers():
-    text = "%\nO0042 (name)\nn10 g21 g90 ; comment\nn20 s 4000 m3 (spin)\nn30 g0 x1 y2 z3\nn40 g1 x4 f 600.\nn50 m30\n%\n"
+    text = (
+        "%\nO0042 (name)\nn10 g21 g90 ; comment\nn20 s 4000 m3 (spin)\nn30 g0 x1 y2 z3\nn40 g1 x4 f 600.\nn50 m30\n%\n"
+    )
     path = parse_gcode(text, settings=GCodeSettings(work_offsets={"G54": WorkOffset((0, 0, 0))}))
     assert np.allclose(path.points * 1e3, [[1, 2, 3], [4, 2, 3]])
 
 
-@pytest.mark.parametrize("body, line, words", [
-    ("G0 X0 Y0 Z0\nG41 D1 G1 X10 F100", 4, ["G41", "cutter radius compensation"]),
-    ("G0 X0 Y0 Z0\nG81 X1 Y1 Z-1 R1", 4, ["G81", "canned cycle"]),
-    ("G0 X0 Y0 Z0\n#1=5", 4, ["#", "parameters"]),
-    ("G0 X[1+2] Y0 Z0", 3, ["[", "expressions"]),
-    ("G0 X0 Y0 Z0\nM98 P100", 4, ["M98", "subroutine"]),
-    ("G0 X0 Y0 Z0\nO100 sub", 4, ["O100", "subroutine"]),
-    ("G0 X0 Y0 Z0 A10", 3, ["A10", "not supported"]),
-    ("G0 X0 Y0 Z0\nG1 X10", 4, ["G1", "without a feed"]),
-    ("G0 X0 Y0 Z0\nG80\nX5", 5, ["X5", "without a motion mode"]),
-    ("G0 X0 Y0 Z0\nG2 X10 Y0 I4 J0 F100", 4, ["G2", "radius to the end"]),
-    ("G0 X0 Y0 Z0 X1", 3, ["X", "twice"]),
-    ("G0 G1 X1 Y0 Z0", 3, ["G0 G1", "same modal group"]),
-    ("G0 X0 Y0 Z0\nG1 X1 I1 F100", 4, ["I1", "without an arc"]),
-    ("G0 X0 Y0 Z0 (open", 3, ["not closed"]),
-    ("G1 X1 Y1 Z1 F100", 3, ["G1", "unknown position"]),
-    ("G0 X0 Y0\nG91 G0 Z1", 4, ["Z1", "unknown Z"]),
-    ("G0 X0 Y0 Z0\nG2 X10 Y0 R2 F100", 4, ["R2", "smaller than half the chord"]),
-    ("G0 X0 Y0 Z0\nG2 X10 Y0 R5 I5 F100", 4, ["G2", "either"]),
-    ("G0 X0 Y0 Z0\nG4", 4, ["G4", "dwell needs P"]),
-    ("G0 X0 Y0 Z0\nG55", 4, ["G55", "not configured"]),
-    ("G0 X0 Y0 Z0\nG28", 4, ["G28", "return to home"]),
-    ("G0 X0 Y0 Z0\nG93", 4, ["G93", "inverse-time"]),
-    ("G0 X0 Y0 Z0\nM0", 4, ["M0", "program pause"]),
-    ("G0 X0 Y0 Z0\nG43.1", 4, ["G43.1", "unknown or unsupported G code"]),
-    ("G0 X0 Y0 Z0\n/G1 X1", 4, ["block delete"]),
-    ("G0 X0 Y0 Z0\nF0", 4, ["F0", "feed must be > 0"]),
-    ("G0 X0 Y0 Z0\nG0 H1", 4, ["H1", "without G43"]),
-])
+@pytest.mark.parametrize(
+    "body, line, words",
+    [
+        ("G0 X0 Y0 Z0\nG41 D1 G1 X10 F100", 4, ["G41", "cutter radius compensation"]),
+        ("G0 X0 Y0 Z0\nG81 X1 Y1 Z-1 R1", 4, ["G81", "canned cycle"]),
+        ("G0 X0 Y0 Z0\n#1=5", 4, ["#", "parameters"]),
+        ("G0 X[1+2] Y0 Z0", 3, ["[", "expressions"]),
+        ("G0 X0 Y0 Z0\nM98 P100", 4, ["M98", "subroutine"]),
+        ("G0 X0 Y0 Z0\nO100 sub", 4, ["O100", "subroutine"]),
+        ("G0 X0 Y0 Z0 A10", 3, ["A10", "not supported"]),
+        ("G0 X0 Y0 Z0\nG1 X10", 4, ["G1", "without a feed"]),
+        ("G0 X0 Y0 Z0\nG80\nX5", 5, ["X5", "without a motion mode"]),
+        ("G0 X0 Y0 Z0\nG2 X10 Y0 I4 J0 F100", 4, ["G2", "radius to the end"]),
+        ("G0 X0 Y0 Z0 X1", 3, ["X", "twice"]),
+        ("G0 G1 X1 Y0 Z0", 3, ["G0 G1", "same modal group"]),
+        ("G0 X0 Y0 Z0\nG1 X1 I1 F100", 4, ["I1", "without an arc"]),
+        ("G0 X0 Y0 Z0 (open", 3, ["not closed"]),
+        ("G1 X1 Y1 Z1 F100", 3, ["G1", "unknown position"]),
+        ("G0 X0 Y0\nG91 G0 Z1", 4, ["Z1", "unknown Z"]),
+        ("G0 X0 Y0 Z0\nG2 X10 Y0 R2 F100", 4, ["R2", "smaller than half the chord"]),
+        ("G0 X0 Y0 Z0\nG2 X10 Y0 R5 I5 F100", 4, ["G2", "either"]),
+        ("G0 X0 Y0 Z0\nG4", 4, ["G4", "dwell needs P"]),
+        ("G0 X0 Y0 Z0\nG55", 4, ["G55", "not configured"]),
+        ("G0 X0 Y0 Z0\nG28", 4, ["G28", "return to home"]),
+        ("G0 X0 Y0 Z0\nG93", 4, ["G93", "inverse-time"]),
+        ("G0 X0 Y0 Z0\nM0", 4, ["M0", "program pause"]),
+        ("G0 X0 Y0 Z0\nG43.1", 4, ["G43.1", "unknown or unsupported G code"]),
+        ("G0 X0 Y0 Z0\n/G1 X1", 4, ["block delete"]),
+        ("G0 X0 Y0 Z0\nF0", 4, ["F0", "feed must be > 0"]),
+        ("G0 X0 Y0 Z0\nG0 H1", 4, ["H1", "without G43"]),
+    ],
+)
 def test_errors_name_line_and_word(body, line, words):
     with pytest.raises(GCodeError) as error:
         parse_gcode(program(body), source="prog.ngc")
@@ -139,7 +149,9 @@ def test_program_level_errors():
         parse_gcode(program("G0 X0 Y0 Z0") + "G0 X1\n", source="prog.ngc")
     with pytest.raises(GCodeError, match="no end"):
         parse_gcode(HEAD + "G0 X0 Y0 Z0\nG0 X1\n", source="prog.ngc")
-    assert len(parse_gcode(HEAD + "G0 X0 Y0 Z0\nG0 X1\n", settings=GCodeSettings(require_program_end=False)).points) == 2
+    assert (
+        len(parse_gcode(HEAD + "G0 X0 Y0 Z0\nG0 X1\n", settings=GCodeSettings(require_program_end=False)).points) == 2
+    )
     with pytest.raises(GCodeError, match=r"prog.ngc:4: .*G1.*spindle stopped"):
         parse_gcode("G21 G90\nM5\nG0 X0 Y0 Z0\nG1 X1 F100\nM30\n", source="prog.ngc")
     with pytest.raises(GCodeError, match="fewer than 2"):

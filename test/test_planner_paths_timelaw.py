@@ -1,4 +1,5 @@
 """Time law: S-curve profile, feed accuracy, analytic derivatives vs finite differences, limits, frames, stops."""
+
 import math
 import time
 from pathlib import Path
@@ -12,8 +13,8 @@ from millbot_planner.gcode import read_gcode
 from millbot_planner.generators import default_part, default_toolpath, line_path, pocket_corners, raster_path
 from millbot_planner.profile import build_profile, transition_distance, transition_time
 from millbot_planner.surfaces import Plane, drape
-from millbot_planner.toolpath import read_csv
 from millbot_planner.timelaw import CuttingData, MotionLimits, TimeLawConfig, plan_time_law
+from millbot_planner.toolpath import read_csv
 
 SEED000 = seed000_setup()
 SEED000_TABLE4 = CuttingData(SEED000.spindle_rpm, SEED000.tool.flutes, SEED000.cut.feed_per_tooth)
@@ -38,8 +39,15 @@ def plans():
     return out
 
 
-PLAN_NAMES = [("default", DEFAULT), ("square", DEFAULT), ("arc", DEFAULT), ("cam_pocket", DEFAULT),
-              ("square_tight", TIGHT), ("csv", DEFAULT), ("raster", DEFAULT)]
+PLAN_NAMES = [
+    ("default", DEFAULT),
+    ("square", DEFAULT),
+    ("arc", DEFAULT),
+    ("cam_pocket", DEFAULT),
+    ("square_tight", TIGHT),
+    ("csv", DEFAULT),
+    ("raster", DEFAULT),
+]
 
 
 def test_profile_rest_to_rest_matches_the_closed_form():
@@ -53,7 +61,9 @@ def test_profile_rest_to_rest_matches_the_closed_form():
     assert np.abs(np.diff(a) / np.diff(t)).max() <= jerk * (1 + 1e-6)
     ramp = transition_time(speed, accel, jerk)
     assert ramp == pytest.approx(speed / accel + accel / jerk)  # trapezoidal acceleration (Δv > A²/J)
-    assert profile.duration == pytest.approx(2 * ramp + (length - 2 * transition_distance(0.0, speed, accel, jerk)) / speed)
+    assert profile.duration == pytest.approx(
+        2 * ramp + (length - 2 * transition_distance(0.0, speed, accel, jerk)) / speed
+    )
     assert np.trapezoid(v, t) == pytest.approx(length, rel=1e-8)
 
 
@@ -159,7 +169,7 @@ def test_square_plan_geometry(plans):
 
 def test_arc_plan_geometry_and_turn_in_place(plans):
     plan = plans["arc"]
-    local = (plan.position - ORIGIN)
+    local = plan.position - ORIGIN
     radius = np.linalg.norm(local[:, :2] - [0.010, 0.0], axis=1)
     on_arc = plan.cutting & (np.abs(local[:, 2] + 0.0002) < 1e-12) & (np.abs(local[:, 0] + 0.005) > 0.002)
     assert on_arc.sum() > 1000
@@ -219,7 +229,7 @@ def test_flat_line_along_x_has_identity_orientation():
 def test_consecutive_axial_moves_turn_the_heading_once_and_smoothly():
     from millbot_planner.gcode import GCodeSettings, WorkOffset, parse_gcode
 
-    text = ("G21 G90 S4000 M3\nG0 X0 Y0 Z0\nG1 X10 F800\nG0 Z5\nG0 Z10\nG0 X10 Y10\nG1 Z5 F800\nZ0\nY20\nM30\n")
+    text = "G21 G90 S4000 M3\nG0 X0 Y0 Z0\nG1 X10 F800\nG0 Z5\nG0 Z10\nG0 X10 Y10\nG1 Z5 F800\nZ0\nY20\nM30\n"
     path = parse_gcode(text, settings=GCodeSettings(work_offsets={"G54": WorkOffset((0.0, 0.0, 0.2))}))
     plan = plan_time_law(path)
     R = plan.rotation

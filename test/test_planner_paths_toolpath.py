@@ -1,12 +1,27 @@
 """ToolPath sources: CSV (seed 002 Table 1) round trip and errors, Cardan convention, generators, default part."""
+
 import math
 
 import numpy as np
 import pytest
 
-from millbot_planner.frames import axis_angle_rotation, cardan_to_rotation, rotation_log, rotation_to_cardan, surface_frame
-from millbot_planner.generators import (arc_path, default_part, default_toolpath, line_path, pocket_corners,
-                                        pocket_path, raster_corners, raster_path)
+from millbot_planner.frames import (
+    axis_angle_rotation,
+    cardan_to_rotation,
+    rotation_log,
+    rotation_to_cardan,
+    surface_frame,
+)
+from millbot_planner.generators import (
+    arc_path,
+    default_part,
+    default_toolpath,
+    line_path,
+    pocket_corners,
+    pocket_path,
+    raster_corners,
+    raster_path,
+)
 from millbot_planner.surfaces import GaussianBump, Plane, drape
 from millbot_planner.toolpath import SegmentKind, ToolPathError, make_toolpath, read_csv, write_csv
 
@@ -61,19 +76,22 @@ def test_csv_units_and_normal_columns(tmp_path):
     assert np.allclose(read_csv(file).normals[0], [0, -1, 0], atol=1e-15)  # Rx(90°)·e_z
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("x_mm,y_mm\n0,0\n1,0\n", ["missing column 'z_mm'"]),
-    ("x_mm,y_mm,z_mm\n0,0,0\n1,abc,0\n", [":3", "column 2 'y_mm'", "not a number: 'abc'"]),
-    ("x_mm,y_mm,z_mm\n0,0,0\n1,nan,0\n", [":3", "column 2", "finite"]),
-    ("x_mm,y_mm,z_mm\n0,0,0\n1,0,inf\n", [":3", "column 3", "finite"]),
-    ("# c\nx_mm,y_mm,z_mm\n0,0,0\n1,0,0\n1,0,0\n", [":5", "duplicates the previous point", ":4"]),
-    ("x_mm,y_mm,z_mm\n0,0,0\n", ["at least 2 points"]),
-    ("x_mm,y_mm,z_mm,w_mm\n0,0,0,1\n1,0,0,1\n", [":1", "column 4", "unknown column 'w_mm'"]),
-    ("x_mm,y_mm,z_mm\n0,0,0\n1,0\n", [":3", "2 fields"]),
-    ("x_mm,y_mm,z_mm,alpha_rad,beta_rad\n0,0,0,0,0\n1,0,0,0,0\n", ["angles columns incomplete", "eta"]),
-    ("point,x_mm,y_mm,z_mm\n1,0,0,0\n3,1,0,0\n", [":3", "'point': expected 2"]),
-    ("", ["empty file"]),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("x_mm,y_mm\n0,0\n1,0\n", ["missing column 'z_mm'"]),
+        ("x_mm,y_mm,z_mm\n0,0,0\n1,abc,0\n", [":3", "column 2 'y_mm'", "not a number: 'abc'"]),
+        ("x_mm,y_mm,z_mm\n0,0,0\n1,nan,0\n", [":3", "column 2", "finite"]),
+        ("x_mm,y_mm,z_mm\n0,0,0\n1,0,inf\n", [":3", "column 3", "finite"]),
+        ("# c\nx_mm,y_mm,z_mm\n0,0,0\n1,0,0\n1,0,0\n", [":5", "duplicates the previous point", ":4"]),
+        ("x_mm,y_mm,z_mm\n0,0,0\n", ["at least 2 points"]),
+        ("x_mm,y_mm,z_mm,w_mm\n0,0,0,1\n1,0,0,1\n", [":1", "column 4", "unknown column 'w_mm'"]),
+        ("x_mm,y_mm,z_mm\n0,0,0\n1,0\n", [":3", "2 fields"]),
+        ("x_mm,y_mm,z_mm,alpha_rad,beta_rad\n0,0,0,0,0\n1,0,0,0,0\n", ["angles columns incomplete", "eta"]),
+        ("point,x_mm,y_mm,z_mm\n1,0,0,0\n3,1,0,0\n", [":3", "'point': expected 2"]),
+        ("", ["empty file"]),
+    ],
+)
 def test_csv_errors_name_file_line_and_column(tmp_path, text, expected):
     file = tmp_path / "bad.csv"
     file.write_text(text)

@@ -1,4 +1,5 @@
 """plan_info's spindle law and chip load (G-code S and F words) and the cutting schedule the plant builds from them."""
+
 import dataclasses
 import math
 
@@ -32,8 +33,9 @@ M30
 def planned(tmp_path_factory):
     path = tmp_path_factory.mktemp("gcode") / "two_speeds.ngc"
     path.write_text(PROGRAM)
-    values = validate(PLANNER_SCHEMA, {"robot": "robot6", "toolpath.source": "gcode", "toolpath.file": str(path),
-                                       "flutes": 2}, "test")
+    values = validate(
+        PLANNER_SCHEMA, {"robot": "robot6", "toolpath.source": "gcode", "toolpath.file": str(path), "flutes": 2}, "test"
+    )
     return plan_run(load_robot("robot6"), values)
 
 
@@ -50,28 +52,47 @@ def test_the_chip_load_is_the_programmed_feed_per_tooth(planned):
     assert [v for _, v in planned.info["feed_mm_s"]] == pytest.approx([800 / 60, 400 / 60])  # F800, then F400 mm/min
     schedule = CuttingSchedule.from_plan_info(planned.info)
     robot = load_robot("robot6")
-    values = validate(CUTTING_SCHEMA, {"cutting.enabled": True, "cutting.flutes": 2, "cutting.feed_per_tooth_mm": 0.3}, "test")
+    values = validate(
+        CUTTING_SCHEMA, {"cutting.enabled": True, "cutting.flutes": 2, "cutting.feed_per_tooth_mm": 0.3}, "test"
+    )
     setup = cutting_setup(values, schedule)
     load = CuttingLoad(robot, setup)
     checked = set()
     for t in planned.plan.t[planned.plan.cutting][::211]:
         rpm = schedule.spindle_speed(float(t)) * 60 / (2 * math.pi)
         per_tooth = {(4000.0, 800): 0.1e-3, (4000.0, 400): 0.05e-3, (2000.0, 400): 0.1e-3}[
-            (round(rpm, 6), round(schedule.feed_speed(float(t)) * 60e3))]  # S_z = F / (S Z), Z = 2
-        expected = cutting_wrench(setup.tool, setup.coefficients, dataclasses.replace(setup.cut, feed_per_tooth=per_tooth),
-                                  schedule.spindle_angle(float(t)), True)
-        np.testing.assert_allclose(load.tool_wrench(float(t)), expected, rtol=1e-12, atol=1e-9)  # not the params' 0.3 mm
+            (round(rpm, 6), round(schedule.feed_speed(float(t)) * 60e3))
+        ]  # S_z = F / (S Z), Z = 2
+        expected = cutting_wrench(
+            setup.tool,
+            setup.coefficients,
+            dataclasses.replace(setup.cut, feed_per_tooth=per_tooth),
+            schedule.spindle_angle(float(t)),
+            True,
+        )
+        np.testing.assert_allclose(
+            load.tool_wrench(float(t)), expected, rtol=1e-12, atol=1e-9
+        )  # not the params' 0.3 mm
         checked.add((round(rpm), per_tooth))
     assert checked == {(4000, 0.1e-3), (4000, 0.05e-3), (2000, 0.1e-3)}
 
 
 def test_generator_paths_keep_the_cutting_data_feed_per_tooth():
-    values = validate(PLANNER_SCHEMA, {"robot": "robot6", "duration": 1.0, "feed_per_tooth_mm": 0.1, "toolpath.approach_mm": 0.0}, "test")
+    values = validate(
+        PLANNER_SCHEMA,
+        {"robot": "robot6", "duration": 1.0, "feed_per_tooth_mm": 0.1, "toolpath.approach_mm": 0.0},
+        "test",
+    )
     info = plan_run(load_robot("robot6"), values).info
     schedule = CuttingSchedule.from_plan_info(info)
     setup = cutting_setup(validate(CUTTING_SCHEMA, {"cutting.feed_per_tooth_mm": 0.3}, "test"), schedule)
-    expected = cutting_wrench(setup.tool, setup.coefficients, dataclasses.replace(setup.cut, feed_per_tooth=0.1e-3),
-                              schedule.spindle_angle(0.5), True)
+    expected = cutting_wrench(
+        setup.tool,
+        setup.coefficients,
+        dataclasses.replace(setup.cut, feed_per_tooth=0.1e-3),
+        schedule.spindle_angle(0.5),
+        True,
+    )
     # v_f / (n Z) of the planner's v_f = n Z S_z gives S_z = 0.1 mm exactly (bit for bit), not the params' 0.3 mm
     np.testing.assert_array_equal(CuttingLoad(load_robot("robot6"), setup).tool_wrench(0.5), expected)
 
@@ -79,10 +100,14 @@ def test_generator_paths_keep_the_cutting_data_feed_per_tooth():
 def test_a_cut_with_the_spindle_reversed_is_refused_only_when_the_plant_cuts(tmp_path):
     path = tmp_path / "m4.ngc"
     path.write_text(PROGRAM.replace("S4000 M3", "S4000 M4"))
-    values = validate(PLANNER_SCHEMA, {"robot": "robot6", "toolpath.source": "gcode", "toolpath.file": str(path)}, "test")
+    values = validate(
+        PLANNER_SCHEMA, {"robot": "robot6", "toolpath.source": "gcode", "toolpath.file": str(path)}, "test"
+    )
     schedule = CuttingSchedule.from_plan_info(plan_run(load_robot("robot6"), values).info)  # plans
     assert cutting_setup(validate(CUTTING_SCHEMA, {"cutting.enabled": False}, "test"), schedule) is None
-    with pytest.raises(ValueError, match=r"the plan cuts from t = 0 s with the spindle reversed or stopped \(n = -4000 rpm"):
+    with pytest.raises(
+        ValueError, match=r"the plan cuts from t = 0 s with the spindle reversed or stopped \(n = -4000 rpm"
+    ):
         cutting_setup(validate(CUTTING_SCHEMA, {}, "test"), schedule)
     with pytest.raises(ValueError, match="spindle_law times must increase, entry 1 has t = 0 s after 0 s"):
         CuttingSchedule(((0.0, 0.0, 1.0), (0.0, 0.0, 1.0)))

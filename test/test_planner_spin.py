@@ -1,4 +1,5 @@
 """The tool's turn about its axis (millbot_planner.spin): fixed heading frames, feed heading ψ, and its cutting load."""
+
 import dataclasses
 
 import numpy as np
@@ -27,7 +28,9 @@ def square_runs():
 
 
 def test_the_seed_frame_winds_the_wrist_up_and_the_error_says_what_to_do():
-    with pytest.raises(PlanningError, match=r"joint limit violated at path sample \d+ .*joint_4.*redundancy.tool_spin: fixed"):
+    with pytest.raises(
+        PlanningError, match=r"joint limit violated at path sample \d+ .*joint_4.*redundancy.tool_spin: fixed"
+    ):
         _plan("robot6", "tangent")
 
 
@@ -37,11 +40,15 @@ def test_fixed_heading_keeps_the_tool_axis_and_holds_x_on_the_heading(square_run
     feed_frame, tool_frame = tangent.plan.rotation, fixed.plan.rotation[:count]
     np.testing.assert_allclose(tool_frame[:, :, 2], feed_frame[:, :, 2], atol=1e-12)  # same tool axis z_E
     # on the plane of square.ngc the tool does not turn at all: x_E = the first feed direction throughout
-    np.testing.assert_allclose(fixed.plan.rotation, np.broadcast_to(fixed.plan.rotation[0], fixed.plan.rotation.shape), atol=1e-12)
+    np.testing.assert_allclose(
+        fixed.plan.rotation, np.broadcast_to(fixed.plan.rotation[0], fixed.plan.rotation.shape), atol=1e-12
+    )
     np.testing.assert_allclose(fixed.plan.angular_velocity, 0.0, atol=1e-12)
     # ψ turns x_E into the feed direction: x_F = cos ψ x_E + sin ψ y_E, and the square turns it by 3 × 90°
     psi = fixed.plan.feed_heading[:count, None]
-    np.testing.assert_allclose(feed_frame[:, :, 0], np.cos(psi) * tool_frame[:, :, 0] + np.sin(psi) * tool_frame[:, :, 1], atol=1e-9)
+    np.testing.assert_allclose(
+        feed_frame[:, :, 0], np.cos(psi) * tool_frame[:, :, 0] + np.sin(psi) * tool_frame[:, :, 1], atol=1e-9
+    )
     assert fixed.plan.feed_heading[-1] == pytest.approx(1.5 * np.pi, abs=1e-9)
     assert fixed.info["tool_spin"] == "fixed" and tangent.info["feed_heading"] == []
 
@@ -53,11 +60,15 @@ def test_fixed_heading_rates_equal_finite_differences_on_a_curved_surface():
     rotation = plan.rotation
     rate = (rotation[2:] - rotation[:-2]) / (2 * h)
     skew = rate @ np.swapaxes(rotation[1:-1], 1, 2)
-    omega = 0.5 * np.stack((skew[:, 2, 1] - skew[:, 1, 2], skew[:, 0, 2] - skew[:, 2, 0], skew[:, 1, 0] - skew[:, 0, 1]), axis=1)
+    omega = 0.5 * np.stack(
+        (skew[:, 2, 1] - skew[:, 1, 2], skew[:, 0, 2] - skew[:, 2, 0], skew[:, 1, 0] - skew[:, 0, 1]), axis=1
+    )
     assert np.abs(plan.angular_velocity).max() > 1e-4  # the frame does turn (the normal tilts)
     np.testing.assert_allclose(omega, plan.angular_velocity[1:-1], atol=2e-6 * np.abs(plan.angular_velocity).max())
     alpha = (plan.angular_velocity[2:] - plan.angular_velocity[:-2]) / (2 * h)
-    np.testing.assert_allclose(alpha, plan.angular_acceleration[1:-1], atol=2e-3 * np.abs(plan.angular_acceleration).max())
+    np.testing.assert_allclose(
+        alpha, plan.angular_acceleration[1:-1], atol=2e-3 * np.abs(plan.angular_acceleration).max()
+    )
 
 
 def test_breakpoints_interpolate_psi_within_the_tolerance(square_runs):
@@ -93,14 +104,20 @@ def test_the_cutting_force_follows_the_feed_frame_of_the_actual_tool(square_runs
         x_feed = tangent.plan.rotation[k][:, 0]
         psi = np.arctan2(tool[:, 1] @ x_feed, tool[:, 0] @ x_feed)
         feed_frame = np.column_stack((x_feed, np.cross(tool[:, 2], x_feed), tool[:, 2]))
-        expected = feed_frame @ tool_forces_at(setup.tool, setup.coefficients, cut, setup.schedule.spindle_angle(t) + psi)[:3]
-        np.testing.assert_allclose(tool @ load.tool_wrench(t)[:3], expected, atol=1e-3 * np.linalg.norm(expected) + 1e-9)
+        expected = (
+            feed_frame @ tool_forces_at(setup.tool, setup.coefficients, cut, setup.schedule.spindle_angle(t) + psi)[:3]
+        )
+        np.testing.assert_allclose(
+            tool @ load.tool_wrench(t)[:3], expected, atol=1e-3 * np.linalg.norm(expected) + 1e-9
+        )
         compared += abs(psi) > 0.1  # after the first corner, E and F differ
     assert compared > 10
 
 
 def test_the_whole_seed000_pocket_plans_on_the_eight_dof_robot():
-    values = validate(PLANNER_SCHEMA, {"robot": "robot8", "toolpath.source": "pocket", "redundancy.tool_spin": "fixed"}, "test")
+    values = validate(
+        PLANNER_SCHEMA, {"robot": "robot8", "toolpath.source": "pocket", "redundancy.tool_spin": "fixed"}, "test"
+    )
     run = plan_run(load_robot("robot8"), values)
     assert run.info["duration"] > 400 and run.info["max_condition_number"] < 10
     assert np.ptp(run.plan.feed_heading) > 8 * np.pi  # more than four turns of the feed direction, none in the wrist
@@ -112,9 +129,16 @@ def test_pd1_predicts_the_turned_cutting_load_exactly_in_closed_loop():
     from millbot_bringup.scenario import load_scenario
     from millbot_bringup.simulation import simulate
 
-    scenario = load_scenario("seed000_pd1", {"duration": 12.0, "robot": "robot6", "controller": "id_pd_robot6.yaml",
-                                             "toolpath": {"source": "gcode", "file": "square.ngc"},
-                                             "planner": {"redundancy.tool_spin": "fixed"}})
+    scenario = load_scenario(
+        "seed000_pd1",
+        {
+            "duration": 12.0,
+            "robot": "robot6",
+            "controller": "id_pd_robot6.yaml",
+            "toolpath": {"source": "gcode", "file": "square.ngc"},
+            "planner": {"redundancy.tool_spin": "fixed"},
+        },
+    )
     result = simulate(scenario)
     t = result.stamps_ns / 1e9
     turned = result.tool_wrench[:, :3].any(axis=1) & (t > 5.0)
@@ -130,5 +154,7 @@ def test_a_tool_axis_that_comes_near_the_fixed_heading_is_an_error_naming_the_sa
     rotation = plan.rotation.copy()
     tilted = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # z along the start heading x_F(0)
     rotation[500:] = rotation[0] @ tilted
-    with pytest.raises(HeadingError, match=r"fixed tool heading at path sample 500 \(t = 0.5000 s.*within 0.0° of the heading"):
+    with pytest.raises(
+        HeadingError, match=r"fixed tool heading at path sample 500 \(t = 0.5000 s.*within 0.0° of the heading"
+    ):
         fix_tool_heading(dataclasses.replace(plan, rotation=rotation))

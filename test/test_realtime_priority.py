@@ -1,4 +1,5 @@
 """MILLBOT_REALTIME_PRIORITY: every node process can ask for SCHED_FIFO before rclpy starts its DDS threads."""
+
 import os
 import subprocess
 import sys
@@ -7,15 +8,22 @@ import pytest
 
 from millbot_dynamics.ros_support import REALTIME_PRIORITY_ENV, request_realtime_priority
 
-PROBE = ("import os, threading; from millbot_dynamics.ros_support import request_realtime_priority; "
-         "request_realtime_priority(); seen = [];"
-         "t = threading.Thread(target=lambda: seen.append(os.sched_getscheduler(0))); t.start(); t.join();"
-         "print(os.sched_getscheduler(0) == os.SCHED_FIFO, seen[0] == os.SCHED_FIFO, os.sched_getparam(0).sched_priority)")
+PROBE = (
+    "import os, threading; from millbot_dynamics.ros_support import request_realtime_priority; "
+    "request_realtime_priority(); seen = [];"
+    "t = threading.Thread(target=lambda: seen.append(os.sched_getscheduler(0))); t.start(); t.join();"
+    "print(os.sched_getscheduler(0) == os.SCHED_FIFO, seen[0] == os.SCHED_FIFO, os.sched_getparam(0).sched_priority)"
+)
 
 
 def test_the_process_and_its_later_threads_run_at_the_requested_fifo_priority():
-    done = subprocess.run([sys.executable, "-c", PROBE], env={**os.environ, REALTIME_PRIORITY_ENV: "7"},
-                          capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE],
+        env={**os.environ, REALTIME_PRIORITY_ENV: "7"},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 0, done.stderr
     if "no permission for SCHED_FIFO" in done.stderr:  # without CAP_SYS_NICE: the warning, and normal scheduling
         assert done.stdout.split() == ["False", "False", "0"]

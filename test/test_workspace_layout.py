@@ -1,4 +1,5 @@
 """The colcon workspace installs every node where `ros2 run` looks for it (ament index prefix + lib/<pkg>)."""
+
 import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -21,7 +22,9 @@ EXECUTABLES = {
 def test_package_is_registered_and_executables_are_where_ros2_run_looks(package):
     content, prefix = get_resource("packages", package)  # what `ros2 pkg prefix` uses
     assert Path(prefix) == Path(get_package_prefix(package))
-    assert Path(prefix).is_relative_to(ROOT / "ros2_ws" / "install"), f"{package} resolved outside the workspace: {prefix}"
+    assert Path(prefix).is_relative_to(ROOT / "ros2_ws" / "install"), (
+        f"{package} resolved outside the workspace: {prefix}"
+    )
     for executable in EXECUTABLES[package]:
         path = Path(prefix) / "lib" / package / executable  # `ros2 run <pkg> <exe>` looks exactly here
         assert path.is_file() and os.access(path, os.X_OK), f"{path} missing or not executable"

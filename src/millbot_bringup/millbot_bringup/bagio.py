@@ -12,6 +12,7 @@ much; the cut-off file (no summary, no footer, no metadata.yaml) is read back wi
 walks the records sequentially like a streaming reader and reports what is missing. A clean stop
 (SIGINT/SIGTERM handled by the caller, an exception inside ``with``) closes the bag completely.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -35,11 +36,29 @@ from rosbags.rosbag2.errors import ReaderError, WriterError
 from rosbags.rosbag2.storage_mcap import McapWriter
 
 from millbot_common import cdr
+from millbot_common.messages import (
+    CONTROLLER_STATE_ROWS,
+    JOINT_STATE,
+    RUN_INFO_TOPIC,
+    TOPIC_BY_NAME,
+    TOPICS,
+    TYPESTORE,
+    TopicSpec,
+    chunk_bounds,
+    decode_string,
+    encode_clock,
+    encode_controller_state,
+    encode_generalized_force,
+    encode_joint_states,
+    encode_path,
+    encode_string,
+    encode_trajectory,
+    encode_wrenches,
+    offered_qos,
+    seconds_to_ns,
+)
+
 from .mcap_index import NotIndexedError, read_indexed
-from millbot_common.messages import (CONTROLLER_STATE_ROWS, chunk_bounds, JOINT_STATE, RUN_INFO_TOPIC, TOPIC_BY_NAME, TOPICS, TYPESTORE,
-                       TopicSpec, decode_string, encode_clock, encode_controller_state, encode_generalized_force,
-                       encode_joint_states, encode_path, encode_string, encode_trajectory, encode_wrenches,
-                       offered_qos, seconds_to_ns)
 
 BAG_VERSION = 9
 FORMAT = "1"
@@ -75,8 +94,15 @@ def scenario_name(run_info: Any) -> str:
 class BagWriter:
     """Writes serialized messages of the millbot topics into one new rosbag2 MCAP bag, crash-safely."""
 
-    def __init__(self, bag_dir: str | Path, *, topics: Sequence[TopicSpec] = TOPICS, flush_period_s: float = 0.5,
-                 custom_data: Mapping[str, str] | None = None, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        bag_dir: str | Path,
+        *,
+        topics: Sequence[TopicSpec] = TOPICS,
+        flush_period_s: float = 0.5,
+        custom_data: Mapping[str, str] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.path = Path(bag_dir)
         try:
             self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
@@ -111,8 +137,9 @@ class BagWriter:
             raise BagError(f"{self.path}: write to {topic} after close")
         if topic not in self._connections:  # topics appear with their first message: no empty channels
             spec = self._topics[topic]
-            self._connections[topic] = self._writer.add_connection(topic, spec.msgtype, typestore=TYPESTORE,
-                                                                   offered_qos_profiles=[offered_qos(spec)])
+            self._connections[topic] = self._writer.add_connection(
+                topic, spec.msgtype, typestore=TYPESTORE, offered_qos_profiles=[offered_qos(spec)]
+            )
         self._writer.write(self._connections[topic], int(log_time_ns), raw)
         self.counts[topic] += 1
         self.flush_if_due()
@@ -159,8 +186,9 @@ class BagWriter:
     def __enter__(self) -> BagWriter:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 traceback: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, traceback: TracebackType | None
+    ) -> None:
         if exc is None:
             self.close(complete=True, stop_reason="closed")
         else:
@@ -332,7 +360,9 @@ def bag_problems(bag_dir: str | Path) -> tuple[str, ...]:
     with mcap_path.open("rb") as f:
         f.seek(max(0, size - len(MCAP_MAGIC)))
         if size < 2 * len(MCAP_MAGIC) or f.read() != MCAP_MAGIC:
-            problems.append(f"{mcap_path.name} has no summary/footer (file ends at byte {size} without the closing magic)")
+            problems.append(
+                f"{mcap_path.name} has no summary/footer (file ends at byte {size} without the closing magic)"
+            )
     return tuple(problems)
 
 
@@ -380,8 +410,9 @@ def _complete_prefix(data: bytes) -> tuple[int, str | None]:
         if opcode == 0x02:  # footer: only the closing magic may follow
             return position, None
     dropped = len(data) - position
-    return position, (f"the last record is cut off at byte {position} of {len(data)} ({dropped} bytes dropped)"
-                      if dropped else None)
+    return position, (
+        f"the last record is cut off at byte {position} of {len(data)} ({dropped} bytes dropped)" if dropped else None
+    )
 
 
 def _read_stream(bag: Path, mcap_path: Path) -> _RawBag:
@@ -439,8 +470,10 @@ def _joint_series(bag: Path, raw: _RawBag, topic: str, joint_names: tuple[str, .
     skeletons = [TYPESTORE.deserialize_cdr(t.skeleton, JOINT_STATE) for t in batch.templates]
     names = {tuple(s.name) for s in skeletons}
     if len(names) != 1 or (joint_names is not None and names != {joint_names}):
-        raise BagError(f"{bag}: {topic}: joint names {sorted(names)} differ "
-                       f"{'between messages' if len(names) != 1 else f'from /joint_states {joint_names}'}")
+        raise BagError(
+            f"{bag}: {topic}: joint names {sorted(names)} differ "
+            f"{'between messages' if len(names) != 1 else f'from /joint_states {joint_names}'}"
+        )
     (names_,) = names
     t = cdr.stamp_seconds(batch.arrays)
     order = _order(t)
@@ -450,8 +483,14 @@ def _joint_series(bag: Path, raw: _RawBag, topic: str, joint_names: tuple[str, .
         if values.shape[1] not in (0, len(names_)):
             raise BagError(f"{bag}: {topic}: {values.shape[1]} {key} values for {len(names_)} joints")
         arrays[key] = values[order] if values.shape[1] else np.zeros((len(t), len(names_)))
-    return JointSeries(t[order], arrays["position"], arrays["velocity"], arrays["effort"], names_,
-                       tuple(sorted({s.header.frame_id for s in skeletons})))
+    return JointSeries(
+        t[order],
+        arrays["position"],
+        arrays["velocity"],
+        arrays["effort"],
+        names_,
+        tuple(sorted({s.header.frame_id for s in skeletons})),
+    )
 
 
 def _data_series(bag: Path, raw: _RawBag, topic: str, width: int) -> Series:
@@ -505,18 +544,23 @@ def _joined(bag: Path, topic: str, chunks: list[Any], time_field: str, fields: S
     for k, (before, after) in enumerate(zip(chunks[:-1], chunks[1:]), start=1):
         times = getattr(before, time_field), getattr(after, time_field)
         if not (len(times[0]) and len(times[1])) or abs(times[1][0] - times[0][-1]) > 1e-9:
-            raise BagError(f"{bag}: {topic} chunk {k} does not start where chunk {k - 1} ends "
-                           f"(out of order or a chunk is missing)")
-    joined = {name: np.concatenate([getattr(chunks[0], name)] + [getattr(c, name)[1:] for c in chunks[1:]])
-              for name in (time_field, *fields)}
+            raise BagError(
+                f"{bag}: {topic} chunk {k} does not start where chunk {k - 1} ends (out of order or a chunk is missing)"
+            )
+    joined = {
+        name: np.concatenate([getattr(chunks[0], name)] + [getattr(c, name)[1:] for c in chunks[1:]])
+        for name in (time_field, *fields)
+    }
     return dataclasses.replace(chunks[0], **joined)
 
 
 def _build_run(bag: Path, raw: _RawBag, missing: Sequence[str], strict: bool) -> Run:
     absent = [t for t in REQUIRED_TOPICS if not raw.raws.get(t)]
     if absent and (strict or RUN_INFO_TOPIC in absent):
-        raise NotAMillbotBagError(f"{bag} is not a millbot run: it has no {' and no '.join(absent)} messages "
-                                  f"(topics: {sorted(raw.msgtypes) or 'none'})")
+        raise NotAMillbotBagError(
+            f"{bag} is not a millbot run: it has no {' and no '.join(absent)} messages "
+            f"(topics: {sorted(raw.msgtypes) or 'none'})"
+        )
     for topic, msgtype in raw.msgtypes.items():
         spec = TOPIC_BY_NAME.get(topic)
         if spec is not None and msgtype != spec.msgtype:
@@ -526,10 +570,20 @@ def _build_run(bag: Path, raw: _RawBag, missing: Sequence[str], strict: bool) ->
     n = len(names)
     clock = _series(bag, raw, "/clock")
     try:
-        plan = _joined(bag, "/millbot/trajectory", [cdr.decode_joint_trajectory(r) for r in raw.raws.get("/millbot/trajectory", [])],
-                       "time_from_start", ("positions", "velocities", "accelerations"))
-        path = _joined(bag, "/millbot/tool_path", [cdr.decode_path(r) for r in raw.raws.get("/millbot/tool_path", [])],
-                       "stamps", ("positions", "quaternions"))
+        plan = _joined(
+            bag,
+            "/millbot/trajectory",
+            [cdr.decode_joint_trajectory(r) for r in raw.raws.get("/millbot/trajectory", [])],
+            "time_from_start",
+            ("positions", "velocities", "accelerations"),
+        )
+        path = _joined(
+            bag,
+            "/millbot/tool_path",
+            [cdr.decode_path(r) for r in raw.raws.get("/millbot/tool_path", [])],
+            "stamps",
+            ("positions", "quaternions"),
+        )
     except cdr.CdrError as exc:
         raise BagError(f"{bag}: {exc}") from exc
     if plan is not None and names and plan.joint_names != names:
@@ -543,12 +597,15 @@ def _build_run(bag: Path, raw: _RawBag, missing: Sequence[str], strict: bool) ->
         cutting_wrench=_wrench(bag, raw),
         generalized_force=_data_series(bag, raw, "/millbot/generalized_force", n),
         clock=np.sort(cdr.stamp_seconds(clock.arrays, "clock")) if clock.templates else np.zeros(0),
-        trajectory=None if plan is None else Trajectory(plan.joint_names, plan.time_from_start, plan.positions,
-                                                         plan.velocities, plan.accelerations),
+        trajectory=None
+        if plan is None
+        else Trajectory(plan.joint_names, plan.time_from_start, plan.positions, plan.velocities, plan.accelerations),
         tool_path=None if path is None else ToolPath(path.frame_id, path.stamps, path.positions, path.quaternions),
         plan_info=_yaml_mapping(bag, "/millbot/plan_info", _last(_strings(raw, "/millbot/plan_info"))),
         run_info=_yaml_mapping(bag, RUN_INFO_TOPIC, _last(_strings(raw, RUN_INFO_TOPIC))),
-        plant_status=tuple(_yaml_mapping(bag, "/millbot/plant_status", s) for s in _strings(raw, "/millbot/plant_status")),
+        plant_status=tuple(
+            _yaml_mapping(bag, "/millbot/plant_status", s) for s in _strings(raw, "/millbot/plant_status")
+        ),
         robot_description=_last(_strings(raw, "/robot_description")) or "",
         metadata=raw.custom,
         message_counts=counts,
@@ -576,8 +633,10 @@ def read_run(bag_dir: str | Path) -> Run:
     bag = Path(bag_dir)
     problems = bag_problems(bag)
     if problems:
-        raise TruncatedBagError(f"{bag}: incomplete bag: {'; '.join(problems)}. "
-                                f"Read what it holds with millbot_bringup.bagio.recover('{bag}')")
+        raise TruncatedBagError(
+            f"{bag}: incomplete bag: {'; '.join(problems)}. "
+            f"Read what it holds with millbot_bringup.bagio.recover('{bag}')"
+        )
     return _build_run(bag, _read_complete(bag), [], strict=True)
 
 
@@ -593,7 +652,6 @@ def recover(bag_dir: str | Path) -> Run:
     if not raw.custom:
         missing.append("custom metadata (millbot.complete, millbot.stop_reason) is missing")
     return _build_run(bag, raw, missing, strict=False)
-
 
 
 def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reason: str = "finished") -> Path:
@@ -616,21 +674,43 @@ def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reas
     if run.trajectory is not None:
         p = run.trajectory
         bounds = chunk_bounds(len(p.t), waypoints or max(len(p.t), 2))
-        add("/millbot/trajectory", [start] * len(bounds),
-            [encode_trajectory(p.joint_names, p.t[a:b], p.q[a:b], p.qd[a:b], p.qdd[a:b]) for a, b in bounds])
+        add(
+            "/millbot/trajectory",
+            [start] * len(bounds),
+            [encode_trajectory(p.joint_names, p.t[a:b], p.q[a:b], p.qd[a:b], p.qdd[a:b]) for a, b in bounds],
+        )
     if run.tool_path is not None:
         tp = run.tool_path
         bounds = chunk_bounds(len(tp.t), waypoints or max(len(tp.t), 2))
-        add("/millbot/tool_path", [start] * len(bounds),
-            [encode_path(seconds_to_ns(tp.t[a:b]), tp.positions[a:b], tp.quaternions[a:b], tp.frame_id) for a, b in bounds])
+        add(
+            "/millbot/tool_path",
+            [start] * len(bounds),
+            [
+                encode_path(seconds_to_ns(tp.t[a:b]), tp.positions[a:b], tp.quaternions[a:b], tp.frame_id)
+                for a, b in bounds
+            ],
+        )
     statuses = run.plant_status
-    add("/millbot/plant_status", [start] * (len(statuses) - 1) + [end] * bool(statuses),
-        [encode_string(yaml.safe_dump(status, sort_keys=False)) for status in statuses])
+    add(
+        "/millbot/plant_status",
+        [start] * (len(statuses) - 1) + [end] * bool(statuses),
+        [encode_string(yaml.safe_dump(status, sort_keys=False)) for status in statuses],
+    )
     add("/clock", seconds_to_ns(run.clock), encode_clock(seconds_to_ns(run.clock)))
     for topic, joints in (("/joint_states", js), ("/millbot/command", run.command)):
         stamps = seconds_to_ns(joints.t)
-        add(topic, stamps, encode_joint_states(stamps, joints.joint_names or js.joint_names, joints.position,
-                                               joints.velocity, joints.effort, joints.frame_ids[0] if joints.frame_ids else ""))
+        add(
+            topic,
+            stamps,
+            encode_joint_states(
+                stamps,
+                joints.joint_names or js.joint_names,
+                joints.position,
+                joints.velocity,
+                joints.effort,
+                joints.frame_ids[0] if joints.frame_ids else "",
+            ),
+        )
     cs, wr, gf = run.controller_state, run.cutting_wrench, run.generalized_force
     add("/millbot/controller_state", seconds_to_ns(cs.t), encode_controller_state(cs.t, cs.block))
     add("/millbot/cutting_wrench", seconds_to_ns(wr.t), encode_wrenches(seconds_to_ns(wr.t), wr.values))
@@ -639,7 +719,11 @@ def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reas
     times = np.concatenate([stamps for _, stamps, _ in series])
     which = np.concatenate([np.full(len(stamps), i) for i, (_, stamps, _) in enumerate(series)])
     position = np.concatenate([np.arange(len(stamps)) for _, stamps, _ in series])
-    extra = {k: v for k, v in run.metadata.items() if k not in (FORMAT_KEY, COMPLETE_KEY, STOP_REASON_KEY, SCENARIO_KEY, RUN_INFO_KEY)}
+    extra = {
+        k: v
+        for k, v in run.metadata.items()
+        if k not in (FORMAT_KEY, COMPLETE_KEY, STOP_REASON_KEY, SCENARIO_KEY, RUN_INFO_KEY)
+    }
     with BagWriter(bag_dir, custom_data=extra) as writer:
         writer.write_run_info(yaml.safe_dump(run.run_info, sort_keys=False), start)
         for k in np.argsort(times, kind="stable").tolist():

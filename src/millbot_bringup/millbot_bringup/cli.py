@@ -3,6 +3,7 @@
 Every failure caused by the input (scenario, parameter file, tool path, bag) prints one message that says
 what and where, and exits with status 2; a failed run (a node died, plant fault, Ctrl-C) exits with 1.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -19,11 +20,27 @@ def _plan(args: argparse.Namespace) -> int:
     from millbot_dynamics.parameters import validate
     from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
 
-    source = "default" if args.toolpath == "default" else ("gcode" if Path(args.toolpath).suffix.lower() in (".ngc", ".nc", ".gcode", ".tap") else "csv")
-    values = validate(PLANNER_SCHEMA, {"robot": args.robot, "toolpath.source": source, "duration": args.duration,
-                                       "control_rate": args.rate, "plan_rate": args.rate, "spindle_rpm": args.spindle_rpm, "flutes": args.flutes,
-                                       "feed_per_tooth_mm": args.feed_per_tooth_mm, "redundancy.tool_spin": args.tool_spin,
-                                       **({"toolpath.file": args.toolpath} if source != "default" else {})}, "millbot plan")
+    source = (
+        "default"
+        if args.toolpath == "default"
+        else ("gcode" if Path(args.toolpath).suffix.lower() in (".ngc", ".nc", ".gcode", ".tap") else "csv")
+    )
+    values = validate(
+        PLANNER_SCHEMA,
+        {
+            "robot": args.robot,
+            "toolpath.source": source,
+            "duration": args.duration,
+            "control_rate": args.rate,
+            "plan_rate": args.rate,
+            "spindle_rpm": args.spindle_rpm,
+            "flutes": args.flutes,
+            "feed_per_tooth_mm": args.feed_per_tooth_mm,
+            "redundancy.tool_spin": args.tool_spin,
+            **({"toolpath.file": args.toolpath} if source != "default" else {}),
+        },
+        "millbot plan",
+    )
     started = time.perf_counter()
     planned = plan_run(load_robot(args.robot), values)
     elapsed = time.perf_counter() - started
@@ -32,17 +49,34 @@ def _plan(args: argparse.Namespace) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix == ".csv":
         names = trajectory.joint_names
-        header = ",".join(["t_s"] + [f"q_{n}" for n in names] + [f"qd_{n}" for n in names] + [f"qdd_{n}" for n in names])
-        np.savetxt(out, np.column_stack([trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd]), delimiter=",",
-                   header=header, comments="")
+        header = ",".join(
+            ["t_s"] + [f"q_{n}" for n in names] + [f"qd_{n}" for n in names] + [f"qdd_{n}" for n in names]
+        )
+        np.savetxt(
+            out,
+            np.column_stack([trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd]),
+            delimiter=",",
+            header=header,
+            comments="",
+        )
     else:
-        np.savez(out, t=trajectory.t, q=trajectory.q, qd=trajectory.qd, qdd=trajectory.qdd,
-                 joint_names=np.array(trajectory.joint_names), position=planned.plan.position, rotation=planned.plan.rotation)
+        np.savez(
+            out,
+            t=trajectory.t,
+            q=trajectory.q,
+            qd=trajectory.qd,
+            qdd=trajectory.qdd,
+            joint_names=np.array(trajectory.joint_names),
+            position=planned.plan.position,
+            rotation=planned.plan.rotation,
+        )
     print(f"planned {len(trajectory.t)} samples ({trajectory.duration:.3f} s) in {elapsed:.2f} s: {out}")
     if args.plot:
         from .compare import joint_trajectory_figure
 
-        figure = joint_trajectory_figure(trajectory, out.with_suffix('.png'), f"Joint trajectory: {planned.info['toolpath']}")
+        figure = joint_trajectory_figure(
+            trajectory, out.with_suffix(".png"), f"Joint trajectory: {planned.info['toolpath']}"
+        )
         print(f"figure: {figure}")
     return 0
 
@@ -78,8 +112,10 @@ def _sim(args: argparse.Namespace) -> int:
     out = Path(args.output or f"results/sims/{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}")
     result = simulate(scenario)
     bag = write_bag(result, scenario, out / "bag")
-    print(f"simulated {result.simulated_time:.3f} s in {result.wall_time:.2f} s wall "
-          f"({result.simulated_time / result.wall_time:.1f} sim s / wall s): {bag}")
+    print(
+        f"simulated {result.simulated_time:.3f} s in {result.wall_time:.2f} s wall "
+        f"({result.simulated_time / result.wall_time:.1f} sim s / wall s): {bag}"
+    )
     return 0
 
 
@@ -92,9 +128,13 @@ def _sweep(args: argparse.Namespace) -> int:
     counts = {status: sum(o.status == status for o in outcomes) for status in ("done", "skipped", "failed", "stopped")}
     for o in outcomes:
         if o.status == "failed":
-            print(f"millbot sweep: point {o.point.name} ({' '.join(o.point.settings)}) failed: {o.error}", file=sys.stderr)
-    print(f"{len(outcomes)} points: {counts['done']} run, {counts['skipped']} already done, {counts['failed']} failed: "
-          f"{Path(args.output) / 'sweep.csv'}")
+            print(
+                f"millbot sweep: point {o.point.name} ({' '.join(o.point.settings)}) failed: {o.error}", file=sys.stderr
+            )
+    print(
+        f"{len(outcomes)} points: {counts['done']} run, {counts['skipped']} already done, {counts['failed']} failed: "
+        f"{Path(args.output) / 'sweep.csv'}"
+    )
     return 1 if counts["failed"] or counts["stopped"] else 0
 
 
@@ -109,7 +149,10 @@ def _compare(args: argparse.Namespace) -> int:
     for bag in args.bags if args.recover else ():
         problems = bag_problems(bag)
         if problems:
-            print(f"millbot compare: {bag} is incomplete ({'; '.join(problems)}): comparing what it holds", file=sys.stderr)
+            print(
+                f"millbot compare: {bag} is incomplete ({'; '.join(problems)}): comparing what it holds",
+                file=sys.stderr,
+            )
     summary = compare_runs(args.bags, args.output, figures=not args.no_figures, recover_truncated=args.recover)
     print((Path(args.output) / "summary.md").read_text())
     print(f"wrote {len(summary.files)} files to {args.output}")
@@ -128,7 +171,9 @@ def parser() -> argparse.ArgumentParser:
     """Argument parser of the `millbot` command."""
     top = argparse.ArgumentParser(prog="millbot", description=__doc__.splitlines()[0])
     sub = top.add_subparsers(dest="command", required=True)
-    plan = sub.add_parser("plan", help="tool path (CSV, G-code or 'default') -> joint trajectory file (+ seed 002 Fig. 4)")
+    plan = sub.add_parser(
+        "plan", help="tool path (CSV, G-code or 'default') -> joint trajectory file (+ seed 002 Fig. 4)"
+    )
     plan.add_argument("toolpath")
     plan.add_argument("--robot", default="robot6")
     plan.add_argument("-o", "--output", default="results/plan/trajectory.npz", help="trajectory file (.npz or .csv)")
@@ -138,28 +183,47 @@ def parser() -> argparse.ArgumentParser:
     plan.add_argument("--spindle-rpm", type=float, default=4000.0)
     plan.add_argument("--flutes", type=int, default=2)
     plan.add_argument("--feed-per-tooth-mm", type=float, default=0.1)
-    plan.add_argument("--tool-spin", choices=("tangent", "fixed"), default="tangent",
-                      help="tool frame about its axis: on the path tangent (seed 002) or at a fixed heading")
+    plan.add_argument(
+        "--tool-spin",
+        choices=("tangent", "fixed"),
+        default="tangent",
+        help="tool frame about its axis: on the path tangent (seed 002) or at a fixed heading",
+    )
     plan.set_defaults(func=_plan)
-    for name, func, text in (("run", _run, "run a scenario through the node graph (separate processes, DDS)"),
-                             ("sim", _sim, "run a scenario in one process (same cores, no DDS)")):
+    for name, func, text in (
+        ("run", _run, "run a scenario through the node graph (separate processes, DDS)"),
+        ("sim", _sim, "run a scenario in one process (same cores, no DDS)"),
+    ):
         command = sub.add_parser(name, help=text)
         command.add_argument("scenario", help="scenario file or name in config/scenarios")
         command.add_argument("-o", "--output", help="output directory (the bag goes to <output>/bag)")
         command.add_argument("--duration", type=float, help="override the scenario's duration (s)")
-        command.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
-                             help="change one scenario key (repeatable; dotted keys reach into a section, e.g. "
-                                  "control_rate=16000, controller_overrides.controller.u_scale=5); validated like the file")
+        command.add_argument(
+            "--set",
+            dest="settings",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="change one scenario key (repeatable; dotted keys reach into a section, e.g. "
+            "control_rate=16000, controller_overrides.controller.u_scale=5); validated like the file",
+        )
         if name == "run":
             command.add_argument("--quiet", action="store_true", help="no progress bar")
-            command.add_argument("--params-only", action="store_true",
-                                 help="only write <output>/params/<node>.yaml and print each node's command line")
+            command.add_argument(
+                "--params-only",
+                action="store_true",
+                help="only write <output>/params/<node>.yaml and print each node's command line",
+            )
         command.set_defaults(func=func)
     sweep = sub.add_parser("sweep", help="run a scenario over a grid of settings (local cores or a Ray cluster)")
     sweep.add_argument("sweep", help="sweep file (YAML, see config/sweeps)")
-    sweep.add_argument("-o", "--output", default="results/sweep", help="output directory (points/<point>/bag, sweep.csv)")
+    sweep.add_argument(
+        "-o", "--output", default="results/sweep", help="output directory (points/<point>/bag, sweep.csv)"
+    )
     sweep.add_argument("--workers", type=int, help="local processes at once (default: the number of cores)")
-    sweep.add_argument("--ray", metavar="ADDRESS", help="run the points as tasks on the Ray cluster at ADDRESS (host:port)")
+    sweep.add_argument(
+        "--ray", metavar="ADDRESS", help="run the points as tasks on the Ray cluster at ADDRESS (host:port)"
+    )
     sweep.add_argument("--quiet", action="store_true", help="no progress line")
     sweep.set_defaults(func=_sweep)
     compare = sub.add_parser("compare", help="compare recorded bags offline: summary table + figures")

@@ -16,6 +16,7 @@ Definitions (every run separately, on its /joint_states samples t_k):
 - joint torque: the applied effort of /joint_states without the k = 0 zeros; peak max|τ| and RMS per
   joint [N·m, N] (seed 004 Fig. 9).
 """
+
 from __future__ import annotations
 
 import csv
@@ -31,11 +32,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from millbot_common.messages import MEMBERSHIP_TERMS, seconds_to_ns  # noqa: E402
 from millbot_dynamics import RobotModel, load_robot  # noqa: E402
 from millbot_dynamics.trajectory import JointTrajectory  # noqa: E402
 
 from .bagio import BagError, Run, TruncatedBagError, read_run, recover  # noqa: E402
-from millbot_common.messages import MEMBERSHIP_TERMS, seconds_to_ns  # noqa: E402
 
 MM = 1e3
 DEFAULT_SETTLING_THRESHOLD_M = 10e-6
@@ -189,15 +191,27 @@ def analyse_run(run: Run, label: str, kinematics: Kinematics | None = None, key:
     if not isinstance(robot, str) or not robot:
         raise BagError(f"{run.bag}: /millbot/plan_info has no 'robot' (needed for the tool pose)")
     if kinematics.robot(robot).joint_names != run.joint_names:
-        raise BagError(f"{run.bag}: robot '{robot}' has joints {kinematics.robot(robot).joint_names}, "
-                       f"/joint_states has {run.joint_names}")
+        raise BagError(
+            f"{run.bag}: robot '{robot}' has joints {kinematics.robot(robot).joint_names}, "
+            f"/joint_states has {run.joint_names}"
+        )
     mask, q_desired = _desired(run)
     q = run.q[mask]
     actual = kinematics.tool_poses(robot, q)
     desired = kinematics.tool_poses(robot, q_desired, cache=True)
     units = kinematics.joint_units(robot)
-    return RunAnalysis(run, label, key or run.name, units, run.t[mask], q_desired, q - q_desired, actual[:, :3, 3], desired[:, :3, 3],
-                       orientation_error(actual[:, :3, :3], desired[:, :3, :3]))
+    return RunAnalysis(
+        run,
+        label,
+        key or run.name,
+        units,
+        run.t[mask],
+        q_desired,
+        q - q_desired,
+        actual[:, :3, 3],
+        desired[:, :3, 3],
+        orientation_error(actual[:, :3, :3], desired[:, :3, :3]),
+    )
 
 
 def metrics(analysis: RunAnalysis, settling_threshold_m: float = DEFAULT_SETTLING_THRESHOLD_M) -> RunMetrics:
@@ -206,16 +220,23 @@ def metrics(analysis: RunAnalysis, settling_threshold_m: float = DEFAULT_SETTLIN
     torque = run.applied_effort[1:]
     error_norm = analysis.tool_position_error_norm
     return RunMetrics(
-        label=analysis.label, bag=run.bag, law=run.law, complete=run.complete,
-        duration_s=float(run.t[-1] - run.t[0]) if len(run.t) else 0.0, samples=len(analysis.t),
-        joint_names=run.joint_names, joint_units=analysis.joint_units,
-        position_error_rms=_rms(analysis.position_error), position_error_max=_max_abs(analysis.position_error),
+        label=analysis.label,
+        bag=run.bag,
+        law=run.law,
+        complete=run.complete,
+        duration_s=float(run.t[-1] - run.t[0]) if len(run.t) else 0.0,
+        samples=len(analysis.t),
+        joint_names=run.joint_names,
+        joint_units=analysis.joint_units,
+        position_error_rms=_rms(analysis.position_error),
+        position_error_max=_max_abs(analysis.position_error),
         tool_position_error_rms_m=float(_rms(error_norm[:, None])[0]),
         tool_position_error_max_m=float(_max_abs(error_norm[:, None])[0]),
         tool_orientation_error_rms_rad=float(_rms(analysis.tool_orientation_error[:, None])[0]),
         tool_orientation_error_max_rad=float(_max_abs(analysis.tool_orientation_error[:, None])[0]),
         settling_time_s=settling_time(analysis.t, error_norm, settling_threshold_m),
-        torque_peak=_max_abs(torque), torque_rms=_rms(torque),
+        torque_peak=_max_abs(torque),
+        torque_rms=_rms(torque),
     )
 
 
@@ -245,13 +266,18 @@ def _number(value: float, digits: int = 4) -> str:
 def _run_rows(summary: Sequence[RunMetrics]) -> list[dict[str, str]]:
     rows = []
     for m in summary:
-        row = {"run": m.label, "law": m.law, "complete": "yes" if m.complete else "no",
-               "duration [s]": _number(m.duration_s), "samples": str(m.samples),
-               "tool position RMS [mm]": _number(m.tool_position_error_rms_m * MM),
-               "tool position max [mm]": _number(m.tool_position_error_max_m * MM),
-               "tool orientation RMS [rad]": _number(m.tool_orientation_error_rms_rad),
-               "tool orientation max [rad]": _number(m.tool_orientation_error_max_rad),
-               "settling time [s]": _number(m.settling_time_s)}
+        row = {
+            "run": m.label,
+            "law": m.law,
+            "complete": "yes" if m.complete else "no",
+            "duration [s]": _number(m.duration_s),
+            "samples": str(m.samples),
+            "tool position RMS [mm]": _number(m.tool_position_error_rms_m * MM),
+            "tool position max [mm]": _number(m.tool_position_error_max_m * MM),
+            "tool orientation RMS [rad]": _number(m.tool_orientation_error_rms_rad),
+            "tool orientation max [rad]": _number(m.tool_orientation_error_max_rad),
+            "settling time [s]": _number(m.settling_time_s),
+        }
         rows.append(row)
     return rows
 
@@ -261,10 +287,16 @@ def _joint_rows(summary: Sequence[RunMetrics]) -> list[dict[str, str]]:
     for m in summary:
         for j, (name, unit) in enumerate(zip(m.joint_names, m.joint_units)):
             torque_unit = "N" if unit == "m" else "N·m"
-            rows.append({"run": m.label, "joint": name, "e RMS": f"{_number(m.position_error_rms[j])} {unit}",
-                         "e max": f"{_number(m.position_error_max[j])} {unit}",
-                         "τ peak": f"{_number(m.torque_peak[j])} {torque_unit}",
-                         "τ RMS": f"{_number(m.torque_rms[j])} {torque_unit}"})
+            rows.append(
+                {
+                    "run": m.label,
+                    "joint": name,
+                    "e RMS": f"{_number(m.position_error_rms[j])} {unit}",
+                    "e max": f"{_number(m.position_error_max[j])} {unit}",
+                    "τ peak": f"{_number(m.torque_peak[j])} {torque_unit}",
+                    "τ RMS": f"{_number(m.torque_rms[j])} {torque_unit}",
+                }
+            )
     return rows
 
 
@@ -277,10 +309,12 @@ def _markdown_table(rows: list[dict[str, str]]) -> str:
 
 def write_markdown(summary: Sequence[RunMetrics], path: Path, settling_threshold_m: float) -> Path:
     """summary.md: one table per run, one per run and joint."""
-    text = (f"# millbot run comparison\n\nTool-path errors in the jig frame; settling time = first time after which "
-            f"the tool position error stays below {settling_threshold_m * 1e6:g} µm (— = never).\n\n"
-            f"{_markdown_table(_run_rows(summary))}\n\n## Joints\n\nJoint position error e = q − q_d; applied "
-            f"joint torque τ.\n\n{_markdown_table(_joint_rows(summary))}\n")
+    text = (
+        f"# millbot run comparison\n\nTool-path errors in the jig frame; settling time = first time after which "
+        f"the tool position error stays below {settling_threshold_m * 1e6:g} µm (— = never).\n\n"
+        f"{_markdown_table(_run_rows(summary))}\n\n## Joints\n\nJoint position error e = q − q_d; applied "
+        f"joint torque τ.\n\n{_markdown_table(_joint_rows(summary))}\n"
+    )
     path.write_text(text)
     return path
 
@@ -290,11 +324,18 @@ def write_csv(summary: Sequence[RunMetrics], path: Path) -> Path:
     rows = []
     for m in summary:
         row: dict[str, object] = {
-            "run": m.label, "bag": str(m.bag), "law": m.law, "complete": m.complete, "duration_s": m.duration_s,
-            "samples": m.samples, "tool_position_error_rms_mm": m.tool_position_error_rms_m * MM,
+            "run": m.label,
+            "bag": str(m.bag),
+            "law": m.law,
+            "complete": m.complete,
+            "duration_s": m.duration_s,
+            "samples": m.samples,
+            "tool_position_error_rms_mm": m.tool_position_error_rms_m * MM,
             "tool_position_error_max_mm": m.tool_position_error_max_m * MM,
             "tool_orientation_error_rms_rad": m.tool_orientation_error_rms_rad,
-            "tool_orientation_error_max_rad": m.tool_orientation_error_max_rad, "settling_time_s": m.settling_time_s}
+            "tool_orientation_error_max_rad": m.tool_orientation_error_max_rad,
+            "settling_time_s": m.settling_time_s,
+        }
         for j, (name, unit) in enumerate(zip(m.joint_names, m.joint_units)):
             torque_unit = "N" if unit == "m" else "Nm"
             row[f"e_rms_{name}_{unit}"] = m.position_error_rms[j]
@@ -306,8 +347,9 @@ def write_csv(summary: Sequence[RunMetrics], path: Path) -> Path:
     with path.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=columns, restval="")
         writer.writeheader()
-        writer.writerows({k: (repr(float(v)) if isinstance(v, (float, np.floating)) else v) for k, v in row.items()}
-                         for row in rows)
+        writer.writerows(
+            {k: (repr(float(v)) if isinstance(v, (float, np.floating)) else v) for k, v in row.items()} for row in rows
+        )
     return path
 
 
@@ -340,8 +382,12 @@ def joint_trajectory_figure(plan, path: Path, title: str, max_points: int = 4000
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t [s]")
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=min(8, len(plan.joint_names)),
-               fontsize="small")
+    fig.legend(
+        *axes[0].get_legend_handles_labels(),
+        loc="outside lower center",
+        ncols=min(8, len(plan.joint_names)),
+        fontsize="small",
+    )
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
@@ -369,8 +415,9 @@ class _Figures:
     def _grid(self, count: int, title: str, width: float = 11.0):
         columns = 2 if count > 3 else 1
         rows = math.ceil(count / columns)
-        fig, axes = plt.subplots(rows, columns, figsize=(width, 1.0 + 2.1 * rows), sharex=True, squeeze=False,
-                                 layout="constrained")
+        fig, axes = plt.subplots(
+            rows, columns, figsize=(width, 1.0 + 2.1 * rows), sharex=True, squeeze=False, layout="constrained"
+        )
         fig.suptitle(title)
         flat = axes.ravel()
         for ax in flat[count:]:
@@ -404,13 +451,21 @@ class _Figures:
 
     def joint_errors(self) -> Path:
         """Joint position errors of every run, one panel per joint (seed 000 Figs. 11, 13)."""
-        return self.per_joint("joint_position_errors.png", "Joint position error e = q − q_d",
-                              lambda a: (a.t, a.position_error), lambda a: a.joint_units)
+        return self.per_joint(
+            "joint_position_errors.png",
+            "Joint position error e = q − q_d",
+            lambda a: (a.t, a.position_error),
+            lambda a: a.joint_units,
+        )
 
     def joint_torques(self) -> Path:
         """Applied joint torques of every run (seed 004 Fig. 9)."""
-        return self.per_joint("joint_torques.png", "Applied joint torque τ",
-                              lambda a: (a.run.t[1:], a.run.applied_effort[1:]), lambda a: a.torque_units)
+        return self.per_joint(
+            "joint_torques.png",
+            "Applied joint torque τ",
+            lambda a: (a.run.t[1:], a.run.applied_effort[1:]),
+            lambda a: a.torque_units,
+        )
 
     def tool_path_error(self) -> Path:
         """Tool-path error in the jig frame over time (seed 000 Figs. 12, 14, 19, 20)."""
@@ -448,11 +503,19 @@ class _Figures:
             style = {"color": "k", "linestyle": (0, (4, 3 + i)), "linewidth": 0.9, "label": name, "zorder": 5}
             ax3.plot(*desired.T, **style)
             ax2.plot(desired[:, 0], desired[:, 1], **style)
-        planned = next((a.run.tool_path for a in self.analyses if a.run.tool_path is not None and len(a.run.tool_path.t)), None)
+        planned = next(
+            (a.run.tool_path for a in self.analyses if a.run.tool_path is not None and len(a.run.tool_path.t)), None
+        )
         if planned is not None:  # the planner's own poses: should sit on the desired line
             points = planned.positions[:: max(1, math.ceil(len(planned.t) / 100))] * MM
-            marker = {"marker": "o", "s": 9, "facecolors": "none", "edgecolors": "0.4", "zorder": 6,
-                      "label": f"planned poses (/millbot/tool_path, frame {planned.frame_id})"}
+            marker = {
+                "marker": "o",
+                "s": 9,
+                "facecolors": "none",
+                "edgecolors": "0.4",
+                "zorder": 6,
+                "label": f"planned poses (/millbot/tool_path, frame {planned.frame_id})",
+            }
             ax3.scatter(*points.T, **marker)
             ax2.scatter(points[:, 0], points[:, 1], **marker)
         ax3.set_xlabel("x_d [mm]")
@@ -494,8 +557,14 @@ class _Figures:
                 continue
             seen.add(plan.q.tobytes())
             suffix = "" if not paths else f"_{analysis.key}"
-            paths.append(joint_trajectory_figure(plan, self.out_dir / f"joint_trajectories{suffix}.png",
-                                                 f"Planned joint trajectory: {analysis.label}", self.max_points))
+            paths.append(
+                joint_trajectory_figure(
+                    plan,
+                    self.out_dir / f"joint_trajectories{suffix}.png",
+                    f"Planned joint trajectory: {analysis.label}",
+                    self.max_points,
+                )
+            )
         return paths
 
     def memberships(self) -> list[Path]:
@@ -536,9 +605,15 @@ def load_runs(bag_dirs: Iterable[str | Path], recover_truncated: bool = False) -
     return runs
 
 
-def compare_runs(bag_dirs: Sequence[str | Path], out_dir: str | Path, *,
-                 settling_threshold_m: float = DEFAULT_SETTLING_THRESHOLD_M, figures: bool = True,
-                 max_plot_points: int = 4000, recover_truncated: bool = False) -> Summary:
+def compare_runs(
+    bag_dirs: Sequence[str | Path],
+    out_dir: str | Path,
+    *,
+    settling_threshold_m: float = DEFAULT_SETTLING_THRESHOLD_M,
+    figures: bool = True,
+    max_plot_points: int = 4000,
+    recover_truncated: bool = False,
+) -> Summary:
     """Read the bags, write summary.md, summary.csv and (``figures``) the PNGs into ``out_dir``."""
     if not bag_dirs:
         raise ValueError("compare needs at least one bag")
@@ -548,8 +623,9 @@ def compare_runs(bag_dirs: Sequence[str | Path], out_dir: str | Path, *,
     out.mkdir(parents=True, exist_ok=True)
     runs = load_runs(bag_dirs, recover_truncated)
     kinematics = Kinematics()
-    analyses = [analyse_run(run, label, kinematics, key)
-                for run, label, key in zip(runs, run_labels(runs), run_file_keys(runs))]
+    analyses = [
+        analyse_run(run, label, kinematics, key) for run, label, key in zip(runs, run_labels(runs), run_file_keys(runs))
+    ]
     summary = [metrics(a, settling_threshold_m) for a in analyses]
     files = [write_markdown(summary, out / "summary.md", settling_threshold_m), write_csv(summary, out / "summary.csv")]
     if figures:

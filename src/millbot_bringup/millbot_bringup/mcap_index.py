@@ -12,6 +12,7 @@ uncompressed size, u32 crc, string compression, u64 records length, records; Mes
 length, u16 channel, u32 sequence, u64 log time, u64 publish time, data; MessageIndex = op 0x07, u64
 length, u16 channel, u32 byte length, (u64 log time, u64 offset)*.
 """
+
 from __future__ import annotations
 
 import io
@@ -27,8 +28,11 @@ from mcap.reader import make_reader
 from millbot_common.cdr import Records
 
 MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log time, publish time
-DECOMPRESS = {"": lambda data, size: data, "zstd": lambda data, size: zstd.decompress(data),
-              "lz4": lambda data, size: lz4_decompress(data)}
+DECOMPRESS = {
+    "": lambda data, size: data,
+    "zstd": lambda data, size: zstd.decompress(data),
+    "lz4": lambda data, size: lz4_decompress(data),
+}
 
 
 class NotIndexedError(ValueError):
@@ -66,7 +70,9 @@ def read_indexed(path: Path) -> IndexedMcap:
             raise NotIndexedError(f"{path.name}: unsupported chunk compression {chunk.compression!r}")
         base, in_file = start, not chunk.compression
         if chunk.compression:
-            content = DECOMPRESS[chunk.compression](data[start:start + chunk.compressed_size], chunk.uncompressed_size)
+            content = DECOMPRESS[chunk.compression](
+                data[start : start + chunk.compressed_size], chunk.uncompressed_size
+            )
             decompressed.append(np.frombuffer(content, dtype=np.uint8))
             base = decompressed_size
             decompressed_size += len(content)
@@ -75,8 +81,10 @@ def read_indexed(path: Path) -> IndexedMcap:
             entries = np.frombuffer(data, "<u8", length // 8, index_offset + 9 + 2 + 4).reshape(-1, 2).astype(np.int64)
             per_channel.setdefault(channel_id, []).append((entries, base, in_file))
     topics = {cid: ch.topic for cid, ch in summary.channels.items()}
-    msgtypes = {ch.topic: summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else ""
-                for ch in summary.channels.values()}
+    msgtypes = {
+        ch.topic: summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else ""
+        for ch in summary.channels.values()
+    }
     records: dict[str, Records] = {}
     for channel_id, parts in per_channel.items():
         where = {in_file for _, _, in_file in parts}

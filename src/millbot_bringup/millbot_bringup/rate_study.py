@@ -15,6 +15,7 @@ max(k_ė/2m, k_e/2k_ė). Past it the loop flips every step (a root through z = �
 The joints are coupled through M: the velocity part of all joints together, v⁺ = (I − T M⁻¹K_ė) v, flips when
 T λ_max(M⁻¹K_ė) > 2, so the coupled flip limit is λ_max(M⁻¹K_ė)/2 ≥ max_i k_ė,i/2M_ii.
 """
+
 from __future__ import annotations
 
 import math
@@ -28,6 +29,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
 from millbot_fuzzy_ctrl.fuzzy import FuzzyDomains, MamdaniController  # noqa: E402
 
 from .compare import RunAnalysis  # noqa: E402
@@ -46,9 +48,13 @@ class ConvergenceRule:
     min_rates: int = 3
 
     def __post_init__(self) -> None:
-        if not (0 < self.start_rate <= self.cap_rate and self.relative > 0 and self.absolute >= 0 and self.min_rates >= 2):
-            raise ValueError(f"ConvergenceRule: need 0 < start_rate <= cap_rate, relative > 0, absolute >= 0, "
-                             f"min_rates >= 2; got {self}")
+        if not (
+            0 < self.start_rate <= self.cap_rate and self.relative > 0 and self.absolute >= 0 and self.min_rates >= 2
+        ):
+            raise ValueError(
+                f"ConvergenceRule: need 0 < start_rate <= cap_rate, relative > 0, absolute >= 0, "
+                f"min_rates >= 2; got {self}"
+            )
 
     def settled(self, coarse: float, fine: float) -> bool:
         """The change from ``coarse`` to ``fine`` is below the relative or the absolute tolerance."""
@@ -85,12 +91,16 @@ class Convergence(Generic[Result]):
 
     def needed_rate(self, relative: float = 0.10, absolute: float = 0.0) -> float:
         """The lowest rate whose quantity is within ``relative`` of the converged one, or within ``absolute``."""
-        return next(rate for rate, value in zip(self.rates, self.values)
-                    if abs(value - self.value) <= max(relative * abs(self.value), absolute))
+        return next(
+            rate
+            for rate, value in zip(self.rates, self.values)
+            if abs(value - self.value) <= max(relative * abs(self.value), absolute)
+        )
 
 
-def converge(evaluate: Callable[[float], Result], quantity: Callable[[Result], float],
-             rule: ConvergenceRule = ConvergenceRule()) -> Convergence[Result]:
+def converge(
+    evaluate: Callable[[float], Result], quantity: Callable[[Result], float], rule: ConvergenceRule = ConvergenceRule()
+) -> Convergence[Result]:
     """Evaluate at the start rate and at doubling rates until ``rule`` settles ``quantity`` or the cap is reached."""
     rates, results = [rule.start_rate], [evaluate(rule.start_rate)]
     values = [float(quantity(results[0]))]
@@ -104,7 +114,9 @@ def converge(evaluate: Callable[[float], Result], quantity: Callable[[Result], f
         values.append(float(quantity(results[-1])))
 
 
-def zoh_pd_limits(inertia: np.ndarray | float, k_e: np.ndarray | float, k_de: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+def zoh_pd_limits(
+    inertia: np.ndarray | float, k_e: np.ndarray | float, k_de: np.ndarray | float
+) -> tuple[np.ndarray, np.ndarray]:
     """The two ZOH stability limits (Hz) of m ë = −k_e e − k_ė ė: flip (root through z = −1) k_ė/2m, and oscillatory
     (complex pair through |z| = 1) k_e/2k_ė (module docstring)."""
     inertia, k_e, k_de = (np.asarray(v, float) for v in (inertia, k_e, k_de))
@@ -121,12 +133,14 @@ def coupled_flip_limit(mass_matrix: np.ndarray, k_de: np.ndarray) -> float:
 
 
 def zoh_pd_critical_rate(inertia: np.ndarray | float, k_e: np.ndarray | float, k_de: np.ndarray | float) -> np.ndarray:
-    """Lowest stable sampling rate (Hz) of m ë = −k_e e − k_ė ė under a ZOH: max(k_ė/2m, k_e/2k_ė) (module docstring)."""
+    """Lowest stable sampling rate (Hz) of m ë = −k_e e − k_ė ė under a ZOH: max(k_ė/2m, k_e/2k_ė) (module
+    docstring)."""
     return np.maximum(*zoh_pd_limits(inertia, k_e, k_de))
 
 
 def fuzzy_slopes(domains: FuzzyDomains, relative_step: float = 1e-7) -> tuple[np.ndarray, np.ndarray]:
-    """(k_e, k_ė) = (−∂u/∂e, −∂u/∂ė) of the exact Mamdani law at e = ė = 0, per joint (central differences on the axes)."""
+    """(k_e, k_ė) = (−∂u/∂e, −∂u/∂ė) of the exact Mamdani law at e = ė = 0, per joint (central differences on the
+    axes)."""
     law = MamdaniController(domains)
     zero = np.zeros(domains.n_joints)
     step_e = relative_step * (domains.e_max - domains.e_min)
@@ -195,25 +209,41 @@ def rate_run(analysis: RunAnalysis, rate: float, window: float, keep: bool) -> R
     applied = run.applied_effort[(run.t > 0) & (run.t <= window + 1e-12)]
     half = output_half_width(run.run_info["parameters"]["controller"])
     u = run.controller_state.row("u")[run.controller_state.t <= window + 1e-12]
-    return RateRun(rate, float(np.sqrt(np.mean(error * error))), float(error.max()), float(np.abs(applied).max()),
-                   chatter(u, half) if half is not None else np.zeros(len(run.joint_names)), analysis if keep else None)
+    return RateRun(
+        rate,
+        float(np.sqrt(np.mean(error * error))),
+        float(error.max()),
+        float(np.abs(applied).max()),
+        chatter(u, half) if half is not None else np.zeros(len(run.joint_names)),
+        analysis if keep else None,
+    )
 
 
-def study_scenario(name: str, at_start_rate: RunAnalysis, simulate_at: Callable[[float], RunAnalysis],
-                   window: float, rule: ConvergenceRule = ConvergenceRule()) -> ScenarioStudy:
+def study_scenario(
+    name: str,
+    at_start_rate: RunAnalysis,
+    simulate_at: Callable[[float], RunAnalysis],
+    window: float,
+    rule: ConvergenceRule = ConvergenceRule(),
+) -> ScenarioStudy:
     """Doubling-rate study of one scenario: ``at_start_rate`` is its run at the rule's start rate (the node graph's),
     ``simulate_at(rate)`` runs it at a higher rate; only the converged run keeps its analysis (memory)."""
+
     def evaluate(rate: float) -> RateRun:
         return rate_run(at_start_rate if rate == rule.start_rate else simulate_at(rate), rate, window, keep=True)
 
     convergence = converge(evaluate, lambda point: point.tool_rms, rule)
     points = [RateRun(p.rate, p.tool_rms, p.tool_max, p.torque_peak, p.chatter, None) for p in convergence.results[:-1]]
-    return ScenarioStudy(name, window, Convergence(convergence.rates, convergence.values,
-                                                   (*points, convergence.results[-1]), convergence.converged))
+    return ScenarioStudy(
+        name,
+        window,
+        Convergence(convergence.rates, convergence.values, (*points, convergence.results[-1]), convergence.converged),
+    )
 
 
 def scan_rates(low: float, high: float, per_octave: int = 4) -> tuple[float, ...]:
-    """Geometric grid of control rates from ``low`` to ``high`` Hz, ``per_octave`` a factor 2, each with a whole-ns period."""
+    """Geometric grid of control rates from ``low`` to ``high`` Hz, ``per_octave`` a factor 2, each with a whole-ns
+    period."""
     count = int(round(per_octave * math.log2(high / low)))
     return tuple(1e9 / round(1e9 / (low * 2 ** (k / per_octave))) for k in range(count + 1))
 
@@ -225,18 +255,25 @@ class CriticalRates:
     name: str
     joint_names: tuple[str, ...]
     slopes: tuple[np.ndarray, np.ndarray]  # (k_e, k_ė) at e = ė = 0
-    inertia: np.ndarray                    # smallest diagonal entry of M along the plan, per joint
-    flip: np.ndarray                       # predicted flip limit k_ė/2m (what the chatter scan detects)
-    oscillatory: np.ndarray                # predicted oscillatory limit k_e/2k_ė
-    coupled_flip: float                    # λ_max(M⁻¹K_ė)/2, the largest along the plan
-    measured: np.ndarray                   # lowest scan rate from which every faster one stays below the threshold
+    inertia: np.ndarray  # smallest diagonal entry of M along the plan, per joint
+    flip: np.ndarray  # predicted flip limit k_ė/2m (what the chatter scan detects)
+    oscillatory: np.ndarray  # predicted oscillatory limit k_e/2k_ė
+    coupled_flip: float  # λ_max(M⁻¹K_ė)/2, the largest along the plan
+    measured: np.ndarray  # lowest scan rate from which every faster one stays below the threshold
     scan: tuple[float, ...]
-    chatter: np.ndarray                    # (rates, joints)
+    chatter: np.ndarray  # (rates, joints)
     threshold: float
 
 
-def critical_rates(name: str, domains: FuzzyDomains, mass_matrices: np.ndarray, joint_names: tuple[str, ...],
-                   chatter_at: Callable[[float], np.ndarray], scan: tuple[float, ...], threshold: float = 0.01) -> CriticalRates:
+def critical_rates(
+    name: str,
+    domains: FuzzyDomains,
+    mass_matrices: np.ndarray,
+    joint_names: tuple[str, ...],
+    chatter_at: Callable[[float], np.ndarray],
+    scan: tuple[float, ...],
+    threshold: float = 0.01,
+) -> CriticalRates:
     """Predict each joint's critical rate from the exact law's slopes and M along the plan (``mass_matrices``
     (K, n, n)), and measure it as the lowest rate of ``scan`` from which the chatter stays below ``threshold``
     (fraction of the output half-width)."""
@@ -249,8 +286,18 @@ def critical_rates(name: str, domains: FuzzyDomains, mass_matrices: np.ndarray, 
         loud = np.flatnonzero(~quiet[:, j])
         first = 0 if len(loud) == 0 else loud[-1] + 1
         measured[j] = scan[first] if first < len(scan) else math.nan
-    return CriticalRates(name, joint_names, (k_e, k_de), inertia, *zoh_pd_limits(inertia, k_e, k_de),
-                         coupled_flip_limit(mass_matrices, k_de), measured, scan, table, threshold)
+    return CriticalRates(
+        name,
+        joint_names,
+        (k_e, k_de),
+        inertia,
+        *zoh_pd_limits(inertia, k_e, k_de),
+        coupled_flip_limit(mass_matrices, k_de),
+        measured,
+        scan,
+        table,
+        threshold,
+    )
 
 
 def rate_figure(studies: list[ScenarioStudy], path: Path) -> Path:
@@ -258,11 +305,29 @@ def rate_figure(studies: list[ScenarioStudy], path: Path) -> Path:
     figure, axis = plt.subplots(figsize=(9, 5.5))
     for i, study in enumerate(studies):  # tab20: a distinct colour for up to 20 scenarios
         c, colour = study.convergence, plt.cm.tab20(i % 20)
-        axis.plot(c.rates, 1e3 * np.asarray(c.values), marker="o", color=colour, linestyle=("-", "--")[i % 2], label=study.name)
-        axis.plot([c.rate], [1e3 * c.value], marker="*", markersize=14, color=colour,
-                  markerfacecolor="white" if not c.converged else colour)
-    axis.set(xscale="log", yscale="log", xlabel="control rate [Hz]", ylabel="tool-path error RMS [mm]",
-             title="Tool-path error vs control rate (ZOH); ★ = converged rate (hollow: cap reached)")
+        axis.plot(
+            c.rates,
+            1e3 * np.asarray(c.values),
+            marker="o",
+            color=colour,
+            linestyle=("-", "--")[i % 2],
+            label=study.name,
+        )
+        axis.plot(
+            [c.rate],
+            [1e3 * c.value],
+            marker="*",
+            markersize=14,
+            color=colour,
+            markerfacecolor="white" if not c.converged else colour,
+        )
+    axis.set(
+        xscale="log",
+        yscale="log",
+        xlabel="control rate [Hz]",
+        ylabel="tool-path error RMS [mm]",
+        title="Tool-path error vs control rate (ZOH); ★ = converged rate (hollow: cap reached)",
+    )
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(fontsize=7, loc="best", ncol=2)
     path.parent.mkdir(parents=True, exist_ok=True)

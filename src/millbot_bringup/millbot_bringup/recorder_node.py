@@ -11,27 +11,34 @@ plant reports finished/fault and the topics are quiet for ``drain_s``), ``flush_
 ``end_wait_s`` (at the end, wait this much longer for plan topics not yet recorded and plant streams behind
 the newest stamp: late DDS discovery or repair, see recording).
 """
+
 from __future__ import annotations
 
 import importlib
 
-from millbot_dynamics.parameters import Parameter, non_negative, positive
-from millbot_dynamics.ros_support import read_parameters, run, subscription
 from rclpy.node import Node
 
 from millbot_common.messages import RECORDED_TOPICS, TopicSpec
+from millbot_dynamics.parameters import Parameter, non_negative, positive
+from millbot_dynamics.ros_support import read_parameters, run, subscription
+
 from .recording import Recorder
 
 RECORDER_SCHEMA = (
-    Parameter("output", "", "bag directory to create (must not exist)",
-              lambda v: None if v.strip() else "must name the bag directory"),
+    Parameter(
+        "output",
+        "",
+        "bag directory to create (must not exist)",
+        lambda v: None if v.strip() else "must name the bag directory",
+    ),
     Parameter("run_info", "", "YAML of the scenario and every node's resolved parameters"),
     Parameter("stop_when_finished", False, "stop once /millbot/plant_status is finished/fault and drained"),
     Parameter("drain_s", 0.5, "quiet time after the plant's end before closing [s]", non_negative),
     Parameter("flush_period_s", 0.5, "longest time written data waits before reaching the file [s]", positive),
     Parameter("end_wait_s", 5.0, "extra wait at the end for missing plan topics or lagging streams [s]", non_negative),
-    Parameter("data_timeout_s", 10.0, "close and exit when no message came for this long mid-run [s] (0: never)",
-              non_negative),
+    Parameter(
+        "data_timeout_s", 10.0, "close and exit when no message came for this long mid-run [s] (0: never)", non_negative
+    ),
 )
 
 
@@ -48,9 +55,15 @@ class RecorderNode(Node):
         super().__init__("recorder")
         values = read_parameters(self, RECORDER_SCHEMA)
         self.exit_code = 0
-        self.recorder = Recorder(values["output"], values["run_info"], stop_when_finished=values["stop_when_finished"],
-                                 drain_s=values["drain_s"], flush_period_s=values["flush_period_s"],
-                                 data_timeout_s=values["data_timeout_s"], end_wait_s=values["end_wait_s"])
+        self.recorder = Recorder(
+            values["output"],
+            values["run_info"],
+            stop_when_finished=values["stop_when_finished"],
+            drain_s=values["drain_s"],
+            flush_period_s=values["flush_period_s"],
+            data_timeout_s=values["data_timeout_s"],
+            end_wait_s=values["end_wait_s"],
+        )
         for spec in RECORDED_TOPICS:
             subscription(self, message_class(spec.msgtype), spec.name, self._callback(spec), raw=True)
         self.create_timer(min(0.1, values["flush_period_s"]), self.recorder.writer.flush_if_due)
@@ -61,6 +74,7 @@ class RecorderNode(Node):
             warning = self.recorder.on_message(spec.name, raw)
             if warning:
                 self.get_logger().warn(warning)
+
         return on_message
 
     def close(self) -> None:

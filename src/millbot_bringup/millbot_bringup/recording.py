@@ -25,6 +25,7 @@ reason ``no data for <s> s (plant gone?)``, bag closed, marked incomplete. A pla
 waited for ``end_wait_s`` longer (the planner may still be there; seen once in 100 fault-test runs under load:
 the plant was killed 0.1 s into the run, before the recorder's slow discovery of the planner delivered it).
 """
+
 from __future__ import annotations
 
 import time
@@ -34,8 +35,9 @@ from pathlib import Path
 import yaml
 
 from millbot_common import cdr
-from .bagio import BagWriter
 from millbot_common.messages import TOPIC_BY_NAME, decode_string, message_time_ns
+
+from .bagio import BagWriter
 
 END_STATES = ("finished", "fault", "stopped")  # the plant's end states on /millbot/plant_status
 PLAN_TOPICS = ("/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info", "/robot_description")
@@ -45,9 +47,18 @@ PLANT_STREAMS = ("/clock", "/joint_states", "/millbot/cutting_wrench", "/millbot
 class Recorder:
     """Writes incoming serialized messages into one bag with simulation-time log times."""
 
-    def __init__(self, bag_dir: str | Path, run_info_yaml: str = "", *, stop_when_finished: bool = False,
-                 drain_s: float = 0.5, flush_period_s: float = 0.5, data_timeout_s: float = 0.0,
-                 end_wait_s: float = 0.0, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        bag_dir: str | Path,
+        run_info_yaml: str = "",
+        *,
+        stop_when_finished: bool = False,
+        drain_s: float = 0.5,
+        flush_period_s: float = 0.5,
+        data_timeout_s: float = 0.0,
+        end_wait_s: float = 0.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         try:  # checked before the bag directory is created
             yaml.safe_load(run_info_yaml)
         except yaml.YAMLError as exc:
@@ -114,8 +125,12 @@ class Recorder:
     @property
     def silent(self) -> bool:
         """The streams started, the plant has not reported its end, and nothing arrived for ``data_timeout_s``."""
-        return (self.data_timeout_s > 0 and self.streaming and self.end_state is None
-                and self.clock() - self.last_message >= self.data_timeout_s)
+        return (
+            self.data_timeout_s > 0
+            and self.streaming
+            and self.end_state is None
+            and self.clock() - self.last_message >= self.data_timeout_s
+        )
 
     @property
     def done(self) -> bool:
@@ -158,7 +173,8 @@ class Recorder:
         nothing is missing at the end: the stop reason then names what is); returns the stop reason."""
         state = (self.end_state or {}).get("state")
         reason = {"finished": "finished", "fault": f"fault: {(self.end_state or {}).get('message', '')}"}.get(
-            state, f"no data for {self.data_timeout_s:g} s (plant gone?)" if self.silent else "stopped")
+            state, f"no data for {self.data_timeout_s:g} s (plant gone?)" if self.silent else "stopped"
+        )
         missing = self.missing_at_end() if self.end_wait_s > 0 and state == "finished" else []
         if missing:
             reason = f"finished, but {', '.join(missing)} did not arrive completely"

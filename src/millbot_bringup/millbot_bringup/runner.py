@@ -14,6 +14,7 @@ killed node leaves in /dev/shm, see ``shm``).
 command line of each node. They are public so that nodes can be started elsewhere with the very same
 files, e.g. on separate machines (docs/MULTIHOST.md; ``millbot run --params-only``).
 """
+
 from __future__ import annotations
 
 import os
@@ -68,8 +69,14 @@ def write_node_params(scenario: Scenario, out_dir: Path) -> dict[str, Path]:
     parameters = {node: dict(values) for node, values in scenario.node_parameters.items()}
     for node in ("plant", "controller"):  # step 0 waits until the recorder is subscribed (plant_node docstring)
         parameters[node]["wait_for_recorders"] = 1
-    parameters["recorder"] = {"output": str(out_dir / "bag"), "run_info": scenario.to_yaml(), "stop_when_finished": True}
-    return {name: write_params_file(out_dir / "params" / f"{name}.yaml", name, parameters[name]) for name, _, _ in NODES}
+    parameters["recorder"] = {
+        "output": str(out_dir / "bag"),
+        "run_info": scenario.to_yaml(),
+        "stop_when_finished": True,
+    }
+    return {
+        name: write_params_file(out_dir / "params" / f"{name}.yaml", name, parameters[name]) for name, _, _ in NODES
+    }
 
 
 def node_command(name: str, params_file: Path) -> list[str]:
@@ -127,7 +134,9 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
     shm_before = shm.fastdds_files()
     children: list[Child] = []
     interrupted: list[int] = []
-    previous = {s: signal.signal(s, lambda number, _f: interrupted.append(number)) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {
+        s: signal.signal(s, lambda number, _f: interrupted.append(number)) for s in (signal.SIGINT, signal.SIGTERM)
+    }
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     progress = Progress()
     monitor = _monitor(progress)
@@ -137,8 +146,9 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
             log = out_dir / "logs" / f"{name}.log"
             log.parent.mkdir(parents=True, exist_ok=True)
             with open(log, "w") as sink:
-                process = subprocess.Popen(node_command(name, params_file), stdout=sink, stderr=subprocess.STDOUT,
-                                           start_new_session=True)
+                process = subprocess.Popen(
+                    node_command(name, params_file), stdout=sink, stderr=subprocess.STDOUT, start_new_session=True
+                )
             children.append(Child(name, process, log))
         started, last_print = time.monotonic(), 0.0
         recorder = children[0]
@@ -167,17 +177,25 @@ def run_scenario(scenario: Scenario, out_dir: Path, quiet: bool = False, timeout
                 raise RunError(f"run did not finish within {timeout_s} s (sim time {progress.sim_time:.3f} s)")
             if not quiet and time.monotonic() - last_print > (0.5 if sys.stderr.isatty() else 10.0):
                 total = total or float(progress.status.get("duration", 0.0) or 0.0)
-                print(f"\r{scenario.name}: {_bar(progress.sim_time, total or 1.0)}", end="" if sys.stderr.isatty() else "\n",
-                      file=sys.stderr, flush=True)
+                print(
+                    f"\r{scenario.name}: {_bar(progress.sim_time, total or 1.0)}",
+                    end="" if sys.stderr.isatty() else "\n",
+                    file=sys.stderr,
+                    flush=True,
+                )
                 last_print = time.monotonic()
         if not quiet:
             print(f"\r{scenario.name}: {_bar(progress.sim_time, progress.sim_time)} done", file=sys.stderr, flush=True)
         return bag
     except KeyboardInterrupt:
         _stop(children)
-        written = (f"the bag {bag} is closed and marked incomplete" if (bag / "metadata.yaml").is_file() else
-                   f"the bag {bag} was not closed (millbot compare --recover reads it)" if bag.exists() else
-                   "no bag was written (the recorder had not started)")
+        written = (
+            f"the bag {bag} is closed and marked incomplete"
+            if (bag / "metadata.yaml").is_file()
+            else f"the bag {bag} was not closed (millbot compare --recover reads it)"
+            if bag.exists()
+            else "no bag was written (the recorder had not started)"
+        )
         raise RunError(f"interrupted (Ctrl-C): every node stopped, {written}") from None
     finally:
         _stop(children)

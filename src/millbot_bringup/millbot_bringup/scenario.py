@@ -6,6 +6,7 @@ bad values are errors naming the file and the key) and ``Scenario.node_parameter
 parameter dict of every node, exactly what the generated ``--params-file`` of each node contains.
 ``settings`` (the command line's ``--set KEY=VALUE``) change single keys before the same validation.
 """
+
 from __future__ import annotations
 
 import math
@@ -15,12 +16,12 @@ from typing import Any, Sequence
 
 import yaml
 
+from millbot_cutting import PRESETS, EndMill
 from millbot_dynamics.config_lookup import resolve_config
-from millbot_dynamics.parameters import ParameterError, validate
 from millbot_dynamics.model import load_robot
+from millbot_dynamics.parameters import ParameterError, validate
 from millbot_dynamics.plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from millbot_fuzzy_ctrl.parameters import parse_parameters, read_parameters_file
-from millbot_cutting import PRESETS, EndMill
 from millbot_planner.planner_config import PLANNER_SCHEMA, check_plan_rate
 
 
@@ -33,11 +34,16 @@ def preset_parameters(name: str) -> tuple[dict[str, Any], float]:
     """(cutting.* parameters in the schema's units, spindle rpm) of a millbot_cutting preset (seed000/002/004)."""
     setup = PRESETS[name]()
     tool, cut = setup.tool, setup.cut
-    cutting = {"cutting.tool": "end_mill" if isinstance(tool, EndMill) else "ball_end_mill",
-               "cutting.diameter_mm": _millimetres(tool.diameter), "cutting.flutes": tool.flutes,
-               "cutting.helix_deg": round(math.degrees(tool.helix_angle), 9), "cutting.radial_width_mm": _millimetres(cut.radial_width),
-               "cutting.axial_depth_mm": _millimetres(cut.axial_depth), "cutting.feed_per_tooth_mm": _millimetres(cut.feed_per_tooth),
-               "cutting.down_milling": cut.down_milling}
+    cutting = {
+        "cutting.tool": "end_mill" if isinstance(tool, EndMill) else "ball_end_mill",
+        "cutting.diameter_mm": _millimetres(tool.diameter),
+        "cutting.flutes": tool.flutes,
+        "cutting.helix_deg": round(math.degrees(tool.helix_angle), 9),
+        "cutting.radial_width_mm": _millimetres(cut.radial_width),
+        "cutting.axial_depth_mm": _millimetres(cut.axial_depth),
+        "cutting.feed_per_tooth_mm": _millimetres(cut.feed_per_tooth),
+        "cutting.down_milling": cut.down_milling,
+    }
     return cutting, round(setup.spindle_rpm, 9)
 
 
@@ -69,8 +75,16 @@ class Scenario:
 
     def to_yaml(self) -> str:
         """The scenario and the resolved parameters of every node (for /millbot/run_info)."""
-        return yaml.safe_dump({"scenario": self.raw, "source": self.source, "controller_file": self.controller_file,
-                               "settings": list(self.settings), "parameters": self.node_parameters}, sort_keys=True)
+        return yaml.safe_dump(
+            {
+                "scenario": self.raw,
+                "source": self.source,
+                "controller_file": self.controller_file,
+                "settings": list(self.settings),
+                "parameters": self.node_parameters,
+            },
+            sort_keys=True,
+        )
 
 
 def _fail(source: str, key: str, what: str) -> ParameterError:
@@ -173,26 +187,44 @@ def _expand(data: dict, source: str, label: str, settings: tuple[str, ...]) -> S
     recorded = disturbance.get("disturbance.recorded_csv")
     if recorded:  # relative names: next to the scenario, else in config/cutting
         near = Path(source).parent / recorded
-        disturbance["disturbance.recorded_csv"] = str(near if near.is_file() else resolve_config("millbot_cutting", recorded))
+        disturbance["disturbance.recorded_csv"] = str(
+            near if near.is_file() else resolve_config("millbot_cutting", recorded)
+        )
     deviation = _section(data, "initial_deviation", label)
     unknown_dev = sorted(set(deviation) - {"joint", "tool_mm"})
     if unknown_dev:
         raise _fail(label, f"scenario.initial_deviation.{unknown_dev[0]}", "unknown key (known: joint, tool_mm)")
-    plant = {**common, "mode": data.get("mode", "lockstep"), "control_rate": rate, "duration": data.get("duration", 0.0),
-             **_section(data, "plant", label), **cutting, **disturbance}
+    plant = {
+        **common,
+        "mode": data.get("mode", "lockstep"),
+        "control_rate": rate,
+        "duration": data.get("duration", 0.0),
+        **_section(data, "plant", label),
+        **cutting,
+        **disturbance,
+    }
     if "joint" in deviation:
         plant["initial_deviation_joint"] = deviation["joint"]
     if "tool_mm" in deviation:
         plant["initial_deviation_tool_mm"] = deviation["tool_mm"]
     default_plan_rate = min(DEFAULT_PLAN_RATE, rate) if isinstance(rate, (int, float)) else DEFAULT_PLAN_RATE
-    planner = {**common, "control_rate": rate, "plan_rate": data.get("plan_rate", default_plan_rate),
-               "duration": data.get("duration", 0.0),
-               "spindle_rpm": spindle_rpm,
-               "flutes": cutting["cutting.flutes"], "feed_per_tooth_mm": cutting["cutting.feed_per_tooth_mm"],
-               **{f"toolpath.{k}": v for k, v in _section(data, "toolpath", label).items()},
-               **_section(data, "planner", label)}
+    planner = {
+        **common,
+        "control_rate": rate,
+        "plan_rate": data.get("plan_rate", default_plan_rate),
+        "duration": data.get("duration", 0.0),
+        "spindle_rpm": spindle_rpm,
+        "flutes": cutting["cutting.flutes"],
+        "feed_per_tooth_mm": cutting["cutting.feed_per_tooth_mm"],
+        **{f"toolpath.{k}": v for k, v in _section(data, "toolpath", label).items()},
+        **_section(data, "planner", label),
+    }
     controller_file = str(data.get("controller", "fuzzy.yaml"))
-    controller_path = Path(controller_file) if Path(controller_file).is_file() else resolve_config("millbot_fuzzy_ctrl", controller_file)
+    controller_path = (
+        Path(controller_file)
+        if Path(controller_file).is_file()
+        else resolve_config("millbot_fuzzy_ctrl", controller_file)
+    )
     try:
         n_joints = load_robot(robot).n_joints
     except ValueError as exc:
@@ -200,13 +232,21 @@ def _expand(data: dict, source: str, label: str, settings: tuple[str, ...]) -> S
     controller_values, lines = read_parameters_file(controller_path)
     overrides = _section(data, "controller_overrides", label)
     controller = {**controller_values, **overrides}
-    parse_parameters(controller_values, n_joints, source=str(controller_path), lines=lines, base_dir=controller_path.parent)
+    parse_parameters(
+        controller_values, n_joints, source=str(controller_path), lines=lines, base_dir=controller_path.parent
+    )
     if overrides:  # a bad override is the scenario's fault, not the controller file's
-        parse_parameters(controller, n_joints, source=f"{label}: scenario.controller_overrides on {controller_path.name}",
-                         base_dir=controller_path.parent)
+        parse_parameters(
+            controller,
+            n_joints,
+            source=f"{label}: scenario.controller_overrides on {controller_path.name}",
+            base_dir=controller_path.parent,
+        )
     coefficient_file = controller.get("controller.cutting_coefficients")
     if coefficient_file not in (None, "case1", "case2", "none") and not Path(coefficient_file).is_absolute():
-        controller["controller.cutting_coefficients"] = str(controller_path.parent / coefficient_file)  # as the file meant it
+        controller["controller.cutting_coefficients"] = str(
+            controller_path.parent / coefficient_file
+        )  # as the file meant it
     controller = {**controller, **common, **cutting}
     where = lambda node: f"{label} (node {node})"  # noqa: E731
     node_parameters = {
@@ -219,5 +259,12 @@ def _expand(data: dict, source: str, label: str, settings: tuple[str, ...]) -> S
         check_plan_rate(node_parameters["planner"]["plan_rate"], node_parameters["planner"]["control_rate"])
     except ValueError as exc:
         raise _fail(label, "scenario.plan_rate", str(exc)) from exc
-    return Scenario(str(data.get("name", Path(source).stem)), str(data.get("description", "")), source,
-                    str(controller_path), node_parameters, data, settings)
+    return Scenario(
+        str(data.get("name", Path(source).stem)),
+        str(data.get("description", "")),
+        source,
+        str(controller_path),
+        node_parameters,
+        data,
+        settings,
+    )

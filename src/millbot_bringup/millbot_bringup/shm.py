@@ -8,6 +8,7 @@ writer re-creates without one. Here a file is in use while a live process maps i
 (/proc/<pid>/maps, /proc/<pid>/fd), whatever its name; a file is identified by name and inode, so a port
 re-created under an old name counts as new.
 """
+
 from __future__ import annotations
 
 import os
@@ -40,11 +41,11 @@ def process_shm_files(pid: int | str, shm_dir: Path = SHM_DIR) -> set[str]:
             fields = line.split(maxsplit=5)  # address perms offset device inode [path]
             path = fields[5] if len(fields) == 6 else ""
             if path.startswith(prefix):
-                names.add(path[len(prefix):].removesuffix(" (deleted)"))
+                names.add(path[len(prefix) :].removesuffix(" (deleted)"))
         for fd in os.scandir(f"/proc/{pid}/fd"):
             target = os.readlink(fd.path)
             if target.startswith(prefix):
-                names.add(target[len(prefix):])
+                names.add(target[len(prefix) :])
     except OSError:  # the process ended while we looked
         pass
     return {name for name in names if FASTDDS_FILE.match(name)}

@@ -5,6 +5,7 @@ with the very parameters and message-rounded values the nodes see (trajectory ti
 plan_info through YAML), so a lockstep `millbot run` and `millbot sim` of one scenario give the same numbers.
 The result is written as a bag with the same topics as the recorder's, so `millbot compare` reads both.
 """
+
 from __future__ import annotations
 
 import time
@@ -15,6 +16,7 @@ import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
 
+from millbot_common.messages import RUN_INFO_TOPIC, ns_to_seconds
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.parameters import ParameterError
 from millbot_dynamics.plant_run import PlanSummary, PlantRun
@@ -24,7 +26,6 @@ from millbot_fuzzy_ctrl.parameters import parse_parameters
 from millbot_planner.planner_config import PlannedRun, plan_run
 
 from .bagio import COMPLETE_KEY, ControllerState, JointSeries, Run, Series, ToolPath, Trajectory, write_run
-from millbot_common.messages import RUN_INFO_TOPIC, ns_to_seconds
 from .scenario import Scenario
 
 
@@ -57,7 +58,9 @@ def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None) -> 
     plans made, by planner parameters, for the next call (studies that run many scenarios on one plan)."""
     params = scenario.node_parameters
     if params["plant"]["mode"] != "lockstep":
-        raise ParameterError(f"{scenario.source}: millbot sim runs lockstep only (scenario.mode is {params['plant']['mode']!r})")
+        raise ParameterError(
+            f"{scenario.source}: millbot sim runs lockstep only (scenario.mode is {params['plant']['mode']!r})"
+        )
     robot = load_robot(params["plant"]["robot"])
     key = yaml.safe_dump(params["planner"], sort_keys=True)
     planned = plans.get(key) if plans is not None else None
@@ -79,14 +82,34 @@ def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None) -> 
     for k in range(steps):
         state = plant.state
         tau, q_d, qd_d, block[k] = controller.compute(int(stamps[k]) / 1e9, state.q, state.qd)
-        for name, value in (("q", state.q), ("qd", state.qd), ("applied", state.applied_torque), ("command", tau),
-                            ("q_d", q_d), ("qd_d", qd_d), ("force", state.generalized_force)):
+        for name, value in (
+            ("q", state.q),
+            ("qd", state.qd),
+            ("applied", state.applied_torque),
+            ("command", tau),
+            ("q_d", q_d),
+            ("qd_d", qd_d),
+            ("force", state.generalized_force),
+        ):
             series[name][k] = value
         wrench[k] = state.tool_wrench
         if k + 1 < steps:
             plant.step(tau)
-    return SimResult(planned, stamps, series["q"], series["qd"], series["applied"], series["command"], series["q_d"],
-                     series["qd_d"], block, wrench, series["force"], config.kind, time.perf_counter() - started)
+    return SimResult(
+        planned,
+        stamps,
+        series["q"],
+        series["qd"],
+        series["applied"],
+        series["command"],
+        series["q_d"],
+        series["qd_d"],
+        block,
+        wrench,
+        series["force"],
+        config.kind,
+        time.perf_counter() - started,
+    )
 
 
 def as_run(result: SimResult, scenario: Scenario) -> Run:
@@ -96,11 +119,23 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
     t, plan_t = ns_to_seconds(stamps), ns_to_seconds(np.round(planned.plan.t * 1e9).astype(np.int64))
     trajectory = planned.trajectory
     steps = len(stamps)
-    counts = {topic: steps for topic in ("/clock", "/joint_states", "/millbot/command", "/millbot/controller_state",
-                                         "/millbot/cutting_wrench", "/millbot/generalized_force")}
-    counts.update({topic: 1 for topic in ("/millbot/plan_info", "/robot_description", "/millbot/plant_status",
-                                          RUN_INFO_TOPIC)})
-    counts.update({topic: int(planned.info["trajectory_chunks"]) for topic in ("/millbot/trajectory", "/millbot/tool_path")})
+    counts = {
+        topic: steps
+        for topic in (
+            "/clock",
+            "/joint_states",
+            "/millbot/command",
+            "/millbot/controller_state",
+            "/millbot/cutting_wrench",
+            "/millbot/generalized_force",
+        )
+    }
+    counts.update(
+        {topic: 1 for topic in ("/millbot/plan_info", "/robot_description", "/millbot/plant_status", RUN_INFO_TOPIC)}
+    )
+    counts.update(
+        {topic: int(planned.info["trajectory_chunks"]) for topic in ("/millbot/trajectory", "/millbot/tool_path")}
+    )
     return Run(
         bag=Path(f"{scenario.name} (millbot sim)"),
         joint_states=JointSeries(t, result.q, result.qd, result.applied_torque, names, ("",)),

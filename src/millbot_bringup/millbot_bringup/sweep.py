@@ -19,6 +19,7 @@ bag. A point whose complete bag already holds the same settings is not run again
 fails is reported with its error and does not stop the others; Ctrl-C stops the running points (their
 partial output is removed) and keeps the finished ones.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -46,6 +47,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
+
 from millbot_dynamics.parameters import ParameterError  # noqa: E402
 
 from .bagio import BagError, read_run  # noqa: E402
@@ -53,7 +55,14 @@ from .compare import analyse_run, metrics  # noqa: E402
 from .scenario import load_scenario, parse_setting  # noqa: E402
 
 SWEEP_KEYS = ("scenario", "duration", "grid", "points", "heatmap")
-METRICS = ("tool_rms_mm", "tool_max_mm", "tool_orientation_rms_rad", "settling_time_s", "joint_error_max", "torque_peak_max")
+METRICS = (
+    "tool_rms_mm",
+    "tool_max_mm",
+    "tool_orientation_rms_rad",
+    "settling_time_s",
+    "joint_error_max",
+    "torque_peak_max",
+)
 GRACE_S = 10.0
 
 
@@ -127,7 +136,9 @@ def load_sweep(path: str | Path) -> Sweep:
     if not isinstance(scenario, str) or not scenario:
         raise SweepError(f"{source}: key 'sweep.scenario': the base scenario (a name or a file) is required")
     duration = data.get("duration")
-    if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float)) or not duration > 0):
+    if duration is not None and (
+        isinstance(duration, bool) or not isinstance(duration, (int, float)) or not duration > 0
+    ):
         raise SweepError(f"{source}: key 'sweep.duration': must be a number > 0, got {duration!r}")
     points = _grid_points(source, data.get("grid") or {}) + _listed_points(source, data.get("points") or [])
     if not points:
@@ -146,8 +157,14 @@ def load_sweep(path: str | Path) -> Sweep:
         except (ParameterError, ValueError, OSError) as exc:
             raise SweepError(f"{source}: point {i} ({' '.join(point.settings)}): {exc}") from exc
     keys = tuple(dict.fromkeys(key for point in points for key, _ in point.values))
-    return Sweep(source, scenario, None if duration is None else float(duration), tuple(points), keys,
-                 _heatmap(source, data.get("heatmap"), keys, data.get("grid") or {}))
+    return Sweep(
+        source,
+        scenario,
+        None if duration is None else float(duration),
+        tuple(points),
+        keys,
+        _heatmap(source, data.get("heatmap"), keys, data.get("grid") or {}),
+    )
 
 
 def _check_key(source: str, where: str, key: Any) -> str:
@@ -181,7 +198,9 @@ def _listed_points(source: str, listed: Any) -> list[Point]:
     for i, entry in enumerate(listed):
         if not isinstance(entry, dict) or not entry:
             raise SweepError(f"{source}: key 'sweep.points[{i}]': must be a non-empty mapping of keys to values")
-        points.append(Point(tuple((_check_key(source, f"key 'sweep.points[{i}]'", key), value) for key, value in entry.items())))
+        points.append(
+            Point(tuple((_check_key(source, f"key 'sweep.points[{i}]'", key), value) for key, value in entry.items()))
+        )
     return points
 
 
@@ -193,7 +212,9 @@ def _heatmap(source: str, spec: Any, keys: tuple[str, ...], grid: dict) -> tuple
         raise SweepError(f"{source}: key 'sweep.heatmap': must be {{x: KEY, y: KEY, value: METRIC}} (value optional)")
     for axis in ("x", "y"):
         if spec[axis] not in keys:
-            raise SweepError(f"{source}: key 'sweep.heatmap.{axis}': '{spec[axis]}' is not a key of the sweep ({list(keys)})")
+            raise SweepError(
+                f"{source}: key 'sweep.heatmap.{axis}': '{spec[axis]}' is not a key of the sweep ({list(keys)})"
+            )
     value = spec.get("value", "tool_rms_mm")
     if value not in METRICS:
         raise SweepError(f"{source}: key 'sweep.heatmap.value': unknown metric {value!r} (known: {list(METRICS)})")
@@ -206,9 +227,14 @@ def _heatmap(source: str, spec: Any, keys: tuple[str, ...], grid: dict) -> tuple
 def point_row(bag: Path) -> dict[str, float]:
     """The `millbot compare` metrics of one point's bag."""
     m = metrics(analyse_run(read_run(bag), bag.parent.name))
-    return {"tool_rms_mm": 1e3 * m.tool_position_error_rms_m, "tool_max_mm": 1e3 * m.tool_position_error_max_m,
-            "tool_orientation_rms_rad": m.tool_orientation_error_rms_rad, "settling_time_s": m.settling_time_s,
-            "joint_error_max": float(np.max(m.position_error_max)), "torque_peak_max": float(np.max(m.torque_peak))}
+    return {
+        "tool_rms_mm": 1e3 * m.tool_position_error_rms_m,
+        "tool_max_mm": 1e3 * m.tool_position_error_max_m,
+        "tool_orientation_rms_rad": m.tool_orientation_error_rms_rad,
+        "settling_time_s": m.settling_time_s,
+        "joint_error_max": float(np.max(m.position_error_max)),
+        "torque_peak_max": float(np.max(m.torque_peak)),
+    }
 
 
 def _finished(bag: Path, point: Point) -> bool:
@@ -257,7 +283,9 @@ def _sigint_deferred():
     finally:
         signal.signal(signal.SIGINT, previous)
         if received:
-            signal.raise_signal(signal.SIGINT)  # now handled as the caller's handler says (KeyboardInterrupt by default)
+            signal.raise_signal(
+                signal.SIGINT
+            )  # now handled as the caller's handler says (KeyboardInterrupt by default)
 
 
 class _Progress:
@@ -272,13 +300,18 @@ class _Progress:
         done = sum(o.status in ("done", "skipped") for o in outcomes.values())
         failed = sum(o.status == "failed" for o in outcomes.values())
         filled = int(30 * (done + failed) / self.total)
-        print(f"\rsweep: [{'#' * filled}{' ' * (30 - filled)}] {done + failed}/{self.total} points"
-              f"{f', {failed} failed' if failed else ''} ({time.monotonic() - self.started:.0f} s)",
-              end="", file=sys.stderr, flush=True)
+        print(
+            f"\rsweep: [{'#' * filled}{' ' * (30 - filled)}] {done + failed}/{self.total} points"
+            f"{f', {failed} failed' if failed else ''} ({time.monotonic() - self.started:.0f} s)",
+            end="",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
-def run_sweep(sweep: Sweep, out: Path, workers: int | None = None, ray_address: str | None = None,
-              quiet: bool = False) -> list[Outcome]:
+def run_sweep(
+    sweep: Sweep, out: Path, workers: int | None = None, ray_address: str | None = None, quiet: bool = False
+) -> list[Outcome]:
     """Run every point not already finished (local processes, or Ray tasks at ``ray_address``), then write
     ``sweep.csv`` and the heat map; returns one Outcome per point, in the sweep's order."""
     points_dir = out / "points"
@@ -315,8 +348,9 @@ def run_sweep(sweep: Sweep, out: Path, workers: int | None = None, ray_address: 
     return ordered
 
 
-def _run_local(sweep: Sweep, todo: list[Point], points_dir: Path, workers: int, outcomes: dict[Point, Outcome],
-               progress: _Progress) -> None:
+def _run_local(
+    sweep: Sweep, todo: list[Point], points_dir: Path, workers: int, outcomes: dict[Point, Outcome], progress: _Progress
+) -> None:
     """One `millbot sim` process per point, at most ``workers`` at once; Ctrl-C stops them all."""
     pending, running = list(todo), {}
     try:
@@ -326,9 +360,13 @@ def _run_local(sweep: Sweep, todo: list[Point], points_dir: Path, workers: int, 
                     point = pending.pop(0)
                     partial = points_dir / f"{point.name}.partial"
                     log = open(points_dir / f"{point.name}.partial.log", "w+")
-                    child = subprocess.Popen(sim_command(sweep, point, partial), stdout=log, stderr=subprocess.STDOUT,
-                                             start_new_session=True,  # its own group: Ctrl-C here stops it through us
-                                             preexec_fn=_die_with_parent)
+                    child = subprocess.Popen(
+                        sim_command(sweep, point, partial),
+                        stdout=log,
+                        stderr=subprocess.STDOUT,
+                        start_new_session=True,  # its own group: Ctrl-C here stops it through us
+                        preexec_fn=_die_with_parent,
+                    )
                     running[point] = (child, log, time.monotonic())
             time.sleep(0.05)
             for point, (child, log, started) in list(running.items()):
@@ -346,8 +384,9 @@ def _run_local(sweep: Sweep, todo: list[Point], points_dir: Path, workers: int, 
                 else:
                     shutil.rmtree(partial, ignore_errors=True)
                     lines = [line for line in text.strip().splitlines() if line.strip()]
-                    outcomes[point] = Outcome(point, "failed", lines[-1] if lines else f"exit {child.returncode}",
-                                              time.monotonic() - started)
+                    outcomes[point] = Outcome(
+                        point, "failed", lines[-1] if lines else f"exit {child.returncode}", time.monotonic() - started
+                    )
                 progress.show(outcomes)
     finally:
         _stop(running, points_dir)
@@ -371,8 +410,9 @@ def _stop(running: dict, points_dir: Path) -> None:
         shutil.rmtree(points_dir / f"{point.name}.partial", ignore_errors=True)
 
 
-def _run_ray(sweep: Sweep, todo: list[Point], points_dir: Path, address: str, outcomes: dict[Point, Outcome],
-             progress: _Progress) -> None:
+def _run_ray(
+    sweep: Sweep, todo: list[Point], points_dir: Path, address: str, outcomes: dict[Point, Outcome], progress: _Progress
+) -> None:
     """One Ray task per point on the cluster at ``address``; the driver writes the returned bags."""
     import ray
 
@@ -414,9 +454,16 @@ def write_table(sweep: Sweep, outcomes: Sequence[Outcome], path: Path) -> Path:
         writer.writerow(["point", *sweep.keys, "status", "error", "wall_s", *METRICS])
         for o in outcomes:
             values = dict(o.point.values)
-            writer.writerow([o.point.name, *(_yaml_value(values[k]) if k in values else "" for k in sweep.keys), o.status,
-                             o.error, "" if math.isnan(o.wall_s) else f"{o.wall_s:.2f}",
-                             *(f"{o.row[m]:.6g}" if o.row else "" for m in METRICS)])
+            writer.writerow(
+                [
+                    o.point.name,
+                    *(_yaml_value(values[k]) if k in values else "" for k in sweep.keys),
+                    o.status,
+                    o.error,
+                    "" if math.isnan(o.wall_s) else f"{o.wall_s:.2f}",
+                    *(f"{o.row[m]:.6g}" if o.row else "" for m in METRICS),
+                ]
+            )
     return path
 
 

@@ -12,6 +12,7 @@ structs inside one message (trajectory points, path poses) are decoded the same 
 repeat with a fixed stride once the 8-byte alignment phase repeats (after one or two elements).
 rosbags' own (per-message) deserializer is the independent reference in the tests.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
@@ -61,7 +62,7 @@ class Cursor:
         end = self.position + 4
         if end > len(self.buffer):
             raise CdrError(f"message ends at byte {len(self.buffer)} inside a length field at byte {self.position}")
-        value = int.from_bytes(self.buffer[self.position:end], "little")
+        value = int.from_bytes(self.buffer[self.position : end], "little")
         self.position = end
         return value
 
@@ -71,7 +72,7 @@ class Cursor:
         end = self.position + size
         if size == 0 or end > len(self.buffer):
             raise CdrError(f"bad string of length {size} at byte {self.position}")
-        text = bytes(self.buffer[self.position:end - 1]).decode()
+        text = bytes(self.buffer[self.position : end - 1]).decode()
         self.position = end
         return text
 
@@ -118,7 +119,7 @@ class Template:
         """Boolean mask of the bytes that hold numbers (True) versus the skeleton (False)."""
         mask = np.zeros(self.size, dtype=bool)
         for f in self.fields.values():
-            mask[f.offset - self.start:f.offset - self.start + f.nbytes] = True
+            mask[f.offset - self.start : f.offset - self.start + f.nbytes] = True
         return mask
 
 
@@ -203,7 +204,7 @@ def _gather(rows: np.ndarray, template: Template) -> dict[str, np.ndarray]:
     out = {}
     for name, f in template.fields.items():
         begin = f.offset - template.start
-        block = np.ascontiguousarray(rows[:, begin:begin + f.nbytes])
+        block = np.ascontiguousarray(rows[:, begin : begin + f.nbytes])
         out[name] = block.view(f.dtype).reshape(len(rows), f.count)
     return out
 
@@ -238,7 +239,7 @@ class Records:
 
     def __getitem__(self, i: int) -> bytes:
         start = int(self.starts[i])
-        return self.buffer[start:start + int(self.sizes[i])].tobytes()
+        return self.buffer[start : start + int(self.sizes[i])].tobytes()
 
     def rows(self, index: np.ndarray, size: int) -> np.ndarray:
         """The messages ``index`` (all of ``size`` bytes) as a (len(index), size) uint8 matrix."""
@@ -302,10 +303,10 @@ def encode_rows(template: Template, arrays: Mapping[str, np.ndarray]) -> list[by
         values = np.asarray(values, dtype=f.dtype).reshape(n_rows, -1)
         if values.shape[1] != f.count:
             raise CdrError(f"field '{name}' needs {f.count} values per message, got {values.shape[1]}")
-        rows[:, f.offset:f.offset + f.nbytes] = values.view(np.uint8).reshape(n_rows, f.nbytes)
+        rows[:, f.offset : f.offset + f.nbytes] = values.view(np.uint8).reshape(n_rows, f.nbytes)
     flat = rows.tobytes()
     size = template.size
-    return [flat[i * size:(i + 1) * size] for i in range(n_rows)]
+    return [flat[i * size : (i + 1) * size] for i in range(n_rows)]
 
 
 def _single(buffer: bytes | memoryview, fields: Mapping[str, Field]) -> dict[str, np.ndarray]:
@@ -355,13 +356,22 @@ def _sequence(cursor: Cursor, count: int, element: Callable[[Cursor], None], wha
         period = parsed[period_start:]
         stride = cursor.position - base
         n_groups = min((count - period_start) // len(period), (len(buffer) - base) // stride)
-        template = Template(bytes(buffer[base:base + stride]),
-                            {f"{j}.{k}": f for j, fields in enumerate(period) for k, f in fields.items()}, base)
+        template = Template(
+            bytes(buffer[base : base + stride]),
+            {f"{j}.{k}": f for j, fields in enumerate(period) for k, f in fields.items()},
+            base,
+        )
         rows = np.frombuffer(buffer, dtype=np.uint8, count=n_groups * stride, offset=base).reshape(n_groups, stride)
         if _skeleton_matches(rows, template).all():
             gathered = _gather(rows, template)
-            pieces.append({name: np.stack([gathered[f"{j}.{name}"] for j in range(len(period))], axis=1)
-                           .reshape(n_groups * len(period), -1) for name in period[0]})
+            pieces.append(
+                {
+                    name: np.stack([gathered[f"{j}.{name}"] for j in range(len(period))], axis=1).reshape(
+                        n_groups * len(period), -1
+                    )
+                    for name in period[0]
+                }
+            )
             cursor.position = base + n_groups * stride
             pieces += _one_by_one(cursor, count - period_start - n_groups * len(period), element)
         else:
@@ -373,8 +383,13 @@ def _sequence(cursor: Cursor, count: int, element: Callable[[Cursor], None], wha
         raise CdrError(f"{what}: elements have different sequence lengths") from exc
 
 
-def encode_sequence(sample: bytes, prefix: Callable[[Cursor], None], element: Callable[[Cursor], None], count: int,
-                    arrays: Mapping[str, np.ndarray]) -> bytes:
+def encode_sequence(
+    sample: bytes,
+    prefix: Callable[[Cursor], None],
+    element: Callable[[Cursor], None],
+    count: int,
+    arrays: Mapping[str, np.ndarray],
+) -> bytes:
     """A message whose last field is a sequence of ``count`` structs, from ``sample``: the same message serialized
     (e.g. by rosbags) with min(count, SAMPLE_ELEMENTS) elements; element numbers from ``arrays`` (count, width).
 
@@ -400,17 +415,17 @@ def encode_sequence(sample: bytes, prefix: Callable[[Cursor], None], element: Ca
     buffer = bytearray(sample)
     if count > n_sample:
         phases = [(start - HEADER_SIZE) % 8 for start in starts]
-        first = next(i for i, phase in enumerate(phases) if phase in phases[i + 1:])
+        first = next(i for i, phase in enumerate(phases) if phase in phases[i + 1 :])
         length = phases.index(phases[first], first + 1) - first
         base, stride = starts[first], starts[first + length] - starts[first]
         groups, rest = divmod(count - first, length)
-        buffer = bytearray(sample[:base] + sample[base:base + stride] * groups + sample[base:starts[first + rest]])
+        buffer = bytearray(sample[:base] + sample[base : base + stride] * groups + sample[base : starts[first + rest]])
         layout = [(j, 0) for j in range(first)] + [(j, stride) for j in range(first, first + length)]
-    buffer[count_at:count_at + 4] = count.to_bytes(4, "little")
+    buffer[count_at : count_at + 4] = count.to_bytes(4, "little")
     index = np.arange(count)
     period = sum(1 for _, stride in layout if stride)
     for j, stride in layout:
-        members = index[j::period] if stride else index[j:j + 1]
+        members = index[j::period] if stride else index[j : j + 1]
         for name, f in fields[j].items():
             if f.count == 0:
                 continue
@@ -445,7 +460,10 @@ def stamp_seconds(arrays: Mapping[str, np.ndarray], name: str = "stamp") -> np.n
 
 def stamp_nanoseconds(arrays: Mapping[str, np.ndarray], name: str = "stamp") -> np.ndarray:
     """Integer nanoseconds of a decoded Time field."""
-    return arrays[name + "_sec"].astype(np.int64).ravel() * 1_000_000_000 + arrays[name + "_nanosec"].astype(np.int64).ravel()
+    return (
+        arrays[name + "_sec"].astype(np.int64).ravel() * 1_000_000_000
+        + arrays[name + "_nanosec"].astype(np.int64).ravel()
+    )
 
 
 def decode_joint_trajectory(raw: bytes | memoryview) -> JointTrajectoryArrays:
@@ -463,8 +481,13 @@ def decode_joint_trajectory(raw: bytes | memoryview) -> JointTrajectoryArrays:
         values = points[name]
         return values if values.shape[1] else np.zeros((n_points, len(names)))
 
-    return JointTrajectoryArrays(names, _seconds(points["time_from_start_sec"], points["time_from_start_nanosec"]),
-                                 joint_array("positions"), joint_array("velocities"), joint_array("accelerations"))
+    return JointTrajectoryArrays(
+        names,
+        _seconds(points["time_from_start_sec"], points["time_from_start_nanosec"]),
+        joint_array("positions"),
+        joint_array("velocities"),
+        joint_array("accelerations"),
+    )
 
 
 @dataclass(frozen=True)

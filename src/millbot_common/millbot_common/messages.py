@@ -5,6 +5,7 @@ carry the same type descriptions ``ros2 bag`` would. The ``encode_*`` functions 
 series at once (one template message, numbers filled in with numpy); they are what the in-process
 simulation and the tests use to write bags without DDS.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -73,9 +74,17 @@ _UNSET = QosTime(0, 0)
 
 def offered_qos(spec: TopicSpec) -> Qos:
     """The publisher QoS of the topic table: reliable, keep last ``spec.depth``, transient local if latched."""
-    return Qos(QosHistory.KEEP_LAST, spec.depth, QosReliability.RELIABLE,
-               QosDurability.TRANSIENT_LOCAL if spec.latched else QosDurability.VOLATILE,
-               _UNSET, _UNSET, QosLiveliness.AUTOMATIC, _UNSET, False)
+    return Qos(
+        QosHistory.KEEP_LAST,
+        spec.depth,
+        QosReliability.RELIABLE,
+        QosDurability.TRANSIENT_LOCAL if spec.latched else QosDurability.VOLATILE,
+        _UNSET,
+        _UNSET,
+        QosLiveliness.AUTOMATIC,
+        _UNSET,
+        False,
+    )
 
 
 def seconds_to_ns(seconds: Any) -> np.ndarray:
@@ -117,18 +126,28 @@ def _template(msg: Any, msgtype: str) -> cdr.Template:
     return cdr.template_of(msgtype, TYPESTORE.serialize_cdr(msg, msgtype))
 
 
-def encode_joint_states(stamps_ns: np.ndarray, names: Sequence[str], position: np.ndarray, velocity: np.ndarray,
-                        effort: np.ndarray, frame_id: str = "") -> list[bytes]:
+def encode_joint_states(
+    stamps_ns: np.ndarray,
+    names: Sequence[str],
+    position: np.ndarray,
+    velocity: np.ndarray,
+    effort: np.ndarray,
+    frame_id: str = "",
+) -> list[bytes]:
     """sensor_msgs/JointState series (/joint_states or /millbot/command, frame_id = law name)."""
     n = len(names)
-    arrays = {"position": np.asarray(position, float), "velocity": np.asarray(velocity, float),
-              "effort": np.asarray(effort, float)}
+    arrays = {
+        "position": np.asarray(position, float),
+        "velocity": np.asarray(velocity, float),
+        "effort": np.asarray(effort, float),
+    }
     for key, values in arrays.items():
         if values.shape != (len(stamps_ns), n):
             raise ValueError(f"JointState {key} must have shape ({len(stamps_ns)}, {n}), got {values.shape}")
     zeros = np.zeros(n)
-    msg = TYPESTORE.types[JOINT_STATE](header=_header(frame_id), name=list(names), position=zeros,
-                                       velocity=zeros, effort=zeros)
+    msg = TYPESTORE.types[JOINT_STATE](
+        header=_header(frame_id), name=list(names), position=zeros, velocity=zeros, effort=zeros
+    )
     return cdr.encode_rows(_template(msg, JOINT_STATE), {**_time_arrays(stamps_ns, "stamp"), **arrays})
 
 
@@ -137,8 +156,11 @@ def float64_multi_array(data_rows: np.ndarray, dims: Sequence[tuple[str, int, in
     data_rows = np.asarray(data_rows, float)
     t = TYPESTORE.types
     layout = t["std_msgs/msg/MultiArrayLayout"](
-        dim=[t["std_msgs/msg/MultiArrayDimension"](label=label, size=size, stride=stride) for label, size, stride in dims],
-        data_offset=data_offset)
+        dim=[
+            t["std_msgs/msg/MultiArrayDimension"](label=label, size=size, stride=stride) for label, size, stride in dims
+        ],
+        data_offset=data_offset,
+    )
     msg = t[FLOAT64_MULTI_ARRAY](layout=layout, data=np.zeros(data_rows.shape[1]))
     return cdr.encode_rows(_template(msg, FLOAT64_MULTI_ARRAY), {"data": data_rows})
 
@@ -164,10 +186,13 @@ def encode_wrenches(stamps_ns: np.ndarray, wrench: np.ndarray, frame_id: str = "
     """/millbot/cutting_wrench: geometry_msgs/WrenchStamped, wrench = [Fx Fy Fz Mx My Mz] in frame E."""
     t = TYPESTORE.types
     zero = t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
-    msg = t["geometry_msgs/msg/WrenchStamped"](header=_header(frame_id),
-                                                wrench=t["geometry_msgs/msg/Wrench"](force=zero, torque=zero))
-    return cdr.encode_rows(_template(msg, "geometry_msgs/msg/WrenchStamped"),
-                           {**_time_arrays(stamps_ns, "stamp"), "wrench": np.asarray(wrench, float)})
+    msg = t["geometry_msgs/msg/WrenchStamped"](
+        header=_header(frame_id), wrench=t["geometry_msgs/msg/Wrench"](force=zero, torque=zero)
+    )
+    return cdr.encode_rows(
+        _template(msg, "geometry_msgs/msg/WrenchStamped"),
+        {**_time_arrays(stamps_ns, "stamp"), "wrench": np.asarray(wrench, float)},
+    )
 
 
 def encode_clock(stamps_ns: np.ndarray) -> list[bytes]:
@@ -199,8 +224,14 @@ def _sample_count(count: int) -> int:
     return min(count, cdr.SAMPLE_ELEMENTS)
 
 
-def encode_trajectory(joint_names: Sequence[str], time_from_start: np.ndarray, positions: np.ndarray,
-                      velocities: np.ndarray, accelerations: np.ndarray, frame_id: str = "") -> bytes:
+def encode_trajectory(
+    joint_names: Sequence[str],
+    time_from_start: np.ndarray,
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    accelerations: np.ndarray,
+    frame_id: str = "",
+) -> bytes:
     """/millbot/trajectory: trajectory_msgs/JointTrajectory of waypoints (one plan chunk), built from the arrays.
 
     rosbags serializes a sample of at most cdr.SAMPLE_ELEMENTS zero points, ``cdr.encode_sequence`` tiles it: the
@@ -210,13 +241,23 @@ def encode_trajectory(joint_names: Sequence[str], time_from_start: np.ndarray, p
     n = len(joint_names)
     zeros = np.zeros(n)
     point = t["trajectory_msgs/msg/JointTrajectoryPoint"](
-        positions=zeros, velocities=zeros, accelerations=zeros, effort=np.zeros(0),
-        time_from_start=t["builtin_interfaces/msg/Duration"](sec=0, nanosec=0))
-    msg = t["trajectory_msgs/msg/JointTrajectory"](header=_header(frame_id), joint_names=list(joint_names),
-                                                    points=[point] * _sample_count(len(stamps)))
+        positions=zeros,
+        velocities=zeros,
+        accelerations=zeros,
+        effort=np.zeros(0),
+        time_from_start=t["builtin_interfaces/msg/Duration"](sec=0, nanosec=0),
+    )
+    msg = t["trajectory_msgs/msg/JointTrajectory"](
+        header=_header(frame_id), joint_names=list(joint_names), points=[point] * _sample_count(len(stamps))
+    )
     sample = bytes(TYPESTORE.serialize_cdr(msg, "trajectory_msgs/msg/JointTrajectory"))
-    arrays = {"positions": positions, "velocities": velocities, "accelerations": accelerations,
-              "time_from_start_sec": stamps // NANOSECONDS, "time_from_start_nanosec": stamps % NANOSECONDS}
+    arrays = {
+        "positions": positions,
+        "velocities": velocities,
+        "accelerations": accelerations,
+        "time_from_start_sec": stamps // NANOSECONDS,
+        "time_from_start_nanosec": stamps % NANOSECONDS,
+    }
     return cdr.encode_sequence(sample, cdr.trajectory_prefix, cdr.trajectory_point, len(stamps), arrays)
 
 
@@ -225,11 +266,18 @@ def encode_path(stamps_ns: np.ndarray, positions: np.ndarray, quaternions: np.nd
     arrays (like ``encode_trajectory``)."""
     t = TYPESTORE.types
     stamps = np.asarray(stamps_ns, np.int64).reshape(-1)
-    pose = t["geometry_msgs/msg/PoseStamped"](header=_header(frame_id), pose=t["geometry_msgs/msg/Pose"](
-        position=t["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
-        orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)))
+    pose = t["geometry_msgs/msg/PoseStamped"](
+        header=_header(frame_id),
+        pose=t["geometry_msgs/msg/Pose"](
+            position=t["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
+            orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+        ),
+    )
     msg = t["nav_msgs/msg/Path"](header=_header(frame_id), poses=[pose] * _sample_count(len(stamps)))
     sample = bytes(TYPESTORE.serialize_cdr(msg, "nav_msgs/msg/Path"))
-    arrays = {"stamp_sec": stamps // NANOSECONDS, "stamp_nanosec": stamps % NANOSECONDS,
-              "pose": np.hstack([np.asarray(positions, float).reshape(-1, 3), np.asarray(quaternions, float).reshape(-1, 4)])}
+    arrays = {
+        "stamp_sec": stamps // NANOSECONDS,
+        "stamp_nanosec": stamps % NANOSECONDS,
+        "pose": np.hstack([np.asarray(positions, float).reshape(-1, 3), np.asarray(quaternions, float).reshape(-1, 4)]),
+    }
     return cdr.encode_sequence(sample, cdr.path_prefix, cdr.pose_stamped, len(stamps), arrays)

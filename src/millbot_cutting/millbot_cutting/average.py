@@ -11,6 +11,7 @@ h, feed S_z and immersion [phi_st, phi_ex] (seed 000 Eqs. 21-26 integrated in cl
 
 each evaluated between p = phi_st and p = phi_ex.
 """
+
 from __future__ import annotations
 
 import math
@@ -30,14 +31,18 @@ def average_forces(tool: EndMill, coefficients: Coefficients, cut: Cut) -> tuple
     k, feed = coefficients, cut.feed_per_tooth
 
     def antiderivative(p: float) -> np.ndarray:
-        return np.array([
-            feed / 4 * (k.tangential_cutting * math.cos(2 * p) - k.radial_cutting * (2 * p - math.sin(2 * p)))
-            - k.tangential_edge * math.sin(p) + k.radial_edge * math.cos(p),
-            feed / 4 * (k.tangential_cutting * (2 * p - math.sin(2 * p)) + k.radial_cutting * math.cos(2 * p))
-            - k.tangential_edge * math.cos(p) - k.radial_edge * math.sin(p),
-            k.axial_cutting * feed * math.cos(p) - k.axial_edge * p,
-            tool.radius * (-k.tangential_cutting * feed * math.cos(p) + k.tangential_edge * p),
-        ])
+        return np.array(
+            [
+                feed / 4 * (k.tangential_cutting * math.cos(2 * p) - k.radial_cutting * (2 * p - math.sin(2 * p)))
+                - k.tangential_edge * math.sin(p)
+                + k.radial_edge * math.cos(p),
+                feed / 4 * (k.tangential_cutting * (2 * p - math.sin(2 * p)) + k.radial_cutting * math.cos(2 * p))
+                - k.tangential_edge * math.cos(p)
+                - k.radial_edge * math.sin(p),
+                k.axial_cutting * feed * math.cos(p) - k.axial_edge * p,
+                tool.radius * (-k.tangential_cutting * feed * math.cos(p) + k.tangential_edge * p),
+            ]
+        )
 
     mean = tool.flutes * cut.axial_depth / (2 * math.pi) * (antiderivative(exit_) - antiderivative(entry))
     return tuple(float(v) for v in mean)

@@ -6,6 +6,7 @@ edge coefficients are identified from average forces).  Seed 000 Table 5 gives t
 ("case 1", "case 2"); seed 004 cites its coefficients from a reference without values, so the same sets
 are used for the ball-end mill.  User sets are read from YAML in mm-based units (``from_yaml``).
 """
+
 from __future__ import annotations
 
 import math
@@ -43,17 +44,26 @@ class Coefficients:
     name: str = ""
 
     def __post_init__(self) -> None:
-        for field in ("tangential_cutting", "radial_cutting", "axial_cutting",
-                      "tangential_edge", "radial_edge", "axial_edge"):
+        for field in (
+            "tangential_cutting",
+            "radial_cutting",
+            "axial_cutting",
+            "tangential_edge",
+            "radial_edge",
+            "axial_edge",
+        ):
             value = getattr(self, field)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"Coefficients {self.name!r}: {field} must be a finite number, got {value!r}")
         if self.tangential_cutting <= 0.0:
-            raise ValueError(f"Coefficients {self.name!r}: tangential_cutting must be > 0, got {self.tangential_cutting!r}")
+            raise ValueError(
+                f"Coefficients {self.name!r}: tangential_cutting must be > 0, got {self.tangential_cutting!r}"
+            )
 
     @classmethod
-    def from_mm_units(cls, name: str, ktc: float, krc: float, kac: float,
-                      kte: float, kre: float, kae: float) -> Coefficients:
+    def from_mm_units(
+        cls, name: str, ktc: float, krc: float, kac: float, kte: float, kre: float, kae: float
+    ) -> Coefficients:
         """Set given in N/mm^2 (cutting) and N/mm (edge), as printed in seed 000 Table 5."""
         c, e = CUTTING_UNITS["N/mm^2"], EDGE_UNITS["N/mm"]
         return cls(ktc * c, krc * c, kac * c, kte * e, kre * e, kae * e, name)

@@ -6,6 +6,7 @@ radius r sits at r (sin phi, cos phi, .) and cuts a chip of thickness S_z sin(ph
 Eq. 26), which is positive on the front half 0 < phi < pi.  In down milling (seed 000 §6) the material
 lies on the -y_E side: the strip -R <= y <= -R + B; in up milling on the +y_E side: R - B <= y <= R.
 """
+
 from __future__ import annotations
 
 import math
@@ -38,7 +39,8 @@ class Cut:
             raise ValueError(f"Cut: down_milling must be a bool, got {self.down_milling!r}")
 
     def immersion_limits(self, tool_radius: float, disk_radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Entry and exit angles [phi_st, phi_ex] of disks of radius r; phi_st = inf where a disk misses the material."""
+        """Entry and exit angles [phi_st, phi_ex] of disks of radius r; phi_st = inf where a disk misses the
+        material."""
         if self.radial_width > 2.0 * tool_radius * (1.0 + 1e-12):
             raise ValueError(
                 f"Cut: radial_width {self.radial_width!r} m exceeds the cutter diameter {2.0 * tool_radius!r} m"

@@ -14,6 +14,7 @@ workpiece on tool), in this order:
    runs, restartable integrators), and the disturbance is the same signal at every control rate (at 1 kHz the
    period index is the control step).
 """
+
 from __future__ import annotations
 
 import csv
@@ -27,8 +28,19 @@ import numpy as np
 _COLUMNS = ("t", "Fx", "Fy", "Fz", "Mz")
 _TIME_UNITS = {"s": 1.0, "ms": 1e-3}
 _FORCE_UNITS = {"N": 1.0, "kN": 1e3}
-_MOMENT_UNITS = {"N*m": 1.0, "N.m": 1.0, "N·m": 1.0, "Nm": 1.0, "kN*m": 1e3, "kN.m": 1e3, "kN·m": 1e3,
-                 "N*mm": 1e-3, "N.mm": 1e-3, "N·mm": 1e-3, "Nmm": 1e-3}
+_MOMENT_UNITS = {
+    "N*m": 1.0,
+    "N.m": 1.0,
+    "N·m": 1.0,
+    "Nm": 1.0,
+    "kN*m": 1e3,
+    "kN.m": 1e3,
+    "kN·m": 1e3,
+    "N*mm": 1e-3,
+    "N.mm": 1e-3,
+    "N·mm": 1e-3,
+    "Nmm": 1e-3,
+}
 _UNITS = {"t": _TIME_UNITS, "Fx": _FORCE_UNITS, "Fy": _FORCE_UNITS, "Fz": _FORCE_UNITS, "Mz": _MOMENT_UNITS}
 _HEADER_CELL = re.compile(r"^\s*(\w+)\s*[\[(]\s*([^\])]+?)\s*[\])]\s*$")  # "Fx [N]" or "Fx (N)"
 _MODES = ("replace", "add")
@@ -59,8 +71,11 @@ class RecordedWrench:
             text = path.read_text()
         except OSError as exc:
             raise ValueError(f"{path}: cannot read force recording ({exc.strerror})") from exc
-        rows = [(n, row) for n, row in enumerate(csv.reader(text.splitlines()), start=1)
-                if row and not row[0].lstrip().startswith("#") and any(cell.strip() for cell in row)]
+        rows = [
+            (n, row)
+            for n, row in enumerate(csv.reader(text.splitlines()), start=1)
+            if row and not row[0].lstrip().startswith("#") and any(cell.strip() for cell in row)
+        ]
         if not rows:
             raise ValueError(f"{path}: empty force recording (expected header {', '.join(_COLUMNS)} with units)")
         header_line, header = rows[0]
@@ -73,7 +88,9 @@ class RecordedWrench:
                 try:
                     values[i, order[j]] = float(cell) * factors[j]
                 except ValueError:
-                    raise ValueError(f"{path}:{line}: column '{header[j].strip()}' value {cell!r} is not a number") from None
+                    raise ValueError(
+                        f"{path}:{line}: column '{header[j].strip()}' value {cell!r} is not a number"
+                    ) from None
                 if not math.isfinite(values[i, order[j]]):
                     raise ValueError(f"{path}:{line}: column '{header[j].strip()}' value {cell!r} is not finite")
         if values.shape[0] < 2:

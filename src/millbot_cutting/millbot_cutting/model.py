@@ -10,7 +10,8 @@ Frames and signs
   -Omega z_E.  The spindle angle theta(t) = Omega t (seed 000 Eq. 24) therefore grows in the cutter's turning
   sense; at theta = 0 the tip of flute 1 points along +y_E.
 * Flute i (1..Z), disk at height z: immersion theta_i(z) = theta + theta_pi - psi(z), theta_pi = (1 - i) 2 pi / Z
-  (Eq. 24), chip a = S_z sin(theta_i) sin(kappa) (Eq. 26), chip width db = dz / sin(kappa), so a db = S_z sin(theta_i) dz;
+  (Eq. 24), chip a = S_z sin(theta_i) sin(kappa) (Eq. 26), chip width db = dz / sin(kappa), so a db = S_z sin(theta_i)
+  dz;
   dF_u = K_uc a db + K_ue dS (Eq. 25) with dS the unwound edge length (dz on a flat flute, R dkappa on the ball).
 * Returned wrench: force and moment the WORKPIECE EXERTS ON THE TOOL (F_c, M_c of seed 000 Eq. 13), in E,
   moments about the tool axis through O_E (the tool tip).  On the 8-DOF system the opposite wrench
@@ -29,6 +30,7 @@ a fixed linear map of the per-element basis [s c, c, s^2, s, 1] (masked by engag
 (``weights``) is built once per (tool, coefficients, cut) and one matrix product evaluates any number of
 angles.  ``CuttingModel`` is immutable; ``CuttingWorkspace`` holds the reusable buffers.
 """
+
 from __future__ import annotations
 
 import functools
@@ -72,13 +74,15 @@ class CuttingModel:
         cut_z = chip * (k.radial_cutting * cos_k - k.axial_cutting * sin_k)
         edge_z = d.edge_length * (k.radial_edge * cos_k - k.axial_edge * sin_k)
         zero = np.zeros_like(chip)
-        per_disk = np.array([  # [basis, output, disk]
-            [-cut_t, -cut_u, zero, zero],  # s c
-            [-edge_t, -edge_u, zero, zero],  # c
-            [-cut_u, cut_t, zero, zero],  # s^2
-            [-edge_u, edge_t, cut_z, d.radius * cut_t],  # s
-            [zero, zero, edge_z, d.radius * edge_t],  # engaged
-        ])
+        per_disk = np.array(
+            [  # [basis, output, disk]
+                [-cut_t, -cut_u, zero, zero],  # s c
+                [-edge_t, -edge_u, zero, zero],  # c
+                [-cut_u, cut_t, zero, zero],  # s^2
+                [-edge_u, edge_t, cut_z, d.radius * cut_t],  # s
+                [zero, zero, edge_z, d.radius * edge_t],  # engaged
+            ]
+        )
         z = tool.flutes
         weights = np.tile(per_disk.transpose(0, 2, 1), (1, z, 1)).reshape(_BASIS * z * d.height.size, 4)
         pitch = (1.0 - np.arange(1, z + 1)) * _TWO_PI / z  # theta_pi of Eq. 24
@@ -108,8 +112,8 @@ class CuttingModel:
         out = np.empty((angles.size, 4))
         ws = self.workspace(min(batch, angles.size))
         for start in range(0, angles.size, batch):
-            chunk = angles[start:start + batch]
-            out[start:start + chunk.size] = self._evaluate(chunk, ws.trimmed(chunk.size))
+            chunk = angles[start : start + batch]
+            out[start : start + chunk.size] = self._evaluate(chunk, ws.trimmed(chunk.size))
         return out
 
     def force_at(self, spindle_angle: float, workspace: CuttingWorkspace) -> np.ndarray:
@@ -158,8 +162,9 @@ class CuttingWorkspace:
 
     def trimmed(self, angles: int) -> CuttingWorkspace:
         """View of the first ``angles`` rows (for the last, shorter batch)."""
-        return CuttingWorkspace(*(buf[:angles] for buf in
-                                  (self.angle, self.immersion, self.engaged, self.scratch, self.basis)))
+        return CuttingWorkspace(
+            *(buf[:angles] for buf in (self.angle, self.immersion, self.engaged, self.scratch, self.basis))
+        )
 
 
 @functools.lru_cache(maxsize=64)
@@ -184,8 +189,7 @@ def tool_forces_at(tool: Tool, coefficients: Coefficients, cut: Cut, spindle_ang
     return model.force_at(spindle_angle, workspace)
 
 
-def cutting_wrench(tool: Tool, coefficients: Coefficients, cut: Cut, spindle_angle: float,
-                   engaged: bool) -> np.ndarray:
+def cutting_wrench(tool: Tool, coefficients: Coefficients, cut: Cut, spindle_angle: float, engaged: bool) -> np.ndarray:
     """[Fx, Fy, Fz, Mx, My, Mz] the workpiece exerts on the tool in E (seed 000 Eq. 13); zero when not engaged.
 
     Mx = My = 0: seed 000 §6 and seed 004 §V ignore the small tilting moments of the cutting forces.

@@ -16,6 +16,7 @@ Seed 002 Table 4 (ball-end mill): D = 20 mm, Z = 4, n = 1200 rpm, S_z = 0.1 mm, 
 
 ``PRESETS`` names them for scenarios (``cutting: {preset: seed000}``).
 """
+
 from __future__ import annotations
 
 import math
@@ -81,5 +82,8 @@ def seed002_setup() -> MillingSetup:
     return _ball_end_groove(20 * _MM, 4, 0.5 * _MM, 1200.0)
 
 
-PRESETS: dict[str, Callable[[], MillingSetup]] = {"seed000": seed000_setup, "seed002": seed002_setup,
-                                                  "seed004": seed004_setup}
+PRESETS: dict[str, Callable[[], MillingSetup]] = {
+    "seed000": seed000_setup,
+    "seed002": seed002_setup,
+    "seed004": seed004_setup,
+}

@@ -5,6 +5,7 @@ Heights ``z`` are measured along the tool axis from the tool tip (z = 0) towards
 velocity -Omega z_E) and carries right-hand helical flutes, so a flute point at height z lags the flute
 tip by the radial lag angle psi(z) = z tan(beta) / R (constant lead; seed 000 Eq. 24).
 """
+
 from __future__ import annotations
 
 import math
@@ -127,9 +128,7 @@ class BallEndMill:
         )
         if axial_depth <= radius:
             return ball
-        return AxialDisks.concatenate(
-            [ball, _cylinder_disks(radius, self.helix_angle, radius, axial_depth, count)]
-        )
+        return AxialDisks.concatenate([ball, _cylinder_disks(radius, self.helix_angle, radius, axial_depth, count)])
 
 
 Tool = EndMill | BallEndMill

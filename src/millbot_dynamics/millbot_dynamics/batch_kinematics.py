@@ -18,6 +18,7 @@ Model/Data split: ``ChainGeometry`` is the immutable model (built once per robot
 caches it); ``RelativeKinematics`` holds the per-batch results. Vectors are stored component-first
 (shape (3, …, N)) so that every operation runs over contiguous rows of N numbers.
 """
+
 from __future__ import annotations
 
 import weakref
@@ -36,15 +37,15 @@ ARM_JOINTS = 6
 class ChainGeometry:
     """Constant geometry of the chain seen from the jig frame: DH rows, tool frame, arm base, platform axes."""
 
-    d: np.ndarray               # (6,) DH offsets d_i (m)
-    a: np.ndarray               # (6,) DH lengths a_i (m)
-    cos_alpha: np.ndarray       # (6,) cos α_i
-    sin_alpha: np.ndarray       # (6,) sin α_i
-    tool_rotation: np.ndarray   # (3, 3) {}^6C_E
-    tool_offset: np.ndarray     # (3,) {}^6r_E (m)
-    base_rotation: np.ndarray   # (3, 3) {}^dC_0 (constant: the jig only translates)
-    base_origin: np.ndarray     # (3,) {}^dr_0 at zero platform displacement (m)
-    platform_axes: np.ndarray   # (3, P) platform joint axes in the jig frame (P = 0 or 2)
+    d: np.ndarray  # (6,) DH offsets d_i (m)
+    a: np.ndarray  # (6,) DH lengths a_i (m)
+    cos_alpha: np.ndarray  # (6,) cos α_i
+    sin_alpha: np.ndarray  # (6,) sin α_i
+    tool_rotation: np.ndarray  # (3, 3) {}^6C_E
+    tool_offset: np.ndarray  # (3,) {}^6r_E (m)
+    base_rotation: np.ndarray  # (3, 3) {}^dC_0 (constant: the jig only translates)
+    base_origin: np.ndarray  # (3,) {}^dr_0 at zero platform displacement (m)
+    platform_axes: np.ndarray  # (3, P) platform joint axes in the jig frame (P = 0 or 2)
 
     @property
     def n_joints(self) -> int:
@@ -53,8 +54,11 @@ class ChainGeometry:
 
 
 def chain_geometry(description: RobotDescription) -> ChainGeometry:
-    """The constant chain geometry of a description (the Pinocchio model of model.py, seed 004 Eq. 10, seed 000 Eq. 4)."""
-    if description.has_platform:  # {}^0A_d(q) = 0A_0' · Π_j (offset_j · Trans(axis_j q_j)): rotation constant, origin affine in q
+    """The constant chain geometry of a description (the Pinocchio model of model.py, seed 004 Eq. 10, seed 000 Eq.
+    4)."""
+    if (
+        description.has_platform
+    ):  # {}^0A_d(q) = 0A_0' · Π_j (offset_j · Trans(axis_j q_j)): rotation constant, origin affine in q
         rotation, origin = description.platform_base[:3, :3], description.platform_base[:3, 3]
         world_axes = []
         for link in description.platform:
@@ -93,16 +97,17 @@ def robot_geometry(robot: RobotModel) -> ChainGeometry:
 class RelativeKinematics:
     """Tool pose and relative Jacobian of N configurations in the jig frame, with the arm columns J̇q̇ needs."""
 
-    rotation: np.ndarray      # (N, 3, 3) {}^dC_E
-    position: np.ndarray      # (N, 3) {}^dr_E (m)
-    jacobian: np.ndarray      # (N, 6, n) relative geometric Jacobian [linear; angular], jig frame
-    axes: np.ndarray          # (3, 6, N) arm joint axes z_i (the angular arm columns)
-    levers: np.ndarray        # (3, 6, N) z_i × (p − p_i) (the linear arm columns)
+    rotation: np.ndarray  # (N, 3, 3) {}^dC_E
+    position: np.ndarray  # (N, 3) {}^dr_E (m)
+    jacobian: np.ndarray  # (N, 6, n) relative geometric Jacobian [linear; angular], jig frame
+    axes: np.ndarray  # (3, 6, N) arm joint axes z_i (the angular arm columns)
+    levers: np.ndarray  # (3, 6, N) z_i × (p − p_i) (the linear arm columns)
 
     def subset(self, rows: np.ndarray) -> RelativeKinematics:
         """The kinematics of the configurations ``rows`` (an index or boolean array) only."""
-        return RelativeKinematics(self.rotation[rows], self.position[rows], self.jacobian[rows], self.axes[..., rows],
-                                  self.levers[..., rows])
+        return RelativeKinematics(
+            self.rotation[rows], self.position[rows], self.jacobian[rows], self.axes[..., rows], self.levers[..., rows]
+        )
 
     def bias_acceleration(self, qd: np.ndarray) -> np.ndarray:
         """(N, 6) J̇q̇ in the jig frame: relative tool acceleration at q̈ = 0 [linear; angular] (seed 002 Eq. 16).
@@ -112,7 +117,7 @@ class RelativeKinematics:
         Jacobi identity) J̇q̇ = Σ_i [ω_{i−1} × u_i + w_i × Σ_{k≥i} u_k;  ω_{i−1} × w_i].
         """
         rates = np.ascontiguousarray(np.asarray(qd, float).T[:ARM_JOINTS])
-        spin, sweep = self.axes * rates, self.levers * rates        # w_i, u_i
+        spin, sweep = self.axes * rates, self.levers * rates  # w_i, u_i
         before, beyond = np.empty_like(spin), np.empty_like(sweep)  # ω_i = ω_{i−1} + w_i (then − w_i), Σ_{k≥i} u_k
         before[:, 0], beyond[:, -1] = spin[:, 0], sweep[:, -1]
         for i in range(1, ARM_JOINTS):  # the running sums of np.cumsum, joint by joint
@@ -140,13 +145,20 @@ def relative_kinematics(geometry: ChainGeometry, q: np.ndarray) -> RelativeKinem
         u = cos_q[i] * x + sin_q[i] * y
         v = cos_q[i] * y - sin_q[i] * x
         position = position + geometry.a[i] * u + geometry.d[i] * z
-        x, y, z = u, geometry.cos_alpha[i] * v + geometry.sin_alpha[i] * z, geometry.cos_alpha[i] * z - geometry.sin_alpha[i] * v
-    frame = np.stack((x, y, z), axis=1)                                           # (3, 3, N) {}^dC_6
+        x, y, z = (
+            u,
+            geometry.cos_alpha[i] * v + geometry.sin_alpha[i] * z,
+            geometry.cos_alpha[i] * z - geometry.sin_alpha[i] * v,
+        )
+    frame = np.stack((x, y, z), axis=1)  # (3, 3, N) {}^dC_6
     tool_point = position + np.einsum("icn,c->in", frame, geometry.tool_offset)
     rotation = np.empty((count, 3, 3))
     for i, j in np.ndindex(3, 3):  # Σ_c frame[i, c] C_E[c, j], summed in order
-        rotation[:, i, j] = (frame[i, 0] * geometry.tool_rotation[0, j] + frame[i, 1] * geometry.tool_rotation[1, j]
-                             + frame[i, 2] * geometry.tool_rotation[2, j])
+        rotation[:, i, j] = (
+            frame[i, 0] * geometry.tool_rotation[0, j]
+            + frame[i, 1] * geometry.tool_rotation[1, j]
+            + frame[i, 2] * geometry.tool_rotation[2, j]
+        )
     levers = cross(axes, tool_point[:, None] - origins)
     jacobian = np.empty((count, 6, geometry.n_joints))
     jacobian[:, :3, :ARM_JOINTS] = levers.transpose(2, 0, 1)

@@ -1,4 +1,5 @@
 """Find a millbot data file: the source tree's config/ when present, else the package's ament share dir."""
+
 from __future__ import annotations
 
 import os

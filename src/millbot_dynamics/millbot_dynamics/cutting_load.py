@@ -6,13 +6,15 @@ about z_E (ψ ≡ 0 when x_E follows the tangent, millbot_planner.spin), taken a
 the force turns with the actual tool. The spindle turns relative to the tool frame E by the plan's law θ(t)
 (seed 000 Eq. 24, one piece per spindle speed), so a tooth sits at θ + ψ in F; the chip load is the planned one,
 S_z = v_f/(n Z) of the programmed feed (Eq. 26; a G-code F word changes it) with the tool's own Z, or, without
-a feed law, the Cut's S_z. Engagement only inside the plan's cutting intervals. The tilting moments Mx, My about the tool tip are left out (seed 000 §6 and seed 004 §V
+a feed law, the Cut's S_z. Engagement only inside the plan's cutting intervals. The tilting moments Mx, My about the
+tool tip are left out (seed 000 §6 and seed 004 §V
 ignore them); Mz about the tool axis is kept. (Scaling S_z with the instantaneous tool velocity was tried and
 rejected: a vibrating tool's velocity dwarfs the 3.3 mm/s feed, and the velocity-driven force then feeds the
 vibration — an artefact, since a real chip depends on the surface left by the previous tooth, not on the tool's
 velocity.) The same class serves the plant (true coefficients) and the ID+PD controller's prediction Q̂ (its own
 coefficients), so PD1 predicts exactly what the plant applies when the disturbance is off.
 """
+
 from __future__ import annotations
 
 import bisect
@@ -56,8 +58,10 @@ class CuttingSchedule:
             times = [piece[0] for piece in getattr(self, name)]
             bad = next((k for k in range(1, len(times)) if times[k] <= times[k - 1]), None)
             if bad is not None:
-                raise ValueError(f"cutting schedule: {name} times must increase, entry {bad} has t = {times[bad]:g} s "
-                                 f"after {times[bad - 1]:g} s")
+                raise ValueError(
+                    f"cutting schedule: {name} times must increase, entry {bad} has t = {times[bad]:g} s "
+                    f"after {times[bad - 1]:g} s"
+                )
         object.__setattr__(self, "_spindle_t", [piece[0] for piece in self.spindle_law])
         object.__setattr__(self, "_feed_t", [piece[0] for piece in self.feed_law])
         object.__setattr__(self, "_heading_t", np.array([t for t, _ in self.feed_heading], float))
@@ -68,8 +72,12 @@ class CuttingSchedule:
         """From the /millbot/plan_info mapping (spindle_law in rpm, cutting_intervals, feed_mm_s, feed_heading)."""
         if "spindle_law" not in info:
             raise ValueError("/millbot/plan_info has no 'spindle_law' (a planner older than this plant?)")
-        return cls(_pieces(info, "spindle_law", (1.0, 1.0, 2.0 * math.pi / 60.0)), _pieces(info, "cutting_intervals", (1.0, 1.0)),
-                   _pieces(info, "feed_mm_s", (1.0, 1e-3)), _pieces(info, "feed_heading", (1.0, 1.0)))
+        return cls(
+            _pieces(info, "spindle_law", (1.0, 1.0, 2.0 * math.pi / 60.0)),
+            _pieces(info, "cutting_intervals", (1.0, 1.0)),
+            _pieces(info, "feed_mm_s", (1.0, 1e-3)),
+            _pieces(info, "feed_heading", (1.0, 1.0)),
+        )
 
     def spindle(self, t: float) -> tuple[float, float]:
         """(θ(t), Ω(t)) of one piece lookup: the spindle's angle relative to the tool frame E (seed 000 Eq. 24)
@@ -151,11 +159,14 @@ class CuttingLoad:
         """The Cut at programmed feed v_f and spindle speed Ω: S_z = 2π v_f / (|Ω| Z) (the setup's without a feed)."""
         if feed is None:
             return self.setup.cut
-        per_tooth = round(feed * 2.0 * math.pi / (abs(spindle_speed) * self.setup.tool.flutes), 15)  # drop v_f ↔ S_z rounding
+        per_tooth = round(
+            feed * 2.0 * math.pi / (abs(spindle_speed) * self.setup.tool.flutes), 15
+        )  # drop v_f ↔ S_z rounding
         return replace(self.setup.cut, feed_per_tooth=per_tooth)
 
-    def evaluate(self, t: float, q: np.ndarray,
-                 disturbance: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def evaluate(
+        self, t: float, q: np.ndarray, disturbance: Callable[[np.ndarray], np.ndarray] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(Q_cut, W_E): generalized cutting force (seed 000 Eq. 20) and the (disturbed) tool-frame wrench."""
         wrench_tool = self.tool_wrench(t)
         if not wrench_tool.any() and disturbance is None:

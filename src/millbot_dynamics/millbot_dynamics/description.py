@@ -4,6 +4,7 @@ The file is in the seeds' units (mm, kg, kg·mm², rad) with an explicit ``units
 returned here is SI (m, kg, kg·m², rad). See config/robots/millbot.yaml for the conventions
 (standard DH, Cardan order Rx·Ry·Rz, inertia products as tensor entries).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -122,9 +123,10 @@ class _Reader:
             raise self.fail(f"{key}.mass", f"must be positive, got {mass}")
         tensor_node = self.get(node, "inertia", key)
         c = {k: self.number(tensor_node, k, f"{key}.inertia") for k in ("xx", "yy", "zz", "xy", "yz", "zx")}
-        tensor = np.array(
-            [[c["xx"], c["xy"], c["zx"]], [c["xy"], c["yy"], c["yz"]], [c["zx"], c["yz"], c["zz"]]]
-        ) * self.inertia_scale
+        tensor = (
+            np.array([[c["xx"], c["xy"], c["zx"]], [c["xy"], c["yy"], c["yz"]], [c["zx"], c["yz"], c["zz"]]])
+            * self.inertia_scale
+        )
         if np.linalg.eigvalsh(tensor).min() <= 0:
             raise self.fail(f"{key}.inertia", "tensor is not positive definite")
         return LinkInertia(mass, self.vector(node, "com", key, 3) * self.length, tensor)
@@ -148,7 +150,9 @@ def load_description(path_or_name: str | Path = "robot6") -> RobotDescription:
         raise DescriptionError(f"{path}: not valid YAML: {exc}") from exc
     units = data.get("units", {}) if isinstance(data, dict) else {}
     if units.get("length") not in LENGTH_SCALE or units.get("inertia") not in INERTIA_SCALE:
-        raise DescriptionError(f"{path}: key 'units': need length in {list(LENGTH_SCALE)} and inertia in {list(INERTIA_SCALE)}")
+        raise DescriptionError(
+            f"{path}: key 'units': need length in {list(LENGTH_SCALE)} and inertia in {list(INERTIA_SCALE)}"
+        )
     if units.get("angle") != "rad":
         raise DescriptionError(f"{path}: key 'units.angle': only 'rad' is supported")
     reader = _Reader(str(path), units["length"], units["inertia"])

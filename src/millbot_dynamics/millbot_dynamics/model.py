@@ -10,6 +10,7 @@ write the same equation with Q = −Q_cut on the left (seed 004 Eq. 18, seed 000
 ``RobotModel`` follows Pinocchio's Model/Data split: the pin.Model is immutable after construction and
 one pin.Data is reused as workspace by every call (a RobotModel is therefore not thread-safe).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -57,7 +58,9 @@ def build_pinocchio_model(description: RobotDescription) -> tuple[pin.Model, Fra
         model.appendBodyToJoint(joint, _inertia(link.mass, link.com, link.inertia, dh_link), pin.SE3.Identity())
         link_frames.append(model.addFrame(pin.Frame(f"link_{i}", joint, 0, _se3(dh_link), pin.FrameType.BODY)))
         parent, placement = joint, dh_link
-    tool = model.addFrame(pin.Frame("tool", parent, link_frames[-1], _se3(placement @ description.tool), pin.FrameType.OP_FRAME))
+    tool = model.addFrame(
+        pin.Frame("tool", parent, link_frames[-1], _se3(placement @ description.tool), pin.FrameType.OP_FRAME)
+    )
 
     if description.has_platform:
         parent, placement = 0, description.platform_base
@@ -66,7 +69,11 @@ def build_pinocchio_model(description: RobotDescription) -> tuple[pin.Model, Fra
             placement = placement @ link.offset
             axis_index = int(np.argmax(link.axis))
             joint = model.addJoint(parent, joint_models[axis_index](), _se3(placement), description.joint_names[6 + k])
-            model.appendBodyToJoint(joint, _inertia(link.inertia.mass, link.inertia.com, link.inertia.inertia, np.eye(4)), pin.SE3.Identity())
+            model.appendBodyToJoint(
+                joint,
+                _inertia(link.inertia.mass, link.inertia.com, link.inertia.inertia, np.eye(4)),
+                pin.SE3.Identity(),
+            )
             link_frames.append(model.addFrame(pin.Frame(link.name, joint, 0, pin.SE3.Identity(), pin.FrameType.BODY)))
             parent, placement = joint, np.eye(4)
         jig = model.addFrame(pin.Frame("jig", parent, link_frames[-1], pin.SE3.Identity(), pin.FrameType.OP_FRAME))
@@ -204,7 +211,8 @@ class RobotModel:
         condition = self.condition_number(q)
         if condition > max_condition:
             raise SingularConfigurationError(
-                f"near-singular configuration: condition number {condition:.3g} > {max_condition:.3g} at q = {np.round(q, 6).tolist()}"
+                f"near-singular configuration: condition number {condition:.3g} > {max_condition:.3g} at q = "
+                f"{np.round(q, 6).tolist()}"
             )
         return condition
 
@@ -246,13 +254,17 @@ class RobotModel:
             raise ValueError(f"wrench must have shape (6,), got {wrench.shape}")
         return self.relative_jacobian(q, in_jig=False).T @ wrench
 
-    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, wrench: np.ndarray | None = None) -> np.ndarray:
+    def inverse_dynamics(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, wrench: np.ndarray | None = None
+    ) -> np.ndarray:
         """τ = M q̈ + C q̇ + G − Q_cut (seed 004 Eq. 18 solved for U), by Pinocchio's RNEA."""
         q = self._q(q)
         tau = pin.rnea(self.model, self.data, q, np.asarray(qd, float), np.asarray(qdd, float)).copy()
         return tau if wrench is None else tau - self.generalized_force(q, wrench)
 
-    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, wrench: np.ndarray | None = None) -> np.ndarray:
+    def forward_dynamics(
+        self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, wrench: np.ndarray | None = None
+    ) -> np.ndarray:
         """q̈ = M⁻¹(τ + Q_cut − C q̇ − G) (seed 004 Eq. 18), by Pinocchio's ABA."""
         q = self._q(q)
         load = np.asarray(tau, float) if wrench is None else np.asarray(tau, float) + self.generalized_force(q, wrench)

@@ -4,6 +4,7 @@ A schema is a tuple of ``Parameter``; ``validate`` turns a flat mapping (ROS par
 section) into checked Python values and rejects unknown names, wrong types, wrong array lengths and
 out-of-range values with a message naming the parameter and where it came from.
 """
+
 from __future__ import annotations
 
 import math
@@ -63,7 +64,9 @@ def _coerce(spec: Parameter, value: Any, where: str) -> Any:
             raise fail("must be a string")
         return value
     if isinstance(default, (list, tuple)):
-        if not isinstance(value, (list, tuple)) or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
+        if not isinstance(value, (list, tuple)) or any(
+            isinstance(v, bool) or not isinstance(v, (int, float)) for v in value
+        ):
             raise fail("must be a list of numbers")
         if any(not math.isfinite(v) for v in value):
             raise fail("must contain finite numbers only")
@@ -71,8 +74,9 @@ def _coerce(spec: Parameter, value: Any, where: str) -> Any:
     raise TypeError(f"unsupported default type for {spec.name}")
 
 
-def validate(schema: Sequence[Parameter], values: Mapping[str, Any], where: str,
-             lengths: Mapping[str, int] | None = None) -> dict[str, Any]:
+def validate(
+    schema: Sequence[Parameter], values: Mapping[str, Any], where: str, lengths: Mapping[str, int] | None = None
+) -> dict[str, Any]:
     """Checked values for every schema entry (defaults filled in); ``lengths`` fixes array lengths by name."""
     known = {spec.name: spec for spec in schema}
     unknown = sorted(set(values) - set(known))

@@ -6,6 +6,7 @@ evaluated from the actual state at the start of each substep and held over that 
 scale, seeded noise held over its own period, or a replayed series — is a function of time, so runs are
 reproducible and the same at every control rate).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -31,7 +32,9 @@ class PlantSettings:
         if not np.isfinite(self.control_rate) or self.control_rate <= 0:
             raise ValueError(f"plant.control_rate must be positive, got {self.control_rate}")
         if abs(1e9 / self.control_rate - round(1e9 / self.control_rate)) > 1e-6:
-            raise ValueError(f"plant.control_rate {self.control_rate} Hz: the period must be a whole number of nanoseconds")
+            raise ValueError(
+                f"plant.control_rate {self.control_rate} Hz: the period must be a whole number of nanoseconds"
+            )
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise ValueError(f"plant.substeps must be an integer >= 1, got {self.substeps}")
         if self.torque_limit is not None and any(not np.isfinite(v) or v <= 0 for v in self.torque_limit):
@@ -64,8 +67,13 @@ class PlantState:
 class Plant:
     """Fixed-step simulator of the robot under drive torques and the cutting load."""
 
-    def __init__(self, robot: RobotModel, settings: PlantSettings, cutting: CuttingLoad | None = None,
-                 disturbance: Disturbance | None = None) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        settings: PlantSettings,
+        cutting: CuttingLoad | None = None,
+        disturbance: Disturbance | None = None,
+    ) -> None:
         self.robot, self.settings, self.cutting, self.disturbance = robot, settings, cutting, disturbance
         n = robot.n_joints
         if settings.torque_limit is not None and len(settings.torque_limit) != n:
@@ -103,6 +111,7 @@ class Plant:
 
         def forward(q: np.ndarray, qd: np.ndarray, drive: np.ndarray) -> np.ndarray:
             return pin.aba(model, data, q, qd, drive).copy()  # q̈ = M⁻¹(τ + Q_cut − C q̇ − G) (seed 004 Eq. 18)
+
         load, wrench = state.generalized_force, state.tool_wrench
         for sub in range(self.settings.substeps):
             if sub > 0:

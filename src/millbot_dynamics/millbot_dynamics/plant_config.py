@@ -2,6 +2,7 @@
 
 Units at this edge follow the seeds' tables (mm, rpm, degrees); everything built here is SI.
 """
+
 from __future__ import annotations
 
 import math
@@ -20,14 +21,25 @@ MM = 1e-3
 
 PLANT_SCHEMA = (
     Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
-    Parameter("mode", "lockstep", "lockstep (plant is the time master) or realtime (wall clock)", one_of("lockstep", "realtime")),
+    Parameter(
+        "mode",
+        "lockstep",
+        "lockstep (plant is the time master) or realtime (wall clock)",
+        one_of("lockstep", "realtime"),
+    ),
     Parameter("control_rate", 1000.0, "control rate in Hz", positive),
     Parameter("substeps", 1, "RK4 substeps per control period", lambda v: None if v >= 1 else "must be >= 1"),
     Parameter("duration", 0.0, "simulated time in s (0: the whole plan)", non_negative),
     Parameter("command_timeout", 0.005, "realtime: command age (s) that triggers the safe reaction", positive),
-    Parameter("lockstep_timeout", 5.0, "lockstep: wall s to wait for the command of a step before the run faults", positive),
+    Parameter(
+        "lockstep_timeout", 5.0, "lockstep: wall s to wait for the command of a step before the run faults", positive
+    ),
     Parameter("startup_timeout", 60.0, "s to wait for the plan and the first command", positive),
-    Parameter("latency_log", "", "write per-step wall-clock times (state published, command received) to this .npz at exit ('': off)"),
+    Parameter(
+        "latency_log",
+        "",
+        "write per-step wall-clock times (state published, command received) to this .npz at exit ('': off)",
+    ),
     Parameter("safe_damping", 200.0, "realtime fault reaction: τ = G(q) − D q̇ with this D (N·m·s/rad)", non_negative),
     Parameter("torque_limit", [0.0], "|τ| limit per joint (empty or [0]: none)"),
     Parameter("initial_deviation_joint", [0.0], "initial joint offset added to q_d(0) (rad, m); [0]: none"),
@@ -42,18 +54,29 @@ CUTTING_SCHEMA = (
     Parameter("cutting.helix_deg", 30.0, "helix angle (deg; seed 000 gives none: 30 assumed)", non_negative),
     Parameter("cutting.radial_width_mm", 2.2, "radial width of cut B (mm)", positive),
     Parameter("cutting.axial_depth_mm", 15.0, "axial depth of cut h (mm)", positive),
-    Parameter("cutting.feed_per_tooth_mm", 0.1, "feed per tooth S_z (mm) for plans without a feed law; otherwise "
-              "S_z = v_f/(nZ) of the plan's programmed feed", positive),
+    Parameter(
+        "cutting.feed_per_tooth_mm",
+        0.1,
+        "feed per tooth S_z (mm) for plans without a feed law; otherwise S_z = v_f/(nZ) of the plan's programmed feed",
+        positive,
+    ),
     Parameter("cutting.down_milling", True, "down (climb) milling; false: up milling"),
     Parameter("cutting.coefficients", "case1", "case1, case2 (seed 000 Table 5) or a coefficient YAML path"),
 )
 
 DISTURBANCE_SCHEMA = (
     Parameter("disturbance.scale", 1.0, "factor on the cutting wrench", non_negative),
-    Parameter("disturbance.noise_fraction", 0.0, "seeded multiplicative noise 1 + f·U(0,1) (seed 000 §6.3: 0.5)", non_negative),
+    Parameter(
+        "disturbance.noise_fraction", 0.0, "seeded multiplicative noise 1 + f·U(0,1) (seed 000 §6.3: 0.5)", non_negative
+    ),
     Parameter("disturbance.seed", 0, "noise seed", lambda v: None if v >= 0 else "must be >= 0"),
-    Parameter("disturbance.noise_period", 0.001, "s over which one noise factor is held (the same signal at any control "
-              "rate; 1 ms = one factor per step at 1 kHz)", lambda v: None if round(v * 1e9) >= 1 else "must be at least 1 ns"),
+    Parameter(
+        "disturbance.noise_period",
+        0.001,
+        "s over which one noise factor is held (the same signal at any control "
+        "rate; 1 ms = one factor per step at 1 kHz)",
+        lambda v: None if round(v * 1e9) >= 1 else "must be at least 1 ns",
+    ),
     Parameter("disturbance.recorded_csv", "", "recorded wrench CSV (t, Fx, Fy, Fz, Mz with units)"),
     Parameter("disturbance.recorded_mode", "replace", "replace or add the recorded wrench", one_of("replace", "add")),
 )
@@ -95,26 +118,44 @@ def coefficients(name: str) -> Coefficients:
     return Coefficients.named(name) if name in ("case1", "case2") else Coefficients.from_yaml(name)
 
 
-def cutting_setup(values: Mapping[str, Any], schedule: CuttingSchedule, coefficient_set: str | None = None) -> CuttingSetup | None:
+def cutting_setup(
+    values: Mapping[str, Any], schedule: CuttingSchedule, coefficient_set: str | None = None
+) -> CuttingSetup | None:
     """CuttingSetup from validated CUTTING_SCHEMA values and the plan's CuttingSchedule (None if disabled)."""
     if not values["cutting.enabled"]:
         return None
     reversed_at = schedule.reversed_cut()
     if reversed_at is not None:
-        raise ValueError(f"the plan cuts from t = {reversed_at:g} s with the spindle reversed or stopped (n = "
-                         f"{schedule.spindle_speed(reversed_at) * 60 / (2 * math.pi):g} rpm, e.g. G-code M4): the cutting "
-                         "model is for a cutter turning clockwise (M3); set cutting.enabled: false to run without the cut")
+        raise ValueError(
+            f"the plan cuts from t = {reversed_at:g} s with the spindle reversed or stopped (n = "
+            f"{schedule.spindle_speed(reversed_at) * 60 / (2 * math.pi):g} rpm, e.g. G-code M4): the cutting "
+            "model is for a cutter turning clockwise (M3); set cutting.enabled: false to run without the cut"
+        )
     tool_type = EndMill if values["cutting.tool"] == "end_mill" else BallEndMill
-    tool = tool_type(values["cutting.diameter_mm"] * MM, values["cutting.flutes"], math.radians(values["cutting.helix_deg"]))
-    cut = Cut(values["cutting.radial_width_mm"] * MM, values["cutting.axial_depth_mm"] * MM,
-              values["cutting.feed_per_tooth_mm"] * MM, values["cutting.down_milling"])
+    tool = tool_type(
+        values["cutting.diameter_mm"] * MM, values["cutting.flutes"], math.radians(values["cutting.helix_deg"])
+    )
+    cut = Cut(
+        values["cutting.radial_width_mm"] * MM,
+        values["cutting.axial_depth_mm"] * MM,
+        values["cutting.feed_per_tooth_mm"] * MM,
+        values["cutting.down_milling"],
+    )
     return CuttingSetup(tool, coefficients(coefficient_set or values["cutting.coefficients"]), cut, schedule)
 
 
 def disturbance(values: Mapping[str, Any]) -> Disturbance | None:
     """Disturbance from validated DISTURBANCE_SCHEMA values (None when it changes nothing)."""
-    recorded = RecordedWrench.from_csv(values["disturbance.recorded_csv"]) if values["disturbance.recorded_csv"] else None
+    recorded = (
+        RecordedWrench.from_csv(values["disturbance.recorded_csv"]) if values["disturbance.recorded_csv"] else None
+    )
     if recorded is None and values["disturbance.scale"] == 1.0 and values["disturbance.noise_fraction"] == 0.0:
         return None
-    return Disturbance(values["disturbance.scale"], values["disturbance.noise_fraction"], values["disturbance.seed"],
-                       recorded, values["disturbance.recorded_mode"], values["disturbance.noise_period"])
+    return Disturbance(
+        values["disturbance.scale"],
+        values["disturbance.noise_fraction"],
+        values["disturbance.seed"],
+        recorded,
+        values["disturbance.recorded_mode"],
+        values["disturbance.noise_period"],
+    )

@@ -10,7 +10,8 @@ then publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generali
   then a wall-clock timer steps at the control rate with the latest command; a command older than
   command_timeout triggers the safe reaction: a feed hold (the feed stops, so does the chip: no cutting load)
   and τ = G(q) − D_j q̇ (hold against gravity with damping), reported when it starts and when commands
-  resume. D_j = min(D, M_jj(q)/(2·dt)): damping held over a period diverges for D·dt/M_jj > 2 (the wrist, M_66 ≈ 0.49 kg m², at 200 Hz with D = 200), so it is capped per joint.
+  resume. D_j = min(D, M_jj(q)/(2·dt)): damping held over a period diverges for D·dt/M_jj > 2 (the wrist, M_66 ≈ 0.49 kg
+  m², at 200 Hz with D = 200), so it is capped per joint.
 A step that fails (non-finite state or torque) ends the run with a fault status instead of a crash.
 With ``wait_for_recorders`` = N > 0 (set by `millbot run`) the state of step 0 is held back until N nodes
 named ``recorder`` subscribe to each stream topic, so that no recorder misses the beginning of the run (DDS
@@ -25,6 +26,7 @@ Optional timing log (parameter ``latency_log``, for bench/bench_graph.py): when 
 records the CLOCK_MONOTONIC time (ns) at which it published each state and received each accepted command,
 with their stamps, and writes them at exit as .npz arrays ``state`` and ``command`` (rows: stamp, time).
 """
+
 from __future__ import annotations
 
 import time
@@ -44,8 +46,17 @@ from .model import load_robot
 from .parameters import Parameter
 from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from .plant_run import PlanSummary, PlantRun
-from .ros_support import (ns_from_stamp, publisher, read_parameters, recorders_subscribed, run, stamp_from_ns,
-                          stamped_array, subscription, trajectory_chunk)
+from .ros_support import (
+    ns_from_stamp,
+    publisher,
+    read_parameters,
+    recorders_subscribed,
+    run,
+    stamp_from_ns,
+    stamped_array,
+    subscription,
+    trajectory_chunk,
+)
 from .trajectory import JointTrajectory
 from .urdf import to_urdf
 
@@ -53,8 +64,12 @@ PROGRESS_PERIOD = 0.25  # s of simulated time between progress updates on /millb
 REPUBLISH_PERIOD = 0.2  # s: re-send the waiting state so late-discovered controllers get it
 STREAM_TOPICS = ("/joint_states", "/clock", "/millbot/cutting_wrench", "/millbot/generalized_force")
 NODE_SCHEMA = (
-    Parameter("wait_for_recorders", 0, "hold step 0 until this many 'recorder' nodes subscribe to every stream topic",
-              lambda v: None if v >= 0 else "must be >= 0"),
+    Parameter(
+        "wait_for_recorders",
+        0,
+        "hold step 0 until this many 'recorder' nodes subscribe to every stream topic",
+        lambda v: None if v >= 0 else "must be >= 0",
+    ),
 )
 
 
@@ -112,7 +127,10 @@ class PlantNode(Node):
         if self.run is not None or self.first_chunk is None or self.plan_info is None:
             return
         if list(self.first_chunk.joint_names) != list(self.robot.joint_names):
-            self.fail(f"trajectory joints {list(self.first_chunk.joint_names)} do not match robot {list(self.robot.joint_names)}")
+            self.fail(
+                f"trajectory joints {list(self.first_chunk.joint_names)} do not match robot "
+                f"{list(self.robot.joint_names)}"
+            )
             return
         try:
             if self.first_chunk.t[0] != 0.0:
@@ -122,7 +140,9 @@ class PlantNode(Node):
         except (IndexError, KeyError, TypeError, ValueError) as exc:
             self.fail(f"cannot start from the plan (/millbot/trajectory, /millbot/plan_info): {exc!r}")
             return
-        self.status("running", f"{self.run.n_steps} steps at {self.values['control_rate']} Hz, mode {self.values['mode']}")
+        self.status(
+            "running", f"{self.run.n_steps} steps at {self.values['control_rate']} Hz, mode {self.values['mode']}"
+        )
         self.publish_first_state()
 
     def publish_first_state(self) -> None:
@@ -142,9 +162,14 @@ class PlantNode(Node):
     # --- publishing -------------------------------------------------------------------------------------
     def status(self, state: str, message: str, log: bool = True) -> None:
         step = self.run.state.step if self.run is not None else 0
-        timing = {"t": self.run.state.t, "duration": self.run.n_steps / self.values["control_rate"]} if self.run is not None else {}
-        self.pub_status.publish(String(data=yaml.safe_dump({"state": state, "step": step, "message": message, **timing,
-                                                            **self.counters})))
+        timing = (
+            {"t": self.run.state.t, "duration": self.run.n_steps / self.values["control_rate"]}
+            if self.run is not None
+            else {}
+        )
+        self.pub_status.publish(
+            String(data=yaml.safe_dump({"state": state, "step": step, "message": message, **timing, **self.counters}))
+        )
         self.reported = (state, message, dict(self.counters), time.monotonic())
         if not log:
             return
@@ -157,15 +182,25 @@ class PlantNode(Node):
         state = self.run.state
         stamp_ns = self.run.time_ns(state.step)
         stamp = stamp_from_ns(stamp_ns)
-        joint_state = JointState(name=list(self.robot.joint_names), position=state.q.tolist(),
-                                 velocity=state.qd.tolist(), effort=state.applied_torque.tolist())
+        joint_state = JointState(
+            name=list(self.robot.joint_names),
+            position=state.q.tolist(),
+            velocity=state.qd.tolist(),
+            effort=state.applied_torque.tolist(),
+        )
         joint_state.header.stamp = stamp
         self.pub_state.publish(joint_state)  # first: the controller computes while the plant publishes the rest
         self.pub_clock.publish(Clock(clock=stamp))
         wrench = WrenchStamped()
         wrench.header.stamp, wrench.header.frame_id = stamp, "tool"
-        (wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z,
-         wrench.wrench.torque.x, wrench.wrench.torque.y, wrench.wrench.torque.z) = state.tool_wrench.tolist()
+        (
+            wrench.wrench.force.x,
+            wrench.wrench.force.y,
+            wrench.wrench.force.z,
+            wrench.wrench.torque.x,
+            wrench.wrench.torque.y,
+            wrench.wrench.torque.z,
+        ) = state.tool_wrench.tolist()
         self.pub_wrench.publish(wrench)
         self.pub_force.publish(stamped_array(stamp_ns / 1e9, state.generalized_force))
         self.last_publish = time.monotonic()
@@ -187,7 +222,9 @@ class PlantNode(Node):
         elif stamp_ns > expected or (self.values["mode"] == "lockstep" and stamp_ns != expected):
             problem = f"stamp {stamp_ns / 1e9:.6f} s does not answer the state at {expected / 1e9:.6f} s"
         elif self.latest_command is not None and stamp_ns < self.latest_command[0]:  # realtime: arrived out of order
-            problem = f"stamp {stamp_ns / 1e9:.6f} s is older than the command in use ({self.latest_command[0] / 1e9:.6f} s)"
+            problem = (
+                f"stamp {stamp_ns / 1e9:.6f} s is older than the command in use ({self.latest_command[0] / 1e9:.6f} s)"
+            )
         if problem:
             if not (self.values["mode"] == "lockstep" and stamp_ns < expected and torque.size == self.robot.n_joints):
                 self.counters["rejected_commands"] += 1  # a duplicate answer to a republished old state is not an error
@@ -241,8 +278,13 @@ class PlantNode(Node):
         timeout = self.values["startup_timeout"] if first else self.values["lockstep_timeout"]
         if now - self.last_publish > timeout:
             self.counters["timeouts"] += 1
-            missing = "" if self.recorders_ready else f" ({self.values['wait_for_recorders']} recorder(s) never subscribed)"
-            self.fail(f"no command for the state at t = {self.run.state.t:.6f} s within {timeout} s ({self.values['mode']}){missing}")
+            missing = (
+                "" if self.recorders_ready else f" ({self.values['wait_for_recorders']} recorder(s) never subscribed)"
+            )
+            self.fail(
+                f"no command for the state at t = {self.run.state.t:.6f} s within {timeout} s "
+                f"({self.values['mode']}){missing}"
+            )
         elif first and now - self.last_publish > REPUBLISH_PERIOD:
             self.publish_first_state()
 
@@ -259,7 +301,10 @@ class PlantNode(Node):
         self.next_deadline += 1.0 / self.values["control_rate"]
         state = self.run.state
         expected = self.run.time_ns(state.step)
-        if self.latest_command is not None and expected - self.latest_command[0] <= self.values["command_timeout"] * 1e9:
+        if (
+            self.latest_command is not None
+            and expected - self.latest_command[0] <= self.values["command_timeout"] * 1e9
+        ):
             if self.latest_command[0] != expected:
                 self.counters["stale_commands"] += 1
             if self.safe_reaction:
@@ -270,8 +315,11 @@ class PlantNode(Node):
             if self.latest_command is not None or state.step > 0:
                 if not self.safe_reaction:
                     last = "none" if self.latest_command is None else f"t = {self.latest_command[0] / 1e9:.6f} s"
-                    self.status("running", f"command timeout at t = {state.t:.6f} s (last command received: {last}): "
-                                           "safe reaction (feed hold, gravity hold with damping)")
+                    self.status(
+                        "running",
+                        f"command timeout at t = {state.t:.6f} s (last command received: {last}): "
+                        "safe reaction (feed hold, gravity hold with damping)",
+                    )
                 self.safe_reaction = self.run.plant.feed_hold = True
                 self.counters["timeouts"] += 1
             torque = self.safe_torque()
@@ -280,12 +328,16 @@ class PlantNode(Node):
     def safe_torque(self) -> np.ndarray:
         """τ = G(q) − D_j q̇ with D_j = min(safe_damping, M_jj(q)/(2·dt)) (see module docstring)."""
         q, qd = self.run.state.q, self.run.state.qd
-        damping = np.minimum(self.values["safe_damping"], 0.5 * self.values["control_rate"] * np.diag(self.robot.mass_matrix(q)))
+        damping = np.minimum(
+            self.values["safe_damping"], 0.5 * self.values["control_rate"] * np.diag(self.robot.mass_matrix(q))
+        )
         return self.robot.gravity(q) - damping * qd
 
     def close(self) -> None:
         if self.timing is not None:
-            np.savez(self.values["latency_log"], **{k: np.array(v, np.int64).reshape(-1, 2) for k, v in self.timing.items()})
+            np.savez(
+                self.values["latency_log"], **{k: np.array(v, np.int64).reshape(-1, 2) for k, v in self.timing.items()}
+            )
         if self.run is not None and not self.done:
             self.status("stopped", f"stopped at t = {self.run.state.t:.6f} s before the end of the plan")
 

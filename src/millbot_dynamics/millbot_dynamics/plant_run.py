@@ -2,6 +2,7 @@
 
 Shared by the plant node and the in-process simulation (millbot sim), so both compute the very same numbers.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -17,7 +18,6 @@ from .plant_config import cutting_setup, disturbance, initial_deviation, plant_s
 NANOSECONDS = 1_000_000_000
 
 
-
 @dataclass(frozen=True)
 class PlanSummary:
     """What the plant needs of a plan: start state, duration and the cutting schedule."""
@@ -30,11 +30,17 @@ class PlanSummary:
     @classmethod
     def from_info(cls, q_start: np.ndarray, qd_start: np.ndarray, info: Mapping[str, Any]) -> PlanSummary:
         """From the first trajectory point and the /millbot/plan_info YAML mapping."""
-        return cls(np.asarray(q_start, float), np.asarray(qd_start, float), float(info["duration"]),
-                   CuttingSchedule.from_plan_info(info))
+        return cls(
+            np.asarray(q_start, float),
+            np.asarray(qd_start, float),
+            float(info["duration"]),
+            CuttingSchedule.from_plan_info(info),
+        )
 
 
-def start_state(robot: RobotModel, plan: PlanSummary, joint_offset: np.ndarray | None, tool_offset: np.ndarray | None) -> np.ndarray:
+def start_state(
+    robot: RobotModel, plan: PlanSummary, joint_offset: np.ndarray | None, tool_offset: np.ndarray | None
+) -> np.ndarray:
     """q(0) = q_d(0) + Δq, Δq from a joint offset or Δq = J⁺[Δp; 0] for a tool offset in the jig frame."""
     q = plan.q_start.copy()
     if joint_offset is not None:

@@ -6,6 +6,7 @@ EventsExecutor (single-threaded, C++; measured about 2× the lockstep throughput
 on this machine under load; MILLBOT_EXECUTOR=single selects the SingleThreadedExecutor); and parameters in a
 params file that no node declares are silently ignored by rclpy — we refuse them instead, naming them.
 """
+
 from __future__ import annotations
 
 import os
@@ -38,8 +39,12 @@ def topic_qos(topic: str) -> QoSProfile:
     """The QoS of every publisher and subscriber of ``topic`` (the topic table): reliable, keep last ``depth``,
     transient local if latched (a late joiner gets the plan chunks and the status history)."""
     spec = TOPIC_BY_NAME[topic]
-    return QoSProfile(depth=spec.depth, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.latched else DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        depth=spec.depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        history=HistoryPolicy.KEEP_LAST,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.latched else DurabilityPolicy.VOLATILE,
+    )
 
 
 def publisher(node: Node, msg_type: type, topic: str) -> Publisher:
@@ -47,7 +52,9 @@ def publisher(node: Node, msg_type: type, topic: str) -> Publisher:
     return node.create_publisher(msg_type, topic, topic_qos(topic))
 
 
-def subscription(node: Node, msg_type: type, topic: str, callback: Callable[[Any], None], raw: bool = False) -> Subscription:
+def subscription(
+    node: Node, msg_type: type, topic: str, callback: Callable[[Any], None], raw: bool = False
+) -> Subscription:
     """A subscription to ``topic`` with the topic table's QoS (`topic_qos`); ``raw``: the callback gets CDR bytes."""
     return node.create_subscription(msg_type, topic, callback, topic_qos(topic), raw=raw)
 
@@ -55,8 +62,9 @@ def subscription(node: Node, msg_type: type, topic: str, callback: Callable[[Any
 def trajectory_chunk(raw: bytes) -> JointTrajectory:
     """A serialized /millbot/trajectory message (one plan chunk) as a JointTrajectory (vectorised decoder)."""
     arrays = decode_joint_trajectory(raw)
-    return JointTrajectory(arrays.joint_names, arrays.time_from_start, arrays.positions, arrays.velocities,
-                           arrays.accelerations).as_transmitted()  # t = integer ns / 1e9, as the simulation has it
+    return JointTrajectory(
+        arrays.joint_names, arrays.time_from_start, arrays.positions, arrays.velocities, arrays.accelerations
+    ).as_transmitted()  # t = integer ns / 1e9, as the simulation has it
 
 
 def stamp_from_ns(nanoseconds: int) -> Time:
@@ -87,8 +95,10 @@ def stamped_array(t: float, values: np.ndarray, rows: int = 1) -> Float64MultiAr
     """Float64MultiArray with data_offset 1, data[0] = t and a rows × n block (docs/ARCHITECTURE.md)."""
     message = Float64MultiArray()
     block = np.asarray(values, float).reshape(rows, -1)
-    message.layout.dim = [MultiArrayDimension(label="rows", size=rows, stride=block.size),
-                          MultiArrayDimension(label="joints", size=block.shape[1], stride=block.shape[1])]
+    message.layout.dim = [
+        MultiArrayDimension(label="rows", size=rows, stride=block.size),
+        MultiArrayDimension(label="joints", size=block.shape[1], stride=block.shape[1]),
+    ]
     message.layout.data_offset = 1
     message.data = [float(t)] + block.ravel().tolist()
     return message
@@ -124,8 +134,12 @@ def request_realtime_priority() -> None:
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(value)))
     except PermissionError:
-        print(f"[WARN] {REALTIME_PRIORITY_ENV}={value}: no permission for SCHED_FIFO (needs CAP_SYS_NICE); "
-              "running at normal priority", file=sys.stderr, flush=True)
+        print(
+            f"[WARN] {REALTIME_PRIORITY_ENV}={value}: no permission for SCHED_FIFO (needs CAP_SYS_NICE); "
+            "running at normal priority",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def run(make_node: Callable[[], Node], until: Callable[[Node], bool] | None = None) -> int:

@@ -6,6 +6,7 @@ joint_trajectory_controller): q, q̇, q̈ are consistent derivatives of one quin
 waypoints, C² across them. The plan travels in chunks (``JointTrajectory.chunks``): consecutive pieces that
 share their boundary waypoint; ``StreamedTrajectory`` re-assembles them in order and refuses gaps.
 """
+
 from __future__ import annotations
 
 import math
@@ -17,14 +18,26 @@ from millbot_common.messages import chunk_bounds
 
 # Quintic Hermite basis on s ∈ [0, 1]: rows d⁰/ds⁰, d/ds, d²/ds² of the weights of
 # (q0, h·q̇0, h²·q̈0, q1, h·q̇1, h²·q̈1), as polynomial coefficients of (1, s, s², s³, s⁴, s⁵).
-_BASIS = np.array([
-    [1, 0, 0, -10, 15, -6], [0, 1, 0, -6, 8, -3], [0, 0, 0.5, -1.5, 1.5, -0.5],
-    [0, 0, 0, 10, -15, 6], [0, 0, 0, -4, 7, -3], [0, 0, 0, 0.5, -1, 0.5]], dtype=float)
+_BASIS = np.array(
+    [
+        [1, 0, 0, -10, 15, -6],
+        [0, 1, 0, -6, 8, -3],
+        [0, 0, 0.5, -1.5, 1.5, -0.5],
+        [0, 0, 0, 10, -15, 6],
+        [0, 0, 0, -4, 7, -3],
+        [0, 0, 0, 0.5, -1, 0.5],
+    ],
+    dtype=float,
+)
 _POWERS = np.arange(6)
 # rows (d, j): coefficients of s^0..s^5 in the d-th s-derivative of weight j (d = 0, 1, 2)
-_DERIVED = np.vstack([_BASIS,
-                      np.c_[_BASIS[:, 1:] * _POWERS[1:], np.zeros(6)],
-                      np.c_[_BASIS[:, 2:] * (_POWERS[2:] * (_POWERS[2:] - 1)), np.zeros((6, 2))]])
+_DERIVED = np.vstack(
+    [
+        _BASIS,
+        np.c_[_BASIS[:, 1:] * _POWERS[1:], np.zeros(6)],
+        np.c_[_BASIS[:, 2:] * (_POWERS[2:] * (_POWERS[2:] - 1)), np.zeros((6, 2))],
+    ]
+)
 
 
 class TrajectoryChunkError(ValueError):
@@ -88,8 +101,16 @@ class JointTrajectory:
         interval = self._interval
         if interval.get("index") != index:
             h = float(self.t[index + 1] - self.t[index])
-            data = np.stack([self.q[index], h * self.qd[index], h * h * self.qdd[index],
-                             self.q[index + 1], h * self.qd[index + 1], h * h * self.qdd[index + 1]])
+            data = np.stack(
+                [
+                    self.q[index],
+                    h * self.qd[index],
+                    h * h * self.qdd[index],
+                    self.q[index + 1],
+                    h * self.qd[index + 1],
+                    h * h * self.qdd[index + 1],
+                ]
+            )
             interval.update(index=index, t0=float(self.t[index]), h=h, data=data)
         h = interval["h"]
         s = (time - interval["t0"]) / h
@@ -100,13 +121,17 @@ class JointTrajectory:
 
     def as_transmitted(self) -> JointTrajectory:
         """The trajectory as a subscriber rebuilds it from the message: times rounded to whole nanoseconds."""
-        return JointTrajectory(self.joint_names, np.round(self.t * 1e9).astype(np.int64) / 1e9, self.q, self.qd, self.qdd)
+        return JointTrajectory(
+            self.joint_names, np.round(self.t * 1e9).astype(np.int64) / 1e9, self.q, self.qd, self.qdd
+        )
 
     def chunks(self, waypoints: int) -> list[JointTrajectory]:
         """Consecutive pieces of at most ``waypoints`` (≥ 2) waypoints; piece k+1 starts with the last waypoint of
         piece k."""
         bounds = chunk_bounds(len(self.t), waypoints)
-        return [JointTrajectory(self.joint_names, self.t[a:b], self.q[a:b], self.qd[a:b], self.qdd[a:b]) for a, b in bounds]
+        return [
+            JointTrajectory(self.joint_names, self.t[a:b], self.q[a:b], self.qd[a:b], self.qdd[a:b]) for a, b in bounds
+        ]
 
 
 class StreamedTrajectory:
@@ -126,22 +151,31 @@ class StreamedTrajectory:
         """Add the next chunk; it must start at the last waypoint received (1 ns tolerance) with equal values."""
         where = f"plan chunk {self.chunk_count}"
         if tuple(chunk.joint_names) != self.joint_names:
-            raise TrajectoryChunkError(f"{where}: joints {list(chunk.joint_names)} differ from {list(self.joint_names)}")
+            raise TrajectoryChunkError(
+                f"{where}: joints {list(chunk.joint_names)} differ from {list(self.joint_names)}"
+            )
         if self.trajectory is None:
             if abs(chunk.t[0]) > 1e-9:
-                raise TrajectoryChunkError(f"{where} starts at t = {chunk.t[0]:.9f} s, not at 0: chunks are missing "
-                                           "before it (out of order or lost)")
+                raise TrajectoryChunkError(
+                    f"{where} starts at t = {chunk.t[0]:.9f} s, not at 0: chunks are missing "
+                    "before it (out of order or lost)"
+                )
             self.trajectory = chunk
         else:
             previous = self.trajectory
             gap = chunk.t[0] - previous.duration
-            if abs(gap) > 1e-9 or not all(np.array_equal(getattr(chunk, x)[0], getattr(previous, x)[-1])
-                                          for x in ("q", "qd", "qdd")):
+            if abs(gap) > 1e-9 or not all(
+                np.array_equal(getattr(chunk, x)[0], getattr(previous, x)[-1]) for x in ("q", "qd", "qdd")
+            ):
                 kind = "a gap" if gap > 1e-9 else "out of order" if gap < -1e-9 else "a different boundary waypoint"
-                raise TrajectoryChunkError(f"{where} starts at t = {chunk.t[0]:.9f} s but the plan received so far ends "
-                                           f"at t = {previous.duration:.9f} s: {kind}")
-            self.trajectory = JointTrajectory(self.joint_names, *(np.concatenate([getattr(previous, x), getattr(chunk, x)[1:]])
-                                                                  for x in ("t", "q", "qd", "qdd")))
+                raise TrajectoryChunkError(
+                    f"{where} starts at t = {chunk.t[0]:.9f} s but the plan received so far ends "
+                    f"at t = {previous.duration:.9f} s: {kind}"
+                )
+            self.trajectory = JointTrajectory(
+                self.joint_names,
+                *(np.concatenate([getattr(previous, x), getattr(chunk, x)[1:]]) for x in ("t", "q", "qd", "qdd")),
+            )
         self.chunk_count += 1
 
     def covers(self, time: float) -> bool:

@@ -1,4 +1,5 @@
 """Homogeneous transforms used by the description: DH rows and Cardan poses (seed 004 Eqs. 6, 9, 11)."""
+
 from __future__ import annotations
 
 import numpy as np

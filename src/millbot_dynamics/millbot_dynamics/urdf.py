@@ -3,6 +3,7 @@
 One URDF link per Pinocchio body (``body_i``, the frame of joint i), with fixed child links for the DH frames
 ``link_i``, the ``tool`` frame and the ``jig`` frame. Visuals are plain cylinders between joint origins.
 """
+
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -12,8 +13,12 @@ import pinocchio as pin
 
 from .model import RobotModel
 
-JOINT_TYPES = {"JointModelRZ": ("revolute", "0 0 1"), "JointModelPX": ("prismatic", "1 0 0"),
-               "JointModelPY": ("prismatic", "0 1 0"), "JointModelPZ": ("prismatic", "0 0 1")}
+JOINT_TYPES = {
+    "JointModelRZ": ("revolute", "0 0 1"),
+    "JointModelPX": ("prismatic", "1 0 0"),
+    "JointModelPY": ("prismatic", "0 1 0"),
+    "JointModelPZ": ("prismatic", "0 0 1"),
+}
 
 
 def _fmt(values: np.ndarray) -> str:
@@ -49,8 +54,16 @@ def to_urdf(robot: RobotModel) -> str:
         ET.SubElement(inertial, "origin", xyz=_fmt(inertia.lever), rpy="0 0 0")
         ET.SubElement(inertial, "mass", value=f"{inertia.mass:.12g}")
         tensor = inertia.inertia
-        ET.SubElement(inertial, "inertia", ixx=f"{tensor[0, 0]:.12g}", ixy=f"{tensor[0, 1]:.12g}", ixz=f"{tensor[0, 2]:.12g}",
-                      iyy=f"{tensor[1, 1]:.12g}", iyz=f"{tensor[1, 2]:.12g}", izz=f"{tensor[2, 2]:.12g}")
+        ET.SubElement(
+            inertial,
+            "inertia",
+            ixx=f"{tensor[0, 0]:.12g}",
+            ixy=f"{tensor[0, 1]:.12g}",
+            ixz=f"{tensor[0, 2]:.12g}",
+            iyy=f"{tensor[1, 1]:.12g}",
+            iyz=f"{tensor[1, 2]:.12g}",
+            izz=f"{tensor[2, 2]:.12g}",
+        )
         kind, axis = JOINT_TYPES[model.joints[j].shortname()]
         joint = ET.SubElement(root, "joint", name=model.names[j], type=kind)
         ET.SubElement(joint, "parent", link=body_names[model.parents[j]])
@@ -58,8 +71,14 @@ def to_urdf(robot: RobotModel) -> str:
         _origin(joint, model.jointPlacements[j])
         ET.SubElement(joint, "axis", xyz=axis)
         index = model.joints[j].idx_q
-        ET.SubElement(joint, "limit", lower=f"{model.lowerPositionLimit[index]:.12g}",
-                      upper=f"{model.upperPositionLimit[index]:.12g}", effort="1e5", velocity="10")
+        ET.SubElement(
+            joint,
+            "limit",
+            lower=f"{model.lowerPositionLimit[index]:.12g}",
+            upper=f"{model.upperPositionLimit[index]:.12g}",
+            effort="1e5",
+            velocity="10",
+        )
         _segment_visual(links[model.parents[j]], np.zeros(3), model.jointPlacements[j].translation, 0.06)
     for frame in model.frames:
         if frame.type not in (pin.FrameType.BODY, pin.FrameType.OP_FRAME) or frame.name in body_names:

@@ -13,6 +13,7 @@ arrives for ``state_timeout`` s while the plant has not finished, the node logs 
 With ``wait_for_recorders`` = N > 0 the first state is answered only once N nodes named ``recorder``
 subscribe to /millbot/command and /millbot/controller_state (the plant re-sends it meanwhile; see plant_node).
 """
+
 from __future__ import annotations
 
 import sys
@@ -27,22 +28,34 @@ from sensor_msgs.msg import JointState as JointStateMsg
 from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
+from millbot_common.cdr import CdrError
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.parameters import Parameter, positive
 from millbot_dynamics.plant_config import CUTTING_SCHEMA
 from millbot_dynamics.plant_node import NODE_SCHEMA as PLANT_NODE_SCHEMA
-from millbot_common.cdr import CdrError
-from millbot_dynamics.ros_support import (ns_from_stamp, publisher, read_parameters, recorders_subscribed, run,
-                                         stamped_array, subscription, trajectory_chunk)
+from millbot_dynamics.ros_support import (
+    ns_from_stamp,
+    publisher,
+    read_parameters,
+    recorders_subscribed,
+    run,
+    stamped_array,
+    subscription,
+    trajectory_chunk,
+)
 from millbot_dynamics.trajectory import StreamedTrajectory
 
 from .controller_run import STATE_ROWS, ControllerRun, relevant_parameters
 from .parameters import PARAMETER_SCHEMA, ParameterError, parse_parameters, read_parameters_file
 
 NODE_SCHEMA = (
-    Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
-    Parameter("state_timeout", 5.0, "s without a state (plant not finished) before the node exits", positive),
-) + PLANT_NODE_SCHEMA + CUTTING_SCHEMA
+    (
+        Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
+        Parameter("state_timeout", 5.0, "s without a state (plant not finished) before the node exits", positive),
+    )
+    + PLANT_NODE_SCHEMA
+    + CUTTING_SCHEMA
+)
 COMMAND_TOPICS = ("/millbot/command", "/millbot/controller_state")
 
 
@@ -69,8 +82,13 @@ class ControllerNode(Node):
         self.robot = load_robot(self.values["robot"])
         file, lines = params_file_lines(self.get_name())
         try:
-            self.config = parse_parameters(self.controller_parameters(), self.robot.n_joints, source=file, lines=lines,
-                                           base_dir=Path(file).parent if file else None)
+            self.config = parse_parameters(
+                self.controller_parameters(),
+                self.robot.n_joints,
+                source=file,
+                lines=lines,
+                base_dir=Path(file).parent if file else None,
+            )
         except ParameterError as exc:
             raise ParameterError(f"node '{self.get_name()}': {exc}") from exc
         self.exit_code, self.finished = 0, False
@@ -96,7 +114,11 @@ class ControllerNode(Node):
 
     def controller_parameters(self, changes: dict | None = None) -> dict:
         flat = {name: self.get_parameter(name).value for name in PARAMETER_SCHEMA}
-        return relevant_parameters({**flat, **(changes or {})}) if changes else {k: v for k, v in flat.items() if v is not None}
+        return (
+            relevant_parameters({**flat, **(changes or {})})
+            if changes
+            else {k: v for k, v in flat.items() if v is not None}
+        )
 
     # --- plan -------------------------------------------------------------------------------------------
     def on_trajectory(self, raw: bytes) -> None:
@@ -107,7 +129,9 @@ class ControllerNode(Node):
             self.exit_code, self.finished = 1, True
             return
         self.try_start()
-        if self.waiting_state is not None and self.trajectory.covers(ns_from_stamp(self.waiting_state.header.stamp) / 1e9):
+        if self.waiting_state is not None and self.trajectory.covers(
+            ns_from_stamp(self.waiting_state.header.stamp) / 1e9
+        ):
             state, self.waiting_state = self.waiting_state, None
             self.on_state(state)
 
@@ -150,8 +174,9 @@ class ControllerNode(Node):
             self.get_logger().info(f"switched to law {self.pending_config.kind} at t = {stamp / 1e9:.6f} s")
             self.pending_config = None
         tau, q_d, qd_d, block = self.run.compute(stamp / 1e9, q, qd)
-        command = JointStateMsg(name=list(self.robot.joint_names), position=q_d.tolist(), velocity=qd_d.tolist(),
-                                effort=tau.tolist())
+        command = JointStateMsg(
+            name=list(self.robot.joint_names), position=q_d.tolist(), velocity=qd_d.tolist(), effort=tau.tolist()
+        )
         command.header.stamp, command.header.frame_id = message.header.stamp, self.run.config.kind
         state = stamped_array(stamp / 1e9, block, rows=STATE_ROWS)
         self.last_stamp, self.cached = stamp, (command, state)
@@ -163,7 +188,9 @@ class ControllerNode(Node):
         if not changes:
             return SetParametersResult(successful=True)
         try:
-            config = parse_parameters(self.controller_parameters(changes), self.robot.n_joints, source="parameter change")
+            config = parse_parameters(
+                self.controller_parameters(changes), self.robot.n_joints, source="parameter change"
+            )
         except (ParameterError, ValueError) as exc:
             self.get_logger().warn(f"rejected parameter change, law unchanged: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))

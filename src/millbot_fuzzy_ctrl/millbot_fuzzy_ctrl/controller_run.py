@@ -4,6 +4,7 @@ Shared by the controller node and the in-process simulation, so both compute the
 controller-state block follows docs/ARCHITECTURE.md: rows e = q − q_d, ė = q̇ − q̇_d, u = τ − τ_d, τ_d (inverse
 dynamics of the desired motion without cutting, seed 000 Eq. 34), then the output-term activations μ_NB..μ_PB.
 """
+
 from __future__ import annotations
 
 from typing import Any, Mapping
@@ -24,15 +25,24 @@ STATE_ROWS = 9
 def relevant_parameters(flat: Mapping[str, Any]) -> dict[str, Any]:
     """The controller.* entries that the chosen controller.type uses (for a runtime swap of the law)."""
     kind = flat.get("controller.type")
-    return {k: v for k, v in flat.items()
-            if k in PARAMETER_SCHEMA and v is not None and (kind in PARAMETER_SCHEMA[k].laws or k == "controller.type")}
+    return {
+        k: v
+        for k, v in flat.items()
+        if k in PARAMETER_SCHEMA and v is not None and (kind in PARAMETER_SCHEMA[k].laws or k == "controller.type")
+    }
 
 
 class ControllerRun:
     """Law + reference trajectory + cutting-load predictor of one run."""
 
-    def __init__(self, robot: RobotModel, config: ControllerConfig, trajectory: JointTrajectory | StreamedTrajectory,
-                 cutting_values: Mapping[str, Any], plan_info: Mapping[str, Any]) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        config: ControllerConfig,
+        trajectory: JointTrajectory | StreamedTrajectory,
+        cutting_values: Mapping[str, Any],
+        plan_info: Mapping[str, Any],
+    ) -> None:
         self.robot, self.trajectory = robot, trajectory
         self.cutting_values, self.plan_info = cutting_values, plan_info
         self.switch = BumplessSwitch(self.build_law(config), config.blend_time)
@@ -43,8 +53,11 @@ class ControllerRun:
         """The law of ``config``; ID laws get their own cutting-load prediction Q̂ (PD1: case 1, PD2: case 2)."""
         predictor = None
         if config.cutting_coefficients is not None:
-            setup = cutting_setup({**self.cutting_values, "cutting.enabled": True},
-                                  CuttingSchedule.from_plan_info(self.plan_info), coefficient_set=config.cutting_coefficients)
+            setup = cutting_setup(
+                {**self.cutting_values, "cutting.enabled": True},
+                CuttingSchedule.from_plan_info(self.plan_info),
+                coefficient_set=config.cutting_coefficients,
+            )
             load = CuttingLoad(self.robot, setup)
             predictor = lambda t, q, qd: load.evaluate(t, q)[0]  # noqa: E731
         return config.build(self.robot, predictor)

@@ -37,6 +37,7 @@ conclude the same term, e.g. NB from e ∈ {Z, PS}, makes small off-axis ripples
 inputs are clamped, at least one rule fires with strength ≥ 1/2, so the area is never zero.
 Everything is vectorised over joints (numpy); NaN inputs propagate to NaN outputs.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -49,11 +50,11 @@ TERMS: tuple[str, ...] = ("NB", "NS", "Z", "PS", "PB")
 """Linguistic values of every variable, in order of increasing value (seed 000 Table 2)."""
 
 RULE_TABLE: tuple[tuple[str, ...], ...] = (
-    ("PB", "PB", "PB", "PS", "Z"),   # e = NB
-    ("PB", "PS", "PS", "Z", "NS"),   # e = NS
-    ("PB", "PS", "Z", "NS", "NB"),   # e = Z
-    ("PS", "Z", "NS", "NS", "NB"),   # e = PS
-    ("Z", "NS", "NB", "NB", "NB"),   # e = PB
+    ("PB", "PB", "PB", "PS", "Z"),  # e = NB
+    ("PB", "PS", "PS", "Z", "NS"),  # e = NS
+    ("PB", "PS", "Z", "NS", "NB"),  # e = Z
+    ("PS", "Z", "NS", "NS", "NB"),  # e = PS
+    ("Z", "NS", "NB", "NB", "NB"),  # e = PB
 )
 """Seed 000 Table 3 as printed: row = position-error term, column = velocity-error term."""
 
@@ -70,11 +71,11 @@ assert np.all(RULE_OUTPUT.ravel()[_RULE_GROUPS] == np.arange(5)), "Table 3: five
 
 def _area_moment_weights() -> NDArray[np.float64]:
     """Weights mapping features [V, V², V³], V = [λ_0..λ_4, m_0..m_3], to (area, moment about z = 2)."""
-    half_width = np.array([0.5, 1.0, 1.0, 1.0, 0.5])   # shoulders are half triangles inside S'
-    offset = np.arange(5.0) - 2.0                       # term centre relative to the domain midpoint
-    overlap_offset = np.arange(4.0) - 1.5               # overlap centroid k + 1/2, relative
+    half_width = np.array([0.5, 1.0, 1.0, 1.0, 0.5])  # shoulders are half triangles inside S'
+    offset = np.arange(5.0) - 2.0  # term centre relative to the domain midpoint
+    overlap_offset = np.arange(4.0) - 1.5  # overlap centroid k + 1/2, relative
     shoulder = np.array([1.0, 0.0, 0.0, 0.0, -1.0]) / 6.0  # ±λ(3 − 3λ + λ²)/6 of NB, PB
-    weights = np.zeros((2, 3, 9))                       # [area|moment, power-1, feature]
+    weights = np.zeros((2, 3, 9))  # [area|moment, power-1, feature]
     # clipped terms: area w·λ(2 − λ) = w·(2λ − λ²), moment w·(k − 2)·(2λ − λ²) + shoulder moments
     weights[0, 0, :5], weights[0, 1, :5] = 2.0 * half_width, -half_width
     moment_q = half_width * offset
@@ -128,8 +129,14 @@ class FuzzyDomains:
     u_max: NDArray[np.float64]
 
     @classmethod
-    def from_ranges(cls, e_range: ArrayLike, de_range: ArrayLike, u_range: ArrayLike,
-                    n_joints: int | None = None, u_scale: float = 1.0) -> FuzzyDomains:
+    def from_ranges(
+        cls,
+        e_range: ArrayLike,
+        de_range: ArrayLike,
+        u_range: ArrayLike,
+        n_joints: int | None = None,
+        u_scale: float = 1.0,
+    ) -> FuzzyDomains:
         """Build domains from half-widths or (min, max) pairs; u_scale widens the u domain (seed 000 §6.3)."""
         if n_joints is None:
             n_joints = max(_n_domain_rows(r) for r in (e_range, de_range, u_range))
@@ -151,8 +158,10 @@ class FuzzyDomains:
             bad = np.flatnonzero(~(np.isfinite(lo) & np.isfinite(hi) & (hi > lo)))
             if bad.size:
                 j = int(bad[0])
-                raise ValueError(f"{var}_range: domain of joint index {j} must be finite with min < max "
-                                 f"(half-width > 0), got [{lo[j]}, {hi[j]}]")
+                raise ValueError(
+                    f"{var}_range: domain of joint index {j} must be finite with min < max "
+                    f"(half-width > 0), got [{lo[j]}, {hi[j]}]"
+                )
 
     @property
     def n_joints(self) -> int:
@@ -164,8 +173,9 @@ class FuzzyDomains:
         if not (np.isfinite(u_scale) and u_scale > 0):
             raise ValueError(f"u_scale: must be positive and finite, got {u_scale!r}")
         mid, half = 0.5 * (self.u_max + self.u_min), 0.5 * (self.u_max - self.u_min)
-        return FuzzyDomains(self.e_min, self.e_max, self.de_min, self.de_max,
-                            mid - u_scale * half, mid + u_scale * half)
+        return FuzzyDomains(
+            self.e_min, self.e_max, self.de_min, self.de_max, mid - u_scale * half, mid + u_scale * half
+        )
 
 
 class FuzzyOutput(NamedTuple):
@@ -184,7 +194,7 @@ class MamdaniController:
         self.n_joints = n
         lo = np.concatenate((domains.e_min, domains.de_min))
         width = np.concatenate((domains.e_max - domains.e_min, domains.de_max - domains.de_min))
-        self._in_scale = 4.0 / width                    # input → normalised z ∈ [0, 4]
+        self._in_scale = 4.0 / width  # input → normalised z ∈ [0, 4]
         self._in_offset = -lo * self._in_scale
         self._u_mid = 0.5 * (domains.u_min + domains.u_max)
         self._u_step = 0.25 * (domains.u_max - domains.u_min)
@@ -204,10 +214,10 @@ class MamdaniController:
         """Output-term clip levels λ (Eqs. 36–44), layout (5 terms, n joints)."""
         n = self.n_joints
         x = np.concatenate((self._check("e", e), self._check("de", de))) * self._in_scale + self._in_offset
-        x = np.minimum(np.maximum(x, _ZERO), _FOUR)      # clamp to the domain (shoulders, Eqs. 36, 40)
-        mu = np.maximum(_ONE - np.abs(x - _CENTRES), _ZERO).ravel()   # triangles, Eqs. 36–40
+        x = np.minimum(np.maximum(x, _ZERO), _FOUR)  # clamp to the domain (shoulders, Eqs. 36, 40)
+        mu = np.maximum(_ONE - np.abs(x - _CENTRES), _ZERO).ravel()  # triangles, Eqs. 36–40
         firing = np.minimum(mu.take(self._take_e), mu.take(self._take_de)).reshape(5, 5, n)  # AND = min
-        pair = np.maximum(firing[0:2], firing[2:4])      # aggregation = max over the five rules per term
+        pair = np.maximum(firing[0:2], firing[2:4])  # aggregation = max over the five rules per term
         return np.maximum(np.maximum(pair[0], pair[1]), firing[4])
 
     def _centroid(self, levels: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -232,16 +242,18 @@ class MamdaniController:
         return FuzzyOutput(self._centroid(levels), levels.T)
 
 
-def fuzzy_inference(e: ArrayLike, de: ArrayLike, e_range: ArrayLike, de_range: ArrayLike,
-                    u_range: ArrayLike, u_scale: float = 1.0) -> FuzzyOutput:
+def fuzzy_inference(
+    e: ArrayLike, de: ArrayLike, e_range: ArrayLike, de_range: ArrayLike, u_range: ArrayLike, u_scale: float = 1.0
+) -> FuzzyOutput:
     """One-shot exact Mamdani inference (seed 000 Eqs. 36–45): u and output-term activation levels."""
     n = np.atleast_1d(np.asarray(e, dtype=float)).shape[0]
     controller = MamdaniController(FuzzyDomains.from_ranges(e_range, de_range, u_range, n, u_scale))
     return controller.infer(np.atleast_1d(e), np.atleast_1d(de))
 
 
-def fuzzy_adjustment(e: ArrayLike, de: ArrayLike, e_range: ArrayLike, de_range: ArrayLike,
-                     u_range: ArrayLike, u_scale: float = 1.0) -> NDArray[np.float64]:
+def fuzzy_adjustment(
+    e: ArrayLike, de: ArrayLike, e_range: ArrayLike, de_range: ArrayLike, u_range: ArrayLike, u_scale: float = 1.0
+) -> NDArray[np.float64]:
     """Torque adjustment u = τ − τ^d per joint (seed 000 Eq. 34) from e = q − q_d, ė = q̇ − q̇_d (Eqs. 36–45).
 
     Ranges are half-widths of symmetric domains (scalar or (n,)) or (min, max) pairs ((n, 2)).

@@ -14,6 +14,7 @@ Error conventions:
 * inverse-dynamics laws: e = q_d − q, ė = q̇_d − q̇ (seed 000 Eq. 29, seed 004 Eqs. 32–33);
 * fuzzy law: the fuzzy inputs are measured − desired, q − q_d and q̇ − q̇_d (see fuzzy.py).
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -92,8 +93,9 @@ def positive_vector(name: str, value: ArrayLike, n_joints: int | None = None) ->
         raise ValueError(f"{name}: expected {n_joints} values (one per joint), got {arr.shape[0]}")
     bad = np.flatnonzero(~(np.isfinite(arr) & (arr > 0)))
     if bad.size:
-        raise ValueError(f"{name}: every value must be positive and finite; joint index {int(bad[0])} is "
-                         f"{float(arr[bad[0]])!r}")
+        raise ValueError(
+            f"{name}: every value must be positive and finite; joint index {int(bad[0])} is {float(arr[bad[0]])!r}"
+        )
     arr.setflags(write=False)
     return arr
 
@@ -193,8 +195,9 @@ def _state(law_n: int, state: JointState) -> tuple[Vector, Vector]:
 def _reference(law_n: int, reference: JointReference) -> tuple[Vector, Vector, Vector]:
     q_d, qd_d, qdd_d = (np.asarray(v, dtype=float) for v in reference)
     if not (q_d.shape == qd_d.shape == qdd_d.shape == (law_n,)):
-        raise ValueError(f"reference: expected q_d, qd_d, qdd_d of shape ({law_n},), "
-                         f"got {q_d.shape}, {qd_d.shape}, {qdd_d.shape}")
+        raise ValueError(
+            f"reference: expected q_d, qd_d, qdd_d of shape ({law_n},), got {q_d.shape}, {qd_d.shape}, {qdd_d.shape}"
+        )
     return q_d, qd_d, qdd_d
 
 
@@ -239,8 +242,7 @@ class InverseDynamicsPD:
 
     kind = "id_pd"
 
-    def __init__(self, model: RobotDynamics, gains: PDGains,
-                 cutting_load: CuttingLoadPredictor | None = None) -> None:
+    def __init__(self, model: RobotDynamics, gains: PDGains, cutting_load: CuttingLoadPredictor | None = None) -> None:
         gains.check_joints(model.n_joints)
         self.model, self.gains, self.cutting_load = model, gains, cutting_load
 
@@ -271,8 +273,7 @@ class InverseDynamicsPID(InverseDynamicsPD):
 
     kind = "id_pid"
 
-    def __init__(self, model: RobotDynamics, gains: PIDGains,
-                 cutting_load: CuttingLoadPredictor | None = None) -> None:
+    def __init__(self, model: RobotDynamics, gains: PIDGains, cutting_load: CuttingLoadPredictor | None = None) -> None:
         super().__init__(model, gains, cutting_load)
         self.integrator = ErrorIntegrator(gains.ki, gains.i_clamp)
 
@@ -355,18 +356,24 @@ class FuzzyPIDLaw(FuzzyLaw):
 LAW_CLASSES: dict[str, type] = {cls.kind: cls for cls in (InverseDynamicsPD, InverseDynamicsPID, FuzzyLaw, FuzzyPIDLaw)}
 """controller.type → law class."""
 
-_PARAMETER_CLASSES: dict[str, type] = {"id_pd": PDGains, "id_pid": PIDGains, "fuzzy": FuzzyParameters,
-                                       "fuzzy_pid": FuzzyPIDParameters}
+_PARAMETER_CLASSES: dict[str, type] = {
+    "id_pd": PDGains,
+    "id_pid": PIDGains,
+    "fuzzy": FuzzyParameters,
+    "fuzzy_pid": FuzzyPIDParameters,
+}
 
 
-def make_law(kind: str, model: RobotDynamics, params: LawParameters,
-             cutting_load: CuttingLoadPredictor | None = None) -> ControlLaw:
+def make_law(
+    kind: str, model: RobotDynamics, params: LawParameters, cutting_load: CuttingLoadPredictor | None = None
+) -> ControlLaw:
     """Build the law named ``kind`` (id_pd, id_pid, fuzzy, fuzzy_pid); fuzzy laws reject a cutting predictor."""
     if kind not in LAW_CLASSES:
         raise ValueError(f"controller.type: unknown law {kind!r}; expected one of {sorted(LAW_CLASSES)}")
     if type(params) is not _PARAMETER_CLASSES[kind]:
-        raise ValueError(f"controller.type {kind!r} needs {_PARAMETER_CLASSES[kind].__name__}, "
-                         f"got {type(params).__name__}")
+        raise ValueError(
+            f"controller.type {kind!r} needs {_PARAMETER_CLASSES[kind].__name__}, got {type(params).__name__}"
+        )
     if kind.startswith("fuzzy"):
         if cutting_load is not None:
             raise ValueError(f"controller.type {kind!r} uses no cutting force model; do not pass cutting_load")

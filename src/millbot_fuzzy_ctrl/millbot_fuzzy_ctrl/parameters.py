@@ -21,6 +21,7 @@ Every error is a ParameterError (a ValueError) naming the parameter, and the fil
 parameters come from a file.  ``PARAMETER_SCHEMA`` lists each name with its ROS type so a node can
 declare the parameters and hand their values to ``parse_parameters``.
 """
+
 from __future__ import annotations
 
 import math
@@ -75,30 +76,79 @@ class ParameterSpec:
 PARAMETER_SCHEMA: dict[str, ParameterSpec] = {
     spec.name: spec
     for spec in (
-        ParameterSpec("controller.type", "string", ALL_LAWS, True,
-                      "control law: id_pd | id_pid (seed 000 §4, seed 004 §IV) | fuzzy | fuzzy_pid (seed 000 §5)"),
-        ParameterSpec("controller.robot", "string", ALL_LAWS, False,
-                      "robot6 | robot8; fixes the joint count the arrays are checked against"),
-        ParameterSpec("controller.kp", "double_array", ID_LAWS + ("fuzzy_pid",), True,
-                      "K_P diagonal (1/s²), seed 000 Eq. 46, seed 004 Eq. 34"),
-        ParameterSpec("controller.kv", "double_array", ID_LAWS + ("fuzzy_pid",), True,
-                      "K_V diagonal (1/s), seed 000 Eq. 47, seed 004 Eq. 35"),
+        ParameterSpec(
+            "controller.type",
+            "string",
+            ALL_LAWS,
+            True,
+            "control law: id_pd | id_pid (seed 000 §4, seed 004 §IV) | fuzzy | fuzzy_pid (seed 000 §5)",
+        ),
+        ParameterSpec(
+            "controller.robot",
+            "string",
+            ALL_LAWS,
+            False,
+            "robot6 | robot8; fixes the joint count the arrays are checked against",
+        ),
+        ParameterSpec(
+            "controller.kp",
+            "double_array",
+            ID_LAWS + ("fuzzy_pid",),
+            True,
+            "K_P diagonal (1/s²), seed 000 Eq. 46, seed 004 Eq. 34",
+        ),
+        ParameterSpec(
+            "controller.kv",
+            "double_array",
+            ID_LAWS + ("fuzzy_pid",),
+            True,
+            "K_V diagonal (1/s), seed 000 Eq. 47, seed 004 Eq. 35",
+        ),
         ParameterSpec("controller.ki", "double_array", PID_LAWS, True, "K_I diagonal (1/s³)"),
-        ParameterSpec("controller.i_clamp", "double_array", PID_LAWS, True,
-                      "anti-windup: |K_I ∫e dt| ≤ i_clamp (rad/s² | m/s²)"),
-        ParameterSpec("controller.e_range", "double_array", FUZZY_LAWS, True,
-                      "position-error domain half-widths (rad | m), seed 000 Table 6"),
-        ParameterSpec("controller.de_range", "double_array", FUZZY_LAWS, True,
-                      "velocity-error domain half-widths (rad/s | m/s), seed 000 Table 6"),
-        ParameterSpec("controller.u_range", "double_array", FUZZY_LAWS, True,
-                      "torque-adjustment domain half-widths (N·m | N), seed 000 Table 6"),
-        ParameterSpec("controller.u_scale", "double", FUZZY_LAWS, False,
-                      "output-domain scale factor (seed 000 §6.3: ×3, ×5)", 1.0),
-        ParameterSpec("controller.cutting_coefficients", "string", ID_LAWS, False,
-                      "cutting-force prediction Q̂: case1 | case2 (seed 000 Table 5) | none | path to a "
-                      "millbot_cutting coefficient YAML (relative to the params file)", "none"),
-        ParameterSpec("controller.blend_time", "double", ALL_LAWS, False,
-                      "bumpless-switch blend window (s); 0 = hard switch", 0.05),
+        ParameterSpec(
+            "controller.i_clamp", "double_array", PID_LAWS, True, "anti-windup: |K_I ∫e dt| ≤ i_clamp (rad/s² | m/s²)"
+        ),
+        ParameterSpec(
+            "controller.e_range",
+            "double_array",
+            FUZZY_LAWS,
+            True,
+            "position-error domain half-widths (rad | m), seed 000 Table 6",
+        ),
+        ParameterSpec(
+            "controller.de_range",
+            "double_array",
+            FUZZY_LAWS,
+            True,
+            "velocity-error domain half-widths (rad/s | m/s), seed 000 Table 6",
+        ),
+        ParameterSpec(
+            "controller.u_range",
+            "double_array",
+            FUZZY_LAWS,
+            True,
+            "torque-adjustment domain half-widths (N·m | N), seed 000 Table 6",
+        ),
+        ParameterSpec(
+            "controller.u_scale", "double", FUZZY_LAWS, False, "output-domain scale factor (seed 000 §6.3: ×3, ×5)", 1.0
+        ),
+        ParameterSpec(
+            "controller.cutting_coefficients",
+            "string",
+            ID_LAWS,
+            False,
+            "cutting-force prediction Q̂: case1 | case2 (seed 000 Table 5) | none | path to a "
+            "millbot_cutting coefficient YAML (relative to the params file)",
+            "none",
+        ),
+        ParameterSpec(
+            "controller.blend_time",
+            "double",
+            ALL_LAWS,
+            False,
+            "bumpless-switch blend window (s); 0 = hard switch",
+            0.05,
+        ),
     )
 }
 
@@ -117,8 +167,10 @@ class ControllerConfig:
     def build(self, model: RobotDynamics, cutting_load: CuttingLoadPredictor | None = None) -> ControlLaw:
         """Instantiate the law on ``model``; an ID law with a coefficient set needs its predictor."""
         if self.cutting_coefficients is not None and cutting_load is None:
-            raise ParameterError(f"controller.cutting_coefficients: {self.cutting_coefficients!r} is set, so a "
-                                 "cutting_load predictor built from it must be passed to build()")
+            raise ParameterError(
+                f"controller.cutting_coefficients: {self.cutting_coefficients!r} is set, so a "
+                "cutting_load predictor built from it must be passed to build()"
+            )
         return make_law(self.kind, model, self.parameters, cutting_load)
 
 
@@ -129,8 +181,9 @@ class _Source:
         self.name, self.lines = name, dict(lines or {})
 
     def error(self, key: str, problem: str) -> ParameterError:
-        where = "" if self.name is None else (
-            f"{self.name}:{self.lines[key]}: " if key in self.lines else f"{self.name}: ")
+        where = (
+            "" if self.name is None else (f"{self.name}:{self.lines[key]}: " if key in self.lines else f"{self.name}: ")
+        )
         return ParameterError(f"{where}parameter '{key}': {problem}")
 
 
@@ -142,8 +195,9 @@ def _string(source: _Source, key: str, value: Any, choices: tuple[str, ...] | No
     return value
 
 
-def _double(source: _Source, key: str, value: Any, minimum_exclusive: float | None = 0.0,
-            minimum_inclusive: float | None = None) -> float:
+def _double(
+    source: _Source, key: str, value: Any, minimum_exclusive: float | None = 0.0, minimum_inclusive: float | None = None
+) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise source.error(key, f"expected a finite number, got {value!r}")
     if minimum_exclusive is not None and not value > minimum_exclusive:
@@ -174,13 +228,22 @@ def _coefficients(source: _Source, key: str, value: Any, base_dir: Path | None) 
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
     if not path.is_file():
-        raise source.error(key, f"expected one of {[*NAMED_COEFFICIENTS, 'none']} or an existing coefficient "
-                                f"file, got {name!r} (looked for {path})")
+        raise source.error(
+            key,
+            f"expected one of {[*NAMED_COEFFICIENTS, 'none']} or an existing coefficient "
+            f"file, got {name!r} (looked for {path})",
+        )
     return str(path.resolve())
 
 
-def parse_parameters(flat: Mapping[str, Any], n_joints: int | None = None, *, source: str | None = None,
-                     lines: Mapping[str, int] | None = None, base_dir: str | Path | None = None) -> ControllerConfig:
+def parse_parameters(
+    flat: Mapping[str, Any],
+    n_joints: int | None = None,
+    *,
+    source: str | None = None,
+    lines: Mapping[str, int] | None = None,
+    base_dir: str | Path | None = None,
+) -> ControllerConfig:
     """Validate flat ``controller.*`` parameters and build the typed configuration.
 
     ``n_joints`` (e.g. the robot model's) fixes the array lengths; otherwise ``controller.robot`` does,
@@ -206,8 +269,9 @@ def parse_parameters(flat: Mapping[str, Any], n_joints: int | None = None, *, so
     if "controller.robot" in ours:
         robot = _string(where, "controller.robot", ours["controller.robot"], tuple(ROBOT_JOINTS))
         if n_joints is not None and n_joints != ROBOT_JOINTS[robot]:
-            raise where.error("controller.robot", f"{robot!r} has {ROBOT_JOINTS[robot]} joints but the model has "
-                                                  f"{n_joints}")
+            raise where.error(
+                "controller.robot", f"{robot!r} has {ROBOT_JOINTS[robot]} joints but the model has {n_joints}"
+            )
         n_joints = ROBOT_JOINTS[robot]
 
     arrays = {}
@@ -220,8 +284,12 @@ def parse_parameters(flat: Mapping[str, Any], n_joints: int | None = None, *, so
         return ours.get(PREFIX + name, PARAMETER_SCHEMA[PREFIX + name].default)
 
     def fuzzy() -> FuzzyParameters:
-        return FuzzyParameters(arrays["e_range"], arrays["de_range"], arrays["u_range"],
-                               _double(where, "controller.u_scale", get("u_scale")))
+        return FuzzyParameters(
+            arrays["e_range"],
+            arrays["de_range"],
+            arrays["u_range"],
+            _double(where, "controller.u_scale", get("u_scale")),
+        )
 
     def pid() -> PIDGains:
         return PIDGains(arrays["kp"], arrays["kv"], arrays["ki"], arrays["i_clamp"])
@@ -237,8 +305,12 @@ def parse_parameters(flat: Mapping[str, Any], n_joints: int | None = None, *, so
         params = FuzzyPIDParameters(fuzzy(), pid())
     coefficients = None
     if kind in ID_LAWS:
-        coefficients = _coefficients(where, "controller.cutting_coefficients", get("cutting_coefficients"),
-                                     None if base_dir is None else Path(base_dir))
+        coefficients = _coefficients(
+            where,
+            "controller.cutting_coefficients",
+            get("cutting_coefficients"),
+            None if base_dir is None else Path(base_dir),
+        )
     blend_time = _double(where, "controller.blend_time", get("blend_time"), None, 0.0)
     return ControllerConfig(kind, params, int(n_joints), robot, coefficients, blend_time)
 
@@ -247,8 +319,9 @@ def parse_parameters(flat: Mapping[str, Any], n_joints: int | None = None, *, so
 # params files
 
 
-def _flatten(node: yaml.Node, prefix: str, constructor: yaml.SafeLoader, values: dict[str, Any],
-             lines: dict[str, int]) -> None:
+def _flatten(
+    node: yaml.Node, prefix: str, constructor: yaml.SafeLoader, values: dict[str, Any], lines: dict[str, int]
+) -> None:
     for key_node, value_node in node.value:
         key = prefix + str(constructor.construct_object(key_node, deep=True))
         if isinstance(value_node, yaml.MappingNode):
@@ -269,8 +342,9 @@ def read_parameters_file(path: str | Path, node_name: str = "controller") -> tup
         root = yaml.compose(text, Loader=yaml.SafeLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
-        raise ParameterError(f"{path}:{'' if mark is None else str(mark.line + 1) + ':'} invalid YAML: "
-                             f"{getattr(exc, 'problem', exc)}") from exc
+        raise ParameterError(
+            f"{path}:{'' if mark is None else str(mark.line + 1) + ':'} invalid YAML: {getattr(exc, 'problem', exc)}"
+        ) from exc
     if not isinstance(root, yaml.MappingNode):
         raise ParameterError(f"{path}: expected a mapping '{node_name}: {{ros__parameters: ...}}'")
     constructor = yaml.SafeLoader("")
@@ -286,18 +360,22 @@ def read_parameters_file(path: str | Path, node_name: str = "controller") -> tup
         if isinstance(section, yaml.MappingNode):
             params = next((v for k, v in section.value if constructor.construct_object(k) == "ros__parameters"), None)
         if not isinstance(params, yaml.MappingNode):
-            raise ParameterError(f"{path}:{key_node.start_mark.line + 1}: section '{name}' needs a "
-                                 "'ros__parameters' mapping")
+            raise ParameterError(
+                f"{path}:{key_node.start_mark.line + 1}: section '{name}' needs a 'ros__parameters' mapping"
+            )
         _flatten(params, "", constructor, values, lines)
         found = True
     if not found:
-        raise ParameterError(f"{path}: no section for node '{node_name}' (expected '{node_name}:' or '/**:' with "
-                             f"'ros__parameters'); found {sorted(sections)}")
+        raise ParameterError(
+            f"{path}: no section for node '{node_name}' (expected '{node_name}:' or '/**:' with "
+            f"'ros__parameters'); found {sorted(sections)}"
+        )
     return values, lines
 
 
-def load_parameters_file(path: str | Path, n_joints: int | None = None,
-                         node_name: str = "controller") -> ControllerConfig:
+def load_parameters_file(
+    path: str | Path, n_joints: int | None = None, node_name: str = "controller"
+) -> ControllerConfig:
     """Read and validate a controller params file; errors name the file, line and parameter."""
     values, lines = read_parameters_file(path, node_name)
     return parse_parameters(values, n_joints, source=str(path), lines=lines, base_dir=Path(path).parent)

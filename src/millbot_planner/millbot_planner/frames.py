@@ -9,6 +9,7 @@ below also return the first and second derivatives of that frame with respect to
 the derivatives of the (not necessarily unit) heading h(u) and normal n(u), vectorised over K points stored
 component first ((3, K): every operation runs over rows of K numbers), ``surface_frame`` over (K, 3).
 """
+
 from __future__ import annotations
 
 from typing import Callable
@@ -36,16 +37,25 @@ def rotation_to_cardan(rotation: np.ndarray) -> np.ndarray:
     rotation = np.asarray(rotation, dtype=float)
     beta = np.arcsin(np.clip(rotation[..., 0, 2], -1.0, 1.0))
     locked = np.abs(rotation[..., 0, 2]) > 1.0 - 1e-12
-    alpha = np.where(locked, np.arctan2(rotation[..., 2, 1], rotation[..., 1, 1]),
-                     np.arctan2(-rotation[..., 1, 2], rotation[..., 2, 2]))
+    alpha = np.where(
+        locked,
+        np.arctan2(rotation[..., 2, 1], rotation[..., 1, 1]),
+        np.arctan2(-rotation[..., 1, 2], rotation[..., 2, 2]),
+    )
     eta = np.where(locked, 0.0, np.arctan2(-rotation[..., 0, 1], rotation[..., 0, 0]))
     return np.stack((alpha, beta, eta), axis=-1)
 
 
 def vee(matrix: np.ndarray) -> np.ndarray:
     """Axial vector of the skew part of (..., 3, 3): vee(S) with S = [w]×."""
-    return 0.5 * np.stack((matrix[..., 2, 1] - matrix[..., 1, 2], matrix[..., 0, 2] - matrix[..., 2, 0],
-                           matrix[..., 1, 0] - matrix[..., 0, 1]), axis=-1)
+    return 0.5 * np.stack(
+        (
+            matrix[..., 2, 1] - matrix[..., 1, 2],
+            matrix[..., 0, 2] - matrix[..., 2, 0],
+            matrix[..., 1, 0] - matrix[..., 0, 1],
+        ),
+        axis=-1,
+    )
 
 
 def norm(v: np.ndarray) -> np.ndarray:
@@ -80,9 +90,11 @@ def _normalized(v: np.ndarray, v1: np.ndarray, v2: np.ndarray) -> tuple[np.ndarr
     return e, e1, e2
 
 
-def surface_axes(heading: tuple[np.ndarray, np.ndarray, np.ndarray], normal: tuple[np.ndarray, np.ndarray, np.ndarray],
-                 heading_dot: Callable[[np.ndarray, np.ndarray], np.ndarray] = dot,
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def surface_axes(
+    heading: tuple[np.ndarray, np.ndarray, np.ndarray],
+    normal: tuple[np.ndarray, np.ndarray, np.ndarray],
+    heading_dot: Callable[[np.ndarray, np.ndarray], np.ndarray] = dot,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """R = [x y z] with z = n/|n|, x = unit(h − (h·z)z), y = z × x, and dR/du, d²R/du² (seed 002 §III-a).
 
     ``heading`` and ``normal`` are (value, first, second derivative) triples of component-first vectors (3, K)
@@ -104,8 +116,9 @@ def surface_axes(heading: tuple[np.ndarray, np.ndarray, np.ndarray], normal: tup
     return np.stack((x, y, z), axis=1), np.stack((x1, y1, z1), axis=1), np.stack((x2, y2, z2), axis=1)
 
 
-def surface_frame(heading: tuple[np.ndarray, np.ndarray, np.ndarray],
-                  normal: tuple[np.ndarray, np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def surface_frame(
+    heading: tuple[np.ndarray, np.ndarray, np.ndarray], normal: tuple[np.ndarray, np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``surface_axes`` for (value, first, second derivative) triples of (K, 3) arrays: R, R', R'' (K, 3, 3)."""
     columns = [tuple(np.asarray(v, float).T for v in triple) for triple in (heading, normal)]
     return tuple(matrices(axes) for axes in surface_axes(*columns))
@@ -126,6 +139,6 @@ def rotation_log(rotation: np.ndarray) -> tuple[np.ndarray, float]:
         return np.array([0.0, 0.0, 1.0]), 0.0
     if angle > np.pi - 1e-6:  # axis from the symmetric part R + I = 2 k kᵀ
         column = int(np.argmax(np.diag(rotation)))
-        axis = (rotation[:, column] + np.eye(3)[column])
+        axis = rotation[:, column] + np.eye(3)[column]
         return axis / np.linalg.norm(axis), angle
     return axial / np.linalg.norm(axial), angle

@@ -39,6 +39,7 @@ jig z on a flat program), point sources "file:line". A chain of short G1 moves t
 flagged smooth too, so the time law interpolates it instead of blending every tiny corner; other
 vertices are corners (blended within the corner tolerance).
 """
+
 from __future__ import annotations
 
 import math
@@ -57,14 +58,28 @@ _WORD = re.compile(r"([A-Z])([+-]?(?:\d+\.?\d*|\.\d+))")
 _AXES = "XYZ"
 _PLANES = {17: (0, 1, 2, "IJ"), 18: (2, 0, 1, "KI"), 19: (1, 2, 0, "JK")}  # (a, b, normal, offset letters)
 _G_GROUPS = {
-    "motion": {0, 1, 2, 3, 80}, "plane": {17, 18, 19}, "units": {20, 21}, "distance": {90, 91},
-    "arc distance": {90.1, 91.1}, "feed mode": {94}, "cutter compensation": {40}, "tool length": {43, 49},
-    "work offset": {54, 55, 56, 57, 58, 59}, "path control": {61, 64}, "dwell": {4},
+    "motion": {0, 1, 2, 3, 80},
+    "plane": {17, 18, 19},
+    "units": {20, 21},
+    "distance": {90, 91},
+    "arc distance": {90.1, 91.1},
+    "feed mode": {94},
+    "cutter compensation": {40},
+    "tool length": {43, 49},
+    "work offset": {54, 55, 56, 57, 58, 59},
+    "path control": {61, 64},
+    "dwell": {4},
 }
 _M_GROUPS = {"program end": {2, 30}, "spindle": {3, 4, 5}, "tool change": {6}, "coolant": {7, 8, 9}}
 _UNSUPPORTED_G = {
-    41: "cutter radius compensation", 42: "cutter radius compensation", 28: "return to home", 30: "return to home",
-    53: "machine coordinates", 92: "coordinate system offset", 93: "inverse-time feed", 95: "feed per revolution",
+    41: "cutter radius compensation",
+    42: "cutter radius compensation",
+    28: "return to home",
+    30: "return to home",
+    53: "machine coordinates",
+    92: "coordinate system offset",
+    93: "inverse-time feed",
+    95: "feed per revolution",
     10: "offset table programming",
 }
 _UNSUPPORTED_M = {98: "subroutine call", 99: "subroutine return", 0: "program pause", 1: "optional stop"}
@@ -84,7 +99,11 @@ class WorkOffset:
 
     def __post_init__(self) -> None:
         rotation = np.asarray(self.rotation, float)
-        if rotation.shape != (3, 3) or np.abs(rotation.T @ rotation - np.eye(3)).max() > 1e-9 or np.linalg.det(rotation) < 0:
+        if (
+            rotation.shape != (3, 3)
+            or np.abs(rotation.T @ rotation - np.eye(3)).max() > 1e-9
+            or np.linalg.det(rotation) < 0
+        ):
             raise ValueError(f"work offset rotation must be a proper 3×3 rotation, got {self.rotation}")
         if len(self.origin) != 3 or not np.isfinite(self.origin).all():
             raise ValueError(f"work offset origin must be 3 finite numbers [m], got {self.origin}")
@@ -112,7 +131,9 @@ class GCodeSettings:
             raise ValueError(f"gcode.chord_tolerance must be > 0, got {self.chord_tolerance}")
         unknown = set(self.work_offsets) - {f"G{n}" for n in range(54, 60)}
         if unknown or "G54" not in self.work_offsets:
-            raise ValueError(f"gcode.work_offsets must map G54 (required) .. G59 to placements, got {sorted(self.work_offsets)}")
+            raise ValueError(
+                f"gcode.work_offsets must map G54 (required) .. G59 to placements, got {sorted(self.work_offsets)}"
+            )
 
 
 @dataclass
@@ -151,8 +172,9 @@ def _parse_line(line: str, where: str) -> _Block | None:
         raise GCodeError(f"{where}: block delete '/' is not supported")
     o_word = re.match(r"O\d+", text)
     if o_word and o_word.end() < len(text):
-        raise GCodeError(f"{where}: word '{o_word.group(0)}' with other words: O-word subroutines "
-                         f"and control flow are not supported")
+        raise GCodeError(
+            f"{where}: word '{o_word.group(0)}' with other words: O-word subroutines and control flow are not supported"
+        )
     block = _Block({}, {}, {}, [])
     position = 0
     while position < len(text):
@@ -244,8 +266,9 @@ class _State:
         offset = self.settings.work_offsets[self.offset]
         return np.asarray(offset.rotation, float), np.asarray(offset.origin, float)
 
-    def add_point(self, program_point: np.ndarray, where: str, kind: SegmentKind, feed: float, smooth: bool,
-                  linear: bool = False) -> None:
+    def add_point(
+        self, program_point: np.ndarray, where: str, kind: SegmentKind, feed: float, smooth: bool, linear: bool = False
+    ) -> None:
         rotation, origin = self.placement()
         point = rotation @ program_point + origin
         if self.points and np.linalg.norm(point - self.points[-1]) < MIN_POINT_DISTANCE:
@@ -271,8 +294,10 @@ def _axis_target(state: _State, block: _Block, where: str) -> list:
             if state.absolute:
                 target[axis] = value
             elif state.position[axis] is None:
-                raise GCodeError(f"{where}: word '{letter}{block.words[letter]:g}': incremental move (G91) from an "
-                                 f"unknown {letter} position; program an absolute position first")
+                raise GCodeError(
+                    f"{where}: word '{letter}{block.words[letter]:g}': incremental move (G91) from an "
+                    f"unknown {letter} position; program an absolute position first"
+                )
             else:
                 target[axis] = state.position[axis] + value
     return target
@@ -294,9 +319,14 @@ def _arc(state: _State, block: _Block, target: list, where: str, word: str) -> N
     has_radius = "R" in block.words
     stray = [c for c in "IJK" if c in block.words and c not in letters]
     if stray:
-        raise GCodeError(f"{where}: word '{stray[0]}{block.words[stray[0]]:g}': not an arc offset in plane G{state.plane}")
+        raise GCodeError(
+            f"{where}: word '{stray[0]}{block.words[stray[0]]:g}': not an arc offset in plane G{state.plane}"
+        )
     if has_offsets == has_radius:
-        raise GCodeError(f"{where}: word '{word}': an arc needs either {'/'.join(letters)} centre offsets or R (not both, not neither)")
+        raise GCodeError(
+            f"{where}: word '{word}': an arc needs either {'/'.join(letters)} centre offsets or R (not both, not "
+            "neither)"
+        )
     chord = np.hypot(end[a] - start[a], end[b] - start[b])
     clockwise = state.motion == 2
     if has_radius:
@@ -304,8 +334,10 @@ def _arc(state: _State, block: _Block, target: list, where: str, word: str) -> N
         if chord < MIN_POINT_DISTANCE:
             raise GCodeError(f"{where}: word 'R{block.words['R']:g}': a full circle cannot be given by R")
         if abs(radius) < chord / 2 * (1 - 1e-9):
-            raise GCodeError(f"{where}: word 'R{block.words['R']:g}': radius {abs(radius) * 1e3:.4f} mm is smaller than "
-                             f"half the chord {chord / 2 * 1e3:.4f} mm")
+            raise GCodeError(
+                f"{where}: word 'R{block.words['R']:g}': radius {abs(radius) * 1e3:.4f} mm is smaller than "
+                f"half the chord {chord / 2 * 1e3:.4f} mm"
+            )
         middle = 0.5 * np.array([start[a] + end[a], start[b] + end[b]])
         height = math.sqrt(max(radius * radius - chord * chord / 4, 0.0))
         direction = np.array([end[a] - start[a], end[b] - start[b]]) / chord
@@ -320,8 +352,10 @@ def _arc(state: _State, block: _Block, target: list, where: str, word: str) -> N
     if r0 < MIN_POINT_DISTANCE:
         raise GCodeError(f"{where}: word '{word}': arc radius is zero")
     if abs(r1 - r0) > max(state.settings.radius_tolerance, state.settings.radius_tolerance_relative * r0):
-        raise GCodeError(f"{where}: word '{word}': radius to the end {r1 * 1e3:.4f} mm differs from radius to the start "
-                         f"{r0 * 1e3:.4f} mm")
+        raise GCodeError(
+            f"{where}: word '{word}': radius to the end {r1 * 1e3:.4f} mm differs from radius to the start "
+            f"{r0 * 1e3:.4f} mm"
+        )
     phi0 = math.atan2(start[b] - centre[1], start[a] - centre[0])
     phi1 = math.atan2(end[b] - centre[1], end[a] - centre[0])
     sweep = (phi0 - phi1) % (2 * math.pi) if clockwise else (phi1 - phi0) % (2 * math.pi)
@@ -350,8 +384,10 @@ def _execute(state: _State, block: _Block, where: str) -> bool:
     words, g, m = block.words, block.g, block.m
     if "O" in words:
         if len(words) > 1 or g or m:
-            raise GCodeError(f"{where}: word 'O{words['O']:g}' with other words: O-word subroutines and control "
-                             f"flow are not supported")
+            raise GCodeError(
+                f"{where}: word 'O{words['O']:g}' with other words: O-word subroutines and control "
+                f"flow are not supported"
+            )
         return False
     if "F" in words:
         if not words["F"] > 0:
@@ -389,8 +425,10 @@ def _execute(state: _State, block: _Block, where: str) -> bool:
         if code in g:
             name = f"G{code}"
             if name not in state.settings.work_offsets:
-                raise GCodeError(f"{where}: word '{g[code]}': work offset {name} is not configured "
-                                 f"(configured: {sorted(state.settings.work_offsets)})")
+                raise GCodeError(
+                    f"{where}: word '{g[code]}': work offset {name} is not configured "
+                    f"(configured: {sorted(state.settings.work_offsets)})"
+                )
             if None not in state.position and name != state.offset:  # keep the machine position
                 old_r, old_o = state.placement()
                 state.offset = name
@@ -413,7 +451,9 @@ def _execute(state: _State, block: _Block, where: str) -> bool:
     if has_axes:
         if state.motion is None:
             letter = next(c for c in _AXES if c in words)
-            raise GCodeError(f"{where}: word '{letter}{words[letter]:g}': axis words without a motion mode (G0/G1/G2/G3)")
+            raise GCodeError(
+                f"{where}: word '{letter}{words[letter]:g}': axis words without a motion mode (G0/G1/G2/G3)"
+            )
         _move(state, block, where)
     elif state.motion in (2, 3) and any(c in words for c in "IJKR"):
         _move(state, block, where)  # full circle back to the start
@@ -430,7 +470,9 @@ def _move(state: _State, block: _Block, where: str) -> None:
             state.add_point(np.array(target, float), where, SegmentKind.RAPID, math.nan, smooth=False)
         return
     if None in state.position or not state.points:
-        raise GCodeError(f"{where}: word '{word}': feed move from an unknown position; program a G0 to X, Y and Z first")
+        raise GCodeError(
+            f"{where}: word '{word}': feed move from an unknown position; program a G0 to X, Y and Z first"
+        )
     if state.motion == 1:
         feed = _feed_check(state, where, word)
         state.position = target
@@ -441,8 +483,9 @@ def _move(state: _State, block: _Block, where: str) -> None:
     state.position = target
 
 
-def _tessellated(points: np.ndarray, linear: np.ndarray, feed: np.ndarray, spindle: np.ndarray,
-                 settings: GCodeSettings) -> np.ndarray:
+def _tessellated(
+    points: np.ndarray, linear: np.ndarray, feed: np.ndarray, spindle: np.ndarray, settings: GCodeSettings
+) -> np.ndarray:
     """Vertices between two short G1 moves (≤ smooth_max_segment) turning by ≤ smooth_max_angle with equal feed and
     spindle: a CAM tessellation of a smooth curve, interpolated smoothly through its points instead of blended."""
     smooth = np.zeros(len(points), bool)
@@ -453,8 +496,15 @@ def _tessellated(points: np.ndarray, linear: np.ndarray, feed: np.ndarray, spind
     directions = chords / lengths[:, None]
     turn = np.arccos(np.clip(np.einsum("ij,ij->i", directions[:-1], directions[1:]), -1.0, 1.0))
     short = lengths <= settings.smooth_max_segment
-    smooth[1:-1] = (linear[:-1] & linear[1:] & short[:-1] & short[1:] & (turn <= settings.smooth_max_angle)
-                    & (feed[:-1] == feed[1:]) & (spindle[:-1] == spindle[1:]))
+    smooth[1:-1] = (
+        linear[:-1]
+        & linear[1:]
+        & short[:-1]
+        & short[1:]
+        & (turn <= settings.smooth_max_angle)
+        & (feed[:-1] == feed[1:])
+        & (spindle[:-1] == spindle[1:])
+    )
     return smooth
 
 
@@ -477,10 +527,18 @@ def parse_gcode(text: str, source: str = "<string>", settings: GCodeSettings = G
         raise GCodeError(f"{source}: the program moves through fewer than 2 known positions")
     points, feeds, spindles = np.array(state.points), np.array(state.feeds), np.array(state.spindles, float)
     smooth = np.array(state.smooth) | _tessellated(points, np.array(state.linear), feeds, spindles, settings)
-    return ToolPath(points=points, normals=np.array(state.normals), segment_kind=np.array(state.kinds, np.int8),
-                    segment_feed=feeds, segment_spindle_rpm=spindles,
-                    smooth_vertex=smooth, stop_vertex=np.array(state.stops),
-                    dwell=np.array(state.dwells), point_source=tuple(state.sources), source=source)
+    return ToolPath(
+        points=points,
+        normals=np.array(state.normals),
+        segment_kind=np.array(state.kinds, np.int8),
+        segment_feed=feeds,
+        segment_spindle_rpm=spindles,
+        smooth_vertex=smooth,
+        stop_vertex=np.array(state.stops),
+        dwell=np.array(state.dwells),
+        point_source=tuple(state.sources),
+        source=source,
+    )
 
 
 def read_gcode(path: str | Path, settings: GCodeSettings = GCodeSettings()) -> ToolPath:

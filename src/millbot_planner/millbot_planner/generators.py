@@ -12,6 +12,7 @@ Gaussian bump, 150 × 150 mm, centred on the jig origin, its flat rim at z = 200
 contour-parallel pocket from the outside ring (±65 mm) inwards with a 15 mm stepover, with a 10 mm
 approach along the normal before and a retract after it.
 """
+
 from __future__ import annotations
 
 import math
@@ -46,12 +47,18 @@ def _check_spacing(spacing: float) -> None:
 
 def _draped(xy: np.ndarray, smooth: np.ndarray, surface: Surface, name: str) -> ToolPath:
     points, normals = drape(surface, xy)
-    return make_toolpath(points, normals, smooth_vertex=smooth, source=f"generator:{name}",
-                         point_source=tuple(f"generator:{name} point {i}" for i in range(len(points))))
+    return make_toolpath(
+        points,
+        normals,
+        smooth_vertex=smooth,
+        source=f"generator:{name}",
+        point_source=tuple(f"generator:{name} point {i}" for i in range(len(points))),
+    )
 
 
-def polyline_path(corners_xy: np.ndarray, surface: Surface = Plane(), spacing: float = DEFAULT_SPACING,
-                  name: str = "polyline") -> ToolPath:
+def polyline_path(
+    corners_xy: np.ndarray, surface: Surface = Plane(), spacing: float = DEFAULT_SPACING, name: str = "polyline"
+) -> ToolPath:
     """Plan-view polyline through ``corners_xy`` (K, 2) draped on ``surface`` (corners are blended later)."""
     _check_spacing(spacing)
     corners = np.asarray(corners_xy, dtype=float)
@@ -67,14 +74,24 @@ def polyline_path(corners_xy: np.ndarray, surface: Surface = Plane(), spacing: f
     return _draped(*_sample_polyline(corners, spacing), surface, name)
 
 
-def line_path(start_xy: tuple[float, float], end_xy: tuple[float, float], surface: Surface = Plane(),
-              spacing: float = DEFAULT_SPACING) -> ToolPath:
+def line_path(
+    start_xy: tuple[float, float],
+    end_xy: tuple[float, float],
+    surface: Surface = Plane(),
+    spacing: float = DEFAULT_SPACING,
+) -> ToolPath:
     """Straight plan-view line from ``start_xy`` to ``end_xy`` on the surface (seed 002 Eq. 17)."""
     return polyline_path(np.array([start_xy, end_xy]), surface, spacing, "line")
 
 
-def arc_path(centre_xy: tuple[float, float], radius: float, start_angle: float, sweep: float,
-             surface: Surface = Plane(), spacing: float = DEFAULT_SPACING) -> ToolPath:
+def arc_path(
+    centre_xy: tuple[float, float],
+    radius: float,
+    start_angle: float,
+    sweep: float,
+    surface: Surface = Plane(),
+    spacing: float = DEFAULT_SPACING,
+) -> ToolPath:
     """Circular arc (full circle for |sweep| = 2π), counter-clockwise for sweep > 0, on the surface."""
     _check_spacing(spacing)
     if not (radius > 0 and math.isfinite(radius)) or not (sweep != 0 and math.isfinite(sweep)):
@@ -111,8 +128,14 @@ def pocket_corners(centre_xy: tuple[float, float], width: float, height: float, 
     return np.array(corners) + np.array([cx, cy])
 
 
-def pocket_path(centre_xy: tuple[float, float], width: float, height: float, stepover: float,
-                surface: Surface = Plane(), spacing: float = DEFAULT_SPACING) -> ToolPath:
+def pocket_path(
+    centre_xy: tuple[float, float],
+    width: float,
+    height: float,
+    stepover: float,
+    surface: Surface = Plane(),
+    spacing: float = DEFAULT_SPACING,
+) -> ToolPath:
     """Rectangular contour-parallel pocket from outside to inside on the surface (seed 000 §6, Fig. 8)."""
     return polyline_path(pocket_corners(centre_xy, width, height, stepover), surface, spacing, "pocket")
 
@@ -130,8 +153,14 @@ def raster_corners(centre_xy: tuple[float, float], width: float, height: float, 
     return np.array(corners) + np.array(centre_xy)
 
 
-def raster_path(centre_xy: tuple[float, float], width: float, height: float, stepover: float,
-                surface: Surface = Plane(), spacing: float = DEFAULT_SPACING) -> ToolPath:
+def raster_path(
+    centre_xy: tuple[float, float],
+    width: float,
+    height: float,
+    stepover: float,
+    surface: Surface = Plane(),
+    spacing: float = DEFAULT_SPACING,
+) -> ToolPath:
     """Zig-zag raster (direction-parallel) path on the surface."""
     return polyline_path(raster_corners(centre_xy, width, height, stepover), surface, spacing, "raster")
 
@@ -142,10 +171,20 @@ def with_approach(path: ToolPath, clearance: float, kind: SegmentKind = SegmentK
         raise ToolPathError(f"with_approach: clearance must be > 0, got {clearance}")
     start, end = path.points[0], path.points[-1]
     n0, n1 = path.normals[0], path.normals[-1]
-    approach = make_toolpath(np.array([start + clearance * n0, start]), np.array([n0, n0]), kind=kind,
-                             source=path.source, point_source=(f"{path.source}: approach start", path.point_source[0]))
-    retract = make_toolpath(np.array([end, end + clearance * n1]), np.array([n1, n1]), kind=kind,
-                            source=path.source, point_source=(path.point_source[-1], f"{path.source}: retract end"))
+    approach = make_toolpath(
+        np.array([start + clearance * n0, start]),
+        np.array([n0, n0]),
+        kind=kind,
+        source=path.source,
+        point_source=(f"{path.source}: approach start", path.point_source[0]),
+    )
+    retract = make_toolpath(
+        np.array([end, end + clearance * n1]),
+        np.array([n1, n1]),
+        kind=kind,
+        source=path.source,
+        point_source=(path.point_source[-1], f"{path.source}: retract end"),
+    )
     return concatenate([approach, path, retract], source=path.source)
 
 
@@ -165,8 +204,9 @@ class DefaultPart:
 
 def default_part() -> DefaultPart:
     """The default mold-like part (module docstring): 150 × 150 mm Gaussian bump, rim at z = 0.2 m."""
-    return DefaultPart(surface=GaussianBump(base_z=0.2, amplitude=0.012, sigma_x=0.045, sigma_y=0.035),
-                       size=(0.150, 0.150))
+    return DefaultPart(
+        surface=GaussianBump(base_z=0.2, amplitude=0.012, sigma_x=0.045, sigma_y=0.035), size=(0.150, 0.150)
+    )
 
 
 def default_toolpath(spacing: float = DEFAULT_SPACING) -> ToolPath:

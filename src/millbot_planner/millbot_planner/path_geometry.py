@@ -4,7 +4,8 @@ A ``ToolPath`` is split into *runs* between exact stops (path ends, stop/dwell v
 reversals sharper than ``cusp_angle``). Inside a run the points are grouped into *sections* between corner
 vertices: a section of two points is a straight line, a longer one a quintic smoothing spline (C⁴) through
 its n points within ``fit_tolerance`` RMS, ends held (chord-length parameter; an interpolant of degree
-n − 1 below 6 points; e.g. a discretised arc, a CAM tessellation or a curve sampled on the surface). Each corner is replaced by a degree-7 Hermite blend that matches
+n − 1 below 6 points; e.g. a discretised arc, a CAM tessellation or a curve sampled on the surface). Each corner is
+replaced by a degree-7 Hermite blend that matches
 position, tangent, curvature vector and P''' (and the frame's first and second derivatives) of both
 neighbours, so the composite curve is C³ in arc length: acceleration and jerk are continuous at finite
 speed, and so is the angular acceleration. For straight neighbours meeting at a deflection θ the blend
@@ -20,6 +21,7 @@ the frame (Hermite, C²) instead of following the tangent.
 
 Every piece returns analytic arc-length derivatives: P', P'', P''' and R, R', R''.
 """
+
 from __future__ import annotations
 
 import math
@@ -56,7 +58,8 @@ def _powers(u: np.ndarray, orders: int) -> list[np.ndarray]:
     return [_factorial_power(k, m) * np.where(k >= m, power[:, np.maximum(k - m, 0)], 0.0) for m in range(orders)]
 
 
-# Hermite coefficients: polynomial coefficients = _HERMITE @ [q(0), q'(0), q''(0), q'''(0), q(1), q'(1), q''(1), q'''(1)]
+# Hermite coefficients: polynomial coefficients = _HERMITE @ [q(0), q'(0), q''(0), q'''(0), q(1), q'(1), q''(1),
+# q'''(1)]
 _HERMITE = np.linalg.inv(np.vstack([basis for end in (0.0, 1.0) for basis in _powers(np.array([end]), _DERIVATIVES)]))
 
 
@@ -113,7 +116,9 @@ class _Piece:
     def _speed(self, u: np.ndarray) -> np.ndarray:
         return norm(self.local(u)[0][1])
 
-    def _integral(self, a: np.ndarray, b: np.ndarray, rule: tuple[np.ndarray, np.ndarray] = (_GL_X, _GL_W)) -> np.ndarray:
+    def _integral(
+        self, a: np.ndarray, b: np.ndarray, rule: tuple[np.ndarray, np.ndarray] = (_GL_X, _GL_W)
+    ) -> np.ndarray:
         """∫_a^b |P_u| du by Gauss–Legendre (8 points unless ``rule`` says otherwise; vectorised over intervals)."""
         points, weights = rule
         half, mid = 0.5 * (b - a), 0.5 * (b + a)
@@ -131,8 +136,12 @@ class _Piece:
         width = self._s_nodes[k + 1] - self._s_nodes[k]
         x = (s - self._s_nodes[k]) / width
         x2, x3 = x * x, x * x * x
-        u = ((2 * x3 - 3 * x2 + 1) * self._u_nodes[k] + (x3 - 2 * x2 + x) * width / self._node_speeds[k]
-             + (-2 * x3 + 3 * x2) * self._u_nodes[k + 1] + (x3 - x2) * width / self._node_speeds[k + 1])
+        u = (
+            (2 * x3 - 3 * x2 + 1) * self._u_nodes[k]
+            + (x3 - 2 * x2 + x) * width / self._node_speeds[k]
+            + (-2 * x3 + 3 * x2) * self._u_nodes[k + 1]
+            + (x3 - x2) * width / self._node_speeds[k + 1]
+        )
         residual = self._s_nodes[k] + self._integral(self._u_nodes[k], u, (_GL4_X, _GL4_W)) - s
         return np.clip(u - residual / self._speed(u), self.u0, self.u1)
 
@@ -147,15 +156,28 @@ class _Piece:
         u2 = -sigma1 / sigma**3
         u3 = -sigma2 / sigma**4 + 3.0 * sigma1**2 / sigma**5
         R, Ru, Ruu = surface_axes(heading, normal)
-        return CurveSample(P=P, P1=Pu * u1, P2=Puu * u1**2 + Pu * u2, P3=Puuu * u1**3 + 3 * Puu * u1 * u2 + Pu * u3,
-                           R=R, R1=Ru * u1, R2=Ruu * u1**2 + Ru * u2)
+        return CurveSample(
+            P=P,
+            P1=Pu * u1,
+            P2=Puu * u1**2 + Pu * u2,
+            P3=Puuu * u1**3 + 3 * Puu * u1 * u2 + Pu * u3,
+            R=R,
+            R1=Ru * u1,
+            R2=Ruu * u1**2 + Ru * u2,
+        )
 
 
 class _Line(_Piece):
     """Straight piece a → b, u = arc length; normal interpolated linearly; heading = tangent or a smooth turn."""
 
-    def __init__(self, a: np.ndarray, b: np.ndarray, na: np.ndarray, nb: np.ndarray,
-                 turn: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    def __init__(
+        self,
+        a: np.ndarray,
+        b: np.ndarray,
+        na: np.ndarray,
+        nb: np.ndarray,
+        turn: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         self.a, self.na, self.nb = np.asarray(a, float), np.asarray(na, float), np.asarray(nb, float)
         chord = np.asarray(b, float) - self.a
         self.direction = chord / np.linalg.norm(chord)
@@ -197,7 +219,8 @@ class _Line(_Piece):
 
 
 class _Spline(_Piece):
-    """Interpolating spline through section points (chord parameter), normals splined the same way; heading = tangent."""
+    """Interpolating spline through section points (chord parameter), normals splined the same way; heading =
+    tangent."""
 
     def __init__(self, position: BSpline, normal: BSpline, u0: float, u1: float, knots: int) -> None:
         self.position, self.normal = position, normal
@@ -233,13 +256,19 @@ class _Blend(_Piece):
             data = [value * scale**order for end in (end_a, end_b) for order, value in enumerate(end)]
             return _HERMITE @ np.stack(data)
 
-        self._position = coefficients((a.P[:, 0], a.P1[:, 0], a.P2[:, 0], a.P3[:, 0]),
-                                      (b.P[:, 0], b.P1[:, 0], b.P2[:, 0], b.P3[:, 0]))
-        self._normal = coefficients((a.R[:, 2, 0], a.R1[:, 2, 0], a.R2[:, 2, 0], zero),
-                                    (b.R[:, 2, 0], b.R1[:, 2, 0], b.R2[:, 2, 0], zero))
-        self._heading = (coefficients((a.R[:, 0, 0], a.R1[:, 0, 0], a.R2[:, 0, 0], zero),
-                                      (b.R[:, 0, 0], b.R1[:, 0, 0], b.R2[:, 0, 0], zero))
-                         if interpolate_heading else None)
+        self._position = coefficients(
+            (a.P[:, 0], a.P1[:, 0], a.P2[:, 0], a.P3[:, 0]), (b.P[:, 0], b.P1[:, 0], b.P2[:, 0], b.P3[:, 0])
+        )
+        self._normal = coefficients(
+            (a.R[:, 2, 0], a.R1[:, 2, 0], a.R2[:, 2, 0], zero), (b.R[:, 2, 0], b.R1[:, 2, 0], b.R2[:, 2, 0], zero)
+        )
+        self._heading = (
+            coefficients(
+                (a.R[:, 0, 0], a.R1[:, 0, 0], a.R2[:, 0, 0], zero), (b.R[:, 0, 0], b.R1[:, 0, 0], b.R2[:, 0, 0], zero)
+            )
+            if interpolate_heading
+            else None
+        )
         super().__init__(0.0, 1.0, 32)
 
     def local(self, u):
@@ -302,7 +331,7 @@ class RunGeometry:
         order = np.argsort(k, kind="stable")
         bounds = np.r_[0, np.cumsum(np.bincount(k, minlength=len(self.pieces)))]
         for index in np.flatnonzero(np.diff(bounds)):
-            chosen = order[bounds[index]:bounds[index + 1]]
+            chosen = order[bounds[index] : bounds[index + 1]]
             sample = self.pieces[index].evaluate(s[chosen] - self.starts[index])
             for name in out:
                 out[name][..., chosen] = getattr(sample, name)
@@ -328,26 +357,35 @@ def _fit(chord: np.ndarray, values: np.ndarray, tolerance: float, where: str) ->
     spline = BSpline(fitted.t, fitted.c, 5)
     deviation = math.sqrt(float(np.sum((weights[:, None] * (spline(chord) - values)) ** 2)) / count)
     if deviation > 1.5 * tolerance:
-        raise ToolPathError(f"{where}: the smoothing spline through its {count} points deviates by RMS {deviation:.3g} "
-                            f"(> 1.5 × fit tolerance {tolerance:.3g})")
+        raise ToolPathError(
+            f"{where}: the smoothing spline through its {count} points deviates by RMS {deviation:.3g} "
+            f"(> 1.5 × fit tolerance {tolerance:.3g})"
+        )
     return spline
 
 
 def _section_piece(path: ToolPath, first: int, last: int, settings: GeometrySettings) -> _Piece:
-    points, normals = path.points[first:last + 1], path.normals[first:last + 1]
+    points, normals = path.points[first : last + 1], path.normals[first : last + 1]
     if last - first == 1:
         return _Line(points[0], points[1], normals[0], normals[1])
     chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
     where = path.point_source[first]
-    return _Spline(_fit(chord, points, settings.fit_tolerance, where), _fit(chord, normals, settings.normal_fit_tolerance, where),
-                   0.0, float(chord[-1]), len(chord) - 1)
+    return _Spline(
+        _fit(chord, points, settings.fit_tolerance, where),
+        _fit(chord, normals, settings.normal_fit_tolerance, where),
+        0.0,
+        float(chord[-1]),
+        len(chord) - 1,
+    )
 
 
 def _heading_free(piece: _Piece) -> bool:
     if not isinstance(piece, _Line):
         return False
     ends = [piece.na, piece.nb]
-    return all(np.linalg.norm(piece.direction - np.dot(piece.direction, n) * n / np.dot(n, n)) < _HEADING_FREE for n in ends)
+    return all(
+        np.linalg.norm(piece.direction - np.dot(piece.direction, n) * n / np.dot(n, n)) < _HEADING_FREE for n in ends
+    )
 
 
 def _trim(piece: _Piece, start: float, end: float, turn) -> _Piece:
@@ -383,7 +421,11 @@ def _axial_turns(sections: list[_Piece], free: list[bool], tangents: list) -> li
         after = tangents[end + 1][0] if end + 1 < len(sections) else None
         if before is None and after is None:  # only axial moves: jig x (or y) as heading
             normal = sections[j].na
-            before = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 * np.linalg.norm(normal) else np.array([0.0, 1.0, 0.0])
+            before = (
+                np.array([1.0, 0.0, 0.0])
+                if abs(normal[0]) < 0.9 * np.linalg.norm(normal)
+                else np.array([0.0, 1.0, 0.0])
+            )
         before = before if before is not None else after
         after = after if after is not None else before
         longest = max(range(j, end + 1), key=lambda i: sections[i].length)
@@ -417,11 +459,16 @@ def build_run(path: ToolPath, first: int, last: int, settings: GeometrySettings)
             blends.append(None)
             continue
         if deflection > settings.cusp_angle:
-            raise ToolPathError(f"{path.point_source[cuts[j + 1]]}: the path reverses by {math.degrees(deflection):.1f}° "
-                                f"(> cusp angle {math.degrees(settings.cusp_angle):.0f}°) without a stop")
-        d = min(settings.max_blend_distance, settings.blend_share * sections[j].length,
-                settings.blend_share * sections[j + 1].length,
-                blend_distance(deflection, settings.corner_tolerance) if deflection > 1e-9 else math.inf)
+            raise ToolPathError(
+                f"{path.point_source[cuts[j + 1]]}: the path reverses by {math.degrees(deflection):.1f}° "
+                f"(> cusp angle {math.degrees(settings.cusp_angle):.0f}°) without a stop"
+            )
+        d = min(
+            settings.max_blend_distance,
+            settings.blend_share * sections[j].length,
+            settings.blend_share * sections[j + 1].length,
+            blend_distance(deflection, settings.corner_tolerance) if deflection > 1e-9 else math.inf,
+        )
         trim[j, 1] = trim[j + 1, 0] = d
         blends.append((d, deflection))
     middles = [_trim(p, trim[j, 0], trim[j, 1], turns[j]) for j, p in enumerate(sections)]

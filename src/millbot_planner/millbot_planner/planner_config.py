@@ -2,6 +2,7 @@
 
 Units at this edge follow the seeds (mm, mm/s, rpm); everything passed on is SI.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,34 +37,81 @@ SOURCES = ("default", "csv", "gcode", "line", "arc", "pocket", "raster")
 PLANNER_SCHEMA = (
     Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
     Parameter("control_rate", 1000.0, "control rate (Hz): consumers sample the plan at this rate", positive),
-    Parameter("plan_rate", 1000.0, "waypoint rate of the plan (Hz, at most control_rate, a whole number of ns per "
-              "waypoint); consumers interpolate between waypoints (quintic Hermite)", positive),
-    Parameter("chunk_waypoints", 5000, "waypoints per /millbot/trajectory and /millbot/tool_path message (chunks share "
-              "their boundary waypoint)", lambda v: None if v >= 2 else "must be >= 2"),
+    Parameter(
+        "plan_rate",
+        1000.0,
+        "waypoint rate of the plan (Hz, at most control_rate, a whole number of ns per "
+        "waypoint); consumers interpolate between waypoints (quintic Hermite)",
+        positive,
+    ),
+    Parameter(
+        "chunk_waypoints",
+        5000,
+        "waypoints per /millbot/trajectory and /millbot/tool_path message (chunks share their boundary waypoint)",
+        lambda v: None if v >= 2 else "must be >= 2",
+    ),
     Parameter("duration", 0.0, "plan only the first seconds of the path (0: all of it)", non_negative),
-    Parameter("spindle_rpm", 498.155, "spindle speed n (rpm; default seed 000 Table 4: v_c = 31.3 m/min, D = 20 mm); "
-              "G-code S words override it", positive),
-    Parameter("flutes", 4, "number of teeth Z of the cutter (seed 000 Table 4)", lambda v: None if v >= 1 else "must be >= 1"),
+    Parameter(
+        "spindle_rpm",
+        498.155,
+        "spindle speed n (rpm; default seed 000 Table 4: v_c = 31.3 m/min, D = 20 mm); G-code S words override it",
+        positive,
+    ),
+    Parameter(
+        "flutes", 4, "number of teeth Z of the cutter (seed 000 Table 4)", lambda v: None if v >= 1 else "must be >= 1"
+    ),
     Parameter("feed_per_tooth_mm", 0.1, "feed per tooth S_z (mm): feed v_f = n·Z·S_z", positive),
-    Parameter("toolpath.source", "default", f"one of {list(SOURCES)}; default = raster over the default part", one_of(*SOURCES)),
-    Parameter("toolpath.file", "", "CSV or G-code file (source csv / gcode); relative names are looked up in config/toolpaths"),
-    Parameter("toolpath.surface", "default_part", "surface the generators drape on: default_part or plane", one_of("default_part", "plane")),
-    Parameter("toolpath.centre_mm", [0.0, 0.0], "generator centre (x, y) in the jig frame (mm); default: the part's", length=2),
+    Parameter(
+        "toolpath.source",
+        "default",
+        f"one of {list(SOURCES)}; default = raster over the default part",
+        one_of(*SOURCES),
+    ),
+    Parameter(
+        "toolpath.file", "", "CSV or G-code file (source csv / gcode); relative names are looked up in config/toolpaths"
+    ),
+    Parameter(
+        "toolpath.surface",
+        "default_part",
+        "surface the generators drape on: default_part or plane",
+        one_of("default_part", "plane"),
+    ),
+    Parameter(
+        "toolpath.centre_mm", [0.0, 0.0], "generator centre (x, y) in the jig frame (mm); default: the part's", length=2
+    ),
     Parameter("toolpath.width_mm", 130.0, "pocket/raster width or line length (mm)", positive),
     Parameter("toolpath.height_mm", 130.0, "pocket/raster height (mm)", positive),
     Parameter("toolpath.stepover_mm", 15.0, "pocket/raster stepover (mm)", positive),
     Parameter("toolpath.radius_mm", 40.0, "arc radius (mm)", positive),
     Parameter("toolpath.sweep_deg", 360.0, "arc sweep (deg)", positive),
-    Parameter("toolpath.approach_mm", 10.0, "generators: approach from this height above the surface (0: start in the cut)", non_negative),
-    Parameter("toolpath.work_offset_mm", [0.0], "G54 program zero in the jig frame (mm); [0]: the default part's origin"),
+    Parameter(
+        "toolpath.approach_mm",
+        10.0,
+        "generators: approach from this height above the surface (0: start in the cut)",
+        non_negative,
+    ),
+    Parameter(
+        "toolpath.work_offset_mm", [0.0], "G54 program zero in the jig frame (mm); [0]: the default part's origin"
+    ),
     Parameter("limits.max_acceleration", 1.0, "tool path acceleration bound (m/s²)", positive),
     Parameter("limits.max_jerk", 10.0, "tool path jerk bound (m/s³)", positive),
     Parameter("limits.rapid_speed_mm_s", 50.0, "speed of G0 rapid moves and approaches (mm/s)", positive),
-    Parameter("redundancy.platform_share", [0.5, 0.5], "8-DOF: share λ of the path carried by the platform (y_b, x_d)", length=2),
-    Parameter("redundancy.tool_spin", "tangent", "turn of the tool about its axis: tangent (x_E on the path tangent, "
-              "seed 002 §III-a) or fixed (x_E keeps its first heading; no wrist wind-up on closed contours)",
-              one_of(*(mode.value for mode in ToolSpin))),
-    Parameter("ik.max_condition", 1000.0, "refuse configurations whose Jacobian condition number exceeds this", positive),
+    Parameter(
+        "redundancy.platform_share",
+        [0.5, 0.5],
+        "8-DOF: share λ of the path carried by the platform (y_b, x_d)",
+        length=2,
+    ),
+    Parameter(
+        "redundancy.tool_spin",
+        "tangent",
+        "turn of the tool about its axis: tangent (x_E on the path tangent, "
+        "seed 002 §III-a) or fixed (x_E keeps its first heading; no wrist wind-up on closed contours)",
+        one_of(*(mode.value for mode in ToolSpin)),
+    ),
+    Parameter(
+        "ik.max_condition", 1000.0, "refuse configurations whose Jacobian condition number exceeds this", positive
+    ),
     Parameter("ik.max_joint_step", 0.05, "refuse a branch jump larger than this per sample (rad, m)", positive),
 )
 
@@ -92,8 +140,11 @@ def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
         if source == "csv":
             return read_csv(_file(values["toolpath.file"]))
         offset = values["toolpath.work_offset_mm"]
-        settings = GCodeSettings() if offset in ([], [0.0]) else GCodeSettings(
-            work_offsets={"G54": WorkOffset(tuple(v * MM for v in offset))})
+        settings = (
+            GCodeSettings()
+            if offset in ([], [0.0])
+            else GCodeSettings(work_offsets={"G54": WorkOffset(tuple(v * MM for v in offset))})
+        )
         return read_gcode(_file(values["toolpath.file"]), settings)
     part = default_part()
     surface = part.surface if values["toolpath.surface"] == "default_part" else Plane(z0=float(part.origin[2]))
@@ -108,12 +159,18 @@ def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
     if source == "line":
         path = line_path((centre[0] - width / 2, centre[1]), (centre[0] + width / 2, centre[1]), surface)
     elif source == "arc":
-        path = arc_path(centre, values["toolpath.radius_mm"] * MM, 0.0, np.radians(values["toolpath.sweep_deg"]), surface)
+        path = arc_path(
+            centre, values["toolpath.radius_mm"] * MM, 0.0, np.radians(values["toolpath.sweep_deg"]), surface
+        )
     elif source == "pocket":
         path = pocket_path(centre, width, height, values["toolpath.stepover_mm"] * MM, surface)
     else:
         path = raster_path(centre, width, height, values["toolpath.stepover_mm"] * MM, surface)
-    return with_approach(path, clearance=values["toolpath.approach_mm"] * MM) if values["toolpath.approach_mm"] > 0 else path
+    return (
+        with_approach(path, clearance=values["toolpath.approach_mm"] * MM)
+        if values["toolpath.approach_mm"] > 0
+        else path
+    )
 
 
 def check_plan_rate(plan_rate: float, control_rate: float) -> None:
@@ -124,8 +181,10 @@ def check_plan_rate(plan_rate: float, control_rate: float) -> None:
         raise ValueError(f"parameter 'plan_rate' ({plan_rate:g} Hz) must not exceed control_rate ({control_rate:g} Hz)")
     period_ns = 1e9 / plan_rate
     if abs(period_ns - round(period_ns)) > 1e-3:
-        raise ValueError(f"parameter 'plan_rate' ({plan_rate:g} Hz) must give a whole number of nanoseconds per "
-                         f"waypoint, got {period_ns:.4f} ns (e.g. 1000, 2000, 4000, 5000, 8000 Hz)")
+        raise ValueError(
+            f"parameter 'plan_rate' ({plan_rate:g} Hz) must give a whole number of nanoseconds per "
+            f"waypoint, got {period_ns:.4f} ns (e.g. 1000, 2000, 4000, 5000, 8000 Hz)"
+        )
 
 
 def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
@@ -133,8 +192,11 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
     check_plan_rate(values["plan_rate"], values["control_rate"])
     toolpath = load_toolpath(values)
     cutting = CuttingData(values["spindle_rpm"], values["flutes"], values["feed_per_tooth_mm"] * MM)
-    limits = MotionLimits(max_acceleration=values["limits.max_acceleration"], max_jerk=values["limits.max_jerk"],
-                          rapid_speed=values["limits.rapid_speed_mm_s"] * MM)
+    limits = MotionLimits(
+        max_acceleration=values["limits.max_acceleration"],
+        max_jerk=values["limits.max_jerk"],
+        rapid_speed=values["limits.rapid_speed_mm_s"] * MM,
+    )
     config = TimeLawConfig(cutting=cutting, limits=limits, control_rate=values["plan_rate"])
     if values["duration"] > 0:  # time-law only the part of the path reachable in the duration (plus a stopping margin)
         top_speed = max(cutting.feed_speed, limits.rapid_speed, float(np.nanmax(toolpath.segment_feed, initial=0.0)))
@@ -143,9 +205,13 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
     spin = ToolSpin(values["redundancy.tool_spin"])
     if spin is ToolSpin.FIXED:
         plan = fix_tool_heading(plan)
-    settings = IKSettings(position_tolerance=IK_TOLERANCE, orientation_tolerance=IK_TOLERANCE,
-                          max_condition=values["ik.max_condition"], max_joint_step=values["ik.max_joint_step"],
-                          redundancy=RedundancySettings(tuple(values["redundancy.platform_share"])))
+    settings = IKSettings(
+        position_tolerance=IK_TOLERANCE,
+        orientation_tolerance=IK_TOLERANCE,
+        max_condition=values["ik.max_condition"],
+        max_joint_step=values["ik.max_joint_step"],
+        redundancy=RedundancySettings(tuple(values["redundancy.platform_share"])),
+    )
     try:
         trajectory, condition = solve_joint_trajectory(robot, plan, settings)
     except JointLimitError as error:
@@ -158,7 +224,9 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
         "duration": float(plan.t[-1]),
         "control_rate": float(values["control_rate"]),
         "plan_rate": float(values["plan_rate"]),
-        "spindle_rpm": float(np.max(plan.spindle_speed_rpm)) if np.any(plan.spindle_speed_rpm) else float(values["spindle_rpm"]),
+        "spindle_rpm": float(np.max(plan.spindle_speed_rpm))
+        if np.any(plan.spindle_speed_rpm)
+        else float(values["spindle_rpm"]),
         "feed_speed_mm_s": float(cutting.feed_speed / MM),
         "spindle_law": plan.spindle_law(),
         "cutting_intervals": [list(i) for i in plan.cutting_intervals()],

@@ -9,6 +9,7 @@ every chunk. The messages are serialized from the arrays (millbot_common.message
 A planning failure (unreachable point, singularity, joint limit, branch jump, bad file or parameter) is logged
 with the path point or parameter it concerns and the node exits with code 2 without publishing anything.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -28,8 +29,10 @@ from .planner_config import PLANNER_SCHEMA, PlannedRun, plan_run
 
 def trajectory_messages(planned: PlannedRun, waypoints: int) -> list[bytes]:
     """Serialized trajectory_msgs/JointTrajectory chunks of the planned joint motion."""
-    return [encode_trajectory(chunk.joint_names, chunk.t, chunk.q, chunk.qd, chunk.qdd, frame_id="base")
-            for chunk in planned.trajectory.chunks(waypoints)]
+    return [
+        encode_trajectory(chunk.joint_names, chunk.t, chunk.q, chunk.qd, chunk.qdd, frame_id="base")
+        for chunk in planned.trajectory.chunks(waypoints)
+    ]
 
 
 def tool_path_messages(planned: PlannedRun, waypoints: int) -> list[bytes]:
@@ -37,8 +40,10 @@ def tool_path_messages(planned: PlannedRun, waypoints: int) -> list[bytes]:
     plan = planned.plan
     quaternions = Rotation.from_matrix(plan.rotation).as_quat()  # (x, y, z, w)
     stamps = seconds_to_ns(plan.t)
-    return [encode_path(stamps[a:b], plan.position[a:b], quaternions[a:b], "jig")
-            for a, b in chunk_bounds(len(plan.t), waypoints)]
+    return [
+        encode_path(stamps[a:b], plan.position[a:b], quaternions[a:b], "jig")
+        for a, b in chunk_bounds(len(plan.t), waypoints)
+    ]
 
 
 class PlannerNode(Node):
@@ -50,8 +55,10 @@ class PlannerNode(Node):
         planned = plan_run(load_robot(values["robot"]), values)
         chunks = planned.info["trajectory_chunks"]
         if chunks > PLAN_DEPTH:
-            raise ValueError(f"parameter 'chunk_waypoints' ({values['chunk_waypoints']}) splits the plan into {chunks} "
-                             f"chunks, more than the {PLAN_DEPTH} a late joiner can get: raise it")
+            raise ValueError(
+                f"parameter 'chunk_waypoints' ({values['chunk_waypoints']}) splits the plan into {chunks} "
+                f"chunks, more than the {PLAN_DEPTH} a late joiner can get: raise it"
+            )
         publisher(self, String, "/millbot/plan_info").publish(String(data=yaml.safe_dump(planned.info)))
         trajectory = publisher(self, JointTrajectory, "/millbot/trajectory")
         for message in trajectory_messages(planned, values["chunk_waypoints"]):
@@ -59,8 +66,10 @@ class PlannerNode(Node):
         tool_path = publisher(self, Path, "/millbot/tool_path")
         for message in tool_path_messages(planned, values["chunk_waypoints"]):
             tool_path.publish(message)
-        self.get_logger().info(f"planned {planned.info['samples']} waypoints at {values['plan_rate']:g} Hz in {chunks} "
-                               f"chunks, {planned.info['duration']:.3f} s, max condition {np.max(planned.condition):.1f}")
+        self.get_logger().info(
+            f"planned {planned.info['samples']} waypoints at {values['plan_rate']:g} Hz in {chunks} "
+            f"chunks, {planned.info['duration']:.3f} s, max condition {np.max(planned.condition):.1f}"
+        )
 
 
 def main() -> None:

@@ -11,6 +11,7 @@ interval holds its transitions); acceleration is continuous and jerk piecewise c
 A velocity change Δv with zero end accelerations takes T = Δv/A + A/J if Δv ≥ A²/J (trapezoidal
 acceleration) else T = 2√(Δv/J) (triangular); by symmetry it covers D = (v0 + v1)·T/2.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -37,8 +38,9 @@ def _need(u: np.ndarray, before: np.ndarray, after: np.ndarray, accel: np.ndarra
     return up + down
 
 
-def plateau_speeds(lengths: np.ndarray, limits: np.ndarray, accel: np.ndarray, jerk: float,
-                   max_sweeps: int = 100000) -> np.ndarray:
+def plateau_speeds(
+    lengths: np.ndarray, limits: np.ndarray, accel: np.ndarray, jerk: float, max_sweeps: int = 100000
+) -> np.ndarray:
     """Largest plateau speeds u_i ≤ V_i whose S-curve transitions fit the intervals (run from and to rest)."""
     lengths, u = np.asarray(lengths, float), np.array(limits, float)
     accel = np.asarray(accel, float)
@@ -102,7 +104,7 @@ def build_profile(lengths: np.ndarray, limits: np.ndarray, accel: np.ndarray, je
     for i, length in enumerate(lengths):
         up = _transition_phases(before[i], u[i], accel[i], jerk) if before[i] < u[i] else []
         down = _transition_phases(u[i], after[i], accel[i], jerk) if after[i] < u[i] else []
-        used = _need(u[i:i + 1], before[i:i + 1], after[i:i + 1], accel[i:i + 1], jerk)[0]
+        used = _need(u[i : i + 1], before[i : i + 1], after[i : i + 1], accel[i : i + 1], jerk)[0]
         cruise = max(length - used, 0.0)
         phases += up
         if cruise > 0.0:
@@ -117,5 +119,4 @@ def build_profile(lengths: np.ndarray, limits: np.ndarray, accel: np.ndarray, je
         v0[k + 1] = v0[k] + a0[k] * tau + j * tau**2 / 2
         s0[k + 1] = s0[k] + v0[k] * tau + a0[k] * tau**2 / 2 + j * tau**3 / 6
     total = float(lengths.sum())
-    return JerkProfile(t0=t0[:-1], s0=s0[:-1], v0=v0[:-1], a0=a0[:-1], jerk=jerks,
-                       duration=float(t0[-1]), length=total)
+    return JerkProfile(t0=t0[:-1], s0=s0[:-1], v0=v0[:-1], a0=a0[:-1], jerk=jerks, duration=float(t0[-1]), length=total)

@@ -23,6 +23,7 @@ shares its tool axis but drops the turn about it. Its rates are not checked agai
 like cot(angle between h and z_E), at most about 5.7× F's tilt rate at the 10° limit. On the default path
 its largest |ω| is 0.019 rad/s, against 1.87 rad/s for F, which is bounded at 2.0 rad/s.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -35,7 +36,9 @@ from millbot_dynamics.transforms import cross
 from .frames import dot_in_order, matrices, norm, surface_axes, vee
 from .timelaw import SAMPLE_CHUNK, Plan, describe_sample
 
-HEADING_TOLERANCE = 1e-4  # rad (0.07 N of a 700 N force): largest deviation of the piecewise-linear ψ(t) from the sampled one
+HEADING_TOLERANCE = (
+    1e-4  # rad (0.07 N of a 700 N force): largest deviation of the piecewise-linear ψ(t) from the sampled one
+)
 _MIN_HEADING_SINE = np.sin(np.radians(10.0))  # the heading must stay at least 10° off the tool axis
 
 
@@ -46,8 +49,10 @@ class ToolSpin(str, enum.Enum):
     FIXED = "fixed"
 
 
-WIND_UP_HINT = ("x_E follows the path tangent (seed 002 §III-a), so every corner turns the tool about its axis "
-                "and the wrist winds up; redundancy.tool_spin: fixed (millbot plan --tool-spin fixed) keeps the tool's heading")
+WIND_UP_HINT = (
+    "x_E follows the path tangent (seed 002 §III-a), so every corner turns the tool about its axis "
+    "and the wrist winds up; redundancy.tool_spin: fixed (millbot plan --tool-spin fixed) keeps the tool's heading"
+)
 
 
 class HeadingError(ValueError):
@@ -69,8 +74,10 @@ def _fix_window(plan: Plan, heading: np.ndarray, window: slice, out: dict[str, n
     close = np.flatnonzero(sine < _MIN_HEADING_SINE)
     if close.size:
         where = describe_sample(plan, window.start + int(close[0]))
-        raise HeadingError(f"fixed tool heading at {where}: the tool axis comes within "
-                           f"{np.degrees(np.arcsin(sine[close[0]])):.1f}° of the heading (limit 10°)")
+        raise HeadingError(
+            f"fixed tool heading at {where}: the tool axis comes within "
+            f"{np.degrees(np.arcsin(sine[close[0]])):.1f}° of the heading (limit 10°)"
+        )
     zero = np.zeros((3, 1))
     axes = surface_axes((fixed, zero, zero), (z, z1, z2), heading_dot=dot_in_order)
     rotation, rate, second = (matrices(a) for a in axes)
@@ -79,8 +86,9 @@ def _fix_window(plan: Plan, heading: np.ndarray, window: slice, out: dict[str, n
     out["rotation"][window] = rotation
     out["angular_velocity"][window] = vee(rate @ transpose)
     out["angular_acceleration"][window] = vee(second @ transpose)
-    out["feed_heading"][window] = np.arctan2(np.einsum("ki,ki->k", rotation[:, :, 1], x_feed),
-                                             np.einsum("ki,ki->k", rotation[:, :, 0], x_feed))
+    out["feed_heading"][window] = np.arctan2(
+        np.einsum("ki,ki->k", rotation[:, :, 1], x_feed), np.einsum("ki,ki->k", rotation[:, :, 0], x_feed)
+    )
 
 
 def fix_tool_heading(plan: Plan) -> Plan:
@@ -90,8 +98,12 @@ def fix_tool_heading(plan: Plan) -> Plan:
     symmetric part [ω]² of R̈ Rᵀ drops out). Computed SAMPLE_CHUNK samples at a time.
     """
     count = len(plan.t)
-    out = {"rotation": np.empty((count, 3, 3)), "angular_velocity": np.empty((count, 3)),
-           "angular_acceleration": np.empty((count, 3)), "feed_heading": np.empty(count)}
+    out = {
+        "rotation": np.empty((count, 3, 3)),
+        "angular_velocity": np.empty((count, 3)),
+        "angular_acceleration": np.empty((count, 3)),
+        "feed_heading": np.empty(count),
+    }
     for first in range(0, count, SAMPLE_CHUNK):
         _fix_window(plan, plan.rotation[0, :, 0], slice(first, min(first + SAMPLE_CHUNK, count)), out)
     out["feed_heading"] = np.unwrap(out["feed_heading"])

@@ -3,6 +3,7 @@
 The tool path lies on the surface; the surface frame's z_f axis is the unit normal
 n = (−f_x, −f_y, 1)/√(1 + f_x² + f_y²), pointing out of the part (up, +z_d side).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -1,4 +1,5 @@
-"""Time law of the tool along its path: jerk-limited feed motion sampled at the control rate (seed 002 §III-b, Eqs. 22-23).
+"""Time law of the tool along its path: jerk-limited feed motion sampled at the control rate (seed 002 §III-b, Eqs.
+22-23).
 
 Pipeline: ToolPath → runs of C² geometry P(s), R(s) (``path_geometry``) → per-interval speed limits →
 rest-to-rest S-curve s(t) per run (``profile``) → samples. Between runs the tool stands still: it dwells
@@ -18,6 +19,7 @@ Limits (all bounds hold by construction, see ``profile``): with a_t = s̈, v = �
 where ω_s = vee(R'Rᵀ), ω_s' = vee(R''Rᵀ) are the frame's rates per unit arc length.
 Derivatives are analytic through s(t): ṗ = P'ṡ, p̈ = P''ṡ² + P's̈, ω = ω_s ṡ, ω̇ = ω_s' ṡ² + ω_s s̈.
 """
+
 from __future__ import annotations
 
 import math
@@ -46,8 +48,10 @@ class CuttingData:
 
     def __post_init__(self) -> None:
         if not (self.spindle_speed_rpm > 0 and self.teeth >= 1 and self.feed_per_tooth > 0):
-            raise ValueError(f"cutting data must be positive: n = {self.spindle_speed_rpm} rpm, Z = {self.teeth}, "
-                             f"S_z = {self.feed_per_tooth} m")
+            raise ValueError(
+                f"cutting data must be positive: n = {self.spindle_speed_rpm} rpm, Z = {self.teeth}, "
+                f"S_z = {self.feed_per_tooth} m"
+            )
 
     @property
     def feed_speed(self) -> float:
@@ -69,8 +73,14 @@ class MotionLimits:
     tangential_jerk_share: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("max_acceleration", "max_jerk", "max_angular_velocity", "max_angular_acceleration",
-                     "max_angular_jerk", "rapid_speed"):
+        for name in (
+            "max_acceleration",
+            "max_jerk",
+            "max_angular_velocity",
+            "max_angular_acceleration",
+            "max_angular_jerk",
+            "rapid_speed",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"limits.{name} must be > 0 and finite, got {value}")
@@ -113,8 +123,10 @@ class TimeLawConfig:
 
 def describe_sample(plan: Plan, k: int) -> str:
     """Sample k of a plan for error messages: index, time and position in mm in the jig frame."""
-    return (f"path sample {k} (t = {plan.t[k]:.4f} s, position {np.round(plan.position[k] * 1e3, 3).tolist()} mm "
-            f"in the jig frame)")
+    return (
+        f"path sample {k} (t = {plan.t[k]:.4f} s, position {np.round(plan.position[k] * 1e3, 3).tolist()} mm "
+        f"in the jig frame)"
+    )
 
 
 @dataclass(frozen=True)
@@ -225,10 +237,15 @@ def _chunk_limits(piece: _Piece, v_feed: float, config: TimeLawConfig) -> tuple[
     rate1 = np.maximum((_LIMIT_MARGIN * np.linalg.norm(omega_s1, axis=1))[windows].max(axis=1), 1e-300)
     accel = np.minimum(limits.tangential_acceleration, alpha_half / rate)
     jerk_budget = limits.max_jerk - limits.tangential_jerk
-    speed = np.minimum.reduce([np.full(chunks, v_feed),
-                               np.sqrt(limits.normal_acceleration / np.maximum(kappa, 1e-300)).min(axis=1),
-                               limits.max_angular_velocity / rate, np.sqrt(alpha_half / rate1),
-                               _jerk_speed(kappa, third, accel[:, None], jerk_budget).min(axis=1)])
+    speed = np.minimum.reduce(
+        [
+            np.full(chunks, v_feed),
+            np.sqrt(limits.normal_acceleration / np.maximum(kappa, 1e-300)).min(axis=1),
+            limits.max_angular_velocity / rate,
+            np.sqrt(alpha_half / rate1),
+            _jerk_speed(kappa, third, accel[:, None], jerk_budget).min(axis=1),
+        ]
+    )
     return chunks, speed, accel
 
 
@@ -264,18 +281,33 @@ def _timeline(path: ToolPath, config: TimeLawConfig) -> tuple[list[_Block], list
     t, s_offset = 0.0, 0.0
     position, rotation = _frame_at(runs[0], False)
     if path.dwell[0] > 0:
-        blocks.append(_Block(t, float(path.dwell[0]), float(spindle[0]), rest_position=position,
-                             rest_rotation=rotation))
+        blocks.append(
+            _Block(t, float(path.dwell[0]), float(spindle[0]), rest_position=position, rest_rotation=rotation)
+        )
         t += float(path.dwell[0])
     for index, run in enumerate(runs):
         run_spindle = float(spindle[run.first_point])
         start_position, start_rotation = _frame_at(run, False)
         axis, angle = rotation_log(rotation.T @ start_rotation)
         if angle > 1e-9:  # turn in place to the frame the run starts with
-            turn = build_profile(np.array([angle]), np.array([limits.max_angular_velocity]),
-                                 np.array([limits.max_angular_acceleration]), limits.max_angular_jerk)
-            blocks.append(_Block(t, turn.duration, run_spindle, profile=turn, s_offset=s_offset,
-                                 rest_position=start_position, rest_rotation=rotation, turn_axis=axis))
+            turn = build_profile(
+                np.array([angle]),
+                np.array([limits.max_angular_velocity]),
+                np.array([limits.max_angular_acceleration]),
+                limits.max_angular_jerk,
+            )
+            blocks.append(
+                _Block(
+                    t,
+                    turn.duration,
+                    run_spindle,
+                    profile=turn,
+                    s_offset=s_offset,
+                    rest_position=start_position,
+                    rest_rotation=rotation,
+                    turn_axis=axis,
+                )
+            )
             t += turn.duration
         lengths, speeds, accels = _intervals(run, feed, config)
         profile = build_profile(lengths, speeds, accels, limits.tangential_jerk)
@@ -286,8 +318,9 @@ def _timeline(path: ToolPath, config: TimeLawConfig) -> tuple[list[_Block], list
         dwell = float(path.dwell[run.last_point])
         if dwell > 0:
             next_spindle = float(spindle[runs[index + 1].first_point]) if index + 1 < len(runs) else run_spindle
-            blocks.append(_Block(t, dwell, next_spindle, s_offset=s_offset, rest_position=position,
-                                 rest_rotation=rotation))
+            blocks.append(
+                _Block(t, dwell, next_spindle, s_offset=s_offset, rest_position=position, rest_rotation=rotation)
+            )
             t += dwell
     return blocks, runs
 
@@ -307,8 +340,9 @@ def _sample_rest(block: _Block, local: np.ndarray, out: dict[str, np.ndarray], w
     out["angular_acceleration"][window] = accel[:, None] * world_axis
 
 
-def _sample_motion(block: _Block, local: np.ndarray, out: dict[str, np.ndarray], window: slice, path: ToolPath,
-                   feed: np.ndarray) -> None:
+def _sample_motion(
+    block: _Block, local: np.ndarray, out: dict[str, np.ndarray], window: slice, path: ToolPath, feed: np.ndarray
+) -> None:
     """Samples of a motion run through s(t): ṗ = P'ṡ, p̈ = P''ṡ² + P's̈, ω = ω_s ṡ, ω̇ = ω_s' ṡ² + ω_s s̈
     (module docstring)."""
     s, sd, sdd = block.profile.evaluate(local)
@@ -336,13 +370,26 @@ def plan_time_law(path: ToolPath, config: TimeLawConfig = TimeLawConfig(), until
     dt = 1.0 / config.control_rate
     t = np.arange(int(math.ceil(duration / dt - 1e-9)) + 1) * dt
     if 0 < until < t[-1]:
-        t = t[:int(np.searchsorted(t, until + 1e-9, side="right"))]
+        t = t[: int(np.searchsorted(t, until + 1e-9, side="right"))]
     count = len(t)
-    out = {name: np.zeros((count, 3)) for name in ("position", "velocity", "angular_velocity", "acceleration",
-                                                   "angular_acceleration")}
+    out = {
+        name: np.zeros((count, 3))
+        for name in ("position", "velocity", "angular_velocity", "acceleration", "angular_acceleration")
+    }
     out["rotation"] = np.zeros((count, 3, 3))
-    out.update({name: np.zeros(count) for name in ("arc_length", "feed_speed", "programmed_feed", "spindle_angle",
-                                                   "spindle_speed_rpm", "feed_heading")})
+    out.update(
+        {
+            name: np.zeros(count)
+            for name in (
+                "arc_length",
+                "feed_speed",
+                "programmed_feed",
+                "spindle_angle",
+                "spindle_speed_rpm",
+                "feed_heading",
+            )
+        }
+    )
     out["cutting"] = np.zeros(count, bool)
     ends = np.array([b.t0 + b.duration for b in blocks])
     owner = np.minimum(np.searchsorted(ends, t, side="right"), len(blocks) - 1)
@@ -360,10 +407,15 @@ def plan_time_law(path: ToolPath, config: TimeLawConfig = TimeLawConfig(), until
                 _sample_motion(block, local, out, window, path, feed)
         spindle_phase += 2.0 * math.pi * block.spindle_rpm / 60.0 * block.duration
     metadata = {
-        "source": path.source, "duration": duration, "length": float(sum(r.length for r in runs)),
-        "runs": len(runs), "control_rate": config.control_rate,
-        "feed_speed": config.cutting.feed_speed, "spindle_speed_rpm": config.cutting.spindle_speed_rpm,
-        "limits": asdict(config.limits), "geometry": asdict(config.geometry),
+        "source": path.source,
+        "duration": duration,
+        "length": float(sum(r.length for r in runs)),
+        "runs": len(runs),
+        "control_rate": config.control_rate,
+        "feed_speed": config.cutting.feed_speed,
+        "spindle_speed_rpm": config.cutting.spindle_speed_rpm,
+        "limits": asdict(config.limits),
+        "geometry": asdict(config.geometry),
     }
     for value in (t, *out.values()):
         value.setflags(write=False)

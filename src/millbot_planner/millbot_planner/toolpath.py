@@ -24,6 +24,7 @@ CSV format (seed 002 Table 1), one point per line, ``#`` starts a comment line::
   law) when the path turns there by more than ``smooth_angle`` (default 10°), otherwise the path is
   interpolated smoothly through it.
 """
+
 from __future__ import annotations
 
 import csv
@@ -84,11 +85,20 @@ class ToolPath:
             raise ToolPathError(f"{self.source}: a tool path needs at least 2 points, got {n}")
         if len(self.point_source) != n:
             raise ToolPathError(f"{self.source}: point_source has {len(self.point_source)} entries for {n} points")
-        expected = {"normals": (n, 3), "segment_kind": (n - 1,), "segment_feed": (n - 1,),
-                    "segment_spindle_rpm": (n - 1,), "smooth_vertex": (n,), "stop_vertex": (n,), "dwell": (n,)}
+        expected = {
+            "normals": (n, 3),
+            "segment_kind": (n - 1,),
+            "segment_feed": (n - 1,),
+            "segment_spindle_rpm": (n - 1,),
+            "smooth_vertex": (n,),
+            "stop_vertex": (n,),
+            "dwell": (n,),
+        }
         for name, shape in expected.items():
             if np.shape(getattr(self, name)) != shape:
-                raise ToolPathError(f"{self.source}: {name} must have shape {shape}, got {np.shape(getattr(self, name))}")
+                raise ToolPathError(
+                    f"{self.source}: {name} must have shape {shape}, got {np.shape(getattr(self, name))}"
+                )
         normals = np.asarray(self.normals, dtype=float)
         for name, values in (("point", points), ("normal", normals)):
             bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
@@ -101,15 +111,19 @@ class ToolPath:
         bad = np.flatnonzero(gaps < MIN_POINT_DISTANCE)
         if bad.size:
             i = int(bad[0])
-            raise ToolPathError(f"{self.point_source[i + 1]}: point {i + 1} duplicates the previous point "
-                                f"({self.point_source[i]}) at {points[i]} m")
+            raise ToolPathError(
+                f"{self.point_source[i + 1]}: point {i + 1} duplicates the previous point "
+                f"({self.point_source[i]}) at {points[i]} m"
+            )
         kinds = np.asarray(self.segment_kind)
         if not np.isin(kinds, [k.value for k in SegmentKind]).all():
             raise ToolPathError(f"{self.source}: unknown segment kind in {np.unique(kinds)}")
         feed = np.asarray(self.segment_feed, dtype=float)
         bad = np.flatnonzero(feed <= 0)
         if bad.size:
-            raise ToolPathError(f"{self.point_source[bad[0] + 1]}: segment {bad[0]} feed must be > 0, got {feed[bad[0]]}")
+            raise ToolPathError(
+                f"{self.point_source[bad[0] + 1]}: segment {bad[0]} feed must be > 0, got {feed[bad[0]]}"
+            )
         dwell = np.asarray(self.dwell, dtype=float)
         if not (np.isfinite(dwell).all() and (dwell >= 0).all()):
             raise ToolPathError(f"{self.source}: dwell times must be finite and >= 0")
@@ -134,9 +148,18 @@ class ToolPath:
             return self
         count = max(count, 2)
         point, segment = slice(0, count), slice(0, count - 1)
-        return ToolPath(self.points[point], self.normals[point], self.segment_kind[segment], self.segment_feed[segment],
-                        self.segment_spindle_rpm[segment], self.smooth_vertex[point], self.stop_vertex[point],
-                        self.dwell[point], self.point_source[point], self.source)
+        return ToolPath(
+            self.points[point],
+            self.normals[point],
+            self.segment_kind[segment],
+            self.segment_feed[segment],
+            self.segment_spindle_rpm[segment],
+            self.smooth_vertex[point],
+            self.stop_vertex[point],
+            self.dwell[point],
+            self.point_source[point],
+            self.source,
+        )
 
     @property
     def n_points(self) -> int:
@@ -163,21 +186,30 @@ class ToolPath:
         return surface_frame((self.chord_tangents(), zeros, zeros), (self.normals, zeros, zeros))[0]
 
 
-def make_toolpath(points: np.ndarray, normals: np.ndarray | None = None, *, kind: SegmentKind | np.ndarray = SegmentKind.CUT,
-                  feed: float | np.ndarray = math.nan, spindle_rpm: float | np.ndarray = math.nan,
-                  smooth_vertex: np.ndarray | None = None, source: str = "<memory>",
-                  point_source: tuple[str, ...] | None = None) -> ToolPath:
+def make_toolpath(
+    points: np.ndarray,
+    normals: np.ndarray | None = None,
+    *,
+    kind: SegmentKind | np.ndarray = SegmentKind.CUT,
+    feed: float | np.ndarray = math.nan,
+    spindle_rpm: float | np.ndarray = math.nan,
+    smooth_vertex: np.ndarray | None = None,
+    source: str = "<memory>",
+    point_source: tuple[str, ...] | None = None,
+) -> ToolPath:
     """ToolPath with defaults: normals +z, one kind/feed/spindle for every segment, no smooth vertices, no stops."""
     points = np.asarray(points, dtype=float)
     n = len(points)
     normals = np.tile([0.0, 0.0, 1.0], (n, 1)) if normals is None else np.asarray(normals, dtype=float)
     return ToolPath(
-        points=points, normals=normals,
+        points=points,
+        normals=normals,
         segment_kind=np.broadcast_to(np.asarray(kind, dtype=np.int8), (max(n - 1, 0),)),
         segment_feed=np.broadcast_to(np.asarray(feed, dtype=float), (max(n - 1, 0),)),
         segment_spindle_rpm=np.broadcast_to(np.asarray(spindle_rpm, dtype=float), (max(n - 1, 0),)),
         smooth_vertex=np.zeros(n, bool) if smooth_vertex is None else smooth_vertex,
-        stop_vertex=np.zeros(n, bool), dwell=np.zeros(n),
+        stop_vertex=np.zeros(n, bool),
+        dwell=np.zeros(n),
         point_source=point_source if point_source is not None else tuple(f"{source}: point {i}" for i in range(n)),
         source=source,
     )
@@ -186,13 +218,20 @@ def make_toolpath(points: np.ndarray, normals: np.ndarray | None = None, *, kind
 def concatenate(paths: list[ToolPath], source: str | None = None) -> ToolPath:
     """Join paths end to start (the first point of each later path must equal the last point of the previous one)."""
     first = paths[0]
-    parts = {name: [np.asarray(getattr(first, name))] for name in ("points", "normals", "smooth_vertex", "stop_vertex", "dwell")}
-    segments = {name: [np.asarray(getattr(first, name))] for name in ("segment_kind", "segment_feed", "segment_spindle_rpm")}
+    parts = {
+        name: [np.asarray(getattr(first, name))]
+        for name in ("points", "normals", "smooth_vertex", "stop_vertex", "dwell")
+    }
+    segments = {
+        name: [np.asarray(getattr(first, name))] for name in ("segment_kind", "segment_feed", "segment_spindle_rpm")
+    }
     point_source = list(first.point_source)
     for path in paths[1:]:
         previous_end = parts["points"][-1][-1]
         if np.linalg.norm(path.points[0] - previous_end) > MIN_POINT_DISTANCE:
-            raise ToolPathError(f"{path.point_source[0]}: path does not start where the previous one ends ({previous_end} m)")
+            raise ToolPathError(
+                f"{path.point_source[0]}: path does not start where the previous one ends ({previous_end} m)"
+            )
         parts["stop_vertex"][-1] = parts["stop_vertex"][-1].copy()
         parts["stop_vertex"][-1][-1] |= path.stop_vertex[0]
         parts["dwell"][-1] = parts["dwell"][-1].copy()
@@ -203,8 +242,9 @@ def concatenate(paths: list[ToolPath], source: str | None = None) -> ToolPath:
             segments[name].append(np.asarray(getattr(path, name)))
         point_source.extend(path.point_source[1:])
     joined = {name: np.concatenate(values) for name, values in {**parts, **segments}.items()}
-    return ToolPath(**joined, point_source=tuple(point_source),
-                    source=source or " + ".join(dict.fromkeys(p.source for p in paths)))
+    return ToolPath(
+        **joined, point_source=tuple(point_source), source=source or " + ".join(dict.fromkeys(p.source for p in paths))
+    )
 
 
 # --------------------------------------------------------------------------------------------------- CSV
@@ -223,10 +263,14 @@ def _parse_header(columns: list[str], where: str) -> tuple[dict[str, tuple[int, 
         elif base in ("alpha", "beta", "eta") and unit in _ANGLE_UNITS:
             key, factor = base, _ANGLE_UNITS[unit]
         else:
-            raise ToolPathError(f"{where}, column {index + 1}: unknown column '{raw.strip()}' (expected point, "
-                                f"x_mm|x_m, y_*, z_*, alpha_rad|alpha_deg, beta_*, eta_*, or nx, ny, nz)")
+            raise ToolPathError(
+                f"{where}, column {index + 1}: unknown column '{raw.strip()}' (expected point, "
+                f"x_mm|x_m, y_*, z_*, alpha_rad|alpha_deg, beta_*, eta_*, or nx, ny, nz)"
+            )
         if key in found:
-            raise ToolPathError(f"{where}, column {index + 1}: column '{raw.strip()}' repeats '{columns[found[key][0]].strip()}'")
+            raise ToolPathError(
+                f"{where}, column {index + 1}: column '{raw.strip()}' repeats '{columns[found[key][0]].strip()}'"
+            )
         found[key] = (index, factor)
     for axis in ("x", "y", "z"):
         if axis not in found:
@@ -266,14 +310,20 @@ def read_csv(path: str | Path, smooth_angle: float = DEFAULT_SMOOTH_ANGLE) -> To
             try:
                 number = float(text)
             except ValueError:
-                raise ToolPathError(f"{where}, column {index + 1} '{header[index].strip()}': not a number: '{text}'") from None
+                raise ToolPathError(
+                    f"{where}, column {index + 1} '{header[index].strip()}': not a number: '{text}'"
+                ) from None
             if not math.isfinite(number):
-                raise ToolPathError(f"{where}, column {index + 1} '{header[index].strip()}': value must be finite, got '{text}'")
+                raise ToolPathError(
+                    f"{where}, column {index + 1} '{header[index].strip()}': value must be finite, got '{text}'"
+                )
             values[key].append(number * factor)
         sources.append(where)
         if "point" in values and values["point"][-1] != len(sources):
-            raise ToolPathError(f"{where}, column {columns['point'][0] + 1} 'point': expected {len(sources)}, "
-                                f"got {row[columns['point'][0]].strip()}")
+            raise ToolPathError(
+                f"{where}, column {columns['point'][0] + 1} 'point': expected {len(sources)}, "
+                f"got {row[columns['point'][0]].strip()}"
+            )
     if len(sources) < 2:
         raise ToolPathError(f"{path}: a tool path needs at least 2 points, found {len(sources)}")
     points = np.column_stack([values[a] for a in ("x", "y", "z")])
@@ -312,5 +362,13 @@ def write_csv(toolpath: ToolPath, path: str | Path, unit: str = "mm") -> None:
             writer.writerow([i, *(f"{v:.17g}" for v in point), *(f"{a:.17g}" for a in angle)])
 
 
-__all__ = ["MIN_POINT_DISTANCE", "SegmentKind", "ToolPath", "ToolPathError", "concatenate", "make_toolpath",
-           "read_csv", "write_csv"]
+__all__ = [
+    "MIN_POINT_DISTANCE",
+    "SegmentKind",
+    "ToolPath",
+    "ToolPathError",
+    "concatenate",
+    "make_toolpath",
+    "read_csv",
+    "write_csv",
+]
