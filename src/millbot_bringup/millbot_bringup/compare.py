@@ -34,12 +34,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from millbot_common.messages import MEMBERSHIP_TERMS, seconds_to_ns  # noqa: E402
+from millbot_common.units import MM_PER_M  # noqa: E402
 from millbot_dynamics import RobotModel, load_robot  # noqa: E402
 from millbot_dynamics.trajectory import JointTrajectory  # noqa: E402
 
 from .bagio import BagError, Run, TruncatedBagError, read_run, recover  # noqa: E402
 
-MM = 1e3
 DEFAULT_SETTLING_THRESHOLD_M = 10e-6
 WRENCH_LABELS = (("F_x", "N"), ("F_y", "N"), ("F_z", "N"), ("M_x", "N·m"), ("M_y", "N·m"), ("M_z", "N·m"))
 
@@ -272,8 +272,8 @@ def _run_rows(summary: Sequence[RunMetrics]) -> list[dict[str, str]]:
             "complete": "yes" if m.complete else "no",
             "duration [s]": _number(m.duration_s),
             "samples": str(m.samples),
-            "tool position RMS [mm]": _number(m.tool_position_error_rms_m * MM),
-            "tool position max [mm]": _number(m.tool_position_error_max_m * MM),
+            "tool position RMS [mm]": _number(m.tool_position_error_rms_m * MM_PER_M),
+            "tool position max [mm]": _number(m.tool_position_error_max_m * MM_PER_M),
             "tool orientation RMS [rad]": _number(m.tool_orientation_error_rms_rad),
             "tool orientation max [rad]": _number(m.tool_orientation_error_max_rad),
             "settling time [s]": _number(m.settling_time_s),
@@ -330,8 +330,8 @@ def write_csv(summary: Sequence[RunMetrics], path: Path) -> Path:
             "complete": m.complete,
             "duration_s": m.duration_s,
             "samples": m.samples,
-            "tool_position_error_rms_mm": m.tool_position_error_rms_m * MM,
-            "tool_position_error_max_mm": m.tool_position_error_max_m * MM,
+            "tool_position_error_rms_mm": m.tool_position_error_rms_m * MM_PER_M,
+            "tool_position_error_max_mm": m.tool_position_error_max_m * MM_PER_M,
             "tool_orientation_error_rms_rad": m.tool_orientation_error_rms_rad,
             "tool_orientation_error_max_rad": m.tool_orientation_error_max_rad,
             "settling_time_s": m.settling_time_s,
@@ -472,10 +472,12 @@ class _Figures:
         fig, axes = plt.subplots(5, 1, figsize=(10, 11), sharex=True, layout="constrained")
         fig.suptitle("Tool-path error in the jig frame (actual − desired)")
         for analysis, colour in zip(self.analyses, self.colours):
-            error = analysis.tool_position_error * MM
+            error = analysis.tool_position_error * MM_PER_M
             for i in range(3):
                 self._plot(axes[i], analysis.t, error[:, i], color=colour)
-            self._plot(axes[3], analysis.t, analysis.tool_position_error_norm * MM, color=colour, label=analysis.label)
+            self._plot(
+                axes[3], analysis.t, analysis.tool_position_error_norm * MM_PER_M, color=colour, label=analysis.label
+            )
             self._plot(axes[4], analysis.t, analysis.tool_orientation_error, color=colour)
         for ax, label in zip(axes, ("e_x [mm]", "e_y [mm]", "e_z [mm]", "‖e‖ [mm]", "orientation error [rad]")):
             ax.set_ylabel(label)
@@ -493,9 +495,9 @@ class _Figures:
         desired_paths: dict[bytes, tuple[str, np.ndarray]] = {}
         for analysis, colour in zip(self.analyses, self.colours):
             step = max(1, math.ceil(len(analysis.t) / self.max_points))
-            desired = analysis.tool_position_desired[::step] * MM
+            desired = analysis.tool_position_desired[::step] * MM_PER_M
             desired_paths.setdefault(analysis.tool_position_desired.tobytes(), (analysis.label, desired))
-            actual = analysis.tool_position[::step] * MM
+            actual = analysis.tool_position[::step] * MM_PER_M
             ax3.plot(*actual.T, color=colour, linewidth=1.2, label=f"actual {analysis.label}")
             ax2.plot(actual[:, 0], actual[:, 1], color=colour, linewidth=1.2, label=f"actual {analysis.label}")
         for i, (label, desired) in enumerate(desired_paths.values()):  # drawn last: dashed on top
@@ -507,7 +509,7 @@ class _Figures:
             (a.run.tool_path for a in self.analyses if a.run.tool_path is not None and len(a.run.tool_path.t)), None
         )
         if planned is not None:  # the planner's own poses: should sit on the desired line
-            points = planned.positions[:: max(1, math.ceil(len(planned.t) / 100))] * MM
+            points = planned.positions[:: max(1, math.ceil(len(planned.t) / 100))] * MM_PER_M
             marker = {
                 "marker": "o",
                 "s": 9,

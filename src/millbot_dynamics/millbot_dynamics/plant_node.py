@@ -43,10 +43,10 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from millbot_common.cdr import CdrError
 
 from .model import load_robot
-from .parameters import Parameter
 from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from .plant_run import PlanSummary, PlantRun
 from .ros_support import (
+    WAIT_FOR_RECORDERS,
     ns_from_stamp,
     publisher,
     read_parameters,
@@ -63,14 +63,7 @@ from .urdf import to_urdf
 PROGRESS_PERIOD = 0.25  # s of simulated time between progress updates on /millbot/plant_status (deterministic)
 REPUBLISH_PERIOD = 0.2  # s: re-send the waiting state so late-discovered controllers get it
 STREAM_TOPICS = ("/joint_states", "/clock", "/millbot/cutting_wrench", "/millbot/generalized_force")
-NODE_SCHEMA = (
-    Parameter(
-        "wait_for_recorders",
-        0,
-        "hold step 0 until this many 'recorder' nodes subscribe to every stream topic",
-        lambda v: None if v >= 0 else "must be >= 0",
-    ),
-)
+NODE_SCHEMA = (WAIT_FOR_RECORDERS,)
 
 
 STATUS_PERIOD = 0.5  # s: changed counters are re-reported on /millbot/plant_status at most this often

@@ -34,6 +34,13 @@ from .parameters import Parameter, ParameterError, validate
 from .plant_run import NANOSECONDS
 from .trajectory import JointTrajectory
 
+WAIT_FOR_RECORDERS = Parameter(
+    "wait_for_recorders",
+    0,
+    "hold step 0 until this many 'recorder' nodes subscribe to every stream topic",
+    lambda v: None if v >= 0 else "must be >= 0",
+)  # of the plant and the controller (`recorders_subscribed`)
+
 
 def topic_qos(topic: str) -> QoSProfile:
     """The QoS of every publisher and subscriber of ``topic`` (the topic table): reliable, keep last ``depth``,

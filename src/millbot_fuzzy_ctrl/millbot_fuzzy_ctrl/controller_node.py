@@ -32,8 +32,8 @@ from millbot_common.cdr import CdrError
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.parameters import Parameter, positive
 from millbot_dynamics.plant_config import CUTTING_SCHEMA
-from millbot_dynamics.plant_node import NODE_SCHEMA as PLANT_NODE_SCHEMA
 from millbot_dynamics.ros_support import (
+    WAIT_FOR_RECORDERS,
     ns_from_stamp,
     publisher,
     read_parameters,
@@ -53,7 +53,7 @@ NODE_SCHEMA = (
         Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
         Parameter("state_timeout", 5.0, "s without a state (plant not finished) before the node exits", positive),
     )
-    + PLANT_NODE_SCHEMA
+    + (WAIT_FOR_RECORDERS,)
     + CUTTING_SCHEMA
 )
 COMMAND_TOPICS = ("/millbot/command", "/millbot/controller_state")

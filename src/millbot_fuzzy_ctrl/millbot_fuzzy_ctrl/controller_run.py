@@ -11,6 +11,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from millbot_common.messages import CONTROLLER_STATE_ROWS
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
 from millbot_dynamics.model import RobotModel
 from millbot_dynamics.plant_config import cutting_setup
@@ -19,7 +20,7 @@ from millbot_dynamics.trajectory import JointTrajectory, StreamedTrajectory
 from .laws import BumplessSwitch, JointReference, JointState
 from .parameters import PARAMETER_SCHEMA, ControllerConfig
 
-STATE_ROWS = 9
+STATE_ROWS = len(CONTROLLER_STATE_ROWS)  # e, ė, u, τ_d, μ_NB..μ_PB (the /millbot/controller_state layout)
 
 
 def relevant_parameters(flat: Mapping[str, Any]) -> dict[str, Any]:

@@ -13,6 +13,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from millbot_common.messages import chunk_bounds
+from millbot_common.units import MM
 from millbot_dynamics.config_lookup import resolve_config
 from millbot_dynamics.model import RobotModel
 from millbot_dynamics.parameters import Parameter, non_negative, one_of, positive
@@ -26,7 +27,6 @@ from .surfaces import Plane
 from .timelaw import CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_law
 from .toolpath import ToolPath, read_csv
 
-MM = 1e-3
 WRIST_JOINTS = (3, 4, 5)  # joint_4..joint_6: the joints a turn of the tool about its axis winds up
 PREFIX_MARGIN, PREFIX_EXTRA = 1.5, 0.02  # planned prefix: 1.5 × the reachable length + 20 mm (stop well after the end)
 # IK convergence (m, rad) of the planned waypoints: consumers interpolate q between waypoints with their q̇, so an IK
