@@ -251,6 +251,33 @@ def test_bag_is_one_mcap_plus_metadata_and_log_times_are_stamps_in_order(synthet
     assert latched["/millbot/trajectory"] == "TRANSIENT_LOCAL" and latched["/joint_states"] == "VOLATILE"
 
 
+def test_bags_are_zstd_chunked_unless_asked_otherwise_with_the_same_messages(synthetic, tmp_path):
+    """Issue 13 item 4: MCAP chunks compressed with zstd (rosbag2's storage compression), read by rosbags, the mcap
+    library and the vectorised index reader alike; ``compression="none"`` writes the same messages uncompressed."""
+    from mcap.reader import make_reader
+
+    _, bag = synthetic
+    reference = bagio.raw_messages(bag, vectorised=False)
+    plain = tmp_path / "plain"
+    with bagio.BagWriter(plain, compression="none") as writer:
+        for topic, raws in reference.items():
+            for k, raw in enumerate(raws):
+                writer.write(topic, k, raw)
+
+    def compressions(directory: Path) -> set[str]:
+        with (directory / f"{directory.name}.mcap").open("rb") as handle:
+            return {chunk.compression for chunk in make_reader(handle).get_summary().chunk_indexes}
+
+    assert compressions(bag) == {"zstd"} and compressions(plain) == {""}
+    assert (
+        bagio.raw_messages(plain) == bagio.raw_messages(plain, vectorised=False) == reference == bagio.raw_messages(bag)
+    )
+    assert (bag / "synthetic.mcap").stat().st_size < (plain / "plain.mcap").stat().st_size
+    with pytest.raises(bagio.BagError, match="compression must be one of"):
+        bagio.BagWriter(tmp_path / "lz5", compression="lz5")
+    assert not (tmp_path / "lz5").exists()
+
+
 def test_vectorised_index_reader_returns_what_rosbags_reader_returns(synthetic, tmp_path):
     _, bag = synthetic
     fast, reference = bagio.raw_messages(bag), bagio.raw_messages(bag, vectorised=False)

@@ -31,7 +31,7 @@ from mcap.exceptions import EndOfFile, McapError
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.interfaces import Connection
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.rosbag2.errors import ReaderError, WriterError
 from rosbags.rosbag2.storage_mcap import McapWriter
 
@@ -91,6 +91,9 @@ def scenario_name(run_info: Any) -> str:
     return scenario if isinstance(scenario, str) else ""
 
 
+COMPRESSIONS = ("zstd", "none")  # of the MCAP chunks a BagWriter writes
+
+
 class BagWriter:
     """Writes serialized messages of the millbot topics into one new rosbag2 MCAP bag, crash-safely."""
 
@@ -101,11 +104,16 @@ class BagWriter:
         topics: Sequence[TopicSpec] = TOPICS,
         flush_period_s: float = 0.5,
         custom_data: Mapping[str, str] | None = None,
+        compression: str = "zstd",
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.path = Path(bag_dir)
+        if compression not in COMPRESSIONS:
+            raise BagError(f"{self.path}: compression must be one of {list(COMPRESSIONS)}, got {compression!r}")
         try:
             self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+            if compression == "zstd":  # each MCAP chunk zstd-compressed (rosbag2's storage compression for MCAP)
+                self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
             self._writer.open()
         except WriterError as exc:
             raise BagError(f"{self.path}: cannot create the bag ({exc}); bags are never overwritten") from exc

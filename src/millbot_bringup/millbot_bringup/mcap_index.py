@@ -86,11 +86,12 @@ def read_indexed(path: Path) -> IndexedMcap:
         for ch in summary.channels.values()
     }
     records: dict[str, Records] = {}
+    contents = np.concatenate(decompressed) if decompressed else file_bytes[:0]  # once, shared by every channel
     for channel_id, parts in per_channel.items():
         where = {in_file for _, _, in_file in parts}
         if len(where) != 1:
             raise NotIndexedError(f"{path.name}: channel {channel_id} spans compressed and uncompressed chunks")
-        buffer = file_bytes if where == {True} else np.concatenate(decompressed)
+        buffer = file_bytes if where == {True} else contents
         entries = np.concatenate([e for e, _, _ in parts])
         offsets = entries[:, 1] + np.concatenate([np.full(len(e), b) for e, b, _ in parts])
         order = np.lexsort((offsets, entries[:, 0]))  # log time, then file order

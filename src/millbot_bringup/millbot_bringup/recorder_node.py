@@ -19,9 +19,10 @@ import importlib
 from rclpy.node import Node
 
 from millbot_common.messages import RECORDED_TOPICS, TopicSpec
-from millbot_dynamics.parameters import Parameter, non_negative, positive
+from millbot_dynamics.parameters import Parameter, non_negative, one_of, positive
 from millbot_dynamics.ros_support import read_parameters, run, subscription
 
+from .bagio import COMPRESSIONS
 from .recording import Recorder
 
 RECORDER_SCHEMA = (
@@ -35,6 +36,7 @@ RECORDER_SCHEMA = (
     Parameter("stop_when_finished", False, "stop once /millbot/plant_status is finished/fault and drained"),
     Parameter("drain_s", 0.5, "quiet time after the plant's end before closing [s]", non_negative),
     Parameter("flush_period_s", 0.5, "longest time written data waits before reaching the file [s]", positive),
+    Parameter("compression", "zstd", "MCAP chunk compression: zstd or none", one_of(*COMPRESSIONS)),
     Parameter("end_wait_s", 5.0, "extra wait at the end for missing plan topics or lagging streams [s]", non_negative),
     Parameter(
         "data_timeout_s", 10.0, "close and exit when no message came for this long mid-run [s] (0: never)", non_negative
@@ -63,6 +65,7 @@ class RecorderNode(Node):
             flush_period_s=values["flush_period_s"],
             data_timeout_s=values["data_timeout_s"],
             end_wait_s=values["end_wait_s"],
+            compression=values["compression"],
         )
         for spec in RECORDED_TOPICS:
             subscription(self, message_class(spec.msgtype), spec.name, self._callback(spec), raw=True)

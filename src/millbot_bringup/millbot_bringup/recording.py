@@ -57,13 +57,14 @@ class Recorder:
         flush_period_s: float = 0.5,
         data_timeout_s: float = 0.0,
         end_wait_s: float = 0.0,
+        compression: str = "zstd",
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         try:  # checked before the bag directory is created
             yaml.safe_load(run_info_yaml)
         except yaml.YAMLError as exc:
             raise ValueError(f"recorder: parameter 'run_info' is not valid YAML: {exc}") from exc
-        self.writer = BagWriter(bag_dir, flush_period_s=flush_period_s, clock=clock)
+        self.writer = BagWriter(bag_dir, flush_period_s=flush_period_s, compression=compression, clock=clock)
         self.writer.write_run_info(run_info_yaml or "{}\n", 0)
         self.stop_when_finished = stop_when_finished
         self.drain_s = drain_s
