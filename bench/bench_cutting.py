@@ -47,11 +47,11 @@ def main() -> None:
     print("\ntimings (us per call, best of 5)")
     for name, setup in (("seed000", seed000_setup()), ("seed004", ball)):
         tool, k, cut = setup.tool, setup.coefficients, setup.cut
-        model, workspace = cutting_model(tool, k, cut)
+        model = cutting_model(tool, k, cut)
         print(
             f"  {name} elements {model.offsets.size}: "
             f"tool_forces_at {per_call_us(lambda: tool_forces_at(tool, k, cut, 0.3)):.1f}, "
-            f"model.force_at {per_call_us(lambda: model.force_at(0.3, workspace)):.1f}, "
+            f"model.force_at {per_call_us(lambda: model.force_at(0.3)):.1f}, "
             f"cutting_wrench {per_call_us(lambda: cutting_wrench(tool, k, cut, 0.3, True)):.1f}"
         )
     setup = seed000_setup()

@@ -13,15 +13,24 @@ import numpy as np
 from millbot_bringup.scenario import load_scenario
 from millbot_bringup.simulation import simulate
 
-SCENARIOS = ("default", "seed000_pd1", "seed000_fuzzy_noise", "seed004_id_pd")  # fuzzy, id_pd (+cutting), noise, 6 DOF
-DURATION = 0.3
+# (scenario, control rate Hz, duration s, relative tolerance of the test): fuzzy, fuzzy with seeded force noise,
+# ID+PD with the cutting prediction, 6 DOF. The fuzzy law's gain is about u half-width / e half-width (~1e6 N m/rad
+# on Table 6's domains), so one ulp of q (4e-16 rad at 3 rad) moves its torque by ~5e-12 of its size: 1e-10 there.
+# The fuzzy runs are at 4 kHz: at 1 kHz the closed loop amplifies a change of one ulp about 1e10-fold in 0.3 s (a
+# reordered sum in the cutting kernel moved q by 5e-6 of its size), at 4 and 16 kHz q stays within 1e-15.
+CASES = (
+    ("default", 4000.0, 0.15, 1e-10),
+    ("seed000_fuzzy_noise", 4000.0, 0.15, 1e-10),
+    ("seed000_pd1", 1000.0, 0.3, 1e-12),
+    ("seed004_id_pd", 1000.0, 0.3, 1e-12),
+)
 FIELDS = ("q", "qd", "applied_torque", "command", "controller_state", "tool_wrench", "generalized_force")
 
 
 def main() -> None:
     arrays = {}
-    for name in SCENARIOS:
-        result = simulate(load_scenario(name, {"duration": DURATION}))
+    for name, rate, duration, _ in CASES:
+        result = simulate(load_scenario(name, {"duration": duration, "control_rate": rate}))
         for field in FIELDS:
             arrays[f"{name}/{field}"] = getattr(result, field)
     out = Path(__file__).resolve().parents[1] / "test" / "data" / "sim_reference.npz"

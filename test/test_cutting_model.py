@@ -152,7 +152,7 @@ def test_single_angle_path_and_wrench_helper_match_the_vectorised_path():
 
 
 def test_forces_are_periodic_in_the_tooth_period_and_batched_evaluation_is_seamless():
-    model, _ = cutting_model(TOOL, SEED000.coefficients, SEED000.cut)
+    model = cutting_model(TOOL, SEED000.coefficients, SEED000.cut)
     angles = np.linspace(0.0, 3.0, 20001)  # several internal batches
     forces = model.forces(angles)
     np.testing.assert_allclose(model.forces(angles + model.tooth_period), forces, atol=1e-8)

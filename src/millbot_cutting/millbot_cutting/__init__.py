@@ -9,7 +9,7 @@ from .average import average_forces
 from .coefficients import Coefficients
 from .cut import Cut
 from .disturbance import Disturbance, RecordedWrench, noise_factor
-from .model import CuttingModel, CuttingWorkspace, cutting_model, cutting_wrench, tool_forces, tool_forces_at
+from .model import CuttingModel, cutting_model, cutting_wrench, tool_forces, tool_forces_at
 from .presets import PRESETS, MillingSetup, seed000_setup, seed002_setup, seed004_setup
 from .tools import DEFAULT_HELIX_ANGLE, AxialDisks, BallEndMill, EndMill
 
@@ -20,7 +20,6 @@ __all__ = [
     "Coefficients",
     "Cut",
     "CuttingModel",
-    "CuttingWorkspace",
     "DEFAULT_HELIX_ANGLE",
     "Disturbance",
     "EndMill",

@@ -1,4 +1,4 @@
-"""Mechanistic milling force model of seed 000 Eqs. 21-26 (seed 004 Eqs. 24-26), vectorised in numpy.
+"""Mechanistic milling force model of seed 000 Eqs. 21-26 (seed 004 Eqs. 24-26), one compiled kernel (numba).
 
 Frames and signs
 ----------------
@@ -27,8 +27,10 @@ Frames and signs
 
 Implementation: every element force is affine in s = sin(theta_i) and c = cos(theta_i), so the wrench is
 a fixed linear map of the per-element basis [s c, c, s^2, s, 1] (masked by engagement); the map
-(``weights``) is built once per (tool, coefficients, cut) and one matrix product evaluates any number of
-angles.  ``CuttingModel`` is immutable; ``CuttingWorkspace`` holds the reusable buffers.
+(``weights``) is built once per (tool, coefficients, cut).  ``CuttingModel`` is immutable; ``_element_forces``
+evaluates it at any number of angles in one compiled loop over the engaged elements (numba: 2.4 us per angle on the
+seed-000 tool where the numpy version with reused buffers took 47 us; the sums are taken in another order than
+numpy's matrix product, so results move by a few ulps).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import functools
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .coefficients import Coefficients
@@ -46,7 +49,27 @@ from .tools import Tool
 DEFAULT_DISKS = 40  # disks per axial region (flat flute, or ball + cylinder)
 _BASIS = 5  # s*c, c, s^2, s, engaged
 _TWO_PI = 2.0 * math.pi
-_BATCH_ELEMENTS = 1 << 18  # basis entries per batch of the vectorised path (bounds memory)
+
+
+@numba.njit(cache=True, nogil=True)
+def _element_forces(angles, offsets, entry, exit_, weights, out):  # pragma: no cover - compiled
+    """out[m] = Fx, Fy, Fz, Mz at spindle angle angles[m]: the engaged elements' basis times ``weights``."""
+    elements = offsets.size
+    for m in range(angles.size):
+        fx = fy = fz = mz = 0.0
+        for i in range(elements):
+            phi = (angles[m] + offsets[i]) % _TWO_PI  # theta_i(z), Eq. 24
+            if phi < entry[i] or phi > exit_[i]:
+                continue
+            s, c = math.sin(phi), math.cos(phi)
+            basis = (s * c, c, s * s, s, 1.0)
+            for b in range(_BASIS):
+                row = b * elements + i
+                fx += basis[b] * weights[row, 0]
+                fy += basis[b] * weights[row, 1]
+                fz += basis[b] * weights[row, 2]
+                mz += basis[b] * weights[row, 3]
+        out[m, 0], out[m, 1], out[m, 2], out[m, 3] = fx, fy, fz, mz
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,94 +122,36 @@ class CuttingModel:
         """Spindle angle between two flutes, 2 pi / Z (rad)."""
         return _TWO_PI / self.flutes
 
-    def workspace(self, angles: int = 1) -> CuttingWorkspace:
-        """Buffers for evaluating ``angles`` spindle angles at once."""
-        return CuttingWorkspace.allocate(angles, self.offsets.size)
-
     def forces(self, spindle_angles: np.ndarray) -> np.ndarray:
         """(N, 4) array of Fx, Fy, Fz, Mz (N, N m) in E at spindle angles theta (rad), Eqs. 21-23."""
         angles = np.atleast_1d(np.asarray(spindle_angles, dtype=float))
         if angles.ndim != 1:
             raise ValueError(f"CuttingModel.forces: spindle_angles must be a scalar or 1-D, got shape {angles.shape}")
-        batch = max(1, _BATCH_ELEMENTS // (_BASIS * self.offsets.size))
         out = np.empty((angles.size, 4))
-        ws = self.workspace(min(batch, angles.size))
-        for start in range(0, angles.size, batch):
-            chunk = angles[start : start + batch]
-            out[start : start + chunk.size] = self._evaluate(chunk, ws.trimmed(chunk.size))
+        _element_forces(angles, self.offsets, self.entry, self.exit, self.weights, out)
         return out
 
-    def force_at(self, spindle_angle: float, workspace: CuttingWorkspace) -> np.ndarray:
-        """(4,) Fx, Fy, Fz, Mz at one spindle angle, reusing a one-angle ``workspace`` (the plant's fast path)."""
-        workspace.angle[0] = spindle_angle
-        return self._evaluate(workspace.angle, workspace)[0]
-
-    def _evaluate(self, angles: np.ndarray, ws: CuttingWorkspace) -> np.ndarray:
-        phi, engaged, scratch, basis = ws.immersion, ws.engaged, ws.scratch, ws.basis
-        np.add(angles[:, None], self.offsets, out=phi)  # theta_i(z), Eq. 24
-        np.mod(phi, _TWO_PI, out=phi)
-        np.greater_equal(phi, self.entry, out=engaged)
-        np.less_equal(phi, self.exit, out=scratch)
-        np.logical_and(engaged, scratch, out=engaged)
-        s, c = basis[:, 3], basis[:, 1]
-        np.sin(phi, out=s)
-        np.multiply(s, engaged, out=s)
-        np.cos(phi, out=c)
-        np.multiply(c, engaged, out=c)
-        np.multiply(s, c, out=basis[:, 0])
-        np.multiply(s, s, out=basis[:, 2])
-        np.copyto(basis[:, 4], engaged)
-        return basis.reshape(angles.size, -1) @ self.weights
-
-
-@dataclass(frozen=True, eq=False)
-class CuttingWorkspace:
-    """Reusable buffers of ``CuttingModel`` evaluations (the mutable half of the Model/Data split)."""
-
-    angle: np.ndarray  # (M,)
-    immersion: np.ndarray  # (M, Z*K)
-    engaged: np.ndarray  # (M, Z*K) bool
-    scratch: np.ndarray  # (M, Z*K) bool
-    basis: np.ndarray  # (M, 5, Z*K)
-
-    @classmethod
-    def allocate(cls, angles: int, elements: int) -> CuttingWorkspace:
-        """Buffers for ``angles`` angles of a model with ``elements`` flute elements."""
-        return cls(
-            angle=np.zeros(angles),
-            immersion=np.empty((angles, elements)),
-            engaged=np.empty((angles, elements), dtype=bool),
-            scratch=np.empty((angles, elements), dtype=bool),
-            basis=np.empty((angles, _BASIS, elements)),
-        )
-
-    def trimmed(self, angles: int) -> CuttingWorkspace:
-        """View of the first ``angles`` rows (for the last, shorter batch)."""
-        return CuttingWorkspace(
-            *(buf[:angles] for buf in (self.angle, self.immersion, self.engaged, self.scratch, self.basis))
-        )
+    def force_at(self, spindle_angle: float) -> np.ndarray:
+        """(4,) Fx, Fy, Fz, Mz at one spindle angle (the plant's path), Eqs. 21-23."""
+        out = np.empty((1, 4))
+        _element_forces(np.array([spindle_angle], dtype=float), self.offsets, self.entry, self.exit, self.weights, out)
+        return out[0]
 
 
 @functools.lru_cache(maxsize=64)
-def cutting_model(tool: Tool, coefficients: Coefficients, cut: Cut) -> tuple[CuttingModel, CuttingWorkspace]:
-    """Cached model (and its one-angle workspace) for equal (tool, coefficients, cut) triples.
-
-    The cached workspace is shared by ``tool_forces_at``/``cutting_wrench`` callers: single-threaded use only;
-    a thread of its own should use ``CuttingModel.build(...)`` and ``model.workspace()``.
-    """
-    model = CuttingModel.build(tool, coefficients, cut)
-    return model, model.workspace(1)
+def cutting_model(tool: Tool, coefficients: Coefficients, cut: Cut) -> CuttingModel:
+    """Cached model for equal (tool, coefficients, cut) triples (immutable: safe to share)."""
+    return CuttingModel.build(tool, coefficients, cut)
 
 
 def tool_forces(tool: Tool, coefficients: Coefficients, cut: Cut, spindle_angles: np.ndarray) -> np.ndarray:
     """(N, 4) Fx, Fy, Fz, Mz on the tool in frame E at spindle angles theta (rad): seed 000 Eqs. 21-26."""
-    return cutting_model(tool, coefficients, cut)[0].forces(spindle_angles)
+    return cutting_model(tool, coefficients, cut).forces(spindle_angles)
 
 
 def tool_forces_at(tool: Tool, coefficients: Coefficients, cut: Cut, spindle_angle: float) -> np.ndarray:
     """(4,) Fx, Fy, Fz, Mz at a single spindle angle: the fast path of ``tool_forces`` (seed 000 Eqs. 21-26)."""
-    model, workspace = cutting_model(tool, coefficients, cut)
-    return model.force_at(spindle_angle, workspace)
+    return cutting_model(tool, coefficients, cut).force_at(spindle_angle)
 
 
 def cutting_wrench(tool: Tool, coefficients: Coefficients, cut: Cut, spindle_angle: float, engaged: bool) -> np.ndarray:
