@@ -19,11 +19,32 @@ from __future__ import annotations
 import subprocess
 import sys
 import tempfile
+import time
 from contextlib import ExitStack, contextmanager
 
 from benchlib import Timers, machine_note, median, parser, print_table, record, timed
 
 GOAL = 20.0  # simulated seconds per wall second (issue 7)
+ABA_GOAL = 10.0  # one control step in pin.aba calls on the same model, same process (issue 13)
+
+
+def aba_seconds(robot_name: str, calls: int = 20000) -> float:
+    """Median over 5 rounds of one ``pin.aba`` call from Python on the scenario's model (its own Data)."""
+    import numpy as np
+    import pinocchio as pin
+
+    from millbot_dynamics.model import load_robot
+
+    robot = load_robot(robot_name)
+    model, data = robot.model, robot.model.createData()
+    q, v, tau = robot.home, np.full(model.nv, 0.1), np.ones(model.nv)
+    rounds = []
+    for _ in range(5):
+        started = time.perf_counter()
+        for _ in range(calls):
+            pin.aba(model, data, q, v, tau)
+        rounds.append((time.perf_counter() - started) / calls)
+    return median(rounds)
 
 
 @contextmanager
@@ -111,6 +132,21 @@ def main() -> int:
         "Speed (simulated s per wall s)", ("measurement", "wall s", "sim s / wall s", f"goal ≥ {GOAL:g}"), speed_rows
     )
     print(f"  {cli_note}")
+    aba = aba_seconds(plant["robot"])
+    step = median(loops) / steps
+    print_table(
+        "Step cost in ABA-equivalents (the figure of issue 13; absolute times drift 2-3x on this machine)",
+        ("one pin.aba call µs", "one control step µs", "ABA-equivalents per step", f"goal ≤ {ABA_GOAL:g}"),
+        [(aba * 1e6, step * 1e6, step / aba, "yes" if step / aba <= ABA_GOAL else "no")],
+    )
+    record(
+        args.summary,
+        f"in-process sim step, {scenario.name} {plant['robot']}, {rate:g} Hz",
+        step / aba,
+        "ABA-equivalents",
+        f"≤ {ABA_GOAL:g}",
+        step / aba <= ABA_GOAL,
+    )
     record(
         args.summary,
         f"in-process sim (`millbot sim`), {scenario.name} {plant['robot']} fuzzy, {rate:g} Hz",
