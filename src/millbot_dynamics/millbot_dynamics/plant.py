@@ -105,24 +105,22 @@ class Plant:
         if self._limit is not None:
             torque = np.clip(torque, -self._limit, self._limit)
         state = self.state
-        q, qd, t = state.q.copy(), state.qd.copy(), state.t
+        q, qd, t = state.q, state.qd, state.t  # never written in place: every stage makes new arrays
         h = self.settings.period / self.settings.substeps
-        model, data = self.robot.model, self.robot.data
-
-        def forward(q: np.ndarray, qd: np.ndarray, drive: np.ndarray) -> np.ndarray:
-            return pin.aba(model, data, q, qd, drive).copy()  # q̈ = M⁻¹(τ + Q_cut − C q̇ − G) (seed 004 Eq. 18)
-
+        half, h2_4, h2_2, h2_6, h_6 = h / 2, h * h / 4, h * h / 2, h * h / 6, h / 6
+        model, data, aba = self.robot.model, self.robot.data, pin.aba  # q̈ = M⁻¹(τ + Q_cut − C q̇ − G), Eq. 18
         load, wrench = state.generalized_force, state.tool_wrench
         for sub in range(self.settings.substeps):
             if sub > 0:
                 load, wrench = self._load(t, q)
             drive = torque + load
-            a1 = forward(q, qd, drive)
-            a2 = forward(q + h / 2 * qd, qd + h / 2 * a1, drive)
-            a3 = forward(q + h / 2 * qd + h * h / 4 * a1, qd + h / 2 * a2, drive)
-            a4 = forward(q + h * qd + h * h / 2 * a2, qd + h * a3, drive)
-            q = q + h * qd + h * h / 6 * (a1 + a2 + a3)
-            qd = qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+            a1 = aba(model, data, q, qd, drive).copy()  # .copy(): ABA returns its workspace's q̈
+            q_mid = q + half * qd
+            a2 = aba(model, data, q_mid, qd + half * a1, drive).copy()
+            a3 = aba(model, data, q_mid + h2_4 * a1, qd + half * a2, drive).copy()
+            a4 = aba(model, data, q + h * qd + h2_2 * a2, qd + h * a3, drive).copy()
+            q = q + h * qd + h2_6 * (a1 + a2 + a3)
+            qd = qd + h_6 * (a1 + 2 * a2 + 2 * a3 + a4)
             t = state.t + (sub + 1) * h
         step = state.step + 1
         t = step * self.settings.period_ns / 1e9  # the very time of the stamp on the wire
