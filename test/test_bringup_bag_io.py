@@ -357,6 +357,26 @@ def killed_bag(directory: Path, steps: int, flush_every: int) -> tuple[Path, int
     return directory, flushed
 
 
+def test_the_private_rosbags_api_behind_close_pending_chunk_is_still_there(tmp_path):
+    """bagio.close_pending_chunk is the one use of rosbags' private McapWriter API: if a rosbags release renames or
+    changes it, this test names what broke (the crash safety of every recording depends on it)."""
+    from rosbags.rosbag2.storage_mcap import McapWriter
+
+    writer = Writer(tmp_path / "private", version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    storage = writer.storage
+    assert isinstance(storage, McapWriter), f"rosbags' MCAP storage is now {type(storage).__name__}"
+    for name in ("chunk", "close_chunk", "bio"):
+        assert hasattr(storage, name), f"rosbags' McapWriter has no '{name}' any more (bagio.close_pending_chunk)"
+    connection = writer.add_connection("/clock", "rosgraph_msgs/msg/Clock", typestore=TYPESTORE)
+    writer.write(connection, 1, messages.encode_clock(np.array([1]))[0])
+    assert storage.chunk.msgs, "rosbags' McapWriter.chunk.msgs no longer holds the pending messages"
+    size = (tmp_path / "private" / "private.mcap").stat().st_size
+    bagio.close_pending_chunk(storage)
+    assert not storage.chunk.msgs and (tmp_path / "private" / "private.mcap").stat().st_size > size
+    writer.close()
+
+
 def test_recover_reads_a_never_closed_bag_up_to_the_last_flush(tmp_path):
     bag, flushed = killed_bag(tmp_path / "killed", steps=1050, flush_every=100)
     with pytest.raises(bagio.TruncatedBagError, match=r"metadata.yaml is missing.*recover\("):

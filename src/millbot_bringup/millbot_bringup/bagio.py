@@ -58,7 +58,7 @@ from millbot_common.messages import (
     seconds_to_ns,
 )
 
-from .mcap_index import NotIndexedError, read_indexed
+from .mcap_index import FOOTER_OPCODE, RECORD_HEADER, NotIndexedError, read_indexed
 
 BAG_VERSION = 9
 FORMAT = "1"
@@ -92,6 +92,18 @@ def scenario_name(run_info: Any) -> str:
 
 
 COMPRESSIONS = ("zstd", "none")  # of the MCAP chunks a BagWriter writes
+
+
+def close_pending_chunk(storage: object) -> None:
+    """Write rosbags' pending MCAP chunk to the file now and flush it to the OS.
+
+    The only use of rosbags' private API (``McapWriter.chunk.msgs``, ``close_chunk()``, ``bio``; rosbags 0.11.9):
+    its writer keeps the current chunk (up to 1 MiB) in memory until it is full or the bag is closed, and offers
+    no public flush. test_bringup_bag_io.py fails by name if a rosbags release changes these.
+    """
+    if isinstance(storage, McapWriter) and storage.chunk.msgs:
+        storage.close_chunk()
+        storage.bio.flush()
 
 
 class BagWriter:
@@ -172,10 +184,7 @@ class BagWriter:
 
     def flush(self) -> None:
         """Close the pending MCAP chunk and hand the file to the OS, so a killed process keeps it."""
-        storage = self._writer.storage
-        if isinstance(storage, McapWriter) and storage.chunk.msgs:
-            storage.close_chunk()
-            storage.bio.flush()
+        close_pending_chunk(self._writer.storage)
         self._last_flush = self._clock()
 
     def flush_if_due(self) -> None:
@@ -408,14 +417,14 @@ def _complete_prefix(data: bytes) -> tuple[int, str | None]:
         return 0, "the file does not start with the MCAP magic"
     position = len(MCAP_MAGIC)
     while position < len(data):
-        if position + 9 > len(data):
+        if position + RECORD_HEADER > len(data):
             break
         opcode, length = struct.unpack_from("<BQ", data, position)
-        end = position + 9 + length
+        end = position + RECORD_HEADER + length
         if end > len(data):
             break
         position = end
-        if opcode == 0x02:  # footer: only the closing magic may follow
+        if opcode == FOOTER_OPCODE:  # only the closing magic may follow
             return position, None
     dropped = len(data) - position
     return position, (

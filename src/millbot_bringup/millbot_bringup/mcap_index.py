@@ -27,7 +27,15 @@ from mcap.reader import make_reader
 
 from millbot_common.cdr import Records
 
-MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log time, publish time
+RECORD_HEADER = 1 + 8  # opcode u8, record length u64 (every MCAP record)
+MESSAGE_OPCODE = 0x05
+FOOTER_OPCODE = 0x02
+MESSAGE_HEADER = RECORD_HEADER + 2 + 4 + 8 + 8  # + channel u16, sequence u32, log time u64, publish time u64
+CHUNK_FIXED = 8 + 8 + 8 + 4  # after the record header: start u64, end u64, uncompressed size u64, crc u32
+STRING_LENGTH = 4  # u32 before a string's bytes (the chunk's compression name)
+RECORDS_LENGTH = 8  # u64 before a chunk's records
+MESSAGE_INDEX_CHANNEL = 2  # after the record header: channel u16, then the entries' byte length u32
+ENTRIES_LENGTH = 4
 DECOMPRESS = {
     "": lambda data, size: data,
     "zstd": lambda data, size: zstd.decompress(data),
@@ -65,7 +73,14 @@ def read_indexed(path: Path) -> IndexedMcap:
     decompressed_size = 0
     per_channel: dict[int, list[tuple[np.ndarray, int, bool]]] = {}  # (entries, base offset, in the file?)
     for chunk in summary.chunk_indexes:
-        start = chunk.chunk_start_offset + 9 + 8 + 8 + 8 + 4 + 4 + len(chunk.compression) + 8
+        start = (
+            chunk.chunk_start_offset
+            + RECORD_HEADER
+            + CHUNK_FIXED
+            + STRING_LENGTH
+            + len(chunk.compression)
+            + RECORDS_LENGTH
+        )  # the chunk's first record
         if chunk.compression not in DECOMPRESS:
             raise NotIndexedError(f"{path.name}: unsupported chunk compression {chunk.compression!r}")
         base, in_file = start, not chunk.compression
@@ -77,8 +92,10 @@ def read_indexed(path: Path) -> IndexedMcap:
             base = decompressed_size
             decompressed_size += len(content)
         for channel_id, index_offset in chunk.message_index_offsets.items():
-            length = int(np.frombuffer(data, "<u4", 1, index_offset + 9 + 2)[0])
-            entries = np.frombuffer(data, "<u8", length // 8, index_offset + 9 + 2 + 4).reshape(-1, 2).astype(np.int64)
+            entries_at = index_offset + RECORD_HEADER + MESSAGE_INDEX_CHANNEL
+            length = int(np.frombuffer(data, "<u4", 1, entries_at)[0])
+            entries = np.frombuffer(data, "<u8", length // 8, entries_at + ENTRIES_LENGTH).reshape(-1, 2)
+            entries = entries.astype(np.int64)  # (log time, offset in the chunk's records)
             per_channel.setdefault(channel_id, []).append((entries, base, in_file))
     topics = {cid: ch.topic for cid, ch in summary.channels.items()}
     msgtypes = {
@@ -96,8 +113,8 @@ def read_indexed(path: Path) -> IndexedMcap:
         offsets = entries[:, 1] + np.concatenate([np.full(len(e), b) for e, b, _ in parts])
         order = np.lexsort((offsets, entries[:, 0]))  # log time, then file order
         offsets = offsets[order]
-        if offsets.size and (offsets.max() + MESSAGE_HEADER > len(buffer) or np.any(buffer[offsets] != 0x05)):
+        if offsets.size and (offsets.max() + MESSAGE_HEADER > len(buffer) or np.any(buffer[offsets] != MESSAGE_OPCODE)):
             raise NotIndexedError(f"{path.name}: the message index of channel {channel_id} does not point at messages")
-        sizes = _u64(buffer, offsets + 1) - (MESSAGE_HEADER - 9)
+        sizes = _u64(buffer, offsets + 1) - (MESSAGE_HEADER - RECORD_HEADER)  # record length minus the fixed fields
         records[topics[channel_id]] = Records(buffer, offsets + MESSAGE_HEADER, sizes)
     return IndexedMcap(msgtypes, records)
