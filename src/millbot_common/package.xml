@@ -3,12 +3,13 @@
 <package format="3">
   <name>millbot_common</name>
   <version>0.1.0</version>
-  <description>What every millbot node shares: the topic table and the vectorised CDR message codecs (no rclpy).</description>
+  <description>What every millbot node shares: the topic table, the vectorised CDR message codecs and the typed plan_info (no rclpy).</description>
   <maintainer email="dev@millbot.invalid">millbot developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

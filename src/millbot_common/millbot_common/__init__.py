@@ -1,1 +1,2 @@
-"""millbot_common: the topic table and the vectorised CDR codecs every millbot package shares (no rclpy)."""
+"""millbot_common: the topic table, the vectorised CDR codecs and the typed plan_info every millbot package shares
+(no rclpy)."""
