@@ -78,7 +78,7 @@ def build_messages(planned: PlannedRun) -> list[bytes]:
     """The planner node's messages: /millbot/trajectory and /millbot/tool_path chunks (``chunk_waypoints`` each)."""
     from millbot_planner.planner_node import tool_path_messages, trajectory_messages
 
-    waypoints = planned.info["chunk_waypoints"]
+    waypoints = planned.info.chunk_waypoints
     return trajectory_messages(planned, waypoints) + tool_path_messages(planned, waypoints)
 
 

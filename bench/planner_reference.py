@@ -53,7 +53,7 @@ def planned_arrays(values: dict[str, Any]) -> dict[str, np.ndarray]:
     }
     arrays.update({f"trajectory.{name}": getattr(run.trajectory, name) for name in ("t", "q", "qd", "qdd")})
     arrays["condition"] = run.condition
-    arrays["info"] = np.array(json.dumps(run.info, sort_keys=True))
+    arrays["info"] = np.array(json.dumps(run.info.to_mapping(), sort_keys=True))
     arrays["metadata"] = np.array(json.dumps(run.plan.metadata, sort_keys=True, default=str))
     return arrays
 

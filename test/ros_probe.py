@@ -32,6 +32,7 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_bringup.recorder_node import message_class
 from millbot_common.messages import TOPIC_BY_NAME, encode_trajectory
+from millbot_common.plan_info import PlanInfo
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.ros_support import ns_from_stamp, publisher, stamp_from_ns, subscription
 from millbot_dynamics.trajectory import JointTrajectory
@@ -112,18 +113,26 @@ def bad_chunks(node: Node) -> None:
     t = np.arange(9) * 1e-3
     q = np.tile(robot.home, (9, 1))
     plan = JointTrajectory(robot.joint_names, t, q, np.zeros_like(q), np.zeros_like(q))
-    info = {
-        "duration": float(t[-1]),
-        "samples": 9,
-        "trajectory_chunks": 3,
-        "chunk_waypoints": 4,
-        "cutting_intervals": [],
-        "spindle_law": [[0.0, 0.0, 0.0]],
-        "feed_mm_s": [],
-        "tool_spin": "tangent",
-        "feed_heading": [[0.0, 0.0]],
-    }
-    publisher(node, String, "/millbot/plan_info").publish(String(data=yaml.safe_dump(info)))
+    info = PlanInfo(
+        robot="robot8",
+        joint_names=robot.joint_names,
+        duration=float(t[-1]),
+        control_rate=1000.0,
+        plan_rate=1000.0,
+        spindle_rpm=0.0,
+        feed_speed_mm_s=0.0,
+        spindle_law=((0.0, 0.0, 0.0),),
+        cutting_intervals=(),
+        feed_mm_s=(),
+        tool_spin="tangent",
+        feed_heading=((0.0, 0.0),),
+        toolpath="ros_probe",
+        samples=9,
+        chunk_waypoints=4,
+        trajectory_chunks=3,
+        max_condition_number=1.0,
+    )
+    publisher(node, String, "/millbot/plan_info").publish(String(data=info.to_yaml()))
     chunk_publisher = publisher(node, JointTrajectoryMsg, "/millbot/trajectory")
     chunks = plan.chunks(4)
     for chunk in (chunks[0], chunks[2]):

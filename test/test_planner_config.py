@@ -34,19 +34,19 @@ def test_plans_reproduce_the_tool_pose_at_every_sample(planned):
         assert np.abs(pose[:3, 3] - run.plan.position[k]).max() < 1e-6, (name, k)
         angle = np.arccos(np.clip((np.trace(pose[:3, :3].T @ run.plan.rotation[k]) - 1) / 2, -1, 1))
         assert angle < 1e-6, (name, k)
-    assert run.info["duration"] == pytest.approx(3.0) and run.info["max_condition_number"] < 1e3
+    assert run.info.duration == pytest.approx(3.0) and run.info.max_condition_number < 1e3
 
 
 def test_plan_info_names_the_spindle_law_and_the_cutting_intervals(planned):
     name, _, values, run = planned
-    assert run.info["spindle_rpm"] > 0 and run.info["joint_names"] == list(run.trajectory.joint_names)
-    period = 1.0 / run.info["control_rate"]
-    for start, end in run.info["cutting_intervals"]:  # [start, end): end is the first sample that does not cut
-        assert 0.0 <= start < end <= run.info["duration"] + period + 1e-12
+    assert run.info.spindle_rpm > 0 and run.info.joint_names == tuple(run.trajectory.joint_names)
+    period = 1.0 / run.info.control_rate
+    for start, end in run.info.cutting_intervals:  # [start, end): end is the first sample that does not cut
+        assert 0.0 <= start < end <= run.info.duration + period + 1e-12
         inside = (run.plan.t >= start) & (run.plan.t < end)
         assert run.plan.cutting[inside].all()
     assert (
-        sum(((run.plan.t >= a) & (run.plan.t < b)).sum() for a, b in run.info["cutting_intervals"])
+        sum(((run.plan.t >= a) & (run.plan.t < b)).sum() for a, b in run.info.cutting_intervals)
         == run.plan.cutting.sum()
     )
 
@@ -62,7 +62,7 @@ def test_the_whole_default_path_plans_on_both_robots(robot_name):
     """The default source (raster over the default part) plans to its end: no limit, branch jump or singularity."""
     values = validate(PLANNER_SCHEMA, {"robot": robot_name}, "test")
     run = plan_run(load_robot(robot_name), values)
-    assert run.info["duration"] > 300 and run.info["max_condition_number"] < 1e3
+    assert run.info.duration > 300 and run.info.max_condition_number < 1e3
     assert run.plan.cutting.sum() > 0.9 * len(run.plan.t)
 
 
@@ -70,7 +70,7 @@ def test_the_whole_default_path_plans_on_both_robots(robot_name):
 def test_a_whole_csv_path_and_a_whole_gcode_file_plan(source, file):
     values = validate(PLANNER_SCHEMA, {"robot": "robot8", "toolpath.source": source, "toolpath.file": file}, "test")
     run = plan_run(load_robot("robot8"), values)
-    assert run.info["duration"] > 10 and run.info["max_condition_number"] < 1e3
+    assert run.info.duration > 10 and run.info.max_condition_number < 1e3
 
 
 def test_prefix_planning_equals_planning_the_whole_path():

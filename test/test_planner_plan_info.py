@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from millbot_common.plan_info import PlanInfo
 from millbot_cutting import cutting_wrench
 from millbot_dynamics import load_robot
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
@@ -40,7 +41,7 @@ def planned(tmp_path_factory):
 
 
 def test_the_spindle_law_has_a_piece_per_s_word_and_reproduces_theta(planned):
-    assert [piece[2] for piece in planned.info["spindle_law"]] == [4000.0, 2000.0, 0.0]  # S4000, S2000, M5
+    assert [piece[2] for piece in planned.info.spindle_law] == [4000.0, 2000.0, 0.0]  # S4000, S2000, M5
     schedule = CuttingSchedule.from_plan_info(planned.info)
     theta = np.array([schedule.spindle_angle(t) for t in planned.plan.t])
     np.testing.assert_allclose(theta, planned.plan.spindle_angle, rtol=0, atol=1e-9)
@@ -49,7 +50,7 @@ def test_the_spindle_law_has_a_piece_per_s_word_and_reproduces_theta(planned):
 
 
 def test_the_chip_load_is_the_programmed_feed_per_tooth(planned):
-    assert [v for _, v in planned.info["feed_mm_s"]] == pytest.approx([800 / 60, 400 / 60])  # F800, then F400 mm/min
+    assert [v for _, v in planned.info.feed_mm_s] == pytest.approx([800 / 60, 400 / 60])  # F800, then F400 mm/min
     schedule = CuttingSchedule.from_plan_info(planned.info)
     robot = load_robot("robot6")
     values = validate(
@@ -103,7 +104,8 @@ def test_a_cut_with_the_spindle_reversed_is_refused_only_when_the_plant_cuts(tmp
     values = validate(
         PLANNER_SCHEMA, {"robot": "robot6", "toolpath.source": "gcode", "toolpath.file": str(path)}, "test"
     )
-    schedule = CuttingSchedule.from_plan_info(plan_run(load_robot("robot6"), values).info)  # plans
+    info = plan_run(load_robot("robot6"), values).info  # plans
+    schedule = CuttingSchedule.from_plan_info(info)
     assert cutting_setup(validate(CUTTING_SCHEMA, {"cutting.enabled": False}, "test"), schedule) is None
     with pytest.raises(
         ValueError, match=r"the plan cuts from t = 0 s with the spindle reversed or stopped \(n = -4000 rpm"
@@ -112,4 +114,4 @@ def test_a_cut_with_the_spindle_reversed_is_refused_only_when_the_plant_cuts(tmp
     with pytest.raises(ValueError, match="spindle_law times must increase, entry 1 has t = 0 s after 0 s"):
         CuttingSchedule(((0.0, 0.0, 1.0), (0.0, 0.0, 1.0)))
     with pytest.raises(ValueError, match="/millbot/plan_info has no 'spindle_law'"):
-        CuttingSchedule.from_plan_info({"spindle_rpm": 4000.0})
+        PlanInfo.from_mapping({k: v for k, v in info.to_mapping().items() if k != "spindle_law"})

@@ -46,7 +46,7 @@ def test_closed_loop_on_interpolated_waypoints_differs_by_no_more_than_the_refer
         for rate in (16000, 1000)
     }
     direct, interpolated = runs[16000], runs[1000]
-    assert direct.planned.info["samples"] == 3201 and interpolated.planned.info["samples"] == 201
+    assert direct.planned.info.samples == 3201 and interpolated.planned.info.samples == 201
     assert len(direct.stamps_ns) == len(interpolated.stamps_ns) == 3201
     reference_q = np.abs(direct.q_desired - interpolated.q_desired).max()
     reference_qd = np.abs(direct.qd_desired - interpolated.qd_desired).max()

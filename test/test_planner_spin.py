@@ -50,7 +50,7 @@ def test_fixed_heading_keeps_the_tool_axis_and_holds_x_on_the_heading(square_run
         feed_frame[:, :, 0], np.cos(psi) * tool_frame[:, :, 0] + np.sin(psi) * tool_frame[:, :, 1], atol=1e-9
     )
     assert fixed.plan.feed_heading[-1] == pytest.approx(1.5 * np.pi, abs=1e-9)
-    assert fixed.info["tool_spin"] == "fixed" and tangent.info["feed_heading"] == []
+    assert fixed.info.tool_spin == "fixed" and tangent.info.feed_heading == ()
 
 
 def test_fixed_heading_rates_equal_finite_differences_on_a_curved_surface():
@@ -73,7 +73,7 @@ def test_fixed_heading_rates_equal_finite_differences_on_a_curved_surface():
 
 def test_breakpoints_interpolate_psi_within_the_tolerance(square_runs):
     _, fixed = square_runs
-    points = np.array(fixed.info["feed_heading"])
+    points = np.array(fixed.info.feed_heading)
     assert len(points) < len(fixed.plan.t) / 20  # compressed
     schedule = CuttingSchedule.from_plan_info(fixed.info)
     assert schedule.heading(float(points[0, 0])) == points[0, 1]
@@ -119,7 +119,7 @@ def test_the_whole_seed000_pocket_plans_on_the_eight_dof_robot():
         PLANNER_SCHEMA, {"robot": "robot8", "toolpath.source": "pocket", "redundancy.tool_spin": "fixed"}, "test"
     )
     run = plan_run(load_robot("robot8"), values)
-    assert run.info["duration"] > 400 and run.info["max_condition_number"] < 10
+    assert run.info.duration > 400 and run.info.max_condition_number < 10
     assert np.ptp(run.plan.feed_heading) > 8 * np.pi  # more than four turns of the feed direction, none in the wrist
 
 

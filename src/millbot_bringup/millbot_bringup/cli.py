@@ -75,7 +75,7 @@ def _plan(args: argparse.Namespace) -> int:
         from .compare import joint_trajectory_figure
 
         figure = joint_trajectory_figure(
-            trajectory, out.with_suffix(".png"), f"Joint trajectory: {planned.info['toolpath']}"
+            trajectory, out.with_suffix(".png"), f"Joint trajectory: {planned.info.toolpath}"
         )
         print(f"figure: {figure}")
     return 0

@@ -17,6 +17,7 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from millbot_common.messages import RUN_INFO_TOPIC, ns_to_seconds
+from millbot_common.plan_info import PlanInfo
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.parameters import ParameterError
 from millbot_dynamics.plant_run import PlanSummary, PlantRun
@@ -69,7 +70,7 @@ def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None) -> 
         if plans is not None:
             plans[key] = planned
     trajectory = planned.trajectory.as_transmitted()
-    info = yaml.safe_load(yaml.safe_dump(planned.info))
+    info = PlanInfo.from_yaml(planned.info.to_yaml())  # what the nodes decode from the message
     plant = PlantRun(robot, params["plant"], PlanSummary.from_info(trajectory.q[0], trajectory.qd[0], info))
     controller_values = params["controller"]
     config = parse_parameters(controller_values, robot.n_joints, source=scenario.controller_file)
@@ -133,9 +134,7 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
     counts.update(
         {topic: 1 for topic in ("/millbot/plan_info", "/robot_description", "/millbot/plant_status", RUN_INFO_TOPIC)}
     )
-    counts.update(
-        {topic: int(planned.info["trajectory_chunks"]) for topic in ("/millbot/trajectory", "/millbot/tool_path")}
-    )
+    counts.update({topic: planned.info.trajectory_chunks for topic in ("/millbot/trajectory", "/millbot/tool_path")})
     return Run(
         bag=Path(f"{scenario.name} (millbot sim)"),
         joint_states=JointSeries(t, result.q, result.qd, result.applied_torque, names, ("",)),
@@ -146,7 +145,7 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
         clock=t,
         trajectory=Trajectory(names, plan_t, trajectory.q, trajectory.qd, trajectory.qdd),
         tool_path=ToolPath("jig", plan_t, planned.plan.position, Rotation.from_matrix(planned.plan.rotation).as_quat()),
-        plan_info=yaml.safe_load(yaml.safe_dump(planned.info)),
+        plan_info=planned.info.to_mapping(),
         run_info=yaml.safe_load(scenario.to_yaml()),
         plant_status=({"state": "finished", "step": steps - 1, "message": "millbot sim"},),
         robot_description=to_urdf(load_robot(scenario.node_parameters["plant"]["robot"])),

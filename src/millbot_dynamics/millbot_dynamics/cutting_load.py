@@ -20,19 +20,21 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Mapping
+from typing import Callable
 
 import numpy as np
 
+from millbot_common.plan_info import PlanInfo
+from millbot_common.units import MM
 from millbot_cutting import Coefficients, Cut, cutting_wrench
 from millbot_cutting.tools import Tool
 
 from .model import RobotModel
 
 
-def _pieces(info: Mapping[str, Any], key: str, scale: tuple[float, ...]) -> tuple[tuple[float, ...], ...]:
-    """plan_info[key] as a tuple of float tuples, each column times its ``scale`` (units at the edge)."""
-    return tuple(tuple(float(value) * factor for value, factor in zip(piece, scale)) for piece in info.get(key, []))
+def _pieces(pieces: tuple[tuple[float, ...], ...], scale: tuple[float, ...]) -> tuple[tuple[float, ...], ...]:
+    """plan_info pieces, each column times its ``scale`` (units at the edge)."""
+    return tuple(tuple(value * factor for value, factor in zip(piece, scale)) for piece in pieces)
 
 
 @dataclass(frozen=True)
@@ -68,15 +70,13 @@ class CuttingSchedule:
         object.__setattr__(self, "_heading_psi", np.array([psi for _, psi in self.feed_heading], float))
 
     @classmethod
-    def from_plan_info(cls, info: Mapping[str, Any]) -> CuttingSchedule:
-        """From the /millbot/plan_info mapping (spindle_law in rpm, cutting_intervals, feed_mm_s, feed_heading)."""
-        if "spindle_law" not in info:
-            raise ValueError("/millbot/plan_info has no 'spindle_law' (a planner older than this plant?)")
+    def from_plan_info(cls, info: PlanInfo) -> CuttingSchedule:
+        """From /millbot/plan_info (spindle_law in rpm, cutting_intervals, feed_mm_s, feed_heading)."""
         return cls(
-            _pieces(info, "spindle_law", (1.0, 1.0, 2.0 * math.pi / 60.0)),
-            _pieces(info, "cutting_intervals", (1.0, 1.0)),
-            _pieces(info, "feed_mm_s", (1.0, 1e-3)),
-            _pieces(info, "feed_heading", (1.0, 1.0)),
+            _pieces(info.spindle_law, (1.0, 1.0, 2.0 * math.pi / 60.0)),
+            _pieces(info.cutting_intervals, (1.0, 1.0)),
+            _pieces(info.feed_mm_s, (1.0, MM)),
+            _pieces(info.feed_heading, (1.0, 1.0)),
         )
 
     def spindle(self, t: float) -> tuple[float, float]:

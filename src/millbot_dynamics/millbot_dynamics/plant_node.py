@@ -41,6 +41,7 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
+from millbot_common.plan_info import PlanInfo
 
 from .model import load_robot
 from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
@@ -81,7 +82,7 @@ class PlantNode(Node):
         self.exit_code, self.done = 0, False
         self.run: PlantRun | None = None
         self.first_chunk: JointTrajectory | None = None
-        self.plan_info: dict | None = None
+        self.plan_info: PlanInfo | None = None
         self.counters = {"rejected_commands": 0, "timeouts": 0, "missed_deadlines": 0, "stale_commands": 0}
         self.timing = {"state": [], "command": []} if self.values["latency_log"] else None
         self.latest_command: tuple[int, np.ndarray] | None = None
@@ -113,7 +114,11 @@ class PlantNode(Node):
             self.try_start()
 
     def on_plan_info(self, message: String) -> None:
-        self.plan_info = yaml.safe_load(message.data)
+        try:
+            self.plan_info = PlanInfo.from_yaml(message.data)
+        except ValueError as exc:
+            self.fail(f"cannot start from the plan: {exc}")
+            return
         self.try_start()
 
     def try_start(self) -> None:

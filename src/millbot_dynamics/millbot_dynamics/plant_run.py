@@ -10,6 +10,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from millbot_common.plan_info import PlanInfo
+
 from .cutting_load import CuttingLoad, CuttingSchedule
 from .model import RobotModel
 from .plant import Plant, PlantState
@@ -28,12 +30,12 @@ class PlanSummary:
     schedule: CuttingSchedule
 
     @classmethod
-    def from_info(cls, q_start: np.ndarray, qd_start: np.ndarray, info: Mapping[str, Any]) -> PlanSummary:
-        """From the first trajectory point and the /millbot/plan_info YAML mapping."""
+    def from_info(cls, q_start: np.ndarray, qd_start: np.ndarray, info: PlanInfo) -> PlanSummary:
+        """From the first trajectory point and /millbot/plan_info."""
         return cls(
             np.asarray(q_start, float),
             np.asarray(qd_start, float),
-            float(info["duration"]),
+            info.duration,
             CuttingSchedule.from_plan_info(info),
         )
 

@@ -2,12 +2,12 @@
 
 Thin shell around ControllerRun. The plan arrives in chunks on /millbot/trajectory (transient local, in order;
 re-assembled by StreamedTrajectory: a chunk out of order or after a gap ends the node with exit code 1, naming
-it). For every new /joint_states message it samples the plan at the state's stamp (quintic Hermite between
-waypoints), computes τ and publishes /millbot/command (stamp = the state's stamp, effort = τ) and
-/millbot/controller_state (layout in docs/ARCHITECTURE.md). A repeated stamp is answered with the cached
-command (the law is not stepped twice); a state beyond the waypoints received so far waits for the chunk
-that covers it. ``controller.*`` parameters can be changed at run time through the
-standard parameter services: the new set is validated as a whole and the law switches bumplessly at the next
+it; so does an invalid /millbot/plan_info, naming the key). For every new /joint_states message it samples the plan
+at the state's stamp (quintic Hermite between waypoints), computes τ and publishes /millbot/command (stamp = the
+state's stamp, effort = τ) and /millbot/controller_state (layout in docs/ARCHITECTURE.md). A repeated stamp is
+answered with the cached command (the law is not stepped twice); a state beyond the waypoints received so far waits
+for the chunk that covers it. ``controller.*`` parameters can be changed at run time through the standard parameter
+services: the new set is validated as a whole and the law switches bumplessly at the next
 step (laws.BumplessSwitch); a rejected change leaves the running law untouched and says why. If no state
 arrives for ``state_timeout`` s while the plant has not finished, the node logs it and exits cleanly (code 0).
 With ``wait_for_recorders`` = N > 0 the first state is answered only once N nodes named ``recorder``
@@ -29,6 +29,7 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
+from millbot_common.plan_info import PlanInfo
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.parameters import Parameter, positive
 from millbot_dynamics.plant_config import CUTTING_SCHEMA
@@ -95,7 +96,7 @@ class ControllerNode(Node):
         self.run: ControllerRun | None = None
         self.trajectory = StreamedTrajectory(self.robot.joint_names)
         self.waiting_state: JointStateMsg | None = None  # a state beyond the waypoints received so far
-        self.plan_info: dict | None = None
+        self.plan_info: PlanInfo | None = None
         self.pending_config = None
         self.last_stamp: int | None = None
         self.cached: tuple[JointStateMsg, Float64MultiArray] | None = None
@@ -125,8 +126,7 @@ class ControllerNode(Node):
         try:
             self.trajectory.append(trajectory_chunk(raw))
         except (CdrError, ValueError) as exc:  # TrajectoryChunkError is a ValueError
-            self.get_logger().error(f"/millbot/trajectory: {exc}; exiting")
-            self.exit_code, self.finished = 1, True
+            self.stop_on_error(f"/millbot/trajectory: {exc}")
             return
         self.try_start()
         if self.waiting_state is not None and self.trajectory.covers(
@@ -136,8 +136,17 @@ class ControllerNode(Node):
             self.on_state(state)
 
     def on_plan_info(self, message: String) -> None:
-        self.plan_info = yaml.safe_load(message.data)
+        try:
+            self.plan_info = PlanInfo.from_yaml(message.data)
+        except ValueError as exc:  # names the key and /millbot/plan_info
+            self.stop_on_error(str(exc))
+            return
         self.try_start()
+
+    def stop_on_error(self, message: str) -> None:
+        """Log a plan error and end the node with exit code 1."""
+        self.get_logger().error(f"{message}; exiting")
+        self.exit_code, self.finished = 1, True
 
     def on_plant_status(self, message: String) -> None:
         status = yaml.safe_load(message.data)

@@ -12,6 +12,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from millbot_common.messages import CONTROLLER_STATE_ROWS
+from millbot_common.plan_info import PlanInfo
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
 from millbot_dynamics.model import RobotModel
 from millbot_dynamics.plant_config import cutting_setup
@@ -42,7 +43,7 @@ class ControllerRun:
         config: ControllerConfig,
         trajectory: JointTrajectory | StreamedTrajectory,
         cutting_values: Mapping[str, Any],
-        plan_info: Mapping[str, Any],
+        plan_info: PlanInfo,
     ) -> None:
         self.robot, self.trajectory = robot, trajectory
         self.cutting_values, self.plan_info = cutting_values, plan_info

@@ -13,6 +13,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from millbot_common.messages import chunk_bounds
+from millbot_common.plan_info import PlanInfo
 from millbot_common.units import MM
 from millbot_dynamics.config_lookup import resolve_config
 from millbot_dynamics.model import RobotModel
@@ -118,12 +119,12 @@ PLANNER_SCHEMA = (
 
 @dataclass(frozen=True)
 class PlannedRun:
-    """A planned run: tool motion (jig frame), joint trajectory, condition numbers and the plan_info mapping."""
+    """A planned run: tool motion (jig frame), joint trajectory, condition numbers and its /millbot/plan_info."""
 
     plan: Plan
     trajectory: JointTrajectory
     condition: np.ndarray
-    info: dict[str, Any]
+    info: PlanInfo
 
 
 def _file(name: str) -> Path:
@@ -218,25 +219,25 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
         if spin is ToolSpin.TANGENT and error.joint in WRIST_JOINTS:
             raise JointLimitError(f"{error} ({WIND_UP_HINT})", error.joint) from None
         raise
-    info = {
-        "robot": values["robot"],
-        "joint_names": list(robot.joint_names),
-        "duration": float(plan.t[-1]),
-        "control_rate": float(values["control_rate"]),
-        "plan_rate": float(values["plan_rate"]),
-        "spindle_rpm": float(np.max(plan.spindle_speed_rpm))
+    info = PlanInfo(
+        robot=values["robot"],
+        joint_names=tuple(robot.joint_names),
+        duration=float(plan.t[-1]),
+        control_rate=float(values["control_rate"]),
+        plan_rate=float(values["plan_rate"]),
+        spindle_rpm=float(np.max(plan.spindle_speed_rpm))
         if np.any(plan.spindle_speed_rpm)
         else float(values["spindle_rpm"]),
-        "feed_speed_mm_s": float(cutting.feed_speed / MM),
-        "spindle_law": plan.spindle_law(),
-        "cutting_intervals": [list(i) for i in plan.cutting_intervals()],
-        "feed_mm_s": [[t, feed / MM] for t, feed in plan.feed_law()],
-        "tool_spin": spin.value,
-        "feed_heading": heading_breakpoints(plan.t, plan.feed_heading),
-        "toolpath": toolpath.source,
-        "samples": int(len(plan.t)),
-        "chunk_waypoints": int(values["chunk_waypoints"]),
-        "trajectory_chunks": len(chunk_bounds(len(plan.t), values["chunk_waypoints"])),
-        "max_condition_number": float(condition.max()),
-    }
+        feed_speed_mm_s=float(cutting.feed_speed / MM),
+        spindle_law=tuple((t, theta, n) for t, theta, n in plan.spindle_law()),
+        cutting_intervals=tuple(plan.cutting_intervals()),
+        feed_mm_s=tuple((t, feed / MM) for t, feed in plan.feed_law()),
+        tool_spin=spin.value,
+        feed_heading=tuple((t, psi) for t, psi in heading_breakpoints(plan.t, plan.feed_heading)),
+        toolpath=toolpath.source,
+        samples=int(len(plan.t)),
+        chunk_waypoints=int(values["chunk_waypoints"]),
+        trajectory_chunks=len(chunk_bounds(len(plan.t), values["chunk_waypoints"])),
+        max_condition_number=float(condition.max()),
+    )
     return PlannedRun(plan, trajectory, condition, info)

@@ -13,7 +13,6 @@ with the path point or parameter it concerns and the node exits with code 2 with
 from __future__ import annotations
 
 import numpy as np
-import yaml
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from scipy.spatial.transform import Rotation
@@ -53,13 +52,13 @@ class PlannerNode(Node):
         super().__init__("planner")
         values = read_parameters(self, PLANNER_SCHEMA)
         planned = plan_run(load_robot(values["robot"]), values)
-        chunks = planned.info["trajectory_chunks"]
+        chunks = planned.info.trajectory_chunks
         if chunks > PLAN_DEPTH:
             raise ValueError(
                 f"parameter 'chunk_waypoints' ({values['chunk_waypoints']}) splits the plan into {chunks} "
                 f"chunks, more than the {PLAN_DEPTH} a late joiner can get: raise it"
             )
-        publisher(self, String, "/millbot/plan_info").publish(String(data=yaml.safe_dump(planned.info)))
+        publisher(self, String, "/millbot/plan_info").publish(String(data=planned.info.to_yaml()))
         trajectory = publisher(self, JointTrajectory, "/millbot/trajectory")
         for message in trajectory_messages(planned, values["chunk_waypoints"]):
             trajectory.publish(message)
@@ -67,8 +66,8 @@ class PlannerNode(Node):
         for message in tool_path_messages(planned, values["chunk_waypoints"]):
             tool_path.publish(message)
         self.get_logger().info(
-            f"planned {planned.info['samples']} waypoints at {values['plan_rate']:g} Hz in {chunks} "
-            f"chunks, {planned.info['duration']:.3f} s, max condition {np.max(planned.condition):.1f}"
+            f"planned {planned.info.samples} waypoints at {values['plan_rate']:g} Hz in {chunks} "
+            f"chunks, {planned.info.duration:.3f} s, max condition {np.max(planned.condition):.1f}"
         )
 
 
