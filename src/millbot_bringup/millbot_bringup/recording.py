@@ -36,6 +36,7 @@ import yaml
 
 from millbot_common import cdr
 from millbot_common.messages import TOPIC_BY_NAME, decode_string, message_time_ns
+from millbot_common.plan_info import PlanInfo
 
 from .bagio import BagWriter
 
@@ -97,7 +98,7 @@ class Recorder:
         return stamp
 
     def on_message(self, topic: str, raw: bytes | memoryview) -> str | None:
-        """Record one message; returns a warning (message not recorded) for a malformed one."""
+        """Record one message; returns a warning for a malformed one (not recorded if its time cannot be read)."""
         self.last_message = self.clock()
         try:
             log_time = self.log_time_ns(topic, raw)
@@ -106,18 +107,19 @@ class Recorder:
             return f"{topic}: malformed message not recorded ({exc})"
         self.writer.write(topic, log_time, raw)
         self.streaming = self.streaming or TOPIC_BY_NAME[topic].stamp != "none"
-        if topic in ("/millbot/plant_status", "/millbot/plan_info"):
+        if topic == "/millbot/plan_info":
+            try:
+                self.expected_chunks = max(PlanInfo.from_yaml(decode_string(raw)).trajectory_chunks, 1)
+            except ValueError as exc:  # recorded as sent; the plan topics are then expected in one chunk each
+                return str(exc)
+        elif topic == "/millbot/plant_status":
             try:
                 value = yaml.safe_load(decode_string(raw))
             except yaml.YAMLError as exc:
                 return f"{topic}: not YAML ({exc})"
             if isinstance(value, dict):
-                (self._status if topic == "/millbot/plant_status" else self._plan_info)(value)
+                self._status(value)
         return None
-
-    def _plan_info(self, info: dict) -> None:
-        chunks = info.get("trajectory_chunks", 1)
-        self.expected_chunks = chunks if isinstance(chunks, int) and chunks >= 1 else 1
 
     def _status(self, status: dict) -> None:
         if status.get("state") in END_STATES and self.end_state is None:
