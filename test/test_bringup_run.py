@@ -11,9 +11,18 @@ from millbot_bringup.bagio import read_run
 from millbot_bringup.compare import compare_runs
 from millbot_bringup.scenario import load_scenario
 from millbot_bringup.simulation import simulate, write_bag
+from millbot_graph import raw_payloads
 from rosproc import RosGraph
 
 DURATION = 0.3
+STREAMS = (
+    "/clock",
+    "/joint_states",
+    "/millbot/command",
+    "/millbot/controller_state",
+    "/millbot/cutting_wrench",
+    "/millbot/generalized_force",
+)
 
 
 @pytest.fixture(scope="module")
@@ -77,6 +86,17 @@ def test_run_and_sim_give_the_same_trajectories(bags):
     assert np.abs(run.controller_state.block - sim.controller_state.block).max() <= 1e-9
     assert np.abs(run.cutting_wrench.values - sim.cutting_wrench.values).max() <= 1e-9
     assert np.abs(run.cutting_wrench.values).max() > 100.0  # the tool really cuts (N)
+
+
+def test_run_and_sim_record_byte_identical_stream_messages(bags):
+    """The nodes publish the bytes of the same templates `millbot sim` writes (messages.PlantStepMessages,
+    ControllerStepMessages): every stream message of the graph's bag equals the simulation's, byte for byte (the
+    plant's re-sent copies of step 0 collapsed, millbot_graph.raw_payloads)."""
+    run, sim = raw_payloads(bags[0]), raw_payloads(bags[1])
+    for topic in STREAMS:
+        assert len(run[topic]) == len(sim[topic]) == int(DURATION * 1000) + 1, topic
+        differing = [k for k, (a, b) in enumerate(zip(run[topic], sim[topic])) if a != b]
+        assert not differing, f"{topic}: {len(differing)} messages differ, the first at index {differing[0]}"
 
 
 def test_compare_reads_both_bags_and_writes_tables_and_figures(bags, tmp_path):

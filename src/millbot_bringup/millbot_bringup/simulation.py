@@ -118,6 +118,7 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
     planned, stamps = result.planned, result.stamps_ns
     names = tuple(planned.trajectory.joint_names)
     t, plan_t = ns_to_seconds(stamps), ns_to_seconds(np.round(planned.plan.t * 1e9).astype(np.int64))
+    t_data = stamps / 1e9  # data[0] of the Float64MultiArray streams, as the nodes write it (messages.*StepMessages)
     trajectory = planned.trajectory
     steps = len(stamps)
     counts = {
@@ -139,9 +140,9 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
         bag=Path(f"{scenario.name} (millbot sim)"),
         joint_states=JointSeries(t, result.q, result.qd, result.applied_torque, names, ("",)),
         command=JointSeries(t, result.q_desired, result.qd_desired, result.command, names, (result.law,)),
-        controller_state=ControllerState(t, result.controller_state),
+        controller_state=ControllerState(t_data, result.controller_state),
         cutting_wrench=Series(t, result.tool_wrench),
-        generalized_force=Series(t, result.generalized_force),
+        generalized_force=Series(t_data, result.generalized_force),
         clock=t,
         trajectory=Trajectory(names, plan_t, trajectory.q, trajectory.qd, trajectory.qdd),
         tool_path=ToolPath("jig", plan_t, planned.plan.position, Rotation.from_matrix(planned.plan.rotation).as_quat()),

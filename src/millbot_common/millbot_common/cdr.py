@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -197,6 +198,26 @@ def template_of(msgtype: str, raw: bytes | memoryview) -> Template:
     if cursor.position != len(raw):
         raise CdrError(f"{msgtype}: {len(raw) - cursor.position} unexpected trailing bytes")
     return Template(bytes(raw), cursor.fields)
+
+
+class MessageEncoder:
+    """One message of a template's layout at a time (a node's per-step path): the skeleton with its fields set.
+
+    Same bytes as ``encode_rows`` for one row, at a few µs per message: the fields are numpy views into one
+    reused buffer (rclpy's message building and conversion cost ~40 µs more per publish of an 8-joint JointState).
+    """
+
+    def __init__(self, template: Template) -> None:
+        self._buffer = bytearray(template.skeleton)
+        self._views = {
+            name: np.frombuffer(self._buffer, f.dtype, f.count, f.offset) for name, f in template.fields.items()
+        }
+
+    def encode(self, **values: Any) -> bytes:
+        """The serialized message with the named fields set (the others keep the template's values)."""
+        for name, value in values.items():
+            self._views[name][:] = value
+        return bytes(self._buffer)
 
 
 def _gather(rows: np.ndarray, template: Template) -> dict[str, np.ndarray]:

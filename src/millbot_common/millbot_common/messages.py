@@ -126,6 +126,115 @@ def _template(msg: Any, msgtype: str) -> cdr.Template:
     return cdr.template_of(msgtype, TYPESTORE.serialize_cdr(msg, msgtype))
 
 
+def joint_state_template(names: Sequence[str], frame_id: str = "") -> cdr.Template:
+    """sensor_msgs/JointState with these joint names and frame_id (fields stamp_*, position, velocity, effort)."""
+    zeros = np.zeros(len(names))
+    msg = TYPESTORE.types[JOINT_STATE](
+        header=_header(frame_id), name=list(names), position=zeros, velocity=zeros, effort=zeros
+    )
+    return _template(msg, JOINT_STATE)
+
+
+def float64_multi_array_template(dims: Sequence[tuple[str, int, int]], data_offset: int, length: int) -> cdr.Template:
+    """std_msgs/Float64MultiArray of one fixed layout (dims = (label, size, stride)) with ``length`` data values."""
+    t = TYPESTORE.types
+    layout = t["std_msgs/msg/MultiArrayLayout"](
+        dim=[
+            t["std_msgs/msg/MultiArrayDimension"](label=label, size=size, stride=stride) for label, size, stride in dims
+        ],
+        data_offset=data_offset,
+    )
+    return _template(t[FLOAT64_MULTI_ARRAY](layout=layout, data=np.zeros(length)), FLOAT64_MULTI_ARRAY)
+
+
+def controller_state_template(n: int) -> cdr.Template:
+    """/millbot/controller_state for n joints: data[0] = t_k, then the 9 × n block (e, ė, u, τ_d, μ_NB..μ_PB)."""
+    rows = len(CONTROLLER_STATE_ROWS)
+    return float64_multi_array_template([("rows", rows, rows * n), ("joints", n, n)], 1, 1 + rows * n)
+
+
+def generalized_force_template(n: int) -> cdr.Template:
+    """/millbot/generalized_force for n joints: data[0] = t_k, then Q_cut = Jᵀ W_cut (seed 000 Eq. 18)."""
+    return float64_multi_array_template([("rows", 1, n), ("joints", n, n)], 1, 1 + n)
+
+
+def wrench_template(frame_id: str = "tool") -> cdr.Template:
+    """geometry_msgs/WrenchStamped (fields stamp_*, wrench = [Fx Fy Fz Mx My Mz])."""
+    t = TYPESTORE.types
+    zero = t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
+    msg = t["geometry_msgs/msg/WrenchStamped"](
+        header=_header(frame_id), wrench=t["geometry_msgs/msg/Wrench"](force=zero, torque=zero)
+    )
+    return _template(msg, "geometry_msgs/msg/WrenchStamped")
+
+
+def clock_template() -> cdr.Template:
+    """rosgraph_msgs/Clock (fields clock_sec, clock_nanosec)."""
+    t = TYPESTORE.types
+    msg = t["rosgraph_msgs/msg/Clock"](clock=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0))
+    return _template(msg, "rosgraph_msgs/msg/Clock")
+
+
+def stamp_fields(stamp_ns: int, name: str = "stamp") -> dict[str, int]:
+    """The ``<name>_sec`` and ``<name>_nanosec`` fields of a template for one stamp [ns]."""
+    return {f"{name}_sec": stamp_ns // NANOSECONDS, f"{name}_nanosec": stamp_ns % NANOSECONDS}
+
+
+class PlantStepMessages:
+    """The plant's four stream messages of one step, serialized from templates (cdr.MessageEncoder): /joint_states,
+    /clock, /millbot/cutting_wrench (frame ``tool``), /millbot/generalized_force; the bytes the series encoders
+    write for the same numbers."""
+
+    def __init__(self, joint_names: Sequence[str]) -> None:
+        self._state = cdr.MessageEncoder(joint_state_template(joint_names))
+        self._clock = cdr.MessageEncoder(clock_template())
+        self._wrench = cdr.MessageEncoder(wrench_template("tool"))
+        self._force = cdr.MessageEncoder(generalized_force_template(len(joint_names)))
+        self._data = np.empty(1 + len(joint_names))
+
+    def encode(
+        self,
+        stamp_ns: int,
+        q: np.ndarray,
+        qd: np.ndarray,
+        effort: np.ndarray,
+        wrench: np.ndarray,
+        generalized_force: np.ndarray,
+    ) -> tuple[bytes, bytes, bytes, bytes]:
+        """(joint state, clock, wrench, generalized force) of the step stamped ``stamp_ns``."""
+        stamp = stamp_fields(stamp_ns)
+        self._data[0], self._data[1:] = stamp_ns / 1e9, generalized_force
+        return (
+            self._state.encode(**stamp, position=q, velocity=qd, effort=effort),
+            self._clock.encode(**stamp_fields(stamp_ns, "clock")),
+            self._wrench.encode(**stamp, wrench=wrench),
+            self._force.encode(data=self._data),
+        )
+
+
+class ControllerStepMessages:
+    """The controller's two messages of one step, serialized from templates: /millbot/command (JointState, frame_id
+    = the law's name) and /millbot/controller_state."""
+
+    def __init__(self, joint_names: Sequence[str]) -> None:
+        self._names = tuple(joint_names)
+        self._commands: dict[str, cdr.MessageEncoder] = {}  # per law name (the frame_id sets the layout)
+        self._state = cdr.MessageEncoder(controller_state_template(len(joint_names)))
+        self._data = np.empty(1 + len(CONTROLLER_STATE_ROWS) * len(joint_names))
+
+    def encode(
+        self, stamp_ns: int, law: str, q_d: np.ndarray, qd_d: np.ndarray, tau: np.ndarray, block: np.ndarray
+    ) -> tuple[bytes, bytes]:
+        """(command, controller state) answering the state stamped ``stamp_ns``; block: the 9 × n rows."""
+        encoder = self._commands.get(law)
+        if encoder is None:
+            encoder = self._commands[law] = cdr.MessageEncoder(joint_state_template(self._names, law))
+        self._data[0], self._data[1:] = stamp_ns / 1e9, np.asarray(block, float).ravel()
+        return encoder.encode(**stamp_fields(stamp_ns), position=q_d, velocity=qd_d, effort=tau), self._state.encode(
+            data=self._data
+        )
+
+
 def encode_joint_states(
     stamps_ns: np.ndarray,
     names: Sequence[str],
@@ -135,34 +244,21 @@ def encode_joint_states(
     frame_id: str = "",
 ) -> list[bytes]:
     """sensor_msgs/JointState series (/joint_states or /millbot/command, frame_id = law name)."""
-    n = len(names)
     arrays = {
         "position": np.asarray(position, float),
         "velocity": np.asarray(velocity, float),
         "effort": np.asarray(effort, float),
     }
     for key, values in arrays.items():
-        if values.shape != (len(stamps_ns), n):
-            raise ValueError(f"JointState {key} must have shape ({len(stamps_ns)}, {n}), got {values.shape}")
-    zeros = np.zeros(n)
-    msg = TYPESTORE.types[JOINT_STATE](
-        header=_header(frame_id), name=list(names), position=zeros, velocity=zeros, effort=zeros
-    )
-    return cdr.encode_rows(_template(msg, JOINT_STATE), {**_time_arrays(stamps_ns, "stamp"), **arrays})
+        if values.shape != (len(stamps_ns), len(names)):
+            raise ValueError(f"JointState {key} must have shape ({len(stamps_ns)}, {len(names)}), got {values.shape}")
+    return cdr.encode_rows(joint_state_template(names, frame_id), {**_time_arrays(stamps_ns, "stamp"), **arrays})
 
 
 def float64_multi_array(data_rows: np.ndarray, dims: Sequence[tuple[str, int, int]], data_offset: int) -> list[bytes]:
     """std_msgs/Float64MultiArray series with one fixed layout (dims = (label, size, stride))."""
     data_rows = np.asarray(data_rows, float)
-    t = TYPESTORE.types
-    layout = t["std_msgs/msg/MultiArrayLayout"](
-        dim=[
-            t["std_msgs/msg/MultiArrayDimension"](label=label, size=size, stride=stride) for label, size, stride in dims
-        ],
-        data_offset=data_offset,
-    )
-    msg = t[FLOAT64_MULTI_ARRAY](layout=layout, data=np.zeros(data_rows.shape[1]))
-    return cdr.encode_rows(_template(msg, FLOAT64_MULTI_ARRAY), {"data": data_rows})
+    return cdr.encode_rows(float64_multi_array_template(dims, data_offset, data_rows.shape[1]), {"data": data_rows})
 
 
 def encode_controller_state(t: np.ndarray, block: np.ndarray) -> list[bytes]:
@@ -170,36 +266,27 @@ def encode_controller_state(t: np.ndarray, block: np.ndarray) -> list[bytes]:
     block = np.asarray(block, float)
     if block.ndim != 3 or block.shape[:2] != (len(t), len(CONTROLLER_STATE_ROWS)):
         raise ValueError(f"controller-state block must have shape ({len(t)}, 9, n), got {block.shape}")
-    n = block.shape[2]
     rows = np.column_stack([np.asarray(t, float), block.reshape(len(t), -1)])
-    return float64_multi_array(rows, [("rows", 9, 9 * n), ("joints", n, n)], 1)
+    return cdr.encode_rows(controller_state_template(block.shape[2]), {"data": rows})
 
 
 def encode_generalized_force(t: np.ndarray, generalized_force: np.ndarray) -> list[bytes]:
     """/millbot/generalized_force: data[0] = t_k, then Q_cut = Jᵀ W_cut (seed 000 Eq. 18)."""
     values = np.asarray(generalized_force, float)
-    n = values.shape[1]
-    return float64_multi_array(np.column_stack([np.asarray(t, float), values]), [("rows", 1, n), ("joints", n, n)], 1)
+    rows = np.column_stack([np.asarray(t, float), values])
+    return cdr.encode_rows(generalized_force_template(values.shape[1]), {"data": rows})
 
 
 def encode_wrenches(stamps_ns: np.ndarray, wrench: np.ndarray, frame_id: str = "tool") -> list[bytes]:
     """/millbot/cutting_wrench: geometry_msgs/WrenchStamped, wrench = [Fx Fy Fz Mx My Mz] in frame E."""
-    t = TYPESTORE.types
-    zero = t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
-    msg = t["geometry_msgs/msg/WrenchStamped"](
-        header=_header(frame_id), wrench=t["geometry_msgs/msg/Wrench"](force=zero, torque=zero)
-    )
     return cdr.encode_rows(
-        _template(msg, "geometry_msgs/msg/WrenchStamped"),
-        {**_time_arrays(stamps_ns, "stamp"), "wrench": np.asarray(wrench, float)},
+        wrench_template(frame_id), {**_time_arrays(stamps_ns, "stamp"), "wrench": np.asarray(wrench, float)}
     )
 
 
 def encode_clock(stamps_ns: np.ndarray) -> list[bytes]:
     """/clock: rosgraph_msgs/Clock series."""
-    t = TYPESTORE.types
-    msg = t["rosgraph_msgs/msg/Clock"](clock=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0))
-    return cdr.encode_rows(_template(msg, "rosgraph_msgs/msg/Clock"), _time_arrays(stamps_ns, "clock"))
+    return cdr.encode_rows(clock_template(), _time_arrays(stamps_ns, "clock"))
 
 
 def encode_string(text: str) -> bytes:

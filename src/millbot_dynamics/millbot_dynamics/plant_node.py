@@ -41,6 +41,7 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
+from millbot_common.messages import PlantStepMessages
 from millbot_common.plan_info import PlanInfo
 
 from .model import load_robot
@@ -53,8 +54,6 @@ from .ros_support import (
     read_parameters,
     recorders_subscribed,
     run,
-    stamp_from_ns,
-    stamped_array,
     subscription,
     trajectory_chunk,
 )
@@ -91,6 +90,7 @@ class PlantNode(Node):
         self.realtime_timer = None  # realtime: created when the command for step 0 arrives
         self.last_publish = time.monotonic()
         self.started = time.monotonic()
+        self.step_messages = PlantStepMessages(self.robot.joint_names)  # serialized once per step, published as bytes
         self.pub_state = publisher(self, JointState, "/joint_states")
         self.pub_clock = publisher(self, Clock, "/clock")
         self.pub_wrench = publisher(self, WrenchStamped, "/millbot/cutting_wrench")
@@ -179,28 +179,13 @@ class PlantNode(Node):
     def publish_state(self) -> None:
         state = self.run.state
         stamp_ns = self.run.time_ns(state.step)
-        stamp = stamp_from_ns(stamp_ns)
-        joint_state = JointState(
-            name=list(self.robot.joint_names),
-            position=state.q.tolist(),
-            velocity=state.qd.tolist(),
-            effort=state.applied_torque.tolist(),
+        joint_state, clock, wrench, force = self.step_messages.encode(
+            stamp_ns, state.q, state.qd, state.applied_torque, state.tool_wrench, state.generalized_force
         )
-        joint_state.header.stamp = stamp
         self.pub_state.publish(joint_state)  # first: the controller computes while the plant publishes the rest
-        self.pub_clock.publish(Clock(clock=stamp))
-        wrench = WrenchStamped()
-        wrench.header.stamp, wrench.header.frame_id = stamp, "tool"
-        (
-            wrench.wrench.force.x,
-            wrench.wrench.force.y,
-            wrench.wrench.force.z,
-            wrench.wrench.torque.x,
-            wrench.wrench.torque.y,
-            wrench.wrench.torque.z,
-        ) = state.tool_wrench.tolist()
+        self.pub_clock.publish(clock)
         self.pub_wrench.publish(wrench)
-        self.pub_force.publish(stamped_array(stamp_ns / 1e9, state.generalized_force))
+        self.pub_force.publish(force)
         self.last_publish = time.monotonic()
         if self.timing is not None:
             self.timing["state"].append((stamp_ns, time.monotonic_ns()))

@@ -14,7 +14,6 @@ import signal
 import sys
 from typing import Any, Callable, Sequence
 
-import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
@@ -25,7 +24,6 @@ from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from millbot_common.cdr import decode_joint_trajectory
 from millbot_common.messages import TOPIC_BY_NAME
@@ -96,19 +94,6 @@ def recorders_subscribed(node: Node, topics: tuple[str, ...], count: int) -> boo
         if topic in publishers and publishers[topic].get_subscription_count() < len(subscriptions):
             return False
     return True
-
-
-def stamped_array(t: float, values: np.ndarray, rows: int = 1) -> Float64MultiArray:
-    """Float64MultiArray with data_offset 1, data[0] = t and a rows × n block (docs/ARCHITECTURE.md)."""
-    message = Float64MultiArray()
-    block = np.asarray(values, float).reshape(rows, -1)
-    message.layout.dim = [
-        MultiArrayDimension(label="rows", size=rows, stride=block.size),
-        MultiArrayDimension(label="joints", size=block.shape[1], stride=block.shape[1]),
-    ]
-    message.layout.data_offset = 1
-    message.data = [float(t)] + block.ravel().tolist()
-    return message
 
 
 def read_parameters(node: Node, schema: Sequence[Parameter], lengths: dict[str, int] | None = None) -> dict[str, Any]:

@@ -29,6 +29,7 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
+from millbot_common.messages import ControllerStepMessages
 from millbot_common.plan_info import PlanInfo
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.parameters import Parameter, positive
@@ -40,13 +41,12 @@ from millbot_dynamics.ros_support import (
     read_parameters,
     recorders_subscribed,
     run,
-    stamped_array,
     subscription,
     trajectory_chunk,
 )
 from millbot_dynamics.trajectory import StreamedTrajectory
 
-from .controller_run import STATE_ROWS, ControllerRun, relevant_parameters
+from .controller_run import ControllerRun, relevant_parameters
 from .parameters import PARAMETER_SCHEMA, ParameterError, parse_parameters, read_parameters_file
 
 NODE_SCHEMA = (
@@ -103,6 +103,7 @@ class ControllerNode(Node):
         self.last_state_time: float | None = None
         self.plant_finished = False
         self.recorders_ready = self.values["wait_for_recorders"] == 0
+        self.step_messages = ControllerStepMessages(self.robot.joint_names)  # serialized per step, published as bytes
         self.pub_command = publisher(self, JointStateMsg, "/millbot/command")
         self.pub_state = publisher(self, Float64MultiArray, "/millbot/controller_state")
         subscription(self, JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, raw=True)
@@ -183,11 +184,7 @@ class ControllerNode(Node):
             self.get_logger().info(f"switched to law {self.pending_config.kind} at t = {stamp / 1e9:.6f} s")
             self.pending_config = None
         tau, q_d, qd_d, block = self.run.compute(stamp / 1e9, q, qd)
-        command = JointStateMsg(
-            name=list(self.robot.joint_names), position=q_d.tolist(), velocity=qd_d.tolist(), effort=tau.tolist()
-        )
-        command.header.stamp, command.header.frame_id = message.header.stamp, self.run.config.kind
-        state = stamped_array(stamp / 1e9, block, rows=STATE_ROWS)
+        command, state = self.step_messages.encode(stamp, self.run.config.kind, q_d, qd_d, tau, block)
         self.last_stamp, self.cached = stamp, (command, state)
         self.pub_command.publish(command)
         self.pub_state.publish(state)
