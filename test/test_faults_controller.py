@@ -96,7 +96,7 @@ def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
     final = run.plant_status[-1]
     assert final["state"] == "finished" and final["timeouts"] >= round((2.0 - t_detect) * RATE)
     # safe reaction: from the detection on, the applied τ_k (effort of state k+1) = G(q_k) − D_j q̇_k,
-    # D_j = min(D, M_jj(q_k)/(2 dt)) (plant_node docstring), recomputed here from the model
+    # D_j = min(D, M_jj(q_k)/(2 dt)) (plant_supervisor docstring), recomputed here from the model
     robot = load_robot("robot8")
     step = np.r_[True, np.diff(run.t) > 0]  # one row per step k (drop the republished copies of step 0)
     q, qd, effort = run.q[step], run.qd[step], run.applied_effort[step]
