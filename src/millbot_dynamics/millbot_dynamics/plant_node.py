@@ -19,7 +19,7 @@ its two topics before it answers the first state.
 Bad commands (wrong length, NaN/inf, unknown or old stamp) are rejected and counted. The counters
 (rejected_commands, timeouts, missed_deadlines, stale_commands) are part of every /millbot/plant_status
 message; when they change, the current state and message are re-published with them at most every
-STATUS_PERIOD.
+plant_supervisor.STATUS_PERIOD.
 Optional timing log (parameter ``latency_log``, for bench/bench_graph.py): when set to a file name, the node
 records the CLOCK_MONOTONIC time (ns) at which it published each state and received each accepted command,
 with their stamps, and writes them at exit as .npz arrays ``state`` and ``command`` (rows: stamp, time).
