@@ -81,7 +81,6 @@ class PlantNode(Node):
         self.supervisor = PlantSupervisor(self.robot, SupervisorSettings.from_values(self.values), time.monotonic())
         self.timing = {"state": [], "command": []} if self.values["latency_log"] else None
         self.progress_steps = max(int(round(PROGRESS_PERIOD * self.values["control_rate"])), 1)
-        self.realtime_timer = None  # realtime: created when the command for step 0 arrives
         self.step_messages = PlantStepMessages(self.robot.joint_names)  # serialized once per step, published as bytes
         self.pub_state = publisher(self, JointState, "/joint_states")
         self.pub_clock = publisher(self, Clock, "/clock")
@@ -92,7 +91,7 @@ class PlantNode(Node):
         subscription(self, JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, raw=True)
         subscription(self, String, "/millbot/plan_info", self.on_plan_info)
         subscription(self, JointState, "/millbot/command", self.on_command)
-        self.watchdog = self.create_timer(0.05, self.on_watchdog)
+        self.create_timer(0.05, self.on_watchdog)  # the node keeps its timers
         self.status("waiting", "waiting for the plan")
 
     # --- plan -------------------------------------------------------------------------------------------
@@ -146,7 +145,7 @@ class PlantNode(Node):
     def start_realtime(self) -> None:
         """Start the wall-clock steps (once the command for step 0 is there)."""
         self.supervisor.start_clock(time.monotonic())
-        self.realtime_timer = self.create_timer(1.0 / self.values["control_rate"], self.on_realtime_tick)
+        self.create_timer(1.0 / self.values["control_rate"], self.on_realtime_tick)
         self.status("running", "realtime clock started by the command for t = 0")
 
     # --- publishing -------------------------------------------------------------------------------------
