@@ -185,7 +185,7 @@ def main() -> None:
 
     sys.path[:0] = [str(ROOT / "src" / p) for p in ("millbot_fuzzy_ctrl", "millbot_dynamics", "millbot_cutting")]
     from millbot_fuzzy_ctrl import RULE_TABLE, TERMS, MamdaniController, fuzzy_adjustment, load_parameters_file
-    from millbot_fuzzy_ctrl.laws import JointReference, JointState
+    from millbot_fuzzy_ctrl.laws import JointReference, MeasuredState
 
     fuzzy_config = load_parameters_file(ROOT / "config/controllers/fuzzy.yaml")
     params = fuzzy_config.parameters
@@ -244,7 +244,7 @@ def main() -> None:
         config = load_parameters_file(ROOT / f"config/controllers/{config_name}.yaml")
         law = config.build(model, predictor if config.cutting_coefficients else None)
         home = getattr(model, "home", np.zeros(n))
-        states = [(0.0, JointState(home + e, de), JointReference(home, np.zeros(n), np.zeros(n))) for e, de in steps]
+        states = [(0.0, MeasuredState(home + e, de), JointReference(home, np.zeros(n), np.zeros(n))) for e, de in steps]
         law.reset(states[0][1])
         return (f"{config.kind} law.compute, {label}", per_call_us(law.compute, states, 10), None)
 

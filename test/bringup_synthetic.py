@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from millbot_bringup.bagio import ControllerState, JointSeries, Run, Series, ToolPath, Trajectory
+from millbot_bringup.bagio import ControllerState, JointSeries, Run, Series, ToolPathSeries, Trajectory
 from millbot_dynamics import load_robot
 
 JOINTS6 = tuple(f"joint_{i}" for i in range(1, 7))
@@ -47,7 +47,7 @@ def make_run(
     wrench = np.column_stack([np.sin(t + i) * 100 * (i < 3) + (i == 5) * 2.0 for i in range(6)])
     poses = [model.tool_pose_in_jig(q) for q in q_d[:: max(1, len(t) // 50)]] if tool_path else []
     path = (
-        ToolPath(
+        ToolPathSeries(
             "jig",
             t[:: max(1, len(t) // 50)][: len(poses)],
             np.array([p[:3, 3] for p in poses]).reshape(-1, 3),

@@ -35,7 +35,7 @@ from millbot_common.messages import TOPIC_BY_NAME, encode_trajectory
 from millbot_common.plan_info import PlanInfo
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.ros_support import ns_from_stamp, publisher, stamp_from_ns, subscription
-from millbot_dynamics.trajectory import JointTrajectory
+from millbot_dynamics.trajectory import JointWaypoints
 
 
 def emit(**fields) -> None:
@@ -112,7 +112,7 @@ def bad_chunks(node: Node) -> None:
     robot = load_robot("robot8")
     t = np.arange(9) * 1e-3
     q = np.tile(robot.home, (9, 1))
-    plan = JointTrajectory(robot.joint_names, t, q, np.zeros_like(q), np.zeros_like(q))
+    plan = JointWaypoints(robot.joint_names, t, q, np.zeros_like(q), np.zeros_like(q))
     info = PlanInfo(
         robot="robot8",
         joint_names=robot.joint_names,

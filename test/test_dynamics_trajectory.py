@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from millbot_dynamics.trajectory import JointTrajectory, StreamedTrajectory, TrajectoryChunkError
+from millbot_dynamics.trajectory import JointWaypoints, StreamedTrajectory, TrajectoryChunkError
 
 RNG = np.random.default_rng(7)
 NAMES = ("a", "b", "c")
@@ -22,7 +22,7 @@ def _quintic(coefficients: np.ndarray, t: np.ndarray, derivative: int = 0) -> np
 def polynomial():
     coefficients = RNG.normal(size=(6, 3)) * np.array([[1.0], [10], [100], [1e3], [1e4], [1e5]])
     t = np.arange(11) * 1e-3
-    return coefficients, JointTrajectory(NAMES, t, *(_quintic(coefficients, t, d) for d in range(3)))
+    return coefficients, JointWaypoints(NAMES, t, *(_quintic(coefficients, t, d) for d in range(3)))
 
 
 def test_hermite_reproduces_a_quintic_polynomial_between_its_waypoints(polynomial):
@@ -63,7 +63,7 @@ def test_rate_and_acceleration_are_the_derivatives_of_the_interpolated_position(
     q̈."""
     t = np.arange(6) * 1e-3
     q, qd, qdd = RNG.normal(size=(3, 6, 3)) * np.array([1.0, 1e3, 1e6])[:, None, None]
-    trajectory = JointTrajectory(NAMES, t, q, qd, qdd)
+    trajectory = JointWaypoints(NAMES, t, q, qd, qdd)
     times, step = np.linspace(0.3e-3, 4.7e-3, 57), 1e-8
     q_plus, qd_plus, _ = trajectory.sample_many(times + step)
     q_minus, qd_minus, _ = trajectory.sample_many(times - step)
@@ -123,6 +123,6 @@ def test_a_chunk_of_other_joints_or_with_another_boundary_waypoint_is_refused(po
         stream.append(first)
     stream = StreamedTrajectory(NAMES)
     stream.append(first)
-    moved = JointTrajectory(NAMES, second.t, second.q + 1e-3, second.qd, second.qdd)
+    moved = JointWaypoints(NAMES, second.t, second.q + 1e-3, second.qd, second.qdd)
     with pytest.raises(TrajectoryChunkError, match="a different boundary waypoint"):
         stream.append(moved)

@@ -13,7 +13,7 @@ from millbot_fuzzy_ctrl.laws import (
     InverseDynamicsPD,
     InverseDynamicsPID,
     JointReference,
-    JointState,
+    MeasuredState,
     PDGains,
     PIDGains,
     RobotDynamics,
@@ -61,7 +61,7 @@ FUZZY = FuzzyParameters([0.05, 0.05], [1.0, 1.0], [60.0, 30.0])
 
 
 def sample(rng):
-    state = JointState(rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2))
+    state = MeasuredState(rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2))
     reference = JointReference(state.q + rng.uniform(-0.05, 0.05, 2), rng.uniform(-1, 1, 2), rng.uniform(-2, 2, 2))
     return state, reference
 
@@ -91,7 +91,7 @@ def test_id_pd_subtracts_predicted_cutting_load():
 
 
 def test_id_pid_integrates_error_and_clamps_windup():
-    state = JointState(np.array([0.3, -0.2]), np.zeros(2))
+    state = MeasuredState(np.array([0.3, -0.2]), np.zeros(2))
     e0 = np.array([0.01, -0.0005])
     ref = JointReference(state.q + e0, np.zeros(2), np.zeros(2))
     gains = PIDGains(PID.kp, PID.kv, PID.ki, [30.0, 30.0])
@@ -123,7 +123,7 @@ def test_fuzzy_law_is_desired_inverse_dynamics_plus_fuzzy_adjustment():
         np.testing.assert_allclose(tau, ARM.inverse_dynamics(ref.q, ref.qd, ref.qdd) + u, atol=1e-9)
         np.testing.assert_allclose(law.last_output.u, u, atol=1e-12)
         assert law.last_output.activation.shape == (2, 5)
-    on_track = JointState(ref.q, ref.qd)
+    on_track = MeasuredState(ref.q, ref.qd)
     np.testing.assert_allclose(
         law.compute(0.0, on_track, ref), ARM.inverse_dynamics(ref.q, ref.qd, ref.qdd), atol=1e-12
     )
@@ -175,13 +175,13 @@ def simulate(law, t_end, dt=1e-3, disturbance=np.zeros(2), switch=None):
         )
 
     q, qd = reference(0.0).q + np.array([0.03, -0.04]), np.zeros(2)
-    law.reset(JointState(q, qd))
+    law.reset(MeasuredState(q, qd))
     errors, torques = [], []
     for k in range(int(round(t_end / dt))):
         t = k * dt
         if switch is not None and k == switch[0]:
-            law.switch_to(switch[1], JointState(q, qd))
-        tau = law.compute(t, JointState(q, qd), reference(t))
+            law.switch_to(switch[1], MeasuredState(q, qd))
+        tau = law.compute(t, MeasuredState(q, qd), reference(t))
         qd = qd + dt * ARM.forward_dynamics(q, qd, tau + disturbance)
         q = q + dt * qd
         errors.append(np.abs(reference(t + dt).q - q))

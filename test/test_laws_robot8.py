@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from millbot_fuzzy_ctrl.laws import JointReference, JointState
+from millbot_fuzzy_ctrl.laws import JointReference, MeasuredState
 from millbot_fuzzy_ctrl.parameters import load_parameters_file
 
 millbot_dynamics = pytest.importorskip("millbot_dynamics")
@@ -35,10 +35,10 @@ def closed_loop(robot, law, t_end, rate=RATE, load=np.zeros(8)):
     """Explicit RK4 of M q̈ + C q̇ + G = τ + Q under zero-order-hold τ; returns |q_d − q| per step."""
     dt = 1.0 / rate
     q, qd = reference(robot, 0.0).q + INITIAL_DEVIATION, np.zeros(robot.n_joints)
-    law.reset(JointState(q, qd))
+    law.reset(MeasuredState(q, qd))
     errors = []
     for k in range(int(round(t_end * rate))):
-        tau = law.compute(k * dt, JointState(q, qd), reference(robot, k * dt)) + load
+        tau = law.compute(k * dt, MeasuredState(q, qd), reference(robot, k * dt)) + load
         h = dt / SUBSTEPS
         for _ in range(SUBSTEPS):
 

@@ -264,7 +264,7 @@ class Trajectory:
 
 
 @dataclass(frozen=True, eq=False)
-class ToolPath:
+class ToolPathSeries:
     """Planned tool poses in the jig frame: stamps (P,) [s], positions (P, 3) [m], quaternions x y z w (P, 4)."""
 
     frame_id: str
@@ -285,7 +285,7 @@ class Run:
     generalized_force: Series
     clock: np.ndarray
     trajectory: Trajectory | None
-    tool_path: ToolPath | None
+    tool_path: ToolPathSeries | None
     plan_info: dict[str, Any]
     run_info: dict[str, Any]
     plant_status: tuple[dict[str, Any], ...]
@@ -617,7 +617,9 @@ def _build_run(bag: Path, raw: _RawBag, missing: Sequence[str], strict: bool) ->
         trajectory=None
         if plan is None
         else Trajectory(plan.joint_names, plan.time_from_start, plan.positions, plan.velocities, plan.accelerations),
-        tool_path=None if path is None else ToolPath(path.frame_id, path.stamps, path.positions, path.quaternions),
+        tool_path=None
+        if path is None
+        else ToolPathSeries(path.frame_id, path.stamps, path.positions, path.quaternions),
         plan_info=_yaml_mapping(bag, "/millbot/plan_info", _last(_strings(raw, "/millbot/plan_info"))),
         run_info=_yaml_mapping(bag, RUN_INFO_TOPIC, _last(_strings(raw, RUN_INFO_TOPIC))),
         plant_status=tuple(

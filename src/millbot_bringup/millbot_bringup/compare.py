@@ -36,7 +36,7 @@ import numpy as np  # noqa: E402
 from millbot_common.messages import MEMBERSHIP_TERMS, seconds_to_ns  # noqa: E402
 from millbot_common.units import MM_PER_M  # noqa: E402
 from millbot_dynamics import RobotModel, load_robot  # noqa: E402
-from millbot_dynamics.trajectory import JointTrajectory  # noqa: E402
+from millbot_dynamics.trajectory import JointWaypoints  # noqa: E402
 
 from .bagio import BagError, Run, TruncatedBagError, read_run, recover  # noqa: E402
 
@@ -173,7 +173,7 @@ def _desired(run: Run) -> tuple[np.ndarray, np.ndarray]:
             raise BagError(f"{run.bag}: /millbot/trajectory times are not increasing")
         stamps, plan_stamps = seconds_to_ns(run.t), seconds_to_ns(plan.t)
         mask = (stamps >= plan_stamps[0]) & (stamps <= plan_stamps[-1])
-        reference = JointTrajectory(plan.joint_names, plan.t, plan.q, plan.qd, plan.qdd)
+        reference = JointWaypoints(plan.joint_names, plan.t, plan.q, plan.qd, plan.qdd)
         return mask, reference.sample_many(run.t[mask])[0]  # the controller's quintic Hermite, exact at waypoints
     command = run.command
     if len(command.t) == 0:

@@ -26,7 +26,7 @@ from millbot_fuzzy_ctrl.controller_run import STATE_ROWS, ControllerRun
 from millbot_fuzzy_ctrl.parameters import parse_parameters
 from millbot_planner.planner_config import PlannedRun, plan_run
 
-from .bagio import COMPLETE_KEY, ControllerState, JointSeries, Run, Series, ToolPath, Trajectory, write_run
+from .bagio import COMPLETE_KEY, ControllerState, JointSeries, Run, Series, ToolPathSeries, Trajectory, write_run
 from .scenario import Scenario
 
 
@@ -145,7 +145,9 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
         generalized_force=Series(t_data, result.generalized_force),
         clock=t,
         trajectory=Trajectory(names, plan_t, trajectory.q, trajectory.qd, trajectory.qdd),
-        tool_path=ToolPath("jig", plan_t, planned.plan.position, Rotation.from_matrix(planned.plan.rotation).as_quat()),
+        tool_path=ToolPathSeries(
+            "jig", plan_t, planned.plan.position, Rotation.from_matrix(planned.plan.rotation).as_quat()
+        ),
         plan_info=planned.info.to_mapping(),
         run_info=yaml.safe_load(scenario.to_yaml()),
         plant_status=({"state": "finished", "step": steps - 1, "message": "millbot sim"},),

@@ -57,7 +57,7 @@ from .ros_support import (
     subscription,
     trajectory_chunk,
 )
-from .trajectory import JointTrajectory
+from .trajectory import JointWaypoints
 from .urdf import to_urdf
 
 PROGRESS_PERIOD = 0.25  # s of simulated time between progress updates on /millbot/plant_status (deterministic)
@@ -76,7 +76,7 @@ class PlantNode(Node):
         check_joint_vectors(self.values, self.robot.n_joints, f"node '{self.get_name()}'")  # at start, not at the plan
         self.exit_code, self.done = 0, False
         self.run: PlantRun | None = None
-        self.first_chunk: JointTrajectory | None = None
+        self.first_chunk: JointWaypoints | None = None
         self.plan_info: PlanInfo | None = None
         self.supervisor = PlantSupervisor(self.robot, SupervisorSettings.from_values(self.values), time.monotonic())
         self.timing = {"state": [], "command": []} if self.values["latency_log"] else None

@@ -30,7 +30,7 @@ from millbot_common.messages import TOPIC_BY_NAME
 
 from .parameters import Parameter, ParameterError, validate
 from .plant_run import NANOSECONDS
-from .trajectory import JointTrajectory
+from .trajectory import JointWaypoints
 
 WAIT_FOR_RECORDERS = Parameter(
     "wait_for_recorders",
@@ -64,10 +64,10 @@ def subscription(
     return node.create_subscription(msg_type, topic, callback, topic_qos(topic), raw=raw)
 
 
-def trajectory_chunk(raw: bytes) -> JointTrajectory:
-    """A serialized /millbot/trajectory message (one plan chunk) as a JointTrajectory (vectorised decoder)."""
+def trajectory_chunk(raw: bytes) -> JointWaypoints:
+    """A serialized /millbot/trajectory message (one plan chunk) as a JointWaypoints (vectorised decoder)."""
     arrays = decode_joint_trajectory(raw)
-    return JointTrajectory(
+    return JointWaypoints(
         arrays.joint_names, arrays.time_from_start, arrays.positions, arrays.velocities, arrays.accelerations
     ).as_transmitted()  # t = integer ns / 1e9, as the simulation has it
 

@@ -3,7 +3,7 @@
 The planner samples waypoints (q, q̇, q̈) at the plan rate; consumers evaluate the reference at any instant
 by quintic Hermite interpolation of the two waypoints around it (the convention of ros2_controllers'
 joint_trajectory_controller): q, q̇, q̈ are consistent derivatives of one quintic per interval, exact at the
-waypoints, C² across them. The plan travels in chunks (``JointTrajectory.chunks``): consecutive pieces that
+waypoints, C² across them. The plan travels in chunks (``JointWaypoints.chunks``): consecutive pieces that
 share their boundary waypoint; ``StreamedTrajectory`` re-assembles them in order and refuses gaps.
 """
 
@@ -45,7 +45,7 @@ class TrajectoryChunkError(ValueError):
 
 
 @dataclass(frozen=True)
-class JointTrajectory:
+class JointWaypoints:
     """Joint trajectory waypoints q, q̇, q̈ at times t (seed 002 Eqs. 14–16; seed 000 Eq. 7)."""
 
     joint_names: tuple[str, ...]
@@ -119,27 +119,27 @@ class JointTrajectory:
         values = weights @ interval["data"]
         return values[0], values[1] / h, values[2] / (h * h)
 
-    def as_transmitted(self) -> JointTrajectory:
+    def as_transmitted(self) -> JointWaypoints:
         """The trajectory as a subscriber rebuilds it from the message: times rounded to whole nanoseconds."""
-        return JointTrajectory(
+        return JointWaypoints(
             self.joint_names, np.round(self.t * 1e9).astype(np.int64) / 1e9, self.q, self.qd, self.qdd
         )
 
-    def chunks(self, waypoints: int) -> list[JointTrajectory]:
+    def chunks(self, waypoints: int) -> list[JointWaypoints]:
         """Consecutive pieces of at most ``waypoints`` (≥ 2) waypoints; piece k+1 starts with the last waypoint of
         piece k."""
         bounds = chunk_bounds(len(self.t), waypoints)
         return [
-            JointTrajectory(self.joint_names, self.t[a:b], self.q[a:b], self.qd[a:b], self.qdd[a:b]) for a, b in bounds
+            JointWaypoints(self.joint_names, self.t[a:b], self.q[a:b], self.qd[a:b], self.qdd[a:b]) for a, b in bounds
         ]
 
 
 class StreamedTrajectory:
-    """The plan re-assembled from its chunks in order (``JointTrajectory.chunks``); samples like the whole plan."""
+    """The plan re-assembled from its chunks in order (``JointWaypoints.chunks``); samples like the whole plan."""
 
     def __init__(self, joint_names: tuple[str, ...]) -> None:
         self.joint_names = tuple(joint_names)
-        self.trajectory: JointTrajectory | None = None
+        self.trajectory: JointWaypoints | None = None
         self.chunk_count = 0
 
     @property
@@ -147,7 +147,7 @@ class StreamedTrajectory:
         """Time of the last waypoint received (−inf before the first chunk)."""
         return -math.inf if self.trajectory is None else self.trajectory.duration
 
-    def append(self, chunk: JointTrajectory) -> None:
+    def append(self, chunk: JointWaypoints) -> None:
         """Add the next chunk; it must start at the last waypoint received (1 ns tolerance) with equal values."""
         where = f"plan chunk {self.chunk_count}"
         if tuple(chunk.joint_names) != self.joint_names:
@@ -172,7 +172,7 @@ class StreamedTrajectory:
                     f"{where} starts at t = {chunk.t[0]:.9f} s but the plan received so far ends "
                     f"at t = {previous.duration:.9f} s: {kind}"
                 )
-            self.trajectory = JointTrajectory(
+            self.trajectory = JointWaypoints(
                 self.joint_names,
                 *(np.concatenate([getattr(previous, x), getattr(chunk, x)[1:]]) for x in ("t", "q", "qd", "qdd")),
             )
@@ -183,7 +183,7 @@ class StreamedTrajectory:
         return time <= self.end_time + 1e-12
 
     def sample(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``JointTrajectory.sample`` of the plan received so far."""
+        """``JointWaypoints.sample`` of the plan received so far."""
         if self.trajectory is None:
             raise TrajectoryChunkError("no plan chunk received yet")
         return self.trajectory.sample(time)

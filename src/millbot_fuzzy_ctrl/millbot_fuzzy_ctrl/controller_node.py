@@ -99,7 +99,7 @@ class ControllerNode(Node):
         self.plan_info: PlanInfo | None = None
         self.pending_config = None
         self.last_stamp: int | None = None
-        self.cached: tuple[JointStateMsg, Float64MultiArray] | None = None
+        self.cached: tuple[bytes, bytes] | None = None  # the serialized answer to the last state
         self.last_state_time: float | None = None
         self.plant_finished = False
         self.recorders_ready = self.values["wait_for_recorders"] == 0

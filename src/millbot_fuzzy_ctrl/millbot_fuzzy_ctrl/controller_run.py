@@ -16,9 +16,9 @@ from millbot_common.plan_info import PlanInfo
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
 from millbot_dynamics.model import RobotModel
 from millbot_dynamics.plant_config import cutting_setup
-from millbot_dynamics.trajectory import JointTrajectory, StreamedTrajectory
+from millbot_dynamics.trajectory import JointWaypoints, StreamedTrajectory
 
-from .laws import BumplessSwitch, JointReference, JointState
+from .laws import BumplessSwitch, JointReference, MeasuredState
 from .parameters import PARAMETER_SCHEMA, ControllerConfig
 
 STATE_ROWS = len(CONTROLLER_STATE_ROWS)  # e, ė, u, τ_d, μ_NB..μ_PB (the /millbot/controller_state layout)
@@ -41,7 +41,7 @@ class ControllerRun:
         self,
         robot: RobotModel,
         config: ControllerConfig,
-        trajectory: JointTrajectory | StreamedTrajectory,
+        trajectory: JointWaypoints | StreamedTrajectory,
         cutting_values: Mapping[str, Any],
         plan_info: PlanInfo,
     ) -> None:
@@ -66,12 +66,12 @@ class ControllerRun:
 
     def switch_law(self, config: ControllerConfig, q: np.ndarray, qd: np.ndarray) -> None:
         """Switch to the law of ``config`` at the next step, bumplessly (see laws.BumplessSwitch)."""
-        self.switch.switch_to(self.build_law(config), JointState(q, qd))
+        self.switch.switch_to(self.build_law(config), MeasuredState(q, qd))
         self.switch.blend_time, self.config = config.blend_time, config
 
     def compute(self, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(τ, q_d, q̇_d, controller-state block 9 × n) for the measured state at time t."""
-        state = JointState(q, qd)
+        state = MeasuredState(q, qd)
         if not self.started:
             self.switch.reset(state)
             self.started = True

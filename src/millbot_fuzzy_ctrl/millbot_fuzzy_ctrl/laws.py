@@ -31,7 +31,7 @@ CuttingLoadPredictor = Callable[[float, Vector, Vector], Vector]
 """Predicted generalized cutting force Q̂_cut(t, q, q̇) (n,), same sign as the plant's Q_cut."""
 
 
-class JointState(NamedTuple):
+class MeasuredState(NamedTuple):
     """Measured joint positions q and velocities q̇ (rad | m, rad/s | m/s)."""
 
     q: Vector
@@ -72,9 +72,9 @@ class ControlLaw(Protocol):
     @property
     def n_joints(self) -> int: ...
 
-    def reset(self, state: JointState) -> None: ...
+    def reset(self, state: MeasuredState) -> None: ...
 
-    def compute(self, t: float, state: JointState, reference: JointReference) -> Vector: ...
+    def compute(self, t: float, state: MeasuredState, reference: JointReference) -> Vector: ...
 
 
 # ---------------------------------------------------------------------------------------------
@@ -185,7 +185,7 @@ LawParameters = PDGains | PIDGains | FuzzyParameters | FuzzyPIDParameters
 # shared pieces
 
 
-def _state(law_n: int, state: JointState) -> tuple[Vector, Vector]:
+def _state(law_n: int, state: MeasuredState) -> tuple[Vector, Vector]:
     q, qd = (np.asarray(v, dtype=float) for v in state)
     if q.shape != (law_n,) or qd.shape != (law_n,):
         raise ValueError(f"state: expected q, qd of shape ({law_n},), got {q.shape} and {qd.shape}")
@@ -251,14 +251,14 @@ class InverseDynamicsPD:
         """Number of joints."""
         return self.model.n_joints
 
-    def reset(self, state: JointState) -> None:
+    def reset(self, state: MeasuredState) -> None:
         """No internal state."""
         _state(self.n_joints, state)
 
     def _acceleration(self, t: float, e: Vector, de: Vector, qdd_d: Vector) -> Vector:
         return qdd_d + self.gains.kv * de + self.gains.kp * e
 
-    def compute(self, t: float, state: JointState, reference: JointReference) -> Vector:
+    def compute(self, t: float, state: MeasuredState, reference: JointReference) -> Vector:
         """Drive torques for one control step (Eq. 27 with the PD signal of Eq. 28)."""
         q, qd = _state(self.n_joints, state)
         q_d, qd_d, qdd_d = _reference(self.n_joints, reference)
@@ -277,7 +277,7 @@ class InverseDynamicsPID(InverseDynamicsPD):
         super().__init__(model, gains, cutting_load)
         self.integrator = ErrorIntegrator(gains.ki, gains.i_clamp)
 
-    def reset(self, state: JointState) -> None:
+    def reset(self, state: MeasuredState) -> None:
         """Zero the integral and forget the time."""
         super().reset(state)
         self.integrator.reset()
@@ -309,7 +309,7 @@ class FuzzyLaw:
         """Number of joints."""
         return self.model.n_joints
 
-    def reset(self, state: JointState) -> None:
+    def reset(self, state: MeasuredState) -> None:
         """Forget the last output."""
         _state(self.n_joints, state)
         self.last_output, self.last_tau_d = None, None
@@ -317,7 +317,7 @@ class FuzzyLaw:
     def _extra(self, t: float, q: Vector, qd: Vector, q_d: Vector, qd_d: Vector) -> Vector | float:
         return 0.0
 
-    def compute(self, t: float, state: JointState, reference: JointReference) -> Vector:
+    def compute(self, t: float, state: MeasuredState, reference: JointReference) -> Vector:
         """Drive torques τ = τ_d + u for one control step (Eq. 34)."""
         q, qd = _state(self.n_joints, state)
         q_d, qd_d, qdd_d = _reference(self.n_joints, reference)
@@ -342,7 +342,7 @@ class FuzzyPIDLaw(FuzzyLaw):
         self.pid = params.pid
         self.integrator = ErrorIntegrator(params.pid.ki, params.pid.i_clamp)
 
-    def reset(self, state: JointState) -> None:
+    def reset(self, state: MeasuredState) -> None:
         """Zero the integral, forget the time and the last output."""
         super().reset(state)
         self.integrator.reset()
@@ -415,19 +415,19 @@ class BumplessSwitch:
         """True while a switch offset is still being blended out."""
         return self._pending or self.offset is not None
 
-    def reset(self, state: JointState) -> None:
+    def reset(self, state: MeasuredState) -> None:
         """Reset the active law; forget the last torque and any blend."""
         self.law.reset(state)
         self.last_torque, self.offset, self._t_switch, self._pending = None, None, None, False
 
-    def switch_to(self, law: ControlLaw, state: JointState) -> None:
+    def switch_to(self, law: ControlLaw, state: MeasuredState) -> None:
         """Make ``law`` active from the next compute() on (call between steps)."""
         if law.n_joints != self.law.n_joints:
             raise ValueError(f"switch_to: new law has {law.n_joints} joints, active law {self.law.n_joints}")
         law.reset(state)
         self.law, self._pending = law, True
 
-    def compute(self, t: float, state: JointState, reference: JointReference) -> Vector:
+    def compute(self, t: float, state: MeasuredState, reference: JointReference) -> Vector:
         """Torque of the active law plus the decaying switch offset."""
         tau = self.law.compute(t, state, reference)
         if self._pending:

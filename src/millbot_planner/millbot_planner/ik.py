@@ -35,7 +35,7 @@ import pinocchio as pin
 
 from millbot_dynamics import RobotModel
 from millbot_dynamics.batch_kinematics import RelativeKinematics, relative_kinematics, robot_geometry
-from millbot_dynamics.trajectory import JointTrajectory
+from millbot_dynamics.trajectory import JointWaypoints
 
 from .frames import vee
 from .timelaw import Plan, describe_sample
@@ -152,7 +152,7 @@ class _Workspace:
 
 def solve_joint_trajectory(
     robot: RobotModel, plan: Plan, settings: IKSettings = IKSettings()
-) -> tuple[JointTrajectory, np.ndarray]:
+) -> tuple[JointWaypoints, np.ndarray]:
     """(q(t), q̇(t), q̈(t), Jacobian condition numbers) for a planned tool motion (Plan, jig frame, SI)."""
     work = _Workspace.create(robot, plan, settings)
     last, stride = len(plan.t) - 1, settings.coarse_step
@@ -175,7 +175,7 @@ def solve_joint_trajectory(
             f"{work.condition[above[0]]:.3g} > {settings.max_condition:.3g}"
         )
     _check_motion(robot, plan, work.q, settings)
-    return JointTrajectory(robot.joint_names, work.t, work.q, work.qd, work.qdd), work.condition
+    return JointWaypoints(robot.joint_names, work.t, work.q, work.qd, work.qdd), work.condition
 
 
 def _solve_segment(work: _Workspace, samples: range, previous: int | None) -> None:

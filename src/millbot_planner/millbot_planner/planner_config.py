@@ -18,7 +18,7 @@ from millbot_common.units import MM
 from millbot_dynamics.config_lookup import resolve_config
 from millbot_dynamics.model import RobotModel
 from millbot_dynamics.parameters import Parameter, non_negative, one_of, positive
-from millbot_dynamics.trajectory import JointTrajectory
+from millbot_dynamics.trajectory import JointWaypoints
 
 from .gcode import GCodeSettings, WorkOffset, read_gcode
 from .generators import arc_path, default_part, line_path, pocket_path, raster_path, with_approach
@@ -122,7 +122,7 @@ class PlannedRun:
     """A planned run: tool motion (jig frame), joint trajectory, condition numbers and its /millbot/plan_info."""
 
     plan: Plan
-    trajectory: JointTrajectory
+    trajectory: JointWaypoints
     condition: np.ndarray
     info: PlanInfo
 
