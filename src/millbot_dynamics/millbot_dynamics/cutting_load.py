@@ -171,9 +171,6 @@ class CuttingLoad:
         wrench_tool = self.tool_wrench(t)
         if not wrench_tool.any() and disturbance is None:
             return np.zeros(self.robot.n_joints), wrench_tool
-        jacobian = self.robot.relative_jacobian(q, in_jig=False)  # base frame, also updates placements
-        tool_rotation = self.robot.data.oMf[self.robot.frames.tool].rotation
         if disturbance is not None:
             wrench_tool = disturbance(wrench_tool)
-        wrench_base = np.concatenate((tool_rotation @ wrench_tool[:3], tool_rotation @ wrench_tool[3:]))
-        return jacobian.T @ wrench_base, wrench_tool
+        return self.robot.generalized_force_of_tool_wrench(q, wrench_tool), wrench_tool

@@ -243,6 +243,13 @@ class RobotModel:
         qd = np.asarray(qd, float)
         return float(0.5 * qd @ self.mass_matrix(q) @ qd)
 
+    def generalized_force_of_tool_wrench(self, q: np.ndarray, wrench_tool: np.ndarray) -> np.ndarray:
+        """Q_cut = J_relᵀ [R_E F; R_E M] of a wrench [F; M] given in the tool frame E (seed 000 Eq. 20), with the
+        frame placements of this very q (one kinematics pass)."""
+        jacobian = self.relative_jacobian(q, in_jig=False)  # base frame; places the frames at q
+        rotation = self.data.oMf[self.frames.tool].rotation
+        return jacobian.T @ np.concatenate((rotation @ wrench_tool[:3], rotation @ wrench_tool[3:]))
+
     def generalized_force(self, q: np.ndarray, wrench: np.ndarray) -> np.ndarray:
         """Q_cut = J_Eᵀ W_c + J_rᵀ W_r with W_r = −W_c (seed 000 Eqs. 13–20; seed 004 Eq. 23).
 
