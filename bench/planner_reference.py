@@ -24,7 +24,7 @@ from bench_planner import pocket_values
 def cases(whole: bool) -> Iterator[tuple[str, dict[str, Any]]]:
     """(name, planner parameters) of every case."""
     from millbot_bringup.scenario import load_scenario
-    from millbot_dynamics.config_lookup import resolve_config
+    from millbot_common.config_lookup import resolve_config
     from millbot_dynamics.parameters import validate
     from millbot_planner.planner_config import PLANNER_SCHEMA
 

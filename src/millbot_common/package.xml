@@ -7,6 +7,7 @@
   <maintainer email="dev@millbot.invalid">millbot developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

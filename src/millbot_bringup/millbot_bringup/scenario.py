@@ -16,8 +16,8 @@ from typing import Any, Sequence
 
 import yaml
 
+from millbot_common.config_lookup import resolve_config
 from millbot_cutting import PRESETS, EndMill
-from millbot_dynamics.config_lookup import resolve_config
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.parameters import ParameterError, validate
 from millbot_dynamics.plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .config_lookup import resolve_config
+from millbot_common.config_lookup import resolve_config
+
 from .transforms import cardan_pose
 
 LENGTH_SCALE = {"mm": 1e-3, "m": 1.0}
