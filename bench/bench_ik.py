@@ -187,8 +187,8 @@ def main() -> int:
         reference_main(*args.reference)
         return 0
 
+    from millbot_common.parameters import validate
     from millbot_dynamics import load_robot
-    from millbot_dynamics.parameters import validate
     from millbot_planner.ik import IKSettings, PlanningError, solve_joint_trajectory
     from millbot_planner.planner_config import PLANNER_SCHEMA
 

@@ -49,7 +49,7 @@ SUBSTAGES = {"  of which run geometry"}  # inside the stage above (not added aga
 def pocket_values(duration: float = 0.0) -> dict[str, Any]:
     """Planner parameters of soak.py's whole-pocket run (robot8, pocket, fixed spin, seed-000 cutting data)."""
     from millbot_bringup.scenario import preset_parameters
-    from millbot_dynamics.parameters import validate
+    from millbot_common.parameters import validate
     from millbot_planner.planner_config import PLANNER_SCHEMA
 
     cutting, spindle_rpm = preset_parameters("seed000")

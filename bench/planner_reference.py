@@ -25,7 +25,7 @@ def cases(whole: bool) -> Iterator[tuple[str, dict[str, Any]]]:
     """(name, planner parameters) of every case."""
     from millbot_bringup.scenario import load_scenario
     from millbot_common.config_lookup import resolve_config
-    from millbot_dynamics.parameters import validate
+    from millbot_common.parameters import validate
     from millbot_planner.planner_config import PLANNER_SCHEMA
 
     yield "pocket_20s", pocket_values(20.0)

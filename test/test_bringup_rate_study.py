@@ -19,7 +19,7 @@ from millbot_bringup.rate_study import (
     zoh_pd_limits,
 )
 from millbot_bringup.scenario import load_scenario, parse_setting
-from millbot_dynamics.parameters import ParameterError
+from millbot_common.parameters import ParameterError
 from millbot_fuzzy_ctrl.fuzzy import FuzzyDomains, MamdaniController
 from rosproc import unique_domain_id
 

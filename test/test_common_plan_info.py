@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 import yaml
 
+from millbot_common.parameters import validate
 from millbot_common.plan_info import PlanInfo
 from millbot_dynamics import load_robot
-from millbot_dynamics.parameters import validate
 from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from millbot_common.parameters import validate
 from millbot_dynamics import load_robot
-from millbot_dynamics.parameters import validate
 from millbot_dynamics.plant import PlantState
 from millbot_dynamics.plant_config import PLANT_SCHEMA
 from millbot_dynamics.plant_supervisor import (

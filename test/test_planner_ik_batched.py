@@ -6,8 +6,8 @@ import dataclasses
 import numpy as np
 import pytest
 
+from millbot_common.parameters import validate
 from millbot_dynamics import RobotModel, load_robot
-from millbot_dynamics.parameters import validate
 from millbot_dynamics.transforms import rot_z
 from millbot_planner import ik
 from millbot_planner.ik import IKSettings, PlanningError, solve_joint_trajectory

@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
+from millbot_common.parameters import validate
 from millbot_common.plan_info import PlanInfo
 from millbot_cutting import cutting_wrench
 from millbot_dynamics import load_robot
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
-from millbot_dynamics.parameters import validate
 from millbot_dynamics.plant_config import CUTTING_SCHEMA, cutting_setup
 from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
 

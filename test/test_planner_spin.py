@@ -5,10 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
+from millbot_common.parameters import validate
 from millbot_cutting import tool_forces_at
 from millbot_dynamics import load_robot
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
-from millbot_dynamics.parameters import validate
 from millbot_dynamics.plant_config import CUTTING_SCHEMA, cutting_setup
 from millbot_planner.ik import PlanningError
 from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run

@@ -16,8 +16,8 @@ import numpy as np
 
 
 def _plan(args: argparse.Namespace) -> int:
+    from millbot_common.parameters import validate
     from millbot_dynamics.model import load_robot
-    from millbot_dynamics.parameters import validate
     from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
 
     source = (
@@ -242,7 +242,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `millbot`."""
     args = parser().parse_args(argv)
-    from millbot_dynamics.parameters import ParameterError
+    from millbot_common.parameters import ParameterError
 
     from .bagio import BagError
     from .scenario import RunError

@@ -19,7 +19,7 @@ import importlib
 from rclpy.node import Node
 
 from millbot_common.messages import RECORDED_TOPICS, TopicSpec
-from millbot_dynamics.parameters import Parameter, non_negative, one_of, positive
+from millbot_common.parameters import Parameter, non_negative, one_of, positive
 from millbot_dynamics.ros_support import read_parameters, run, subscription
 
 from .bagio import COMPRESSIONS

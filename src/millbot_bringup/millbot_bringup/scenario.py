@@ -17,9 +17,9 @@ from typing import Any, Sequence
 import yaml
 
 from millbot_common.config_lookup import resolve_config
+from millbot_common.parameters import ParameterError, validate
 from millbot_cutting import PRESETS, EndMill
 from millbot_dynamics.model import load_robot
-from millbot_dynamics.parameters import ParameterError, validate
 from millbot_dynamics.plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from millbot_fuzzy_ctrl.parameters import parse_parameters, read_parameters_file
 from millbot_planner.planner_config import PLANNER_SCHEMA, check_plan_rate

@@ -17,9 +17,9 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from millbot_common.messages import RUN_INFO_TOPIC, ns_to_seconds
+from millbot_common.parameters import ParameterError
 from millbot_common.plan_info import PlanInfo
 from millbot_dynamics.model import load_robot
-from millbot_dynamics.parameters import ParameterError
 from millbot_dynamics.plant_run import PlanSummary, PlantRun
 from millbot_dynamics.urdf import to_urdf
 from millbot_fuzzy_ctrl.controller_run import STATE_ROWS, ControllerRun

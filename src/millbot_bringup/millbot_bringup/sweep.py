@@ -48,7 +48,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
-from millbot_dynamics.parameters import ParameterError  # noqa: E402
+from millbot_common.parameters import ParameterError  # noqa: E402
 
 from .bagio import BagError, read_run  # noqa: E402
 from .compare import analyse_run, metrics  # noqa: E402

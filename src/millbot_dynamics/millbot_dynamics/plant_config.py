@@ -10,12 +10,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from millbot_common.parameters import Parameter, ParameterError, non_negative, one_of, positive
 from millbot_common.units import MM
 from millbot_cutting import BallEndMill, Coefficients, Cut, EndMill
 from millbot_cutting.disturbance import Disturbance, RecordedWrench
 
 from .cutting_load import CuttingSchedule, CuttingSetup
-from .parameters import Parameter, ParameterError, non_negative, one_of, positive
 from .plant import PlantSettings
 
 PLANT_SCHEMA = (

@@ -27,8 +27,8 @@ from rclpy.subscription import Subscription
 
 from millbot_common.cdr import decode_joint_trajectory
 from millbot_common.messages import TOPIC_BY_NAME
+from millbot_common.parameters import Parameter, ParameterError, validate
 
-from .parameters import Parameter, ParameterError, validate
 from .plant_run import NANOSECONDS
 from .trajectory import JointWaypoints
 

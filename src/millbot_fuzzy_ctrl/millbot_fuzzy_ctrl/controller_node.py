@@ -30,9 +30,9 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
 from millbot_common.messages import ControllerStepMessages
+from millbot_common.parameters import Parameter, positive
 from millbot_common.plan_info import PlanInfo
 from millbot_dynamics.model import load_robot
-from millbot_dynamics.parameters import Parameter, positive
 from millbot_dynamics.plant_config import CUTTING_SCHEMA
 from millbot_dynamics.ros_support import (
     WAIT_FOR_RECORDERS,

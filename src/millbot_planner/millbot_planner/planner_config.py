@@ -14,10 +14,10 @@ import numpy as np
 
 from millbot_common.config_lookup import resolve_config
 from millbot_common.messages import chunk_bounds
+from millbot_common.parameters import Parameter, non_negative, one_of, positive
 from millbot_common.plan_info import PlanInfo
 from millbot_common.units import MM
 from millbot_dynamics.model import RobotModel
-from millbot_dynamics.parameters import Parameter, non_negative, one_of, positive
 from millbot_dynamics.trajectory import JointWaypoints
 
 from .gcode import GCodeSettings, WorkOffset, read_gcode
