@@ -64,7 +64,7 @@ def first_times(log: np.ndarray) -> dict[int, int]:
 
 def run_graph(directory: Path, label: str, scenario: str, overrides: dict, domain: int, priority: int = 0) -> dict:
     """One `millbot run` in a fresh network namespace: exit code, output tail, the plant's timing log, final status."""
-    from millbot_bringup.bagio import read_run
+    from millbot_bringup.bag_reader import read_run
 
     timing = directory / f"{label}.npz"
     out = directory / label

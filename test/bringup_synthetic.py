@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from millbot_bringup.bagio import ControllerState, JointSeries, Run, Series, ToolPathSeries, Trajectory
+from millbot_bringup.bag_types import ControllerState, JointSeries, Run, Series, ToolPathSeries, Trajectory
 from millbot_dynamics import load_robot
 
 JOINTS6 = tuple(f"joint_{i}" for i in range(1, 7))

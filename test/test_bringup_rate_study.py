@@ -108,7 +108,7 @@ def test_a_bad_setting_exits_2_naming_the_key_before_anything_starts(
 
 
 def test_sim_runs_at_the_rate_set_on_the_command_line(tmp_path):
-    from millbot_bringup.bagio import read_run
+    from millbot_bringup.bag_reader import read_run
 
     assert (
         millbot(["sim", "seed000_fuzzy_u5", "--set", "control_rate=16000", "--duration", "0.01", "-o", str(tmp_path)])

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from millbot_bringup.bagio import read_run
+from millbot_bringup.bag_reader import read_run
 from millbot_bringup.compare import compare_runs
 from millbot_bringup.scenario import load_scenario
 from millbot_bringup.simulation import simulate, write_bag

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from millbot_bringup.bagio import raw_messages
+from millbot_bringup.bag_reader import raw_messages
 from millbot_bringup.cli import main as millbot
 from millbot_bringup.sweep import load_sweep
 from rosproc import Namespace, _die_with_parent, alive, child_pids, group_members

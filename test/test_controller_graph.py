@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from millbot_bringup.bagio import read_run
+from millbot_bringup.bag_reader import read_run
 from millbot_bringup.compare import analyse_run
 from millbot_graph import params_files, start_nodes, write_scenario
 from rosproc import RosGraph
@@ -74,7 +74,7 @@ def test_runtime_swap_is_bumpless_and_a_rejected_change_leaves_the_law(tmp_path)
 
 def _frame_ids_per_step(run):
     """The law that produced each command (frame_id), per /millbot/command message in time order."""
-    from millbot_bringup.bagio import raw_messages
+    from millbot_bringup.bag_reader import raw_messages
     from millbot_common.messages import TYPESTORE
 
     raws = raw_messages(run.bag)["/millbot/command"]

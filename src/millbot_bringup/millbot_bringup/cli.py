@@ -143,7 +143,7 @@ def _interrupt(signum: int, frame: object) -> None:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from .bagio import bag_problems
+    from .bag_reader import bag_problems
     from .compare import compare_runs
 
     for bag in args.bags if args.recover else ():
@@ -244,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     from millbot_dynamics.parameters import ParameterError
 
-    from .bagio import BagError
+    from .bag_types import BagError
     from .scenario import RunError
 
     try:

@@ -38,7 +38,9 @@ from millbot_common.units import MM_PER_M  # noqa: E402
 from millbot_dynamics import RobotModel, load_robot  # noqa: E402
 from millbot_dynamics.trajectory import JointWaypoints  # noqa: E402
 
-from .bagio import BagError, Run, TruncatedBagError, read_run, recover  # noqa: E402
+from .bag_reader import read_run  # noqa: E402
+from .bag_recovery import recover  # noqa: E402
+from .bag_types import BagError, Run, TruncatedBagError  # noqa: E402
 
 DEFAULT_SETTLING_THRESHOLD_M = 10e-6
 WRENCH_LABELS = (("F_x", "N"), ("F_y", "N"), ("F_z", "N"), ("M_x", "N·m"), ("M_y", "N·m"), ("M_z", "N·m"))

@@ -22,7 +22,7 @@ from millbot_common.messages import RECORDED_TOPICS, TopicSpec
 from millbot_dynamics.parameters import Parameter, non_negative, one_of, positive
 from millbot_dynamics.ros_support import read_parameters, run, subscription
 
-from .bagio import COMPRESSIONS
+from .bag_writer import COMPRESSIONS
 from .recording import Recorder
 
 RECORDER_SCHEMA = (

@@ -38,7 +38,7 @@ from millbot_common import cdr
 from millbot_common.messages import TOPIC_BY_NAME, decode_string, message_time_ns
 from millbot_common.plan_info import PlanInfo
 
-from .bagio import BagWriter
+from .bag_writer import BagWriter
 
 END_STATES = ("finished", "fault", "stopped")  # the plant's end states on /millbot/plant_status
 PLAN_TOPICS = ("/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info", "/robot_description")

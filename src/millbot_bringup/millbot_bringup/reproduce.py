@@ -24,7 +24,7 @@ from millbot_fuzzy_ctrl import fuzzy_adjustment
 from millbot_fuzzy_ctrl.fuzzy import FuzzyDomains
 from millbot_planner.planner_config import PlannedRun, plan_run
 
-from .bagio import read_run
+from .bag_reader import read_run
 from .compare import Kinematics, RunAnalysis, analyse_run, compare_runs, metrics
 from .rate_study import (
     ConvergenceRule,

@@ -26,7 +26,8 @@ from millbot_fuzzy_ctrl.controller_run import STATE_ROWS, ControllerRun
 from millbot_fuzzy_ctrl.parameters import parse_parameters
 from millbot_planner.planner_config import PlannedRun, plan_run
 
-from .bagio import COMPLETE_KEY, ControllerState, JointSeries, Run, Series, ToolPathSeries, Trajectory, write_run
+from .bag_types import COMPLETE_KEY, ControllerState, JointSeries, Run, Series, ToolPathSeries, Trajectory
+from .bag_writer import write_run
 from .scenario import Scenario
 
 

@@ -50,7 +50,8 @@ import yaml  # noqa: E402
 
 from millbot_dynamics.parameters import ParameterError  # noqa: E402
 
-from .bagio import BagError, read_run  # noqa: E402
+from .bag_reader import read_run  # noqa: E402
+from .bag_types import BagError  # noqa: E402
 from .compare import analyse_run, metrics  # noqa: E402
 from .scenario import load_scenario, parse_setting  # noqa: E402
 

@@ -1,0 +1,263 @@
+"""Bag writer (no rclpy): record millbot runs into one rosbag2 MCAP bag (layout: ``bag_types``), crash-safely.
+
+Crash safety: rosbags' MCAP writer keeps the current chunk (up to 1 MiB) in memory and writes the
+summary, footer and metadata.yaml only on close. ``BagWriter`` therefore closes the chunk and flushes
+the file to the OS every ``flush_period_s`` (and after run_info), so a SIGKILL loses at most that
+much; the cut-off file (no summary, no footer, no metadata.yaml) is read back with
+``bag_recovery.recover``. A clean stop (SIGINT/SIGTERM handled by the caller, an exception inside
+``with``) closes the bag completely.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+import yaml
+from rosbags.interfaces import Connection
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+from rosbags.rosbag2.errors import WriterError
+from rosbags.rosbag2.storage_mcap import McapWriter
+
+from millbot_common.messages import (
+    RUN_INFO_TOPIC,
+    TOPICS,
+    TYPESTORE,
+    TopicSpec,
+    chunk_bounds,
+    encode_clock,
+    encode_controller_state,
+    encode_generalized_force,
+    encode_joint_states,
+    encode_path,
+    encode_string,
+    encode_trajectory,
+    encode_wrenches,
+    offered_qos,
+    seconds_to_ns,
+)
+
+from .bag_types import (
+    COMPLETE_KEY,
+    FORMAT,
+    FORMAT_KEY,
+    RUN_INFO_KEY,
+    SCENARIO_KEY,
+    STOP_REASON_KEY,
+    BagError,
+    Run,
+)
+
+BAG_VERSION = 9
+
+
+def scenario_name(run_info: Any) -> str:
+    """Scenario name in a run_info mapping: ``scenario`` (a string, or a mapping with ``name``), else ''."""
+    scenario = run_info.get("scenario") if isinstance(run_info, Mapping) else None
+    if isinstance(scenario, Mapping):
+        scenario = scenario.get("name")
+    return scenario if isinstance(scenario, str) else ""
+
+
+COMPRESSIONS = ("zstd", "none")  # of the MCAP chunks a BagWriter writes
+
+
+def close_pending_chunk(storage: object) -> None:
+    """Write rosbags' pending MCAP chunk to the file now and flush it to the OS.
+
+    The only use of rosbags' private API (``McapWriter.chunk.msgs``, ``close_chunk()``, ``bio``; rosbags 0.11.9):
+    its writer keeps the current chunk (up to 1 MiB) in memory until it is full or the bag is closed, and offers
+    no public flush. test_bringup_bag_io.py fails by name if a rosbags release changes these.
+    """
+    if isinstance(storage, McapWriter) and storage.chunk.msgs:
+        storage.close_chunk()
+        storage.bio.flush()
+
+
+class BagWriter:
+    """Writes serialized messages of the millbot topics into one new rosbag2 MCAP bag, crash-safely."""
+
+    def __init__(
+        self,
+        bag_dir: str | Path,
+        *,
+        topics: Sequence[TopicSpec] = TOPICS,
+        flush_period_s: float = 0.5,
+        custom_data: Mapping[str, str] | None = None,
+        compression: str = "zstd",
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.path = Path(bag_dir)
+        if compression not in COMPRESSIONS:
+            raise BagError(f"{self.path}: compression must be one of {list(COMPRESSIONS)}, got {compression!r}")
+        try:
+            self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+            if compression == "zstd":  # each MCAP chunk zstd-compressed (rosbag2's storage compression for MCAP)
+                self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+            self._writer.open()
+        except WriterError as exc:
+            raise BagError(f"{self.path}: cannot create the bag ({exc}); bags are never overwritten") from exc
+        self._topics = {spec.name: spec for spec in topics}
+        self._connections: dict[str, Connection] = {}
+        for key, value in {FORMAT_KEY: FORMAT, COMPLETE_KEY: "false", **(custom_data or {})}.items():
+            self.set_custom_data(key, value)
+        self._flush_period = flush_period_s
+        self._clock = clock
+        self._last_flush = clock()
+        self.counts = {name: 0 for name in self._topics}
+
+    @property
+    def is_open(self) -> bool:
+        """True until ``close``."""
+        return self._writer.storage is not None
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Store a string in the bag's custom metadata (written on close)."""
+        if not isinstance(value, str):
+            raise BagError(f"{self.path}: custom metadata '{key}' must be a string, got {type(value).__name__}")
+        self._writer.set_custom_data(key, value)
+
+    def write(self, topic: str, log_time_ns: int, raw: bytes | memoryview) -> None:
+        """Append one serialized message with its log time [ns of simulation time]."""
+        if topic not in self._topics:
+            raise BagError(f"{self.path}: topic {topic} is not recorded (known: {sorted(self._topics)})")
+        if not self.is_open:
+            raise BagError(f"{self.path}: write to {topic} after close")
+        if topic not in self._connections:  # topics appear with their first message: no empty channels
+            spec = self._topics[topic]
+            self._connections[topic] = self._writer.add_connection(
+                topic, spec.msgtype, typestore=TYPESTORE, offered_qos_profiles=[offered_qos(spec)]
+            )
+        self._writer.write(self._connections[topic], int(log_time_ns), raw)
+        self.counts[topic] += 1
+        self.flush_if_due()
+
+    def write_series(self, topic: str, log_times_ns: Sequence[int] | np.ndarray, raws: Sequence[bytes]) -> None:
+        """Append many serialized messages of one topic (e.g. from ``messages.encode_*``)."""
+        if len(log_times_ns) != len(raws):
+            raise BagError(f"{self.path}: {topic}: {len(log_times_ns)} log times for {len(raws)} messages")
+        for log_time, raw in zip(np.asarray(log_times_ns, dtype=np.int64).tolist(), raws):
+            self.write(topic, log_time, raw)
+
+    def write_run_info(self, run_info_yaml: str, log_time_ns: int = 0) -> None:
+        """Record /millbot/run_info (scenario + resolved parameters) as a message and as custom metadata."""
+        try:
+            info = yaml.safe_load(run_info_yaml)
+        except yaml.YAMLError as exc:
+            raise BagError(f"{self.path}: run_info is not valid YAML: {exc}") from exc
+        self.set_custom_data(RUN_INFO_KEY, run_info_yaml)
+        self.set_custom_data(SCENARIO_KEY, scenario_name(info))
+        self.write(RUN_INFO_TOPIC, log_time_ns, encode_string(run_info_yaml))
+        self.flush()
+
+    def flush(self) -> None:
+        """Close the pending MCAP chunk and hand the file to the OS, so a killed process keeps it."""
+        close_pending_chunk(self._writer.storage)
+        self._last_flush = self._clock()
+
+    def flush_if_due(self) -> None:
+        """``flush`` if ``flush_period_s`` has passed since the last one (call it from a timer too)."""
+        if self.is_open and self._clock() - self._last_flush >= self._flush_period:
+            self.flush()
+
+    def close(self, *, complete: bool, stop_reason: str) -> None:
+        """Write summary, footer and metadata.yaml with ``millbot.complete``/``stop_reason``; idempotent."""
+        if not self.is_open:
+            return
+        self.set_custom_data(COMPLETE_KEY, "true" if complete else "false")
+        self.set_custom_data(STOP_REASON_KEY, stop_reason)
+        self._writer.close()
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, traceback: TracebackType | None
+    ) -> None:
+        if exc is None:
+            self.close(complete=True, stop_reason="closed")
+        else:
+            self.close(complete=False, stop_reason=f"error: {type(exc).__name__}: {exc}")
+
+
+def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reason: str = "finished") -> Path:
+    """Write a Run's arrays as a millbot bag, the inverse of ``read_run`` (tests, benchmarks, conversions).
+
+    Messages are written in log-time order; latched topics at the first stamp, plant_status messages at
+    the first stamp except the last one, at the last stamp.
+    """
+    js = run.joint_states
+    start = int(seconds_to_ns(js.t[0])) if len(js.t) else 0
+    end = int(seconds_to_ns(js.t[-1])) if len(js.t) else 0
+    series: list[tuple[str, np.ndarray, list[bytes]]] = []
+
+    def add(topic: str, stamps: Any, raws: list[bytes]) -> None:
+        series.append((topic, np.asarray(stamps, dtype=np.int64).reshape(-1), raws))
+
+    add("/robot_description", start, [encode_string(run.robot_description)])
+    add("/millbot/plan_info", start, [encode_string(yaml.safe_dump(run.plan_info, sort_keys=False))])
+    waypoints = int(run.plan_info.get("chunk_waypoints", 0)) or None  # the planner's chunks (whole plan: one)
+    if run.trajectory is not None:
+        p = run.trajectory
+        bounds = chunk_bounds(len(p.t), waypoints or max(len(p.t), 2))
+        add(
+            "/millbot/trajectory",
+            [start] * len(bounds),
+            [encode_trajectory(p.joint_names, p.t[a:b], p.q[a:b], p.qd[a:b], p.qdd[a:b]) for a, b in bounds],
+        )
+    if run.tool_path is not None:
+        tp = run.tool_path
+        bounds = chunk_bounds(len(tp.t), waypoints or max(len(tp.t), 2))
+        add(
+            "/millbot/tool_path",
+            [start] * len(bounds),
+            [
+                encode_path(seconds_to_ns(tp.t[a:b]), tp.positions[a:b], tp.quaternions[a:b], tp.frame_id)
+                for a, b in bounds
+            ],
+        )
+    statuses = run.plant_status
+    add(
+        "/millbot/plant_status",
+        [start] * (len(statuses) - 1) + [end] * bool(statuses),
+        [encode_string(yaml.safe_dump(status, sort_keys=False)) for status in statuses],
+    )
+    add("/clock", seconds_to_ns(run.clock), encode_clock(seconds_to_ns(run.clock)))
+    for topic, joints in (("/joint_states", js), ("/millbot/command", run.command)):
+        stamps = seconds_to_ns(joints.t)
+        add(
+            topic,
+            stamps,
+            encode_joint_states(
+                stamps,
+                joints.joint_names or js.joint_names,
+                joints.position,
+                joints.velocity,
+                joints.effort,
+                joints.frame_ids[0] if joints.frame_ids else "",
+            ),
+        )
+    cs, wr, gf = run.controller_state, run.cutting_wrench, run.generalized_force
+    add("/millbot/controller_state", seconds_to_ns(cs.t), encode_controller_state(cs.t, cs.block))
+    add("/millbot/cutting_wrench", seconds_to_ns(wr.t), encode_wrenches(seconds_to_ns(wr.t), wr.values))
+    add("/millbot/generalized_force", seconds_to_ns(gf.t), encode_generalized_force(gf.t, gf.values))
+
+    times = np.concatenate([stamps for _, stamps, _ in series])
+    which = np.concatenate([np.full(len(stamps), i) for i, (_, stamps, _) in enumerate(series)])
+    position = np.concatenate([np.arange(len(stamps)) for _, stamps, _ in series])
+    extra = {
+        k: v
+        for k, v in run.metadata.items()
+        if k not in (FORMAT_KEY, COMPLETE_KEY, STOP_REASON_KEY, SCENARIO_KEY, RUN_INFO_KEY)
+    }
+    with BagWriter(bag_dir, custom_data=extra) as writer:
+        writer.write_run_info(yaml.safe_dump(run.run_info, sort_keys=False), start)
+        for k in np.argsort(times, kind="stable").tolist():
+            topic, _, raws = series[which[k]]
+            writer.write(topic, int(times[k]), raws[position[k]])
+        writer.close(complete=complete, stop_reason=stop_reason)
+    return Path(bag_dir)
