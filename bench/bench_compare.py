@@ -43,7 +43,7 @@ def main() -> int:
     p.add_argument("--duration", type=float, default=None, help="simulated seconds per bag (default 60, quick 5)")
     p.add_argument("--scenario", default="default")
     args = p.parse_args()
-    from millbot_bringup import compare
+    from millbot_bringup import compare, compare_figures
 
     duration = args.duration or (2.0 if args.quick else 60.0)
     figures = not args.quick  # --quick: no PNGs (matplotlib alone takes seconds)
@@ -79,7 +79,7 @@ def main() -> int:
                 for owner, attribute, label in (
                     (compare, "load_runs", "read"),
                     (compare, "analyse_run", "analyse"),
-                    (compare._Figures, "all", "figures"),
+                    (compare_figures.Figures, "all", "figures"),
                 ):
                     stack.enter_context(timers.wrap(owner, attribute, label))
                 total, _ = timed(lambda: compare.compare_runs(bags, tmp / "compare_api", figures=figures))

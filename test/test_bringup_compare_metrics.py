@@ -13,7 +13,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from bringup_synthetic import make_run
-from millbot_bringup import bagio, compare
+from millbot_bringup import bagio, compare, compare_figures, compare_metrics, compare_tables
 from millbot_dynamics import load_robot
 
 DT = 1e-3
@@ -68,7 +68,9 @@ def test_joint6_geometry_assumed_by_the_closed_forms():
         moved = robot.tool_pose_in_jig(q + joint6(np.array([delta]))[0])
         base = robot.tool_pose_in_jig(q)
         assert np.linalg.norm(moved[:3, 3] - base[:3, 3]) == pytest.approx(2 * A6 * math.sin(delta / 2), rel=1e-9)
-        assert compare.orientation_error(moved[None, :3, :3], base[None, :3, :3])[0] == pytest.approx(delta, rel=1e-9)
+        assert compare_metrics.orientation_error(moved[None, :3, :3], base[None, :3, :3])[0] == pytest.approx(
+            delta, rel=1e-9
+        )
 
 
 def test_metrics_of_a_sinusoidal_joint6_error(summary):
@@ -117,7 +119,7 @@ def test_summary_files_hold_the_same_numbers(summary, bags):
         assert float(row["settling_time_s"]) == m.settling_time_s or math.isnan(m.settling_time_s)
     text = (out / "summary.md").read_text()
     assert "| runB (id_pid) | id_pid | yes | 0.699 | 700 |" in text
-    assert f"| runA (fuzzy) | joint_6 | {compare._number(summary.runs[0].position_error_rms[5])} rad |" in text
+    assert f"| runA (fuzzy) | joint_6 | {compare_tables._number(summary.runs[0].position_error_rms[5])} rad |" in text
     assert "below 10 µm" in text
 
 
@@ -154,7 +156,7 @@ def test_desired_from_the_commands_or_from_a_coarse_plan_gives_the_same_metrics(
     )
     reference = summary.runs[1]
     for variant in (no_plan, coarse):
-        got = compare.metrics(compare.analyse_run(variant, "b"))
+        got = compare_metrics.metrics(compare_metrics.analyse_run(variant, "b"))
         mask = slice(None) if variant is no_plan else slice(0, 691)  # the coarse plan ends at t = 0.69 s
         assert got.samples == len(run.t[mask])
         assert got.position_error_max == pytest.approx(reference.position_error_max, rel=1e-9, abs=1e-13)
@@ -164,10 +166,10 @@ def test_desired_from_the_commands_or_from_a_coarse_plan_gives_the_same_metrics(
 
 def test_settling_time_definition():
     t = np.arange(6) * 0.5
-    assert compare.settling_time(t, np.array([5, 5, 0.5, 2, 0.5, 0.1]), 1.0) == 2.0
-    assert compare.settling_time(t, np.full(6, 0.1), 1.0) == 0.0
-    assert math.isnan(compare.settling_time(t, np.array([0.1, 0.1, 0.1, 0.1, 0.1, 1.0]), 1.0))
-    assert compare.settling_time(t + 10.0, np.array([5, 0.1, 0.1, 0.1, 0.1, 0.1]), 1.0) == 0.5  # from t[0]
+    assert compare_metrics.settling_time(t, np.array([5, 5, 0.5, 2, 0.5, 0.1]), 1.0) == 2.0
+    assert compare_metrics.settling_time(t, np.full(6, 0.1), 1.0) == 0.0
+    assert math.isnan(compare_metrics.settling_time(t, np.array([0.1, 0.1, 0.1, 0.1, 0.1, 1.0]), 1.0))
+    assert compare_metrics.settling_time(t + 10.0, np.array([5, 0.1, 0.1, 0.1, 0.1, 0.1]), 1.0) == 0.5  # from t[0]
 
 
 def test_orientation_error_matches_the_rotation_angle():
@@ -175,14 +177,14 @@ def test_orientation_error_matches_the_rotation_angle():
     a = Rotation.random(50, random_state=rng)
     angles = np.concatenate([np.geomspace(1e-9, 1e-2, 25), rng.uniform(0.1, 3.1, 25)])
     b = a * Rotation.from_rotvec(angles[:, None] * Rotation.random(50, random_state=rng).apply([1.0, 0.0, 0.0]))
-    got = compare.orientation_error(b.as_matrix(), a.as_matrix())
+    got = compare_metrics.orientation_error(b.as_matrix(), a.as_matrix())
     assert got == pytest.approx(angles, rel=1e-6)
 
 
 def test_envelope_keeps_every_bucket_extreme():
     t = np.arange(100_000) * 1e-3
     y = np.sin(t) + (np.arange(100_000) == 54_321) * 5.0
-    te, ye = compare.envelope(t, y, 2000)
+    te, ye = compare_figures.envelope(t, y, 2000)
     assert len(te) <= 2002 and ye.max() == y.max() and ye.min() == y.min() and np.all(np.diff(te) > 0)
 
 
@@ -198,6 +200,6 @@ def test_labels_and_bad_input(bags, tmp_path):
     with pytest.raises(ValueError, match="settling_threshold_m"):
         compare.compare_runs(paths, tmp_path, settling_threshold_m=0.0)
     with pytest.raises(bagio.BagError, match="plan_info has no 'robot'"):
-        compare.analyse_run(dataclasses.replace(runs[0], plan_info={}), "x")
+        compare_metrics.analyse_run(dataclasses.replace(runs[0], plan_info={}), "x")
     with pytest.raises(bagio.BagError, match="robot 'robot8' has joints .*platform_x_d.*/joint_states has"):
-        compare.analyse_run(dataclasses.replace(runs[0], plan_info={"robot": "robot8"}), "x")
+        compare_metrics.analyse_run(dataclasses.replace(runs[0], plan_info={"robot": "robot8"}), "x")

@@ -215,7 +215,7 @@ def test_chatter_measures_the_period_two_content_of_a_command():
 
 def test_a_scenario_study_on_the_simulator_sees_pd1_converge_at_first_order():
     """PD1 (exact cutting model) keeps only the ZOH discretisation error: it halves with each doubling."""
-    from millbot_bringup.compare import analyse_run
+    from millbot_bringup.compare_metrics import analyse_run
     from millbot_bringup.rate_study import study_scenario
     from millbot_bringup.simulation import as_run, simulate
 

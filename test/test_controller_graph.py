@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from millbot_bringup.bag_reader import read_run
-from millbot_bringup.compare import analyse_run
+from millbot_bringup.compare_metrics import analyse_run
 from millbot_graph import params_files, start_nodes, write_scenario
 from rosproc import RosGraph
 

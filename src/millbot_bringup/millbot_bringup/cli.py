@@ -72,7 +72,7 @@ def _plan(args: argparse.Namespace) -> int:
         )
     print(f"planned {len(trajectory.t)} samples ({trajectory.duration:.3f} s) in {elapsed:.2f} s: {out}")
     if args.plot:
-        from .compare import joint_trajectory_figure
+        from .compare_figures import joint_trajectory_figure
 
         figure = joint_trajectory_figure(
             trajectory, out.with_suffix(".png"), f"Joint trajectory: {planned.info.toolpath}"

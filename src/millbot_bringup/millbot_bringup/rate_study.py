@@ -32,7 +32,7 @@ import numpy as np  # noqa: E402
 
 from millbot_fuzzy_ctrl.fuzzy import FuzzyDomains, MamdaniController  # noqa: E402
 
-from .compare import RunAnalysis  # noqa: E402
+from .compare_metrics import RunAnalysis  # noqa: E402
 
 Result = TypeVar("Result")
 

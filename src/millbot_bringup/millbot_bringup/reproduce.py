@@ -25,7 +25,8 @@ from millbot_fuzzy_ctrl.fuzzy import FuzzyDomains
 from millbot_planner.planner_config import PlannedRun, plan_run
 
 from .bag_reader import read_run
-from .compare import Kinematics, RunAnalysis, analyse_run, compare_runs, metrics
+from .compare import compare_runs
+from .compare_metrics import Kinematics, RunAnalysis, analyse_run, metrics
 from .rate_study import (
     ConvergenceRule,
     CriticalRates,

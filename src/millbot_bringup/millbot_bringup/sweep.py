@@ -52,7 +52,7 @@ from millbot_dynamics.parameters import ParameterError  # noqa: E402
 
 from .bag_reader import read_run  # noqa: E402
 from .bag_types import BagError  # noqa: E402
-from .compare import analyse_run, metrics  # noqa: E402
+from .compare_metrics import analyse_run, metrics  # noqa: E402
 from .scenario import load_scenario, parse_setting  # noqa: E402
 
 SWEEP_KEYS = ("scenario", "duration", "grid", "points", "heatmap")
