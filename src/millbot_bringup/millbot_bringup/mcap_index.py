@@ -60,7 +60,12 @@ def _u64(buffer: np.ndarray, offsets: np.ndarray) -> np.ndarray:
 
 
 def read_indexed(path: Path) -> IndexedMcap:
-    """Read every message of an indexed MCAP file via its chunk and message indexes."""
+    """Read every message of an indexed MCAP file via its chunk and message indexes.
+
+    Why hand-written (measured 2026-12-18, 2 cores under load, medians of 5): on a 10 s ``millbot sim default
+    --duration 10`` bag (11.1 MiB, zstd chunks, 60 016 messages) it takes 29 ms versus 268 ms for rosbags'
+    ``Reader.messages()`` collecting the same payloads per topic: 9× faster, 0.48 instead of 4.5 µs per message.
+    """
     data = path.read_bytes()
     try:
         summary = make_reader(io.BytesIO(data)).get_summary()

@@ -276,7 +276,13 @@ class Batch:
 
 
 def decode_rows(msgtype: str, raws: Records | Sequence[bytes]) -> Batch:
-    """Decode many messages of one fixed-layout type at once; raises CdrError on a malformed one."""
+    """Decode many messages of one fixed-layout type at once; raises CdrError on a malformed one.
+
+    Why hand-written (measured 2026-12-18, 2 cores under load, medians of 5): 60 000 JointStates of 8 joints
+    (348 bytes each, a 60 s run at 1 kHz) take 33 ms as ``Records`` (52 ms from a list of bytes) versus 1.33 s
+    with rosbags' ``deserialize_cdr`` per message (1.49 s with q, q̇, τ stacked into arrays): 40× faster,
+    0.55 instead of 22 µs per message.
+    """
     records = raws if isinstance(raws, Records) else Records.from_list(raws)
     pending = [(np.flatnonzero(records.sizes == size), int(size)) for size in np.unique(records.sizes)]
     pieces: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []
@@ -488,7 +494,12 @@ def stamp_nanoseconds(arrays: Mapping[str, np.ndarray], name: str = "stamp") -> 
 
 
 def decode_joint_trajectory(raw: bytes | memoryview) -> JointTrajectoryArrays:
-    """Decode a trajectory_msgs/JointTrajectory with all its points vectorised."""
+    """Decode a trajectory_msgs/JointTrajectory with all its points vectorised.
+
+    Why hand-written (measured 2026-12-18, 2 cores under load, medians of 5): one message of 10 000 points of
+    8 joints (2.2 MB) takes 1.1 ms versus 73 ms with rosbags' ``deserialize_cdr`` (83 ms with the positions
+    and times as arrays): 67× faster, 0.11 instead of 7.3 µs per point.
+    """
     _check_header(raw, "trajectory_msgs/msg/JointTrajectory")
     c = Cursor(raw)
     c.header()
@@ -522,7 +533,12 @@ class PathArrays:
 
 
 def decode_path(raw: bytes | memoryview) -> PathArrays:
-    """Decode a nav_msgs/Path with all its poses vectorised."""
+    """Decode a nav_msgs/Path with all its poses vectorised.
+
+    Why hand-written (measured 2026-12-18, 2 cores under load, medians of 5): one message of 10 000 poses
+    (0.7 MB) takes 0.7 ms versus 126 ms with rosbags' ``deserialize_cdr`` (fastest of 5: 59 ms): over 100×
+    faster, 0.07 instead of 6–13 µs per pose.
+    """
     _check_header(raw, "nav_msgs/msg/Path")
     c = Cursor(raw)
     c.stamp("stamp")
