@@ -1,1 +1,2 @@
-"""millbot_bringup: bag IO (bagio), comparison (compare), recorder node, millbot CLI."""
+"""millbot_bringup: bag IO (bag_types, bag_writer, bag_reader, bag_recovery; bagio), comparison (compare,
+compare_metrics, compare_tables, compare_figures), recorder node, millbot CLI."""
