@@ -40,7 +40,7 @@ import numpy as np
 import yaml
 from benchlib import ROOT, machine_note, median, parser, print_table, record
 
-from millbot_dynamics.ros_support import REALTIME_PRIORITY_ENV
+from millbot_common.ros_support import REALTIME_PRIORITY_ENV
 
 LOCKSTEP_GOAL = 2.0  # sim s / wall s (issue 7)
 MISS_GOAL = 0.001  # deadline-miss rate at 500 Hz (issue 7)
@@ -101,7 +101,7 @@ def publish_main(subscribers: int, messages: int) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from millbot_dynamics.ros_support import topic_qos
+    from millbot_common.ros_support import topic_qos
 
     rclpy.init()
     node = rclpy.create_node("millbot_bench_publisher")
@@ -135,7 +135,7 @@ def subscribe_main(seconds: float) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from millbot_dynamics.ros_support import topic_qos
+    from millbot_common.ros_support import topic_qos
 
     rclpy.init()
     node = rclpy.create_node("millbot_bench_subscriber")

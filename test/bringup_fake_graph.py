@@ -54,7 +54,7 @@ def main() -> None:
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-    from millbot_dynamics.ros_support import publisher
+    from millbot_common.ros_support import publisher
 
     rclpy.init()
     node = rclpy.create_node("fake_graph")

@@ -16,7 +16,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
 
-from millbot_dynamics.ros_support import subscription
+from millbot_common.ros_support import subscription
 
 
 def main() -> None:

@@ -33,8 +33,8 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from millbot_bringup.recorder_node import message_class
 from millbot_common.messages import TOPIC_BY_NAME, encode_trajectory
 from millbot_common.plan_info import PlanInfo
+from millbot_common.ros_support import ns_from_stamp, publisher, stamp_from_ns, subscription
 from millbot_dynamics.model import load_robot
-from millbot_dynamics.ros_support import ns_from_stamp, publisher, stamp_from_ns, subscription
 from millbot_dynamics.trajectory import JointWaypoints
 
 

@@ -23,7 +23,8 @@ MAY_IMPORT = {  # docs/ARCHITECTURE.md, "Packages"
     },
 }
 ROS_SHELL = {  # the only modules that may import rclpy
-    "millbot_dynamics": {"plant_node", "ros_support"},
+    "millbot_common": {"ros_support"},
+    "millbot_dynamics": {"plant_node"},
     "millbot_planner": {"planner_node"},
     "millbot_fuzzy_ctrl": {"controller_node"},
     "millbot_bringup": {"recorder_node", "runner"},

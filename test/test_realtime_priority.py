@@ -6,10 +6,10 @@ import sys
 
 import pytest
 
-from millbot_dynamics.ros_support import REALTIME_PRIORITY_ENV, request_realtime_priority
+from millbot_common.ros_support import REALTIME_PRIORITY_ENV, request_realtime_priority
 
 PROBE = (
-    "import os, threading; from millbot_dynamics.ros_support import request_realtime_priority; "
+    "import os, threading; from millbot_common.ros_support import request_realtime_priority; "
     "request_realtime_priority(); seen = [];"
     "t = threading.Thread(target=lambda: seen.append(os.sched_getscheduler(0))); t.start(); t.join();"
     "print(os.sched_getscheduler(0) == os.SCHED_FIFO, seen[0] == os.SCHED_FIFO, os.sched_getparam(0).sched_priority)"

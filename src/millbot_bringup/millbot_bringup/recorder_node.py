@@ -20,7 +20,7 @@ from rclpy.node import Node
 
 from millbot_common.messages import RECORDED_TOPICS, TopicSpec
 from millbot_common.parameters import Parameter, non_negative, one_of, positive
-from millbot_dynamics.ros_support import read_parameters, run, subscription
+from millbot_common.ros_support import read_parameters, run, subscription
 
 from .bag_writer import COMPRESSIONS
 from .recording import Recorder

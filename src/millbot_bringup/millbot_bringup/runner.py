@@ -33,7 +33,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from millbot_dynamics.ros_support import subscription
+from millbot_common.ros_support import subscription
 
 from . import shm
 from .scenario import RunError, Scenario

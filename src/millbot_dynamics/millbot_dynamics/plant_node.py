@@ -42,12 +42,7 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from millbot_common.cdr import CdrError
 from millbot_common.messages import PlantStepMessages
 from millbot_common.plan_info import PlanInfo
-
-from .model import load_robot
-from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
-from .plant_run import PlanSummary, PlantRun
-from .plant_supervisor import Counters, PlantSupervisor, SupervisorSettings
-from .ros_support import (
+from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
     ns_from_stamp,
     publisher,
@@ -55,8 +50,12 @@ from .ros_support import (
     recorders_subscribed,
     run,
     subscription,
-    trajectory_chunk,
 )
+
+from .model import load_robot
+from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
+from .plant_run import PlanSummary, PlantRun
+from .plant_supervisor import Counters, PlantSupervisor, SupervisorSettings
 from .trajectory import JointWaypoints
 from .urdf import to_urdf
 
@@ -98,7 +97,7 @@ class PlantNode(Node):
     def on_trajectory(self, raw: bytes) -> None:
         if self.first_chunk is None:
             try:
-                self.first_chunk = trajectory_chunk(raw)
+                self.first_chunk = JointWaypoints.from_message(raw)
             except (CdrError, ValueError) as exc:
                 self.fail(f"cannot start from the plan: /millbot/trajectory chunk: {exc}")
                 return

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from millbot_common.cdr import decode_joint_trajectory
 from millbot_common.messages import chunk_bounds
 
 # Quintic Hermite basis on s ∈ [0, 1]: rows d⁰/ds⁰, d/ds, d²/ds² of the weights of
@@ -118,6 +119,15 @@ class JointWaypoints:
         weights = (_DERIVED @ np.array([1.0, s, s2, s2 * s, s2 * s2, s2 * s2 * s])).reshape(3, 6)
         values = weights @ interval["data"]
         return values[0], values[1] / h, values[2] / (h * h)
+
+    @classmethod
+    def from_message(cls, raw: bytes | memoryview) -> JointWaypoints:
+        """A serialized /millbot/trajectory message (one plan chunk), decoded by the vectorised codec, with the times
+        of ``as_transmitted``."""
+        arrays = decode_joint_trajectory(raw)
+        return cls(
+            arrays.joint_names, arrays.time_from_start, arrays.positions, arrays.velocities, arrays.accelerations
+        ).as_transmitted()
 
     def as_transmitted(self) -> JointWaypoints:
         """The trajectory as a subscriber rebuilds it from the message: times rounded to whole nanoseconds."""

@@ -32,9 +32,7 @@ from millbot_common.cdr import CdrError
 from millbot_common.messages import ControllerStepMessages
 from millbot_common.parameters import Parameter, positive
 from millbot_common.plan_info import PlanInfo
-from millbot_dynamics.model import load_robot
-from millbot_dynamics.plant_config import CUTTING_SCHEMA
-from millbot_dynamics.ros_support import (
+from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
     ns_from_stamp,
     publisher,
@@ -42,9 +40,10 @@ from millbot_dynamics.ros_support import (
     recorders_subscribed,
     run,
     subscription,
-    trajectory_chunk,
 )
-from millbot_dynamics.trajectory import StreamedTrajectory
+from millbot_dynamics.model import load_robot
+from millbot_dynamics.plant_config import CUTTING_SCHEMA
+from millbot_dynamics.trajectory import JointWaypoints, StreamedTrajectory
 
 from .controller_run import ControllerRun, relevant_parameters
 from .parameters import PARAMETER_SCHEMA, ParameterError, parse_parameters, read_parameters_file
@@ -125,7 +124,7 @@ class ControllerNode(Node):
     # --- plan -------------------------------------------------------------------------------------------
     def on_trajectory(self, raw: bytes) -> None:
         try:
-            self.trajectory.append(trajectory_chunk(raw))
+            self.trajectory.append(JointWaypoints.from_message(raw))
         except (CdrError, ValueError) as exc:  # TrajectoryChunkError is a ValueError
             self.stop_on_error(f"/millbot/trajectory: {exc}")
             return

@@ -20,8 +20,8 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from millbot_common.messages import PLAN_DEPTH, chunk_bounds, encode_path, encode_trajectory, seconds_to_ns
+from millbot_common.ros_support import publisher, read_parameters, run
 from millbot_dynamics.model import load_robot
-from millbot_dynamics.ros_support import publisher, read_parameters, run
 
 from .planner_config import PLANNER_SCHEMA, PlannedRun, plan_run
 

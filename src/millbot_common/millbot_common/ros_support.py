@@ -25,12 +25,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
-from millbot_common.cdr import decode_joint_trajectory
-from millbot_common.messages import TOPIC_BY_NAME
+from millbot_common.messages import NANOSECONDS, TOPIC_BY_NAME
 from millbot_common.parameters import Parameter, ParameterError, validate
-
-from .plant_run import NANOSECONDS
-from .trajectory import JointWaypoints
 
 WAIT_FOR_RECORDERS = Parameter(
     "wait_for_recorders",
@@ -62,14 +58,6 @@ def subscription(
 ) -> Subscription:
     """A subscription to ``topic`` with the topic table's QoS (`topic_qos`); ``raw``: the callback gets CDR bytes."""
     return node.create_subscription(msg_type, topic, callback, topic_qos(topic), raw=raw)
-
-
-def trajectory_chunk(raw: bytes) -> JointWaypoints:
-    """A serialized /millbot/trajectory message (one plan chunk) as a JointWaypoints (vectorised decoder)."""
-    arrays = decode_joint_trajectory(raw)
-    return JointWaypoints(
-        arrays.joint_names, arrays.time_from_start, arrays.positions, arrays.velocities, arrays.accelerations
-    ).as_transmitted()  # t = integer ns / 1e9, as the simulation has it
 
 
 def stamp_from_ns(nanoseconds: int) -> Time:
