@@ -25,6 +25,7 @@ from millbot_common.messages import (
     RUN_INFO_TOPIC,
     TOPIC_BY_NAME,
     TYPESTORE,
+    Topic,
     decode_string,
 )
 
@@ -41,7 +42,7 @@ from .bag_types import (
 )
 from .mcap_index import NotIndexedError, read_indexed
 
-REQUIRED_TOPICS = (RUN_INFO_TOPIC, "/joint_states")
+REQUIRED_TOPICS = (RUN_INFO_TOPIC, Topic.JOINT_STATES)
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
@@ -177,7 +178,7 @@ def _data_series(bag: Path, raw: RawBag, topic: str, width: int) -> Series:
 
 def _controller_state(bag: Path, raw: RawBag, n: int) -> ControllerState:
     rows = len(CONTROLLER_STATE_ROWS)
-    series = _data_series(bag, raw, "/millbot/controller_state", rows * n)
+    series = _data_series(bag, raw, Topic.CONTROLLER_STATE, rows * n)
     return ControllerState(series.t, series.values.reshape(len(series.t), rows, n))
 
 
@@ -232,22 +233,22 @@ def build_run(bag: Path, raw: RawBag, missing: Sequence[str], strict: bool) -> R
         spec = TOPIC_BY_NAME.get(topic)
         if spec is not None and msgtype != spec.msgtype:
             raise BagError(f"{bag}: {topic} has type {msgtype}, expected {spec.msgtype}")
-    joint_states = _joint_series(bag, raw, "/joint_states", None)
+    joint_states = _joint_series(bag, raw, Topic.JOINT_STATES, None)
     names = joint_states.joint_names
     n = len(names)
-    clock = _series(bag, raw, "/clock")
+    clock = _series(bag, raw, Topic.CLOCK)
     try:
         plan = _joined(
             bag,
-            "/millbot/trajectory",
-            [cdr.decode_joint_trajectory(r) for r in raw.raws.get("/millbot/trajectory", [])],
+            Topic.TRAJECTORY,
+            [cdr.decode_joint_trajectory(r) for r in raw.raws.get(Topic.TRAJECTORY, [])],
             "time_from_start",
             ("positions", "velocities", "accelerations"),
         )
         path = _joined(
             bag,
-            "/millbot/tool_path",
-            [cdr.decode_path(r) for r in raw.raws.get("/millbot/tool_path", [])],
+            Topic.TOOL_PATH,
+            [cdr.decode_path(r) for r in raw.raws.get(Topic.TOOL_PATH, [])],
             "stamps",
             ("positions", "quaternions"),
         )
@@ -259,10 +260,10 @@ def build_run(bag: Path, raw: RawBag, missing: Sequence[str], strict: bool) -> R
     return Run(
         bag=bag,
         joint_states=joint_states,
-        command=_joint_series(bag, raw, "/millbot/command", names or None),  # a cut bag may hold commands, no state
+        command=_joint_series(bag, raw, Topic.COMMAND, names or None),  # a cut bag may hold commands, no state
         controller_state=_controller_state(bag, raw, n),
         cutting_wrench=_wrench(bag, raw),
-        generalized_force=_data_series(bag, raw, "/millbot/generalized_force", n),
+        generalized_force=_data_series(bag, raw, Topic.GENERALIZED_FORCE, n),
         clock=np.sort(cdr.stamp_seconds(clock.arrays, "clock")) if clock.templates else np.zeros(0),
         trajectory=None
         if plan is None
@@ -270,12 +271,10 @@ def build_run(bag: Path, raw: RawBag, missing: Sequence[str], strict: bool) -> R
         tool_path=None
         if path is None
         else ToolPathSeries(path.frame_id, path.stamps, path.positions, path.quaternions),
-        plan_info=_yaml_mapping(bag, "/millbot/plan_info", _last(_strings(raw, "/millbot/plan_info"))),
+        plan_info=_yaml_mapping(bag, Topic.PLAN_INFO, _last(_strings(raw, Topic.PLAN_INFO))),
         run_info=_yaml_mapping(bag, RUN_INFO_TOPIC, _last(_strings(raw, RUN_INFO_TOPIC))),
-        plant_status=tuple(
-            _yaml_mapping(bag, "/millbot/plant_status", s) for s in _strings(raw, "/millbot/plant_status")
-        ),
-        robot_description=_last(_strings(raw, "/robot_description")) or "",
+        plant_status=tuple(_yaml_mapping(bag, Topic.PLANT_STATUS, s) for s in _strings(raw, Topic.PLANT_STATUS)),
+        robot_description=_last(_strings(raw, Topic.ROBOT_DESCRIPTION)) or "",
         metadata=raw.custom,
         message_counts=counts,
         missing=tuple(missing),
@@ -283,7 +282,7 @@ def build_run(bag: Path, raw: RawBag, missing: Sequence[str], strict: bool) -> R
 
 
 def _wrench(bag: Path, raw: RawBag) -> Series:
-    batch = _series(bag, raw, "/millbot/cutting_wrench")
+    batch = _series(bag, raw, Topic.CUTTING_WRENCH)
     if not batch.templates:
         return Series(np.zeros(0), np.zeros((0, 6)))
     t = cdr.stamp_seconds(batch.arrays)

@@ -27,6 +27,7 @@ from millbot_common.messages import (
     RUN_INFO_TOPIC,
     TOPICS,
     TYPESTORE,
+    Topic,
     TopicSpec,
     chunk_bounds,
     encode_clock,
@@ -198,14 +199,14 @@ def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reas
     def add(topic: str, stamps: Any, raws: list[bytes]) -> None:
         series.append((topic, np.asarray(stamps, dtype=np.int64).reshape(-1), raws))
 
-    add("/robot_description", start, [encode_string(run.robot_description)])
-    add("/millbot/plan_info", start, [encode_string(yaml.safe_dump(run.plan_info, sort_keys=False))])
+    add(Topic.ROBOT_DESCRIPTION, start, [encode_string(run.robot_description)])
+    add(Topic.PLAN_INFO, start, [encode_string(yaml.safe_dump(run.plan_info, sort_keys=False))])
     waypoints = int(run.plan_info.get("chunk_waypoints", 0)) or None  # the planner's chunks (whole plan: one)
     if run.trajectory is not None:
         p = run.trajectory
         bounds = chunk_bounds(len(p.t), waypoints or max(len(p.t), 2))
         add(
-            "/millbot/trajectory",
+            Topic.TRAJECTORY,
             [start] * len(bounds),
             [encode_trajectory(p.joint_names, p.t[a:b], p.q[a:b], p.qd[a:b], p.qdd[a:b]) for a, b in bounds],
         )
@@ -213,7 +214,7 @@ def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reas
         tp = run.tool_path
         bounds = chunk_bounds(len(tp.t), waypoints or max(len(tp.t), 2))
         add(
-            "/millbot/tool_path",
+            Topic.TOOL_PATH,
             [start] * len(bounds),
             [
                 encode_path(seconds_to_ns(tp.t[a:b]), tp.positions[a:b], tp.quaternions[a:b], tp.frame_id)
@@ -222,12 +223,12 @@ def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reas
         )
     statuses = run.plant_status
     add(
-        "/millbot/plant_status",
+        Topic.PLANT_STATUS,
         [start] * (len(statuses) - 1) + [end] * bool(statuses),
         [encode_string(yaml.safe_dump(status, sort_keys=False)) for status in statuses],
     )
-    add("/clock", seconds_to_ns(run.clock), encode_clock(seconds_to_ns(run.clock)))
-    for topic, joints in (("/joint_states", js), ("/millbot/command", run.command)):
+    add(Topic.CLOCK, seconds_to_ns(run.clock), encode_clock(seconds_to_ns(run.clock)))
+    for topic, joints in ((Topic.JOINT_STATES, js), (Topic.COMMAND, run.command)):
         stamps = seconds_to_ns(joints.t)
         add(
             topic,
@@ -242,9 +243,9 @@ def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reas
             ),
         )
     cs, wr, gf = run.controller_state, run.cutting_wrench, run.generalized_force
-    add("/millbot/controller_state", seconds_to_ns(cs.t), encode_controller_state(cs.t, cs.block))
-    add("/millbot/cutting_wrench", seconds_to_ns(wr.t), encode_wrenches(seconds_to_ns(wr.t), wr.values))
-    add("/millbot/generalized_force", seconds_to_ns(gf.t), encode_generalized_force(gf.t, gf.values))
+    add(Topic.CONTROLLER_STATE, seconds_to_ns(cs.t), encode_controller_state(cs.t, cs.block))
+    add(Topic.CUTTING_WRENCH, seconds_to_ns(wr.t), encode_wrenches(seconds_to_ns(wr.t), wr.values))
+    add(Topic.GENERALIZED_FORCE, seconds_to_ns(gf.t), encode_generalized_force(gf.t, gf.values))
 
     times = np.concatenate([stamps for _, stamps, _ in series])
     which = np.concatenate([np.full(len(stamps), i) for i, (_, stamps, _) in enumerate(series)])

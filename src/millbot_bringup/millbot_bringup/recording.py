@@ -35,14 +35,14 @@ from pathlib import Path
 import yaml
 
 from millbot_common import cdr
-from millbot_common.messages import TOPIC_BY_NAME, decode_string, message_time_ns
+from millbot_common.messages import TOPIC_BY_NAME, Topic, decode_string, message_time_ns
 from millbot_common.plan_info import PlanInfo
 
 from .bag_writer import BagWriter
 
 END_STATES = ("finished", "fault", "stopped")  # the plant's end states on /millbot/plant_status
-PLAN_TOPICS = ("/millbot/trajectory", "/millbot/tool_path", "/millbot/plan_info", "/robot_description")
-PLANT_STREAMS = ("/clock", "/joint_states", "/millbot/cutting_wrench", "/millbot/generalized_force")
+PLAN_TOPICS = (Topic.TRAJECTORY, Topic.TOOL_PATH, Topic.PLAN_INFO, Topic.ROBOT_DESCRIPTION)
+PLANT_STREAMS = (Topic.CLOCK, Topic.JOINT_STATES, Topic.CUTTING_WRENCH, Topic.GENERALIZED_FORCE)
 
 
 class Recorder:
@@ -107,12 +107,12 @@ class Recorder:
             return f"{topic}: malformed message not recorded ({exc})"
         self.writer.write(topic, log_time, raw)
         self.streaming = self.streaming or TOPIC_BY_NAME[topic].stamp != "none"
-        if topic == "/millbot/plan_info":
+        if topic == Topic.PLAN_INFO:
             try:
                 self.expected_chunks = max(PlanInfo.from_yaml(decode_string(raw)).trajectory_chunks, 1)
             except ValueError as exc:  # recorded as sent; the plan topics are then expected in one chunk each
                 return str(exc)
-        elif topic == "/millbot/plant_status":
+        elif topic == Topic.PLANT_STATUS:
             try:
                 value = yaml.safe_load(decode_string(raw))
             except yaml.YAMLError as exc:

@@ -33,6 +33,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
+from millbot_common.messages import Topic
 from millbot_common.ros_support import subscription
 
 from . import shm
@@ -113,7 +114,7 @@ class Progress:
 
 def _monitor(progress: Progress) -> Node:
     node = Node("millbot_run_monitor")
-    subscription(node, String, "/millbot/plant_status", lambda m: setattr(progress, "status", yaml.safe_load(m.data)))
+    subscription(node, String, Topic.PLANT_STATUS, lambda m: setattr(progress, "status", yaml.safe_load(m.data)))
     return node
 
 

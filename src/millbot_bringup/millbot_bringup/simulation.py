@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
 
-from millbot_common.messages import RUN_INFO_TOPIC, ns_to_seconds
+from millbot_common.messages import RUN_INFO_TOPIC, Topic, ns_to_seconds
 from millbot_common.parameters import ParameterError
 from millbot_common.plan_info import PlanInfo
 from millbot_dynamics.model import load_robot
@@ -126,18 +126,18 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
     counts = {
         topic: steps
         for topic in (
-            "/clock",
-            "/joint_states",
-            "/millbot/command",
-            "/millbot/controller_state",
-            "/millbot/cutting_wrench",
-            "/millbot/generalized_force",
+            Topic.CLOCK,
+            Topic.JOINT_STATES,
+            Topic.COMMAND,
+            Topic.CONTROLLER_STATE,
+            Topic.CUTTING_WRENCH,
+            Topic.GENERALIZED_FORCE,
         )
     }
     counts.update(
-        {topic: 1 for topic in ("/millbot/plan_info", "/robot_description", "/millbot/plant_status", RUN_INFO_TOPIC)}
+        {topic: 1 for topic in (Topic.PLAN_INFO, Topic.ROBOT_DESCRIPTION, Topic.PLANT_STATUS, RUN_INFO_TOPIC)}
     )
-    counts.update({topic: planned.info.trajectory_chunks for topic in ("/millbot/trajectory", "/millbot/tool_path")})
+    counts.update({topic: planned.info.trajectory_chunks for topic in (Topic.TRAJECTORY, Topic.TOOL_PATH)})
     return Run(
         bag=Path(f"{scenario.name} (millbot sim)"),
         joint_states=JointSeries(t, result.q, result.qd, result.applied_torque, names, ("",)),

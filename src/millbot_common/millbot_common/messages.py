@@ -51,22 +51,39 @@ class TopicSpec:
     chunked: bool = False  # the plan in chunks: transient local, keep the last PLAN_DEPTH messages
 
 
+class Topic:
+    """The topic names of the topic table (one definition each; docs/ARCHITECTURE.md, "Topics")."""
+
+    CLOCK = "/clock"
+    JOINT_STATES = "/joint_states"
+    COMMAND = "/millbot/command"
+    CONTROLLER_STATE = "/millbot/controller_state"
+    CUTTING_WRENCH = "/millbot/cutting_wrench"
+    GENERALIZED_FORCE = "/millbot/generalized_force"
+    TRAJECTORY = "/millbot/trajectory"
+    TOOL_PATH = "/millbot/tool_path"
+    PLAN_INFO = "/millbot/plan_info"
+    PLANT_STATUS = "/millbot/plant_status"
+    ROBOT_DESCRIPTION = "/robot_description"
+    RUN_INFO = "/millbot/run_info"
+
+
 TOPICS: tuple[TopicSpec, ...] = (
-    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", False, "clock"),
-    TopicSpec("/joint_states", JOINT_STATE, False, "header"),
-    TopicSpec("/millbot/command", JOINT_STATE, False, "header"),
-    TopicSpec("/millbot/controller_state", FLOAT64_MULTI_ARRAY, False, "data0"),
-    TopicSpec("/millbot/cutting_wrench", "geometry_msgs/msg/WrenchStamped", False, "header"),
-    TopicSpec("/millbot/generalized_force", FLOAT64_MULTI_ARRAY, False, "data0"),
-    TopicSpec("/millbot/trajectory", "trajectory_msgs/msg/JointTrajectory", True, "none", PLAN_DEPTH, chunked=True),
-    TopicSpec("/millbot/tool_path", "nav_msgs/msg/Path", True, "none", PLAN_DEPTH, chunked=True),
-    TopicSpec("/millbot/plan_info", STRING, True, "none", 1),
-    TopicSpec("/millbot/plant_status", STRING, True, "none", STATUS_DEPTH),
-    TopicSpec("/robot_description", STRING, True, "none", 1),
-    TopicSpec("/millbot/run_info", STRING, True, "none", 1),
+    TopicSpec(Topic.CLOCK, "rosgraph_msgs/msg/Clock", False, "clock"),
+    TopicSpec(Topic.JOINT_STATES, JOINT_STATE, False, "header"),
+    TopicSpec(Topic.COMMAND, JOINT_STATE, False, "header"),
+    TopicSpec(Topic.CONTROLLER_STATE, FLOAT64_MULTI_ARRAY, False, "data0"),
+    TopicSpec(Topic.CUTTING_WRENCH, "geometry_msgs/msg/WrenchStamped", False, "header"),
+    TopicSpec(Topic.GENERALIZED_FORCE, FLOAT64_MULTI_ARRAY, False, "data0"),
+    TopicSpec(Topic.TRAJECTORY, "trajectory_msgs/msg/JointTrajectory", True, "none", PLAN_DEPTH, chunked=True),
+    TopicSpec(Topic.TOOL_PATH, "nav_msgs/msg/Path", True, "none", PLAN_DEPTH, chunked=True),
+    TopicSpec(Topic.PLAN_INFO, STRING, True, "none", 1),
+    TopicSpec(Topic.PLANT_STATUS, STRING, True, "none", STATUS_DEPTH),
+    TopicSpec(Topic.ROBOT_DESCRIPTION, STRING, True, "none", 1),
+    TopicSpec(Topic.RUN_INFO, STRING, True, "none", 1),
 )
 TOPIC_BY_NAME = {spec.name: spec for spec in TOPICS}
-RUN_INFO_TOPIC = "/millbot/run_info"
+RUN_INFO_TOPIC = Topic.RUN_INFO
 RECORDED_TOPICS = tuple(spec for spec in TOPICS if spec.name != RUN_INFO_TOPIC)  # run_info is bag-only
 
 _UNSET = QosTime(0, 0)

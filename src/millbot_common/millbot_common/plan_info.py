@@ -15,7 +15,9 @@ from typing import Any, Mapping
 
 import yaml
 
-_TOPIC = "/millbot/plan_info"
+from .messages import Topic
+
+_TOPIC = Topic.PLAN_INFO
 
 
 @dataclass(frozen=True)

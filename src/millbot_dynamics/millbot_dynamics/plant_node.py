@@ -40,7 +40,7 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
-from millbot_common.messages import PlantStepMessages
+from millbot_common.messages import PlantStepMessages, Topic
 from millbot_common.plan_info import PlanInfo
 from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
@@ -60,7 +60,7 @@ from .trajectory import JointWaypoints
 from .urdf import to_urdf
 
 PROGRESS_PERIOD = 0.25  # s of simulated time between progress updates on /millbot/plant_status (deterministic)
-STREAM_TOPICS = ("/joint_states", "/clock", "/millbot/cutting_wrench", "/millbot/generalized_force")
+STREAM_TOPICS = (Topic.JOINT_STATES, Topic.CLOCK, Topic.CUTTING_WRENCH, Topic.GENERALIZED_FORCE)
 NODE_SCHEMA = (WAIT_FOR_RECORDERS,)
 
 
@@ -81,15 +81,15 @@ class PlantNode(Node):
         self.timing = {"state": [], "command": []} if self.values["latency_log"] else None
         self.progress_steps = max(int(round(PROGRESS_PERIOD * self.values["control_rate"])), 1)
         self.step_messages = PlantStepMessages(self.robot.joint_names)  # serialized once per step, published as bytes
-        self.pub_state = publisher(self, JointState, "/joint_states")
-        self.pub_clock = publisher(self, Clock, "/clock")
-        self.pub_wrench = publisher(self, WrenchStamped, "/millbot/cutting_wrench")
-        self.pub_force = publisher(self, Float64MultiArray, "/millbot/generalized_force")
-        self.pub_status = publisher(self, String, "/millbot/plant_status")
-        publisher(self, String, "/robot_description").publish(String(data=to_urdf(self.robot)))
-        subscription(self, JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, raw=True)
-        subscription(self, String, "/millbot/plan_info", self.on_plan_info)
-        subscription(self, JointState, "/millbot/command", self.on_command)
+        self.pub_state = publisher(self, JointState, Topic.JOINT_STATES)
+        self.pub_clock = publisher(self, Clock, Topic.CLOCK)
+        self.pub_wrench = publisher(self, WrenchStamped, Topic.CUTTING_WRENCH)
+        self.pub_force = publisher(self, Float64MultiArray, Topic.GENERALIZED_FORCE)
+        self.pub_status = publisher(self, String, Topic.PLANT_STATUS)
+        publisher(self, String, Topic.ROBOT_DESCRIPTION).publish(String(data=to_urdf(self.robot)))
+        subscription(self, JointTrajectoryMsg, Topic.TRAJECTORY, self.on_trajectory, raw=True)
+        subscription(self, String, Topic.PLAN_INFO, self.on_plan_info)
+        subscription(self, JointState, Topic.COMMAND, self.on_command)
         self.create_timer(0.05, self.on_watchdog)  # the node keeps its timers
         self.status("waiting", "waiting for the plan")
 

@@ -29,7 +29,7 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
-from millbot_common.messages import ControllerStepMessages
+from millbot_common.messages import ControllerStepMessages, Topic
 from millbot_common.parameters import Parameter, positive
 from millbot_common.plan_info import PlanInfo
 from millbot_common.ros_support import (
@@ -56,7 +56,7 @@ NODE_SCHEMA = (
     + (WAIT_FOR_RECORDERS,)
     + CUTTING_SCHEMA
 )
-COMMAND_TOPICS = ("/millbot/command", "/millbot/controller_state")
+COMMAND_TOPICS = (Topic.COMMAND, Topic.CONTROLLER_STATE)
 
 
 def params_file_lines(node_name: str) -> tuple[str | None, dict[str, int]]:
@@ -103,12 +103,12 @@ class ControllerNode(Node):
         self.plant_finished = False
         self.recorders_ready = self.values["wait_for_recorders"] == 0
         self.step_messages = ControllerStepMessages(self.robot.joint_names)  # serialized per step, published as bytes
-        self.pub_command = publisher(self, JointStateMsg, "/millbot/command")
-        self.pub_state = publisher(self, Float64MultiArray, "/millbot/controller_state")
-        subscription(self, JointTrajectoryMsg, "/millbot/trajectory", self.on_trajectory, raw=True)
-        subscription(self, String, "/millbot/plan_info", self.on_plan_info)
-        subscription(self, String, "/millbot/plant_status", self.on_plant_status)
-        subscription(self, JointStateMsg, "/joint_states", self.on_state)
+        self.pub_command = publisher(self, JointStateMsg, Topic.COMMAND)
+        self.pub_state = publisher(self, Float64MultiArray, Topic.CONTROLLER_STATE)
+        subscription(self, JointTrajectoryMsg, Topic.TRAJECTORY, self.on_trajectory, raw=True)
+        subscription(self, String, Topic.PLAN_INFO, self.on_plan_info)
+        subscription(self, String, Topic.PLANT_STATUS, self.on_plant_status)
+        subscription(self, JointStateMsg, Topic.JOINT_STATES, self.on_state)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.create_timer(0.2, self.on_watchdog)
         self.get_logger().info(f"law {self.config.kind} on {self.values['robot']} ({self.robot.n_joints} joints)")

@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from millbot_common.messages import PLAN_DEPTH, chunk_bounds, encode_path, encode_trajectory, seconds_to_ns
+from millbot_common.messages import PLAN_DEPTH, Topic, chunk_bounds, encode_path, encode_trajectory, seconds_to_ns
 from millbot_common.ros_support import publisher, read_parameters, run
 from millbot_dynamics.model import load_robot
 
@@ -58,11 +58,11 @@ class PlannerNode(Node):
                 f"parameter 'chunk_waypoints' ({values['chunk_waypoints']}) splits the plan into {chunks} "
                 f"chunks, more than the {PLAN_DEPTH} a late joiner can get: raise it"
             )
-        publisher(self, String, "/millbot/plan_info").publish(String(data=planned.info.to_yaml()))
-        trajectory = publisher(self, JointTrajectory, "/millbot/trajectory")
+        publisher(self, String, Topic.PLAN_INFO).publish(String(data=planned.info.to_yaml()))
+        trajectory = publisher(self, JointTrajectory, Topic.TRAJECTORY)
         for message in trajectory_messages(planned, values["chunk_waypoints"]):
             trajectory.publish(message)
-        tool_path = publisher(self, Path, "/millbot/tool_path")
+        tool_path = publisher(self, Path, Topic.TOOL_PATH)
         for message in tool_path_messages(planned, values["chunk_waypoints"]):
             tool_path.publish(message)
         self.get_logger().info(
