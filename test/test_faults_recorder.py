@@ -230,12 +230,11 @@ def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arri
     assert set(plan) <= set(bagio.recover(tmp_path / "late").message_counts)
 
 
-def test_at_the_end_the_recorder_waits_longer_for_plant_streams_behind_the_newest_stamp(tmp_path: Path) -> None:
-    """Samples lost in transport come back after the writer's next heartbeat: the bag waits for them."""
-    now = [0.0]
+def recorder_with_plan(bag: Path, now: list[float]) -> Recorder:
+    """A stop-when-finished recorder on the fake clock ``now`` that has received the whole (one-chunk) plan."""
     recorder = Recorder(
-        tmp_path / "lag",
-        "{scenario: {name: lag}}",
+        bag,
+        f"{{scenario: {{name: {bag.name}}}}}",
         stop_when_finished=True,
         drain_s=0.5,
         end_wait_s=3.0,
@@ -248,6 +247,13 @@ def test_at_the_end_the_recorder_waits_longer_for_plant_streams_behind_the_newes
         ("/millbot/tool_path", encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]]))),
     ):
         recorder.on_message(topic, raw)
+    return recorder
+
+
+def test_at_the_end_the_recorder_waits_longer_for_plant_streams_behind_the_newest_stamp(tmp_path: Path) -> None:
+    """Samples lost in transport come back after the writer's next heartbeat: the bag waits for them."""
+    now = [0.0]
+    recorder = recorder_with_plan(tmp_path / "lag", now)
     stamps = np.arange(3) * 1_000_000
     for topic, raws in plant_streams(stamps, 3).items():
         for raw in raws[: 1 if topic == "/clock" else 3]:  # /clock lost steps 1 and 2 on the way
@@ -266,21 +272,7 @@ def test_at_the_end_the_recorder_waits_longer_for_plant_streams_behind_the_newes
 def test_a_plant_stream_that_skipped_a_step_leaves_the_bag_incomplete_and_says_which(tmp_path: Path) -> None:
     """A sample that fell out of the writer's history is never repaired: newest stamp current, a step missing."""
     now = [0.0]
-    recorder = Recorder(
-        tmp_path / "gap",
-        "{scenario: {name: gap}}",
-        stop_when_finished=True,
-        drain_s=0.5,
-        end_wait_s=3.0,
-        clock=lambda: now[0],
-    )
-    for topic, raw in (
-        ("/millbot/plan_info", encode_string("{robot: robot8}")),
-        ("/robot_description", encode_string("<r/>")),
-        ("/millbot/trajectory", encode_trajectory(["j"], np.zeros(1), *[np.zeros((1, 1))] * 3)),
-        ("/millbot/tool_path", encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]]))),
-    ):
-        recorder.on_message(topic, raw)
+    recorder = recorder_with_plan(tmp_path / "gap", now)
     for topic, raws in plant_streams(np.arange(4) * 1_000_000, 4).items():
         for k, raw in enumerate([raws[0], *raws]):  # step 0 republished once: one step, not two
             if not (topic == "/joint_states" and k == 2):  # /joint_states skipped step 1
