@@ -32,6 +32,7 @@ from typing import Any
 
 import yaml
 
+from millbot_common.parameters import ParameterError  # one error type for every schema
 from millbot_fuzzy_ctrl.laws import (
     ControlLaw,
     CuttingLoadPredictor,
@@ -55,10 +56,6 @@ ID_LAWS = ("id_pd", "id_pid")
 FUZZY_LAWS = ("fuzzy", "fuzzy_pid")
 PID_LAWS = ("id_pid", "fuzzy_pid")
 ALL_LAWS = ID_LAWS + FUZZY_LAWS
-
-
-class ParameterError(ValueError):
-    """A controller parameter is missing, unknown or invalid; the message names it (and file:line)."""
 
 
 @dataclass(frozen=True)
