@@ -14,6 +14,9 @@ plant side; their compute parts are ControllerRun.compute and PlantRun.step time
 run (bench_sim's instrumentation), the rest is DDS delivery, (de)serialisation, message building and
 rclpy executor overhead ("DDS round trip").
 
+The lockstep step is also given in loopback round trips: a ping-pong of one serialized 8-joint JointState
+between two processes (EventsExecutor, raw subscriptions, the stream QoS), median RTT.
+
 The cost of one publish() as a function of the number of subscriber processes (a small publisher and
 readers of this script, in their own network namespace) shows where the plant side's rest goes.
 
@@ -43,6 +46,7 @@ from benchlib import ROOT, machine_note, median, parser, print_table, record
 from millbot_common.ros_support import REALTIME_PRIORITY_ENV
 
 LOCKSTEP_GOAL = 2.0  # sim s / wall s (issue 7)
+RTT_GOAL = 2.0  # loopback round trips per lockstep step (issue 13)
 MISS_GOAL = 0.001  # deadline-miss rate at 500 Hz (issue 7)
 
 
@@ -148,6 +152,96 @@ def subscribe_main(seconds: float) -> None:
     rclpy.try_shutdown()
 
 
+def _pingpong_node(name: str, listen: str, answer: str):
+    """(node, executor, publisher on ``answer``, received times) of one side of the ping-pong, as the nodes run:
+    EventsExecutor, raw subscription, the stream QoS; 8-joint JointStates published as bytes."""
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from sensor_msgs.msg import JointState
+
+    from millbot_common.ros_support import topic_qos
+
+    rclpy.init()
+    node = rclpy.create_node(name)
+    publisher = node.create_publisher(JointState, answer, topic_qos("/joint_states"))
+    received: list[bytes] = []
+    node.create_subscription(JointState, listen, received.append, topic_qos("/joint_states"), raw=True)
+    executor = EventsExecutor()
+    executor.add_node(node)
+    return node, executor, publisher, received
+
+
+def ping_main(rounds: int) -> None:
+    """Round trips of one serialized 8-joint JointState to the ponger and back; print JSON (median, p90 µs)."""
+    import json
+
+    import rclpy
+
+    from millbot_common.messages import PlantStepMessages
+
+    node, executor, publisher, received = _pingpong_node(
+        "millbot_bench_ping", "/millbot_bench/pong", "/millbot_bench/ping"
+    )
+    names = [f"joint_{i}" for i in range(8)]
+    values = np.linspace(0.1, 0.8, 8)
+    encoder = PlantStepMessages(names)
+    deadline = time.monotonic() + 30.0
+    while (publisher.get_subscription_count() < 1 or node.count_publishers("/millbot_bench/pong") < 1) and (
+        time.monotonic() < deadline
+    ):
+        executor.spin_once(timeout_sec=0.05)
+    time.sleep(0.5)
+    seconds = []
+    for k in range(rounds + 200):  # the first 200: warm-up
+        raw = encoder.encode(k * 1_000_000, values, values, values, np.zeros(6), values)[0]
+        count, start = len(received), time.perf_counter()
+        publisher.publish(raw)
+        while len(received) == count and time.perf_counter() - start < 1.0:
+            executor.spin_once(timeout_sec=0.001)
+        if k >= 200:
+            seconds.append(time.perf_counter() - start)
+    print(json.dumps({"median": float(np.median(seconds) * 1e6), "p90": float(np.percentile(seconds, 90) * 1e6)}))
+    rclpy.try_shutdown()
+
+
+def pong_main(seconds: float) -> None:
+    """Answer every ping with the same bytes for ``seconds``."""
+    import rclpy
+
+    node, executor, publisher, received = _pingpong_node(
+        "millbot_bench_pong", "/millbot_bench/ping", "/millbot_bench/pong"
+    )
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+        while received:
+            publisher.publish(bytes(received.pop(0)))
+    rclpy.try_shutdown()
+
+
+def round_trip(rounds: int, domain: int) -> tuple[float, float] | str:
+    """(median, p90) µs of the ping-pong between two processes in a private network namespace, or why it failed."""
+    import json
+
+    me = shlex.join([sys.executable, str(Path(__file__).resolve())])
+    script = (
+        "ip link set lo up || exit 97\n"
+        f"{me} --ponger 60 & \n{me} --pinger {rounds}; code=$?\nkill $(jobs -p) 2>/dev/null; wait\nexit $code\n"
+    )
+    proc = subprocess.run(
+        ["unshare", "-n", "bash", "-c", script],
+        env={**os.environ, "ROS_DOMAIN_ID": str(domain)},
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
+    if proc.returncode or not lines:
+        return proc.stderr[-300:] or f"exit {proc.returncode}"
+    result = json.loads(lines[-1])
+    return result["median"], result["p90"]
+
+
 def publish_costs(counts: tuple[int, ...], messages: int, domain: int) -> list[tuple]:
     """Rows (subscribers, matched, median µs, p90 µs) of publish_main with that many subscriber processes."""
     import json
@@ -197,7 +291,15 @@ def main() -> int:
         "--publisher", nargs=2, type=int, metavar=("SUBSCRIBERS", "MESSAGES"), help="internal: publish benchmark"
     )
     p.add_argument("--subscriber", type=float, metavar="SECONDS", help="internal: publish benchmark reader")
+    p.add_argument("--pinger", type=int, metavar="ROUNDS", help="internal: ping-pong round trips")
+    p.add_argument("--ponger", type=float, metavar="SECONDS", help="internal: ping-pong answerer")
     args = p.parse_args()
+    if args.pinger:
+        ping_main(args.pinger)
+        return 0
+    if args.ponger:
+        pong_main(args.ponger)
+        return 0
     if args.publisher:
         publish_main(*args.publisher)
         return 0
@@ -322,6 +424,26 @@ def main() -> int:
             "node graph lockstep: compute per step (controller + plant)",
             compute["controller"] + compute["plant"],
             "µs",
+        )
+
+    rtt = round_trip(300 if args.quick else 3000, domain)
+    if isinstance(rtt, str):
+        notes.append(f"ping-pong failed: {rtt}")
+    elif rows:
+        step_us = rows[-1][4]
+        print_table(
+            "Lockstep step in loopback round trips (ping-pong of one serialized 8-joint JointState between two "
+            "processes, EventsExecutor, same QoS; issue 13)",
+            ("ping-pong RTT median µs", "p90 µs", "lockstep µs / step", "RTTs per step", f"goal ≤ {RTT_GOAL:g}"),
+            [(rtt[0], rtt[1], step_us, step_us / rtt[0], "yes" if step_us / rtt[0] <= RTT_GOAL else "no")],
+        )
+        record(
+            args.summary,
+            "node graph lockstep step in ping-pong RTTs",
+            step_us / rtt[0],
+            "RTT",
+            f"≤ {RTT_GOAL:g}",
+            step_us / rtt[0] <= RTT_GOAL,
         )
 
     costs = publish_costs((0, 1, 2, 3), 300 if args.quick else 3000, domain)
