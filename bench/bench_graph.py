@@ -219,14 +219,16 @@ def pong_main(seconds: float) -> None:
     rclpy.try_shutdown()
 
 
-def round_trip(rounds: int, domain: int) -> tuple[float, float] | str:
-    """(median, p90) µs of the ping-pong between two processes in a private network namespace, or why it failed."""
+def in_namespace(helpers: list[str], measured: str, domain: int) -> dict | str:
+    """Run this script's ``helpers`` (in the background) and ``measured`` in a private network namespace with only
+    loopback up; the JSON line ``measured`` prints, or why it failed. The helpers are ended when it is done."""
     import json
 
     me = shlex.join([sys.executable, str(Path(__file__).resolve())])
     script = (
         "ip link set lo up || exit 97\n"
-        f"{me} --ponger 60 & \n{me} --pinger {rounds}; code=$?\nkill $(jobs -p) 2>/dev/null; wait\nexit $code\n"
+        + "".join(f"{me} {helper} & \n" for helper in helpers)
+        + f"{me} {measured}; code=$?\nkill $(jobs -p) 2>/dev/null; wait\nexit $code\n"
     )
     proc = subprocess.run(
         ["unshare", "-n", "bash", "-c", script],
@@ -238,35 +240,24 @@ def round_trip(rounds: int, domain: int) -> tuple[float, float] | str:
     lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
     if proc.returncode or not lines:
         return proc.stderr[-300:] or f"exit {proc.returncode}"
-    result = json.loads(lines[-1])
-    return result["median"], result["p90"]
+    return json.loads(lines[-1])
+
+
+def round_trip(rounds: int, domain: int) -> tuple[float, float] | str:
+    """(median, p90) µs of the ping-pong between two processes in a private network namespace, or why it failed."""
+    result = in_namespace(["--ponger 60"], f"--pinger {rounds}", domain)
+    return result if isinstance(result, str) else (result["median"], result["p90"])
 
 
 def publish_costs(counts: tuple[int, ...], messages: int, domain: int) -> list[tuple]:
     """Rows (subscribers, matched, median µs, p90 µs) of publish_main with that many subscriber processes."""
-    import json
-
-    me = shlex.join([sys.executable, str(Path(__file__).resolve())])
     rows = []
     for count in counts:
-        script = (
-            "ip link set lo up || exit 97\n"
-            + "".join(f"{me} --subscriber 40 & \n" for _ in range(count))
-            + f"{me} --publisher {count} {messages}; code=$?\nkill $(jobs -p) 2>/dev/null; wait\nexit $code\n"
-        )
-        proc = subprocess.run(
-            ["unshare", "-n", "bash", "-c", script],
-            env={**os.environ, "ROS_DOMAIN_ID": str(domain)},
-            capture_output=True,
-            text=True,
-            check=False,
-        )
-        lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
-        if proc.returncode or not lines:
-            rows.append((count, "failed", proc.stderr[-300:], ""))
-            continue
-        result = json.loads(lines[-1])
-        rows.append((count, result["matched"], result["median"], result["p90"]))
+        result = in_namespace(["--subscriber 40"] * count, f"--publisher {count} {messages}", domain)
+        if isinstance(result, str):
+            rows.append((count, "failed", result, ""))
+        else:
+            rows.append((count, result["matched"], result["median"], result["p90"]))
     return rows
 
 
