@@ -28,6 +28,15 @@ from rosproc import NodeProcess, RosGraph
 # CPU burner of `make soak` (measured up to 0.51 s late). A safety net only: where the detection has a
 # simulated time, the tests check it exactly there.
 DETECTION_MARGIN_S = 1.0
+# The six stamped stream topics, written out (the tests' independent truth, not the topic table).
+STREAMS = (
+    "/clock",
+    "/joint_states",
+    "/millbot/command",
+    "/millbot/controller_state",
+    "/millbot/cutting_wrench",
+    "/millbot/generalized_force",
+)
 NODE_NAMES = tuple(name for name, _, _ in NODES)  # start order of the runner: recorder first
 STRING_TOPICS = {spec.name for spec in TOPICS if spec.msgtype == "std_msgs/msg/String"}
 LOG_LINE = re.compile(r"^\[(?P<level>\w+)\] \[(?P<time>\d+\.\d+)\] \[(?P<node>[\w.]+)\]: (?P<text>.*)$", re.M)

@@ -2,6 +2,8 @@
 
 import subprocess
 import sys
+from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,18 +13,28 @@ from millbot_bringup.bag_reader import read_run
 from millbot_bringup.compare import compare_runs
 from millbot_bringup.scenario import load_scenario
 from millbot_bringup.simulation import simulate, write_bag
-from millbot_graph import raw_payloads
+from millbot_graph import STREAMS, raw_payloads
 from rosproc import RosGraph
 
 DURATION = 0.3
-STREAMS = (
-    "/clock",
-    "/joint_states",
-    "/millbot/command",
-    "/millbot/controller_state",
-    "/millbot/cutting_wrench",
-    "/millbot/generalized_force",
-)
+
+
+def millbot_run(out: Path, duration: float, settings: Sequence[str] = ()) -> list[str]:
+    """The `millbot run` command of the default scenario for ``duration`` s with ``--set`` settings, bag in out."""
+    sets = [arg for setting in settings for arg in ("--set", setting)]
+    return [
+        sys.executable,
+        "-m",
+        "millbot_bringup.cli",
+        "run",
+        "default",
+        "--duration",
+        str(duration),
+        *sets,
+        "-o",
+        str(out),
+        "--quiet",
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -30,21 +42,7 @@ def bags(tmp_path_factory):
     """One short default-scenario run through the node graph and the same scenario simulated in-process."""
     tmp = tmp_path_factory.mktemp("run")
     with RosGraph(tmp) as graph:
-        runner = graph.start(
-            "millbot_run",
-            [
-                sys.executable,
-                "-m",
-                "millbot_bringup.cli",
-                "run",
-                "default",
-                "--duration",
-                str(DURATION),
-                "-o",
-                str(tmp / "run"),
-                "--quiet",
-            ],
-        )
+        runner = graph.start("millbot_run", millbot_run(tmp / "run", DURATION))
         assert runner.wait(timeout=120) == 0, runner.output()
     scenario = load_scenario("default", {"duration": DURATION})
     sim_bag = write_bag(simulate(scenario), scenario, tmp / "sim" / "bag")
@@ -133,22 +131,7 @@ def test_chunked_plan_at_a_lower_rate_than_control_runs_bit_identical_to_sim(tmp
     re-assembles the chunks and interpolates exactly as the in-process simulation does."""
     settings = ["control_rate=4000", "planner.chunk_waypoints=50"]
     with RosGraph(tmp_path) as graph:
-        runner = graph.start(
-            "millbot_run",
-            [
-                sys.executable,
-                "-m",
-                "millbot_bringup.cli",
-                "run",
-                "default",
-                "--duration",
-                "0.2",
-                *(a for s in settings for a in ("--set", s)),
-                "-o",
-                str(tmp_path / "run"),
-                "--quiet",
-            ],
-        )
+        runner = graph.start("millbot_run", millbot_run(tmp_path / "run", 0.2, settings))
         assert runner.wait(timeout=180) == 0, runner.output()
     scenario = load_scenario("default", {"duration": 0.2}, settings)
     run, sim = read_run(tmp_path / "run" / "bag"), read_run(write_bag(simulate(scenario), scenario, tmp_path / "sim"))

@@ -33,17 +33,8 @@ from millbot_common.messages import (
     encode_trajectory,
     encode_wrenches,
 )
-from millbot_graph import params_files, raw_payloads, start_nodes, wait_for_steps, write_scenario
+from millbot_graph import STREAMS, params_files, raw_payloads, start_nodes, wait_for_steps, write_scenario
 from rosproc import RosGraph
-
-STREAMS = (
-    "/clock",
-    "/joint_states",
-    "/millbot/command",
-    "/millbot/controller_state",
-    "/millbot/cutting_wrench",
-    "/millbot/generalized_force",
-)
 
 
 def stream_payloads(bag: Path) -> dict[str, list[bytes]]:

@@ -35,14 +35,13 @@ from pathlib import Path
 import yaml
 
 from millbot_common import cdr
-from millbot_common.messages import TOPIC_BY_NAME, Topic, decode_string, message_time_ns
+from millbot_common.messages import PLANT_STREAMS, TOPIC_BY_NAME, Topic, decode_string, message_time_ns
 from millbot_common.plan_info import PlanInfo
 
 from .bag_writer import BagWriter
 
 END_STATES = ("finished", "fault", "stopped")  # the plant's end states on /millbot/plant_status
 PLAN_TOPICS = (Topic.TRAJECTORY, Topic.TOOL_PATH, Topic.PLAN_INFO, Topic.ROBOT_DESCRIPTION)
-PLANT_STREAMS = (Topic.CLOCK, Topic.JOINT_STATES, Topic.CUTTING_WRENCH, Topic.GENERALIZED_FORCE)
 
 
 class Recorder:

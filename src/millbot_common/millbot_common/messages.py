@@ -68,6 +68,9 @@ class Topic:
     RUN_INFO = "/millbot/run_info"
 
 
+PLANT_STREAMS = (Topic.CLOCK, Topic.JOINT_STATES, Topic.CUTTING_WRENCH, Topic.GENERALIZED_FORCE)
+"""The plant's stamped streams: one message per step each."""
+
 TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec(Topic.CLOCK, "rosgraph_msgs/msg/Clock", False, "clock"),
     TopicSpec(Topic.JOINT_STATES, JOINT_STATE, False, "header"),

@@ -40,7 +40,7 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
-from millbot_common.messages import PlantStepMessages, Topic
+from millbot_common.messages import PLANT_STREAMS, PlantStepMessages, Topic
 from millbot_common.plan_info import PlanInfo
 from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
@@ -60,7 +60,6 @@ from .trajectory import JointWaypoints
 from .urdf import to_urdf
 
 PROGRESS_PERIOD = 0.25  # s of simulated time between progress updates on /millbot/plant_status (deterministic)
-STREAM_TOPICS = (Topic.JOINT_STATES, Topic.CLOCK, Topic.CUTTING_WRENCH, Topic.GENERALIZED_FORCE)
 NODE_SCHEMA = (WAIT_FOR_RECORDERS,)
 
 
@@ -135,7 +134,7 @@ class PlantNode(Node):
 
     def publish_first_state(self) -> None:
         """Publish (again) the state of step 0, once the expected recorders subscribe to every stream topic."""
-        if not self.recorders_ready and recorders_subscribed(self, STREAM_TOPICS, self.values["wait_for_recorders"]):
+        if not self.recorders_ready and recorders_subscribed(self, PLANT_STREAMS, self.values["wait_for_recorders"]):
             self.recorders_ready = True
             self.get_logger().info(f"{self.values['wait_for_recorders']} recorder(s) subscribed: publishing step 0")
         if self.recorders_ready:
