@@ -75,17 +75,25 @@ def start_nodes(graph: RosGraph, files: dict[str, Path], names: tuple[str, ...] 
     return {name: graph.start(name, node_command(name, files[name])) for name in NODE_NAMES if name in names}
 
 
-def log_time(process: NodeProcess, pattern: str, timeout: float = 30.0, after: float = 0.0) -> float:
-    """Wall time (s since the epoch, from the ROS log line) of the first log line at or after ``after`` whose
-    text matches ``pattern``; waits up to ``timeout`` s for it."""
+def log_line(
+    process: NodeProcess, pattern: str, timeout: float = 30.0, after: float = 0.0
+) -> tuple[float, re.Match[str]]:
+    """(wall time in s since the epoch from the ROS log line, match of ``pattern`` in its text) of the first log line
+    at or after ``after`` whose text matches ``pattern``; waits up to ``timeout`` s for it."""
     deadline = time.monotonic() + timeout
     while True:
-        for match in LOG_LINE.finditer(process.output()):
-            if float(match["time"]) >= after and re.search(pattern, match["text"]):
-                return float(match["time"])
+        for line in LOG_LINE.finditer(process.output()):
+            found = re.search(pattern, line["text"]) if float(line["time"]) >= after else None
+            if found:
+                return float(line["time"]), found
         if process.popen.poll() is not None or time.monotonic() > deadline:
             raise AssertionError(f"{process.name}: no log line matching {pattern!r} after {after}:\n{process.output()}")
         time.sleep(0.05)
+
+
+def log_time(process: NodeProcess, pattern: str, timeout: float = 30.0, after: float = 0.0) -> float:
+    """Wall time of the first log line at or after ``after`` whose text matches ``pattern`` (see ``log_line``)."""
+    return log_line(process, pattern, timeout, after)[0]
 
 
 def recorded_steps(bag: Path) -> set[float]:

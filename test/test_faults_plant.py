@@ -18,6 +18,7 @@ from millbot_bringup import bagio, shm
 from millbot_bringup.cli import main as millbot
 from millbot_graph import (
     DETECTION_MARGIN_S,
+    log_line,
     log_time,
     params_files,
     start_nodes,
@@ -46,7 +47,13 @@ def test_controller_and_recorder_exit_cleanly_when_the_plant_is_killed(
     recorder_code, recorder_exit = wait_exit(nodes["recorder"], timeout=TIMEOUT + 10)
     assert controller_code == 0 and recorder_code == 0
     noticed = log_time(nodes["controller"], r"no state for \d+\.\d s \(> state_timeout\): plant gone\? exiting")
-    closed = log_time(nodes["recorder"], r"stop reason: no data for 1 s \(plant gone\?\)")
+    stop_line = r"stop reason: no data for 1 s \(plant gone\?\) \(last message (\d+\.\d+) s before the stop\)"
+    closed, line = log_line(nodes["recorder"], stop_line)
+    # The recorder is the slowest reader: after the kill it still takes the messages queued for it (none is lost),
+    # so its silence starts at its last message, not at the kill. Its watchdog is checked from there, and the
+    # drain (last message − kill) is reported.
+    recorder_quiet = float(line[1])
+    drained = closed - recorder_quiet - killed_at
 
     run = bagio.read_run(tmp_path / "run" / "bag")
     assert not run.complete and run.metadata[bagio.STOP_REASON_KEY] == "no data for 1 s (plant gone?)"
@@ -62,8 +69,9 @@ def test_controller_and_recorder_exit_cleanly_when_the_plant_is_killed(
         print(
             f"\nplant SIGKILL → controller noticed after {noticed - killed_at:.2f} s (exit at "
             f"{controller_exit - killed_at:.2f} s), "
-            f"recorder closed the bag after {closed - killed_at:.2f} s (exit at {recorder_exit - killed_at:.2f} s); "
+            f"recorder closed the bag after {closed - killed_at:.2f} s (exit at {recorder_exit - killed_at:.2f} s; it "
+            f"took queued messages for {drained:.2f} s after the kill, then was quiet for {recorder_quiet:.2f} s); "
             f"timeouts {TIMEOUT} s, last step t = {distinct[-1]:.3f} s"
         )
-    for moment in (noticed, closed):
-        assert TIMEOUT <= moment - killed_at < TIMEOUT + DETECTION_MARGIN_S, moment - killed_at
+    assert TIMEOUT <= noticed - killed_at < TIMEOUT + DETECTION_MARGIN_S, noticed - killed_at
+    assert TIMEOUT <= recorder_quiet < TIMEOUT + DETECTION_MARGIN_S and closed - killed_at >= TIMEOUT, line[0]

@@ -83,8 +83,12 @@ class RecorderNode(Node):
     def close(self) -> None:
         """Flush and close the bag (called by ``run`` on every exit path)."""
         log = self.get_logger().error if self.recorder.silent else self.get_logger().info
+        quiet_s = self.recorder.quiet_s
         reason = self.recorder.close()
-        log(f"closed {self.recorder.path}: {sum(self.recorder.writer.counts.values())} messages, stop reason: {reason}")
+        log(
+            f"closed {self.recorder.path}: {sum(self.recorder.writer.counts.values())} messages, stop reason: {reason}"
+            f" (last message {quiet_s:.3f} s before the stop)"
+        )
 
 
 def main() -> None:

@@ -125,13 +125,18 @@ class Recorder:
             self.end_state = status
 
     @property
+    def quiet_s(self) -> float:
+        """Seconds since the last message arrived (since the start before the first one)."""
+        return self.clock() - self.last_message
+
+    @property
     def silent(self) -> bool:
         """The streams started, the plant has not reported its end, and nothing arrived for ``data_timeout_s``."""
         return (
             self.data_timeout_s > 0
             and self.streaming
             and self.end_state is None
-            and self.clock() - self.last_message >= self.data_timeout_s
+            and self.quiet_s >= self.data_timeout_s
         )
 
     @property
@@ -139,11 +144,10 @@ class Recorder:
         """``silent`` (and ``end_wait_s`` more while a plan topic is missing), or ``stop_when_finished`` and the plant
         has ended and the topics were quiet for ``drain_s``."""
         if self.silent:
-            return not self.plan_missing() or self.clock() - self.last_message >= self.data_timeout_s + self.end_wait_s
+            return not self.plan_missing() or self.quiet_s >= self.data_timeout_s + self.end_wait_s
         if not self.stop_when_finished or self.end_state is None:
             return False
-        quiet = self.clock() - self.last_message
-        return quiet >= self.drain_s + (self.end_wait_s if self.missing_at_end() else 0.0)
+        return self.quiet_s >= self.drain_s + (self.end_wait_s if self.missing_at_end() else 0.0)
 
     def plan_missing(self) -> list[str]:
         """Plan topics not recorded yet, and chunked ones with fewer chunks than plan_info announces."""
