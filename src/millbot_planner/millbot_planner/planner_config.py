@@ -21,11 +21,13 @@ from millbot_dynamics.model import RobotModel
 from millbot_dynamics.trajectory import JointWaypoints
 
 from .gcode import GCodeSettings, WorkOffset, read_gcode
+from .gcode_settings import DIALECTS, INTERPRETERS
 from .generators import arc_path, default_part, line_path, pocket_path, raster_path, with_approach
 from .ik import IKSettings, JointLimitError, RedundancySettings, solve_joint_trajectory
 from .spin import WIND_UP_HINT, ToolSpin, fix_tool_heading, heading_breakpoints
 from .surfaces import Plane
 from .timelaw import CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_law
+from .tool_table import read_tool_table
 from .toolpath import ToolPath, read_csv
 
 WRIST_JOINTS = (3, 4, 5)  # joint_4..joint_6: the joints a turn of the tool about its axis winds up
@@ -94,6 +96,29 @@ PLANNER_SCHEMA = (
     Parameter(
         "toolpath.work_offset_mm", [0.0], "G54 program zero in the jig frame (mm); [0]: the default part's origin"
     ),
+    Parameter(
+        "toolpath.interpreter",
+        "linuxcnc",
+        "G-code interpreter: linuxcnc (LinuxCNC's reference RS274/NGC interpreter) or builtin (strict subset)",
+        one_of(*INTERPRETERS),
+    ),
+    Parameter(
+        "toolpath.dialect",
+        "rs274ngc",
+        "G-code dialect: rs274ngc, or fanuc (bridges Fanuc behaviour, e.g. G80 keeps the motion mode; linuxcnc)",
+        one_of(*DIALECTS),
+    ),
+    Parameter(
+        "toolpath.machine_home_mm",
+        [0.0],
+        "machine home = machine zero of G53/G28 in the jig frame (mm); [0]: 50 mm above the default part's origin",
+    ),
+    Parameter(
+        "toolpath.tool_table",
+        "",
+        "LinuxCNC tool table (T<n> Z<length> D<diameter> per line, mm) for G43 H and G41/G42 (linuxcnc)",
+    ),
+    Parameter("toolpath.strict", False, "refuse G-code feed moves with the spindle stopped (default: air cuts)"),
     Parameter("limits.max_acceleration", 1.0, "tool path acceleration bound (m/s²)", positive),
     Parameter("limits.max_jerk", 10.0, "tool path jerk bound (m/s³)", positive),
     Parameter("limits.rapid_speed_mm_s", 50.0, "speed of G0 rapid moves and approaches (mm/s)", positive),
@@ -132,6 +157,33 @@ def _file(name: str) -> Path:
     return path if path.is_file() else resolve_config("millbot_planner", name)
 
 
+def _point_mm(values: Mapping[str, Any], name: str) -> tuple[float, float, float] | None:
+    """A jig-frame point given in mm ([] or [0]: not given) → m."""
+    point = values[name]
+    if point in ([], [0.0]):
+        return None
+    if len(point) != 3:
+        raise ValueError(f"parameter '{name}' must have 3 entries (x, y, z in mm) or be [0], got {point}")
+    return (point[0] * MM, point[1] * MM, point[2] * MM)
+
+
+def gcode_settings(values: Mapping[str, Any]) -> GCodeSettings:
+    """G-code front-end settings from the toolpath.* parameters."""
+    options: dict[str, Any] = {
+        "interpreter": values["toolpath.interpreter"],
+        "dialect": values["toolpath.dialect"],
+        "strict": values["toolpath.strict"],
+    }
+    offset, home = _point_mm(values, "toolpath.work_offset_mm"), _point_mm(values, "toolpath.machine_home_mm")
+    if offset is not None:
+        options["work_offsets"] = {"G54": WorkOffset(offset)}
+    if home is not None:
+        options["machine_home"] = home
+    if values["toolpath.tool_table"]:
+        options["tools"] = read_tool_table(_file(values["toolpath.tool_table"]))
+    return GCodeSettings(**options)
+
+
 def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
     """The tool path named by the toolpath.* parameters."""
     source = values["toolpath.source"]
@@ -140,13 +192,7 @@ def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
             raise ValueError(f"parameter 'toolpath.file' is required for toolpath.source = {source}")
         if source == "csv":
             return read_csv(_file(values["toolpath.file"]))
-        offset = values["toolpath.work_offset_mm"]
-        settings = (
-            GCodeSettings()
-            if offset in ([], [0.0])
-            else GCodeSettings(work_offsets={"G54": WorkOffset(tuple(v * MM for v in offset))})
-        )
-        return read_gcode(_file(values["toolpath.file"]), settings)
+        return read_gcode(_file(values["toolpath.file"]), gcode_settings(values))
     part = default_part()
     surface = part.surface if values["toolpath.surface"] == "default_part" else Plane(z0=float(part.origin[2]))
     centre = tuple(v * MM for v in values["toolpath.centre_mm"])
