@@ -1,12 +1,19 @@
 """Child process of the LinuxCNC front end: runs LinuxCNC's RS274/NGC interpreter (its `gcode` module) on one
 program and prints its canonical moves as JSON lines in the machine frame (mm, mm/min, s, rpm).
 
-Run by ``millbot_planner.linuxcnc`` only, never imported by it: the `gcode` module is a C extension that
+Run by ``millbot_planner.gcode_linuxcnc`` only, never imported by it: the `gcode` module is a C extension that
 segfaults when a canon callback is missing or returns the wrong type, so it runs in its own process and a crash
 is a reported error, not a dead planner. ``python -m millbot_planner.linuxcnc_child PROGRAM WORKDIR``; WORKDIR
 holds ``rs274ngc.var`` (parameters: work offsets, G28/G30 positions, in mm: a millimetre machine),
 ``tools.json`` ({tool number: [length, diameter]} in mm) and is the HOME of this process, where LinuxCNC's
 own ``rs274 -t`` writes the tool-data map (``.tool.mmap``) that the interpreter's T words read.
+
+Block state: the module reports the interpreter's modal state (spindle, path mode, feed mode) only when a line
+makes its first canon call, and then as it was *before* that line. So the program is interpreted with a comment
+line after every line (``marked``): its canon call reports the state *after* the line before it, which is the
+state that line's moves ran with (RS274/NGC executes spindle, feed and path-mode words before motion). A line's
+moves are held until then. Line numbers map back: original line i is line 2i − 1 of the marked program, and the
+interpreter reports an error in it as line 2i − 1 (executing) or 2i (reading): original line (L + 1) // 2.
 
 Records (one JSON object per line, ``l`` = the program's line number):
 ``{"k": "G0", "l", "p": [x, y, z], "s": signed rpm (+ M3, − M4, 0 off)}``,
@@ -14,7 +21,7 @@ Records (one JSON object per line, ``l`` = the program's line number):
 ``{"k": "arc", ..., "c": centre, "n": plane normal (the + side that counter-clockwise is seen from),
 "turns": signed turn count (+ ccw; |turns| − 1 extra full circles)}``, ``{"k": "dwell", "l", "t": s}``,
 ``{"k": "tool", "l"}`` (tool change: exact stop), ``{"k": "unsupported", "l", "what": text}`` (rotary axes,
-probing, inverse-time feed: the robot cannot do them) and last ``{"k": "end", "result", "line", "error"}``.
+probing: the robot cannot do them) and last ``{"k": "end", "result", "line", "error"}``.
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ from __future__ import annotations
 import ctypes
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -33,7 +41,8 @@ GCODE_MODULE_DIR = "/usr/lib/python3/dist-packages"  # Debian's linuxcnc-uspace
 UNIT_CODE, INIT_CODE = "G21", "G17 G40 G49 G54 G64 G80 G90 G94"
 PLANE_AXES = {1: (0, 1, 2), 2: (1, 2, 0), 3: (2, 0, 1)}  # canon plane XY, YZ, XZ → (first, second, normal) axis
 EXACT_STOP_MODES = (610, 611)  # G61, G61.1 (active G codes × 10)
-FEED_MODES = {930: "inverse-time feed (G93)", 950: "feed per revolution (G95)"}
+PER_REVOLUTION = 950  # G95: F is per spindle turn (G93 inverse time reaches the canon converted to units/min)
+MARKER = "(millbot: end of line)"
 
 
 class Canon:
@@ -52,13 +61,32 @@ class Canon:
         self.tool_offset_z = 0.0  # active tool length offset (G43) [in]
         self.tool_length = 0.0  # length of the tool in the spindle [mm]
         self.position = [0.0] * 9  # canon position (program coordinates) [in]
+        self.held: list[dict] = []  # this line's records, until the state after the line is known
 
-    def emit(self, kind: str, **fields) -> None:
-        print(json.dumps({"k": kind, "l": self.line, **fields}), flush=False)
+    def hold(self, kind: str, **fields) -> None:
+        self.held.append({"k": kind, "l": self.line, **fields})
+
+    def release(self, state) -> None:
+        """Print the held records with the spindle, feed and path mode of ``state`` (the state after their line)."""
+        rpm = {3: 1.0, 4: -1.0}.get(state.spindle, 0.0) * state.speed if state is not None else 0.0
+        per_revolution = state is not None and state.feed_mode == PER_REVOLUTION
+        exact = state is not None and state.path_mode in EXACT_STOP_MODES
+        for record in self.held:
+            record["s"] = rpm * record.pop("spindle", 1.0)
+            if "f" in record:
+                record["f"] *= abs(rpm) if per_revolution else 1.0
+                record["x"] = record.get("x", False) or exact
+            print(json.dumps(record), flush=False)
+        self.held.clear()
 
     # --- state ---
     def next_line(self, state) -> None:
-        self.line, self.state = state.sequence_number, state
+        if state.sequence_number % 2 == 0:  # a marker line: ``state`` is the state after the line before it
+            self.release(state)
+        else:
+            self.release(self.state)
+            self.line = (state.sequence_number + 1) // 2
+        self.state = state
 
     def set_g5x_offset(self, index, *offsets) -> None:
         self.g5x = list(offsets) + [0.0] * (9 - len(offsets))
@@ -83,7 +111,7 @@ class Canon:
 
     def change_tool(self, tool) -> None:
         self.tool_length = self.tools.get(tool, (0.0, 0.0))[0]
-        self.emit("tool")
+        self.hold("tool")
 
     def get_tool(self, pocket):
         length, diameter = self.tools.get(pocket, (0.0, 0.0))
@@ -126,40 +154,28 @@ class Canon:
             (z + self.g5x[2]) * INCH_MM - self.tool_length,
         ]
 
-    def spindle_rpm(self) -> float:
-        state = self.state
-        return {3: 1.0, 4: -1.0}.get(state.spindle, 0.0) * state.speed if state is not None else 0.0
-
-    def exact_stop(self) -> bool:
-        return self.state is not None and self.state.path_mode in EXACT_STOP_MODES
-
     def check_move(self, axes) -> bool:
         rotary = [name for name, before, after in zip("ABCUVW", self.position[3:], axes[3:]) if after != before]
         self.position = list(axes)
         if rotary:
-            self.emit("unsupported", what=f"rotary/extra axis {', '.join(rotary)} moves (the robot path is X, Y, Z)")
-        mode = self.state.feed_mode if self.state is not None else 940
-        return not rotary and mode not in FEED_MODES
+            self.hold("unsupported", what=f"rotary/extra axis {', '.join(rotary)} moves (the robot path is X, Y, Z)")
+        return not rotary
 
     def straight_traverse(self, *axes) -> None:
         if self.check_move(axes):
-            self.emit("G0", p=self.machine(*axes[:3]), s=self.spindle_rpm())
+            self.hold("G0", p=self.machine(*axes[:3]))
 
     def straight_feed(self, *axes) -> None:
-        if not self.check_move(axes):
-            mode = self.state.feed_mode if self.state is not None else 940
-            if mode in FEED_MODES:
-                self.emit("unsupported", what=FEED_MODES[mode])
-            return
-        self.emit("G1", p=self.machine(*axes[:3]), f=self.feed * INCH_MM, s=self.spindle_rpm(), x=self.exact_stop())
+        if self.check_move(axes):
+            self.hold("G1", p=self.machine(*axes[:3]), f=self.feed * INCH_MM)
 
     def straight_probe(self, *axes) -> None:
-        self.emit("unsupported", what="probing (G38.x): the robot has no probe input")
+        self.hold("unsupported", what="probing (G38.x): the robot has no probe input")
 
     def rigid_tap(self, x, y, z, *rest) -> None:
         start = self.machine(*self.position[:3])
-        self.emit("G1", p=self.machine(x, y, z), f=self.feed * INCH_MM, s=self.spindle_rpm(), x=True)
-        self.emit("G1", p=start, f=self.feed * INCH_MM, s=-self.spindle_rpm(), x=True)
+        self.hold("G1", p=self.machine(x, y, z), f=self.feed * INCH_MM, x=True)
+        self.hold("G1", p=start, f=self.feed * INCH_MM, x=True, spindle=-1.0)  # out with the spindle reversed
 
     def arc_feed(self, first_end, second_end, first_centre, second_centre, turns, normal_end, *rest) -> None:
         first, second, normal = PLANE_AXES[self.plane]
@@ -171,19 +187,22 @@ class Canon:
         axis = [0.0, 0.0, 0.0]
         axis[normal] = 1.0
         cos, sin = self.rotation
-        self.emit(
+        self.hold(
             "arc",
             p=self.machine(*end),
             c=self.machine(*centre),
             n=[axis[0] * cos - axis[1] * sin, axis[0] * sin + axis[1] * cos, axis[2]],
             turns=int(turns),
             f=self.feed * INCH_MM,
-            s=self.spindle_rpm(),
-            x=self.exact_stop(),
         )
 
     def dwell(self, seconds) -> None:
-        self.emit("dwell", t=seconds)
+        self.hold("dwell", t=seconds)
+
+
+def original_line(marked_line: int) -> int:
+    """Line of the program of a line number the interpreter reports for the marked program (module docstring)."""
+    return (marked_line + 1) // 2
 
 
 def main(program: str, workdir: str) -> int:
@@ -208,10 +227,16 @@ def main(program: str, workdir: str) -> int:
 
     if ctypes.CDLL("libtooldata.so.0")._Z14tool_mmap_userv() != 0:  # tool_mmap_user(): attach to that map
         raise RuntimeError("cannot attach to LinuxCNC's tool-data map")
+    marked = work / "marked.ngc"
+    marked.write_text("".join(f"{line}\n{MARKER}\n" for line in Path(program).read_text().splitlines()))
     canon = Canon(work, tools)
-    result, line = gcode.parse(program, canon, UNIT_CODE, INIT_CODE)
-    error = gcode.strerror(result) if result > gcode.MIN_ERROR else None
-    print(json.dumps({"k": "end", "result": result, "line": line, "error": error}), flush=True)
+    result, line = gcode.parse(str(marked), canon, UNIT_CODE, INIT_CODE)
+    canon.release(canon.state)
+    error = None
+    if result > gcode.MIN_ERROR:
+        error = re.sub(r"line: (\d+)", lambda m: f"line: {original_line(int(m.group(1)))}", gcode.strerror(result))
+        error = error.replace(str(marked), program)
+    print(json.dumps({"k": "end", "result": result, "line": original_line(line), "error": error}), flush=True)
     return 0
 
 
