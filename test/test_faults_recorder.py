@@ -26,6 +26,7 @@ from millbot_bringup.recording import Recorder
 from millbot_bringup.runner import node_command
 from millbot_common.messages import (
     encode_clock,
+    encode_controller_state,
     encode_generalized_force,
     encode_joint_states,
     encode_path,
@@ -274,6 +275,31 @@ def test_a_plant_stream_that_skipped_a_step_leaves_the_bag_incomplete_and_says_w
     assert recorder.done
     assert recorder.close() == "finished, but /joint_states (3 of 4 steps) did not arrive completely"
     assert bagio.recover(tmp_path / "gap").metadata[bagio.COMPLETE_KEY] == "false"
+
+
+def test_at_the_end_the_recorder_waits_for_controller_states_behind_the_commands(tmp_path: Path) -> None:
+    """The controller publishes a command and a state per answer: a stream with fewer stamps than the other lacks
+    samples (seen in a clean-clone `make test`: all commands but 1,750 of 4,001 states), so the bag waits for them."""
+    now = [0.0]
+    recorder = recorder_with_plan(tmp_path / "answers", now)
+    stamps = np.arange(3) * 1_000_000
+    for topic, raws in plant_streams(stamps, 3).items():
+        for raw in raws:
+            recorder.on_message(topic, raw)
+    zeros = np.zeros((3, 1))
+    for raw in encode_joint_states(stamps, ["j"], zeros, zeros, zeros, frame_id="fuzzy"):
+        recorder.on_message("/millbot/command", raw)
+    states = encode_controller_state(stamps / 1e9, np.zeros((3, 9, 1)))
+    recorder.on_message("/millbot/controller_state", states[0])  # the states of steps 1 and 2 are still in flight
+    recorder.on_message("/millbot/plant_status", encode_string("{state: finished, step: 2, message: done}"))
+    assert recorder.missing_at_end() == ["/millbot/controller_state (1 of 3 answers)"]
+    now[0] += 1.0
+    assert not recorder.done
+    for raw in states[1:]:
+        recorder.on_message("/millbot/controller_state", raw)
+    assert recorder.missing_at_end() == []
+    now[0] += 0.5
+    assert recorder.done and recorder.close() == "finished"
 
 
 def test_a_recorder_paused_for_seconds_mid_run_loses_no_message(ros_graph: RosGraph, tmp_path: Path) -> None:

@@ -17,7 +17,10 @@ stamp: the plan is transient local and reaches a recorder whose DDS discovery of
 matched; samples lost in transport are repaired after the writer's next heartbeat (Fast DDS default: 3 s).
 What is still missing after that wait is named in the stop reason and the bag is marked incomplete; so is a
 plant stream with fewer distinct stamps than the steps the plant reported (a sample that fell out of a
-STREAM_DEPTH history before the recorder took it).
+STREAM_DEPTH history before the recorder took it), and so is, once the plant finished, one of the controller's
+streams (/millbot/command, /millbot/controller_state: one of each per answered state) with fewer distinct stamps
+than the other (seen once in a clean-clone `make test` under load: a recorder stopped for 3 s had all commands
+but 1,750 of 4,001 controller states when it closed 0.5 s after the plant's end, before the repair came).
 
 With ``data_timeout_s`` > 0 the recording also ends when the stamped streams have started and then nothing
 at all has arrived for that long while the plant has not reported its end (the plant is gone): stop
@@ -35,7 +38,14 @@ from pathlib import Path
 import yaml
 
 from millbot_common import cdr
-from millbot_common.messages import PLANT_STREAMS, TOPIC_BY_NAME, Topic, decode_string, message_time_ns
+from millbot_common.messages import (
+    CONTROLLER_STREAMS,
+    PLANT_STREAMS,
+    TOPIC_BY_NAME,
+    Topic,
+    decode_string,
+    message_time_ns,
+)
 from millbot_common.plan_info import PlanInfo
 
 from .bag_writer import BagWriter
@@ -162,7 +172,8 @@ class Recorder:
 
     def missing_at_end(self) -> list[str]:
         """Plan topics not recorded yet, and plant streams that lack steps: newest stamp older than the newest seen,
-        or, once the plant finished, fewer distinct stamps than its steps 0..step (a sample lost on the way)."""
+        or, once the plant finished, fewer distinct stamps than its steps 0..step (a sample lost on the way); then
+        a controller stream with fewer distinct stamps than the other (one command and one state per answer)."""
         finished = (self.end_state or {}).get("state") == "finished"
         steps = (self.end_state or {}).get("step")
         lacking = []
@@ -172,6 +183,10 @@ class Recorder:
                 lacking.append(topic)
             elif finished and isinstance(steps, int) and count < steps + 1:
                 lacking.append(f"{topic} ({count} of {steps + 1} steps)")
+        answers = {topic: self.steps_by_topic.get(topic, 0) for topic in CONTROLLER_STREAMS}
+        most = max(answers.values())
+        if finished:
+            lacking += [f"{topic} ({count} of {most} answers)" for topic, count in answers.items() if count < most]
         return self.plan_missing() + lacking
 
     def close(self) -> str:

@@ -70,6 +70,8 @@ class Topic:
 
 PLANT_STREAMS = (Topic.CLOCK, Topic.JOINT_STATES, Topic.CUTTING_WRENCH, Topic.GENERALIZED_FORCE)
 """The plant's stamped streams: one message per step each."""
+CONTROLLER_STREAMS = (Topic.COMMAND, Topic.CONTROLLER_STATE)
+"""The controller's stamped streams: one message of each per answered state."""
 
 TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec(Topic.CLOCK, "rosgraph_msgs/msg/Clock", False, "clock"),
