@@ -37,6 +37,11 @@ def _plan(args: argparse.Namespace) -> int:
             "flutes": args.flutes,
             "feed_per_tooth_mm": args.feed_per_tooth_mm,
             "redundancy.tool_spin": args.tool_spin,
+            "toolpath.interpreter": args.interpreter,
+            "toolpath.dialect": args.dialect,
+            "toolpath.strict": args.strict,
+            "toolpath.tool_table": args.tool_table,
+            **({"toolpath.machine_home_mm": args.machine_home_mm} if args.machine_home_mm else {}),
             **({"toolpath.file": args.toolpath} if source != "default" else {}),
         },
         "millbot plan",
@@ -188,6 +193,27 @@ def parser() -> argparse.ArgumentParser:
         choices=("tangent", "fixed"),
         default="tangent",
         help="tool frame about its axis: on the path tangent (seed 002) or at a fixed heading",
+    )
+    plan.add_argument(
+        "--interpreter",
+        choices=("linuxcnc", "builtin"),
+        default="linuxcnc",
+        help="G-code interpreter: LinuxCNC's reference RS274/NGC interpreter, or the built-in strict subset",
+    )
+    plan.add_argument(
+        "--dialect",
+        choices=("rs274ngc", "fanuc"),
+        default="rs274ngc",
+        help="G-code dialect: fanuc bridges Fanuc behaviour LinuxCNC rejects (README, G-code)",
+    )
+    plan.add_argument("--strict", action="store_true", help="refuse feed moves with the spindle stopped (air cuts)")
+    plan.add_argument("--tool-table", default="", help="LinuxCNC tool table (T, Z length, D diameter; mm)")
+    plan.add_argument(
+        "--machine-home-mm",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        help="machine home (G28, G53 zero) in the jig frame [mm]; default 50 mm above the part's program zero",
     )
     plan.set_defaults(func=_plan)
     for name, func, text in (
