@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 import yaml
 
+from millbot_common.parameters import read_parameters_file
 from millbot_fuzzy_ctrl.laws import FuzzyLaw, InverseDynamicsPD, PDGains
 from millbot_fuzzy_ctrl.parameters import (
     PARAMETER_SCHEMA,
     ParameterError,
     load_parameters_file,
     parse_parameters,
-    read_parameters_file,
 )
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "controllers"
@@ -149,7 +149,7 @@ def test_nested_and_wildcard_sections_flatten_like_dotted_names(tmp_path):
         f"      e_range: {TABLE_6['e_range']}\n      de_range: {TABLE_6['de_range']}\n"
         f"      u_range: {[float(v) for v in TABLE_6['u_range']]}\n"
     )
-    values, lines = read_parameters_file(path)
+    values, lines = read_parameters_file(path, "controller")
     assert lines["controller.type"] == 8 and lines["controller.blend_time"] == 4
     assert load_parameters_file(path).blend_time == 0.2
 
@@ -183,7 +183,9 @@ def test_build_makes_the_law_and_requires_a_predictor_for_coefficients():
 def test_schema_is_complete_for_every_law():
     assert {spec.ros_type for spec in PARAMETER_SCHEMA.values()} <= {"string", "double", "double_array"}
     required = {
-        kind: sorted(s.name for s in PARAMETER_SCHEMA.values() if s.required and kind in s.laws)
+        kind: sorted(
+            s.name for s in PARAMETER_SCHEMA.values() if s.required and s.name in PARAMETER_SCHEMA.used_by(kind)
+        )
         for kind in ("id_pd", "id_pid", "fuzzy", "fuzzy_pid")
     }
     assert required["id_pd"] == ["controller.kp", "controller.kv", "controller.type"]

@@ -17,11 +17,11 @@ from typing import Any, Sequence
 import yaml
 
 from millbot_common.config_lookup import resolve_config
-from millbot_common.parameters import ParameterError, validate
+from millbot_common.parameters import ParameterError, read_parameters_file, validate
 from millbot_cutting import PRESETS, EndMill
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
-from millbot_fuzzy_ctrl.parameters import parse_parameters, read_parameters_file
+from millbot_fuzzy_ctrl.parameters import parse_parameters
 from millbot_planner.planner_config import PLANNER_SCHEMA, check_plan_rate
 
 
@@ -226,19 +226,23 @@ def _expand(data: dict, source: str, label: str, settings: tuple[str, ...]) -> S
         else resolve_config("millbot_fuzzy_ctrl", controller_file)
     )
     try:
-        n_joints = load_robot(robot).n_joints
+        joint_names = load_robot(robot).joint_names
     except ValueError as exc:
         raise _fail(label, "scenario.robot", str(exc)) from exc
-    controller_values, lines = read_parameters_file(controller_path)
+    controller_values, lines = read_parameters_file(controller_path, "controller")
     overrides = _section(data, "controller_overrides", label)
     controller = {**controller_values, **overrides}
     parse_parameters(
-        controller_values, n_joints, source=str(controller_path), lines=lines, base_dir=controller_path.parent
+        controller_values,
+        joint_names=joint_names,
+        source=str(controller_path),
+        lines=lines,
+        base_dir=controller_path.parent,
     )
     if overrides:  # a bad override is the scenario's fault, not the controller file's
         parse_parameters(
             controller,
-            n_joints,
+            joint_names=joint_names,
             source=f"{label}: scenario.controller_overrides on {controller_path.name}",
             base_dir=controller_path.parent,
         )
@@ -254,7 +258,7 @@ def _expand(data: dict, source: str, label: str, settings: tuple[str, ...]) -> S
         "plant": validate(PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA, plant, where("plant")),
         "controller": controller,
     }
-    check_joint_vectors(node_parameters["plant"], n_joints, where("plant"))
+    check_joint_vectors(node_parameters["plant"], len(joint_names), where("plant"))
     try:
         check_plan_rate(node_parameters["planner"]["plan_rate"], node_parameters["planner"]["control_rate"])
     except ValueError as exc:

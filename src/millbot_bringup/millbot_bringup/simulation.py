@@ -75,7 +75,7 @@ def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None) -> 
     plant = PlantRun(robot, params["plant"], PlanSummary.from_info(trajectory.q[0], trajectory.qd[0], info))
     controller_robot = load_robot(params["controller"]["robot"])  # its own Pinocchio Data, as in the node graph
     controller_values = params["controller"]
-    config = parse_parameters(controller_values, robot.n_joints, source=scenario.controller_file)
+    config = parse_parameters(controller_values, joint_names=robot.joint_names, source=scenario.controller_file)
     controller = ControllerRun(controller_robot, config, trajectory, controller_values, info)
     steps, n = plant.n_steps + 1, robot.n_joints
     series = {name: np.zeros((steps, n)) for name in ("q", "qd", "applied", "command", "q_d", "qd_d", "force")}

@@ -26,13 +26,13 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from millbot_common.messages import NANOSECONDS, TOPIC_BY_NAME
-from millbot_common.parameters import Parameter, ParameterError, validate
+from millbot_common.parameters import Parameter, ParameterError, at_least, validate
 
 WAIT_FOR_RECORDERS = Parameter(
     "wait_for_recorders",
     0,
     "hold step 0 until this many 'recorder' nodes subscribe to every stream topic",
-    lambda v: None if v >= 0 else "must be >= 0",
+    at_least(0),
 )  # of the plant and the controller (`recorders_subscribed`)
 
 

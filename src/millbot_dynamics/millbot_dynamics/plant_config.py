@@ -10,7 +10,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from millbot_common.parameters import Parameter, ParameterError, non_negative, one_of, positive
+from millbot_common.parameters import Parameter, ParameterError, at_least, non_negative, one_of, positive
 from millbot_common.units import MM
 from millbot_cutting import BallEndMill, Coefficients, Cut, EndMill
 from millbot_cutting.disturbance import Disturbance, RecordedWrench
@@ -27,7 +27,7 @@ PLANT_SCHEMA = (
         one_of("lockstep", "realtime"),
     ),
     Parameter("control_rate", 1000.0, "control rate in Hz", positive),
-    Parameter("substeps", 1, "RK4 substeps per control period", lambda v: None if v >= 1 else "must be >= 1"),
+    Parameter("substeps", 1, "RK4 substeps per control period", at_least(1)),
     Parameter("duration", 0.0, "simulated time in s (0: the whole plan)", non_negative),
     Parameter("command_timeout", 0.005, "realtime: command age (s) that triggers the safe reaction", positive),
     Parameter(
@@ -49,7 +49,7 @@ CUTTING_SCHEMA = (
     Parameter("cutting.enabled", True, "apply the cutting load while the plan cuts"),
     Parameter("cutting.tool", "end_mill", "end_mill or ball_end_mill", one_of("end_mill", "ball_end_mill")),
     Parameter("cutting.diameter_mm", 20.0, "tool diameter D (mm)", positive),
-    Parameter("cutting.flutes", 4, "number of flutes Z", lambda v: None if v >= 1 else "must be >= 1"),
+    Parameter("cutting.flutes", 4, "number of flutes Z", at_least(1)),
     Parameter("cutting.helix_deg", 30.0, "helix angle (deg; seed 000 gives none: 30 assumed)", non_negative),
     Parameter("cutting.radial_width_mm", 2.2, "radial width of cut B (mm)", positive),
     Parameter("cutting.axial_depth_mm", 15.0, "axial depth of cut h (mm)", positive),
@@ -68,7 +68,7 @@ DISTURBANCE_SCHEMA = (
     Parameter(
         "disturbance.noise_fraction", 0.0, "seeded multiplicative noise 1 + f·U(0,1) (seed 000 §6.3: 0.5)", non_negative
     ),
-    Parameter("disturbance.seed", 0, "noise seed", lambda v: None if v >= 0 else "must be >= 0"),
+    Parameter("disturbance.seed", 0, "noise seed", at_least(0)),
     Parameter(
         "disturbance.noise_period",
         0.001,

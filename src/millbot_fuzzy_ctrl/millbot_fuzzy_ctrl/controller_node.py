@@ -30,7 +30,7 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
 from millbot_common.messages import ControllerStepMessages, Topic
-from millbot_common.parameters import Parameter, positive
+from millbot_common.parameters import Parameter, ParameterError, positive, read_parameters_file
 from millbot_common.plan_info import PlanInfo
 from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
@@ -45,8 +45,8 @@ from millbot_dynamics.model import load_robot
 from millbot_dynamics.plant_config import CUTTING_SCHEMA
 from millbot_dynamics.trajectory import JointWaypoints, StreamedTrajectory
 
-from .controller_run import ControllerRun, relevant_parameters
-from .parameters import PARAMETER_SCHEMA, ParameterError, parse_parameters, read_parameters_file
+from .controller_run import ControllerRun
+from .parameters import PARAMETER_SCHEMA, parse_parameters
 
 NODE_SCHEMA = (
     (
@@ -75,16 +75,18 @@ class ControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("controller")
-        descriptor = ParameterDescriptor(dynamic_typing=True)
-        for name in PARAMETER_SCHEMA:  # unset (None) unless the params file sets it; defaults live in the schema
-            self.declare_parameter(name, None, descriptor)
+        # unset (None) unless the params file sets them; defaults live in the schema. The file's by-name entries
+        # (controller.kp.joint_1) are declared as they are, for the schema to judge their joint names.
+        self.controller_names: list[str] = []
+        self.declare_controller([*PARAMETER_SCHEMA, *filter(PARAMETER_SCHEMA.base_name, self._parameter_overrides)])
         self.values = read_parameters(self, NODE_SCHEMA)
         self.robot = load_robot(self.values["robot"])
+        self.declare_controller(PARAMETER_SCHEMA.joint_entries(self.robot.joint_names))  # settable by joint name
         file, lines = params_file_lines(self.get_name())
         try:
             self.config = parse_parameters(
                 self.controller_parameters(),
-                self.robot.n_joints,
+                joint_names=self.robot.joint_names,
                 source=file,
                 lines=lines,
                 base_dir=Path(file).parent if file else None,
@@ -113,10 +115,18 @@ class ControllerNode(Node):
         self.create_timer(0.2, self.on_watchdog)
         self.get_logger().info(f"law {self.config.kind} on {self.values['robot']} ({self.robot.n_joints} joints)")
 
+    def declare_controller(self, names: list[str]) -> None:
+        """Declare the controller.* parameters ``names`` not declared yet, without a value (dynamic type)."""
+        descriptor = ParameterDescriptor(dynamic_typing=True)
+        for name in names:
+            if not self.has_parameter(name):
+                self.declare_parameter(name, None, descriptor)
+                self.controller_names.append(name)
+
     def controller_parameters(self, changes: dict | None = None) -> dict:
-        flat = {name: self.get_parameter(name).value for name in PARAMETER_SCHEMA}
+        flat = {name: self.get_parameter(name).value for name in self.controller_names}
         return (
-            relevant_parameters({**flat, **(changes or {})})
+            PARAMETER_SCHEMA.used({**flat, **(changes or {})})
             if changes
             else {k: v for k, v in flat.items() if v is not None}
         )
@@ -194,7 +204,7 @@ class ControllerNode(Node):
             return SetParametersResult(successful=True)
         try:
             config = parse_parameters(
-                self.controller_parameters(changes), self.robot.n_joints, source="parameter change"
+                self.controller_parameters(changes), joint_names=self.robot.joint_names, source="parameter change"
             )
         except (ParameterError, ValueError) as exc:
             self.get_logger().warn(f"rejected parameter change, law unchanged: {exc}")

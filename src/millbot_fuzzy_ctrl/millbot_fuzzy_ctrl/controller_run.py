@@ -19,19 +19,9 @@ from millbot_dynamics.plant_config import cutting_setup
 from millbot_dynamics.trajectory import JointWaypoints, StreamedTrajectory
 
 from .laws import BumplessSwitch, JointReference, MeasuredState
-from .parameters import PARAMETER_SCHEMA, ControllerConfig
+from .parameters import ControllerConfig
 
 STATE_ROWS = len(CONTROLLER_STATE_ROWS)  # e, ė, u, τ_d, μ_NB..μ_PB (the /millbot/controller_state layout)
-
-
-def relevant_parameters(flat: Mapping[str, Any]) -> dict[str, Any]:
-    """The controller.* entries that the chosen controller.type uses (for a runtime swap of the law)."""
-    kind = flat.get("controller.type")
-    return {
-        k: v
-        for k, v in flat.items()
-        if k in PARAMETER_SCHEMA and v is not None and (kind in PARAMETER_SCHEMA[k].laws or k == "controller.type")
-    }
 
 
 class ControllerRun:

@@ -15,24 +15,35 @@ section applies to every node, as in ROS 2).  Rules:
 * an unknown ``controller.*`` name is an error, and so is a name that ``controller.type`` does not
   use (a fuzzy file that carries a cutting-coefficient set is rejected: that law never sees one);
 * a value of None means "not set" (a ROS parameter declared without a value);
-* arrays have one entry per joint; gains and domain half-widths must be positive and finite.
+* arrays have one entry per joint, as a list in the robot's joint order or by joint name
+  (``controller.kp.joint_1: 22500.0`` …, or nested ``controller.kp: {joint_1: 22500.0, …}``), every
+  joint of the robot model once; gains and domain half-widths must be positive and finite.
 
-Every error is a ParameterError (a ValueError) naming the parameter, and the file and line when the
-parameters come from a file.  ``PARAMETER_SCHEMA`` lists each name with its ROS type so a node can
-declare the parameters and hand their values to ``parse_parameters``.
+``PARAMETER_SCHEMA`` declares each name with the common building blocks (millbot_common.parameters);
+this module adds only the law-specific rules: which names each ``controller.type`` uses, the joints of
+``controller.robot`` and the coefficient-file lookup. Every error is a ParameterError naming the
+parameter, and the file and line when the parameters come from a file.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from millbot_common.parameters import ParameterError  # one error type for every schema
+from millbot_common.parameters import (
+    Parameter,
+    ParameterError,
+    Schema,
+    Source,
+    at_least,
+    greater_than,
+    one_of,
+    positive,
+    read_parameters_file,
+)
+from millbot_dynamics.description import load_description
 from millbot_fuzzy_ctrl.laws import (
     ControlLaw,
     CuttingLoadPredictor,
@@ -43,111 +54,68 @@ from millbot_fuzzy_ctrl.laws import (
     PIDGains,
     RobotDynamics,
     make_law,
-    positive_vector,
 )
 
 PREFIX = "controller."
-ROBOT_JOINTS: dict[str, int] = {"robot6": 6, "robot8": 8}
-"""Joint counts of the two robots (seed 004: 6-DOF arm; seed 000: arm + 2-DOF platform)."""
+ROBOTS = ("robot6", "robot8")
+"""The two robots (seed 004: 6-DOF arm; seed 000: arm + 2-DOF platform); their joint names are the model's."""
 NAMED_COEFFICIENTS = ("case1", "case2")
 """Seed 000 Table 5 coefficient sets known to millbot_cutting.Coefficients.named."""
 
 ID_LAWS = ("id_pd", "id_pid")
-FUZZY_LAWS = ("fuzzy", "fuzzy_pid")
-PID_LAWS = ("id_pid", "fuzzy_pid")
-ALL_LAWS = ID_LAWS + FUZZY_LAWS
+PID_NAMES = ("controller.kp", "controller.kv", "controller.ki", "controller.i_clamp")
+FUZZY_NAMES = ("controller.e_range", "controller.de_range", "controller.u_range", "controller.u_scale")
+LAW_PARAMETERS: dict[str, tuple[str, ...]] = {
+    "id_pd": ("controller.kp", "controller.kv", "controller.cutting_coefficients"),
+    "id_pid": PID_NAMES + ("controller.cutting_coefficients",),
+    "fuzzy": FUZZY_NAMES,
+    "fuzzy_pid": FUZZY_NAMES + PID_NAMES,
+}
+"""The parameters each controller.type uses besides controller.type, controller.robot and controller.blend_time."""
 
 
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One controller parameter: ROS type, the laws that use it, whether they require it, default."""
-
-    name: str
-    ros_type: str  # "string" | "double" | "double_array"
-    laws: tuple[str, ...]
-    required: bool
-    description: str
-    default: Any = None
+def _gains(name: str, description: str) -> Parameter:
+    """A required per-joint array of positive finite numbers (as a list or by joint name)."""
+    return Parameter(name, None, description, positive, type="double_array", required=True, per_joint=True)
 
 
-PARAMETER_SCHEMA: dict[str, ParameterSpec] = {
-    spec.name: spec
-    for spec in (
-        ParameterSpec(
+PARAMETER_SCHEMA = Schema(
+    (
+        Parameter(
             "controller.type",
-            "string",
-            ALL_LAWS,
-            True,
+            None,
             "control law: id_pd | id_pid (seed 000 §4, seed 004 §IV) | fuzzy | fuzzy_pid (seed 000 §5)",
+            type="string",
+            required=True,
         ),
-        ParameterSpec(
+        Parameter(
             "controller.robot",
-            "string",
-            ALL_LAWS,
-            False,
-            "robot6 | robot8; fixes the joint count the arrays are checked against",
+            None,
+            "robot6 | robot8; fixes the joints the per-joint arrays are checked against",
+            one_of(*ROBOTS),
+            type="string",
         ),
-        ParameterSpec(
-            "controller.kp",
-            "double_array",
-            ID_LAWS + ("fuzzy_pid",),
-            True,
-            "K_P diagonal (1/s²), seed 000 Eq. 46, seed 004 Eq. 34",
-        ),
-        ParameterSpec(
-            "controller.kv",
-            "double_array",
-            ID_LAWS + ("fuzzy_pid",),
-            True,
-            "K_V diagonal (1/s), seed 000 Eq. 47, seed 004 Eq. 35",
-        ),
-        ParameterSpec("controller.ki", "double_array", PID_LAWS, True, "K_I diagonal (1/s³)"),
-        ParameterSpec(
-            "controller.i_clamp", "double_array", PID_LAWS, True, "anti-windup: |K_I ∫e dt| ≤ i_clamp (rad/s² | m/s²)"
-        ),
-        ParameterSpec(
-            "controller.e_range",
-            "double_array",
-            FUZZY_LAWS,
-            True,
-            "position-error domain half-widths (rad | m), seed 000 Table 6",
-        ),
-        ParameterSpec(
-            "controller.de_range",
-            "double_array",
-            FUZZY_LAWS,
-            True,
-            "velocity-error domain half-widths (rad/s | m/s), seed 000 Table 6",
-        ),
-        ParameterSpec(
-            "controller.u_range",
-            "double_array",
-            FUZZY_LAWS,
-            True,
-            "torque-adjustment domain half-widths (N·m | N), seed 000 Table 6",
-        ),
-        ParameterSpec(
-            "controller.u_scale", "double", FUZZY_LAWS, False, "output-domain scale factor (seed 000 §6.3: ×3, ×5)", 1.0
-        ),
-        ParameterSpec(
+        _gains("controller.kp", "K_P diagonal (1/s²), seed 000 Eq. 46, seed 004 Eq. 34"),
+        _gains("controller.kv", "K_V diagonal (1/s), seed 000 Eq. 47, seed 004 Eq. 35"),
+        _gains("controller.ki", "K_I diagonal (1/s³)"),
+        _gains("controller.i_clamp", "anti-windup: |K_I ∫e dt| ≤ i_clamp (rad/s² | m/s²)"),
+        _gains("controller.e_range", "position-error domain half-widths (rad | m), seed 000 Table 6"),
+        _gains("controller.de_range", "velocity-error domain half-widths (rad/s | m/s), seed 000 Table 6"),
+        _gains("controller.u_range", "torque-adjustment domain half-widths (N·m | N), seed 000 Table 6"),
+        Parameter("controller.u_scale", 1.0, "output-domain scale factor (seed 000 §6.3: ×3, ×5)", greater_than(0.0)),
+        Parameter(
             "controller.cutting_coefficients",
-            "string",
-            ID_LAWS,
-            False,
+            "none",
             "cutting-force prediction Q̂: case1 | case2 (seed 000 Table 5) | none | path to a "
             "millbot_cutting coefficient YAML (relative to the params file)",
-            "none",
         ),
-        ParameterSpec(
-            "controller.blend_time",
-            "double",
-            ALL_LAWS,
-            False,
-            "bumpless-switch blend window (s); 0 = hard switch",
-            0.05,
-        ),
-    )
-}
+        Parameter("controller.blend_time", 0.05, "bumpless-switch blend window (s); 0 = hard switch", at_least(0.0)),
+    ),
+    selector="controller.type",
+    uses=LAW_PARAMETERS,
+    labelled=True,
+)
+"""The controller.* parameters: ROS type, default, description, check; per-joint arrays by position or name."""
 
 
 @dataclass(frozen=True)
@@ -171,64 +139,21 @@ class ControllerConfig:
         return make_law(self.kind, model, self.parameters, cutting_load)
 
 
-class _Source:
-    """Where parameters came from, for error messages: file name and per-key line numbers."""
-
-    def __init__(self, name: str | None = None, lines: Mapping[str, int] | None = None) -> None:
-        self.name, self.lines = name, dict(lines or {})
-
-    def error(self, key: str, problem: str) -> ParameterError:
-        where = (
-            "" if self.name is None else (f"{self.name}:{self.lines[key]}: " if key in self.lines else f"{self.name}: ")
-        )
-        return ParameterError(f"{where}parameter '{key}': {problem}")
-
-
-def _string(source: _Source, key: str, value: Any, choices: tuple[str, ...] | None = None) -> str:
-    if not isinstance(value, str):
-        raise source.error(key, f"expected a string, got {value!r}")
-    if choices is not None and value not in choices:
-        raise source.error(key, f"unknown value {value!r}; expected one of {list(choices)}")
-    return value
-
-
-def _double(
-    source: _Source, key: str, value: Any, minimum_exclusive: float | None = 0.0, minimum_inclusive: float | None = None
-) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise source.error(key, f"expected a finite number, got {value!r}")
-    if minimum_exclusive is not None and not value > minimum_exclusive:
-        raise source.error(key, f"must be > {minimum_exclusive}, got {value!r}")
-    if minimum_inclusive is not None and not value >= minimum_inclusive:
-        raise source.error(key, f"must be >= {minimum_inclusive}, got {value!r}")
-    return float(value)
-
-
-def _array(source: _Source, key: str, value: Any, n_joints: int | None):
-    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__"):
-        raise source.error(key, f"expected a list of numbers (one per joint), got {value!r}")
-    if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
-        raise source.error(key, f"expected a list of numbers, got {list(value)!r}")
-    try:
-        return positive_vector("value", value, n_joints)
-    except ValueError as exc:
-        raise source.error(key, str(exc).removeprefix("value: ")) from None
-
-
-def _coefficients(source: _Source, key: str, value: Any, base_dir: Path | None) -> str | None:
-    name = _string(source, key, value)
-    if name == "none":
+def _coefficients(source: Source, value: str, base_dir: Path | None) -> str | None:
+    key = "controller.cutting_coefficients"
+    if value == "none":
         return None
-    if name in NAMED_COEFFICIENTS:
-        return name
-    path = Path(name)
+    if value in NAMED_COEFFICIENTS:
+        return value
+    path = Path(value)
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
     if not path.is_file():
-        raise source.error(
+        raise PARAMETER_SCHEMA.error(
+            source,
             key,
             f"expected one of {[*NAMED_COEFFICIENTS, 'none']} or an existing coefficient "
-            f"file, got {name!r} (looked for {path})",
+            f"file, got {value!r} (looked for {path})",
         )
     return str(path.resolve())
 
@@ -237,63 +162,44 @@ def parse_parameters(
     flat: Mapping[str, Any],
     n_joints: int | None = None,
     *,
+    joint_names: Sequence[str] | None = None,
     source: str | None = None,
     lines: Mapping[str, int] | None = None,
     base_dir: str | Path | None = None,
 ) -> ControllerConfig:
     """Validate flat ``controller.*`` parameters and build the typed configuration.
 
-    ``n_joints`` (e.g. the robot model's) fixes the array lengths; otherwise ``controller.robot`` does,
-    otherwise the first array's length.  ``source``/``lines`` only enrich error messages; relative
-    coefficient paths are resolved against ``base_dir``.
+    ``joint_names`` (the robot model's) or only ``n_joints`` fix the per-joint arrays; otherwise
+    ``controller.robot`` does, otherwise the first array's length (and no by-name form). ``source``/``lines``
+    only enrich error messages; relative coefficient paths are resolved against ``base_dir``.
     """
-    where = _Source(source, lines)
+    where = Source(source, lines or {})
     ours = {k: v for k, v in flat.items() if k.startswith(PREFIX) and v is not None}
-    unknown = sorted(set(ours) - set(PARAMETER_SCHEMA))
-    if unknown:
-        raise where.error(unknown[0], f"unknown parameter; known: {sorted(PARAMETER_SCHEMA)}")
-    if "controller.type" not in ours:
-        raise where.error("controller.type", f"missing; expected one of {list(ALL_LAWS)}")
-    kind = _string(where, "controller.type", ours["controller.type"], ALL_LAWS)
-    for key in ours:
-        if kind not in PARAMETER_SCHEMA[key].laws:
-            raise where.error(key, f"not used by controller.type {kind!r}; remove it")
-    for spec in PARAMETER_SCHEMA.values():
-        if spec.required and kind in spec.laws and spec.name not in ours:
-            raise where.error(spec.name, f"missing; required by controller.type {kind!r} ({spec.description})")
-
-    robot = None
-    if "controller.robot" in ours:
-        robot = _string(where, "controller.robot", ours["controller.robot"], tuple(ROBOT_JOINTS))
-        if n_joints is not None and n_joints != ROBOT_JOINTS[robot]:
-            raise where.error(
-                "controller.robot", f"{robot!r} has {ROBOT_JOINTS[robot]} joints but the model has {n_joints}"
+    joints: Sequence[str] | int | None = joint_names if joint_names is not None else n_joints
+    robot = ours.get("controller.robot")
+    if robot in ROBOTS:  # joint names from the robot model; a wrong value is the schema's error
+        robot_joints = load_description(robot).joint_names
+        model = n_joints if joint_names is None else len(joint_names)
+        if model is not None and model != len(robot_joints):
+            raise PARAMETER_SCHEMA.error(
+                where, "controller.robot", f"{robot!r} has {len(robot_joints)} joints but the model has {model}"
             )
-        n_joints = ROBOT_JOINTS[robot]
-
-    arrays = {}
-    for key, spec in PARAMETER_SCHEMA.items():
-        if spec.ros_type == "double_array" and key in ours:
-            arrays[key.removeprefix(PREFIX)] = _array(where, key, ours[key], n_joints)
-            n_joints = arrays[key.removeprefix(PREFIX)].shape[0]
+        joints = robot_joints if joint_names is None else joints
+    values = PARAMETER_SCHEMA.validate(ours, where, joints=joints)
+    kind = values["controller.type"]
 
     def get(name: str) -> Any:
-        return ours.get(PREFIX + name, PARAMETER_SCHEMA[PREFIX + name].default)
+        return values[PREFIX + name]
 
     def fuzzy() -> FuzzyParameters:
-        return FuzzyParameters(
-            arrays["e_range"],
-            arrays["de_range"],
-            arrays["u_range"],
-            _double(where, "controller.u_scale", get("u_scale")),
-        )
+        return FuzzyParameters(get("e_range"), get("de_range"), get("u_range"), get("u_scale"))
 
     def pid() -> PIDGains:
-        return PIDGains(arrays["kp"], arrays["kv"], arrays["ki"], arrays["i_clamp"])
+        return PIDGains(get("kp"), get("kv"), get("ki"), get("i_clamp"))
 
     params: LawParameters
     if kind == "id_pd":
-        params = PDGains(arrays["kp"], arrays["kv"])
+        params = PDGains(get("kp"), get("kv"))
     elif kind == "id_pid":
         params = pid()
     elif kind == "fuzzy":
@@ -302,72 +208,8 @@ def parse_parameters(
         params = FuzzyPIDParameters(fuzzy(), pid())
     coefficients = None
     if kind in ID_LAWS:
-        coefficients = _coefficients(
-            where,
-            "controller.cutting_coefficients",
-            get("cutting_coefficients"),
-            None if base_dir is None else Path(base_dir),
-        )
-    blend_time = _double(where, "controller.blend_time", get("blend_time"), None, 0.0)
-    return ControllerConfig(kind, params, int(n_joints), robot, coefficients, blend_time)
-
-
-# ---------------------------------------------------------------------------------------------
-# params files
-
-
-def _flatten(
-    node: yaml.Node, prefix: str, constructor: yaml.SafeLoader, values: dict[str, Any], lines: dict[str, int]
-) -> None:
-    for key_node, value_node in node.value:
-        key = prefix + str(constructor.construct_object(key_node, deep=True))
-        if isinstance(value_node, yaml.MappingNode):
-            _flatten(value_node, key + ".", constructor, values, lines)
-        else:
-            values[key] = constructor.construct_object(value_node, deep=True)
-            lines[key] = key_node.start_mark.line + 1
-
-
-def read_parameters_file(path: str | Path, node_name: str = "controller") -> tuple[dict[str, Any], dict[str, int]]:
-    """Flat parameters of ``node_name`` (and ``/**``) from a ROS 2 params file, with 1-based line numbers."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read params file ({exc.strerror})") from exc
-    try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise ParameterError(
-            f"{path}:{'' if mark is None else str(mark.line + 1) + ':'} invalid YAML: {getattr(exc, 'problem', exc)}"
-        ) from exc
-    if not isinstance(root, yaml.MappingNode):
-        raise ParameterError(f"{path}: expected a mapping '{node_name}: {{ros__parameters: ...}}'")
-    constructor = yaml.SafeLoader("")
-    values: dict[str, Any] = {}
-    lines: dict[str, int] = {}
-    sections = {str(constructor.construct_object(k)): (k, v) for k, v in root.value}
-    found = False
-    for name in ("/**", node_name, "/" + node_name):
-        if name not in sections:
-            continue
-        key_node, section = sections[name]
-        params = None
-        if isinstance(section, yaml.MappingNode):
-            params = next((v for k, v in section.value if constructor.construct_object(k) == "ros__parameters"), None)
-        if not isinstance(params, yaml.MappingNode):
-            raise ParameterError(
-                f"{path}:{key_node.start_mark.line + 1}: section '{name}' needs a 'ros__parameters' mapping"
-            )
-        _flatten(params, "", constructor, values, lines)
-        found = True
-    if not found:
-        raise ParameterError(
-            f"{path}: no section for node '{node_name}' (expected '{node_name}:' or '/**:' with "
-            f"'ros__parameters'); found {sorted(sections)}"
-        )
-    return values, lines
+        coefficients = _coefficients(where, get("cutting_coefficients"), None if base_dir is None else Path(base_dir))
+    return ControllerConfig(kind, params, params.n_joints, get("robot"), coefficients, get("blend_time"))
 
 
 def load_parameters_file(

@@ -14,7 +14,7 @@ import numpy as np
 
 from millbot_common.config_lookup import resolve_config
 from millbot_common.messages import chunk_bounds
-from millbot_common.parameters import Parameter, non_negative, one_of, positive
+from millbot_common.parameters import Parameter, at_least, non_negative, one_of, positive
 from millbot_common.plan_info import PlanInfo
 from millbot_common.units import MM
 from millbot_dynamics.model import RobotModel
@@ -49,7 +49,7 @@ PLANNER_SCHEMA = (
         "chunk_waypoints",
         5000,
         "waypoints per /millbot/trajectory and /millbot/tool_path message (chunks share their boundary waypoint)",
-        lambda v: None if v >= 2 else "must be >= 2",
+        at_least(2),
     ),
     Parameter("duration", 0.0, "plan only the first seconds of the path (0: all of it)", non_negative),
     Parameter(
@@ -58,9 +58,7 @@ PLANNER_SCHEMA = (
         "spindle speed n (rpm; default seed 000 Table 4: v_c = 31.3 m/min, D = 20 mm); G-code S words override it",
         positive,
     ),
-    Parameter(
-        "flutes", 4, "number of teeth Z of the cutter (seed 000 Table 4)", lambda v: None if v >= 1 else "must be >= 1"
-    ),
+    Parameter("flutes", 4, "number of teeth Z of the cutter (seed 000 Table 4)", at_least(1)),
     Parameter("feed_per_tooth_mm", 0.1, "feed per tooth S_z (mm): feed v_f = n·Z·S_z", positive),
     Parameter(
         "toolpath.source",
