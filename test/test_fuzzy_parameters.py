@@ -190,3 +190,113 @@ def test_schema_is_complete_for_every_law():
     }
     assert required["id_pd"] == ["controller.kp", "controller.kv", "controller.type"]
     assert set(required["fuzzy_pid"]) == set(required["fuzzy"]) | set(required["id_pid"])
+
+
+ROBOT8 = ("joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6", "platform_y_b", "platform_x_d")
+
+
+def by_joint_name(params: dict, nested: bool) -> dict:
+    """``params`` with every per-joint list given by joint name: dotted keys, or one nested mapping per array."""
+    result = {}
+    for key, value in params.items():
+        if key in PARAMETER_SCHEMA and PARAMETER_SCHEMA[key].per_joint:
+            joints = dict(zip(ROBOT8[: len(value)], value, strict=True))
+            result |= {key: joints} if nested else {f"{key}.{joint}": v for joint, v in joints.items()}
+        else:
+            result[key] = value
+    return result
+
+
+def assert_same_config(a, b) -> None:
+    assert (a.kind, a.n_joints, a.robot, a.cutting_coefficients, a.blend_time) == (
+        b.kind,
+        b.n_joints,
+        b.robot,
+        b.cutting_coefficients,
+        b.blend_time,
+    )
+    laws = [(a.parameters, b.parameters)]
+    while laws:
+        x, y = laws.pop()
+        for name, value in vars(x).items():
+            if hasattr(value, "__dataclass_fields__"):
+                laws.append((value, getattr(y, name)))
+            else:
+                np.testing.assert_array_equal(value, getattr(y, name), err_msg=name)
+
+
+@pytest.mark.parametrize("nested", [False, True], ids=["dotted", "nested"])
+@pytest.mark.parametrize("name", sorted(p.stem for p in CONFIG.glob("*.yaml")))
+def test_per_joint_arrays_by_joint_name_equal_the_positional_lists(tmp_path, name, nested):
+    positional = yaml.safe_load((CONFIG / f"{name}.yaml").read_text())["controller"]["ros__parameters"]
+    path = write(tmp_path, by_joint_name(positional, nested))
+    assert "controller.kp: [" not in path.read_text()  # the file really is by name
+    assert_same_config(load_parameters_file(path), load_parameters_file(CONFIG / f"{name}.yaml"))
+
+
+def test_by_joint_name_takes_the_joints_from_the_model_without_controller_robot():
+    positional = BASE_FUZZY | {"controller.u_scale": 3.0}
+    config = parse_parameters(by_joint_name(positional, nested=False), joint_names=ROBOT8)
+    assert_same_config(config, parse_parameters(positional, n_joints=8))
+    with pytest.raises(ParameterError, match=r"'controller.e_range': by joint name needs the robot's joint names"):
+        parse_parameters(by_joint_name(positional, nested=False), n_joints=8)
+
+
+PD_BY_NAME = {"controller.type": "id_pd", "controller.robot": "robot8"} | {
+    f"controller.{gain}.{joint}": value for gain, value in (("kp", 100.0), ("kv", 20.0)) for joint in ROBOT8
+}  # line 3: type, 4: robot, 5-12: kp by joint, 13-20: kv by joint, 21: the change (one key per line)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (
+            {"controller.kp.joint_7": 1.0},
+            r"params.yaml:21: parameter 'controller.kp': unknown joint 'joint_7' \(controller.kp.joint_7\); "
+            r"the joints: \['joint_1', .*'platform_x_d'\]",
+        ),
+        (
+            {"controller.kv.platform_x_d": None},
+            r"params.yaml:13: parameter 'controller.kv': missing joint 'platform_x_d'",
+        ),
+        ({"controller.robot": "robot6"}, r"params.yaml:11: parameter 'controller.kp': unknown joint 'platform_y_b'"),
+        (
+            {"controller.kp.joint_2": -1.0},
+            r"params.yaml:6: parameter 'controller.kp': every value must be positive and finite; "
+            r"joint index 1 \(joint_2\) is -1.0",
+        ),
+        ({"controller.kv.joint_3": "fast"}, r"params.yaml:15: parameter 'controller.kv': expected a list of numbers"),
+        ({"controller.kp": [1.0] * 8}, r"params.yaml:21: parameter 'controller.kp': give it as a list or by joint"),
+        (
+            {"controller.ki.joint_1": 1.0},
+            r"params.yaml:21: parameter 'controller.ki.joint_1': not used by controller.type 'id_pd'",
+        ),
+        ({"controller.kp.joint_1.p": 1.0}, r"params.yaml:21: parameter 'controller.kp.joint_1.p': unknown parameter"),
+    ],
+)
+def test_bad_by_name_entries_name_the_parameter_joint_file_and_line(tmp_path, change, message):
+    params = {k: v for k, v in (PD_BY_NAME | change).items() if v is not None}
+    path = tmp_path / "params.yaml"
+    path.write_text("controller:\n  ros__parameters:\n" + "".join(f"    {k}: {v}\n" for k, v in params.items()))
+    with pytest.raises(ParameterError, match=message):
+        load_parameters_file(path)
+
+
+def test_a_nested_joint_map_is_checked_like_dotted_names(tmp_path):
+    path = tmp_path / "nested.yaml"
+    path.write_text(
+        "controller:\n  ros__parameters:\n    controller.type: id_pd\n    controller.robot: robot6\n"
+        "    controller.kv: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]\n    controller.kp:\n"
+        + "".join(f"      joint_{i}: 100.0\n" for i in (1, 2, 3, 4, 6))
+    )
+    with pytest.raises(ParameterError, match=r"nested.yaml:7: parameter 'controller.kp': missing joint 'joint_5'"):
+        load_parameters_file(path)
+    path.write_text(path.read_text() + "      joint_5: 100.0\n")
+    np.testing.assert_array_equal(load_parameters_file(path).parameters.kp, [100.0] * 6)
+
+
+def test_runtime_switch_keeps_the_by_name_entries_the_new_law_uses():
+    flat = PD_BY_NAME | {"controller.type": "fuzzy", "controller.e_range.joint_1": 0.1, "controller.u_scale": None}
+    used = PARAMETER_SCHEMA.used(flat | {"controller.other": 1.0})
+    assert used == {"controller.type": "fuzzy", "controller.robot": "robot8", "controller.e_range.joint_1": 0.1}
+    assert set(PARAMETER_SCHEMA.used(PD_BY_NAME)) == set(PD_BY_NAME)
