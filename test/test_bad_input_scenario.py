@@ -124,6 +124,11 @@ BAD_PARAMETER_FILES = {  # node, parameters (besides the good fuzzy.yaml ones), 
     ),
     "missing_domain": ("controller", {"controller.u_range": None}, r"controller\.u_range"),
     "unknown_parameter": ("controller", {"controller.gain_schedule": 1.0}, r"controller\.gain_schedule"),
+    "unknown_joint": (
+        "controller",
+        {"controller.u_range": None} | {f"controller.u_range.joint_{i}": 1000.0 for i in range(1, 9)},
+        r"controller\.yaml:\d+: parameter 'controller\.u_range': unknown joint 'joint_7'",
+    ),
     "plant_wrong_length": (
         "plant",
         {"initial_deviation_joint": [0.1, 0.2, 0.3]},

@@ -94,15 +94,12 @@ class Source:
 
 @dataclass(frozen=True)
 class Schema(Mapping[str, Parameter]):
-    """Parameters by name plus the rules across them: ``selector`` names the string parameter whose value picks,
-    by ``uses``, the parameters that are used (a parameter in no ``uses`` entry is used by every value); a given
-    parameter its selector value does not use is an error. ``labelled`` messages read "parameter 'x': problem"
-    and name the first unknown parameter (with its line), else "parameter 'x' problem" and list the unknown ones."""
+    """Parameters by name plus the rules across them (a selector parameter picks the parameters that are used)."""
 
     parameters: tuple[Parameter, ...]
-    selector: str | None = None
-    uses: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    labelled: bool = False
+    selector: str | None = None  # a string parameter; a given parameter its value does not use is an error
+    uses: Mapping[str, tuple[str, ...]] = field(default_factory=dict)  # selector value → names (unlisted: all use)
+    labelled: bool = False  # messages "parameter 'x': problem", the first unknown name with its line (the controller)
     names: dict[str, Parameter] = field(init=False, repr=False, compare=False)  # by name (by-name entries not)
 
     def __post_init__(self) -> None:
