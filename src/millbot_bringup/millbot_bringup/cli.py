@@ -190,9 +190,10 @@ def parser() -> argparse.ArgumentParser:
     plan.add_argument("--feed-per-tooth-mm", type=float, default=0.1)
     plan.add_argument(
         "--tool-spin",
-        choices=("tangent", "fixed"),
-        default="tangent",
-        help="tool frame about its axis: on the path tangent (seed 002) or at a fixed heading",
+        choices=("auto", "tangent", "fixed"),
+        default="auto",
+        help="tool frame about its axis: on the path tangent (seed 002), at a fixed heading, or auto (fixed for "
+        "G-code, tangent otherwise)",
     )
     plan.add_argument(
         "--interpreter",

@@ -129,6 +129,11 @@ def read_gcode(path: str | Path, settings: GCodeSettings) -> ToolPath:
         return _interpret(path, str(path), settings, Path(scratch))
 
 
+def _child_command(program: Path, workdir: Path) -> list[str]:
+    """The interpreter's child process (``linuxcnc_child``) for one program."""
+    return [sys.executable, "-m", "millbot_planner.linuxcnc_child", str(program), str(workdir)]
+
+
 def _interpret(program: Path, source: str, settings: GCodeSettings, workdir: Path) -> ToolPath:
     if not available():
         raise GCodeError(f"{source}: {INSTALL_HINT}")
@@ -144,7 +149,7 @@ def _interpret(program: Path, source: str, settings: GCodeSettings, workdir: Pat
     env = {"HOME": str(workdir), "PATH": "/usr/bin:/bin", "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
     try:
         done = subprocess.run(
-            [sys.executable, "-m", "millbot_planner.linuxcnc_child", str(program.resolve()), str(workdir)],
+            _child_command(program.resolve(), workdir),
             cwd=program.resolve().parent,
             env=env,
             capture_output=True,

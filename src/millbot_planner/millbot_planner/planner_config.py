@@ -128,10 +128,11 @@ PLANNER_SCHEMA = (
     ),
     Parameter(
         "redundancy.tool_spin",
-        "tangent",
-        "turn of the tool about its axis: tangent (x_E on the path tangent, "
-        "seed 002 §III-a) or fixed (x_E keeps its first heading; no wrist wind-up on closed contours)",
-        one_of(*(mode.value for mode in ToolSpin)),
+        "auto",
+        "turn of the tool about its axis: tangent (x_E on the path tangent, seed 002 §III-a), fixed (x_E keeps its "
+        "first heading; no wrist wind-up on closed contours) or auto (fixed for G-code: a 3-axis program sets no "
+        "heading; tangent otherwise)",
+        one_of("auto", *(mode.value for mode in ToolSpin)),
     ),
     Parameter(
         "ik.max_condition", 1000.0, "refuse configurations whose Jacobian condition number exceeds this", positive
@@ -218,6 +219,14 @@ def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
     )
 
 
+def tool_spin(values: Mapping[str, Any]) -> ToolSpin:
+    """The tool spin of redundancy.tool_spin; auto: fixed for a G-code program, tangent for the other sources."""
+    mode = values["redundancy.tool_spin"]
+    if mode == "auto":
+        return ToolSpin.FIXED if values["toolpath.source"] == "gcode" else ToolSpin.TANGENT
+    return ToolSpin(mode)
+
+
 def check_plan_rate(plan_rate: float, control_rate: float) -> None:
     """Refuse a plan rate that is not finite and positive, exceeds the control rate or has no whole-ns period."""
     if not (math.isfinite(plan_rate) and plan_rate > 0):
@@ -247,7 +256,7 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
         top_speed = max(cutting.feed_speed, limits.rapid_speed, float(np.nanmax(toolpath.segment_feed, initial=0.0)))
         toolpath = toolpath.prefix(top_speed * values["duration"] * PREFIX_MARGIN + PREFIX_EXTRA)
     plan = plan_time_law(toolpath, config, until=values["duration"])
-    spin = ToolSpin(values["redundancy.tool_spin"])
+    spin = tool_spin(values)
     if spin is ToolSpin.FIXED:
         plan = fix_tool_heading(plan)
     settings = IKSettings(
