@@ -1,6 +1,7 @@
 """Bad tool paths through `millbot plan` and through the planner node.
 
-Each bad file is a copy of a good one (config/toolpaths/table1_example.csv, arc.ngc) with one defect;
+Each bad file is a copy of a good one (config/toolpaths/table1_example.csv, arc.ngc) with one defect (G-code
+through LinuxCNC's interpreter, and through the built-in one for the ``gcode_builtin_`` cases);
 `millbot plan` must exit 2 with one message naming the file, the line (and column or word) or the path
 position, and write no trajectory file. The planner node given the unreachable path must exit 2 and
 publish nothing: a listener on its three latched topics (transient local, so it would get even a plan
@@ -66,12 +67,22 @@ CASES = {  # name: (file name, content, expected message pattern)
         csv_with(1, "x_mm", "1500.0"),
         r"unreachable path sample \d+ \(t = [\d.]+ s, position \[1500\.0, -30\.0, [\d.]+\] mm in the jig frame\)",
     ),
-    "gcode_unsupported_word": (
+    "gcode_unused_word": (
+        "path.ngc",
+        GCODE.replace("G0 Z2\n", "G0 Z2 Q3\n"),
+        r"path\.ngc:9: Q word with no G5, G10, G64, .* that uses it",
+    ),
+    "gcode_no_first_feed": (
+        "path.ngc",
+        GCODE.replace("G1 Z-0.2 F800\n", "G1 Z-0.2\n"),
+        r"path\.ngc:5: Cannot do g1 with zero feed rate",
+    ),
+    "gcode_builtin_unsupported_word": (
         "path.ngc",
         GCODE.replace("G0 Z2\n", "G0 Z2 Q3\n"),
         r"path\.ngc:9: word 'Q3': letter Q is not supported",
     ),
-    "gcode_no_first_feed": (
+    "gcode_builtin_no_first_feed": (
         "path.ngc",
         GCODE.replace("G1 Z-0.2 F800\n", "G1 Z-0.2\n"),
         r"path\.ngc:5: word 'G1': cutting move without a feed",
@@ -85,7 +96,8 @@ def test_millbot_plan_refuses_a_bad_tool_path_naming_where(tmp_path: Path, capsy
     path = tmp_path / name
     path.write_text(content)
     out = tmp_path / "trajectory.npz"
-    assert millbot(["plan", str(path), "--robot", "robot8", "-o", str(out)]) == 2
+    interpreter = ["--interpreter", "builtin"] if "_builtin_" in case else []
+    assert millbot(["plan", str(path), "--robot", "robot8", "-o", str(out), *interpreter]) == 2
     error = capsys.readouterr().err
     assert re.search(pattern, error), error
     assert error.count("\n") == 1 and not out.exists()  # one message, no half-written result

@@ -122,5 +122,5 @@ def test_millbot_plan_cli_reports_a_bad_file(tmp_path):
         capture_output=True,
         text=True,
     )
-    assert done.returncode == 2 and "bad.ngc:2: word 'G1'" in done.stderr
+    assert done.returncode == 2 and "bad.ngc:2: Cannot do g1 with zero feed rate" in done.stderr
     assert not (tmp_path / "t.npz").exists()

@@ -1,4 +1,9 @@
-"""Strict G-code interpreter: geometry of squares and arcs, preamble words, modal state, and every rejection."""
+"""G-code front ends: the geometry of squares and arcs, preamble words and modal state, the same from both
+interpreters (LinuxCNC's and the built-in strict one); every rejection of the built-in one.
+
+LinuxCNC's interpreter starts at the machine home (and moves axis by axis from there); the built-in one starts at
+the first fully programmed position. ``programmed`` drops LinuxCNC's leading points so both compare point by point.
+"""
 
 import math
 from pathlib import Path
@@ -8,19 +13,53 @@ import pytest
 
 from millbot_planner.gcode import GCodeError, GCodeSettings, WorkOffset, parse_gcode, read_gcode
 from millbot_planner.generators import default_part
-from millbot_planner.toolpath import SegmentKind
+from millbot_planner.toolpath import SegmentKind, ToolPath
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "toolpaths"
 ORIGIN = default_part().origin
 HEAD = "G21 G90 G17 G94\nS4000 M3\n"
+BUILTIN = GCodeSettings(interpreter="builtin")
+
+
+INTERPRETERS = ("builtin", "linuxcnc")
+ZERO = {"G54": WorkOffset((0.0, 0.0, 0.0))}
 
 
 def program(body: str, head: str = HEAD) -> str:
     return head + body + "\nM30\n"
 
 
-def test_square_file_has_the_programmed_geometry():
-    path = read_gcode(CONFIG / "square.ngc")
+def programmed(path: ToolPath, interpreter: str, lead: int = 1) -> ToolPath:
+    """The path from its first fully programmed position: without LinuxCNC's ``lead`` points from the home."""
+    if interpreter == "builtin":
+        return path
+    assert path.point_source[0].endswith("machine home")
+    k = lead
+    return ToolPath(
+        points=path.points[k:],
+        normals=path.normals[k:],
+        segment_kind=path.segment_kind[k:],
+        segment_feed=path.segment_feed[k:],
+        segment_spindle_rpm=path.segment_spindle_rpm[k:],
+        smooth_vertex=path.smooth_vertex[k:],
+        stop_vertex=path.stop_vertex[k:],
+        dwell=path.dwell[k:],
+        point_source=path.point_source[k:],
+        source=path.source,
+    )
+
+
+def read(name: str, interpreter: str, lead: int = 1) -> ToolPath:
+    return programmed(read_gcode(CONFIG / name, GCodeSettings(interpreter=interpreter)), interpreter, lead)
+
+
+def parse(text: str, interpreter: str, **settings) -> ToolPath:
+    return programmed(parse_gcode(text, settings=GCodeSettings(interpreter=interpreter, **settings)), interpreter)
+
+
+@pytest.mark.parametrize("interpreter", INTERPRETERS)
+def test_square_file_has_the_programmed_geometry(interpreter: str):
+    path = read("square.ngc", interpreter)
     cut = path.points[1:][path.segment_kind == SegmentKind.CUT]  # end points of the feed moves
     local = (cut - ORIGIN) * 1e3
     expected = np.array([[-20, -20, -0.2], [20, -20, -0.2], [20, 20, -0.2], [-20, 20, -0.2], [-20, -20, -0.2]])
@@ -34,8 +73,9 @@ def test_square_file_has_the_programmed_geometry():
     assert path.point_source[0].endswith("square.ngc:5") and path.point_source[2].endswith("square.ngc:7")
 
 
-def test_arc_file_centre_radius_and_chord_error():
-    path = read_gcode(CONFIG / "arc.ngc")
+@pytest.mark.parametrize("interpreter", INTERPRETERS)
+def test_arc_file_centre_radius_and_chord_error(interpreter: str):
+    path = read("arc.ngc", interpreter)
     local = (path.points - ORIGIN)[:, :2]
     on_arcs = slice(1, len(path.points) - 1)  # from the plunge end to the retract start
     radius = np.linalg.norm(local[on_arcs] - [0.010, 0.0], axis=1)
@@ -48,8 +88,9 @@ def test_arc_file_centre_radius_and_chord_error():
     assert np.count_nonzero(~path.smooth_vertex[on_arcs]) == 4  # start, two half-circle ends, full-circle end
 
 
-def test_cam_program_preamble_dwell_tool_change_and_units():
-    path = read_gcode(CONFIG / "cam_pocket.ngc")
+@pytest.mark.parametrize("interpreter", INTERPRETERS)
+def test_cam_program_preamble_dwell_tool_change_and_units(interpreter: str):
+    path = read("cam_pocket.ngc", interpreter, lead=2)  # LinuxCNC: home, then G0 X Y at the home's height
     assert path.source.endswith("cam_pocket.ngc")
     first = (path.points[0] - ORIGIN) * 1e3
     assert np.allclose(first, [-30, -25, 15])  # first fully known position (G0 X Y, then G43 Z15)
@@ -67,15 +108,14 @@ def test_cam_program_preamble_dwell_tool_change_and_units():
     assert not np.any(np.linalg.norm(np.diff(path.points, axis=0), axis=1) < 1e-9)  # zero-length N157 dropped
 
 
-def test_units_incremental_arcs_by_radius_and_work_offset():
-    settings = GCodeSettings(
-        work_offsets={
-            "G54": WorkOffset((0.0, 0.0, 0.0)),
-            "G55": WorkOffset((0.1, 0.0, 0.0), ((0, -1, 0), (1, 0, 0), (0, 0, 1))),
-        }
-    )
+@pytest.mark.parametrize("interpreter", INTERPRETERS)
+def test_units_incremental_arcs_by_radius_and_work_offset(interpreter: str):
+    offsets = {
+        "G54": WorkOffset((0.0, 0.0, 0.0)),
+        "G55": WorkOffset((0.1, 0.0, 0.0), ((0, -1, 0), (1, 0, 0), (0, 0, 1))),
+    }
     text = program("G20 G0 X0 Y0 Z0\nG91 G1 X1 F10\nG90 G21 G2 X50.8 Y0 R12.7\nG55 G0 X0 Y0 Z0\nG0 X10")
-    path = parse_gcode(text, settings=settings)
+    path = parse(text, interpreter, work_offsets=offsets)
     assert np.allclose(path.points[1], [0.0254, 0, 0])
     assert path.segment_feed[0] == pytest.approx(10 * 0.0254 / 60)
     arc = path.points[2:-2]
@@ -84,9 +124,10 @@ def test_units_incremental_arcs_by_radius_and_work_offset():
     assert np.allclose(path.points[-2], [0.1, 0, 0]) and np.allclose(path.points[-1], [0.1, 0.010, 0])
 
 
-def test_plane_g18_arc_and_full_circle_and_m4():
+@pytest.mark.parametrize("interpreter", INTERPRETERS)
+def test_plane_g18_arc_and_full_circle_and_m4(interpreter: str):
     text = program("G18 G0 X0 Y0 Z0\nG2 X0 Z0 I5 K0 F100", head="G21 G90 S1000 M4\n")
-    path = parse_gcode(text, settings=GCodeSettings(work_offsets={"G54": WorkOffset((0, 0, 0))}))
+    path = parse(text, interpreter, work_offsets=ZERO)
     assert np.allclose(path.points[:, 1], 0)
     assert np.allclose(np.hypot(path.points[:, 0] - 0.005, path.points[:, 2]), 0.005)
     assert path.segment_spindle_rpm[0] == -1000.0
@@ -95,11 +136,12 @@ def test_plane_g18_arc_and_full_circle_and_m4():
     assert quarter[2] < -0.004 and abs(quarter[0] - 0.005) < 1e-4
 
 
-def test_lowercase_spaces_comments_and_line_numbers():
+@pytest.mark.parametrize("interpreter", INTERPRETERS)
+def test_lowercase_spaces_comments_and_line_numbers(interpreter: str):
     text = (
         "%\nO0042 (name)\nn10 g21 g90 ; comment\nn20 s 4000 m3 (spin)\nn30 g0 x1 y2 z3\nn40 g1 x4 f 600.\nn50 m30\n%\n"
     )
-    path = parse_gcode(text, settings=GCodeSettings(work_offsets={"G54": WorkOffset((0, 0, 0))}))
+    path = parse(text, interpreter, work_offsets=ZERO)
     assert np.allclose(path.points * 1e3, [[1, 2, 3], [4, 2, 3]])
 
 
@@ -136,8 +178,9 @@ def test_lowercase_spaces_comments_and_line_numbers():
     ],
 )
 def test_errors_name_line_and_word(body, line, words):
+    """The built-in interpreter's rejections (LinuxCNC's: test_planner_gcode_linuxcnc)."""
     with pytest.raises(GCodeError) as error:
-        parse_gcode(program(body), source="prog.ngc")
+        parse_gcode(program(body), source="prog.ngc", settings=BUILTIN)
     message = str(error.value)
     assert f"prog.ngc:{line}:" in message
     for word in words:
@@ -146,20 +189,27 @@ def test_errors_name_line_and_word(body, line, words):
 
 def test_program_level_errors():
     with pytest.raises(GCodeError, match=r"prog.ngc:5: code after the program end"):
-        parse_gcode(program("G0 X0 Y0 Z0") + "G0 X1\n", source="prog.ngc")
+        parse_gcode(program("G0 X0 Y0 Z0") + "G0 X1\n", source="prog.ngc", settings=BUILTIN)
     with pytest.raises(GCodeError, match="no end"):
-        parse_gcode(HEAD + "G0 X0 Y0 Z0\nG0 X1\n", source="prog.ngc")
-    assert (
-        len(parse_gcode(HEAD + "G0 X0 Y0 Z0\nG0 X1\n", settings=GCodeSettings(require_program_end=False)).points) == 2
-    )
-    with pytest.raises(GCodeError, match=r"prog.ngc:4: .*G1.*spindle stopped"):
-        parse_gcode("G21 G90\nM5\nG0 X0 Y0 Z0\nG1 X1 F100\nM30\n", source="prog.ngc")
+        parse_gcode(HEAD + "G0 X0 Y0 Z0\nG0 X1\n", source="prog.ngc", settings=BUILTIN)
+    lenient = GCodeSettings(interpreter="builtin", require_program_end=False)
+    assert len(parse_gcode(HEAD + "G0 X0 Y0 Z0\nG0 X1\n", settings=lenient).points) == 2
     with pytest.raises(GCodeError, match="fewer than 2"):
-        parse_gcode(program("G0 X0 Y0 Z0"))
+        parse_gcode(program("G0 X0 Y0 Z0"), settings=BUILTIN)
 
 
-def test_exact_stop_mode_marks_every_feed_move_end():
+@pytest.mark.parametrize("interpreter", INTERPRETERS)
+def test_a_feed_move_with_the_spindle_stopped_is_an_air_cut_unless_strict(interpreter: str):
+    text = "G21 G90\nM5\nG0 X0 Y0 Z0\nG1 X1 F100\nM30\n"
+    path = parse(text, interpreter, work_offsets=ZERO)
+    assert path.segment_kind.tolist() == [SegmentKind.APPROACH] and path.segment_spindle_rpm.tolist() == [0.0]
+    with pytest.raises(GCodeError, match=r"prog.ngc:4: .*G1.*spindle stopped"):
+        parse_gcode(text, source="prog.ngc", settings=GCodeSettings(interpreter=interpreter, strict=True))
+
+
+@pytest.mark.parametrize("interpreter", INTERPRETERS)
+def test_exact_stop_mode_marks_every_feed_move_end(interpreter: str):
     text = program("G0 X0 Y0 Z0\nG61\nG1 X10 F600\nY10\nG64\nX0\nY0")
-    path = parse_gcode(text, settings=GCodeSettings(work_offsets={"G54": WorkOffset((0, 0, 0))}))
+    path = parse(text, interpreter, work_offsets=ZERO)
     assert path.stop_vertex.tolist() == [False, True, True, False, False]
     assert math.isclose(path.segment_lengths.sum(), 0.04)

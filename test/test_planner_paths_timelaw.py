@@ -9,7 +9,7 @@ import pytest
 
 from millbot_cutting import seed000_setup
 from millbot_planner.frames import vee
-from millbot_planner.gcode import read_gcode
+from millbot_planner.gcode import GCodeSettings, WorkOffset, read_gcode
 from millbot_planner.generators import default_part, default_toolpath, line_path, pocket_corners, raster_path
 from millbot_planner.profile import build_profile, transition_distance, transition_time
 from millbot_planner.surfaces import Plane, drape
@@ -226,11 +226,16 @@ def test_flat_line_along_x_has_identity_orientation():
     assert plan.position[-1] == pytest.approx([0.01, 0.0, 0.2], abs=1e-15)
 
 
+BUILTIN_AT_0_2 = GCodeSettings(interpreter="builtin", work_offsets={"G54": WorkOffset((0.0, 0.0, 0.2))})
+
+
 def test_consecutive_axial_moves_turn_the_heading_once_and_smoothly():
-    from millbot_planner.gcode import GCodeSettings, WorkOffset, parse_gcode
+    from millbot_planner.gcode import parse_gcode
 
     text = "G21 G90 S4000 M3\nG0 X0 Y0 Z0\nG1 X10 F800\nG0 Z5\nG0 Z10\nG0 X10 Y10\nG1 Z5 F800\nZ0\nY20\nM30\n"
-    path = parse_gcode(text, settings=GCodeSettings(work_offsets={"G54": WorkOffset((0.0, 0.0, 0.2))}))
+    path = parse_gcode(
+        text, settings=GCodeSettings(interpreter="builtin", work_offsets={"G54": WorkOffset((0.0, 0.0, 0.2))})
+    )
     plan = plan_time_law(path)
     R = plan.rotation
     step = np.arccos(np.clip((np.einsum("kij,kij->k", R[1:], R[:-1]) - 1) / 2, -1, 1))
@@ -241,12 +246,14 @@ def test_consecutive_axial_moves_turn_the_heading_once_and_smoothly():
 
 
 def test_cam_tessellated_circle_runs_at_feed_and_stays_round():
-    from millbot_planner.gcode import GCodeSettings, WorkOffset, parse_gcode
+    from millbot_planner.gcode import parse_gcode
 
     angles = np.linspace(0, 2 * np.pi, 2001)[1:]
     moves = "\n".join(f"G1 X{20 * np.cos(a):.4f} Y{20 * np.sin(a):.4f} F800" for a in angles)  # 4 decimals, like CAM
     text = f"G21 G90 S4000 M3\nG0 X20 Y0 Z0\n{moves}\nG1 X30 Y0.5\nG1 X40 Y0\nM30\n"
-    path = parse_gcode(text, settings=GCodeSettings(work_offsets={"G54": WorkOffset((0.0, 0.0, 0.2))}))
+    path = parse_gcode(
+        text, settings=GCodeSettings(interpreter="builtin", work_offsets={"G54": WorkOffset((0.0, 0.0, 0.2))})
+    )
     assert path.smooth_vertex[1:2000].all()
     assert not path.smooth_vertex[2000:].any()  # long moves keep their corners, even at small turns
     plan = plan_time_law(path)

@@ -14,7 +14,8 @@ from millbot_planner.ik import PlanningError
 from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
 from millbot_planner.spin import HEADING_TOLERANCE, heading_breakpoints
 
-SQUARE = {"toolpath.source": "gcode", "toolpath.file": "square.ngc"}
+# the built-in interpreter: its path starts at the square's first point (LinuxCNC's at the machine home)
+SQUARE = {"toolpath.source": "gcode", "toolpath.file": "square.ngc", "toolpath.interpreter": "builtin"}
 
 
 def _plan(robot_name: str, spin: str, **values):
