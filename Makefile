@@ -7,7 +7,7 @@ SRC_FILES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setu
 BUILD_STAMP := ros2_ws/install/.millbot-built
 ENV := source scripts/env.sh &&
 
-.PHONY: venv build lint format test reproduce bench soak clean
+.PHONY: venv deps build lint format test reproduce bench soak clean
 
 venv: $(REQ_STAMP)
 
@@ -19,7 +19,18 @@ $(REQ_STAMP): requirements.txt
 	$(VENV)/bin/pip check >/dev/null || { $(VENV)/bin/pip check; exit 1; }
 	touch $@
 
-build: $(BUILD_STAMP)
+# Debian packages: LinuxCNC's G-code interpreter (the planner's default front end); installed when missing (root)
+APT_PACKAGES := linuxcnc-uspace
+
+deps:
+	@missing=$$(for p in $(APT_PACKAGES); do dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+		echo "installing $$missing (apt-get)"; \
+		[ "$$(id -u)" = 0 ] || { echo "error: $$missing missing; run make as root or: sudo apt-get install $$missing"; exit 1; }; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing > /dev/null; \
+	fi
+
+build: deps $(BUILD_STAMP)
 
 $(BUILD_STAMP): $(REQ_STAMP) $(SRC_FILES) $(shell find config -type f)
 	cd ros2_ws && source ../scripts/env.sh && colcon --log-base log build --symlink-install --base-paths src --event-handlers console_direct- > build.log 2>&1 || { tail -40 build.log; exit 1; }

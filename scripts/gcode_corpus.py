@@ -11,9 +11,11 @@ if any program crashed.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,7 +36,9 @@ class Outcome:
     seconds: float
 
 
-class _AirCuts(logging.Handler):
+class AirCuts(logging.Handler):
+    """Collects the front end's air-cut warnings (one per program: the first such line)."""
+
     def __init__(self) -> None:
         super().__init__(logging.WARNING)
         self.lines: list[str] = []
@@ -42,8 +46,21 @@ class _AirCuts(logging.Handler):
     def emit(self, record: logging.LogRecord) -> None:
         self.lines.append(record.getMessage().split(": feed move")[0])
 
+    @classmethod
+    @contextlib.contextmanager
+    def installed(cls) -> Iterator[AirCuts]:
+        """A handler on the ``millbot.gcode`` logger (instead of stderr) while the context lasts."""
+        handler, logger = cls(), logging.getLogger("millbot.gcode")
+        logger.addHandler(handler)
+        logger.propagate = False
+        try:
+            yield handler
+        finally:
+            logger.removeHandler(handler)
+            logger.propagate = True
 
-def plan_program(program: Path, robot: str, duration: float, tool_spin: str, air_cuts: _AirCuts) -> Outcome:
+
+def plan_program(program: Path, robot: str, duration: float, tool_spin: str, air_cuts: AirCuts) -> Outcome:
     """Plan one program; never raises."""
     values = validate(
         PLANNER_SCHEMA,
@@ -84,26 +101,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("paths", nargs="*", help=f"programs or folders (default {CORPUS})")
     parser.add_argument("--robot", default="robot6")
     parser.add_argument("--duration", type=float, default=0.0, help="plan only the first seconds (0: all)")
-    parser.add_argument("--tool-spin", choices=("tangent", "fixed"), default="tangent", help="as `millbot plan`")
+    parser.add_argument("--tool-spin", choices=("auto", "tangent", "fixed"), default="auto", help="as `millbot plan`")
     args = parser.parse_args(argv)
-    air_cuts = _AirCuts()
-    logging.getLogger("millbot.gcode").addHandler(air_cuts)
-    logging.getLogger("millbot.gcode").propagate = False
     print("| program | result | detail | s |\n|---|---|---|---|")
     outcomes = []
-    for program in programs(args.paths):
-        outcome = plan_program(program, args.robot, args.duration, args.tool_spin, air_cuts)
-        outcomes.append(outcome)
-        name = program.relative_to(CORPUS) if program.is_relative_to(CORPUS) else program
-        print(f"| {name} | {outcome.result} | {outcome.detail.replace('|', '/')} | {outcome.seconds:.1f} |", flush=True)
+    with AirCuts.installed() as air_cuts:
+        for program in programs(args.paths):
+            outcome = plan_program(program, args.robot, args.duration, args.tool_spin, air_cuts)
+            outcomes.append(outcome)
+            name = program.resolve().relative_to(CORPUS) if program.resolve().is_relative_to(CORPUS) else program
+            detail = outcome.detail.replace("|", "/")
+            print(f"| {name} | {outcome.result} | {detail} | {outcome.seconds:.1f} |", flush=True)
     totals = {result: sum(o.result == result for o in outcomes) for result in ("planned", "refused", "crashed")}
     share = 100.0 * totals["planned"] / max(len(outcomes), 1)
-    print(
-        f"\n{len(outcomes)} programs on {args.robot} (tool spin {args.tool_spin}): "
-        + ", ".join(f"{n} {r}" for r, n in totals.items()),
-        end="",
-    )
-    print(f" ({share:.0f} % planned)")
+    counts = ", ".join(f"{n} {result}" for result, n in totals.items())
+    print(f"\n{len(outcomes)} programs on {args.robot} (tool spin {args.tool_spin}): {counts} ({share:.0f} % planned)")
     return 1 if totals["crashed"] else 0
 
 

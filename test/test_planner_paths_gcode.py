@@ -13,6 +13,7 @@ import pytest
 
 from millbot_planner.gcode import GCodeError, GCodeSettings, WorkOffset, parse_gcode, read_gcode
 from millbot_planner.generators import default_part
+from millbot_planner.timelaw import plan_time_law
 from millbot_planner.toolpath import SegmentKind, ToolPath
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "toolpaths"
@@ -213,3 +214,14 @@ def test_exact_stop_mode_marks_every_feed_move_end(interpreter: str):
     path = parse(text, interpreter, work_offsets=ZERO)
     assert path.stop_vertex.tolist() == [False, True, True, False, False]
     assert math.isclose(path.segment_lengths.sum(), 0.04)
+
+
+@pytest.mark.parametrize("interpreter", INTERPRETERS)
+def test_a_chain_of_short_moves_along_the_tool_axis_is_not_smoothed(interpreter: str):
+    """LinuxCNC's short_segments_0.001.ngc ends in 1,000 steps of 0.001" in Z: a spline through them would need a
+    heading along the tool axis (undefined: NaN frames); they stay lines and plan."""
+    steps = "".join(f"Z{0.01 * k:.2f}\n" for k in range(1, 40))
+    path = parse(program(f"G0 X0 Y0 Z0\nG1 X0.01 F100\nX0.02\nX0.03\n{steps}"), interpreter, work_offsets=ZERO)
+    assert path.smooth_vertex.tolist() == [False, True, True] + [False] * (len(path.points) - 3)
+    plan = plan_time_law(path)
+    assert np.isfinite(plan.rotation).all() and np.isfinite(plan.feed_speed).all()

@@ -21,6 +21,9 @@ from .gcode_settings import GCodeSettings
 from .toolpath import MIN_POINT_DISTANCE, SegmentKind, ToolPath, ToolPathError
 
 LOG = logging.getLogger("millbot.gcode")
+# A chain of short moves within this angle of the tool axis (LinuxCNC's short_segments_0.001.ngc: 1,000 steps of
+# 0.001" in Z) is not smoothed: the tool frame's heading follows the tangent, undefined along the axis.
+MIN_OFF_AXIS = math.radians(10.0)
 
 
 class GCodeError(ToolPathError):
@@ -162,8 +165,9 @@ class PathBuilder:
         )
 
     def _tessellated(self, points: np.ndarray, linear: np.ndarray, feed: np.ndarray, spindle: np.ndarray) -> np.ndarray:
-        """Vertices between two short G1 moves (≤ smooth_max_segment) turning by ≤ smooth_max_angle with equal feed
-        and spindle: a CAM tessellation of a smooth curve, interpolated smoothly instead of blended."""
+        """Vertices between two short G1 moves (≤ smooth_max_segment, ≥ MIN_OFF_AXIS off the tool axis) turning by
+        ≤ smooth_max_angle with equal feed and spindle: a CAM tessellation of a smooth curve, interpolated smoothly
+        instead of blended."""
         smooth = np.zeros(len(points), bool)
         if len(points) < 3:
             return smooth
@@ -172,11 +176,15 @@ class PathBuilder:
         directions = chords / lengths[:, None]
         turn = np.arccos(np.clip(np.einsum("ij,ij->i", directions[:-1], directions[1:]), -1.0, 1.0))
         short = lengths <= self.settings.smooth_max_segment
+        normals = np.array(self.normals)
+        off_axis = np.abs(np.einsum("ij,ij->i", directions, normals[1:])) < math.cos(MIN_OFF_AXIS)
         smooth[1:-1] = (
             linear[:-1]
             & linear[1:]
             & short[:-1]
             & short[1:]
+            & off_axis[:-1]
+            & off_axis[1:]
             & (turn <= self.settings.smooth_max_angle)
             & (feed[:-1] == feed[1:])
             & (spindle[:-1] == spindle[1:])

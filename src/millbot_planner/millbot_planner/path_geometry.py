@@ -1,7 +1,8 @@
 """Curvature-continuous geometric trajectory P(s), R(s) of a tool path (seed 002 §III-a, seed 004 Eq. 5).
 
 A ``ToolPath`` is split into *runs* between exact stops (path ends, stop/dwell vertices, spindle changes,
-reversals sharper than ``cusp_angle``). Inside a run the points are grouped into *sections* between corner
+reversals sharper than ``cusp_angle``, between chords or between sections' end tangents: ``build_runs``).
+Inside a run the points are grouped into *sections* between corner
 vertices: a section of two points is a straight line, a longer one a quintic smoothing spline (C⁴) through
 its n points within ``fit_tolerance`` RMS, ends held (chord-length parameter; an interpolant of degree
 n − 1 below 6 points; e.g. a discretised arc, a CAM tessellation or a curve sampled on the surface). Each corner is
@@ -435,6 +436,31 @@ def _axial_turns(sections: list[_Piece], free: list[bool], tangents: list) -> li
     return turns
 
 
+class CuspError(ToolPathError):
+    """A section's end tangent reverses by more than the cusp angle at path point ``vertex`` (``build_runs`` stops
+    there)."""
+
+    def __init__(self, message: str, vertex: int) -> None:
+        super().__init__(message)
+        self.vertex = vertex
+
+
+def build_runs(path: ToolPath, settings: GeometrySettings) -> list[RunGeometry]:
+    """The runs of a path (``run_bounds``), each split again where its sections' end tangents reverse by more than
+    the cusp angle: an arc's or an interpolated section's end tangent turns more than its last chord (LinuxCNC's
+    Pasta.ngc: chords 134.3°, tangents 135.8°; tort.ngc: chords 85.4°, tangents 135.8°), and such a cusp is a stop,
+    as on a machine."""
+    runs: list[RunGeometry] = []
+    pending = run_bounds(path, settings.cusp_angle)
+    while pending:
+        first, last = pending.pop(0)
+        try:
+            runs.append(build_run(path, first, last, settings))
+        except CuspError as cusp:
+            pending[:0] = [(first, cusp.vertex), (cusp.vertex, last)]
+    return runs
+
+
 def build_run(path: ToolPath, first: int, last: int, settings: GeometrySettings) -> RunGeometry:
     """Composite C² curve over ToolPath points first..last (no stop inside), module docstring."""
     attributes = np.column_stack((path.segment_kind, path.segment_feed, path.segment_spindle_rpm))
@@ -459,9 +485,10 @@ def build_run(path: ToolPath, first: int, last: int, settings: GeometrySettings)
             blends.append(None)
             continue
         if deflection > settings.cusp_angle:
-            raise ToolPathError(
+            raise CuspError(
                 f"{path.point_source[cuts[j + 1]]}: the path reverses by {math.degrees(deflection):.1f}° "
-                f"(> cusp angle {math.degrees(settings.cusp_angle):.0f}°) without a stop"
+                f"(> cusp angle {math.degrees(settings.cusp_angle):.0f}°) without a stop",
+                cuts[j + 1],
             )
         d = min(
             settings.max_blend_distance,

@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .frames import axis_angle_rotation, matrices, norm, rotation_log, vee
-from .path_geometry import CurveSample, GeometrySettings, RunGeometry, _Piece, build_run, run_bounds
+from .path_geometry import CurveSample, GeometrySettings, RunGeometry, _Piece, build_runs
 from .profile import JerkProfile, build_profile
 from .toolpath import SegmentKind, ToolPath
 
@@ -276,7 +276,7 @@ def _timeline(path: ToolPath, config: TimeLawConfig) -> tuple[list[_Block], list
     """Motion runs and rest blocks (dwell, turn in place) in time order."""
     feed, spindle = _segment_values(path, config)
     limits = config.limits
-    runs = [build_run(path, a, b, config.geometry) for a, b in run_bounds(path, config.geometry.cusp_angle)]
+    runs = build_runs(path, config.geometry)
     blocks: list[_Block] = []
     t, s_offset = 0.0, 0.0
     position, rotation = _frame_at(runs[0], False)

@@ -1,0 +1,50 @@
+"""Real programs nobody here wrote (test/data/gcode: LinuxCNC's trajectory-planner test programs, GPL-2.0-or-later,
+see the README there) through the planner on robot6: each plans or gets a clean message naming a line or a path
+sample; nothing crashes. The quick tests plan whole; the performance programs (up to 40 minutes of machining,
+`scripts/gcode_corpus.py` plans them whole) go whole through the interpreter and plan their first 2 s here."""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "scripts"))
+from gcode_corpus import CORPUS, AirCuts, Outcome, plan_program, programs  # noqa: E402  (the script's own runner)
+
+QUICK = CORPUS / "linuxcnc" / "quick-tests"
+PERFORMANCE = CORPUS / "linuxcnc" / "performance"
+NAMED = re.compile(r"\.ngc:\d+: |path sample \d+ ")  # a refusal names the program line or the path sample
+
+
+@pytest.fixture(scope="module")
+def air_cuts():
+    with AirCuts.installed() as handler:
+        yield handler
+
+
+def _report(outcomes: list[Outcome], capsys, title: str) -> None:
+    with capsys.disabled():
+        print(f"\n{title}")
+        for outcome in outcomes:
+            print(f"  {outcome.result:8s} {outcome.program.name:40s} {outcome.detail[:100]}")
+
+
+def test_the_quick_test_programs_plan_whole_on_robot6(air_cuts, capsys):
+    outcomes = [plan_program(program, "robot6", 0.0, "auto", air_cuts) for program in programs([str(QUICK)])]
+    _report(outcomes, capsys, "LinuxCNC quick-tests on robot6 (whole programs)")
+    assert len(outcomes) == 56
+    assert not [o for o in outcomes if o.result == "crashed"]
+    assert all(NAMED.search(o.detail) for o in outcomes if o.result == "refused")
+    assert sum(o.result == "planned" for o in outcomes) >= 0.9 * len(outcomes)
+
+
+def test_the_performance_programs_interpret_whole_and_start_to_plan(air_cuts, capsys):
+    outcomes = [plan_program(program, "robot6", 2.0, "auto", air_cuts) for program in programs([str(PERFORMANCE)])]
+    _report(outcomes, capsys, "LinuxCNC performance programs on robot6 (first 2 s)")
+    assert len(outcomes) == 26
+    assert not [o for o in outcomes if o.result == "crashed"]
+    assert all(NAMED.search(o.detail) for o in outcomes if o.result == "refused")
+    assert sum(o.result == "planned" for o in outcomes) >= 0.9 * len(outcomes)
