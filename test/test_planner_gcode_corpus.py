@@ -1,7 +1,7 @@
 """Real programs nobody here wrote (test/data/gcode: LinuxCNC's trajectory-planner test programs, GPL-2.0-or-later,
 see the README there) through the planner on robot6: each plans or gets a clean message naming a line or a path
-sample; nothing crashes. The quick tests plan whole; the performance programs (up to 40 minutes of machining,
-`scripts/gcode_corpus.py` plans them whole) go whole through the interpreter and plan their first 2 s here."""
+sample; nothing crashes. The quick tests plan whole; the performance programs (up to 39 minutes of machining,
+`scripts/gcode_corpus.py` plans them whole) go whole through the interpreter here."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from millbot_planner.gcode import GCodeError, read_gcode
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "scripts"))
 from gcode_corpus import CORPUS, AirCuts, Outcome, plan_program, programs  # noqa: E402  (the script's own runner)
@@ -41,10 +43,15 @@ def test_the_quick_test_programs_plan_whole_on_robot6(air_cuts, capsys):
     assert sum(o.result == "planned" for o in outcomes) >= 0.9 * len(outcomes)
 
 
-def test_the_performance_programs_interpret_whole_and_start_to_plan(air_cuts, capsys):
-    outcomes = [plan_program(program, "robot6", 2.0, "auto", air_cuts) for program in programs([str(PERFORMANCE)])]
-    _report(outcomes, capsys, "LinuxCNC performance programs on robot6 (first 2 s)")
-    assert len(outcomes) == 26
-    assert not [o for o in outcomes if o.result == "crashed"]
-    assert all(NAMED.search(o.detail) for o in outcomes if o.result == "refused")
-    assert sum(o.result == "planned" for o in outcomes) >= 0.9 * len(outcomes)
+def test_the_performance_programs_go_whole_through_the_interpreter(capsys):
+    """Front end only here (the programs are up to 39 minutes of machining; the script plans them whole)."""
+    outcomes = []
+    with AirCuts.installed():
+        for program in programs([str(PERFORMANCE)]):
+            try:
+                path = read_gcode(program)
+                outcomes.append(Outcome(program, "planned", f"{path.n_points} points, {path.segment_lengths.sum():.2f} m", 0.0))
+            except GCodeError as exc:
+                outcomes.append(Outcome(program, "refused", str(exc), 0.0))
+    _report(outcomes, capsys, "LinuxCNC performance programs through the interpreter")
+    assert len(outcomes) == 26 and all(o.result == "planned" for o in outcomes)
