@@ -193,3 +193,9 @@ def test_without_linuxcnc_the_message_says_how_to_install_it(monkeypatch):
     monkeypatch.setattr(gcode_linuxcnc, "available", lambda: False)
     with pytest.raises(GCodeError, match=r"prog\.ngc: LinuxCNC's G-code interpreter is not installed.*builtin"):
         parse_gcode(program("G0 X0 Y0 Z0"), "prog.ngc")
+
+
+def test_block_delete_lines_are_skipped_and_g10_sets_a_work_offset():
+    body = "G0 X0 Y0 Z0\n/G0 X50\nG10 L2 P2 X5 Y0 Z0\nG55 G0 X1\nG54 G0 X2"
+    path = parse_gcode(program(body), settings=ZERO)
+    assert np.allclose(path.points[-3:] * 1e3, [[0, 0, 0], [6, 0, 0], [2, 0, 0]])
