@@ -60,7 +60,9 @@ class AirCuts(logging.Handler):
             logger.propagate = True
 
 
-def plan_program(program: Path, robot: str, duration: float, tool_spin: str, air_cuts: AirCuts) -> Outcome:
+def plan_program(
+    program: Path, robot: str, duration: float, tool_spin: str, air_cuts: AirCuts, dialect: str = "rs274ngc"
+) -> Outcome:
     """Plan one program; never raises."""
     values = validate(
         PLANNER_SCHEMA,
@@ -70,6 +72,7 @@ def plan_program(program: Path, robot: str, duration: float, tool_spin: str, air
             "toolpath.file": str(program),
             "duration": duration,
             "redundancy.tool_spin": tool_spin,
+            "toolpath.dialect": dialect,
         },
         "gcode_corpus",
     )

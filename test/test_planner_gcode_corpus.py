@@ -50,8 +50,21 @@ def test_the_performance_programs_go_whole_through_the_interpreter(capsys):
         for program in programs([str(PERFORMANCE)]):
             try:
                 path = read_gcode(program)
-                outcomes.append(Outcome(program, "planned", f"{path.n_points} points, {path.segment_lengths.sum():.2f} m", 0.0))
+                outcomes.append(
+                    Outcome(program, "planned", f"{path.n_points} points, {path.segment_lengths.sum():.2f} m", 0.0)
+                )
             except GCodeError as exc:
                 outcomes.append(Outcome(program, "refused", str(exc), 0.0))
     _report(outcomes, capsys, "LinuxCNC performance programs through the interpreter")
     assert len(outcomes) == 26 and all(o.result == "planned" for o in outcomes)
+
+
+def test_a_fanuc_post_style_program_plans_with_the_fanuc_dialect_only(air_cuts):
+    """Facing, a G41 contour and a G98 G81 drilling cycle as a Fanuc-family post writes them, then bare Z25. after
+    G80 and the G53/G28 retracts."""
+    program = CORPUS / "millbot" / "fanuc_post_style.nc"
+    refused = plan_program(program, "robot6", 0.0, "auto", air_cuts)
+    assert refused.result == "refused" and "fanuc_post_style.nc:61: Cannot use axis values" in refused.detail
+    assert "--dialect fanuc" in refused.detail
+    planned = plan_program(program, "robot6", 0.0, "auto", air_cuts, dialect="fanuc")
+    assert planned.result == "planned" and not air_cuts.lines, planned.detail
