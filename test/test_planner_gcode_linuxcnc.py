@@ -106,10 +106,13 @@ def test_tool_length_offsets_and_cutter_compensation_from_the_tool_table():
     # G43 H of the tool in the spindle: the programmed point is the tip; G49: the tip is the tool length lower
     path = parse_gcode(program("G0 X0 Y0 Z5\nG49\nG0 Z5", head), settings=settings)
     assert np.allclose(path.points[-2:] * 1e3, [[0, 0, 5], [0, 0, -5]])
-    # G41 D1 (left of the path, radius of T1) around a 20 mm square counter-clockwise: 3 mm inside
-    square = "G0 X-20 Y-10 Z0\nG41 D1 G1 X-10 Y-10 F300\nX10\nY10\nX-10\nY-10\nG40 G1 X-20"
-    cut = parse_gcode(program(square, head), settings=settings).points[2:] * 1e3
-    assert np.allclose(cut, [[-10, -7, 0], [7, -7, 0], [7, 7, 0], [-7, 7, 0], [-7, -10, 0], [-20, -10, 0]])
+    # G41 (left of the path; radius of the tool in the spindle, or of tool D) around a 20 mm square
+    # counter-clockwise: 3 mm inside; G42 (right): 3 mm outside
+    for words, inside in (("G41", True), ("G41 D1", True), ("G42", False)):
+        square = f"G0 X-20 Y-10 Z0\n{words} G1 X-10 Y-10 F300\nX10\nY10\nX-10\nY-10\nG40 G1 X-20"
+        xy = np.abs(parse_gcode(program(square, head), settings=settings).points[3:-2, :2] * 1e3)  # after the entry
+        distance = (10 - xy).min(axis=1) if inside else np.hypot(*np.maximum(xy - 10, 0).T)  # to the square's sides
+        assert np.allclose(distance, 3.0) and len(xy) >= 3, (words, xy)  # outside corners: arcs around them
 
 
 @pytest.mark.parametrize(

@@ -60,6 +60,7 @@ class Canon:
         self.rotation = (1.0, 0.0)  # cos, sin of the XY rotation
         self.tool_offset_z = 0.0  # active tool length offset (G43) [in]
         self.tool_length = 0.0  # length of the tool in the spindle [mm]
+        self.loaded = 0  # tool number in the spindle (0: none)
         self.position = [0.0] * 9  # canon position (program coordinates) [in]
         self.held: list[dict] = []  # this line's records, until the state after the line is known
 
@@ -110,12 +111,16 @@ class Canon:
         self.tool_offset_z = offsets[2]
 
     def change_tool(self, tool) -> None:
+        self.loaded = tool
         self.tool_length = self.tools.get(tool, (0.0, 0.0))[0]
         self.hold("tool")
 
     def get_tool(self, pocket):
-        length, diameter = self.tools.get(pocket, (0.0, 0.0))
-        return (pocket, 0.0, 0.0, float(length), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, float(diameter), 0.0, 0.0, 0)
+        """Pocket n holds tool n; pocket 0 is the spindle: the interpreter reads it after M6 for G41/G42 and G43
+        without a tool number (LinuxCNC's task would update it; the standalone module never does)."""
+        tool = self.loaded if pocket == 0 else pocket
+        length, diameter = self.tools.get(tool, (0.0, 0.0))
+        return (tool, 0.0, 0.0, float(length), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, float(diameter), 0.0, 0.0, 0)
 
     def get_axis_mask(self) -> int:
         return 0x3F  # X Y Z A B C: rotary words reach the canon and are refused there by name
