@@ -30,13 +30,16 @@ M30
 """
 
 
+# the built-in interpreter: the program's path starts cutting at t = 0 (LinuxCNC's starts at the machine home); the
+# seed's tool frame (x_E on the feed: the wrench needs no turn by a feed heading ψ)
+BUILTIN = {"toolpath.source": "gcode", "toolpath.interpreter": "builtin", "redundancy.tool_spin": "tangent"}
+
+
 @pytest.fixture(scope="module")
 def planned(tmp_path_factory):
     path = tmp_path_factory.mktemp("gcode") / "two_speeds.ngc"
     path.write_text(PROGRAM)
-    values = validate(
-        PLANNER_SCHEMA, {"robot": "robot6", "toolpath.source": "gcode", "toolpath.file": str(path), "flutes": 2}, "test"
-    )
+    values = validate(PLANNER_SCHEMA, {**BUILTIN, "robot": "robot6", "toolpath.file": str(path), "flutes": 2}, "test")
     return plan_run(load_robot("robot6"), values)
 
 
@@ -101,9 +104,7 @@ def test_generator_paths_keep_the_cutting_data_feed_per_tooth():
 def test_a_cut_with_the_spindle_reversed_is_refused_only_when_the_plant_cuts(tmp_path):
     path = tmp_path / "m4.ngc"
     path.write_text(PROGRAM.replace("S4000 M3", "S4000 M4"))
-    values = validate(
-        PLANNER_SCHEMA, {"robot": "robot6", "toolpath.source": "gcode", "toolpath.file": str(path)}, "test"
-    )
+    values = validate(PLANNER_SCHEMA, {**BUILTIN, "robot": "robot6", "toolpath.file": str(path)}, "test")
     info = plan_run(load_robot("robot6"), values).info  # plans
     schedule = CuttingSchedule.from_plan_info(info)
     assert cutting_setup(validate(CUTTING_SCHEMA, {"cutting.enabled": False}, "test"), schedule) is None
