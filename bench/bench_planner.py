@@ -5,7 +5,7 @@ The case is soak.py's whole-pocket run: robot8, ``toolpath.source: pocket`` with
 the seed-000 cutting data (spindle speed, Z, S_z) through the scenario's preset, 1 kHz, the whole path. One
 ``plan_run`` call (the planner node's function) is timed end to end and by stage, the stages timed where
 plan_run looks them up: tool path (load_toolpath), time law (plan_time_law; of which the run geometry,
-path_geometry.build_run), tool spin (fix_tool_heading), IK alone (solve_joint_trajectory) and the rest of plan_run
+path_geometry.build_runs), tool spin (fix_tool_heading), IK alone (solve_joint_trajectory) and the rest of plan_run
 (plan_info). Then the message building stage (``build_messages``): the planner node's serialized /millbot/trajectory
 and /millbot/tool_path chunks (``chunk_waypoints`` waypoints each, from the arrays). End to end = plan_run + message
 building. Every rate is
@@ -39,7 +39,7 @@ QUICK_DURATION = 20.0  # --quick: the pocket's first 20 s
 STAGES = (  # (label, module, attribute): the functions plan_run calls, timed where they are looked up
     ("tool path", "millbot_planner.planner_config", "load_toolpath"),
     ("time law", "millbot_planner.planner_config", "plan_time_law"),
-    ("  of which run geometry", "millbot_planner.timelaw", "build_run"),
+    ("  of which run geometry", "millbot_planner.timelaw", "build_runs"),
     ("tool spin", "millbot_planner.planner_config", "fix_tool_heading"),
     ("IK alone", "millbot_planner.planner_config", "solve_joint_trajectory"),
 )
