@@ -437,27 +437,26 @@ def _axial_turns(sections: list[_Piece], free: list[bool], tangents: list) -> li
 
 
 class CuspError(ToolPathError):
-    """A section's end tangent reverses by more than the cusp angle at path point ``vertex`` (``build_runs`` stops
+    """Sections' end tangents reverse by more than the cusp angle at path points ``vertices`` (``build_runs`` stops
     there)."""
 
-    def __init__(self, message: str, vertex: int) -> None:
+    def __init__(self, message: str, vertices: list[int]) -> None:
         super().__init__(message)
-        self.vertex = vertex
+        self.vertices = vertices
 
 
 def build_runs(path: ToolPath, settings: GeometrySettings) -> list[RunGeometry]:
     """The runs of a path (``run_bounds``), each split again where its sections' end tangents reverse by more than
     the cusp angle: an arc's or an interpolated section's end tangent turns more than its last chord (LinuxCNC's
     Pasta.ngc: chords 134.3°, tangents 135.8°; tort.ngc: chords 85.4°, tangents 135.8°), and such a cusp is a stop,
-    as on a machine."""
+    as on a machine. A run's sections do not depend on its other sections, so one split at all its cusps suffices."""
     runs: list[RunGeometry] = []
-    pending = run_bounds(path, settings.cusp_angle)
-    while pending:
-        first, last = pending.pop(0)
+    for first, last in run_bounds(path, settings.cusp_angle):
         try:
             runs.append(build_run(path, first, last, settings))
         except CuspError as cusp:
-            pending[:0] = [(first, cusp.vertex), (cusp.vertex, last)]
+            stops = [first, *cusp.vertices, last]
+            runs += [build_run(path, a, b, settings) for a, b in zip(stops[:-1], stops[1:])]
     return runs
 
 
@@ -477,19 +476,22 @@ def build_run(path: ToolPath, first: int, last: int, settings: GeometrySettings)
     # corners between sections
     trim = np.zeros((len(sections), 2))
     blends: list[tuple[float, float] | None] = []
-    for j in range(len(sections) - 1):
-        ta, tb = tangents[j][1], tangents[j + 1][0]
-        deflection = math.acos(float(np.clip(np.dot(ta, tb), -1.0, 1.0)))
+    deflections = [
+        math.acos(float(np.clip(np.dot(tangents[j][1], tangents[j + 1][0]), -1.0, 1.0)))
+        for j in range(len(sections) - 1)
+    ]
+    cusps = [j for j, deflection in enumerate(deflections) if deflection > settings.cusp_angle]
+    if cusps:
+        raise CuspError(
+            f"{path.point_source[cuts[cusps[0] + 1]]}: the path reverses by {math.degrees(deflections[cusps[0]]):.1f}° "
+            f"(> cusp angle {math.degrees(settings.cusp_angle):.0f}°) without a stop",
+            [cuts[j + 1] for j in cusps],
+        )
+    for j, deflection in enumerate(deflections):
         straight = isinstance(sections[j], _Line) and isinstance(sections[j + 1], _Line)
         if deflection < 1e-9 and straight and not (free[j] or free[j + 1]):
             blends.append(None)
             continue
-        if deflection > settings.cusp_angle:
-            raise CuspError(
-                f"{path.point_source[cuts[j + 1]]}: the path reverses by {math.degrees(deflection):.1f}° "
-                f"(> cusp angle {math.degrees(settings.cusp_angle):.0f}°) without a stop",
-                cuts[j + 1],
-            )
         d = min(
             settings.max_blend_distance,
             settings.blend_share * sections[j].length,

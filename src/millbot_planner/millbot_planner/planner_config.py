@@ -26,7 +26,7 @@ from .generators import arc_path, default_part, line_path, pocket_path, raster_p
 from .ik import IKSettings, JointLimitError, RedundancySettings, solve_joint_trajectory
 from .spin import WIND_UP_HINT, ToolSpin, fix_tool_heading, heading_breakpoints
 from .surfaces import Plane
-from .timelaw import CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_law
+from .timelaw import MAX_SAMPLES, CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_law
 from .tool_table import read_tool_table
 from .toolpath import ToolPath, read_csv
 
@@ -54,6 +54,12 @@ PLANNER_SCHEMA = (
         at_least(2),
     ),
     Parameter("duration", 0.0, "plan only the first seconds of the path (0: all of it)", non_negative),
+    Parameter(
+        "max_waypoints",
+        MAX_SAMPLES,
+        "refuse a plan of more waypoints than this (it is held whole in memory, about 1 KB a waypoint)",
+        at_least(2),
+    ),
     Parameter(
         "spindle_rpm",
         498.155,
@@ -251,7 +257,9 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
         max_jerk=values["limits.max_jerk"],
         rapid_speed=values["limits.rapid_speed_mm_s"] * MM,
     )
-    config = TimeLawConfig(cutting=cutting, limits=limits, control_rate=values["plan_rate"])
+    config = TimeLawConfig(
+        cutting=cutting, limits=limits, control_rate=values["plan_rate"], max_samples=values["max_waypoints"]
+    )
     if values["duration"] > 0:  # time-law only the part of the path reachable in the duration (plus a stopping margin)
         top_speed = max(cutting.feed_speed, limits.rapid_speed, float(np.nanmax(toolpath.segment_feed, initial=0.0)))
         toolpath = toolpath.prefix(top_speed * values["duration"] * PREFIX_MARGIN + PREFIX_EXTRA)

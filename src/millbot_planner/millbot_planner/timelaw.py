@@ -30,7 +30,7 @@ import numpy as np
 from .frames import axis_angle_rotation, matrices, norm, rotation_log, vee
 from .path_geometry import CurveSample, GeometrySettings, RunGeometry, _Piece, build_runs
 from .profile import JerkProfile, build_profile
-from .toolpath import SegmentKind, ToolPath
+from .toolpath import SegmentKind, ToolPath, ToolPathError
 
 _LEVEL_RATIO = 0.95  # speed limits below the feed are rounded down to feed·0.95^k (fewer transitions)
 _LIMIT_MARGIN = 1.05  # geometric rates are inflated by this between limit samples
@@ -104,6 +104,12 @@ class MotionLimits:
         return self.tangential_jerk_share * self.max_jerk
 
 
+MAX_SAMPLES = 10_000_000  # waypoints of one plan at most (2.8 h at 1 kHz): a plan is held whole in memory
+SAMPLE_BYTES = (
+    1024  # memory of planning one waypoint, about (bench_planner: 448 MB peak for the 447,711-waypoint pocket)
+)
+
+
 @dataclass(frozen=True)
 class TimeLawConfig:
     """Cutting data (default feed and spindle), motion limits, corner blending, control rate [Hz]."""
@@ -114,8 +120,11 @@ class TimeLawConfig:
     control_rate: float = 1000.0
     limit_step: float = 0.5e-3
     limit_chunk: float = 5e-3
+    max_samples: int = MAX_SAMPLES
 
     def __post_init__(self) -> None:
+        if self.max_samples < 2:
+            raise ValueError(f"time_law.max_samples must be >= 2, got {self.max_samples}")
         for name in ("control_rate", "limit_step", "limit_chunk"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ValueError(f"time_law.{name} must be > 0, got {getattr(self, name)}")
@@ -372,6 +381,12 @@ def plan_time_law(path: ToolPath, config: TimeLawConfig = TimeLawConfig(), until
     if 0 < until < t[-1]:
         t = t[: int(np.searchsorted(t, until + 1e-9, side="right"))]
     count = len(t)
+    if count > config.max_samples:
+        raise ToolPathError(
+            f"{path.source}: the plan has {count:,} waypoints ({t[-1]:.0f} s of motion at {config.control_rate:g} Hz), "
+            f"more than max_waypoints = {config.max_samples:,} (about {SAMPLE_BYTES * count / 2**30:.0f} GiB to plan): "
+            "plan its first seconds (duration), at a lower plan_rate, or raise max_waypoints"
+        )
     out = {
         name: np.zeros((count, 3))
         for name in ("position", "velocity", "angular_velocity", "acceleration", "angular_acceleration")
