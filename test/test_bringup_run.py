@@ -54,12 +54,7 @@ def test_run_writes_a_complete_bag_of_every_topic(bags):
     assert run.complete and run.metadata["millbot.complete"] == "true"
     assert len(run.t) == int(DURATION * 1000) + 1 and run.t[-1] == pytest.approx(DURATION)
     for topic in (
-        "/clock",
-        "/joint_states",
-        "/millbot/command",
-        "/millbot/controller_state",
-        "/millbot/cutting_wrench",
-        "/millbot/generalized_force",
+        *STREAMS,
         "/millbot/trajectory",
         "/millbot/tool_path",
         "/millbot/plan_info",
