@@ -3,7 +3,7 @@ SHELL := /bin/bash
 PYTHON ?= python3.11
 VENV := .venv
 REQ_STAMP := $(VENV)/.requirements-$(shell sha1sum requirements.txt | cut -c1-12)
-SRC_FILES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' | sort)
+SRC_FILES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' -o -name '*.msg' -o -name CMakeLists.txt | sort)
 BUILD_STAMP := ros2_ws/install/.millbot-built
 ENV := source scripts/env.sh &&
 
@@ -19,8 +19,9 @@ $(REQ_STAMP): requirements.txt
 	$(VENV)/bin/pip check >/dev/null || { $(VENV)/bin/pip check; exit 1; }
 	touch $@
 
-# Debian packages: LinuxCNC's G-code interpreter (the planner's default front end); installed when missing (root)
-APT_PACKAGES := linuxcnc-uspace
+# Debian packages: LinuxCNC's G-code interpreter (the planner's default front end), CMake and a C++ compiler (the
+# tf2_msgs interface package); installed when missing (root)
+APT_PACKAGES := linuxcnc-uspace cmake g++
 
 deps:
 	@missing=$$(for p in $(APT_PACKAGES); do dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || echo $$p; done); \

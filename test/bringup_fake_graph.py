@@ -47,11 +47,12 @@ def main() -> None:
 
     import rclpy
     from builtin_interfaces.msg import Duration, Time
-    from geometry_msgs.msg import PoseStamped, WrenchStamped
+    from geometry_msgs.msg import PoseStamped, TransformStamped, WrenchStamped
     from nav_msgs.msg import Path as PathMsg
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+    from tf2_msgs.msg import TFMessage
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     from millbot_common.ros_support import publisher
@@ -70,6 +71,7 @@ def main() -> None:
         "/millbot/plan_info": String,
         "/millbot/plant_status": String,
         "/robot_description": String,
+        "/tf_static": TFMessage,
     }
     pub = {name: publisher(node, cls, name) for name, cls in topics.items()}  # the topic table's QoS
     deadline = time.monotonic() + 30.0
@@ -117,6 +119,9 @@ def main() -> None:
     pub["/millbot/tool_path"].publish(path)
     pub["/millbot/plan_info"].publish(String(data="robot: fake\nduration: 1.0\n"))
     pub["/robot_description"].publish(String(data="<robot name='fake'/>"))
+    fixed = TransformStamped(child_frame_id="tool")
+    fixed.header.frame_id = "base_link"
+    pub["/tf_static"].publish(TFMessage(transforms=[fixed]))
     pub["/millbot/plant_status"].publish(String(data="state: running\nstep: 0\nmessage: ''\n"))
     for k in range(args.steps):
         t = float(values["t"][k])

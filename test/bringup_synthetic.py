@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 
 from millbot_bringup.bag_types import ControllerState, JointSeries, Run, Series, ToolPathSeries, Trajectory
+from millbot_bringup.simulation import transform_series
 from millbot_dynamics import load_robot
 
 JOINTS6 = tuple(f"joint_{i}" for i in range(1, 7))
@@ -57,6 +58,7 @@ def make_run(
         else None
     )
     names = model.joint_names
+    tf, tf_static = transform_series(model, t, q_d + e, 20)
     return Run(
         bag=Path(name),
         joint_states=JointSeries(t, q_d + e, qd_d, applied, names, ("",)),
@@ -84,4 +86,6 @@ def make_run(
         robot_description="<robot name='millbot'/>",
         metadata={},
         message_counts={},
+        tf=tf,
+        tf_static=tf_static,
     )

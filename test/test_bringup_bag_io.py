@@ -223,9 +223,15 @@ def test_write_run_then_read_run_gives_back_every_array(synthetic):
         (back.trajectory.q, run.trajectory.q),
         (back.trajectory.qdd, run.trajectory.qdd),
         (back.tool_path.quaternions, run.tool_path.quaternions),
+        (messages.seconds_to_ns(back.tf.t), messages.seconds_to_ns(run.tf.t)),
+        (back.tf.translations, run.tf.translations),
+        (back.tf.quaternions, run.tf.quaternions),
+        (back.tf_static.quaternions, run.tf_static.quaternions),
     ):
         assert np.array_equal(got, want)
     assert back.law == "fuzzy" and back.joint_names == run.joint_names
+    assert (back.tf.parents, back.tf.children) == (run.tf.parents, run.tf.children)
+    assert back.tf_static.children == run.tf_static.children
     assert back.controller_state.memberships.shape == (len(run.t), 5, 6)
     assert back.plan_info == run.plan_info and back.run_info == run.run_info
     assert back.plant_status == run.plant_status and back.robot_description == run.robot_description

@@ -159,6 +159,10 @@ def test_a_silent_graph_still_waits_end_wait_for_a_plan_that_has_not_arrived(tmp
         "/millbot/tool_path",
         messages.encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])),
     )
+    full.on_message(
+        "/tf_static",
+        messages.encode_static_transforms(["base_link"], ["tool"], np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])),
+    )
     full.on_message("/joint_states", joint_state(0.0))
     clock.now += 2.1
     assert full.done  # with the whole plan recorded, silence ends the recording after data_timeout_s

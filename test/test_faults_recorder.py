@@ -30,8 +30,10 @@ from millbot_common.messages import (
     encode_generalized_force,
     encode_joint_states,
     encode_path,
+    encode_static_transforms,
     encode_string,
     encode_trajectory,
+    encode_transforms,
     encode_wrenches,
 )
 from millbot_graph import STREAMS, params_files, raw_payloads, start_nodes, wait_for_steps, write_scenario
@@ -185,6 +187,9 @@ def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arri
             ["j"], np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1))
         ),
         "/millbot/tool_path": encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])),
+        "/tf_static": encode_static_transforms(
+            ["base_link"], ["tool"], np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])
+        ),
     }
 
     def ended(name: str) -> Recorder:
@@ -215,7 +220,7 @@ def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arri
     assert late.close() == "finished"
     assert never.close() == (
         "finished, but /millbot/trajectory, /millbot/tool_path, /millbot/plan_info, "
-        "/robot_description did not arrive completely"
+        "/robot_description, /tf_static did not arrive completely"
     )
     assert bagio.recover(tmp_path / "never").metadata[bagio.COMPLETE_KEY] == "false"
     assert bagio.recover(tmp_path / "late").metadata[bagio.COMPLETE_KEY] == "true"
@@ -237,6 +242,10 @@ def recorder_with_plan(bag: Path, now: list[float]) -> Recorder:
         ("/robot_description", encode_string("<r/>")),
         ("/millbot/trajectory", encode_trajectory(["j"], np.zeros(1), *[np.zeros((1, 1))] * 3)),
         ("/millbot/tool_path", encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]]))),
+        (
+            "/tf_static",
+            encode_static_transforms(["base_link"], ["tool"], np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])),
+        ),
     ):
         recorder.on_message(topic, raw)
     return recorder
@@ -297,6 +306,29 @@ def test_at_the_end_the_recorder_waits_for_controller_states_behind_the_commands
     assert not recorder.done
     for raw in states[1:]:
         recorder.on_message("/millbot/controller_state", raw)
+    assert recorder.missing_at_end() == []
+    now[0] += 0.5
+    assert recorder.done and recorder.close() == "finished"
+
+
+def test_at_the_end_the_recorder_waits_for_the_tf_stamps_the_plant_published(tmp_path: Path) -> None:
+    """The plant's finished status says how many /tf stamps it published: a bag with fewer waits, then says so."""
+    now = [0.0]
+    recorder = recorder_with_plan(tmp_path / "tf", now)
+    for topic, raws in plant_streams(np.arange(3) * 1_000_000, 3).items():
+        for raw in raws:
+            recorder.on_message(topic, raw)
+    transforms = encode_transforms(
+        np.array([0, 2_000_000]), ["base_link"], ["body_1"], np.zeros((2, 1, 3)), np.tile([0, 0, 0, 1.0], (2, 1, 1))
+    )
+    recorder.on_message("/tf", transforms[0])
+    recorder.on_message(
+        "/millbot/plant_status", encode_string("{state: finished, step: 2, message: done, tf_stamps: 2}")
+    )
+    assert recorder.missing_at_end() == ["/tf (1 of 2 published)"]
+    now[0] += 1.0
+    assert not recorder.done
+    recorder.on_message("/tf", transforms[1])
     assert recorder.missing_at_end() == []
     now[0] += 0.5
     assert recorder.done and recorder.close() == "finished"

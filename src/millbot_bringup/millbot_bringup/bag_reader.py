@@ -23,6 +23,7 @@ from millbot_common.messages import (
     CONTROLLER_STATE_ROWS,
     JOINT_STATE,
     RUN_INFO_TOPIC,
+    TF_MESSAGE,
     TOPIC_BY_NAME,
     TYPESTORE,
     Topic,
@@ -38,6 +39,7 @@ from .bag_types import (
     Series,
     ToolPathSeries,
     Trajectory,
+    TransformSeries,
     TruncatedBagError,
 )
 from .mcap_index import NotIndexedError, read_indexed
@@ -278,6 +280,34 @@ def build_run(bag: Path, raw: RawBag, missing: Sequence[str], strict: bool) -> R
         metadata=raw.custom,
         message_counts=counts,
         missing=tuple(missing),
+        tf=_transforms(bag, raw, Topic.TF),
+        tf_static=_transforms(bag, raw, Topic.TF_STATIC),
+    )
+
+
+def _transforms(bag: Path, raw: RawBag, topic: str) -> TransformSeries | None:
+    """/tf or /tf_static in stamp order (every message with the first one's transforms), None without messages."""
+    raws = raw.raws.get(topic)
+    if not raws:
+        return None
+    try:
+        batch = cdr.decode_rows(TF_MESSAGE, raws)
+    except cdr.CdrError as exc:
+        raise BagError(f"{bag}: {topic}: {exc}") from exc
+    if len(batch.templates) != 1:
+        raise BagError(f"{bag}: {topic}: the transforms' frames change between messages")
+    first = TYPESTORE.deserialize_cdr(batch.templates[0].skeleton, TF_MESSAGE).transforms
+    if not first:
+        raise BagError(f"{bag}: {topic}: a message without transforms")
+    t = cdr.stamp_seconds(batch.arrays, "0/stamp")
+    poses = np.stack([batch.arrays[f"{i}/transform"] for i in range(len(first))], axis=1)
+    order = _order(t)
+    return TransformSeries(
+        t[order],
+        tuple(transform.header.frame_id for transform in first),
+        tuple(transform.child_frame_id for transform in first),
+        poses[order, :, :3],
+        poses[order, :, 3:],
     )
 
 

@@ -97,6 +97,18 @@ class ToolPathSeries:
 
 
 @dataclass(frozen=True, eq=False)
+class TransformSeries:
+    """/tf or /tf_static: stamps t (K,) [s], transforms parent → child (m,), translations (K, m, 3) [m] and
+    quaternions x y z w (K, m, 4)."""
+
+    t: np.ndarray
+    parents: tuple[str, ...]
+    children: tuple[str, ...]
+    translations: np.ndarray
+    quaternions: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class Run:
     """One recorded millbot run as numpy arrays (SI units, simulation time in seconds)."""
 
@@ -116,6 +128,8 @@ class Run:
     metadata: dict[str, str]
     message_counts: dict[str, int]
     missing: tuple[str, ...] = field(default=())
+    tf: TransformSeries | None = None
+    tf_static: TransformSeries | None = None
 
     @property
     def name(self) -> str:

@@ -35,8 +35,10 @@ from millbot_common.messages import (
     encode_generalized_force,
     encode_joint_states,
     encode_path,
+    encode_static_transforms,
     encode_string,
     encode_trajectory,
+    encode_transforms,
     encode_wrenches,
     offered_qos,
     seconds_to_ns,
@@ -246,6 +248,20 @@ def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reas
     add(Topic.CONTROLLER_STATE, seconds_to_ns(cs.t), encode_controller_state(cs.t, cs.block))
     add(Topic.CUTTING_WRENCH, seconds_to_ns(wr.t), encode_wrenches(seconds_to_ns(wr.t), wr.values))
     add(Topic.GENERALIZED_FORCE, seconds_to_ns(gf.t), encode_generalized_force(gf.t, gf.values))
+    if run.tf_static is not None:
+        fixed = run.tf_static
+        add(
+            Topic.TF_STATIC,
+            start,
+            [encode_static_transforms(fixed.parents, fixed.children, fixed.translations[0], fixed.quaternions[0])],
+        )
+    if run.tf is not None:
+        stamps = seconds_to_ns(run.tf.t)
+        add(
+            Topic.TF,
+            stamps,
+            encode_transforms(stamps, run.tf.parents, run.tf.children, run.tf.translations, run.tf.quaternions),
+        )
 
     times = np.concatenate([stamps for _, stamps, _ in series])
     which = np.concatenate([np.full(len(stamps), i) for i, (_, stamps, _) in enumerate(series)])

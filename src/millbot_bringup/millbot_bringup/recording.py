@@ -11,7 +11,7 @@ With ``stop_when_finished`` the recording ends once /millbot/plant_status has sa
 in flight when the plant reports). The bag is marked ``millbot.complete: "true"`` only if the plant
 reported ``finished``; ``millbot.stop_reason`` says finished / fault: <message> / stopped / no data.
 Then the recording also waits up to ``end_wait_s`` longer while a plan topic (trajectory, tool path,
-plan_info, robot_description) has not arrived or one of the plant's streams (/clock, /joint_states,
+plan_info, robot_description, tf_static) has not arrived or one of the plant's streams (/clock, /joint_states,
 /millbot/cutting_wrench, /millbot/generalized_force — all stamped every step) lags behind the latest
 stamp: the plan is transient local and reaches a recorder whose DDS discovery of the planner was slow once
 matched; samples lost in transport are repaired after the writer's next heartbeat (Fast DDS default: 3 s).
@@ -20,7 +20,8 @@ plant stream with fewer distinct stamps than the steps the plant reported (a sam
 STREAM_DEPTH history before the recorder took it), and so is, once the plant finished, one of the controller's
 streams (/millbot/command, /millbot/controller_state: one of each per answered state) with fewer distinct stamps
 than the other (seen once in a clean-clone `make test` under load: a recorder stopped for 3 s had all commands
-but 1,750 of 4,001 controller states when it closed 0.5 s after the plant's end, before the repair came).
+but 1,750 of 4,001 controller states when it closed 0.5 s after the plant's end, before the repair came), and so
+is /tf with fewer distinct stamps than the ``tf_stamps`` the plant's finished status reports.
 
 With ``data_timeout_s`` > 0 the recording also ends when the stamped streams have started and then nothing
 at all has arrived for that long while the plant has not reported its end (the plant is gone): stop
@@ -51,7 +52,7 @@ from millbot_common.plan_info import PlanInfo
 from .bag_writer import BagWriter
 
 END_STATES = ("finished", "fault", "stopped")  # the plant's end states on /millbot/plant_status
-PLAN_TOPICS = (Topic.TRAJECTORY, Topic.TOOL_PATH, Topic.PLAN_INFO, Topic.ROBOT_DESCRIPTION)
+PLAN_TOPICS = (Topic.TRAJECTORY, Topic.TOOL_PATH, Topic.PLAN_INFO, Topic.ROBOT_DESCRIPTION, Topic.TF_STATIC)
 
 
 class Recorder:
@@ -173,7 +174,8 @@ class Recorder:
     def missing_at_end(self) -> list[str]:
         """Plan topics not recorded yet, and plant streams that lack steps: newest stamp older than the newest seen,
         or, once the plant finished, fewer distinct stamps than its steps 0..step (a sample lost on the way); then
-        a controller stream with fewer distinct stamps than the other (one command and one state per answer)."""
+        /tf with fewer distinct stamps than the plant published, a controller stream with fewer distinct stamps than
+        the other (one command and one state per answer)."""
         finished = (self.end_state or {}).get("state") == "finished"
         steps = (self.end_state or {}).get("step")
         lacking = []
@@ -183,6 +185,9 @@ class Recorder:
                 lacking.append(topic)
             elif finished and isinstance(steps, int) and count < steps + 1:
                 lacking.append(f"{topic} ({count} of {steps + 1} steps)")
+        tf_stamps, tf_count = (self.end_state or {}).get("tf_stamps"), self.steps_by_topic.get(Topic.TF, 0)
+        if finished and isinstance(tf_stamps, int) and tf_count < tf_stamps:
+            lacking.append(f"{Topic.TF} ({tf_count} of {tf_stamps} published)")
         answers = {topic: self.steps_by_topic.get(topic, 0) for topic in CONTROLLER_STREAMS}
         most = max(answers.values())
         if finished:

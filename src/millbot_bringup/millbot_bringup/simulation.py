@@ -19,14 +19,25 @@ from scipy.spatial.transform import Rotation
 from millbot_common.messages import RUN_INFO_TOPIC, Topic, ns_to_seconds
 from millbot_common.parameters import ParameterError
 from millbot_common.plan_info import PlanInfo
-from millbot_dynamics.model import load_robot
+from millbot_dynamics.frame_tree import FrameTree
+from millbot_dynamics.model import RobotModel, load_robot
+from millbot_dynamics.plant_config import tf_period_steps
 from millbot_dynamics.plant_run import PlanSummary, PlantRun
 from millbot_dynamics.urdf import to_urdf
 from millbot_fuzzy_ctrl.controller_run import STATE_ROWS, ControllerRun
 from millbot_fuzzy_ctrl.parameters import parse_parameters
 from millbot_planner.planner_config import PlannedRun, plan_run
 
-from .bag_types import COMPLETE_KEY, ControllerState, JointSeries, Run, Series, ToolPathSeries, Trajectory
+from .bag_types import (
+    COMPLETE_KEY,
+    ControllerState,
+    JointSeries,
+    Run,
+    Series,
+    ToolPathSeries,
+    Trajectory,
+    TransformSeries,
+)
 from .bag_writer import write_run
 from .scenario import Scenario
 
@@ -115,6 +126,28 @@ def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None) -> 
     )
 
 
+def transform_series(
+    robot: RobotModel, t: np.ndarray, q: np.ndarray, steps: int | None
+) -> tuple[TransformSeries | None, TransformSeries]:
+    """(/tf every ``steps``-th sample of q(t), None if steps is None; /tf_static at t = 0): what the plant node
+    publishes (PlantRun.transforms, one FrameTree.moving call per message: the same numbers)."""
+    tree = FrameTree(robot)
+    fixed = tree.static
+    static = TransformSeries(
+        np.zeros(1), fixed.parents, fixed.children, fixed.translations[None], fixed.quaternions[None]
+    )
+    if steps is None:
+        return None, static
+    moving = [tree.moving(row) for row in q[::steps]]
+    return TransformSeries(
+        t[::steps],
+        tree.moving_parents,
+        tree.moving_children,
+        np.array([m.translations for m in moving]),
+        np.array([m.quaternions for m in moving]),
+    ), static
+
+
 def as_run(result: SimResult, scenario: Scenario) -> Run:
     """The simulated run as the ``Run`` that ``read_run`` gives for its bag (analysis without writing a bag)."""
     planned, stamps = result.planned, result.stamps_ns
@@ -138,6 +171,9 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
         {topic: 1 for topic in (Topic.PLAN_INFO, Topic.ROBOT_DESCRIPTION, Topic.PLANT_STATUS, RUN_INFO_TOPIC)}
     )
     counts.update({topic: planned.info.trajectory_chunks for topic in (Topic.TRAJECTORY, Topic.TOOL_PATH)})
+    robot = load_robot(scenario.node_parameters["plant"]["robot"])
+    tf, tf_static = transform_series(robot, t, result.q, tf_period_steps(scenario.node_parameters["plant"]))
+    counts.update({Topic.TF_STATIC: 1, **({Topic.TF: len(tf.t)} if tf is not None else {})})
     return Run(
         bag=Path(f"{scenario.name} (millbot sim)"),
         joint_states=JointSeries(t, result.q, result.qd, result.applied_torque, names, ("",)),
@@ -153,9 +189,11 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
         plan_info=planned.info.to_mapping(),
         run_info=yaml.safe_load(scenario.to_yaml()),
         plant_status=({"state": "finished", "step": steps - 1, "message": "millbot sim"},),
-        robot_description=to_urdf(load_robot(scenario.node_parameters["plant"]["robot"])),
+        robot_description=to_urdf(robot),
         metadata={"millbot.source": "millbot sim", COMPLETE_KEY: "true"},
         message_counts=counts,
+        tf=tf,
+        tf_static=tf_static,
     )
 
 

@@ -180,11 +180,22 @@ def pose_stamped(c: Cursor) -> None:
     c.numbers("pose", "<f8", 7)  # position x y z, orientation x y z w
 
 
+def _tf_message(c: Cursor) -> None:
+    """tf2_msgs/TFMessage: per transform i, fields ``i/stamp_sec``, ``i/stamp_nanosec``, ``i/transform`` (7)."""
+    for i in range(c.uint32()):
+        c.prefix = f"{i}/"
+        c.header()
+        c.string()  # child_frame_id
+        c.numbers("transform", "<f8", 7)  # translation x y z, rotation x y z w
+    c.prefix = ""
+
+
 ROW_LAYOUTS: dict[str, Callable[[Cursor], None]] = {
     "sensor_msgs/msg/JointState": _joint_state,
     "std_msgs/msg/Float64MultiArray": _float64_multi_array,
     "geometry_msgs/msg/WrenchStamped": _wrench_stamped,
     "rosgraph_msgs/msg/Clock": _clock,
+    "tf2_msgs/msg/TFMessage": _tf_message,
 }
 
 

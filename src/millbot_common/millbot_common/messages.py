@@ -26,6 +26,7 @@ MEMBERSHIP_TERMS = ("NB", "NS", "Z", "PS", "PB")
 JOINT_STATE = "sensor_msgs/msg/JointState"
 FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 PLAN_DEPTH = 10_000  # plan chunks kept for late joiners (5000 waypoints each: 13.9 h of plan at 1 kHz)
 # Stream samples a reliable writer and reader keep: a reader (the recorder) that stops taking messages for longer than
 # STREAM_DEPTH / rate loses the oldest silently (1000 lost 212-403 per topic in a loaded whole-pocket run); 20 000 is
@@ -39,8 +40,8 @@ class TopicSpec:
     """One row of the topic table: name, rosbags type name, latched (transient local), time source.
 
     ``stamp`` says where a message's simulation time is: ``header`` (header.stamp), ``clock``
-    (Clock.clock), ``data0`` (Float64MultiArray data[0]) or ``none`` (the recorder uses the latest
-    simulation time it has seen).
+    (Clock.clock), ``data0`` (Float64MultiArray data[0]), ``transforms`` (the first transform's header.stamp)
+    or ``none`` (the recorder uses the latest simulation time it has seen).
     """
 
     name: str
@@ -66,6 +67,8 @@ class Topic:
     PLANT_STATUS = "/millbot/plant_status"
     ROBOT_DESCRIPTION = "/robot_description"
     RUN_INFO = "/millbot/run_info"
+    TF = "/tf"
+    TF_STATIC = "/tf_static"
 
 
 PLANT_STREAMS = (Topic.CLOCK, Topic.JOINT_STATES, Topic.CUTTING_WRENCH, Topic.GENERALIZED_FORCE)
@@ -86,6 +89,8 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec(Topic.PLANT_STATUS, STRING, True, "none", STATUS_DEPTH),
     TopicSpec(Topic.ROBOT_DESCRIPTION, STRING, True, "none", 1),
     TopicSpec(Topic.RUN_INFO, STRING, True, "none", 1),
+    TopicSpec(Topic.TF, TF_MESSAGE, False, "transforms"),
+    TopicSpec(Topic.TF_STATIC, TF_MESSAGE, True, "none", 1),
 )
 TOPIC_BY_NAME = {spec.name: spec for spec in TOPICS}
 RUN_INFO_TOPIC = Topic.RUN_INFO
@@ -126,6 +131,10 @@ def message_time_ns(spec: TopicSpec, raw: bytes | memoryview) -> int | None:
         if len(raw) < 12:
             raise cdr.CdrError(f"{spec.name}: message of {len(raw)} bytes has no stamp")
         return int.from_bytes(raw[4:8], "little", signed=True) * NANOSECONDS + int.from_bytes(raw[8:12], "little")
+    if spec.stamp == "transforms":  # 4-byte sequence length, then the first TransformStamped's header
+        if len(raw) < 16 or int.from_bytes(raw[4:8], "little") == 0:
+            raise cdr.CdrError(f"{spec.name}: message of {len(raw)} bytes has no transform")
+        return int.from_bytes(raw[8:12], "little", signed=True) * NANOSECONDS + int.from_bytes(raw[12:16], "little")
     if spec.stamp == "data0":
         data = cdr.template_of(spec.msgtype, raw).fields["data"]
         if data.count == 0:
@@ -195,6 +204,81 @@ def clock_template() -> cdr.Template:
     t = TYPESTORE.types
     msg = t["rosgraph_msgs/msg/Clock"](clock=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0))
     return _template(msg, "rosgraph_msgs/msg/Clock")
+
+
+def _tf_message(parents: Sequence[str], children: Sequence[str], poses: np.ndarray, stamp_ns: int = 0) -> Any:
+    """tf2_msgs/TFMessage of transforms parent → child, poses (m, 7) = translation x y z, rotation x y z w."""
+    t = TYPESTORE.types
+    sec, nanosec = divmod(int(stamp_ns), NANOSECONDS)
+    transforms = [
+        t["geometry_msgs/msg/TransformStamped"](
+            header=t["std_msgs/msg/Header"](
+                stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec), frame_id=p
+            ),
+            child_frame_id=c,
+            transform=t["geometry_msgs/msg/Transform"](
+                translation=t["geometry_msgs/msg/Vector3"](x=pose[0], y=pose[1], z=pose[2]),
+                rotation=t["geometry_msgs/msg/Quaternion"](x=pose[3], y=pose[4], z=pose[5], w=pose[6]),
+            ),
+        )
+        for p, c, pose in zip(parents, children, np.asarray(poses, float).reshape(len(children), 7))
+    ]
+    return t[TF_MESSAGE](transforms=transforms)
+
+
+def tf_template(parents: Sequence[str], children: Sequence[str]) -> cdr.Template:
+    """tf2_msgs/TFMessage of these transforms parent → child (fields ``i/stamp_*``, ``i/transform`` per transform)."""
+    return _template(_tf_message(parents, children, np.zeros((len(children), 7))), TF_MESSAGE)
+
+
+def tf_fields(template: cdr.Template, stamps_ns: Any, translations: np.ndarray, quaternions: np.ndarray) -> dict:
+    """The fields of ``tf_template`` rows: every transform stamped ``stamps_ns`` (N,), poses (N, m, 3) and (N, m, 4)."""
+    stamps_ns = np.asarray(stamps_ns, np.int64).reshape(-1)
+    poses = np.concatenate(
+        (
+            np.asarray(translations, float).reshape(len(stamps_ns), -1, 3),
+            np.asarray(quaternions, float).reshape(len(stamps_ns), -1, 4),
+        ),
+        axis=2,
+    )
+    fields = {}
+    for i in range(poses.shape[1]):
+        fields.update(_time_arrays(stamps_ns, f"{i}/stamp"))
+        fields[f"{i}/transform"] = poses[:, i]
+    return fields
+
+
+def encode_transforms(
+    stamps_ns: np.ndarray,
+    parents: Sequence[str],
+    children: Sequence[str],
+    translations: np.ndarray,
+    quaternions: np.ndarray,
+) -> list[bytes]:
+    """/tf: one tf2_msgs/TFMessage per stamp, transforms parent → child (translations (N, m, 3), x y z w (N, m, 4))."""
+    template = tf_template(parents, children)
+    return cdr.encode_rows(template, tf_fields(template, stamps_ns, translations, quaternions))
+
+
+class TransformMessages:
+    """/tf messages of one set of transforms parent → child, one stamp at a time (a node's per-step path): the bytes
+    ``encode_transforms`` writes for the same numbers."""
+
+    def __init__(self, parents: Sequence[str], children: Sequence[str]) -> None:
+        self._template = tf_template(parents, children)
+        self._encoder = cdr.MessageEncoder(self._template)
+
+    def encode(self, stamp_ns: int, translations: np.ndarray, quaternions: np.ndarray) -> bytes:
+        """The TFMessage stamped ``stamp_ns`` with translations (m, 3) and quaternions x y z w (m, 4)."""
+        return self._encoder.encode(**tf_fields(self._template, [stamp_ns], translations, quaternions))
+
+
+def encode_static_transforms(
+    parents: Sequence[str], children: Sequence[str], translations: np.ndarray, quaternions: np.ndarray
+) -> bytes:
+    """/tf_static: one tf2_msgs/TFMessage of the fixed transforms, stamped 0 (simulation time)."""
+    poses = np.hstack((np.asarray(translations, float).reshape(-1, 3), np.asarray(quaternions, float).reshape(-1, 4)))
+    return bytes(TYPESTORE.serialize_cdr(_tf_message(parents, children, poses), TF_MESSAGE))
 
 
 def stamp_fields(stamp_ns: int, name: str = "stamp") -> dict[str, int]:

@@ -2,8 +2,9 @@
 
 Thin shell around PlantRun (the plant) and PlantSupervisor (its rules). Waits for the plan (the first
 /millbot/trajectory chunk, /millbot/plan_info, transient local; the plant needs only the first waypoint), then
-publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generalized_force per step and
-/robot_description, /millbot/plant_status (latched). Modes (docs/ARCHITECTURE.md, Timing):
+publishes /joint_states, /clock, /millbot/cutting_wrench, /millbot/generalized_force per step, /tf every
+``tf_rate`` (the moving transforms of the state, frame_tree.py) and /robot_description, /tf_static,
+/millbot/plant_status (latched). Modes (docs/ARCHITECTURE.md, Timing):
 - lockstep: step k+1 is computed only when the command stamped t_k arrives; no command within
   lockstep_timeout (startup_timeout for the first) ends the run with a fault status and exit code 1;
 - realtime: like lockstep, the state of step 0 is (re)published until its command arrives (startup_timeout);
@@ -37,10 +38,11 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
+from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
-from millbot_common.messages import PLANT_STREAMS, PlantStepMessages, Topic
+from millbot_common.messages import PLANT_STREAMS, PlantStepMessages, Topic, TransformMessages, encode_static_transforms
 from millbot_common.plan_info import PlanInfo
 from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
@@ -52,6 +54,7 @@ from millbot_common.ros_support import (
     subscription,
 )
 
+from .frame_tree import FrameTree
 from .model import load_robot
 from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
 from .plant_run import PlanSummary, PlantRun
@@ -85,7 +88,15 @@ class PlantNode(Node):
         self.pub_wrench = publisher(self, WrenchStamped, Topic.CUTTING_WRENCH)
         self.pub_force = publisher(self, Float64MultiArray, Topic.GENERALIZED_FORCE)
         self.pub_status = publisher(self, String, Topic.PLANT_STATUS)
+        self.pub_tf = publisher(self, TFMessage, Topic.TF)
+        frames = FrameTree(self.robot)
+        self.tf_messages = TransformMessages(frames.moving_parents, frames.moving_children)
+        self.tf_stamps = 0  # distinct stamps published on /tf (in every status: the recorder checks it has them all)
         publisher(self, String, Topic.ROBOT_DESCRIPTION).publish(String(data=to_urdf(self.robot)))
+        static = frames.static
+        publisher(self, TFMessage, Topic.TF_STATIC).publish(
+            encode_static_transforms(static.parents, static.children, static.translations, static.quaternions)
+        )
         subscription(self, JointTrajectoryMsg, Topic.TRAJECTORY, self.on_trajectory, raw=True)
         subscription(self, String, Topic.PLAN_INFO, self.on_plan_info)
         subscription(self, JointState, Topic.COMMAND, self.on_command)
@@ -156,7 +167,14 @@ class PlantNode(Node):
             if self.run is not None
             else {}
         )
-        report = {"state": state, "step": step, "message": message, **timing, **asdict(counters)}
+        report = {
+            "state": state,
+            "step": step,
+            "message": message,
+            **timing,
+            "tf_stamps": self.tf_stamps,
+            **asdict(counters),
+        }
         self.pub_status.publish(String(data=yaml.safe_dump(report)))
         self.supervisor.reported(state, message, counters, time.monotonic())
         if not log:
@@ -176,6 +194,10 @@ class PlantNode(Node):
         self.pub_clock.publish(clock)
         self.pub_wrench.publish(wrench)
         self.pub_force.publish(force)
+        transforms = self.run.transforms()
+        if transforms is not None:
+            self.pub_tf.publish(self.tf_messages.encode(stamp_ns, transforms.translations, transforms.quaternions))
+            self.tf_stamps = max(self.tf_stamps, state.step // self.run.tf_steps + 1)
         self.supervisor.published(time.monotonic())
         if self.timing is not None:
             self.timing["state"].append((stamp_ns, time.monotonic_ns()))

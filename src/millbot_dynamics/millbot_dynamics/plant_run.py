@@ -13,9 +13,10 @@ import numpy as np
 from millbot_common.plan_info import PlanInfo
 
 from .cutting_load import CuttingLoad, CuttingSchedule
+from .frame_tree import FrameTree, Transforms
 from .model import RobotModel
 from .plant import Plant, PlantState
-from .plant_config import cutting_setup, disturbance, initial_deviation, plant_settings
+from .plant_config import cutting_setup, disturbance, initial_deviation, plant_settings, tf_period_steps
 
 NANOSECONDS = 1_000_000_000
 
@@ -65,6 +66,8 @@ class PlantRun:
         self.n_steps = int(np.floor(min(duration, plan.duration) * NANOSECONDS / self.period_ns + 1e-9))
         joint_offset, tool_offset = initial_deviation(values, robot.n_joints)
         self.state: PlantState = self.plant.reset(start_state(robot, plan, joint_offset, tool_offset), plan.qd_start)
+        self.frame_tree = FrameTree(robot)
+        self.tf_steps = tf_period_steps(values)
 
     def time_ns(self, step: int) -> int:
         """Stamp of step k in integer nanoseconds."""
@@ -74,6 +77,12 @@ class PlantRun:
     def finished(self) -> bool:
         """True once the last step has been reached."""
         return self.state.step >= self.n_steps
+
+    def transforms(self) -> Transforms | None:
+        """The moving transforms of the current state if /tf is due at its step (every ``tf_steps``), else None."""
+        if self.tf_steps is None or self.state.step % self.tf_steps:
+            return None
+        return self.frame_tree.moving(self.state.q)
 
     def step(self, torque: np.ndarray) -> PlantState:
         """Advance one control period with τ (ZOH)."""
