@@ -1,7 +1,8 @@
 """A test process on the millbot graph (run inside a rosproc.RosGraph), printing one JSON object per line.
 
-``listen TOPIC...``: subscribe (reliable, transient local, depth 10) and print {"topic", "bytes", "text"}
-per message ("text" for std_msgs/String topics); prints {"listening": true} once subscribed.
+``listen TOPIC...``: subscribe (with the topic table's QoS) and print {"topic", "type", "text", "children"} per
+message ("type": the received message's ROS type name; "text" for std_msgs/String topics; "children": the child
+frames of a tf2_msgs/TFMessage); prints {"listening": true} once subscribed.
 
 ``bad-chunks``: act as a planner whose /millbot/trajectory chunks skip one (chunk 0, then chunk 2 of a plan of
 the 8 robot8 joints in 3 chunks), with a plan_info; prints {"published": 2} and stays until interrupted.
@@ -21,6 +22,7 @@ import json
 import math
 import sys
 import time
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -42,16 +44,21 @@ def emit(**fields) -> None:
     print(json.dumps(fields), flush=True)
 
 
+def received(topic: str, message: Any) -> None:
+    """Print what arrived on ``topic``."""
+    package, name = type(message).__module__.split(".")[0], type(message).__name__
+    emit(
+        topic=topic,
+        type=f"{package}/msg/{name}",
+        text=getattr(message, "data", None) if name == "String" else None,
+        children=[t.child_frame_id for t in message.transforms] if name == "TFMessage" else None,
+    )
+
+
 def listen(node: Node, topics: list[str]) -> None:
     for topic in topics:
         spec = TOPIC_BY_NAME[topic]
-        text = spec.msgtype == "std_msgs/msg/String"
-        subscription(
-            node,
-            message_class(spec.msgtype),
-            topic,
-            lambda m, t=topic, s=text: emit(topic=t, text=m.data if s else None),
-        )
+        subscription(node, message_class(spec.msgtype), topic, lambda m, t=topic: received(t, m))
     emit(listening=True)
     while rclpy.ok():
         rclpy.spin_once(node, timeout_sec=0.1)

@@ -1,5 +1,6 @@
 """`millbot run` (node graph, separate processes) vs `millbot sim` (same cores in-process) and `millbot compare`."""
 
+import json
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -13,6 +14,8 @@ from millbot_bringup.bag_reader import read_run
 from millbot_bringup.compare import compare_runs
 from millbot_bringup.scenario import load_scenario
 from millbot_bringup.simulation import simulate, write_bag
+from millbot_dynamics.frame_tree import FrameTree
+from millbot_dynamics.model import load_robot
 from millbot_graph import STREAMS, raw_payloads
 from rosproc import RosGraph
 
@@ -42,8 +45,12 @@ def bags(tmp_path_factory):
     """One short default-scenario run through the node graph and the same scenario simulated in-process."""
     tmp = tmp_path_factory.mktemp("run")
     with RosGraph(tmp) as graph:
+        probe = graph.python("tf_probe", str(Path(__file__).parent / "ros_probe.py"), "listen", "/tf", "/tf_static")
+        probe.wait_for('"listening": true')
         runner = graph.start("millbot_run", millbot_run(tmp / "run", DURATION))
         assert runner.wait(timeout=120) == 0, runner.output()
+        probe.stop()
+        (tmp / "tf_probe.jsonl").write_text(probe.output())
     scenario = load_scenario("default", {"duration": DURATION})
     sim_bag = write_bag(simulate(scenario), scenario, tmp / "sim" / "bag")
     return tmp / "run" / "bag", sim_bag, tmp
@@ -90,6 +97,25 @@ def test_run_and_sim_record_byte_identical_stream_messages(bags):
         assert len(run[topic]) == len(sim[topic]) == int(DURATION * 1000) + 1, topic
         differing = [k for k, (a, b) in enumerate(zip(run[topic], sim[topic])) if a != b]
         assert not differing, f"{topic}: {len(differing)} messages differ, the first at index {differing[0]}"
+
+
+def test_run_and_sim_record_the_same_tf(bags):
+    """/tf (every 20th step at 1 kHz: 50 Hz of simulation time) and /tf_static: the same bytes from the node graph
+    as from `millbot sim`."""
+    run, sim = raw_payloads(bags[0]), raw_payloads(bags[1])
+    assert len(run["/tf"]) == len(sim["/tf"]) == int(DURATION * 50) + 1
+    assert run["/tf"] == sim["/tf"] and run["/tf_static"] == sim["/tf_static"]
+
+
+def test_a_running_graph_publishes_tf_that_rclpy_receives_as_tf2_msgs(bags):
+    """A separate rclpy process subscribed to /tf and /tf_static while the graph ran gets tf2_msgs/msg/TFMessage."""
+    lines = [json.loads(line) for line in (bags[2] / "tf_probe.jsonl").read_text().splitlines() if line.startswith("{")]
+    by_topic = {topic: [line for line in lines if line.get("topic") == topic] for topic in ("/tf", "/tf_static")}
+    assert len(by_topic["/tf"]) >= int(DURATION * 50) + 1 and len(by_topic["/tf_static"]) == 1
+    assert {line["type"] for line in lines if "type" in line} == {"tf2_msgs/msg/TFMessage"}
+    tree = FrameTree(load_robot("robot8"))
+    assert all(line["children"] == list(tree.moving_children) for line in by_topic["/tf"])
+    assert by_topic["/tf_static"][0]["children"] == list(tree.static.children)
 
 
 def test_compare_reads_both_bags_and_writes_tables_and_figures(bags, tmp_path):
