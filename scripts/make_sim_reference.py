@@ -1,17 +1,31 @@
 """Store short `millbot sim` runs as the reference of test_sim_reference.py (issue 13: a faster simulator must give
-today's numbers within 1e-12). Made once, before the speed work, at the commit the test's docstring names.
+today's numbers within 1e-12), or compare today's runs with it. Made once, before the speed work, at the commit the
+test's docstring names, on an AVX2 (x86-64-v3) machine.
 
-Usage: python scripts/make_sim_reference.py   (writes test/data/sim_reference.npz)
+The numbers depend on the machine's instruction set at the ulp level, and the closed loops amplify an ulp to the
+tolerances below: measured on an AVX-512 machine (2026-12-20), the fuzzy cases moved by 4e-10 and seed000_pd1 by
+2.2e-12 of their magnitude with native dispatch. The three libraries that pick kernels at run time are therefore
+pinned to their AVX2 paths (``PINNED_ENVIRONMENT``: OpenBLAS' Haswell kernels, numba's haswell target, numpy without
+its AVX-512 loops); with them that machine reproduces the reference within 8.2e-12 (fuzzy) and 3.1e-14 (ID+PD).
+
+Usage: python scripts/make_sim_reference.py           (writes test/data/sim_reference.npz)
+       python scripts/make_sim_reference.py --compare (prints, as JSON, each case's worst relative difference)
+Either re-runs itself with PINNED_ENVIRONMENT when it is not set.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import sys
 from pathlib import Path
 
-import numpy as np
-
-from millbot_bringup.scenario import load_scenario
-from millbot_bringup.simulation import simulate
+PINNED_ENVIRONMENT = {
+    "OPENBLAS_CORETYPE": "Haswell",
+    "NUMBA_CPU_NAME": "haswell",
+    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
+}
+REFERENCE = Path(__file__).resolve().parents[1] / "test" / "data" / "sim_reference.npz"
 
 # (scenario, control rate Hz, duration s, relative tolerance of the test): fuzzy, fuzzy with seeded force noise,
 # ID+PD with the cutting prediction, 6 DOF. The fuzzy law's gain is about u half-width / e half-width (~1e6 N m/rad
@@ -27,15 +41,46 @@ CASES = (
 FIELDS = ("q", "qd", "applied_torque", "command", "controller_state", "tool_wrench", "generalized_force")
 
 
-def main() -> None:
-    arrays = {}
+def simulated(name: str, rate: float, duration: float) -> dict[str, object]:
+    """The FIELDS of one case's run."""
+    from millbot_bringup.scenario import load_scenario
+    from millbot_bringup.simulation import simulate
+
+    result = simulate(load_scenario(name, {"duration": duration, "control_rate": rate}))
+    return {field: getattr(result, field) for field in FIELDS}
+
+
+def compare() -> dict[str, dict[str, float]]:
+    """Per case and field: max |today − reference| / max |reference|."""
+    import numpy as np
+
+    reference = np.load(REFERENCE)
+    worst: dict[str, dict[str, float]] = {}
     for name, rate, duration, _ in CASES:
-        result = simulate(load_scenario(name, {"duration": duration, "control_rate": rate}))
-        for field in FIELDS:
-            arrays[f"{name}/{field}"] = getattr(result, field)
-    out = Path(__file__).resolve().parents[1] / "test" / "data" / "sim_reference.npz"
-    np.savez_compressed(out, **arrays)
-    print(f"{out}: {len(arrays)} arrays, {out.stat().st_size} bytes")
+        for field, got in simulated(name, rate, duration).items():
+            want = reference[f"{name}/{field}"]
+            if got.shape != want.shape:
+                raise SystemExit(f"{name}: {field} has shape {got.shape}, the reference {want.shape}")
+            scale = max(float(np.max(np.abs(want))), 1e-300)
+            worst.setdefault(name, {})[field] = float(np.max(np.abs(got - want))) / scale
+    return worst
+
+
+def main() -> None:
+    if any(os.environ.get(key) != value for key, value in PINNED_ENVIRONMENT.items()):
+        os.execve(sys.executable, [sys.executable, *sys.argv], {**os.environ, **PINNED_ENVIRONMENT})
+    if sys.argv[1:] == ["--compare"]:
+        print(json.dumps(compare()))
+        return
+    import numpy as np
+
+    arrays = {
+        f"{name}/{field}": value
+        for name, rate, duration, _ in CASES
+        for field, value in simulated(name, rate, duration).items()
+    }
+    np.savez_compressed(REFERENCE, **arrays)
+    print(f"{REFERENCE}: {len(arrays)} arrays, {REFERENCE.stat().st_size} bytes")
 
 
 if __name__ == "__main__":

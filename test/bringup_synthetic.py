@@ -9,8 +9,9 @@ import numpy as np
 import pinocchio as pin
 
 from millbot_bringup.bag_types import ControllerState, JointSeries, Run, Series, ToolPathSeries, Trajectory
-from millbot_bringup.simulation import transform_series
+from millbot_bringup.simulation import static_transforms, transform_series
 from millbot_dynamics import load_robot
+from millbot_dynamics.frame_tree import FrameTree
 
 JOINTS6 = tuple(f"joint_{i}" for i in range(1, 7))
 
@@ -58,7 +59,8 @@ def make_run(
         else None
     )
     names = model.joint_names
-    tf, tf_static = transform_series(model, t, q_d + e, 20)
+    frames = FrameTree(model)
+    tf = transform_series(t[::20], [frames.moving(q) for q in (q_d + e)[::20]])
     return Run(
         bag=Path(name),
         joint_states=JointSeries(t, q_d + e, qd_d, applied, names, ("",)),
@@ -86,6 +88,7 @@ def make_run(
         robot_description="<robot name='millbot'/>",
         metadata={},
         message_counts={},
+        tool_error=Series(t[::20], (q_d + e)[::20, :3] * 1e-3),
         tf=tf,
-        tf_static=tf_static,
+        tf_static=static_transforms(model),
     )

@@ -40,9 +40,8 @@ def doctor(mcap: Path) -> tuple[int, set[str], dict]:
 def test_written_and_cut_off_bags_as_seen_by_pymcap_cli_doctor(tmp_path):
     bag = bagio.write_run(tmp_path / "complete", make_run("complete", duration=0.3))
     code, errors, summary = doctor(bag / "complete.mcap")
-    assert (
-        code == 0 and not errors and summary["complete"] and summary["messages"] == 7 + 6 * 300 + 1 + 15
-    )  # + /tf_static, /tf every 20th step
+    sampled = 2 * 15  # /tf and /millbot/tool_error every 20th step
+    assert code == 0 and not errors and summary["complete"] and summary["messages"] == 7 + 6 * 300 + 1 + sampled
 
     writer = bagio.BagWriter(tmp_path / "killed")  # a recorder killed after its last flush
     writer.write_run_info("scenario: killed\n")

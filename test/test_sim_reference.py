@@ -6,33 +6,39 @@ amplify rounding, and why). Every series of the
 run is compared: joint states, applied and commanded torques, the controller-state block, wrench and Q_cut.
 Tolerance relative to each series' largest magnitude (reordered floating-point sums in compiled kernels move
 results by a few ulps, which the fuzzy law's gain turns into ~5e-12 of its torque: CASES; a modelling change moves
-them by orders of magnitude more).
+them by orders of magnitude more). The runs happen in a child process with the numeric libraries pinned to the
+reference machine's AVX2 paths (scripts/make_sim_reference.py says why: native AVX-512 dispatch moved them by 4e-10).
 """
 
 from __future__ import annotations
 
+import json
+import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from millbot_bringup.scenario import load_scenario
-from millbot_bringup.simulation import simulate
+SCRIPTS = Path(__file__).parents[1] / "scripts"
+sys.path.insert(0, str(SCRIPTS))
+from make_sim_reference import CASES  # noqa: E402  (one list of what the reference holds)
 
-sys.path.insert(0, str(Path(__file__).parents[1] / "scripts"))
-from make_sim_reference import CASES, FIELDS  # noqa: E402  (one list of what the reference holds)
 
-REFERENCE = Path(__file__).parent / "data" / "sim_reference.npz"
+@pytest.fixture(scope="module")
+def differences() -> dict[str, dict[str, float]]:
+    """Each case's worst relative difference to the reference, simulated in a child process whose numeric libraries
+    are pinned to the reference machine's instruction set (make_sim_reference.PINNED_ENVIRONMENT)."""
+    done = subprocess.run(
+        [sys.executable, str(SCRIPTS / "make_sim_reference.py"), "--compare"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.splitlines()[-1])
 
 
 @pytest.mark.parametrize(("name", "rate", "duration", "tolerance"), CASES)
-def test_a_short_run_equals_the_stored_reference(name, rate, duration, tolerance):
-    reference = np.load(REFERENCE)
-    result = simulate(load_scenario(name, {"duration": duration, "control_rate": rate}))
-    for field in FIELDS:
-        want, got = reference[f"{name}/{field}"], getattr(result, field)
-        assert got.shape == want.shape, (name, field)
-        scale = max(float(np.max(np.abs(want))), 1e-300)
-        worst = float(np.max(np.abs(got - want))) / scale
+def test_a_short_run_equals_the_stored_reference(differences, name, rate, duration, tolerance):
+    for field, worst in differences[name].items():
         assert worst <= tolerance, f"{name}: {field} differs by {worst:.3g} of its largest magnitude"

@@ -7,12 +7,13 @@ import pinocchio as pin
 import pytest
 
 from millbot_bringup.bag_reader import read_run
+from millbot_bringup.compare_metrics import analyse_run
 from millbot_bringup.scenario import load_scenario
 from millbot_bringup.simulation import simulate, write_bag
 from millbot_common import messages
+from millbot_common.sampling import RateSampler
 from millbot_dynamics.frame_tree import BASE_FRAME, FrameTree
 from millbot_dynamics.model import load_robot
-from millbot_dynamics.plant_config import tf_period_steps
 
 DURATION = 0.3
 SCENARIOS = {"robot8": "default", "robot6": "seed002_trajectory"}
@@ -101,13 +102,36 @@ def test_tf_message_bytes_equal_rosbags_serializer():
 
 @pytest.mark.parametrize(
     ("control_rate", "tf_rate", "steps"),
-    [(1000.0, 50.0, 20), (16000.0, 50.0, 320), (333.0, 50.0, 7), (1000.0, 2000.0, 1), (1000.0, 0.0, None)],
+    [
+        (1000.0, 50.0, [0, 20, 40, 60]),
+        (16000.0, 50.0, [0, 320, 640, 960]),
+        (333.0, 50.0, [0, 7, 14, 20, 27]),
+        (1000.0, 2000.0, [0, 1, 2, 3]),
+        (1000.0, 0.0, []),
+    ],
 )
-def test_tf_period_is_the_rate_rounded_to_whole_control_steps(control_rate, tf_rate, steps):
-    assert tf_period_steps({"control_rate": control_rate, "tf_rate": tf_rate}) == steps
+def test_tf_is_published_at_the_first_step_of_each_tf_period(control_rate, tf_rate, steps):
+    """RateSampler: the first stamp at or after each multiple of 1/tf_rate (any control rate); 0: none."""
+    period_ns = round(1e9 / control_rate)
+    sampler = RateSampler(tf_rate)
+    due = [k for k in range(steps[-1] + 1 if steps else 100) if sampler.due(k * period_ns)]
+    assert due == steps and sampler.count == len(steps)
+    assert not sampler.due(0)  # a re-sent state of step 0 publishes nothing new
 
 
 def test_tf_rate_zero_writes_only_tf_static(tmp_path):
-    scenario = load_scenario("default", {"duration": 0.05}, ["plant.tf_rate=0"])
+    scenario = load_scenario("default", {"duration": 0.05}, ["tf_rate=0"])
     run = read_run(write_bag(simulate(scenario), scenario, tmp_path / "bag"))
-    assert run.tf is None and messages.Topic.TF not in run.message_counts and run.tf_static is not None
+    assert run.tf is None and run.tool_error is None and run.tf_static is not None
+    assert not {messages.Topic.TF, messages.Topic.TOOL_ERROR} & set(run.message_counts)
+
+
+def test_tool_error_is_the_tool_path_error_of_compare_at_the_tf_stamps(recorded):
+    """/millbot/tool_error (the controller's p(q) − p(q_d) in the jig frame, every tf_rate) equals the tool-path
+    error `millbot compare` computes from the recorded q and the commands' q_d, within 1e-12 m."""
+    _, run = recorded
+    analysis = analyse_run(run, "run")
+    index = np.searchsorted(analysis.t, run.tool_error.t)
+    np.testing.assert_array_equal(analysis.t[index], run.tool_error.t)
+    np.testing.assert_allclose(run.tool_error.values, analysis.tool_position_error[index], rtol=0, atol=1e-12)
+    assert np.abs(run.tool_error.values).max() > 1e-7  # the tool really deviates

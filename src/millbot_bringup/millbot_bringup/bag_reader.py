@@ -280,9 +280,20 @@ def build_run(bag: Path, raw: RawBag, missing: Sequence[str], strict: bool) -> R
         metadata=raw.custom,
         message_counts=counts,
         missing=tuple(missing),
+        tool_error=_tool_error(bag, raw),
         tf=_transforms(bag, raw, Topic.TF),
         tf_static=_transforms(bag, raw, Topic.TF_STATIC),
     )
+
+
+def _tool_error(bag: Path, raw: RawBag) -> Series | None:
+    """/millbot/tool_error in stamp order, None without messages."""
+    batch = _series(bag, raw, Topic.TOOL_ERROR)
+    if not batch.templates:
+        return None
+    t = cdr.stamp_seconds(batch.arrays)
+    order = _order(t)
+    return Series(t[order], batch.arrays["vector"][order])
 
 
 def _transforms(bag: Path, raw: RawBag, topic: str) -> TransformSeries | None:

@@ -48,7 +48,17 @@ def preset_parameters(name: str) -> tuple[dict[str, Any], float]:
 
 
 SECTIONS = {"toolpath", "cutting", "disturbance", "controller_overrides", "initial_deviation", "plant", "planner"}
-TOP_KEYS = {"name", "description", "robot", "duration", "control_rate", "plan_rate", "mode", "controller"} | SECTIONS
+TOP_KEYS = {
+    "name",
+    "description",
+    "robot",
+    "duration",
+    "control_rate",
+    "plan_rate",
+    "tf_rate",
+    "mode",
+    "controller",
+} | SECTIONS
 DEFAULT_PLAN_RATE = 1000.0  # Hz: waypoints of the plan when the scenario does not say (at most the control rate)
 
 
@@ -199,6 +209,7 @@ def _expand(data: dict, source: str, label: str, settings: tuple[str, ...]) -> S
         "mode": data.get("mode", "lockstep"),
         "control_rate": rate,
         "duration": data.get("duration", 0.0),
+        "tf_rate": data.get("tf_rate", 50.0),
         **_section(data, "plant", label),
         **cutting,
         **disturbance,
@@ -251,7 +262,7 @@ def _expand(data: dict, source: str, label: str, settings: tuple[str, ...]) -> S
         controller["controller.cutting_coefficients"] = str(
             controller_path.parent / coefficient_file
         )  # as the file meant it
-    controller = {**controller, **common, **cutting}
+    controller = {**controller, **common, "tf_rate": data.get("tf_rate", 50.0), **cutting}
     where = lambda node: f"{label} (node {node})"  # noqa: E731
     node_parameters = {
         "planner": validate(PLANNER_SCHEMA, planner, where("planner")),

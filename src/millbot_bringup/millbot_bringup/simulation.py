@@ -19,9 +19,8 @@ from scipy.spatial.transform import Rotation
 from millbot_common.messages import RUN_INFO_TOPIC, Topic, ns_to_seconds
 from millbot_common.parameters import ParameterError
 from millbot_common.plan_info import PlanInfo
-from millbot_dynamics.frame_tree import FrameTree
+from millbot_dynamics.frame_tree import FrameTree, Transforms
 from millbot_dynamics.model import RobotModel, load_robot
-from millbot_dynamics.plant_config import tf_period_steps
 from millbot_dynamics.plant_run import PlanSummary, PlantRun
 from millbot_dynamics.urdf import to_urdf
 from millbot_fuzzy_ctrl.controller_run import STATE_ROWS, ControllerRun
@@ -59,6 +58,8 @@ class SimResult:
     generalized_force: np.ndarray
     law: str
     wall_time: float
+    transforms: dict[int, Transforms]  # /tf by step (PlantRun.transforms)
+    tool_errors: dict[int, np.ndarray]  # /millbot/tool_error by step (ControllerRun.tool_error)
 
     @property
     def simulated_time(self) -> float:
@@ -91,11 +92,17 @@ def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None) -> 
     steps, n = plant.n_steps + 1, robot.n_joints
     series = {name: np.zeros((steps, n)) for name in ("q", "qd", "applied", "command", "q_d", "qd_d", "force")}
     block, wrench = np.zeros((steps, STATE_ROWS, n)), np.zeros((steps, 6))
+    transforms, tool_errors = {}, {}
     stamps = np.arange(steps, dtype=np.int64) * plant.period_ns
     started = time.perf_counter()
     for k in range(steps):
         state = plant.state
         tau, q_d, qd_d, block[k] = controller.compute(int(stamps[k]) / 1e9, state.q, state.qd)
+        moving, error = plant.transforms(), controller.tool_error(int(stamps[k]), state.q, q_d)
+        if moving is not None:
+            transforms[k] = moving
+        if error is not None:
+            tool_errors[k] = error
         for name, value in (
             ("q", state.q),
             ("qd", state.qd),
@@ -123,29 +130,30 @@ def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None) -> 
         series["force"],
         config.kind,
         time.perf_counter() - started,
+        transforms,
+        tool_errors,
     )
 
 
-def transform_series(
-    robot: RobotModel, t: np.ndarray, q: np.ndarray, steps: int | None
-) -> tuple[TransformSeries | None, TransformSeries]:
-    """(/tf every ``steps``-th sample of q(t), None if steps is None; /tf_static at t = 0): what the plant node
-    publishes (PlantRun.transforms, one FrameTree.moving call per message: the same numbers)."""
-    tree = FrameTree(robot)
-    fixed = tree.static
-    static = TransformSeries(
+def static_transforms(robot: RobotModel) -> TransformSeries:
+    """/tf_static as the plant node publishes it: the robot's fixed transforms, stamped 0."""
+    fixed = FrameTree(robot).static
+    return TransformSeries(
         np.zeros(1), fixed.parents, fixed.children, fixed.translations[None], fixed.quaternions[None]
     )
-    if steps is None:
-        return None, static
-    moving = [tree.moving(row) for row in q[::steps]]
+
+
+def transform_series(t: np.ndarray, moving: list[Transforms]) -> TransformSeries | None:
+    """/tf messages at times t of the moving transforms (FrameTree.moving), None without any."""
+    if not moving:
+        return None
     return TransformSeries(
-        t[::steps],
-        tree.moving_parents,
-        tree.moving_children,
+        np.asarray(t, float),
+        moving[0].parents,
+        moving[0].children,
         np.array([m.translations for m in moving]),
         np.array([m.quaternions for m in moving]),
-    ), static
+    )
 
 
 def as_run(result: SimResult, scenario: Scenario) -> Run:
@@ -172,8 +180,10 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
     )
     counts.update({topic: planned.info.trajectory_chunks for topic in (Topic.TRAJECTORY, Topic.TOOL_PATH)})
     robot = load_robot(scenario.node_parameters["plant"]["robot"])
-    tf, tf_static = transform_series(robot, t, result.q, tf_period_steps(scenario.node_parameters["plant"]))
-    counts.update({Topic.TF_STATIC: 1, **({Topic.TF: len(tf.t)} if tf is not None else {})})
+    tf = transform_series(t[list(result.transforms)], list(result.transforms.values()))
+    error_steps = list(result.tool_errors)
+    sampled = {Topic.TF: len(result.transforms), Topic.TOOL_ERROR: len(error_steps)}
+    counts.update({Topic.TF_STATIC: 1, **{topic: count for topic, count in sampled.items() if count}})
     return Run(
         bag=Path(f"{scenario.name} (millbot sim)"),
         joint_states=JointSeries(t, result.q, result.qd, result.applied_torque, names, ("",)),
@@ -192,8 +202,9 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
         robot_description=to_urdf(robot),
         metadata={"millbot.source": "millbot sim", COMPLETE_KEY: "true"},
         message_counts=counts,
+        tool_error=Series(t[error_steps], np.array(list(result.tool_errors.values()))) if error_steps else None,
         tf=tf,
-        tf_static=tf_static,
+        tf_static=static_transforms(robot),
     )
 
 

@@ -180,6 +180,11 @@ def pose_stamped(c: Cursor) -> None:
     c.numbers("pose", "<f8", 7)  # position x y z, orientation x y z w
 
 
+def _vector3_stamped(c: Cursor) -> None:
+    c.header()
+    c.numbers("vector", "<f8", 3)
+
+
 def _tf_message(c: Cursor) -> None:
     """tf2_msgs/TFMessage: per transform i, fields ``i/stamp_sec``, ``i/stamp_nanosec``, ``i/transform`` (7)."""
     for i in range(c.uint32()):
@@ -196,6 +201,7 @@ ROW_LAYOUTS: dict[str, Callable[[Cursor], None]] = {
     "geometry_msgs/msg/WrenchStamped": _wrench_stamped,
     "rosgraph_msgs/msg/Clock": _clock,
     "tf2_msgs/msg/TFMessage": _tf_message,
+    "geometry_msgs/msg/Vector3Stamped": _vector3_stamped,
 }
 
 

@@ -27,6 +27,7 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+VECTOR3_STAMPED = "geometry_msgs/msg/Vector3Stamped"
 PLAN_DEPTH = 10_000  # plan chunks kept for late joiners (5000 waypoints each: 13.9 h of plan at 1 kHz)
 # Stream samples a reliable writer and reader keep: a reader (the recorder) that stops taking messages for longer than
 # STREAM_DEPTH / rate loses the oldest silently (1000 lost 212-403 per topic in a loaded whole-pocket run); 20 000 is
@@ -67,6 +68,7 @@ class Topic:
     PLANT_STATUS = "/millbot/plant_status"
     ROBOT_DESCRIPTION = "/robot_description"
     RUN_INFO = "/millbot/run_info"
+    TOOL_ERROR = "/millbot/tool_error"
     TF = "/tf"
     TF_STATIC = "/tf_static"
 
@@ -89,6 +91,7 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec(Topic.PLANT_STATUS, STRING, True, "none", STATUS_DEPTH),
     TopicSpec(Topic.ROBOT_DESCRIPTION, STRING, True, "none", 1),
     TopicSpec(Topic.RUN_INFO, STRING, True, "none", 1),
+    TopicSpec(Topic.TOOL_ERROR, VECTOR3_STAMPED, False, "header"),
     TopicSpec(Topic.TF, TF_MESSAGE, False, "transforms"),
     TopicSpec(Topic.TF_STATIC, TF_MESSAGE, True, "none", 1),
 )
@@ -197,6 +200,20 @@ def wrench_template(frame_id: str = "tool") -> cdr.Template:
         header=_header(frame_id), wrench=t["geometry_msgs/msg/Wrench"](force=zero, torque=zero)
     )
     return _template(msg, "geometry_msgs/msg/WrenchStamped")
+
+
+def tool_error_template() -> cdr.Template:
+    """/millbot/tool_error: geometry_msgs/Vector3Stamped in the jig frame (fields stamp_*, vector)."""
+    t = TYPESTORE.types
+    msg = t[VECTOR3_STAMPED](header=_header("jig"), vector=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0))
+    return _template(msg, VECTOR3_STAMPED)
+
+
+def encode_tool_errors(stamps_ns: np.ndarray, errors: np.ndarray) -> list[bytes]:
+    """/millbot/tool_error series: tool position error p − p_d in the jig frame [m] (N, 3)."""
+    return cdr.encode_rows(
+        tool_error_template(), {**_time_arrays(stamps_ns, "stamp"), "vector": np.asarray(errors, float)}
+    )
 
 
 def clock_template() -> cdr.Template:
@@ -319,11 +336,12 @@ class PlantStepMessages:
 
 
 class ControllerStepMessages:
-    """The controller's two messages of one step, serialized from templates: /millbot/command (JointState, frame_id
-    = the law's name) and /millbot/controller_state."""
+    """The controller's messages of one step, serialized from templates: /millbot/command (JointState, frame_id
+    = the law's name) and /millbot/controller_state; every tf_rate also /millbot/tool_error."""
 
     def __init__(self, joint_names: Sequence[str]) -> None:
         self._names = tuple(joint_names)
+        self._tool_error = cdr.MessageEncoder(tool_error_template())
         self._commands: dict[str, cdr.MessageEncoder] = {}  # per law name (the frame_id sets the layout)
         self._state = cdr.MessageEncoder(controller_state_template(len(joint_names)))
         self._data = np.empty(1 + len(CONTROLLER_STATE_ROWS) * len(joint_names))
@@ -339,6 +357,10 @@ class ControllerStepMessages:
         return encoder.encode(**stamp_fields(stamp_ns), position=q_d, velocity=qd_d, effort=tau), self._state.encode(
             data=self._data
         )
+
+    def encode_tool_error(self, stamp_ns: int, error: np.ndarray) -> bytes:
+        """/millbot/tool_error stamped ``stamp_ns``: p − p_d in the jig frame [m]."""
+        return self._tool_error.encode(**stamp_fields(stamp_ns), vector=error)
 
 
 def encode_joint_states(

@@ -49,6 +49,7 @@ class FrameTree:
     def __init__(self, robot: RobotModel) -> None:
         self.model = robot.model
         self.data = self.model.createData()
+        self.tool_frame, self.jig_frame = robot.frames.tool, robot.frames.jig
         joints = range(1, self.model.njoints)
         self.moving_parents = tuple(body_name(self.model.parents[j]) for j in joints)
         self.moving_children = tuple(body_name(j) for j in joints)
@@ -68,6 +69,14 @@ class FrameTree:
     def frame_names(self) -> tuple[str, ...]:
         """Every frame of the tree: the base, the bodies, the fixed frames."""
         return (BASE_FRAME, *self.moving_children, *self.static.children)
+
+    def tool_position_error(self, q: np.ndarray, q_desired: np.ndarray) -> np.ndarray:
+        """p(q) − p(q_d): tool position error in the jig frame [m] ({}^dA_E of seed 004 Eq. 13, seed 000 Fig. 12)."""
+        positions = []
+        for configuration in (q, q_desired):
+            pin.framesForwardKinematics(self.model, self.data, np.asarray(configuration, float))
+            positions.append(self.data.oMf[self.jig_frame].actInv(self.data.oMf[self.tool_frame]).translation.copy())
+        return positions[0] - positions[1]
 
     def moving(self, q: np.ndarray) -> Transforms:
         """Parent body → body_j for every joint at configuration q ({}^{j-1}M_j(q), seed 004 Eq. 10)."""

@@ -11,6 +11,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from millbot_common.parameters import Parameter, ParameterError, at_least, non_negative, one_of, positive
+from millbot_common.sampling import TF_RATE_DESCRIPTION
 from millbot_common.units import MM
 from millbot_cutting import BallEndMill, Coefficients, Cut, EndMill
 from millbot_cutting.disturbance import Disturbance, RecordedWrench
@@ -28,9 +29,7 @@ PLANT_SCHEMA = (
     ),
     Parameter("control_rate", 1000.0, "control rate in Hz", positive),
     Parameter("substeps", 1, "RK4 substeps per control period", at_least(1)),
-    Parameter(
-        "tf_rate", 50.0, "/tf rate in Hz of simulated time, rounded to whole control steps (0: no /tf)", non_negative
-    ),
+    Parameter("tf_rate", 50.0, TF_RATE_DESCRIPTION, non_negative),
     Parameter("duration", 0.0, "simulated time in s (0: the whole plan)", non_negative),
     Parameter("command_timeout", 0.005, "realtime: command age (s) that triggers the safe reaction", positive),
     Parameter(
@@ -92,11 +91,6 @@ def _optional_vector(values: Mapping[str, Any], name: str, length: int) -> np.nd
     if len(vector) != length:
         raise ValueError(f"parameter '{name}' must have {length} entries, got {len(vector)}")
     return np.asarray(vector, float)
-
-
-def tf_period_steps(values: Mapping[str, Any]) -> int | None:
-    """Control steps between two /tf messages: control_rate / tf_rate rounded, at least 1 (None: tf_rate 0)."""
-    return max(int(round(values["control_rate"] / values["tf_rate"])), 1) if values["tf_rate"] else None
 
 
 def plant_settings(values: Mapping[str, Any], n_joints: int) -> PlantSettings:

@@ -91,7 +91,6 @@ class PlantNode(Node):
         self.pub_tf = publisher(self, TFMessage, Topic.TF)
         frames = FrameTree(self.robot)
         self.tf_messages = TransformMessages(frames.moving_parents, frames.moving_children)
-        self.tf_stamps = 0  # distinct stamps published on /tf (in every status: the recorder checks it has them all)
         publisher(self, String, Topic.ROBOT_DESCRIPTION).publish(String(data=to_urdf(self.robot)))
         static = frames.static
         publisher(self, TFMessage, Topic.TF_STATIC).publish(
@@ -145,7 +144,8 @@ class PlantNode(Node):
 
     def publish_first_state(self) -> None:
         """Publish (again) the state of step 0, once the expected recorders subscribe to every stream topic."""
-        if not self.recorders_ready and recorders_subscribed(self, PLANT_STREAMS, self.values["wait_for_recorders"]):
+        streams = (*PLANT_STREAMS, Topic.TF)
+        if not self.recorders_ready and recorders_subscribed(self, streams, self.values["wait_for_recorders"]):
             self.recorders_ready = True
             self.get_logger().info(f"{self.values['wait_for_recorders']} recorder(s) subscribed: publishing step 0")
         if self.recorders_ready:
@@ -172,7 +172,7 @@ class PlantNode(Node):
             "step": step,
             "message": message,
             **timing,
-            "tf_stamps": self.tf_stamps,
+            "tf_stamps": self.run.tf_sampler.count if self.run is not None else 0,  # the recorder checks it has all
             **asdict(counters),
         }
         self.pub_status.publish(String(data=yaml.safe_dump(report)))
@@ -197,7 +197,6 @@ class PlantNode(Node):
         transforms = self.run.transforms()
         if transforms is not None:
             self.pub_tf.publish(self.tf_messages.encode(stamp_ns, transforms.translations, transforms.quaternions))
-            self.tf_stamps = max(self.tf_stamps, state.step // self.run.tf_steps + 1)
         self.supervisor.published(time.monotonic())
         if self.timing is not None:
             self.timing["state"].append((stamp_ns, time.monotonic_ns()))

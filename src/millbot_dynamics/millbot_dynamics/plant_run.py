@@ -11,12 +11,13 @@ from typing import Any, Mapping
 import numpy as np
 
 from millbot_common.plan_info import PlanInfo
+from millbot_common.sampling import RateSampler
 
 from .cutting_load import CuttingLoad, CuttingSchedule
 from .frame_tree import FrameTree, Transforms
 from .model import RobotModel
 from .plant import Plant, PlantState
-from .plant_config import cutting_setup, disturbance, initial_deviation, plant_settings, tf_period_steps
+from .plant_config import cutting_setup, disturbance, initial_deviation, plant_settings
 
 NANOSECONDS = 1_000_000_000
 
@@ -67,7 +68,7 @@ class PlantRun:
         joint_offset, tool_offset = initial_deviation(values, robot.n_joints)
         self.state: PlantState = self.plant.reset(start_state(robot, plan, joint_offset, tool_offset), plan.qd_start)
         self.frame_tree = FrameTree(robot)
-        self.tf_steps = tf_period_steps(values)
+        self.tf_sampler = RateSampler(values["tf_rate"])
 
     def time_ns(self, step: int) -> int:
         """Stamp of step k in integer nanoseconds."""
@@ -79,10 +80,9 @@ class PlantRun:
         return self.state.step >= self.n_steps
 
     def transforms(self) -> Transforms | None:
-        """The moving transforms of the current state if /tf is due at its step (every ``tf_steps``), else None."""
-        if self.tf_steps is None or self.state.step % self.tf_steps:
-            return None
-        return self.frame_tree.moving(self.state.q)
+        """The moving transforms of the current state if /tf is due at its stamp (``tf_sampler``), else None; asked
+        once per step (a re-sent state publishes nothing new)."""
+        return self.frame_tree.moving(self.state.q) if self.tf_sampler.due(self.time_ns(self.state.step)) else None
 
     def step(self, torque: np.ndarray) -> PlantState:
         """Advance one control period with τ (ZOH)."""

@@ -4,14 +4,16 @@ Thin shell around ControllerRun. The plan arrives in chunks on /millbot/trajecto
 re-assembled by StreamedTrajectory: a chunk out of order or after a gap ends the node with exit code 1, naming
 it; so does an invalid /millbot/plan_info, naming the key). For every new /joint_states message it samples the plan
 at the state's stamp (quintic Hermite between waypoints), computes τ and publishes /millbot/command (stamp = the
-state's stamp, effort = τ) and /millbot/controller_state (layout in docs/ARCHITECTURE.md). A repeated stamp is
+state's stamp, effort = τ) and /millbot/controller_state (layout in docs/ARCHITECTURE.md), and every ``tf_rate`` of
+simulation time /millbot/tool_error (p − p_d in the jig frame). A repeated stamp is
 answered with the cached command (the law is not stepped twice); a state beyond the waypoints received so far waits
 for the chunk that covers it. ``controller.*`` parameters can be changed at run time through the standard parameter
 services: the new set is validated as a whole and the law switches bumplessly at the next
 step (laws.BumplessSwitch); a rejected change leaves the running law untouched and says why. If no state
 arrives for ``state_timeout`` s while the plant has not finished, the node logs it and exits cleanly (code 0).
 With ``wait_for_recorders`` = N > 0 the first state is answered only once N nodes named ``recorder``
-subscribe to /millbot/command and /millbot/controller_state (the plant re-sends it meanwhile; see plant_node).
+subscribe to /millbot/command, /millbot/controller_state and /millbot/tool_error (the plant re-sends it
+meanwhile; see plant_node).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState as JointStateMsg
@@ -30,7 +33,7 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
 from millbot_common.messages import ControllerStepMessages, Topic
-from millbot_common.parameters import Parameter, ParameterError, positive, read_parameters_file
+from millbot_common.parameters import Parameter, ParameterError, non_negative, positive, read_parameters_file
 from millbot_common.plan_info import PlanInfo
 from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
@@ -41,6 +44,7 @@ from millbot_common.ros_support import (
     run,
     subscription,
 )
+from millbot_common.sampling import TF_RATE_DESCRIPTION
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.plant_config import CUTTING_SCHEMA
 from millbot_dynamics.trajectory import JointWaypoints, StreamedTrajectory
@@ -52,11 +56,12 @@ NODE_SCHEMA = (
     (
         Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
         Parameter("state_timeout", 5.0, "s without a state (plant not finished) before the node exits", positive),
+        Parameter("tf_rate", 50.0, TF_RATE_DESCRIPTION, non_negative),
     )
     + (WAIT_FOR_RECORDERS,)
     + CUTTING_SCHEMA
 )
-COMMAND_TOPICS = (Topic.COMMAND, Topic.CONTROLLER_STATE)
+COMMAND_TOPICS = (Topic.COMMAND, Topic.CONTROLLER_STATE, Topic.TOOL_ERROR)  # what recorders must subscribe first
 
 
 def params_file_lines(node_name: str) -> tuple[str | None, dict[str, int]]:
@@ -107,6 +112,7 @@ class ControllerNode(Node):
         self.step_messages = ControllerStepMessages(self.robot.joint_names)  # serialized per step, published as bytes
         self.pub_command = publisher(self, JointStateMsg, Topic.COMMAND)
         self.pub_state = publisher(self, Float64MultiArray, Topic.CONTROLLER_STATE)
+        self.pub_tool_error = publisher(self, Vector3Stamped, Topic.TOOL_ERROR)
         subscription(self, JointTrajectoryMsg, Topic.TRAJECTORY, self.on_trajectory, raw=True)
         subscription(self, String, Topic.PLAN_INFO, self.on_plan_info)
         subscription(self, String, Topic.PLANT_STATUS, self.on_plant_status)
@@ -197,6 +203,9 @@ class ControllerNode(Node):
         self.last_stamp, self.cached = stamp, (command, state)
         self.pub_command.publish(command)
         self.pub_state.publish(state)
+        error = self.run.tool_error(stamp, q, q_d)
+        if error is not None:
+            self.pub_tool_error.publish(self.step_messages.encode_tool_error(stamp, error))
 
     def on_set_parameters(self, parameters) -> SetParametersResult:
         changes = {p.name: p.value for p in parameters if p.name.startswith("controller.")}

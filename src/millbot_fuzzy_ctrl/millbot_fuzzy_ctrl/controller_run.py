@@ -13,7 +13,9 @@ import numpy as np
 
 from millbot_common.messages import CONTROLLER_STATE_ROWS
 from millbot_common.plan_info import PlanInfo
+from millbot_common.sampling import RateSampler
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
+from millbot_dynamics.frame_tree import FrameTree
 from millbot_dynamics.model import RobotModel
 from millbot_dynamics.plant_config import cutting_setup
 from millbot_dynamics.trajectory import JointWaypoints, StreamedTrajectory
@@ -35,11 +37,14 @@ class ControllerRun:
         cutting_values: Mapping[str, Any],
         plan_info: PlanInfo,
     ) -> None:
+        """``cutting_values``: the node's values (cutting.*, tf_rate)."""
         self.robot, self.trajectory = robot, trajectory
         self.cutting_values, self.plan_info = cutting_values, plan_info
         self.switch = BumplessSwitch(self.build_law(config), config.blend_time)
         self.config = config
         self.started = False
+        self.frame_tree = FrameTree(robot)  # its own Pinocchio Data
+        self.tool_error_sampler = RateSampler(cutting_values["tf_rate"])
 
     def build_law(self, config: ControllerConfig):
         """The law of ``config``; ID laws get their own cutting-load prediction Q̂ (PD1: case 1, PD2: case 2)."""
@@ -58,6 +63,11 @@ class ControllerRun:
         """Switch to the law of ``config`` at the next step, bumplessly (see laws.BumplessSwitch)."""
         self.switch.switch_to(self.build_law(config), MeasuredState(q, qd))
         self.switch.blend_time, self.config = config.blend_time, config
+
+    def tool_error(self, stamp_ns: int, q: np.ndarray, q_d: np.ndarray) -> np.ndarray | None:
+        """Tool position error p(q) − p(q_d) in the jig frame [m] if /millbot/tool_error is due at ``stamp_ns``
+        (every tf_rate of simulation time, the stamps of /tf), else None; asked once per answered state."""
+        return self.frame_tree.tool_position_error(q, q_d) if self.tool_error_sampler.due(stamp_ns) else None
 
     def compute(self, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(τ, q_d, q̇_d, controller-state block 9 × n) for the measured state at time t."""
