@@ -54,6 +54,7 @@ def main() -> None:
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
     from tf2_msgs.msg import TFMessage
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    from visualization_msgs.msg import Marker, MarkerArray
 
     from millbot_common.ros_support import publisher
 
@@ -72,6 +73,7 @@ def main() -> None:
         "/millbot/plant_status": String,
         "/robot_description": String,
         "/tf_static": TFMessage,
+        "/millbot/scene": MarkerArray,
     }
     pub = {name: publisher(node, cls, name) for name, cls in topics.items()}  # the topic table's QoS
     deadline = time.monotonic() + 30.0
@@ -122,6 +124,7 @@ def main() -> None:
     fixed = TransformStamped(child_frame_id="tool")
     fixed.header.frame_id = "base_link"
     pub["/tf_static"].publish(TFMessage(transforms=[fixed]))
+    pub["/millbot/scene"].publish(MarkerArray(markers=[Marker(ns="workpiece", type=Marker.TRIANGLE_LIST)]))
     pub["/millbot/plant_status"].publish(String(data="state: running\nstep: 0\nmessage: ''\n"))
     for k in range(args.steps):
         t = float(values["t"][k])

@@ -12,6 +12,7 @@ from millbot_bringup.bag_types import ControllerState, JointSeries, Run, Series,
 from millbot_bringup.simulation import static_transforms, transform_series
 from millbot_dynamics import load_robot
 from millbot_dynamics.frame_tree import FrameTree
+from millbot_planner.scene import Workpiece, box_mesh
 
 JOINTS6 = tuple(f"joint_{i}" for i in range(1, 7))
 
@@ -88,6 +89,7 @@ def make_run(
         robot_description="<robot name='millbot'/>",
         metadata={},
         message_counts={},
+        scene=Workpiece(box_mesh(np.zeros(3), np.full(3, 0.1)), "stock box").message(),
         tool_error=Series(t[::20], (q_d + e)[::20, :3] * 1e-3),
         tf=tf,
         tf_static=static_transforms(model),

@@ -41,7 +41,7 @@ def test_written_and_cut_off_bags_as_seen_by_pymcap_cli_doctor(tmp_path):
     bag = bagio.write_run(tmp_path / "complete", make_run("complete", duration=0.3))
     code, errors, summary = doctor(bag / "complete.mcap")
     sampled = 2 * 15  # /tf and /millbot/tool_error every 20th step
-    assert code == 0 and not errors and summary["complete"] and summary["messages"] == 7 + 6 * 300 + 1 + sampled
+    assert code == 0 and not errors and summary["complete"] and summary["messages"] == 8 + 6 * 300 + 1 + sampled
 
     writer = bagio.BagWriter(tmp_path / "killed")  # a recorder killed after its last flush
     writer.write_run_info("scenario: killed\n")

@@ -160,6 +160,9 @@ def test_a_silent_graph_still_waits_end_wait_for_a_plan_that_has_not_arrived(tmp
         messages.encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])),
     )
     full.on_message(
+        "/millbot/scene", messages.encode_triangle_marker(np.zeros((1, 3, 3)), "workpiece", (1.0, 1.0, 1.0, 1.0))
+    )
+    full.on_message(
         "/tf_static",
         messages.encode_static_transforms(["base_link"], ["tool"], np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])),
     )

@@ -99,12 +99,13 @@ def test_run_and_sim_record_byte_identical_stream_messages(bags):
         assert not differing, f"{topic}: {len(differing)} messages differ, the first at index {differing[0]}"
 
 
-def test_run_and_sim_record_the_same_tf_and_tool_error(bags):
-    """/tf and /millbot/tool_error (every 20th step at 1 kHz: 50 Hz of simulation time) and /tf_static: the same
-    bytes from the node graph as from `millbot sim`."""
+def test_run_and_sim_record_the_same_tf_tool_error_and_scene(bags):
+    """/tf and /millbot/tool_error (every 20th step at 1 kHz: 50 Hz of simulation time), /tf_static and the
+    planner's /millbot/scene: the same bytes from the node graph as from `millbot sim`."""
     run, sim = raw_payloads(bags[0]), raw_payloads(bags[1])
     assert len(run["/tf"]) == len(sim["/tf"]) == int(DURATION * 50) + 1
     assert run["/tf"] == sim["/tf"] and run["/tf_static"] == sim["/tf_static"]
+    assert len(run["/millbot/scene"]) == 1 and run["/millbot/scene"] == sim["/millbot/scene"]
     assert run["/millbot/tool_error"] == sim["/millbot/tool_error"] and len(run["/millbot/tool_error"]) == len(
         run["/tf"]
     )

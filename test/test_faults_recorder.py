@@ -34,6 +34,7 @@ from millbot_common.messages import (
     encode_string,
     encode_trajectory,
     encode_transforms,
+    encode_triangle_marker,
     encode_wrenches,
 )
 from millbot_graph import STREAMS, params_files, raw_payloads, start_nodes, wait_for_steps, write_scenario
@@ -187,6 +188,7 @@ def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arri
             ["j"], np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1))
         ),
         "/millbot/tool_path": encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])),
+        "/millbot/scene": encode_triangle_marker(np.zeros((1, 3, 3)), "workpiece", (1.0, 1.0, 1.0, 1.0)),
         "/tf_static": encode_static_transforms(
             ["base_link"], ["tool"], np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])
         ),
@@ -220,7 +222,7 @@ def test_at_the_end_the_recorder_waits_longer_for_plan_topics_that_have_not_arri
     assert late.close() == "finished"
     assert never.close() == (
         "finished, but /millbot/trajectory, /millbot/tool_path, /millbot/plan_info, "
-        "/robot_description, /tf_static did not arrive completely"
+        "/millbot/scene, /robot_description, /tf_static did not arrive completely"
     )
     assert bagio.recover(tmp_path / "never").metadata[bagio.COMPLETE_KEY] == "false"
     assert bagio.recover(tmp_path / "late").metadata[bagio.COMPLETE_KEY] == "true"
@@ -242,6 +244,7 @@ def recorder_with_plan(bag: Path, now: list[float]) -> Recorder:
         ("/robot_description", encode_string("<r/>")),
         ("/millbot/trajectory", encode_trajectory(["j"], np.zeros(1), *[np.zeros((1, 1))] * 3)),
         ("/millbot/tool_path", encode_path(np.zeros(1, np.int64), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]]))),
+        ("/millbot/scene", encode_triangle_marker(np.zeros((1, 3, 3)), "workpiece", (1.0, 1.0, 1.0, 1.0))),
         (
             "/tf_static",
             encode_static_transforms(["base_link"], ["tool"], np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]])),

@@ -280,6 +280,7 @@ def build_run(bag: Path, raw: RawBag, missing: Sequence[str], strict: bool) -> R
         metadata=raw.custom,
         message_counts=counts,
         missing=tuple(missing),
+        scene=_last(list(raw.raws.get(Topic.SCENE, []))),
         tool_error=_tool_error(bag, raw),
         tf=_transforms(bag, raw, Topic.TF),
         tf_static=_transforms(bag, raw, Topic.TF_STATIC),

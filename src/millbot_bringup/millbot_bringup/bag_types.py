@@ -128,6 +128,7 @@ class Run:
     metadata: dict[str, str]
     message_counts: dict[str, int]
     missing: tuple[str, ...] = field(default=())
+    scene: bytes | None = None  # /millbot/scene as published (a visualization_msgs/MarkerArray)
     tool_error: Series | None = None  # /millbot/tool_error: p − p_d in the jig frame [m] (K, 3)
     tf: TransformSeries | None = None
     tf_static: TransformSeries | None = None

@@ -249,6 +249,8 @@ def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reas
     add(Topic.CONTROLLER_STATE, seconds_to_ns(cs.t), encode_controller_state(cs.t, cs.block))
     add(Topic.CUTTING_WRENCH, seconds_to_ns(wr.t), encode_wrenches(seconds_to_ns(wr.t), wr.values))
     add(Topic.GENERALIZED_FORCE, seconds_to_ns(gf.t), encode_generalized_force(gf.t, gf.values))
+    if run.scene is not None:
+        add(Topic.SCENE, start, [run.scene])
     if run.tool_error is not None:
         stamps = seconds_to_ns(run.tool_error.t)
         add(Topic.TOOL_ERROR, stamps, encode_tool_errors(stamps, run.tool_error.values))

@@ -11,7 +11,7 @@ With ``stop_when_finished`` the recording ends once /millbot/plant_status has sa
 in flight when the plant reports). The bag is marked ``millbot.complete: "true"`` only if the plant
 reported ``finished``; ``millbot.stop_reason`` says finished / fault: <message> / stopped / no data.
 Then the recording also waits up to ``end_wait_s`` longer while a plan topic (trajectory, tool path,
-plan_info, robot_description, tf_static) has not arrived or one of the plant's streams (/clock, /joint_states,
+plan_info, scene, robot_description, tf_static) has not arrived or one of the plant's streams (/clock, /joint_states,
 /millbot/cutting_wrench, /millbot/generalized_force — all stamped every step) lags behind the latest
 stamp: the plan is transient local and reaches a recorder whose DDS discovery of the planner was slow once
 matched; samples lost in transport are repaired after the writer's next heartbeat (Fast DDS default: 3 s).
@@ -52,7 +52,14 @@ from millbot_common.plan_info import PlanInfo
 from .bag_writer import BagWriter
 
 END_STATES = ("finished", "fault", "stopped")  # the plant's end states on /millbot/plant_status
-PLAN_TOPICS = (Topic.TRAJECTORY, Topic.TOOL_PATH, Topic.PLAN_INFO, Topic.ROBOT_DESCRIPTION, Topic.TF_STATIC)
+PLAN_TOPICS = (
+    Topic.TRAJECTORY,
+    Topic.TOOL_PATH,
+    Topic.PLAN_INFO,
+    Topic.SCENE,
+    Topic.ROBOT_DESCRIPTION,
+    Topic.TF_STATIC,
+)
 
 
 class Recorder:

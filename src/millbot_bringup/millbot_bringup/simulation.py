@@ -183,7 +183,7 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
     tf = transform_series(t[list(result.transforms)], list(result.transforms.values()))
     error_steps = list(result.tool_errors)
     sampled = {Topic.TF: len(result.transforms), Topic.TOOL_ERROR: len(error_steps)}
-    counts.update({Topic.TF_STATIC: 1, **{topic: count for topic, count in sampled.items() if count}})
+    counts.update({Topic.TF_STATIC: 1, Topic.SCENE: 1, **{topic: count for topic, count in sampled.items() if count}})
     return Run(
         bag=Path(f"{scenario.name} (millbot sim)"),
         joint_states=JointSeries(t, result.q, result.qd, result.applied_torque, names, ("",)),
@@ -202,6 +202,7 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
         robot_description=to_urdf(robot),
         metadata={"millbot.source": "millbot sim", COMPLETE_KEY: "true"},
         message_counts=counts,
+        scene=planned.workpiece.message(),
         tool_error=Series(t[error_steps], np.array(list(result.tool_errors.values()))) if error_steps else None,
         tf=tf,
         tf_static=static_transforms(robot),

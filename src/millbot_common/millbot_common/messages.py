@@ -28,6 +28,7 @@ FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 VECTOR3_STAMPED = "geometry_msgs/msg/Vector3Stamped"
+MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 PLAN_DEPTH = 10_000  # plan chunks kept for late joiners (5000 waypoints each: 13.9 h of plan at 1 kHz)
 # Stream samples a reliable writer and reader keep: a reader (the recorder) that stops taking messages for longer than
 # STREAM_DEPTH / rate loses the oldest silently (1000 lost 212-403 per topic in a loaded whole-pocket run); 20 000 is
@@ -69,6 +70,7 @@ class Topic:
     ROBOT_DESCRIPTION = "/robot_description"
     RUN_INFO = "/millbot/run_info"
     TOOL_ERROR = "/millbot/tool_error"
+    SCENE = "/millbot/scene"
     TF = "/tf"
     TF_STATIC = "/tf_static"
 
@@ -92,6 +94,7 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec(Topic.ROBOT_DESCRIPTION, STRING, True, "none", 1),
     TopicSpec(Topic.RUN_INFO, STRING, True, "none", 1),
     TopicSpec(Topic.TOOL_ERROR, VECTOR3_STAMPED, False, "header"),
+    TopicSpec(Topic.SCENE, MARKER_ARRAY, True, "none", 1),
     TopicSpec(Topic.TF, TF_MESSAGE, False, "transforms"),
     TopicSpec(Topic.TF_STATIC, TF_MESSAGE, True, "none", 1),
 )
@@ -296,6 +299,41 @@ def encode_static_transforms(
     """/tf_static: one tf2_msgs/TFMessage of the fixed transforms, stamped 0 (simulation time)."""
     poses = np.hstack((np.asarray(translations, float).reshape(-1, 3), np.asarray(quaternions, float).reshape(-1, 4)))
     return bytes(TYPESTORE.serialize_cdr(_tf_message(parents, children, poses), TF_MESSAGE))
+
+
+def encode_triangle_marker(
+    triangles: np.ndarray, namespace: str, rgba: Sequence[float], frame_id: str = "jig"
+) -> bytes:
+    """/millbot/scene: a visualization_msgs/MarkerArray of one TRIANGLE_LIST marker (triangles (T, 3, 3) [m])."""
+    t = TYPESTORE.types
+    marker_type = t["visualization_msgs/msg/Marker"]
+    point = t["geometry_msgs/msg/Point"]
+    zero = t["builtin_interfaces/msg/Duration"](sec=0, nanosec=0)
+    marker = marker_type(
+        header=_header(frame_id),
+        ns=namespace,
+        id=0,
+        type=marker_type.TRIANGLE_LIST,
+        action=marker_type.ADD,
+        pose=t["geometry_msgs/msg/Pose"](
+            position=point(x=0.0, y=0.0, z=0.0),
+            orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+        ),
+        scale=t["geometry_msgs/msg/Vector3"](x=1.0, y=1.0, z=1.0),
+        color=t["std_msgs/msg/ColorRGBA"](r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3]),
+        lifetime=zero,
+        frame_locked=True,
+        points=[point(x=x, y=y, z=z) for x, y, z in np.asarray(triangles, float).reshape(-1, 3)],
+        colors=[],
+        texture_resource="",
+        texture=t["sensor_msgs/msg/CompressedImage"](header=_header(""), format="", data=np.zeros(0, np.uint8)),
+        uv_coordinates=[],
+        text="",
+        mesh_resource="",
+        mesh_file=t["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, np.uint8)),
+        mesh_use_embedded_materials=False,
+    )
+    return bytes(TYPESTORE.serialize_cdr(t[MARKER_ARRAY](markers=[marker]), MARKER_ARRAY))
 
 
 def stamp_fields(stamp_ns: int, name: str = "stamp") -> dict[str, int]:

@@ -24,6 +24,7 @@ from .gcode import GCodeSettings, WorkOffset, read_gcode
 from .gcode_settings import DIALECTS, INTERPRETERS
 from .generators import arc_path, default_part, line_path, pocket_path, raster_path, with_approach
 from .ik import IKSettings, JointLimitError, RedundancySettings, solve_joint_trajectory
+from .scene import Workpiece, workpiece
 from .spin import WIND_UP_HINT, ToolSpin, fix_tool_heading, heading_breakpoints
 from .surfaces import Plane
 from .timelaw import MAX_SAMPLES, CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_law
@@ -155,6 +156,7 @@ class PlannedRun:
     trajectory: JointWaypoints
     condition: np.ndarray
     info: PlanInfo
+    workpiece: Workpiece
 
 
 def _file(name: str) -> Path:
@@ -251,6 +253,7 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
     """Tool path → jerk-limited time law sampled at the plan rate → IK (seed 002 Eqs. 10–23)."""
     check_plan_rate(values["plan_rate"], values["control_rate"])
     toolpath = load_toolpath(values)
+    part = workpiece(values, toolpath)  # of the whole path, before a duration shortens it
     cutting = CuttingData(values["spindle_rpm"], values["flutes"], values["feed_per_tooth_mm"] * MM)
     limits = MotionLimits(
         max_acceleration=values["limits.max_acceleration"],
@@ -301,4 +304,4 @@ def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
         trajectory_chunks=len(chunk_bounds(len(plan.t), values["chunk_waypoints"])),
         max_condition_number=float(condition.max()),
     )
-    return PlannedRun(plan, trajectory, condition, info)
+    return PlannedRun(plan, trajectory, condition, info, part)

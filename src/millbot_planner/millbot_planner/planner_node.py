@@ -3,7 +3,8 @@
 Publishes the joint trajectory's waypoints (sampled at ``plan_rate``) on /millbot/trajectory in chunks of
 ``chunk_waypoints`` (trajectory_msgs/JointTrajectory: positions, velocities, accelerations, time_from_start;
 consecutive chunks share their boundary waypoint), the planned tool poses in the jig frame on /millbot/tool_path
-(nav_msgs/Path, the same chunks) and /millbot/plan_info (YAML: ``trajectory_chunks`` says how many chunks
+(nav_msgs/Path, the same chunks), the workpiece on /millbot/scene (visualization_msgs/MarkerArray, scene.py) and
+/millbot/plan_info (YAML: ``trajectory_chunks`` says how many chunks
 there are). All reliable + transient local (the chunked topics keep PLAN_DEPTH messages), so late joiners get
 every chunk. The messages are serialized from the arrays (millbot_common.messages) and published as bytes.
 A planning failure (unreachable point, singularity, joint limit, branch jump, bad file or parameter) is logged
@@ -18,6 +19,7 @@ from rclpy.node import Node
 from scipy.spatial.transform import Rotation
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from millbot_common.messages import PLAN_DEPTH, Topic, chunk_bounds, encode_path, encode_trajectory, seconds_to_ns
 from millbot_common.ros_support import publisher, read_parameters, run
@@ -62,6 +64,7 @@ class PlannerNode(Node):
         trajectory = publisher(self, JointTrajectory, Topic.TRAJECTORY)
         for message in trajectory_messages(planned, values["chunk_waypoints"]):
             trajectory.publish(message)
+        publisher(self, MarkerArray, Topic.SCENE).publish(planned.workpiece.message())
         tool_path = publisher(self, Path, Topic.TOOL_PATH)
         for message in tool_path_messages(planned, values["chunk_waypoints"]):
             tool_path.publish(message)
