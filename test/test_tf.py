@@ -135,3 +135,23 @@ def test_tool_error_is_the_tool_path_error_of_compare_at_the_tf_stamps(recorded)
     np.testing.assert_array_equal(analysis.t[index], run.tool_error.t)
     np.testing.assert_allclose(run.tool_error.values, analysis.tool_position_error[index], rtol=0, atol=1e-12)
     assert np.abs(run.tool_error.values).max() > 1e-7  # the tool really deviates
+
+
+def test_tf_reads_back_with_the_mcap_library(recorded):
+    """The independent reader (mcap + mcap_ros2, decoding with the bag's own schema text) gets the same transforms."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    _, run = recorded
+    (path,) = run.bag.glob("*.mcap")
+    decoded = {}
+    for topic in ("/tf", "/tf_static"):
+        with path.open("rb") as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            decoded[topic] = [message for *_, message in reader.iter_decoded_messages(topics=[topic])]
+    assert len(decoded["/tf"]) == len(run.tf.t) and len(decoded["/tf_static"]) == 1
+    last = decoded["/tf"][-1].transforms
+    assert [t.child_frame_id for t in last] == list(run.tf.children)
+    got = np.array([[t.transform.translation.x, t.transform.translation.y, t.transform.translation.z] for t in last])
+    np.testing.assert_array_equal(got, run.tf.translations[-1])
+    assert [t.child_frame_id for t in decoded["/tf_static"][0].transforms] == list(run.tf_static.children)
