@@ -32,7 +32,7 @@ SCENARIOS = {  # name: (scenario keys replaced, expected message after '<file>: 
     ),
     "wrong_array_length": (
         {"initial_deviation": {"joint": [0.01, 0.02]}},
-        r"\(node plant\): parameter 'initial_deviation_joint' must have 8 entries, got 2",
+        r"\(node plant\): parameter 'initial_deviation_joint' expected 8 values \(one per joint\), got 2",
     ),
     "wrong_gain_array_length": (
         {"controller_overrides": {"controller.e_range": [0.001, 0.002, 0.003]}},
@@ -132,7 +132,14 @@ BAD_PARAMETER_FILES = {  # node, parameters (besides the good fuzzy.yaml ones), 
     "plant_wrong_length": (
         "plant",
         {"initial_deviation_joint": [0.1, 0.2, 0.3]},
-        r"node 'plant': parameter 'initial_deviation_joint' must have 8 entries, got 3",
+        r"node 'plant': \S+/plant\.yaml:\d+: parameter 'initial_deviation_joint' expected 8 values \(one per joint\), "
+        r"got 3",
+    ),
+    "plant_unknown_joint": (
+        "plant",
+        {f"torque_limit.joint_{i}": 1000.0 for i in range(1, 9)},
+        r"node 'plant': \S+/plant\.yaml:\d+: parameter 'torque_limit' unknown joint 'joint_7' "
+        r"\(torque_limit\.joint_7\)",
     ),
 }
 

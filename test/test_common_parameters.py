@@ -124,3 +124,30 @@ def test_params_files_flatten_nested_joint_maps_like_ros(tmp_path):
     values, lines = read_parameters_file(path, "node")
     assert values == {"rate": 5.0, "limit.joint_1": 1.0, "limit.joint_2": 2.0, "x.limit.platform_x_d": 3.0}
     assert lines == {"rate": 3, "limit.joint_1": 7, "limit.joint_2": 8, "x.limit.platform_x_d": 9}
+
+
+OPTIONAL = (
+    Parameter("limit", [0.0], "per-joint, [0] or []: none", positive, per_joint=True, unset=([0.0], [])),
+    Parameter("gain", None, "per-joint", positive, type="double_array", per_joint=True),
+    Parameter("offset", [0.0], "xyz, [0] or []: none", length=3, unset=([0.0], [])),
+)
+
+
+@pytest.mark.parametrize("unset", [[0.0], [0], []])
+def test_unset_values_are_kept_as_given_unchecked_and_do_not_fix_the_joint_count(unset):
+    values = validate(OPTIONAL, {"limit": unset, "gain": [1.0, 2.0], "offset": unset}, "test")
+    assert values == {"limit": [float(v) for v in unset], "gain": [1.0, 2.0], "offset": [float(v) for v in unset]}
+
+
+def test_a_mapping_value_is_by_joint_name():
+    by_map = validate(OPTIONAL, {"limit": {"platform_x_d": 3.0, "joint_1": 1.0, "joint_2": 2}}, "test", joints=JOINTS)
+    assert by_map["limit"] == [1.0, 2.0, 3.0]
+    for values, message in [
+        ({"limit": [0.0], "limit.joint_1": 1.0}, r"^t: parameter 'limit' give it as a list or by joint name, not both"),
+        ({"limit": {"joint_9": 1.0}}, r"^t: parameter 'limit' unknown joint 'joint_9' \(limit.joint_9\)"),
+        ({"limit": {"joint_1": 1.0}}, r"^t: parameter 'limit' missing joint 'joint_2'"),
+        ({"limit": [0.0, 0.0, 1.0]}, r"^t: parameter 'limit' every value must be positive and finite; joint index 0"),
+        ({"offset": [1.0]}, r"^t: parameter 'offset' must have 3 entries, got 1$"),
+    ]:
+        with pytest.raises(ParameterError, match=message):
+            validate(OPTIONAL, values, "t", joints=JOINTS)

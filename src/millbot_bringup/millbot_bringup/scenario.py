@@ -20,7 +20,7 @@ from millbot_common.config_lookup import resolve_config
 from millbot_common.parameters import ParameterError, read_parameters_file, validate
 from millbot_cutting import PRESETS, EndMill
 from millbot_dynamics.model import load_robot
-from millbot_dynamics.plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
+from millbot_dynamics.plant_config import plant_parameters
 from millbot_fuzzy_ctrl.parameters import parse_parameters
 from millbot_planner.planner_config import PLANNER_SCHEMA, check_plan_rate
 
@@ -255,10 +255,9 @@ def _expand(data: dict, source: str, label: str, settings: tuple[str, ...]) -> S
     where = lambda node: f"{label} (node {node})"  # noqa: E731
     node_parameters = {
         "planner": validate(PLANNER_SCHEMA, planner, where("planner")),
-        "plant": validate(PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA, plant, where("plant")),
+        "plant": plant_parameters(plant, where("plant")),
         "controller": controller,
     }
-    check_joint_vectors(node_parameters["plant"], len(joint_names), where("plant"))
     try:
         check_plan_rate(node_parameters["planner"]["plan_rate"], node_parameters["planner"]["control_rate"])
     except ValueError as exc:

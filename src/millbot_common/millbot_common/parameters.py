@@ -9,7 +9,10 @@ values with a ParameterError naming the parameter and its source (file and line 
 A ``per_joint`` parameter is a double array with one entry per joint of the robot, given either as a list in the
 robot's joint order (``controller.kp: [100.0, ...]``) or by joint name, one flat parameter per joint
 (``controller.kp.joint_1: 100.0``; ROS 2 parameters are flat scalars and arrays, and a params file's nested
-``controller.kp: {joint_1: 100.0, ...}`` flattens to exactly these names). A ``Schema`` adds the rules across
+``controller.kp: {joint_1: 100.0, ...}`` flattens to exactly these names; in a Python mapping such as a scenario
+section the nested ``{joint: value}`` is taken as it is). An optional array whose ROS declaration needs a typed
+default names the values that mean "not set" (``unset``, the plant's ``[0.0]`` and ``[]``): they are kept as given,
+with no length or range check. A ``Schema`` adds the rules across
 parameters: a selector parameter whose value picks the parameters that are used (the controller law).
 ``read_parameters_file`` reads one node's flat parameters from a ROS 2 params file with their lines.
 """
@@ -44,6 +47,7 @@ class Parameter:
     type: str | None = None  # ROS type when the default (None) does not give it: string | double | double_array
     required: bool = False  # must be given (when used: see Schema.uses)
     per_joint: bool = False  # a double array with one entry per joint, as a list or by joint name (name.<joint>)
+    unset: tuple[list[float], ...] = ()  # values that mean "not set" (kept as given, not checked): [0.0] for none
 
     @property
     def ros_type(self) -> str:
@@ -174,13 +178,13 @@ class Schema(Mapping[str, Parameter]):
         for spec in self.parameters:
             if spec.per_joint and spec.name in given:
                 value = _per_joint(spec, values, joints, count, self, source)
-                count = len(value)
+                count = count if value in spec.unset else len(value)
             elif spec.name in values:
                 value = _coerce(spec, values[spec.name], self, source)
             else:
                 value = spec.default
             length = (lengths or {}).get(spec.name, spec.length)
-            if length is not None and isinstance(value, list) and value and len(value) != length:
+            if length is not None and isinstance(value, list) and value not in spec.unset and len(value) != length:
                 raise self.error(source, spec.name, f"must have {length} entries, got {len(value)}")
             if spec.check is not None and not spec.per_joint and value not in ("", [], None):
                 problem = spec.check(value)
@@ -228,17 +232,22 @@ def _per_joint(
     schema: Schema,
     source: Source,
 ) -> list[float]:
-    """The per-joint list of ``spec``: given as a list (joint order) or by joint name (``name.<joint>`` entries)."""
+    """The per-joint list of ``spec``: a list (joint order), an ``unset`` value, or by joint name (dotted or nested)."""
     prefix = spec.name + "."
-    by_name = {k.removeprefix(prefix): k for k in values if k.startswith(prefix)}
+    dotted = {k.removeprefix(prefix): k for k in values if k.startswith(prefix)}
     names = None if joints is None or isinstance(joints, int) else list(joints)
-    if by_name and spec.name in values:
-        raise schema.error(source, spec.name, f"give it as a list or by joint name, not both ({sorted(by_name)})")
+    if dotted and spec.name in values:
+        raise schema.error(source, spec.name, f"give it as a list or by joint name, not both ({sorted(dotted)})")
+    value = values.get(spec.name)
+    if isinstance(value, Mapping):
+        by_name = {str(joint): (v, f"{prefix}{joint}") for joint, v in value.items()}
+    else:
+        by_name = {joint: (values[key], key) for joint, key in dotted.items()}
     if by_name:
-        first = next(iter(by_name.values()))
+        first = next(iter(by_name.values()))[1]
         if names is None:
             raise schema.error(source, spec.name, "by joint name needs the robot's joint names", first)
-        for joint, key in by_name.items():
+        for joint, (_, key) in by_name.items():
             if joint not in names:
                 raise schema.error(source, spec.name, f"unknown joint '{joint}' ({key}); the joints: {names}", key)
         missing = [joint for joint in names if joint not in by_name]
@@ -246,20 +255,22 @@ def _per_joint(
             raise schema.error(
                 source, spec.name, f"missing joint '{missing[0]}' (by name, every joint needs one)", first
             )
-        entries = [(values[by_name[joint]], by_name[joint]) for joint in names]
+        entries = [by_name[joint] for joint in names]
     else:
-        value = values[spec.name]
-        if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__"):
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
             raise schema.error(source, spec.name, f"expected a list of numbers (one per joint), got {value!r}")
         entries = [(v, spec.name) for v in value]
-        if not entries:
-            raise schema.error(source, spec.name, "expected a non-empty list of numbers (one per joint), got []")
-        if count is not None and len(entries) != count:
-            raise schema.error(source, spec.name, f"expected {count} values (one per joint), got {len(entries)}")
     for v, key in entries:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise schema.error(source, spec.name, f"expected a list of numbers, got {v!r} ({key})", key)
     result = [float(v) for v, _ in entries]
+    if not by_name:
+        if result in spec.unset:
+            return result
+        if not result:
+            raise schema.error(source, spec.name, "expected a non-empty list of numbers (one per joint), got []")
+        if count is not None and len(result) != count:
+            raise schema.error(source, spec.name, f"expected {count} values (one per joint), got {len(result)}")
     for index, v in enumerate(result):
         problem = None if spec.check is None else spec.check(v)
         if problem:

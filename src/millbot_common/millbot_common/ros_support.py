@@ -4,7 +4,8 @@ table's QoS, stamps, main loop.
 Quirks of the PyPI Jazzy wheels handled here: the MultiThreadedExecutor stalls, so nodes spin rclpy's
 EventsExecutor (single-threaded, C++; measured about 2× the lockstep throughput of the SingleThreadedExecutor
 on this machine under load; MILLBOT_EXECUTOR=single selects the SingleThreadedExecutor); and parameters in a
-params file that no node declares are silently ignored by rclpy — we refuse them instead, naming them.
+params file that no node declares are silently ignored by rclpy — we refuse them instead, naming them. Errors in
+the values name the node and, when the one ``--params-file`` of the command line gave them, its file and line.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from millbot_common.messages import NANOSECONDS, TOPIC_BY_NAME
-from millbot_common.parameters import Parameter, ParameterError, at_least, validate
+from millbot_common.parameters import Parameter, ParameterError, Schema, Source, at_least, read_parameters_file
 
 WAIT_FOR_RECORDERS = Parameter(
     "wait_for_recorders",
@@ -84,20 +85,39 @@ def recorders_subscribed(node: Node, topics: tuple[str, ...], count: int) -> boo
     return True
 
 
-def read_parameters(node: Node, schema: Sequence[Parameter], lengths: dict[str, int] | None = None) -> dict[str, Any]:
-    """Declare every schema parameter, refuse undeclared overrides, return validated values."""
+def params_file_lines(node_name: str) -> tuple[str | None, dict[str, int]]:
+    """The one --params-file of the command line and the line of each of its parameters (for error messages)."""
+    files = [sys.argv[i + 1] for i, arg in enumerate(sys.argv[:-1]) if arg == "--params-file"]
+    if len(files) != 1:
+        return None, {}
+    try:
+        return files[0], read_parameters_file(files[0], node_name)[1]
+    except ParameterError:  # rclpy reads the file itself; only the line numbers are missing then
+        return files[0], {}
+
+
+def given_parameters(node: Node, schema: Schema) -> tuple[dict[str, Any], Source]:
+    """Declare the schema and the by-name entries the overrides give, refuse the others: (given values, source)."""
     descriptor = ParameterDescriptor(dynamic_typing=True)
-    for spec in schema:
-        if not node.has_parameter(spec.name):
-            node.declare_parameter(spec.name, spec.default, descriptor)
-    where = f"node '{node.get_name()}'"
     # rclpy keeps the params-file entries for this node in _parameter_overrides; unknown ones are ignored otherwise.
-    declared = {spec.name for spec in schema} | {"use_sim_time"}
-    unknown = sorted(set(node._parameter_overrides) - declared - set(node._parameters))
+    overrides = node._parameter_overrides
+    names = [*schema, *(name for name in overrides if name not in schema and schema.base_name(name))]
+    for name in names:
+        if not node.has_parameter(name):
+            node.declare_parameter(name, schema[name].default if name in schema else None, descriptor)
+    where = f"node '{node.get_name()}'"
+    unknown = sorted(set(overrides) - set(names) - {"use_sim_time"} - set(node._parameters))
     if unknown:
         raise ParameterError(f"{where}: unknown parameter(s) {unknown} in the parameter file")
-    values = {spec.name: node.get_parameter(spec.name).value for spec in schema}
-    return validate(schema, values, where, lengths)
+    file, lines = params_file_lines(node.get_name())
+    source = Source(where if file is None else f"{where}: {file}", lines)
+    return {name: node.get_parameter(name).value for name in names if name in overrides}, source
+
+
+def read_parameters(node: Node, schema: Sequence[Parameter]) -> dict[str, Any]:
+    """Declare every schema parameter, refuse undeclared overrides, return validated values."""
+    schema = Schema(tuple(schema))
+    return schema.validate(*given_parameters(node, schema))
 
 
 REALTIME_PRIORITY_ENV = "MILLBOT_REALTIME_PRIORITY"

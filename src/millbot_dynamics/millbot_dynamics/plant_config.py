@@ -1,6 +1,9 @@
 """Parameter schemas of the plant (integration, modes, cutting process, disturbance) and their builders.
 
-Units at this edge follow the seeds' tables (mm, rpm, degrees); everything built here is SI.
+Units at this edge follow the seeds' tables (mm, rpm, degrees); everything built here is SI. The per-joint arrays
+``torque_limit`` and ``initial_deviation_joint`` are lists in the robot's joint order or by joint name
+(``torque_limit.joint_1``, or nested ``torque_limit: {joint_1: ...}``), checked against the joints of the robot
+model that ``robot`` names (``plant_parameters``); ``[0.0]`` (their declared default) or ``[]`` means none.
 """
 
 from __future__ import annotations
@@ -10,13 +13,17 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from millbot_common.parameters import Parameter, ParameterError, at_least, non_negative, one_of, positive
+from millbot_common.parameters import Parameter, Schema, Source, at_least, non_negative, one_of, positive
 from millbot_common.units import MM
 from millbot_cutting import BallEndMill, Coefficients, Cut, EndMill
 from millbot_cutting.disturbance import Disturbance, RecordedWrench
 
 from .cutting_load import CuttingSchedule, CuttingSetup
+from .description import load_description
 from .plant import PlantSettings
+
+UNSET = ([0.0], [])
+"""What the optional arrays hold when not set: ROS declares an array parameter with a typed default, [0.0]."""
 
 PLANT_SCHEMA = (
     Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
@@ -40,9 +47,23 @@ PLANT_SCHEMA = (
         "write per-step wall-clock times (state published, command received) to this .npz at exit ('': off)",
     ),
     Parameter("safe_damping", 200.0, "realtime fault reaction: τ = G(q) − D q̇ with this D (N·m·s/rad)", non_negative),
-    Parameter("torque_limit", [0.0], "|τ| limit per joint (empty or [0]: none)"),
-    Parameter("initial_deviation_joint", [0.0], "initial joint offset added to q_d(0) (rad, m); [0]: none"),
-    Parameter("initial_deviation_tool_mm", [0.0], "initial tool position offset in the jig frame (mm); [0]: none"),
+    Parameter(
+        "torque_limit", [0.0], "|τ| limit per joint (N·m, N); [0] or []: none", positive, per_joint=True, unset=UNSET
+    ),
+    Parameter(
+        "initial_deviation_joint",
+        [0.0],
+        "initial joint offset added to q_d(0) (rad, m); [0] or []: none",
+        per_joint=True,
+        unset=UNSET,
+    ),
+    Parameter(
+        "initial_deviation_tool_mm",
+        [0.0],
+        "initial tool position offset in the jig frame (mm); [0] or []: none",
+        length=3,
+        unset=UNSET,
+    ),
 )
 
 CUTTING_SCHEMA = (
@@ -81,35 +102,38 @@ DISTURBANCE_SCHEMA = (
 )
 
 
-def _optional_vector(values: Mapping[str, Any], name: str, length: int) -> np.ndarray | None:
-    """[0]/[] mean 'not set'; otherwise the array must have ``length`` entries."""
-    vector = values[name]
-    if not vector or vector == [0.0]:
-        return None
-    if len(vector) != length:
-        raise ValueError(f"parameter '{name}' must have {length} entries, got {len(vector)}")
-    return np.asarray(vector, float)
+PLANT_PARAMETERS = Schema(PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA)
+"""Every parameter of the plant's core (the node adds its own)."""
 
 
-def plant_settings(values: Mapping[str, Any], n_joints: int) -> PlantSettings:
+def plant_parameters(
+    values: Mapping[str, Any], where: str | Source, schema: Schema = PLANT_PARAMETERS
+) -> dict[str, Any]:
+    """Checked values of ``schema``; the per-joint arrays by the joints of the robot model that ``robot`` names."""
+    source = where if isinstance(where, Source) else Source(where)
+    robot = schema.validate({k: v for k, v in values.items() if k == "robot"}, source)["robot"]
+    try:
+        joints = load_description(robot).joint_names
+    except ValueError as exc:
+        raise schema.error(source, "robot", str(exc)) from exc
+    return schema.validate(values, source, joints=joints)
+
+
+def _optional_vector(values: Mapping[str, Any], name: str) -> np.ndarray | None:
+    """The checked array, or None when it is not set (UNSET)."""
+    return None if values[name] in UNSET else np.asarray(values[name], float)
+
+
+def plant_settings(values: Mapping[str, Any]) -> PlantSettings:
     """PlantSettings from validated PLANT_SCHEMA values."""
-    limit = _optional_vector(values, "torque_limit", n_joints)
+    limit = _optional_vector(values, "torque_limit")
     return PlantSettings(values["control_rate"], values["substeps"], None if limit is None else tuple(limit))
 
 
-def initial_deviation(values: Mapping[str, Any], n_joints: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+def initial_deviation(values: Mapping[str, Any]) -> tuple[np.ndarray | None, np.ndarray | None]:
     """(joint offset, tool offset in m) from validated PLANT_SCHEMA values."""
-    tool = _optional_vector(values, "initial_deviation_tool_mm", 3)
-    return _optional_vector(values, "initial_deviation_joint", n_joints), None if tool is None else tool * MM
-
-
-def check_joint_vectors(values: Mapping[str, Any], n_joints: int, where: str) -> None:
-    """The per-joint arrays (torque limit, initial deviations) fit the robot; ParameterError naming ``where``."""
-    try:
-        plant_settings(values, n_joints)
-        initial_deviation(values, n_joints)
-    except ValueError as exc:
-        raise ParameterError(f"{where}: {exc}") from exc
+    tool = _optional_vector(values, "initial_deviation_tool_mm")
+    return _optional_vector(values, "initial_deviation_joint"), None if tool is None else tool * MM
 
 
 def coefficients(name: str) -> Coefficients:

@@ -41,19 +41,20 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
 from millbot_common.messages import PLANT_STREAMS, PlantStepMessages, Topic
+from millbot_common.parameters import Schema
 from millbot_common.plan_info import PlanInfo
 from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
+    given_parameters,
     ns_from_stamp,
     publisher,
-    read_parameters,
     recorders_subscribed,
     run,
     subscription,
 )
 
 from .model import load_robot
-from .plant_config import CUTTING_SCHEMA, DISTURBANCE_SCHEMA, PLANT_SCHEMA, check_joint_vectors
+from .plant_config import PLANT_PARAMETERS, plant_parameters
 from .plant_run import PlanSummary, PlantRun
 from .plant_supervisor import Counters, PlantSupervisor, SupervisorSettings
 from .trajectory import JointWaypoints
@@ -61,6 +62,7 @@ from .urdf import to_urdf
 
 PROGRESS_PERIOD = 0.25  # s of simulated time between progress updates on /millbot/plant_status (deterministic)
 NODE_SCHEMA = (WAIT_FOR_RECORDERS,)
+SCHEMA = Schema(PLANT_PARAMETERS.parameters + NODE_SCHEMA)
 
 
 class PlantNode(Node):
@@ -68,10 +70,10 @@ class PlantNode(Node):
 
     def __init__(self) -> None:
         super().__init__("plant")
-        self.values = read_parameters(self, PLANT_SCHEMA + CUTTING_SCHEMA + DISTURBANCE_SCHEMA + NODE_SCHEMA)
+        # every parameter and the per-joint arrays' lengths or joint names are checked at start, not at the plan
+        self.values = plant_parameters(*given_parameters(self, SCHEMA), SCHEMA)
         self.recorders_ready = self.values["wait_for_recorders"] == 0
         self.robot = load_robot(self.values["robot"])
-        check_joint_vectors(self.values, self.robot.n_joints, f"node '{self.get_name()}'")  # at start, not at the plan
         self.exit_code, self.done = 0, False
         self.run: PlantRun | None = None
         self.first_chunk: JointWaypoints | None = None

@@ -56,14 +56,14 @@ class PlantRun:
     """Plant + initial state + step clock of one run (steps k = 0..n_steps, t_k = k·period_ns)."""
 
     def __init__(self, robot: RobotModel, values: Mapping[str, Any], plan: PlanSummary) -> None:
-        settings = plant_settings(values, robot.n_joints)
+        settings = plant_settings(values)
         setup = cutting_setup(values, plan.schedule)
         cutting = CuttingLoad(robot, setup) if setup is not None else None
         self.plant = Plant(robot, settings, cutting, disturbance(values))
         self.period_ns = settings.period_ns
         duration = values["duration"] or plan.duration
         self.n_steps = int(np.floor(min(duration, plan.duration) * NANOSECONDS / self.period_ns + 1e-9))
-        joint_offset, tool_offset = initial_deviation(values, robot.n_joints)
+        joint_offset, tool_offset = initial_deviation(values)
         self.state: PlantState = self.plant.reset(start_state(robot, plan, joint_offset, tool_offset), plan.qd_start)
 
     def time_ns(self, step: int) -> int:

@@ -16,7 +16,6 @@ subscribe to /millbot/command and /millbot/controller_state (the plant re-sends 
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
@@ -30,11 +29,12 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
 from millbot_common.messages import ControllerStepMessages, Topic
-from millbot_common.parameters import Parameter, ParameterError, positive, read_parameters_file
+from millbot_common.parameters import Parameter, ParameterError, positive
 from millbot_common.plan_info import PlanInfo
 from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
     ns_from_stamp,
+    params_file_lines,
     publisher,
     read_parameters,
     recorders_subscribed,
@@ -57,17 +57,6 @@ NODE_SCHEMA = (
     + CUTTING_SCHEMA
 )
 COMMAND_TOPICS = (Topic.COMMAND, Topic.CONTROLLER_STATE)
-
-
-def params_file_lines(node_name: str) -> tuple[str | None, dict[str, int]]:
-    """The one --params-file of the command line and the line of each of its parameters (for error messages)."""
-    files = [sys.argv[i + 1] for i, arg in enumerate(sys.argv[:-1]) if arg == "--params-file"]
-    if len(files) != 1:
-        return None, {}
-    try:
-        return files[0], read_parameters_file(files[0], node_name)[1]
-    except ParameterError:  # rclpy reads the file itself; only the line numbers are missing then
-        return files[0], {}
 
 
 class ControllerNode(Node):
