@@ -36,15 +36,15 @@ SCENARIOS = {  # name: (scenario keys replaced, expected message after '<file>: 
     ),
     "wrong_gain_array_length": (
         {"controller_overrides": {"controller.e_range": [0.001, 0.002, 0.003]}},
-        r"scenario\.controller_overrides on fuzzy\.yaml: parameter 'controller\.e_range': expected 8 values",
+        r"scenario\.controller_overrides on fuzzy\.yaml: parameter 'controller\.e_range' expected 8 values",
     ),
     "negative_gain": (
         {"controller": "pd1.yaml", "controller_overrides": {"controller.kp": [-1.0] * 8}},
-        r"scenario\.controller_overrides on pd1\.yaml: parameter 'controller\.kp': every value must be positive",
+        r"scenario\.controller_overrides on pd1\.yaml: parameter 'controller\.kp' every value must be positive",
     ),
     "unknown_controller_type": (
         {"controller_overrides": {"controller.type": "bangbang"}},
-        r"parameter 'controller\.type': unknown value 'bangbang'",
+        r"parameter 'controller\.type' unknown value 'bangbang'",
     ),
     "missing_controller_file": ({"controller": "nonexistent.yaml"}, r"nonexistent\.yaml"),
     "plan_rate_zero": (
@@ -101,12 +101,12 @@ BAD_PARAMETER_FILES = {  # node, parameters (besides the good fuzzy.yaml ones), 
     "unknown_type": (
         "controller",
         {"controller.type": "bangbang"},
-        r"controller\.yaml:\d+: parameter 'controller\.type': unknown value 'bangbang'",
+        r"controller\.yaml:\d+: parameter 'controller\.type' unknown value 'bangbang'",
     ),
     "wrong_length": (
         "controller",
         {"controller.e_range": [0.001, 0.001]},
-        r"parameter 'controller\.e_range': expected 8 values",
+        r"parameter 'controller\.e_range' expected 8 values",
     ),
     "negative_gain": (
         "controller",
@@ -120,14 +120,14 @@ BAD_PARAMETER_FILES = {  # node, parameters (besides the good fuzzy.yaml ones), 
             "controller.u_range": None,
             "controller.u_scale": None,
         },
-        r"parameter 'controller\.kp': every value must be positive",
+        r"parameter 'controller\.kp' every value must be positive",
     ),
     "missing_domain": ("controller", {"controller.u_range": None}, r"controller\.u_range"),
     "unknown_parameter": ("controller", {"controller.gain_schedule": 1.0}, r"controller\.gain_schedule"),
     "unknown_joint": (
         "controller",
         {"controller.u_range": None} | {f"controller.u_range.joint_{i}": 1000.0 for i in range(1, 9)},
-        r"controller\.yaml:\d+: parameter 'controller\.u_range': unknown joint 'joint_7'",
+        r"controller\.yaml:\d+: parameter 'controller\.u_range' unknown joint 'joint_7'",
     ),
     "plant_wrong_length": (
         "plant",

@@ -73,7 +73,7 @@ def test_a_per_joint_array_by_name_equals_the_list_in_joint_order():
             r"^f.yaml:3: parameter 'limit' every value must be > 0.0; joint index 1 \(joint_2\) is 0.0$",
         ),
         ({"limit": [1.0] * 3, "limit.joint_1": 1.0}, r"^f.yaml:3: parameter 'limit' give it as a list or by joint"),
-        ({"limit.joint_1.x": 1.0}, r"^f.yaml: unknown parameter\(s\) \['limit.joint_1.x'\]"),
+        ({"limit.joint_1.x": 1.0}, r"^f.yaml:3: unknown parameter\(s\) \['limit.joint_1.x'\]"),
     ],
 )
 def test_per_joint_errors_name_parameter_joint_file_and_line(values, message):
@@ -90,7 +90,7 @@ def test_without_joint_names_the_first_list_fixes_the_count():
         validate(SCHEMA, {"limit.joint_1": 1.0}, "test", joints=2)
 
 
-def test_a_selector_picks_the_used_parameters_and_labelled_messages():
+def test_a_selector_picks_the_used_parameters():
     schema = Schema(
         (
             Parameter("kind", None, "which", type="string", required=True),
@@ -99,17 +99,16 @@ def test_a_selector_picks_the_used_parameters_and_labelled_messages():
         ),
         selector="kind",
         uses={"p": ("gain",), "s": ("scale",)},
-        labelled=True,
     )
     assert schema.used_by("p") == {"kind", "gain"} and schema.joint_entries(("j1", "j2")) == ["gain.j1", "gain.j2"]
     assert schema.validate({"kind": "p", "gain.j1": 2.0}, Source(), joints=("j1",))["gain"] == [2.0]
     for values, message in [
-        ({}, r"^parameter 'kind': missing; expected one of \['p', 's'\]$"),
-        ({"kind": "q"}, r"^parameter 'kind': unknown value 'q'; expected one of \['p', 's'\]$"),
-        ({"kind": "p"}, r"^parameter 'gain': missing; required by kind 'p' \(the gain\)$"),
-        ({"kind": "s", "gain.j1": 1.0}, r"^parameter 'gain.j1': not used by kind 's'; remove it$"),
-        ({"kind": "s", "other": 1.0}, r"^parameter 'other': unknown parameter; known: \["),
-        ({"kind": "s", "scale": 0.0}, r"^parameter 'scale': must be > 0.0, got 0.0$"),
+        ({}, r"^parameter 'kind' missing; expected one of \['p', 's'\]$"),
+        ({"kind": "q"}, r"^parameter 'kind' unknown value 'q'; expected one of \['p', 's'\]$"),
+        ({"kind": "p"}, r"^parameter 'gain' missing; required by kind 'p' \(the gain\)$"),
+        ({"kind": "s", "gain.j1": 1.0}, r"^parameter 'gain.j1' not used by kind 's'; remove it$"),
+        ({"kind": "s", "other": 1.0}, r"^unknown parameter\(s\) \['other'\]; known: \["),
+        ({"kind": "s", "scale": 0.0}, r"^parameter 'scale' must be > 0.0, got 0.0$"),
     ]:
         with pytest.raises(ParameterError, match=message):
             schema.validate(values, Source(), joints=("j1",))

@@ -139,7 +139,7 @@ NAMED = {"robot": "robot8"} | {f"torque_limit.{joint}": 1000.0 for joint in ROBO
             {"initial_deviation_tool_mm": [1.0, 2.0]},
             r"f\.yaml:12: parameter 'initial_deviation_tool_mm' must have 3 entries, got 2$",
         ),
-        ({"torque_limit.joint_1.x": 1.0}, r"f\.yaml: unknown parameter\(s\) \['torque_limit\.joint_1\.x'\]"),
+        ({"torque_limit.joint_1.x": 1.0}, r"f\.yaml:12: unknown parameter\(s\) \['torque_limit\.joint_1\.x'\]"),
         ({"robot": "robot9"}, r"f\.yaml:3: parameter 'robot' robot description 'robot9' not found"),
     ],
 )

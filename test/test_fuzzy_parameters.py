@@ -89,23 +89,23 @@ def test_shipped_files_are_ros2_params_files_with_double_arrays():
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        ({"controller.type": "pid"}, r"params.yaml:4: parameter 'controller.type': unknown value 'pid'"),
-        ({"controller.e_range": [0.001] * 7}, r"params.yaml:5: parameter 'controller.e_range': expected 8 values"),
-        ({"controller.robot": "robot6"}, r"parameter 'controller.e_range': expected 6 values"),
+        ({"controller.type": "pid"}, r"params.yaml:4: parameter 'controller.type' unknown value 'pid'"),
+        ({"controller.e_range": [0.001] * 7}, r"params.yaml:5: parameter 'controller.e_range' expected 8 values"),
+        ({"controller.robot": "robot6"}, r"parameter 'controller.e_range' expected 6 values"),
         (
             {"controller.u_range": [-1.0] + [1.0] * 7},
-            r"'controller.u_range': every value must be positive.*joint index 0",
+            r"'controller.u_range' every value must be positive.*joint index 0",
         ),
-        ({"controller.de_range": [float("nan")] * 8}, r"'controller.de_range': every value must be positive"),
-        ({"controller.de_range": None}, r"'controller.de_range': missing; required by controller.type 'fuzzy'"),
-        ({"controller.u_sacle": 3.0}, r"'controller.u_sacle': unknown parameter"),
-        ({"controller.u_scale": 0.0}, r"'controller.u_scale': must be > 0"),
-        ({"controller.u_range": "big"}, r"'controller.u_range': expected a list of numbers"),
+        ({"controller.de_range": [float("nan")] * 8}, r"'controller.de_range' every value must be positive"),
+        ({"controller.de_range": None}, r"'controller.de_range' missing; required by controller.type 'fuzzy'"),
+        ({"controller.u_sacle": 3.0}, r"params.yaml:8: unknown parameter\(s\) \['controller.u_sacle'\]"),
+        ({"controller.u_scale": 0.0}, r"'controller.u_scale' must be > 0"),
+        ({"controller.u_range": "big"}, r"'controller.u_range' expected a list of numbers"),
         (
             {"controller.cutting_coefficients": "case1"},
-            r"'controller.cutting_coefficients': not used by controller.type 'fuzzy'",
+            r"'controller.cutting_coefficients' not used by controller.type 'fuzzy'",
         ),
-        ({"controller.blend_time": -0.1}, r"'controller.blend_time': must be >= 0"),
+        ({"controller.blend_time": -0.1}, r"'controller.blend_time' must be >= 0"),
     ],
 )
 def test_bad_parameters_name_file_line_and_key(tmp_path, change, message):
@@ -118,11 +118,11 @@ def test_bad_parameters_name_file_line_and_key(tmp_path, change, message):
 def test_id_law_parameters_and_coefficient_files(tmp_path):
     base = {"controller.type": "id_pd", "controller.kp": [1.0, 2.0], "controller.kv": [3.0, 4.0]}
     assert parse_parameters(base).cutting_coefficients is None  # default "none"
-    with pytest.raises(ParameterError, match="'controller.kv': missing"):
+    with pytest.raises(ParameterError, match="'controller.kv' missing"):
         parse_parameters({k: v for k, v in base.items() if k != "controller.kv"})
-    with pytest.raises(ParameterError, match="'controller.ki': not used by controller.type 'id_pd'"):
+    with pytest.raises(ParameterError, match="'controller.ki' not used by controller.type 'id_pd'"):
         parse_parameters(base | {"controller.ki": [1.0, 1.0]})
-    with pytest.raises(ParameterError, match="'controller.kp': expected 3 values"):
+    with pytest.raises(ParameterError, match="'controller.kp' expected 3 values"):
         parse_parameters(base, n_joints=3)
     (tmp_path / "sets").mkdir()
     coefficient_file = tmp_path / "sets" / "mine.yaml"
@@ -238,7 +238,7 @@ def test_by_joint_name_takes_the_joints_from_the_model_without_controller_robot(
     positional = BASE_FUZZY | {"controller.u_scale": 3.0}
     config = parse_parameters(by_joint_name(positional, nested=False), joint_names=ROBOT8)
     assert_same_config(config, parse_parameters(positional, n_joints=8))
-    with pytest.raises(ParameterError, match=r"'controller.e_range': by joint name needs the robot's joint names"):
+    with pytest.raises(ParameterError, match=r"'controller.e_range' by joint name needs the robot's joint names"):
         parse_parameters(by_joint_name(positional, nested=False), n_joints=8)
 
 
@@ -252,26 +252,26 @@ PD_BY_NAME = {"controller.type": "id_pd", "controller.robot": "robot8"} | {
     [
         (
             {"controller.kp.joint_7": 1.0},
-            r"params.yaml:21: parameter 'controller.kp': unknown joint 'joint_7' \(controller.kp.joint_7\); "
+            r"params.yaml:21: parameter 'controller.kp' unknown joint 'joint_7' \(controller.kp.joint_7\); "
             r"the joints: \['joint_1', .*'platform_x_d'\]",
         ),
         (
             {"controller.kv.platform_x_d": None},
-            r"params.yaml:13: parameter 'controller.kv': missing joint 'platform_x_d'",
+            r"params.yaml:13: parameter 'controller.kv' missing joint 'platform_x_d'",
         ),
-        ({"controller.robot": "robot6"}, r"params.yaml:11: parameter 'controller.kp': unknown joint 'platform_y_b'"),
+        ({"controller.robot": "robot6"}, r"params.yaml:11: parameter 'controller.kp' unknown joint 'platform_y_b'"),
         (
             {"controller.kp.joint_2": -1.0},
-            r"params.yaml:6: parameter 'controller.kp': every value must be positive and finite; "
+            r"params.yaml:6: parameter 'controller.kp' every value must be positive and finite; "
             r"joint index 1 \(joint_2\) is -1.0",
         ),
-        ({"controller.kv.joint_3": "fast"}, r"params.yaml:15: parameter 'controller.kv': expected a list of numbers"),
-        ({"controller.kp": [1.0] * 8}, r"params.yaml:21: parameter 'controller.kp': give it as a list or by joint"),
+        ({"controller.kv.joint_3": "fast"}, r"params.yaml:15: parameter 'controller.kv' expected a list of numbers"),
+        ({"controller.kp": [1.0] * 8}, r"params.yaml:21: parameter 'controller.kp' give it as a list or by joint"),
         (
             {"controller.ki.joint_1": 1.0},
-            r"params.yaml:21: parameter 'controller.ki.joint_1': not used by controller.type 'id_pd'",
+            r"params.yaml:21: parameter 'controller.ki.joint_1' not used by controller.type 'id_pd'",
         ),
-        ({"controller.kp.joint_1.p": 1.0}, r"params.yaml:21: parameter 'controller.kp.joint_1.p': unknown parameter"),
+        ({"controller.kp.joint_1.p": 1.0}, r"params.yaml:21: unknown parameter\(s\) \['controller.kp.joint_1.p'\]"),
     ],
 )
 def test_bad_by_name_entries_name_the_parameter_joint_file_and_line(tmp_path, change, message):
@@ -289,7 +289,7 @@ def test_a_nested_joint_map_is_checked_like_dotted_names(tmp_path):
         "    controller.kv: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]\n    controller.kp:\n"
         + "".join(f"      joint_{i}: 100.0\n" for i in (1, 2, 3, 4, 6))
     )
-    with pytest.raises(ParameterError, match=r"nested.yaml:7: parameter 'controller.kp': missing joint 'joint_5'"):
+    with pytest.raises(ParameterError, match=r"nested.yaml:7: parameter 'controller.kp' missing joint 'joint_5'"):
         load_parameters_file(path)
     path.write_text(path.read_text() + "      joint_5: 100.0\n")
     np.testing.assert_array_equal(load_parameters_file(path).parameters.kp, [100.0] * 6)

@@ -103,7 +103,6 @@ class Schema(Mapping[str, Parameter]):
     parameters: tuple[Parameter, ...]
     selector: str | None = None  # a string parameter; a given parameter its value does not use is an error
     uses: Mapping[str, tuple[str, ...]] = field(default_factory=dict)  # selector value → names (unlisted: all use)
-    labelled: bool = False  # messages "parameter 'x': problem", the first unknown name with its line (the controller)
     names: dict[str, Parameter] = field(init=False, repr=False, compare=False)  # by name (by-name entries not)
 
     def __post_init__(self) -> None:
@@ -140,9 +139,8 @@ class Schema(Mapping[str, Parameter]):
         return {k: v for k, v in values.items() if v is not None and self.base_name(k) in names}
 
     def error(self, source: Source, name: str, problem: str, at: str | None = None) -> ParameterError:
-        """ParameterError naming ``name`` and where ``at`` (default: ``name``) came from."""
-        separator = ": " if self.labelled else " "
-        return ParameterError(f"{source.at(at or name)}parameter '{name}'{separator}{problem}")
+        """ParameterError "<source>parameter '<name>' <problem>", the source of ``at`` (default: ``name``)."""
+        return ParameterError(f"{source.at(at or name)}parameter '{name}' {problem}")
 
     def validate(
         self,
@@ -153,10 +151,8 @@ class Schema(Mapping[str, Parameter]):
     ) -> dict[str, Any]:
         """Checked values of every parameter (defaults filled in); see ``validate``."""
         unknown = sorted(k for k in values if self.base_name(k) is None)
-        if unknown and self.labelled:
-            raise self.error(source, unknown[0], f"unknown parameter; known: {sorted(self.names)}")
-        if unknown:
-            raise ParameterError(f"{source.at()}unknown parameter(s) {unknown}; known: {sorted(self.names)}")
+        if unknown:  # all of them, where the first came from
+            raise ParameterError(f"{source.at(unknown[0])}unknown parameter(s) {unknown}; known: {sorted(self.names)}")
         given = {self.base_name(k) for k in values}
         used, by = set(self.names), ""
         if self.selector is not None:

@@ -113,7 +113,6 @@ PARAMETER_SCHEMA = Schema(
     ),
     selector="controller.type",
     uses=LAW_PARAMETERS,
-    labelled=True,
 )
 """The controller.* parameters: ROS type, default, description, check; per-joint arrays by position or name."""
 
@@ -182,7 +181,7 @@ def parse_parameters(
         model = n_joints if joint_names is None else len(joint_names)
         if model is not None and model != len(robot_joints):
             raise PARAMETER_SCHEMA.error(
-                where, "controller.robot", f"{robot!r} has {len(robot_joints)} joints but the model has {model}"
+                where, "controller.robot", f"is {robot!r} ({len(robot_joints)} joints) but the model has {model}"
             )
         joints = robot_joints if joint_names is None else joints
     values = PARAMETER_SCHEMA.validate(ours, where, joints=joints)
