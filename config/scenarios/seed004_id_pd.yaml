@@ -10,5 +10,5 @@ scenario:
   cutting: {preset: seed004}
   disturbance: {}
   controller: id_pd_robot6.yaml
-  initial_deviation: {joint: [0.01, 0.01, 0.01, 0.01, 0.01, 0.01]}
+  initial_deviation: {joint: [0.01, 0.01, 0.01, 0.01, 0.01, 0.01]}  # joint order, or by name {joint: {joint_1: 0.01, …}}
   controller_overrides: {}
