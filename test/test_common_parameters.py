@@ -73,7 +73,7 @@ def test_a_per_joint_array_by_name_equals_the_list_in_joint_order():
             r"^f.yaml:3: parameter 'limit' every value must be > 0.0; joint index 1 \(joint_2\) is 0.0$",
         ),
         ({"limit": [1.0] * 3, "limit.joint_1": 1.0}, r"^f.yaml:3: parameter 'limit' give it as a list or by joint"),
-        ({"limit.joint_1.x": 1.0}, r"^f.yaml: unknown parameter\(s\) \['limit.joint_1.x'\]"),
+        ({"limit.joint_1.x": 1.0}, r"^f.yaml:3: unknown parameter\(s\) \['limit.joint_1.x'\]"),
     ],
 )
 def test_per_joint_errors_name_parameter_joint_file_and_line(values, message):
@@ -90,7 +90,7 @@ def test_without_joint_names_the_first_list_fixes_the_count():
         validate(SCHEMA, {"limit.joint_1": 1.0}, "test", joints=2)
 
 
-def test_a_selector_picks_the_used_parameters_and_labelled_messages():
+def test_a_selector_picks_the_used_parameters():
     schema = Schema(
         (
             Parameter("kind", None, "which", type="string", required=True),
@@ -99,17 +99,16 @@ def test_a_selector_picks_the_used_parameters_and_labelled_messages():
         ),
         selector="kind",
         uses={"p": ("gain",), "s": ("scale",)},
-        labelled=True,
     )
     assert schema.used_by("p") == {"kind", "gain"} and schema.joint_entries(("j1", "j2")) == ["gain.j1", "gain.j2"]
     assert schema.validate({"kind": "p", "gain.j1": 2.0}, Source(), joints=("j1",))["gain"] == [2.0]
     for values, message in [
-        ({}, r"^parameter 'kind': missing; expected one of \['p', 's'\]$"),
-        ({"kind": "q"}, r"^parameter 'kind': unknown value 'q'; expected one of \['p', 's'\]$"),
-        ({"kind": "p"}, r"^parameter 'gain': missing; required by kind 'p' \(the gain\)$"),
-        ({"kind": "s", "gain.j1": 1.0}, r"^parameter 'gain.j1': not used by kind 's'; remove it$"),
-        ({"kind": "s", "other": 1.0}, r"^parameter 'other': unknown parameter; known: \["),
-        ({"kind": "s", "scale": 0.0}, r"^parameter 'scale': must be > 0.0, got 0.0$"),
+        ({}, r"^parameter 'kind' missing; expected one of \['p', 's'\]$"),
+        ({"kind": "q"}, r"^parameter 'kind' unknown value 'q'; expected one of \['p', 's'\]$"),
+        ({"kind": "p"}, r"^parameter 'gain' missing; required by kind 'p' \(the gain\)$"),
+        ({"kind": "s", "gain.j1": 1.0}, r"^parameter 'gain.j1' not used by kind 's'; remove it$"),
+        ({"kind": "s", "other": 1.0}, r"^unknown parameter\(s\) \['other'\]; known: \["),
+        ({"kind": "s", "scale": 0.0}, r"^parameter 'scale' must be > 0.0, got 0.0$"),
     ]:
         with pytest.raises(ParameterError, match=message):
             schema.validate(values, Source(), joints=("j1",))
@@ -124,3 +123,30 @@ def test_params_files_flatten_nested_joint_maps_like_ros(tmp_path):
     values, lines = read_parameters_file(path, "node")
     assert values == {"rate": 5.0, "limit.joint_1": 1.0, "limit.joint_2": 2.0, "x.limit.platform_x_d": 3.0}
     assert lines == {"rate": 3, "limit.joint_1": 7, "limit.joint_2": 8, "x.limit.platform_x_d": 9}
+
+
+OPTIONAL = (
+    Parameter("limit", [0.0], "per-joint, [0] or []: none", positive, per_joint=True, unset=([0.0], [])),
+    Parameter("gain", None, "per-joint", positive, type="double_array", per_joint=True),
+    Parameter("offset", [0.0], "xyz, [0] or []: none", length=3, unset=([0.0], [])),
+)
+
+
+@pytest.mark.parametrize("unset", [[0.0], [0], []])
+def test_unset_values_are_kept_as_given_unchecked_and_do_not_fix_the_joint_count(unset):
+    values = validate(OPTIONAL, {"limit": unset, "gain": [1.0, 2.0], "offset": unset}, "test")
+    assert values == {"limit": [float(v) for v in unset], "gain": [1.0, 2.0], "offset": [float(v) for v in unset]}
+
+
+def test_a_mapping_value_is_by_joint_name():
+    by_map = validate(OPTIONAL, {"limit": {"platform_x_d": 3.0, "joint_1": 1.0, "joint_2": 2}}, "test", joints=JOINTS)
+    assert by_map["limit"] == [1.0, 2.0, 3.0]
+    for values, message in [
+        ({"limit": [0.0], "limit.joint_1": 1.0}, r"^t: parameter 'limit' give it as a list or by joint name, not both"),
+        ({"limit": {"joint_9": 1.0}}, r"^t: parameter 'limit' unknown joint 'joint_9' \(limit.joint_9\)"),
+        ({"limit": {"joint_1": 1.0}}, r"^t: parameter 'limit' missing joint 'joint_2'"),
+        ({"limit": [0.0, 0.0, 1.0]}, r"^t: parameter 'limit' every value must be positive and finite; joint index 0"),
+        ({"offset": [1.0]}, r"^t: parameter 'offset' must have 3 entries, got 1$"),
+    ]:
+        with pytest.raises(ParameterError, match=message):
+            validate(OPTIONAL, values, "t", joints=JOINTS)
