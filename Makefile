@@ -7,7 +7,7 @@ SRC_FILES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setu
 BUILD_STAMP := ros2_ws/install/.millbot-built
 ENV := source scripts/env.sh &&
 
-.PHONY: venv deps build lint format test reproduce bench soak clean
+.PHONY: venv deps build lint format test reproduce bench soak clean webviewer
 
 venv: $(REQ_STAMP)
 
@@ -54,6 +54,9 @@ soak: build  # not part of test: fault + multi-host tests 20 times under a CPU b
 
 bench: build
 	$(ENV) for b in bench/bench_*.py; do echo "== $$b"; python $$b || exit 1; done
+
+webviewer:  # not part of deps/build: chromium (apt) and a pinned Foxglove Studio web build (npm) for test_webviewer.py
+	bash scripts/install_webviewer.sh
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log results

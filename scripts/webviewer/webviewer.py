@@ -186,6 +186,7 @@ class Chromium:
         self._next_id = 0
         self.events: list[dict] = []
         self.console: list[str] = []
+        self.requests: list[str] = []  # every URL the pages asked for
 
     def _read_message(self, deadline: float) -> dict:
         while b"\0" not in self._buffer:
@@ -216,7 +217,9 @@ class Chromium:
 
     def _event(self, event: dict) -> None:
         method, params = event.get("method"), event.get("params", {})
-        if method == "Runtime.consoleAPICalled":
+        if method == "Network.requestWillBeSent":
+            self.requests.append(params["request"]["url"])
+        elif method == "Runtime.consoleAPICalled":
             text = " ".join(str(a.get("value", a.get("description", ""))) for a in params.get("args", []))
             self.console.append(f"{params.get('type')}: {text}"[:500])
         elif method == "Runtime.exceptionThrown":
@@ -229,7 +232,7 @@ class Chromium:
         """A new page at ``url``; returns its DevTools session id."""
         target = self.call("Target.createTarget", {"url": "about:blank"})["targetId"]
         session = self.call("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
-        for method in ("Page.enable", "Runtime.enable", "Log.enable"):
+        for method in ("Page.enable", "Runtime.enable", "Log.enable", "Network.enable"):
             self.call(method, session=session)
         self.call(
             "Emulation.setDeviceMetricsOverride",
@@ -274,47 +277,95 @@ class Chromium:
         self.close()
 
 
-def robot_pixels(png: bytes) -> int:
-    """Pixels of the colour Foxglove's 3-D panel gives URDF visuals without a material (a saturated blue, shaded by
-    the lights), which neither the dark background nor the grey grid nor the UI chrome has."""
+def robot_pixels(png: bytes, box: tuple[int, int, int, int] | None = None, erosion: int = 4) -> int:
+    """Pixels of the robot in a screenshot: Foxglove's 3-D panel draws URDF visuals without a material in white,
+    shaded by its lights. Near-white pixels that stay after ``erosion`` rounds of 4-neighbour erosion are solid
+    surfaces at least 2*erosion+1 pixels across; text (frame labels, the UI) and thin lines (grid, axes, paths) do
+    not survive that, the cylinders of the links do. ``box`` (left, top, right, bottom) limits the count to the 3-D
+    panel's canvas."""
     import io
 
     import numpy as np
     from PIL import Image
 
     rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
-    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    return int(((b - r > 60) & (b - g > 25) & (b > 90)).sum())
+    if box is not None:
+        left, top, right, bottom = box
+        rgb = rgb[top:bottom, left:right]
+    high, low = rgb.max(axis=-1), rgb.min(axis=-1)
+    mask = (low >= 140) & (high - low <= 45)
+    for _ in range(erosion):
+        kept = mask.copy()
+        kept[1:, :] &= mask[:-1, :]
+        kept[:-1, :] &= mask[1:, :]
+        kept[:, 1:] &= mask[:, :-1]
+        kept[:, :-1] &= mask[:, 1:]
+        kept[0, :] = kept[-1, :] = kept[:, 0] = kept[:, -1] = False
+        mask = kept
+    return int(mask.sum())
 
 
-def shoot(bag: Path, out: Path, layout: Path = DEFAULT_LAYOUT, timeout: float = 120, min_pixels: int = 2000) -> dict:
-    """Serve ``bag`` with ``layout``, open it in headless Chromium, and save a screenshot once the robot is drawn
-    (``min_pixels`` of the URDF colour) or the time-out passes; returns what happened."""
+def test_view(layout: dict) -> dict:
+    """The layout with the 3-D panels' frame labels hidden (white text the robot criterion must not count)."""
+    layout = json.loads(json.dumps(layout))
+    for panel_id, config in layout.get("configById", {}).items():
+        if panel_id.startswith("3D!"):
+            config.setdefault("scene", {}).setdefault("transforms", {})["showLabel"] = False
+    return layout
+
+
+def local_url(url: str) -> bool:
+    """A URL that stays on this machine (or in the page)."""
+    return url.startswith(("http://127.0.0.1:", "data:", "blob:", "about:", "chrome-extension:"))
+
+
+CANVAS_BOX = """(() => {
+  let best = null;
+  for (const c of document.querySelectorAll("canvas")) {
+    const r = c.getBoundingClientRect();
+    if (!best || r.width * r.height > best.width * best.height) best = r;
+  }
+  return best && best.width * best.height > 40000
+    ? [Math.ceil(best.left), Math.ceil(best.top), Math.floor(best.right), Math.floor(best.bottom)] : null;
+})()"""
+
+
+def shoot(bag: Path, out: Path, layout: Path = DEFAULT_LAYOUT, timeout: float = 120, min_pixels: int = 1500) -> dict:
+    """Serve ``bag`` with ``layout`` (its test view), open it in headless Chromium, and save a screenshot once the
+    robot is drawn (``min_pixels`` robot pixels in the largest canvas, the 3-D panel) or the time-out passes;
+    returns what happened."""
     started = time.monotonic()
-    with Server(bag, layout) as server, Chromium() as browser:
-        session = browser.open(server.url)
-        best = (-1, b"")
-        while time.monotonic() - started < timeout:
-            time.sleep(2)
-            png = browser.screenshot(session)
-            pixels = robot_pixels(png)
-            if pixels > best[0]:
-                best = (pixels, png)
-            if pixels >= min_pixels:
-                time.sleep(2)  # let the frame settle, then keep that one
+    with tempfile.TemporaryDirectory(prefix="millbot-webviewer-") as tmp:
+        view = Path(tmp) / "layout.json"
+        view.write_text(json.dumps(test_view(json.loads(Path(layout).read_text()))))
+        with Server(bag, view) as server, Chromium() as browser:
+            session = browser.open(server.url)
+            best, box, first_seen = (-1, b""), None, None
+            while time.monotonic() - started < timeout:
+                time.sleep(2)
+                box = browser.evaluate(session, CANVAS_BOX)
                 png = browser.screenshot(session)
-                best = (robot_pixels(png), png)
-                break
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_bytes(best[1])
-        title = browser.evaluate(session, "document.title")
-        return {
-            "robot_pixels": best[0],
-            "seconds": round(time.monotonic() - started, 1),
-            "url": server.url,
-            "title": title,
-            "console": browser.console[-40:],
-        }
+                pixels = robot_pixels(png, tuple(box)) if box else 0
+                if pixels >= best[0]:  # the latest of the best, so a failure shows the page as it ended
+                    best = (pixels, png)
+                if pixels >= min_pixels:
+                    first_seen = round(time.monotonic() - started, 1)
+                    time.sleep(2)  # let the frame settle, then keep that one
+                    png = browser.screenshot(session)
+                    best = (robot_pixels(png, tuple(box)), png)
+                    break
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_bytes(best[1])
+            return {
+                "robot_pixels": best[0],
+                "robot_seen_after_s": first_seen,
+                "seconds": round(time.monotonic() - started, 1),
+                "canvas_box": box,
+                "url": server.url,
+                "title": browser.evaluate(session, "document.title"),
+                "console": browser.console[-40:],
+                "foreign_requests": sorted({u for u in browser.requests if not local_url(u)}),
+            }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -344,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     result = shoot(args.bag, args.out, args.layout, args.timeout)
     print(json.dumps(result, indent=2))
-    return 0 if result["robot_pixels"] >= 2000 else 1
+    return 0 if result["robot_pixels"] >= 1500 else 1
 
 
 if __name__ == "__main__":
