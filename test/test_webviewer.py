@@ -22,7 +22,7 @@ import webviewer  # noqa: E402
 LAYOUT = ROOT / "config" / "foxglove" / "millbot.json"
 MIN_ROBOT_PIXELS = 1500
 
-pytestmark = pytest.mark.skipif(webviewer.missing() is not None, reason=str(webviewer.missing()))
+needs_viewer = pytest.mark.skipif(webviewer.missing() is not None, reason=str(webviewer.missing()))
 
 
 @pytest.fixture(scope="module")
@@ -58,6 +58,7 @@ def test_the_robot_pixel_criterion_ignores_text_and_lines():
     assert webviewer.robot_pixels(png.getvalue()) == (61 - 8) * (21 - 8)
 
 
+@needs_viewer
 def test_a_recorded_bag_opened_with_the_layout_draws_the_robot(bag, tmp_path):
     """The viewer opens the bag from a loopback URL with the layout, and its 3-D panel draws the URDF from
     /robot_description posed by /tf: enough solid white pixels in the panel's canvas. Nothing is fetched from
