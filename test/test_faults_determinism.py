@@ -14,6 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from millbot_bringup import bagio
+from millbot_common.messages import TOPICS
 from millbot_graph import payload_differences, raw_payloads, write_scenario
 from rosproc import RosGraph
 
@@ -31,5 +32,5 @@ def test_two_lockstep_runs_record_byte_identical_payloads(ros_graph: RosGraph, t
     first, second = run(ros_graph, scenario, tmp_path / "first"), run(ros_graph, scenario, tmp_path / "second")
     a, b = raw_payloads(first), raw_payloads(second)
     assert not payload_differences(a, b), payload_differences(a, b)
-    assert len(a["/joint_states"]) == 501 and len(a) == 12  # every topic of the table, every step
+    assert len(a["/joint_states"]) == 501 and set(a) == {spec.name for spec in TOPICS}  # every topic, every step
     assert [m for m in bagio.read_run(first).plant_status if m["state"] == "finished"]

@@ -34,11 +34,6 @@ def bag(tmp_path_factory):
     return mcap
 
 
-def layout_path() -> Path:
-    """The project's layout once it exists, else the viewer's minimal one (a 3-D panel on base_link)."""
-    return LAYOUT if LAYOUT.is_file() else webviewer.DEFAULT_LAYOUT
-
-
 def test_the_robot_pixel_criterion_ignores_text_and_lines():
     """robot_pixels counts solid white surfaces only: white text and one-pixel white lines count nothing."""
     import io
@@ -64,7 +59,7 @@ def test_a_recorded_bag_opened_with_the_layout_draws_the_robot(bag, tmp_path):
     /robot_description posed by /tf: enough solid white pixels in the panel's canvas. Nothing is fetched from
     another host."""
     shot = tmp_path / "webviewer.png"
-    result = webviewer.shoot(bag, shot, layout_path(), timeout=180, min_pixels=MIN_ROBOT_PIXELS)
+    result = webviewer.shoot(bag, shot, LAYOUT, timeout=180, min_pixels=MIN_ROBOT_PIXELS)
     report = json.dumps({k: v for k, v in result.items() if k != "console"}, indent=1)
     assert "bag.mcap" in result["title"], f"the page did not open the bag: {report}\n" + "\n".join(result["console"])
     assert result["foreign_requests"] == [], report

@@ -30,7 +30,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 VENDOR = Path(os.environ.get("MILLBOT_WEBVIEWER_DIR", ROOT / ".webviewer")) / "node_modules"
 BUNDLE = VENDOR / "@foxglove" / "studio-base" / "assets" / "index.js"
-DEFAULT_LAYOUT = HERE / "minimal_layout.json"
+DEFAULT_LAYOUT = HERE.parents[1] / "config" / "foxglove" / "millbot.json"  # the shipped 8-DOF layout
 MIME = {".js": "text/javascript", ".wasm": "application/wasm", ".json": "application/json", ".html": "text/html"}
 
 
