@@ -58,12 +58,12 @@ def three_d() -> dict[str, Any]:
     """The 3-D panel: the robot from the URDF and TF, the workpiece, the planned tool path, seen from the side."""
     return {
         "cameraState": {
-            "distance": 2.6,
+            "distance": 3.2,
             "perspective": True,
             "phi": 60.0,
-            "thetaOffset": 135.0,
+            "thetaOffset": 60.0,
             "target": [0.0, 0.0, 0.0],
-            "targetOffset": [0.9, 0.0, 0.4],
+            "targetOffset": [0.0, -0.7, 0.4],  # between the robot's base and the part (y = −1.36 m)
             "targetOrientation": [0.0, 0.0, 0.0, 1.0],
             "fovy": 45.0,
             "near": 0.01,
