@@ -1,4 +1,4 @@
-"""The `millbot` command: plan, run (node graph), sim (in-process), compare (bags), reproduce (the seeds).
+"""The `millbot` command: plan, run (node graph), sim (in-process), compare and animate (bags), reproduce (the seeds).
 
 Every failure caused by the input (scenario, parameter file, tool path, bag) prints one message that says
 what and where, and exits with status 2; a failed run (a node died, plant fault, Ctrl-C) exits with 1.
@@ -164,6 +164,19 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _animate(args: argparse.Namespace) -> int:
+    from .animation_video import animate
+
+    output = args.output or Path(args.bag).parent / "animation.mp4"
+    options = ("fps", "speed", "start", "end", "width", "height", "dpi")
+    video = animate(args.bag, output, **{k: getattr(args, k) for k in options if getattr(args, k) is not None})
+    print(
+        f"wrote {video.frames} frames ({video.frames / video.fps:.1f} s at {video.fps:g} fps) in {video.wall_s:.1f} s "
+        f"wall ({video.wall_s / video.frames:.3f} s per frame): {video.path}"
+    )
+    return 0
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
@@ -259,6 +272,21 @@ def parser() -> argparse.ArgumentParser:
     compare.add_argument("--no-figures", action="store_true")
     compare.add_argument("--recover", action="store_true", help="read what truncated bags still hold")
     compare.set_defaults(func=_compare)
+    animate = sub.add_parser("animate", help="3-D animation of a recorded run (robot, part, tool path) -> .mp4 or .gif")
+    animate.add_argument("bag")
+    animate.add_argument("-o", "--output", help="video file, .mp4 or .gif (default: animation.mp4 beside the bag)")
+    animate.add_argument("--fps", type=float, help="frames per second of video (default 20)")
+    animate.add_argument(
+        "--speed", type=float, help="simulation seconds per video second (default: max(1, span / 10 s))"
+    )
+    animate.add_argument("--start", type=float, help="first simulation time shown [s] (default: the run's first)")
+    animate.add_argument("--end", type=float, help="last simulation time shown [s] (default: the run's last)")
+    animate.add_argument("--width", type=int, help="video width [px] (default 960)")
+    animate.add_argument("--height", type=int, help="video height [px] (default 540)")
+    animate.add_argument(
+        "--dpi", type=int, help="pixels per inch of the figure: text and lines scale with it (default 100)"
+    )
+    animate.set_defaults(func=_animate)
     reproduce = sub.add_parser("reproduce", help="run every experiment of the seeds and write results/report.md")
     reproduce.add_argument("--out", default="results")
     reproduce.add_argument("--quick", action="store_true", help="short durations (for tests)")

@@ -1,0 +1,283 @@
+"""Animation core (no rclpy, no matplotlib): what `millbot animate` draws in each frame, from a recorded Run alone.
+
+Timing: frame f shows simulation time t_f = start + f·speed/fps (f = 0 … F−1, t_f ≤ end), speed in simulation
+seconds per video second, with the state of the last /joint_states sample at or before t_f. Default: the whole run,
+20 fps, speed max(1, span / 10 s), so a video lasts at most about 10 s whatever the run's length.
+
+Geometry, in the robot's base frame [m], by Pinocchio forward kinematics of the recorded q (``RobotModel`` of the
+robot named by /millbot/plan_info, seed 004 Eq. 10, seed 000 Eq. 4):
+
+- arm: the origins of the joint frames 1 … 6 (the URDF's link cylinders run between them), then the flange and tool
+  point {}^0r_E; tool: a segment of ``TOOL_LENGTH`` from the tool point along the tool axis z_E (out of the part);
+- platform (robot8): the origins of the platform joints and the jig; jig pose {}^0A_d per frame, through which the
+  part, the planned path (/millbot/tool_path, jig frame) and the trail of the actual tool point are drawn;
+- trail: the actual tool point in the jig frame ({}^dr_E(q), seed 004 Eq. 13) at ``TRAIL_SUBSTEPS`` samples per
+  frame, so fast-forwarded videos still follow the path;
+- tool-path error ‖p − p_d‖ at each frame's sample: ``compare_metrics.analyse_run`` on those samples (NaN outside
+  the plan);
+- part (jig frame): the default part's surface with its sides down to the jig (a tool path on the default part), or
+  a box from the jig up to the highest cutting point around the cut's plan view (G-code, CSV, plane: the stock is
+  not in the bag), as quadrilaterals.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from millbot_common.messages import seconds_to_ns
+from millbot_dynamics import RobotModel
+from millbot_dynamics.batch_kinematics import ARM_JOINTS
+from millbot_planner.generators import default_part
+
+from .bag_types import BagError, JointSeries, Run
+from .compare_metrics import Kinematics, analyse_run
+
+DEFAULT_FPS = 20.0
+DEFAULT_VIDEO_S = 10.0  # the default speed fits the run into this much video (never slower than real time)
+TRAIL_SUBSTEPS = 8  # trail samples per frame interval
+TOOL_LENGTH = 0.08  # m: drawing length of the tool along z_E
+MAX_PATH_POINTS = 4000  # the planned path is drawn through at most this many of its poses
+PART_GRID = 16  # quadrilaterals per side of the default part's surface
+STOCK_MARGIN = 0.01  # m: the stock box extends this far beyond the cut's plan view
+GENERATED_SOURCES = ("default", "line", "arc", "pocket", "raster")  # planner tool paths that can lie on the part
+
+
+@dataclass(frozen=True)
+class Timing:
+    """The frames' simulation times: ``fps`` frames per video second, ``speed`` sim s per video s, [start, end]."""
+
+    fps: float
+    speed: float
+    start: float
+    end: float
+
+    @property
+    def step(self) -> float:
+        """Simulation time between two frames [s]."""
+        return self.speed / self.fps
+
+    def times(self) -> np.ndarray:
+        """t_f = start + f·step for f = 0 … F−1 with t_f ≤ end (1 ns of slack for rounding)."""
+        count = math.floor((self.end - self.start) / self.step + 1e-9) + 1
+        return self.start + self.step * np.arange(count)
+
+
+def timing(
+    t: np.ndarray,
+    fps: float = DEFAULT_FPS,
+    speed: float | None = None,
+    start: float | None = None,
+    end: float | None = None,
+) -> Timing:
+    """The Timing of a run with /joint_states stamps ``t``; None: the whole run, speed max(1, span / 10 s)."""
+    if len(t) == 0:
+        raise ValueError("the run has no /joint_states samples")
+    first, last = float(t[0]), float(t[-1])
+    start = first if start is None else float(start)
+    end = last if end is None else float(end)
+    if not (first <= start < end <= last) and not (start == end == first == last):
+        raise ValueError(
+            f"start {start:g} s and end {end:g} s must satisfy {first:g} <= start < end <= {last:g} s "
+            "(the run's /joint_states samples)"
+        )
+    if not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be > 0, got {fps:g}")
+    speed = max(1.0, (end - start) / DEFAULT_VIDEO_S) if speed is None else float(speed)
+    if not (math.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed must be > 0 (simulation seconds per video second), got {speed:g}")
+    period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    if speed / fps < period * (1 - 1e-9):
+        raise ValueError(
+            f"frames {speed / fps:g} s of simulation time apart are closer than the /joint_states samples "
+            f"({period:g} s): raise speed or lower fps"
+        )
+    return Timing(float(fps), speed, start, end)
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """Everything the video draws, per frame f (F frames) and fixed (SI, base frame unless named jig)."""
+
+    title: str
+    times: np.ndarray  # (F,) frame times t_f [s]
+    sample_times: np.ndarray  # (F,) stamp of the /joint_states sample shown [s]
+    samples: np.ndarray  # (F,) its index in /joint_states
+    arm: np.ndarray  # (F, 8, 3) joint origins 1 … 6, flange, tool point
+    tool: np.ndarray  # (F, 2, 3) tool point and the tool's far end along z_E
+    platform: np.ndarray  # (F, P, 3) platform joint origins and the jig origin (P = 0 without a platform)
+    jig: np.ndarray  # (F, 4, 4) {}^0A_d
+    trail: np.ndarray  # (G, 3) actual tool point in the jig frame at the trail samples
+    trail_end: np.ndarray  # (F,) trail[: trail_end[f]] is drawn in frame f
+    planned: np.ndarray  # (K, 3) planned tool path in the jig frame over [start, end]
+    part: np.ndarray  # (Q, 4, 3) the part's faces in the jig frame
+    part_kind: str  # "default part", "stock box" or "" (none)
+    error: np.ndarray  # (F,) tool-path position error ‖p − p_d‖ [m] (NaN where not evaluated)
+
+    @property
+    def frames(self) -> int:
+        """Number of frames F."""
+        return len(self.times)
+
+
+def sample_indices(t: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Index of the last sample at or before each time (integer ns, as the stamps are)."""
+    return np.maximum(np.searchsorted(seconds_to_ns(t), seconds_to_ns(times), side="right") - 1, 0)
+
+
+@dataclass(frozen=True, eq=False)
+class Placements:
+    """Frames of N configurations in the base frame: joint origins, flange, tool and jig poses [m]."""
+
+    joints: np.ndarray  # (N, n, 3) origins of the joint frames
+    flange: np.ndarray  # (N, 3) origin of link_6 (DH frame 6)
+    tool: np.ndarray  # (N, 4, 4) {}^0A_E
+    jig: np.ndarray  # (N, 4, 4) {}^0A_d
+
+
+def placements(robot: RobotModel, q: np.ndarray) -> Placements:
+    """The Placements of the configurations q (N, n) by Pinocchio forward kinematics (seed 004 Eq. 10)."""
+    model, data, frames = robot.model, robot.data, robot.frames
+    q = np.asarray(q, float)
+    joints, flange = np.empty((len(q), model.njoints - 1, 3)), np.empty((len(q), 3))
+    tool, jig = np.empty((len(q), 4, 4)), np.empty((len(q), 4, 4))
+    for k, row in enumerate(q):
+        pin.forwardKinematics(model, data, row)
+        pin.updateFramePlacements(model, data)
+        joints[k] = [data.oMi[j].translation for j in range(1, model.njoints)]
+        flange[k] = data.oMf[frames.links[ARM_JOINTS - 1]].translation
+        tool[k] = data.oMf[frames.tool].homogeneous
+        jig[k] = data.oMf[frames.jig].homogeneous
+    return Placements(joints, flange, tool, jig)
+
+
+def in_frame(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Points (..., 3) given in the frame of ``pose`` (4, 4), in the parent frame: R p + o."""
+    return points @ pose[:3, :3].T + pose[:3, 3]
+
+
+def _default_part_faces() -> np.ndarray:
+    """The default part's top surface on a PART_GRID² grid and its four sides down to z_d = 0 (seed 000 Fig. 8)."""
+    part = default_part()
+    (cx, cy), (sx, sy) = part.surface.centre, part.size
+    x = np.linspace(cx - sx / 2, cx + sx / 2, PART_GRID + 1)
+    y = np.linspace(cy - sy / 2, cy + sy / 2, PART_GRID + 1)
+    gx, gy = np.meshgrid(x, y, indexing="ij")
+    grid = np.stack((gx, gy, part.surface.height(gx, gy)), axis=-1)  # (G+1, G+1, 3)
+    top = np.stack((grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:]), axis=2).reshape(-1, 4, 3)
+    rim = np.concatenate((grid[:, 0], grid[-1, 1:], grid[-2::-1, -1], grid[0, -2::-1]))  # closed boundary loop
+    low = rim * np.array([1.0, 1.0, 0.0])
+    sides = np.stack((rim[:-1], rim[1:], low[1:], low[:-1]), axis=1)
+    return np.concatenate((top, sides))
+
+
+def box_faces(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The six faces (6, 4, 3) of the axis-aligned box [lower, upper]."""
+    corners = np.array([[(upper if (c >> i) & 1 else lower)[i] for i in range(3)] for c in range(8)])
+    quads = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5))
+    return corners[np.array(quads)]
+
+
+def _cut_points(run: Run) -> np.ndarray:
+    """Planned tool points (jig frame) inside plan_info's cutting intervals (all of them if none cuts)."""
+    path = run.tool_path
+    intervals = run.plan_info.get("cutting_intervals") or []
+    cutting = np.zeros(len(path.t), bool)
+    for t0, t1 in intervals:
+        cutting |= (path.t >= t0) & (path.t < t1)
+    return path.positions[cutting] if cutting.any() else path.positions
+
+
+def part_faces(run: Run) -> tuple[str, np.ndarray]:
+    """The part in the jig frame: the default part when the planner's tool path lies on it, else a stock box."""
+    planner = (run.run_info.get("parameters") or {}).get("planner") or {}
+    source, surface = planner.get("toolpath.source"), planner.get("toolpath.surface")
+    if source == "default" or (source in GENERATED_SOURCES and surface == "default_part"):
+        return "default part", _default_part_faces()
+    if run.tool_path is None or len(run.tool_path.t) == 0:
+        return "", np.zeros((0, 4, 3))
+    cut = _cut_points(run)
+    lower = np.append(cut[:, :2].min(axis=0) - STOCK_MARGIN, min(0.0, float(cut[:, 2].min()) - STOCK_MARGIN))
+    upper = np.append(cut[:, :2].max(axis=0) + STOCK_MARGIN, float(cut[:, 2].max()))
+    return "stock box", box_faces(lower, upper)
+
+
+def _planned(run: Run, start: float, end: float) -> np.ndarray:
+    """The planned tool path (jig frame) over [start, end], through at most MAX_PATH_POINTS of its poses."""
+    path = run.tool_path
+    if path is None:
+        return np.zeros((0, 3))
+    window = np.flatnonzero((path.t >= start) & (path.t <= end))
+    stride = max(1, math.ceil(len(window) / MAX_PATH_POINTS))
+    return path.positions[np.union1d(window[::stride], window[-1:])]
+
+
+def _subset(run: Run, rows: np.ndarray) -> Run:
+    """The run with only the /joint_states samples ``rows`` (for analyse_run at those samples)."""
+    js = run.joint_states
+    subset = JointSeries(
+        js.t[rows], js.position[rows], js.velocity[rows], js.effort[rows], js.joint_names, js.frame_ids
+    )
+    return dataclasses.replace(run, joint_states=subset)
+
+
+def tool_path_error(run: Run, rows: np.ndarray, kinematics: Kinematics) -> np.ndarray:
+    """‖p − p_d‖ [m] at the /joint_states samples ``rows`` (compare_metrics' definition; NaN outside the plan)."""
+    unique, inverse = np.unique(rows, return_inverse=True)
+    analysis = analyse_run(_subset(run, unique), run.name, kinematics)
+    error = np.full(len(unique), np.nan)
+    error[np.searchsorted(run.t[unique], analysis.t)] = analysis.tool_position_error_norm
+    return error[inverse]
+
+
+def _scenario_name(run: Run) -> str:
+    """run_info's scenario name, else the bag directory's."""
+    scenario = run.run_info.get("scenario")
+    name = scenario.get("name") if isinstance(scenario, dict) else None
+    return str(name) if name else run.name
+
+
+def build_scene(run: Run, spec: Timing, kinematics: Kinematics | None = None) -> Scene:
+    """The Scene of a run at the frame times of ``spec`` (module docstring)."""
+    kinematics = kinematics or Kinematics()
+    name = run.plan_info.get("robot")
+    if not isinstance(name, str) or not name:
+        raise BagError(f"{run.bag}: /millbot/plan_info has no 'robot' (needed for the robot's kinematics)")
+    robot = kinematics.robot(name)
+    if robot.joint_names != run.joint_names:
+        raise BagError(f"{run.bag}: robot '{name}' has joints {robot.joint_names}, /joint_states has {run.joint_names}")
+    times = spec.times()
+    grid = spec.start + (spec.step / TRAIL_SUBSTEPS) * np.arange((len(times) - 1) * TRAIL_SUBSTEPS + 1)
+    grid_rows = sample_indices(run.t, grid)
+    frames = placements(robot, run.q[grid_rows])
+    frame_of = np.arange(len(times)) * TRAIL_SUBSTEPS  # frame f is grid point f·S
+    rows = grid_rows[frame_of]
+    tool, jig = frames.tool[frame_of], frames.jig[frame_of]
+    tip = tool[:, :3, 3]
+    arm = np.concatenate((frames.joints[frame_of, :ARM_JOINTS], frames.flange[frame_of, None], tip[:, None]), axis=1)
+    platform = np.concatenate((frames.joints[frame_of, ARM_JOINTS:], jig[:, None, :3, 3]), axis=1)
+    if robot.n_joints == ARM_JOINTS:
+        platform = platform[:, :0]
+    relative = frames.tool[:, :3, 3] - frames.jig[:, :3, 3]
+    trail = np.einsum("gji,gj->gi", frames.jig[:, :3, :3], relative)  # {}^dr_E = R_dᵀ (r_E − r_d)
+    kind, faces = part_faces(run)
+    return Scene(
+        title=f"{_scenario_name(run)}: {name}, {run.law or 'no law'}",
+        times=times,
+        sample_times=run.t[rows],
+        samples=rows,
+        arm=arm,
+        tool=np.stack((tip, tip + TOOL_LENGTH * tool[:, :3, 2]), axis=1),
+        platform=platform,
+        jig=jig,
+        trail=trail,
+        trail_end=frame_of + 1,
+        planned=_planned(run, spec.start, spec.end),
+        part=faces,
+        part_kind=kind,
+        error=tool_path_error(run, rows, kinematics),
+    )

@@ -1,0 +1,199 @@
+"""`millbot animate`: a Scene (``animation``) drawn with matplotlib's 3-D axes and written as MP4 or GIF (no rclpy).
+
+Two views: the cell (robot, platform, part, planned path, actual tool trail) and a close-up of the part that follows
+the jig; the time stamp and the tool-path error in the top-left corner. MP4: matplotlib's FFMpegWriter (H.264,
+yuv420p) with the ffmpeg binary of the ``imageio-ffmpeg`` wheel (pinned in requirements.txt); GIF: PillowWriter.
+The file is written under a temporary name in the output's directory and renamed when complete, so a failed or
+interrupted render leaves no partial video.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import imageio_ffmpeg
+import matplotlib
+import numpy as np
+from matplotlib.animation import FFMpegWriter, MovieWriter, PillowWriter
+from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+from .animation import DEFAULT_FPS, Scene, build_scene, in_frame, timing
+from .bag_reader import read_run
+
+FORMATS = (".mp4", ".gif")
+CLOSE_UP_MARGIN = 0.03  # m around the part (or the planned path) in the close-up
+ZOOM = 1.35  # of the cell view's 3-D box in its axes (matplotlib's 1 leaves a wide margin without the axis drawn)
+FLOOR_GRID = 0.5  # m between the floor's grid lines
+VIEW = {"elev": 22.0, "azim": -50.0}  # camera of both views [deg]
+
+
+@dataclass(frozen=True)
+class Video:
+    """A written animation: its file, frame count, frame rate and the render's wall time [s]."""
+
+    path: Path
+    frames: int
+    fps: float
+    wall_s: float
+
+
+def video_format(path: Path) -> str:
+    """The container of an output name: '.mp4' or '.gif' (ValueError naming the file otherwise)."""
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS:
+        raise ValueError(f"{path}: unknown video format '{path.suffix}' (the output must end in .mp4 or .gif)")
+    return suffix
+
+
+def _writer(suffix: str, fps: float) -> MovieWriter:
+    if suffix == ".gif":
+        return PillowWriter(fps=fps)
+    return FFMpegWriter(fps=fps, codec="h264")
+
+
+def _cube(points: np.ndarray, margin: float) -> tuple[np.ndarray, float]:
+    """Centre and half-width of the smallest cube around ``points`` (..., 3) plus ``margin`` (equal axis scales)."""
+    flat = points.reshape(-1, 3)
+    lower, upper = flat.min(axis=0), flat.max(axis=0)
+    return (lower + upper) / 2, float((upper - lower).max()) / 2 + margin
+
+
+def _limits(axes, centre: np.ndarray, half: float) -> None:
+    axes.set_xlim(centre[0] - half, centre[0] + half)
+    axes.set_ylim(centre[1] - half, centre[1] + half)
+    axes.set_zlim(centre[2] - half, centre[2] + half)
+
+
+def _floor(axes, centre: np.ndarray, half: float) -> None:
+    """The floor z = 0 under the cell view, with grid lines every FLOOR_GRID metres."""
+    lower, upper = centre[:2] - half, centre[:2] + half
+    corners = [
+        (lower[0], lower[1], 0.0),
+        (upper[0], lower[1], 0.0),
+        (upper[0], upper[1], 0.0),
+        (lower[0], upper[1], 0.0),
+    ]
+    axes.add_collection3d(Poly3DCollection([corners], facecolor="0.93", edgecolor="none", zorder=0))
+    for axis in (0, 1):
+        for value in np.arange(np.ceil(lower[axis] / FLOOR_GRID), upper[axis] / FLOOR_GRID + 1e-9) * FLOOR_GRID:
+            ends = np.array([[value, value], [lower[1 - axis], upper[1 - axis]], [0.0, 0.0]])
+            axes.plot(*(ends if axis == 0 else ends[[1, 0, 2]]), color="0.8", linewidth=0.5, zorder=0)
+
+
+def _clipped(faces: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The faces with a corner inside the box [lower, upper], their corners moved into it (3-D axes do not clip)."""
+    inside = np.all((faces > lower) & (faces < upper), axis=-1).any(axis=-1)
+    return np.clip(faces[inside], lower, upper)
+
+
+class _View:
+    """The artists of one 3-D axes: part, planned path, trail, tool (and, in the cell, the arm and platform)."""
+
+    def __init__(self, axes, scene: Scene, whole: bool) -> None:
+        self.axes, self.scene, self.whole = axes, scene, whole
+        axes.view_init(**VIEW)
+        axes.set_box_aspect((1.0, 1.0, 1.0), zoom=ZOOM if whole else 1.0)
+        axes.computed_zorder = False  # drawn in the order below: the path on the part's surface stays visible
+        axes.set_axis_off()  # ticks and grids would double the time per frame; the titles give the view's size
+        style = {"facecolor": "0.8", "edgecolor": "0.6", "linewidth": 0.2}
+        self.part = axes.add_collection3d(Poly3DCollection(np.zeros((0, 4, 3)), **style))
+        empty = ([], [], [])
+        (self.planned,) = axes.plot(*empty, color="tab:blue", linewidth=2.5, alpha=0.6, label="planned path")
+        (self.trail,) = axes.plot(*empty, color="tab:orange", linewidth=1.0, label="actual tool point")
+        self.arm = self.platform = None
+        if whole:
+            (self.platform,) = axes.plot(*empty, color="tab:green", linewidth=4.0, marker="s", markersize=4)
+            (self.arm,) = axes.plot(*empty, color="0.25", linewidth=5.0, marker="o", markersize=4)
+        (self.tool,) = axes.plot(*empty, color="tab:red", linewidth=3.0 if whole else 4.0, solid_capstyle="round")
+        if whole:
+            points = [scene.arm, scene.tool, scene.platform]
+            if len(scene.part):
+                points.append(np.stack([in_frame(jig, scene.part) for jig in scene.jig[[0, -1]]]))
+            self.centre, self.half = _cube(np.concatenate([p.reshape(-1, 3) for p in points]), 0.1)
+            self.faces = scene.part
+            axes.legend(loc="lower left", fontsize=6, frameon=False)
+            _floor(axes, self.centre, self.half)
+        else:  # around the path and the tool over the shown time span, in the jig frame
+            tool = np.einsum("fji,fpj->fpi", scene.jig[:, :3, :3], scene.tool - scene.jig[:, None, :3, 3])
+            self.centre, self.half = _cube(np.concatenate((scene.planned, tool.reshape(-1, 3))), CLOSE_UP_MARGIN)
+            self.faces = _clipped(scene.part, self.centre - self.half, self.centre + self.half)
+        _limits(axes, self.centre, self.half)
+        what = "cell" if whole else f"close-up: {scene.part_kind or 'tool path'}"
+        axes.set_title(f"{what} (view {1e3 * 2 * self.half:.0f} mm wide)", fontsize=7)
+
+    def update(self, f: int) -> None:
+        """Move every artist to frame f."""
+        scene, jig = self.scene, self.scene.jig[f]
+        self.part.set_verts(in_frame(jig, self.faces))
+        for line, points in (
+            (self.planned, in_frame(jig, scene.planned)),
+            (self.trail, in_frame(jig, scene.trail[: scene.trail_end[f]])),
+            (self.tool, scene.tool[f]),
+            (self.arm, scene.arm[f]),
+            (self.platform, scene.platform[f]),
+        ):
+            if line is not None:
+                line.set_data_3d(points[:, 0], points[:, 1], points[:, 2])
+        if not self.whole:  # the close-up follows the jig (the platform moves it on robot8)
+            _limits(self.axes, in_frame(jig, self.centre), self.half)
+
+
+def _label(scene: Scene, f: int) -> str:
+    error = scene.error[f]
+    shown = "—" if np.isnan(error) else f"{1e3 * error:.3f} mm" if error >= 1e-3 else f"{1e6 * error:.2f} µm"
+    return f"t = {scene.sample_times[f]:.3f} s\ntool-path error {shown}"
+
+
+def write_video(scene: Scene, path: Path, fps: float, width: int = 960, height: int = 540, dpi: int = 100) -> Video:
+    """Render every frame of ``scene`` into ``path`` (.mp4 or .gif) at ``fps``, ``width`` × ``height`` pixels."""
+    suffix = video_format(path)
+    if width < 64 or height < 64 or dpi <= 0:
+        raise ValueError(f"video size {width} × {height} px at {dpi} dpi: need at least 64 × 64 px and dpi > 0")
+    started = time.perf_counter()
+    figure = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+    cell = _View(figure.add_axes((0.0, 0.0, 0.6, 0.95), projection="3d"), scene, whole=True)
+    close = _View(figure.add_axes((0.58, 0.05, 0.42, 0.85), projection="3d"), scene, whole=False)
+    figure.suptitle(scene.title, fontsize=8, x=0.6, y=0.99)
+    stamp = figure.text(0.01, 0.98, "", fontsize=8, family="monospace", va="top")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=suffix)
+    os.close(handle)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(temporary, 0o666 & ~umask)  # the permissions of a file opened for writing (mkstemp's are 0600)
+    try:
+        writer = _writer(suffix, fps)
+        with matplotlib.rc_context({"animation.ffmpeg_path": imageio_ffmpeg.get_ffmpeg_exe()}):
+            with writer.saving(figure, temporary, dpi):
+                for f in range(scene.frames):
+                    cell.update(f)
+                    close.update(f)
+                    stamp.set_text(_label(scene, f))
+                    writer.grab_frame()
+        os.replace(temporary, path)
+    finally:
+        Path(temporary).unlink(missing_ok=True)
+    return Video(path, scene.frames, fps, time.perf_counter() - started)
+
+
+def animate(
+    bag: str | Path,
+    output: str | Path,
+    fps: float = DEFAULT_FPS,
+    speed: float | None = None,
+    start: float | None = None,
+    end: float | None = None,
+    width: int = 960,
+    height: int = 540,
+    dpi: int = 100,
+) -> Video:
+    """`millbot animate`: read a bag, build its Scene (``animation.timing`` options) and write the video."""
+    output = Path(output)
+    video_format(output)  # refuse a wrong name before reading the bag
+    run = read_run(bag)
+    return write_video(build_scene(run, timing(run.t, fps, speed, start, end)), output, fps, width, height, dpi)
