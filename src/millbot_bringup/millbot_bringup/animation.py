@@ -62,7 +62,7 @@ class Timing:
         return self.speed / self.fps
 
     def times(self) -> np.ndarray:
-        """t_f = start + f·step for f = 0 … F−1 with t_f ≤ end (1 ns of slack for rounding)."""
+        """t_f = start + f·step for f = 0 … F−1 with t_f ≤ end (up to 1e-9 step of rounding)."""
         count = math.floor((self.end - self.start) / self.step + 1e-9) + 1
         return self.start + self.step * np.arange(count)
 
@@ -75,12 +75,12 @@ def timing(
     end: float | None = None,
 ) -> Timing:
     """The Timing of a run with /joint_states stamps ``t``; None: the whole run, speed max(1, span / 10 s)."""
-    if len(t) == 0:
-        raise ValueError("the run has no /joint_states samples")
+    if len(t) < 2:
+        raise ValueError(f"the run has {len(t)} /joint_states samples: an animation needs at least two")
     first, last = float(t[0]), float(t[-1])
     start = first if start is None else float(start)
     end = last if end is None else float(end)
-    if not (first <= start < end <= last) and not (start == end == first == last):
+    if not (first <= start < end <= last):
         raise ValueError(
             f"start {start:g} s and end {end:g} s must satisfy {first:g} <= start < end <= {last:g} s "
             "(the run's /joint_states samples)"
@@ -90,7 +90,7 @@ def timing(
     speed = max(1.0, (end - start) / DEFAULT_VIDEO_S) if speed is None else float(speed)
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f"speed must be > 0 (simulation seconds per video second), got {speed:g}")
-    period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    period = float(np.median(np.diff(t)))
     if speed / fps < period * (1 - 1e-9):
         raise ValueError(
             f"frames {speed / fps:g} s of simulation time apart are closer than the /joint_states samples "

@@ -196,4 +196,8 @@ def animate(
     output = Path(output)
     video_format(output)  # refuse a wrong name before reading the bag
     run = read_run(bag)
-    return write_video(build_scene(run, timing(run.t, fps, speed, start, end)), output, fps, width, height, dpi)
+    try:
+        spec = timing(run.t, fps, speed, start, end)
+    except ValueError as exc:
+        raise ValueError(f"{run.bag}: {exc}") from None
+    return write_video(build_scene(run, spec), output, fps, width, height, dpi)
