@@ -24,6 +24,7 @@ from millbot_fuzzy_ctrl import fuzzy_adjustment
 from millbot_fuzzy_ctrl.fuzzy import FuzzyDomains
 from millbot_planner.planner_config import PlannedRun, plan_run
 
+from .animation_video import animate
 from .bag_reader import read_run
 from .compare import compare_runs
 from .compare_metrics import Kinematics, RunAnalysis, analyse_run, metrics
@@ -66,6 +67,7 @@ FIGURE_GROUPS = {  # figures/<group>/: which runs are overlaid (seed figure numb
     "seed000_figs17-18": ("seed000_fuzzy", "seed000_fuzzy_u3", "seed000_fuzzy_u5"),
     "diagnostic_constant_load": ("seed000_fuzzy", "seed000_fuzzy_constant_load"),
 }
+ANIMATION_FPS = 10.0  # each group's animation of its last run: at most 10 s of video (animation.DEFAULT_VIDEO_S)
 QUICK_DURATION = {"seed002_trajectory": 1.0}  # --quick: every run this long (default 0.6 s)
 STUDY_WINDOW = {"seed002_trajectory": 5.0}  # s: the rate study of this scenario covers only its first seconds (time)
 RATE_RULE = ConvergenceRule(start_rate=1000.0, cap_rate=64000.0, relative=0.02, absolute=1e-6, min_rates=3)
@@ -328,7 +330,9 @@ def reproduce(out: Path, quick: bool = False, log: Callable[[str], None] = print
     figure_files = {}
     for group, members in FIGURE_GROUPS.items():
         summary = compare_runs([bags[m] for m in members], out / "figures" / group)
-        figure_files[group] = [f for f in summary.files if f.suffix == ".png"]
+        video = animate(bags[members[-1]], out / "figures" / group / f"{members[-1]}.mp4", fps=ANIMATION_FPS)
+        log(f"animation {group}: {video.frames} frames in {video.wall_s:.1f} s wall -> {video.path}")
+        figure_files[group] = [f for f in summary.files if f.suffix == ".png"] + [video.path]
     studies, runner = {}, _Studies(quick)
     for name in SCENARIOS:
         t0 = time.monotonic()
@@ -420,7 +424,14 @@ def _report(
             f"{1e3 * m.tool_position_error_max_m:.4g} | {float(np.max(m.position_error_max)):.3g} | "
             f"{float(np.max(m.torque_peak)):.4g} |"
         )
-    lines += ["", "## Figures", ""]
+    lines += [
+        "",
+        "## Figures",
+        "",
+        "The .mp4 of each group is a 3-D animation of its last run from its bag (`millbot animate`: robot, part, "
+        "planned path and actual tool point, with the time and the tool-path error).",
+        "",
+    ]
     for group, files in figures.items():
         lines.append(f"- **{group}**: " + ", ".join(f"[{f.name}]({f.relative_to(out)})" for f in files))
     lines.append(f"- **rate_study**: [{study_figure.name}]({study_figure.relative_to(out)})")
