@@ -27,7 +27,7 @@ from .bag_reader import read_run
 
 FORMATS = (".mp4", ".gif")
 CLOSE_UP_MARGIN = 0.03  # m around the part (or the planned path) in the close-up
-ZOOM = 1.35  # of the cell view's 3-D box in its axes (matplotlib's 1 leaves a wide margin without the axis drawn)
+ZOOM = 1.3  # of the 3-D box in its axes (matplotlib's 1 leaves a wide margin when the axis is not drawn)
 FLOOR_GRID = 0.5  # m between the floor's grid lines
 VIEW = {"elev": 22.0, "azim": -50.0}  # camera of both views [deg]
 
@@ -97,7 +97,7 @@ class _View:
     def __init__(self, axes, scene: Scene, whole: bool) -> None:
         self.axes, self.scene, self.whole = axes, scene, whole
         axes.view_init(**VIEW)
-        axes.set_box_aspect((1.0, 1.0, 1.0), zoom=ZOOM if whole else 1.0)
+        axes.set_box_aspect((1.0, 1.0, 1.0), zoom=ZOOM)
         axes.computed_zorder = False  # drawn in the order below: the path on the part's surface stays visible
         axes.set_axis_off()  # ticks and grids would double the time per frame; the titles give the view's size
         style = {"facecolor": "0.8", "edgecolor": "0.6", "linewidth": 0.2}
@@ -156,9 +156,9 @@ def write_video(scene: Scene, path: Path, fps: float, width: int = 960, height: 
         raise ValueError(f"video size {width} × {height} px at {dpi} dpi: need at least 64 × 64 px and dpi > 0")
     started = time.perf_counter()
     figure = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
-    cell = _View(figure.add_axes((0.0, 0.0, 0.6, 0.95), projection="3d"), scene, whole=True)
-    close = _View(figure.add_axes((0.58, 0.05, 0.42, 0.85), projection="3d"), scene, whole=False)
-    figure.suptitle(scene.title, fontsize=8, x=0.6, y=0.99)
+    cell = _View(figure.add_axes((0.0, 0.0, 0.55, 0.86), projection="3d"), scene, whole=True)
+    close = _View(figure.add_axes((0.55, 0.0, 0.45, 0.86), projection="3d"), scene, whole=False)
+    figure.suptitle(scene.title, fontsize=8, x=0.55, y=0.99)
     stamp = figure.text(0.01, 0.98, "", fontsize=8, family="monospace", va="top")
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=suffix)
