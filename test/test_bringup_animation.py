@@ -175,5 +175,5 @@ def test_a_failed_render_leaves_no_file(runs, tmp_path: Path, monkeypatch) -> No
 
     monkeypatch.setattr(animation_video._View, "update", fail)
     with pytest.raises(KeyboardInterrupt):
-        animation_video.write_video(scene, tmp_path / "run.mp4", 10.0, 192, 128)
+        animation_video.write_video(scene, tmp_path / "run.mp4", 192, 128)
     assert list(tmp_path.iterdir()) == []

@@ -34,7 +34,7 @@ from millbot_dynamics import RobotModel
 from millbot_dynamics.batch_kinematics import ARM_JOINTS
 from millbot_planner.generators import default_part
 
-from .bag_types import BagError, JointSeries, Run
+from .bag_types import JointSeries, Run
 from .compare_metrics import Kinematics, analyse_run
 
 DEFAULT_FPS = 20.0
@@ -104,6 +104,7 @@ class Scene:
     """Everything the video draws, per frame f (F frames) and fixed (SI, base frame unless named jig)."""
 
     title: str
+    fps: float  # frames per video second
     times: np.ndarray  # (F,) frame times t_f [s]
     sample_times: np.ndarray  # (F,) stamp of the /joint_states sample shown [s]
     samples: np.ndarray  # (F,) its index in /joint_states
@@ -244,29 +245,29 @@ def _scenario_name(run: Run) -> str:
 def build_scene(run: Run, spec: Timing, kinematics: Kinematics | None = None) -> Scene:
     """The Scene of a run at the frame times of ``spec`` (module docstring)."""
     kinematics = kinematics or Kinematics()
-    name = run.plan_info.get("robot")
-    if not isinstance(name, str) or not name:
-        raise BagError(f"{run.bag}: /millbot/plan_info has no 'robot' (needed for the robot's kinematics)")
-    robot = kinematics.robot(name)
-    if robot.joint_names != run.joint_names:
-        raise BagError(f"{run.bag}: robot '{name}' has joints {robot.joint_names}, /joint_states has {run.joint_names}")
     times = spec.times()
     grid = spec.start + (spec.step / TRAIL_SUBSTEPS) * np.arange((len(times) - 1) * TRAIL_SUBSTEPS + 1)
     grid_rows = sample_indices(run.t, grid)
-    frames = placements(robot, run.q[grid_rows])
     frame_of = np.arange(len(times)) * TRAIL_SUBSTEPS  # frame f is grid point f·S
     rows = grid_rows[frame_of]
+    error = tool_path_error(run, rows, kinematics)  # also checks plan_info's robot against /joint_states
+    name = run.plan_info["robot"]
+    robot = kinematics.robot(name)
+    frames = placements(robot, run.q[grid_rows])
     tool, jig = frames.tool[frame_of], frames.jig[frame_of]
     tip = tool[:, :3, 3]
     arm = np.concatenate((frames.joints[frame_of, :ARM_JOINTS], frames.flange[frame_of, None], tip[:, None]), axis=1)
-    platform = np.concatenate((frames.joints[frame_of, ARM_JOINTS:], jig[:, None, :3, 3]), axis=1)
-    if robot.n_joints == ARM_JOINTS:
-        platform = platform[:, :0]
+    platform = (
+        np.concatenate((frames.joints[frame_of, ARM_JOINTS:], jig[:, None, :3, 3]), axis=1)
+        if robot.description.has_platform
+        else np.zeros((len(times), 0, 3))
+    )
     relative = frames.tool[:, :3, 3] - frames.jig[:, :3, 3]
     trail = np.einsum("gji,gj->gi", frames.jig[:, :3, :3], relative)  # {}^dr_E = R_dᵀ (r_E − r_d)
     kind, faces = part_faces(run)
     return Scene(
         title=f"{_scenario_name(run)}: {name}, {run.law or 'no law'}",
+        fps=spec.fps,
         times=times,
         sample_times=run.t[rows],
         samples=rows,
@@ -279,5 +280,5 @@ def build_scene(run: Run, spec: Timing, kinematics: Kinematics | None = None) ->
         planned=_planned(run, spec.start, spec.end),
         part=faces,
         part_kind=kind,
-        error=tool_path_error(run, rows, kinematics),
+        error=error,
     )

@@ -26,7 +26,7 @@ from .animation import DEFAULT_FPS, Scene, build_scene, in_frame, timing
 from .bag_reader import read_run
 
 FORMATS = (".mp4", ".gif")
-CLOSE_UP_MARGIN = 0.03  # m around the part (or the planned path) in the close-up
+CLOSE_UP_MARGIN = 0.03  # m around the planned path and the tool in the close-up
 ZOOM = 1.3  # of the 3-D box in its axes (matplotlib's 1 leaves a wide margin when the axis is not drawn)
 FLOOR_GRID = 0.5  # m between the floor's grid lines
 VIEW = {"elev": 22.0, "azim": -50.0}  # camera of both views [deg]
@@ -51,6 +51,7 @@ def video_format(path: Path) -> str:
 
 
 def _writer(suffix: str, fps: float) -> MovieWriter:
+    """PillowWriter for GIF, else FFMpegWriter with H.264 (matplotlib adds yuv420p and rounds the size to even)."""
     if suffix == ".gif":
         return PillowWriter(fps=fps)
     return FFMpegWriter(fps=fps, codec="h264")
@@ -149,8 +150,8 @@ def _label(scene: Scene, f: int) -> str:
     return f"t = {scene.sample_times[f]:.3f} s\ntool-path error {shown}"
 
 
-def write_video(scene: Scene, path: Path, fps: float, width: int = 960, height: int = 540, dpi: int = 100) -> Video:
-    """Render every frame of ``scene`` into ``path`` (.mp4 or .gif) at ``fps``, ``width`` × ``height`` pixels."""
+def write_video(scene: Scene, path: Path, width: int = 960, height: int = 540, dpi: int = 100) -> Video:
+    """Render every frame of ``scene`` into ``path`` (.mp4 or .gif), ``width`` × ``height`` pixels."""
     suffix = video_format(path)
     if width < 64 or height < 64 or dpi <= 0:
         raise ValueError(f"video size {width} × {height} px at {dpi} dpi: need at least 64 × 64 px and dpi > 0")
@@ -167,7 +168,7 @@ def write_video(scene: Scene, path: Path, fps: float, width: int = 960, height: 
     os.umask(umask)
     os.chmod(temporary, 0o666 & ~umask)  # the permissions of a file opened for writing (mkstemp's are 0600)
     try:
-        writer = _writer(suffix, fps)
+        writer = _writer(suffix, scene.fps)
         with matplotlib.rc_context({"animation.ffmpeg_path": imageio_ffmpeg.get_ffmpeg_exe()}):
             with writer.saving(figure, temporary, dpi):
                 for f in range(scene.frames):
@@ -178,7 +179,7 @@ def write_video(scene: Scene, path: Path, fps: float, width: int = 960, height: 
         os.replace(temporary, path)
     finally:
         Path(temporary).unlink(missing_ok=True)
-    return Video(path, scene.frames, fps, time.perf_counter() - started)
+    return Video(path, scene.frames, scene.fps, time.perf_counter() - started)
 
 
 def animate(
@@ -200,4 +201,4 @@ def animate(
         spec = timing(run.t, fps, speed, start, end)
     except ValueError as exc:
         raise ValueError(f"{run.bag}: {exc}") from None
-    return write_video(build_scene(run, spec), output, fps, width, height, dpi)
+    return write_video(build_scene(run, spec), output, width, height, dpi)
