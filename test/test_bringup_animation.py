@@ -116,10 +116,16 @@ def mp4_frames(path: Path) -> tuple[dict, int]:
     return meta, sum(1 for _ in reader)
 
 
-@pytest.mark.parametrize("suffix", [".mp4", ".gif"])
-def test_animate_writes_a_video_that_decodes_with_the_expected_frame_count(bags, tmp_path: Path, suffix: str) -> None:
+@pytest.mark.parametrize(
+    "suffix, extra",
+    [(".mp4", []), (".gif", []), (".gif", ["--speed", "0.01", "--end", "0.01"])],  # last: 1 ms apart, still 11
+    ids=["mp4", "gif", "gif_1ms_frames"],
+)
+def test_animate_writes_a_video_that_decodes_with_the_expected_frame_count(
+    bags, tmp_path: Path, suffix: str, extra: list[str]
+) -> None:
     out = tmp_path / "video" / f"run{suffix}"
-    assert millbot(["animate", str(bags["robot8"]), "-o", str(out), *SMALL]) == 0
+    assert millbot(["animate", str(bags["robot8"]), "-o", str(out), *SMALL, *extra]) == 0
     if suffix == ".mp4":
         meta, frames = mp4_frames(out)
         assert meta["size"] == (192, 128) and meta["fps"] == 10.0

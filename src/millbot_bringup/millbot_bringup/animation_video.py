@@ -9,6 +9,7 @@ interrupted render leaves no partial video.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import time
@@ -144,10 +145,17 @@ class _View:
             _limits(self.axes, in_frame(jig, self.centre), self.half)
 
 
-def _label(scene: Scene, f: int) -> str:
+def _label(scene: Scene, f: int, decimals: int) -> str:
+    """The corner text of frame f: the shown sample's time and the tool-path error (mm, or µm below 1 mm)."""
     error = scene.error[f]
     shown = "—" if np.isnan(error) else f"{1e3 * error:.3f} mm" if error >= 1e-3 else f"{1e6 * error:.2f} µm"
-    return f"t = {scene.sample_times[f]:.3f} s\ntool-path error {shown}"
+    return f"t = {scene.sample_times[f]:.{decimals}f} s\ntool-path error {shown}"
+
+
+def _decimals(times: np.ndarray) -> int:
+    """Decimals that tell successive frame times apart (at least 3): a GIF merges identical frames."""
+    gap = float(np.diff(times).min()) if len(times) > 1 else 1.0
+    return max(3, math.ceil(-math.log10(gap)))
 
 
 def write_video(scene: Scene, path: Path, width: int = 960, height: int = 540, dpi: int = 100) -> Video:
@@ -161,6 +169,7 @@ def write_video(scene: Scene, path: Path, width: int = 960, height: int = 540, d
     close = _View(figure.add_axes((0.55, 0.0, 0.45, 0.86), projection="3d"), scene, whole=False)
     figure.suptitle(scene.title, fontsize=8, x=0.55, y=0.99)
     stamp = figure.text(0.01, 0.98, "", fontsize=8, family="monospace", va="top")
+    decimals = _decimals(scene.sample_times)
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=suffix)
     os.close(handle)
@@ -174,7 +183,7 @@ def write_video(scene: Scene, path: Path, width: int = 960, height: int = 540, d
                 for f in range(scene.frames):
                     cell.update(f)
                     close.update(f)
-                    stamp.set_text(_label(scene, f))
+                    stamp.set_text(_label(scene, f, decimals))
                     writer.grab_frame()
         os.replace(temporary, path)
     finally:
