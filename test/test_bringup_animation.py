@@ -1,6 +1,6 @@
 """millbot animate: the frames of the animation core (times as requested, geometry = forward kinematics of the recorded
-q, the tool-path error of compare_metrics, the part), the written MP4 and GIF (decoded, frame count), and bad input
-(exit 2 naming the file, no output file left behind).
+q, the tool-path error of compare_metrics, the workpiece of /millbot/scene), the written MP4 and GIF (decoded, frame
+count), and bad input (exit 2 naming the file, no output file left behind).
 
 Two short `millbot sim` bags (0.5 s): robot8 on the default part (fuzzy), robot6 (seed004_id_pd, ID+PD from an
 initial deviation); the videos are small (192 × 128 px, 11 frames).
@@ -22,10 +22,12 @@ from millbot_bringup import animation, animation_video, bagio
 from millbot_bringup.cli import main as millbot
 from millbot_bringup.compare_metrics import analyse_run
 from millbot_common.messages import RUN_INFO_TOPIC, TYPESTORE
+from millbot_common.parameters import validate
 from millbot_dynamics import load_robot
 from millbot_dynamics.transforms import dh_transform
 from millbot_graph import write_scenario
-from millbot_planner.generators import default_part
+from millbot_planner.planner_config import PLANNER_SCHEMA, load_toolpath
+from millbot_planner.scene import Workpiece, box_mesh, workpiece
 
 DURATION = 0.5
 SMALL = ["--width", "192", "--height", "128", "--fps", "10", "--speed", "0.5"]  # 0.5 s at 0.5 s/s, 10 fps: 11 frames
@@ -92,22 +94,18 @@ def test_frames_are_the_forward_kinematics_of_the_recorded_q(runs, name: str) ->
     assert np.all(np.isfinite(scene.error)) and scene.error.max() > 0
 
 
-def test_the_part_is_the_default_part_or_a_stock_box_around_the_cut(runs) -> None:
+def test_the_part_is_the_workpiece_of_the_bags_scene(runs) -> None:
     run = runs["robot8"]
-    kind, faces = animation.part_faces(run)
-    surface = default_part().surface
-    top = faces[: animation.PART_GRID**2]
-    assert kind == "default part" and faces.shape == (animation.PART_GRID**2 + 4 * animation.PART_GRID, 4, 3)
-    np.testing.assert_allclose(top[..., 2], surface.height(top[..., 0], top[..., 1]), rtol=0, atol=1e-15)
-    assert faces[..., 2].min() == 0.0  # the sides reach down to the jig
-    planner = {**run.run_info["parameters"]["planner"], "toolpath.source": "gcode"}
-    gcode = dataclasses.replace(run, run_info={"parameters": {"planner": planner}})
-    kind, faces = animation.part_faces(gcode)
-    cut = run.tool_path.positions
-    assert kind == "stock box" and faces.shape == (6, 4, 3)
-    lower, upper = faces.reshape(-1, 3).min(axis=0), faces.reshape(-1, 3).max(axis=0)
-    assert np.all(lower[:2] < cut[:, :2].min(axis=0)) and np.all(upper[:2] > cut[:, :2].max(axis=0))
-    assert lower[2] == 0.0 and upper[2] == cut[:, 2].max()
+    values = validate(PLANNER_SCHEMA, run.run_info["parameters"]["planner"], "run_info")
+    kind, polygons = animation.part_polygons(run)
+    assert kind == "workpiece surface"
+    np.testing.assert_array_equal(polygons, workpiece(values, load_toolpath(values)).triangles)  # the planner's mesh
+    box = Workpiece(box_mesh(np.array([0.1, -0.1, 0.0]), np.array([0.2, 0.1, 0.05])), "stock box")
+    kind, polygons = animation.part_polygons(dataclasses.replace(run, scene=box.message()))
+    assert kind == "workpiece stock box"
+    np.testing.assert_array_equal(polygons, box.triangles)
+    kind, polygons = animation.part_polygons(dataclasses.replace(run, scene=None))  # a bag from before /millbot/scene
+    assert kind == "" and polygons.shape == (0, 3, 3)
 
 
 def mp4_frames(path: Path) -> tuple[dict, int]:

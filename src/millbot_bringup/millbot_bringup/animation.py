@@ -15,9 +15,8 @@ robot named by /millbot/plan_info, seed 004 Eq. 10, seed 000 Eq. 4):
   frame, so fast-forwarded videos still follow the path;
 - tool-path error ‖p − p_d‖ at each frame's sample: ``compare_metrics.analyse_run`` on those samples (NaN outside
   the plan);
-- part (jig frame): the default part's surface with its sides down to the jig (a tool path on the default part), or
-  a box from the jig up to the highest cutting point around the cut's plan view (G-code, CSV, plane: the stock is
-  not in the bag), as quadrilaterals.
+- part: the workpiece of the bag's /millbot/scene (jig frame; the planner's mesh of the default part's surface, or the
+  box around a program's cuts), none in a bag without it.
 """
 
 from __future__ import annotations
@@ -29,12 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from millbot_common.messages import seconds_to_ns
+from millbot_common.messages import decode_triangle_marker, seconds_to_ns
 from millbot_dynamics import RobotModel
 from millbot_dynamics.batch_kinematics import ARM_JOINTS
-from millbot_planner.generators import default_part
 
-from .bag_types import JointSeries, Run
+from .bag_types import BagError, JointSeries, Run
 from .compare_metrics import Kinematics, analyse_run
 
 DEFAULT_FPS = 20.0
@@ -42,9 +40,6 @@ DEFAULT_VIDEO_S = 10.0  # the default speed fits the run into this much video (n
 TRAIL_SUBSTEPS = 8  # trail samples per frame interval
 TOOL_LENGTH = 0.08  # m: drawing length of the tool along z_E
 MAX_PATH_POINTS = 4000  # the planned path is drawn through at most this many of its poses
-PART_GRID = 16  # quadrilaterals per side of the default part's surface
-STOCK_MARGIN = 0.01  # m: the stock box extends this far beyond the cut's plan view
-GENERATED_SOURCES = ("default", "line", "arc", "pocket", "raster")  # planner tool paths that can lie on the part
 
 
 @dataclass(frozen=True)
@@ -115,8 +110,8 @@ class Scene:
     trail: np.ndarray  # (G, 3) actual tool point in the jig frame at the trail samples
     trail_end: np.ndarray  # (F,) trail[: trail_end[f]] is drawn in frame f
     planned: np.ndarray  # (K, 3) planned tool path in the jig frame over [start, end]
-    part: np.ndarray  # (Q, 4, 3) the part's faces in the jig frame
-    part_kind: str  # "default part", "stock box" or "" (none)
+    part: np.ndarray  # (Q, V, 3) the workpiece's polygons in the jig frame (/millbot/scene)
+    part_kind: str  # what they show (the marker's namespace: workpiece surface, workpiece stock box; "": none)
     error: np.ndarray  # (F,) tool-path position error ‖p − p_d‖ [m] (NaN where not evaluated)
 
     @property
@@ -161,50 +156,14 @@ def in_frame(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
     return points @ pose[:3, :3].T + pose[:3, 3]
 
 
-def _default_part_faces() -> np.ndarray:
-    """The default part's top surface on a PART_GRID² grid and its four sides down to z_d = 0 (seed 000 Fig. 8)."""
-    part = default_part()
-    (cx, cy), (sx, sy) = part.surface.centre, part.size
-    x = np.linspace(cx - sx / 2, cx + sx / 2, PART_GRID + 1)
-    y = np.linspace(cy - sy / 2, cy + sy / 2, PART_GRID + 1)
-    gx, gy = np.meshgrid(x, y, indexing="ij")
-    grid = np.stack((gx, gy, part.surface.height(gx, gy)), axis=-1)  # (G+1, G+1, 3)
-    top = np.stack((grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:]), axis=2).reshape(-1, 4, 3)
-    rim = np.concatenate((grid[:, 0], grid[-1, 1:], grid[-2::-1, -1], grid[0, -2::-1]))  # closed boundary loop
-    low = rim * np.array([1.0, 1.0, 0.0])
-    sides = np.stack((rim[:-1], rim[1:], low[1:], low[:-1]), axis=1)
-    return np.concatenate((top, sides))
-
-
-def box_faces(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """The six faces (6, 4, 3) of the axis-aligned box [lower, upper]."""
-    corners = np.array([[(upper if (c >> i) & 1 else lower)[i] for i in range(3)] for c in range(8)])
-    quads = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5))
-    return corners[np.array(quads)]
-
-
-def _cut_points(run: Run) -> np.ndarray:
-    """Planned tool points (jig frame) inside plan_info's cutting intervals (all of them if none cuts)."""
-    path = run.tool_path
-    intervals = run.plan_info.get("cutting_intervals") or []
-    cutting = np.zeros(len(path.t), bool)
-    for t0, t1 in intervals:
-        cutting |= (path.t >= t0) & (path.t < t1)
-    return path.positions[cutting] if cutting.any() else path.positions
-
-
-def part_faces(run: Run) -> tuple[str, np.ndarray]:
-    """The part in the jig frame: the default part when the planner's tool path lies on it, else a stock box."""
-    planner = (run.run_info.get("parameters") or {}).get("planner") or {}
-    source, surface = planner.get("toolpath.source"), planner.get("toolpath.surface")
-    if source == "default" or (source in GENERATED_SOURCES and surface == "default_part"):
-        return "default part", _default_part_faces()
-    if run.tool_path is None or len(run.tool_path.t) == 0:
-        return "", np.zeros((0, 4, 3))
-    cut = _cut_points(run)
-    lower = np.append(cut[:, :2].min(axis=0) - STOCK_MARGIN, min(0.0, float(cut[:, 2].min()) - STOCK_MARGIN))
-    upper = np.append(cut[:, :2].max(axis=0) + STOCK_MARGIN, float(cut[:, 2].max()))
-    return "stock box", box_faces(lower, upper)
+def part_polygons(run: Run) -> tuple[str, np.ndarray]:
+    """The workpiece of the bag's /millbot/scene in the jig frame: its marker namespace and triangles (T, 3, 3)."""
+    if run.scene is None:
+        return "", np.zeros((0, 3, 3))
+    triangles, namespace, frame = decode_triangle_marker(run.scene)
+    if len(triangles) and frame != "jig":
+        raise BagError(f"{run.bag}: /millbot/scene is in frame '{frame}', expected 'jig'")
+    return namespace, triangles
 
 
 def _planned(run: Run, start: float, end: float) -> np.ndarray:
@@ -264,7 +223,7 @@ def build_scene(run: Run, spec: Timing, kinematics: Kinematics | None = None) ->
     )
     relative = frames.tool[:, :3, 3] - frames.jig[:, :3, 3]
     trail = np.einsum("gji,gj->gi", frames.jig[:, :3, :3], relative)  # {}^dr_E = R_dᵀ (r_E − r_d)
-    kind, faces = part_faces(run)
+    kind, faces = part_polygons(run)
     return Scene(
         title=f"{_scenario_name(run)}: {name}, {run.law or 'no law'}",
         fps=spec.fps,

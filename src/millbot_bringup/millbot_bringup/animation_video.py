@@ -102,8 +102,17 @@ class _View:
         axes.set_box_aspect((1.0, 1.0, 1.0), zoom=ZOOM)
         axes.computed_zorder = False  # drawn in the order below: the path on the part's surface stays visible
         axes.set_axis_off()  # ticks and grids would double the time per frame; the titles give the view's size
-        style = {"facecolor": "0.8", "edgecolor": "0.6", "linewidth": 0.2}
-        self.part = axes.add_collection3d(Poly3DCollection(np.zeros((0, 4, 3)), **style))
+        if whole:
+            self.faces = scene.part
+        else:  # around the path and the tool over the shown time span, in the jig frame
+            tool = np.einsum("fji,fpj->fpi", scene.jig[:, :3, :3], scene.tool - scene.jig[:, None, :3, 3])
+            self.centre, self.half = _cube(np.concatenate((scene.planned, tool.reshape(-1, 3))), CLOSE_UP_MARGIN)
+            self.faces = _clipped(scene.part, self.centre - self.half, self.centre + self.half)
+        self.part = axes.add_collection3d(  # shaded once: the jig only translates the part
+            Poly3DCollection(
+                in_frame(scene.jig[0], self.faces), facecolors="0.75", linewidths=0.0, shade=len(self.faces) > 0
+            )
+        )
         empty = ([], [], [])
         (self.planned,) = axes.plot(*empty, color="tab:blue", linewidth=2.5, alpha=0.6, label="planned path")
         (self.trail,) = axes.plot(*empty, color="tab:orange", linewidth=1.0, label="actual tool point")
@@ -117,13 +126,8 @@ class _View:
             if len(scene.part):
                 points.append(np.stack([in_frame(jig, scene.part) for jig in scene.jig[[0, -1]]]))
             self.centre, self.half = _cube(np.concatenate([p.reshape(-1, 3) for p in points]), 0.1)
-            self.faces = scene.part
             axes.legend(loc="lower left", fontsize=6, frameon=False)
             _floor(axes, self.centre, self.half)
-        else:  # around the path and the tool over the shown time span, in the jig frame
-            tool = np.einsum("fji,fpj->fpi", scene.jig[:, :3, :3], scene.tool - scene.jig[:, None, :3, 3])
-            self.centre, self.half = _cube(np.concatenate((scene.planned, tool.reshape(-1, 3))), CLOSE_UP_MARGIN)
-            self.faces = _clipped(scene.part, self.centre - self.half, self.centre + self.half)
         _limits(axes, self.centre, self.half)
         what = "cell" if whole else f"close-up: {scene.part_kind or 'tool path'}"
         axes.set_title(f"{what} (view {1e3 * 2 * self.half:.0f} mm wide)", fontsize=7)

@@ -336,6 +336,17 @@ def encode_triangle_marker(
     return bytes(TYPESTORE.serialize_cdr(t[MARKER_ARRAY](markers=[marker]), MARKER_ARRAY))
 
 
+def decode_triangle_marker(raw: bytes | memoryview) -> tuple[np.ndarray, str, str]:
+    """/millbot/scene read back (``encode_triangle_marker``'s inverse): the first marker's triangles (T, 3, 3) [m],
+    namespace and frame_id; no triangles and empty names for a MarkerArray without markers."""
+    markers = TYPESTORE.deserialize_cdr(raw, MARKER_ARRAY).markers
+    if not markers:
+        return np.zeros((0, 3, 3)), "", ""
+    marker = markers[0]
+    points = np.array([(p.x, p.y, p.z) for p in marker.points], float).reshape(-1, 3, 3)
+    return points, marker.ns, marker.header.frame_id
+
+
 def stamp_fields(stamp_ns: int, name: str = "stamp") -> dict[str, int]:
     """The ``<name>_sec`` and ``<name>_nanosec`` fields of a template for one stamp [ns]."""
     return {f"{name}_sec": stamp_ns // NANOSECONDS, f"{name}_nanosec": stamp_ns % NANOSECONDS}
