@@ -428,7 +428,7 @@ def _report(
         "",
         "## Figures",
         "",
-        "The .mp4 of each group is a 3-D animation of its last run from its bag (`millbot animate`: robot, part, "
+        "The .mp4 of each group is a 3-D animation of its last run from its bag (`millbot animate`: robot, workpiece, "
         "planned path and actual tool point, with the time and the tool-path error).",
         "",
     ]
