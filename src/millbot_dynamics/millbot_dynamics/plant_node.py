@@ -65,6 +65,7 @@ from .urdf import to_urdf
 
 PROGRESS_PERIOD = 0.25  # s of simulated time between progress updates on /millbot/plant_status (deterministic)
 NODE_SCHEMA = (WAIT_FOR_RECORDERS,)
+RECORDED_STREAMS = (*PLANT_STREAMS, Topic.TF)  # what recorders must subscribe before step 0
 SCHEMA = Schema(PLANT_PARAMETERS.parameters + NODE_SCHEMA)
 
 
@@ -146,8 +147,7 @@ class PlantNode(Node):
 
     def publish_first_state(self) -> None:
         """Publish (again) the state of step 0, once the expected recorders subscribe to every stream topic."""
-        streams = (*PLANT_STREAMS, Topic.TF)
-        if not self.recorders_ready and recorders_subscribed(self, streams, self.values["wait_for_recorders"]):
+        if not self.recorders_ready and recorders_subscribed(self, RECORDED_STREAMS, self.values["wait_for_recorders"]):
             self.recorders_ready = True
             self.get_logger().info(f"{self.values['wait_for_recorders']} recorder(s) subscribed: publishing step 0")
         if self.recorders_ready:

@@ -209,6 +209,12 @@ def default_part() -> DefaultPart:
     )
 
 
+def named_surface(name: str) -> GaussianBump | Plane:
+    """The surface the generators drape on (``toolpath.surface``): ``default_part`` or ``plane`` (flat, at its top)."""
+    part = default_part()
+    return part.surface if name == "default_part" else Plane(z0=float(part.origin[2]))
+
+
 def default_toolpath(spacing: float = DEFAULT_SPACING) -> ToolPath:
     """Contour-parallel pocket from outside to inside on the default part, with approach and retract (seed 000 Fig. 8).
 

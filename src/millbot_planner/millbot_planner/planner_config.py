@@ -22,11 +22,10 @@ from millbot_dynamics.trajectory import JointWaypoints
 
 from .gcode import GCodeSettings, WorkOffset, read_gcode
 from .gcode_settings import DIALECTS, INTERPRETERS
-from .generators import arc_path, default_part, line_path, pocket_path, raster_path, with_approach
+from .generators import arc_path, default_part, line_path, named_surface, pocket_path, raster_path, with_approach
 from .ik import IKSettings, JointLimitError, RedundancySettings, solve_joint_trajectory
 from .scene import Workpiece, workpiece
 from .spin import WIND_UP_HINT, ToolSpin, fix_tool_heading, heading_breakpoints
-from .surfaces import Plane
 from .timelaw import MAX_SAMPLES, CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_law
 from .tool_table import read_tool_table
 from .toolpath import ToolPath, read_csv
@@ -201,7 +200,7 @@ def load_toolpath(values: Mapping[str, Any]) -> ToolPath:
             return read_csv(_file(values["toolpath.file"]))
         return read_gcode(_file(values["toolpath.file"]), gcode_settings(values))
     part = default_part()
-    surface = part.surface if values["toolpath.surface"] == "default_part" else Plane(z0=float(part.origin[2]))
+    surface = named_surface(values["toolpath.surface"])
     centre = tuple(v * MM for v in values["toolpath.centre_mm"])
     if source == "default":
         # The default path: a raster over the default part. The pocket (seed 000 Fig. 8, source "pocket") turns the

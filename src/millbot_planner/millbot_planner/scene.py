@@ -15,7 +15,7 @@ import numpy as np
 
 from millbot_common.messages import encode_triangle_marker
 
-from .generators import default_part
+from .generators import default_part, named_surface
 from .surfaces import GaussianBump, Plane
 from .toolpath import SegmentKind, ToolPath
 
@@ -76,7 +76,7 @@ def workpiece(values: Mapping[str, Any], toolpath: ToolPath) -> Workpiece:
         lower, upper = points.min(axis=0), points.max(axis=0)
         return Workpiece(box_mesh(lower - [0.0, 0.0, STOCK_DEPTH], upper), "stock box")
     part = default_part()
-    surface = part.surface if values["toolpath.surface"] == "default_part" else Plane(z0=float(part.origin[2]))
+    surface = named_surface(values["toolpath.surface"])
     half = np.array(part.size) / 2
     lower = np.minimum(np.array(part.surface.centre) - half, toolpath.points[:, :2].min(axis=0))
     upper = np.maximum(np.array(part.surface.centre) + half, toolpath.points[:, :2].max(axis=0))
