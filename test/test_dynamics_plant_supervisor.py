@@ -68,7 +68,7 @@ def test_bad_commands_are_rejected_counted_and_named(mode: str) -> None:
     ]
     for number, (effort, stamp_ns, problem) in enumerate(bad, start=1):
         assert gate.receive(effort, stamp_ns, 0) == Verdict(False, f"rejected command ({number} so far): {problem}")
-    assert gate.counters == Counters(rejected_commands=4) and gate.command is None
+    assert gate.counters == Counters(rejected_commands=4) and gate.command is None and gate.answered == 0
     assert gate.receive(torque(2.0), 0, 0) == Verdict(True)
     assert gate.command.stamp_ns == 0 and np.array_equal(gate.command.torque, torque(2.0))
 
@@ -87,7 +87,7 @@ def test_lockstep_duplicate_answer_to_an_old_state_is_ignored_without_counting()
     assert gate.receive(torque(2.0), 2 * MS, 2 * MS).accepted
     assert gate.receive(torque(3.0), 1 * MS, 3 * MS) == Verdict(False)  # an answer to the republished state 1
     assert gate.receive(np.r_[np.nan, torque(n=N - 1)], 1 * MS, 3 * MS) == Verdict(False)  # length right: not counted
-    assert gate.counters.rejected_commands == 0 and gate.command.stamp_ns == 2 * MS
+    assert gate.counters.rejected_commands == 0 and gate.command.stamp_ns == 2 * MS and gate.answered == 1
     # the exception needs the right number of efforts: a short old command is counted
     assert gate.receive(torque(n=3), 1 * MS, 3 * MS) == Verdict(
         False, "rejected command (1 so far): 3 efforts, expected 8"
@@ -107,6 +107,7 @@ def test_realtime_accepts_older_stamps_but_not_newer_nor_out_of_order() -> None:
     assert gate.counters.rejected_commands == 2 and gate.command.stamp_ns == 20 * MS
     assert np.array_equal(gate.command.torque, torque(3.0))
     assert gate.receive(torque(6.0), 20 * MS, 25 * MS) == Verdict(True)  # the same stamp again is not older
+    assert gate.answered == 2  # distinct accepted stamps: the states answered
 
 
 # --- realtime ticks ---------------------------------------------------------------------------------------

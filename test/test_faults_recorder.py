@@ -314,6 +314,43 @@ def test_at_the_end_the_recorder_waits_for_controller_states_behind_the_commands
     assert recorder.done and recorder.close() == "finished"
 
 
+def test_at_the_end_the_recorder_waits_for_as_many_controller_messages_as_the_plant_says_were_answered(
+    tmp_path: Path,
+) -> None:
+    """Both controller streams can lack the same samples (seen in a CI run: 1,473 of 4,001 of each when a recorder
+    stopped for 3 s closed): the plant's finished status says how many states were answered, the bag waits for them,
+    then names what is still missing."""
+    now = [0.0]
+    recorder = recorder_with_plan(tmp_path / "answered", now)
+    stamps = np.arange(3) * 1_000_000
+    for topic, raws in plant_streams(stamps, 3).items():
+        for raw in raws:
+            recorder.on_message(topic, raw)
+    zeros = np.zeros((3, 1))
+    commands = encode_joint_states(stamps, ["j"], zeros, zeros, zeros, frame_id="fuzzy")
+    states = encode_controller_state(stamps / 1e9, np.zeros((3, 9, 1)))
+    recorder.on_message("/millbot/command", commands[0])
+    recorder.on_message("/millbot/controller_state", states[0])
+    recorder.on_message(
+        "/millbot/plant_status", encode_string("{state: finished, step: 2, message: done, answered: 3}")
+    )
+    assert recorder.missing_at_end() == [
+        "/millbot/command (1 of 3 answers)",
+        "/millbot/controller_state (1 of 3 answers)",
+    ]
+    now[0] += 1.0
+    assert not recorder.done
+    recorder.on_message("/millbot/command", commands[1])
+    recorder.on_message("/millbot/controller_state", states[1])
+    now[0] += 3.5
+    assert recorder.done
+    assert recorder.close() == (
+        "finished, but /millbot/command (2 of 3 answers), /millbot/controller_state (2 of 3 answers)"
+        " did not arrive completely"
+    )
+    assert bagio.recover(tmp_path / "answered").metadata[bagio.COMPLETE_KEY] == "false"
+
+
 def test_at_the_end_the_recorder_waits_for_the_tf_stamps_the_plant_published(tmp_path: Path) -> None:
     """The plant's finished status says how many /tf stamps it published: a bag with fewer waits, then says so."""
     now = [0.0]

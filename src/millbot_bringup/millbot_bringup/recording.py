@@ -19,9 +19,10 @@ What is still missing after that wait is named in the stop reason and the bag is
 plant stream with fewer distinct stamps than the steps the plant reported (a sample that fell out of a
 STREAM_DEPTH history before the recorder took it), and so is, once the plant finished, one of the controller's
 streams (/millbot/command, /millbot/controller_state: one of each per answered state) with fewer distinct stamps
-than the other (seen once in a clean-clone `make test` under load: a recorder stopped for 3 s had all commands
-but 1,750 of 4,001 controller states when it closed 0.5 s after the plant's end, before the repair came), and so
-is /tf with fewer distinct stamps than the ``tf_stamps`` the plant's finished status reports.
+than the other or than the states the plant's finished status says were ``answered`` (seen in clean-clone
+`make test` runs under load: a recorder stopped for 3 s closed 0.5 s after the plant's end, before the repair came,
+once with all commands but 1,750 of 4,001 controller states, once with 1,473 of each), and so is /tf with fewer
+distinct stamps than the ``tf_stamps`` the plant's finished status reports.
 
 With ``data_timeout_s`` > 0 the recording also ends when the stamped streams have started and then nothing
 at all has arrived for that long while the plant has not reported its end (the plant is gone): stop
@@ -182,7 +183,7 @@ class Recorder:
         """Plan topics not recorded yet, and plant streams that lack steps: newest stamp older than the newest seen,
         or, once the plant finished, fewer distinct stamps than its steps 0..step (a sample lost on the way); then
         /tf with fewer distinct stamps than the plant published, a controller stream with fewer distinct stamps than
-        the other (one command and one state per answer)."""
+        the other or than the states the plant says were answered (one command and one state per answer)."""
         finished = (self.end_state or {}).get("state") == "finished"
         steps = (self.end_state or {}).get("step")
         lacking = []
@@ -196,7 +197,8 @@ class Recorder:
         if finished and isinstance(tf_stamps, int) and tf_count < tf_stamps:
             lacking.append(f"{Topic.TF} ({tf_count} of {tf_stamps} published)")
         answers = {topic: self.steps_by_topic.get(topic, 0) for topic in CONTROLLER_STREAMS}
-        most = max(answers.values())
+        answered = (self.end_state or {}).get("answered")
+        most = max(*answers.values(), answered if isinstance(answered, int) else 0)
         if finished:
             lacking += [f"{topic} ({count} of {most} answers)" for topic, count in answers.items() if count < most]
         return self.plan_missing() + lacking

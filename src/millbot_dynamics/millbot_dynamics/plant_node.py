@@ -20,7 +20,9 @@ its two topics before it answers the first state.
 Bad commands (wrong length, NaN/inf, unknown or old stamp) are rejected and counted. The counters
 (rejected_commands, timeouts, missed_deadlines, stale_commands) are part of every /millbot/plant_status
 message; when they change, the current state and message are re-published with them at most every
-plant_supervisor.STATUS_PERIOD.
+plant_supervisor.STATUS_PERIOD. Every status also says how many /tf stamps the plant published (``tf_stamps``)
+and how many states the controller answered (``answered``: distinct accepted command stamps), so that a recorder
+can tell at the end whether it has all of them.
 Optional timing log (parameter ``latency_log``, for bench/bench_graph.py): when set to a file name, the node
 records the CLOCK_MONOTONIC time (ns) at which it published each state and received each accepted command,
 with their stamps, and writes them at exit as .npz arrays ``state`` and ``command`` (rows: stamp, time).
@@ -175,6 +177,7 @@ class PlantNode(Node):
             "message": message,
             **timing,
             "tf_stamps": self.run.tf_sampler.count if self.run is not None else 0,  # the recorder checks it has all
+            "answered": self.supervisor.answered,  # states answered: the recorder expects as many controller messages
             **asdict(counters),
         }
         self.pub_status.publish(String(data=yaml.safe_dump(report)))

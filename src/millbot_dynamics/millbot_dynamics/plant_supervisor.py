@@ -119,6 +119,7 @@ class PlantSupervisor:
         self.robot, self.settings = robot, settings
         self.counters = Counters()
         self.command: Command | None = None  # the command in use
+        self.answered = 0  # distinct stamps accepted: one command per answered state
         self.safe_reaction = False  # realtime: commands timed out, the safe torque is applied
         self.next_deadline: float | None = None  # realtime: wall time (s) of the next tick, once the clock runs
         self.started = self.last_publish = now
@@ -149,6 +150,8 @@ class PlantSupervisor:
                 f"stamp {stamp_ns / 1e9:.6f} s is older than the command in use ({self.command.stamp_ns / 1e9:.6f} s)"
             )
         else:
+            if self.command is None or stamp_ns != self.command.stamp_ns:
+                self.answered += 1
             self.command = Command(stamp_ns, torque)
             return Verdict(True)
         if self.lockstep and stamp_ns < expected_ns and torque.size == n:
