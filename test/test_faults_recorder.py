@@ -289,19 +289,26 @@ def test_a_plant_stream_that_skipped_a_step_leaves_the_bag_incomplete_and_says_w
     assert bagio.recover(tmp_path / "gap").metadata[bagio.COMPLETE_KEY] == "false"
 
 
-def test_at_the_end_the_recorder_waits_for_controller_states_behind_the_commands(tmp_path: Path) -> None:
-    """The controller publishes a command and a state per answer: a stream with fewer stamps than the other lacks
-    samples (seen in a clean-clone `make test`: all commands but 1,750 of 4,001 states), so the bag waits for them."""
-    now = [0.0]
-    recorder = recorder_with_plan(tmp_path / "answers", now)
+def recorder_after_three_steps(bag: Path, now: list[float]) -> tuple[Recorder, list[bytes], list[bytes]]:
+    """``recorder_with_plan`` that has recorded the plant's streams of steps 0..2, and the controller's three commands
+    and states, not recorded yet."""
+    recorder = recorder_with_plan(bag, now)
     stamps = np.arange(3) * 1_000_000
     for topic, raws in plant_streams(stamps, 3).items():
         for raw in raws:
             recorder.on_message(topic, raw)
     zeros = np.zeros((3, 1))
-    for raw in encode_joint_states(stamps, ["j"], zeros, zeros, zeros, frame_id="fuzzy"):
+    commands = encode_joint_states(stamps, ["j"], zeros, zeros, zeros, frame_id="fuzzy")
+    return recorder, commands, encode_controller_state(stamps / 1e9, np.zeros((3, 9, 1)))
+
+
+def test_at_the_end_the_recorder_waits_for_controller_states_behind_the_commands(tmp_path: Path) -> None:
+    """The controller publishes a command and a state per answer: a stream with fewer stamps than the other lacks
+    samples (seen in a clean-clone `make test`: all commands but 1,750 of 4,001 states), so the bag waits for them."""
+    now = [0.0]
+    recorder, commands, states = recorder_after_three_steps(tmp_path / "answers", now)
+    for raw in commands:
         recorder.on_message("/millbot/command", raw)
-    states = encode_controller_state(stamps / 1e9, np.zeros((3, 9, 1)))
     recorder.on_message("/millbot/controller_state", states[0])  # the states of steps 1 and 2 are still in flight
     recorder.on_message("/millbot/plant_status", encode_string("{state: finished, step: 2, message: done}"))
     assert recorder.missing_at_end() == ["/millbot/controller_state (1 of 3 answers)"]
@@ -321,14 +328,7 @@ def test_at_the_end_the_recorder_waits_for_as_many_controller_messages_as_the_pl
     stopped for 3 s closed): the plant's finished status says how many states were answered, the bag waits for them,
     then names what is still missing."""
     now = [0.0]
-    recorder = recorder_with_plan(tmp_path / "answered", now)
-    stamps = np.arange(3) * 1_000_000
-    for topic, raws in plant_streams(stamps, 3).items():
-        for raw in raws:
-            recorder.on_message(topic, raw)
-    zeros = np.zeros((3, 1))
-    commands = encode_joint_states(stamps, ["j"], zeros, zeros, zeros, frame_id="fuzzy")
-    states = encode_controller_state(stamps / 1e9, np.zeros((3, 9, 1)))
+    recorder, commands, states = recorder_after_three_steps(tmp_path / "answered", now)
     recorder.on_message("/millbot/command", commands[0])
     recorder.on_message("/millbot/controller_state", states[0])
     recorder.on_message(
