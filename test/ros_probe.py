@@ -52,6 +52,7 @@ def received(topic: str, message: Any) -> None:
         type=f"{package}/msg/{name}",
         text=getattr(message, "data", None) if name == "String" else None,
         children=[t.child_frame_id for t in message.transforms] if name == "TFMessage" else None,
+        stamp_ns=ns_from_stamp(message.transforms[0].header.stamp) if name == "TFMessage" else None,
     )
 
 

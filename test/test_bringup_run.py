@@ -112,10 +112,15 @@ def test_run_and_sim_record_the_same_tf_tool_error_and_scene(bags):
 
 
 def test_a_running_graph_publishes_tf_that_rclpy_receives_as_tf2_msgs(bags):
-    """A separate rclpy process subscribed to /tf and /tf_static while the graph ran gets tf2_msgs/msg/TFMessage."""
+    """A separate rclpy process subscribed to /tf and /tf_static while the graph ran gets tf2_msgs/msg/TFMessage: the
+    latched /tf_static and every /tf message from the first one it got to the end (the plant waits for recorders, not
+    for it: a CI run's probe matched the plant after its first /tf message)."""
     lines = [json.loads(line) for line in (bags[2] / "tf_probe.jsonl").read_text().splitlines() if line.startswith("{")]
     by_topic = {topic: [line for line in lines if line.get("topic") == topic] for topic in ("/tf", "/tf_static")}
-    assert len(by_topic["/tf"]) >= int(DURATION * 50) + 1 and len(by_topic["/tf_static"]) == 1
+    published = np.round(read_run(bags[0]).tf.t * 1e9).astype(np.int64).tolist()
+    received = [line["stamp_ns"] for line in by_topic["/tf"]]
+    assert len(published) == int(DURATION * 50) + 1 and len(received) >= len(published) // 2
+    assert received == published[-len(received) :] and len(by_topic["/tf_static"]) == 1
     assert {line["type"] for line in lines if "type" in line} == {"tf2_msgs/msg/TFMessage"}
     tree = FrameTree(load_robot("robot8"))
     assert all(line["children"] == list(tree.moving_children) for line in by_topic["/tf"])
