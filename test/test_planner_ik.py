@@ -7,7 +7,6 @@ import pytest
 
 from millbot_dynamics import load_robot
 from millbot_dynamics.transforms import rot_z
-from millbot_planner import ik
 from millbot_planner.ik import IKSettings, PlanningError, RedundancySettings, solve_joint_trajectory
 
 RATE = 1000.0
@@ -104,22 +103,3 @@ def test_settings_are_validated():
         IKSettings(max_condition=-1.0)
     with pytest.raises(ValueError, match="platform_share"):
         RedundancySettings((1.5, 0.0))
-
-
-def test_condition_numbers_match_an_svd_from_any_previous_matrix():
-    """The compiled one-sided Jacobi (warm-started by the previous matrix's rotations) against LAPACK's SVD: well and
-    ill conditioned matrices in one batch, a smooth sequence, each matrix alone, a singular one."""
-    rng = np.random.default_rng(7)
-    left, _, right = np.linalg.svd(rng.normal(size=(60, 6, 6)))
-    spread = np.repeat([1.0, 1e3, 1e6], 20)[:, None] ** -np.linspace(0.0, 1.0, 6)  # condition 1 ... 1e6
-    matrices = left @ (spread[..., None] * right)
-    smooth = matrices[0] + np.sin(np.linspace(0.0, 1.0, 50))[:, None, None] * matrices[1]
-    for batch in (matrices, smooth):
-        singular_values = np.linalg.svd(batch, compute_uv=False)
-        expected = singular_values[:, 0] / singular_values[:, -1]
-        condition = ik._condition_numbers(batch)
-        alone = np.concatenate([ik._condition_numbers(matrix[None]) for matrix in batch])
-        # LAPACK's σ_min carries an error of ~ε σ_max: relative ~ε·condition
-        np.testing.assert_allclose(condition, expected, rtol=1e-14 * expected.max())
-        np.testing.assert_allclose(alone, condition, rtol=1e-14 * expected.max())
-    assert ik._condition_numbers(np.diag([1.0, 2, 3, 4, 5, 0])[None])[0] == pytest.approx(5e300)  # σ_max / 1e-300

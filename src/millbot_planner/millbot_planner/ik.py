@@ -30,7 +30,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 import pinocchio as pin
 
@@ -44,8 +43,7 @@ from .timelaw import Plan, describe_sample
 ARM_JOINTS = 6
 CHUNK_SEGMENTS = 64  # coarse steps per batch at most (bounds the work redone after a rejected sample)
 REFINE_ITERATIONS = 3  # batched Newton steps from the interpolated guess before a sample is handed back
-JACOBI_SWEEPS = 30  # bound of the condition numbers' one-sided Jacobi sweeps (6 × 6: converged after ~6)
-JACOBI_TOLERANCE = 1e-15  # columns p, q count as orthogonal when |a_p·a_q| ≤ this · |a_p| |a_q|
+EIGENVALUE_CONDITION_LIMIT = 1e4  # above it the condition number comes from an SVD (JᵀJ squares it: ~ε·cond² error)
 WARM_START_AGREEMENT = 1e-4  # rad (m for the platform): |q_k − warm start_k|∞ of an accepted batched sample
 # Basis of the bound: the point-by-point warm start misses the root by O(h³ d³q/dt³) (measured ≤ 2e-9 on the default
 # path at 1 kHz), while IK branches lie ≥ ~0.1 rad apart and, at condition numbers ≤ max_condition (samples above are
@@ -353,61 +351,14 @@ def _store_rates(work: _Workspace, samples: slice | np.ndarray, kinematics: Rela
 
 
 def _condition_numbers(jacobians: np.ndarray) -> np.ndarray:
-    """2-norm condition numbers σ_max/σ_min of (N, m, m) Jacobians (one-sided Jacobi, ``_condition_kernel``)."""
-    return _condition_kernel(np.ascontiguousarray(jacobians, dtype=np.float64))
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _dot(rows: np.ndarray, first: int, second: int) -> float:  # pragma: no cover - compiled
-    """rows[first] · rows[second] (an explicit loop: np.dot on 6 numbers would call BLAS)."""
-    total = 0.0
-    for i in range(rows.shape[1]):
-        total += rows[first, i] * rows[second, i]
-    return total
-
-
-@numba.njit(cache=True, nogil=True)
-def _condition_kernel(jacobians: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """σ_max/σ_min of each matrix by one-sided Jacobi (Hestenes): plane rotations V make the columns of J V orthogonal,
-    their norms are then the singular values, each to high relative accuracy (no JᵀJ, which squares the condition).
-    Consecutive samples have nearly the same J, so each starts from the previous one's V: one or two sweeps."""
-    count, rows, cols = jacobians.shape
-    condition = np.empty(count)
-    rotation = np.eye(cols)  # V, rows = the right singular vectors found so far
-    columns = np.empty((cols, rows))  # (J V)ᵀ
-    norms = np.empty(cols)  # squared column norms
-    for n in range(count):
-        for p in range(cols):
-            for i in range(rows):
-                value = 0.0
-                for j in range(cols):
-                    value += jacobians[n, i, j] * rotation[p, j]
-                columns[p, i] = value
-            norms[p] = _dot(columns, p, p)
-        for _sweep in range(JACOBI_SWEEPS):
-            rotated = False
-            for p in range(cols - 1):
-                for q in range(p + 1, cols):
-                    gamma = _dot(columns, p, q)
-                    if abs(gamma) <= JACOBI_TOLERANCE * np.sqrt(norms[p] * norms[q]):
-                        continue
-                    rotated = True
-                    zeta = (norms[q] - norms[p]) / (2.0 * gamma)
-                    tangent = np.copysign(1.0, zeta) / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
-                    cosine = 1.0 / np.sqrt(1.0 + tangent * tangent)
-                    sine = cosine * tangent
-                    for i in range(rows):
-                        left, right = columns[p, i], columns[q, i]
-                        columns[p, i] = cosine * left - sine * right
-                        columns[q, i] = sine * left + cosine * right
-                    for j in range(cols):
-                        left, right = rotation[p, j], rotation[q, j]
-                        rotation[p, j] = cosine * left - sine * right
-                        rotation[q, j] = sine * left + cosine * right
-                    norms[p], norms[q] = _dot(columns, p, p), _dot(columns, q, q)
-            if not rotated:
-                break
-        condition[n] = np.sqrt(norms.max()) / max(np.sqrt(norms.min()), 1e-300)
+    """2-norm condition numbers σ_max/σ_min of (N, 6, 6) Jacobians: from the eigenvalues of JᵀJ, by SVD where that loses
+    digits."""
+    eigenvalues = np.linalg.eigvalsh(jacobians.transpose(0, 2, 1) @ jacobians)
+    condition = np.sqrt(eigenvalues[:, -1] / np.maximum(eigenvalues[:, 0], 1e-300))
+    imprecise = ~(condition < EIGENVALUE_CONDITION_LIMIT)
+    if imprecise.any():
+        singular_values = np.linalg.svd(jacobians[imprecise], compute_uv=False)
+        condition[imprecise] = singular_values[:, 0] / np.maximum(singular_values[:, -1], 1e-300)
     return condition
 
 
