@@ -28,6 +28,9 @@ from rosproc import NodeProcess, RosGraph
 # CPU burner of `make soak` (measured up to 0.51 s late). A safety net only: where the detection has a
 # simulated time, the tests check it exactly there.
 DETECTION_MARGIN_S = 1.0
+# A timeout counts from the victim's last message, which can precede the test's kill time by the victim's own
+# reaction time (a descheduled process): the lower bound of a measured detection latency allows this much.
+KILL_LAG_S = 0.1
 # The six stamped stream topics, written out (the tests' independent truth, not the topic table).
 STREAMS = (
     "/clock",

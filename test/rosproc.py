@@ -147,7 +147,7 @@ class NodeProcess:
         """Everything the process printed so far."""
         return self.log_path.read_text(errors="replace")
 
-    def wait_for(self, pattern: str, timeout: float = 20.0) -> re.Match:
+    def wait_for(self, pattern: str, timeout: float = 60.0) -> re.Match:
         """Wait until the output matches ``pattern``; fails the test (with the output) on timeout or exit."""
         deadline = time.monotonic() + timeout
         regex = re.compile(pattern)

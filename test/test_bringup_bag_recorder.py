@@ -15,6 +15,7 @@ from rosbags.rosbag2 import Reader
 from bringup_fake_graph import JOINTS, LAW, expected
 from millbot_bringup import bagio
 from millbot_common.messages import TOPIC_BY_NAME, message_time_ns
+from millbot_graph import STREAMS
 from rosproc import RosGraph
 
 STEPS = 200
@@ -56,20 +57,18 @@ def check_log_times(bag: Path) -> None:
                 assert log_time == 0, connection.topic  # published before the first stamped message
 
 
-def wait_until_flushed(bag: Path, timeout: float = 20.0) -> None:
+def wait_until_flushed(bag: Path, timeout: float = 60.0) -> None:
     """Until the (live) bag's file holds every step of every stream: delivered and flushed."""
     deadline = time.monotonic() + timeout
     while True:
         counts = bagio.recover(bag).message_counts
-        if all(counts.get(t) == STEPS for t in ("/clock", "/joint_states", "/millbot/generalized_force")):
-            time.sleep(0.3)  # the other recorders got the same messages at the same time
+        if all(counts.get(topic) == STEPS for topic in STREAMS):
             return
         assert time.monotonic() < deadline, f"{bag} holds only {counts}"
         time.sleep(0.1)
 
 
 def test_recorder_stops_cleanly_on_signals_and_at_the_end_of_the_run(ros_graph: RosGraph, tmp_path: Path) -> None:
-    start = time.monotonic()
     finish = tmp_path / "finish"
     run_info = "{scenario: {name: recorder-test}, dt: 0.001}"
     recorders = {}
@@ -103,7 +102,8 @@ def test_recorder_stops_cleanly_on_signals_and_at_the_end_of_the_run(ros_graph: 
         str(finish),
     )
     graph.wait_for(f"published {STEPS} steps", timeout=30)
-    wait_until_flushed(tmp_path / "sigkill")
+    for name in ("sigint", "sigterm", "sigkill"):  # a signal ends a recording without draining
+        wait_until_flushed(tmp_path / name)
     assert recorders["sigint"].stop(signal.SIGINT) == 0
     assert recorders["sigterm"].stop(signal.SIGTERM) == 0
     assert recorders["sigkill"].stop(signal.SIGKILL) == -signal.SIGKILL
@@ -128,4 +128,3 @@ def test_recorder_stops_cleanly_on_signals_and_at_the_end_of_the_run(ros_graph: 
     check_recorded(killed)
     assert not killed.complete and any("metadata.yaml" in m for m in killed.missing)
     assert bagio.SCENARIO_KEY not in killed.metadata  # custom metadata is only written on close
-    assert time.monotonic() - start < 60

@@ -18,7 +18,15 @@ import numpy as np
 from millbot_bringup import bagio
 from millbot_bringup.cli import main as millbot
 from millbot_dynamics.model import load_robot
-from millbot_graph import DETECTION_MARGIN_S, log_time, params_files, start_nodes, wait_for_steps, write_scenario
+from millbot_graph import (
+    DETECTION_MARGIN_S,
+    KILL_LAG_S,
+    log_time,
+    params_files,
+    start_nodes,
+    wait_for_steps,
+    write_scenario,
+)
 from rosproc import RosGraph
 
 RATE = 100.0  # realtime test rate (Hz) and command timeout (s): generous, because the 2-core
@@ -161,5 +169,9 @@ def test_lockstep_plant_faults_after_lockstep_timeout_and_the_bag_holds_everythi
     latency = faulted_at - killed_at
     with capsys.disabled():
         print(f"\nlockstep: fault {1e3 * latency:.0f} ms wall after SIGKILL (lockstep_timeout {LOCKSTEP_TIMEOUT} s)")
-    assert LOCKSTEP_TIMEOUT <= latency < LOCKSTEP_TIMEOUT + DETECTION_MARGIN_S, (latency, nodes["plant"].output())
+    # counted from the plant's last published state, which the controller may not have answered when it was killed
+    assert LOCKSTEP_TIMEOUT - KILL_LAG_S <= latency < LOCKSTEP_TIMEOUT + DETECTION_MARGIN_S, (
+        latency,
+        nodes["plant"].output(),
+    )
     assert "fuzzy" in compare_works(run.bag, tmp_path / "compare", capsys)

@@ -18,6 +18,7 @@ from millbot_bringup import bagio, shm
 from millbot_bringup.cli import main as millbot
 from millbot_graph import (
     DETECTION_MARGIN_S,
+    KILL_LAG_S,
     log_line,
     log_time,
     params_files,
@@ -73,5 +74,7 @@ def test_controller_and_recorder_exit_cleanly_when_the_plant_is_killed(
             f"took queued messages for {drained:.2f} s after the kill, then was quiet for {recorder_quiet:.2f} s); "
             f"timeouts {TIMEOUT} s, last step t = {distinct[-1]:.3f} s"
         )
-    assert TIMEOUT <= noticed - killed_at < TIMEOUT + DETECTION_MARGIN_S, noticed - killed_at
-    assert TIMEOUT <= recorder_quiet < TIMEOUT + DETECTION_MARGIN_S and closed - killed_at >= TIMEOUT, line[0]
+    # counted from the last state each received, which can precede killed_at (KILL_LAG_S)
+    assert TIMEOUT - KILL_LAG_S <= noticed - killed_at < TIMEOUT + DETECTION_MARGIN_S, noticed - killed_at
+    assert TIMEOUT <= recorder_quiet < TIMEOUT + DETECTION_MARGIN_S, line[0]
+    assert closed - killed_at >= TIMEOUT - KILL_LAG_S, line[0]

@@ -326,29 +326,29 @@ def test_at_the_end_the_recorder_waits_for_as_many_controller_messages_as_the_pl
 ) -> None:
     """Both controller streams can lack the same samples (seen in a CI run: 1,473 of 4,001 of each when a recorder
     stopped for 3 s closed): the plant's finished status says how many states were answered, the bag waits for them,
-    then names what is still missing."""
-    now = [0.0]
-    recorder, commands, states = recorder_after_three_steps(tmp_path / "answered", now)
-    recorder.on_message("/millbot/command", commands[0])
-    recorder.on_message("/millbot/controller_state", states[0])
-    recorder.on_message(
-        "/millbot/plant_status", encode_string("{state: finished, step: 2, message: done, answered: 3}")
-    )
-    assert recorder.missing_at_end() == [
-        "/millbot/command (1 of 3 answers)",
-        "/millbot/controller_state (1 of 3 answers)",
-    ]
-    now[0] += 1.0
-    assert not recorder.done
-    recorder.on_message("/millbot/command", commands[1])
-    recorder.on_message("/millbot/controller_state", states[1])
-    now[0] += 3.5
-    assert recorder.done
-    assert recorder.close() == (
-        "finished, but /millbot/command (2 of 3 answers), /millbot/controller_state (2 of 3 answers)"
-        " did not arrive completely"
-    )
-    assert bagio.recover(tmp_path / "answered").metadata[bagio.COMPLETE_KEY] == "false"
+    then names what is still missing; one answer short after the wait is a controller that ended between its sends
+    (recording.ANSWER_SLACK), not a loss."""
+    short = "finished, but /millbot/command (1 of 3 answers), /millbot/controller_state (1 of 3 answers) did not"
+    for delivered, reason in ((1, short), (2, "finished")):
+        now = [0.0]
+        recorder, commands, states = recorder_after_three_steps(tmp_path / f"answered_{delivered}", now)
+        status = "{state: finished, step: 2, message: done, answered: 3}"
+        recorder.on_message("/millbot/plant_status", encode_string(status))
+        recorder.on_message("/millbot/command", commands[0])
+        recorder.on_message("/millbot/controller_state", states[0])
+        assert recorder.missing_at_end() == [
+            "/millbot/command (1 of 3 answers)",
+            "/millbot/controller_state (1 of 3 answers)",
+        ]
+        now[0] += 1.0
+        assert not recorder.done  # drained, but waiting (end_wait_s = 3)
+        for k in range(1, delivered):
+            recorder.on_message("/millbot/command", commands[k])
+            recorder.on_message("/millbot/controller_state", states[k])
+        now[0] += 3.5
+        assert recorder.done and recorder.close().startswith(reason)
+        complete = bagio.recover(tmp_path / f"answered_{delivered}").metadata[bagio.COMPLETE_KEY]
+        assert complete == ("true" if reason == "finished" else "false")
 
 
 def test_at_the_end_the_recorder_waits_for_the_tf_stamps_the_plant_published(tmp_path: Path) -> None:

@@ -21,8 +21,9 @@ STREAM_DEPTH history before the recorder took it), and so is, once the plant fin
 streams (/millbot/command, /millbot/controller_state: one of each per answered state) with fewer distinct stamps
 than the other or than the states the plant's finished status says were ``answered`` (seen in clean-clone
 `make test` runs under load: a recorder stopped for 3 s closed 0.5 s after the plant's end, before the repair came,
-once with all commands but 1,750 of 4,001 controller states, once with 1,473 of each), and so is /tf with fewer
-distinct stamps than the ``tf_stamps`` the plant's finished status reports.
+once with all commands but 1,750 of 4,001 controller states, once with 1,473 of each) by more than ANSWER_SLACK =
+1 (a controller killed between the sends of its last answer), and so is /tf with fewer distinct stamps than the
+``tf_stamps`` the plant's finished status reports.
 
 With ``data_timeout_s`` > 0 the recording also ends when the stamped streams have started and then nothing
 at all has arrived for that long while the plant has not reported its end (the plant is gone): stop
@@ -53,6 +54,10 @@ from millbot_common.plan_info import PlanInfo
 from .bag_writer import BagWriter
 
 END_STATES = ("finished", "fault", "stopped")  # the plant's end states on /millbot/plant_status
+# A bag short of one answer on a controller stream after the wait is still complete: a controller that ends (is
+# killed) between its sends of one answer (command, then state; to the plant, then to the recorder) never sends the
+# rest, and the plant steps on in realtime mode. Two or more short is a loss.
+ANSWER_SLACK = 1
 PLAN_TOPICS = (
     Topic.TRAJECTORY,
     Topic.TOOL_PATH,
@@ -179,11 +184,12 @@ class Recorder:
                 missing.append(f"{topic} ({count} of {self.expected_chunks} chunks)")
         return missing
 
-    def missing_at_end(self) -> list[str]:
+    def missing_at_end(self, answer_slack: int = 0) -> list[str]:
         """Plan topics not recorded yet, and plant streams that lack steps: newest stamp older than the newest seen,
         or, once the plant finished, fewer distinct stamps than its steps 0..step (a sample lost on the way); then
-        /tf with fewer distinct stamps than the plant published, a controller stream with fewer distinct stamps than
-        the other or than the states the plant says were answered (one command and one state per answer)."""
+        /tf with fewer distinct stamps than the plant published, a controller stream with more than ``answer_slack``
+        distinct stamps fewer than the other or than the states the plant says were answered (one command and one
+        state per answer)."""
         finished = (self.end_state or {}).get("state") == "finished"
         steps = (self.end_state or {}).get("step")
         lacking = []
@@ -200,7 +206,11 @@ class Recorder:
         answered = (self.end_state or {}).get("answered")
         most = max(*answers.values(), answered if isinstance(answered, int) else 0)
         if finished:
-            lacking += [f"{topic} ({count} of {most} answers)" for topic, count in answers.items() if count < most]
+            lacking += [
+                f"{topic} ({count} of {most} answers)"
+                for topic, count in answers.items()
+                if count < most - answer_slack
+            ]
         return self.plan_missing() + lacking
 
     def close(self) -> str:
@@ -210,7 +220,7 @@ class Recorder:
         reason = {"finished": "finished", "fault": f"fault: {(self.end_state or {}).get('message', '')}"}.get(
             state, f"no data for {self.data_timeout_s:g} s (plant gone?)" if self.silent else "stopped"
         )
-        missing = self.missing_at_end() if self.end_wait_s > 0 and state == "finished" else []
+        missing = self.missing_at_end(ANSWER_SLACK) if self.end_wait_s > 0 and state == "finished" else []
         if missing:
             reason = f"finished, but {', '.join(missing)} did not arrive completely"
         self.writer.close(complete=state == "finished" and not missing, stop_reason=reason)
