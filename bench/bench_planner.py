@@ -7,20 +7,22 @@ the seed-000 cutting data (spindle speed, Z, S_z) through the scenario's preset,
 plan_run looks them up: tool path (load_toolpath), time law (plan_time_law; of which the run geometry,
 path_geometry.build_runs), tool spin (fix_tool_heading), IK alone (solve_joint_trajectory) and the rest of plan_run
 (plan_info). Then the message building stage (``build_messages``): the planner node's serialized /millbot/trajectory
-and /millbot/tool_path chunks (``chunk_waypoints`` waypoints each, from the arrays). End to end = plan_run + message
-building. Every rate is
-waypoints (plan samples) per second of that stage; medians over repeated runs.
+and /millbot/tool_path chunks (``chunk_waypoints`` waypoints each, from the arrays, one at a time as the node publishes
+them). End to end = plan_run + message building. Every rate is waypoints (plan samples) per second of that stage;
+medians over repeated runs.
 
 Peak RSS: a child process (this script with ``--rss``) imports everything, plans the pocket once, then builds the
 messages; it reports its resident set after the imports (VmRSS) and the kernel's high-water mark of its resident set
 (VmHWM in /proc/self/status, whole process, imports included) during plan_run and during message building, the
 mark reset before each (5 > /proc/self/clear_refs). (ru_maxrss would not do: a child starts with its parent's.)
-Prints tables; asserts nothing.
+It also prints the messages' total size: the planner node's transient-local DDS histories hold a copy of each, so
+the node's own peak is about the message-building peak plus that. Prints tables; asserts nothing.
 """
 
 from __future__ import annotations
 
 import importlib
+import itertools
 import json
 import subprocess
 import sys
@@ -74,12 +76,15 @@ def pocket_values(duration: float = 0.0) -> dict[str, Any]:
 # message building hook: what turns a planned run into messages (timed as its own stage)
 
 
-def build_messages(planned: PlannedRun) -> list[bytes]:
-    """The planner node's messages: /millbot/trajectory and /millbot/tool_path chunks (``chunk_waypoints`` each)."""
+def build_messages(planned: PlannedRun) -> int:
+    """The planner node's messages: /millbot/trajectory and /millbot/tool_path chunks (``chunk_waypoints`` each), built
+    one at a time as the node publishes them; returns their total size in bytes (what the node's transient-local DDS
+    histories then hold)."""
     from millbot_planner.planner_node import tool_path_messages, trajectory_messages
 
     waypoints = planned.info.chunk_waypoints
-    return trajectory_messages(planned, waypoints) + tool_path_messages(planned, waypoints)
+    messages = itertools.chain(trajectory_messages(planned, waypoints), tool_path_messages(planned, waypoints))
+    return sum(len(message) for message in messages)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -127,7 +132,7 @@ def rss_main(duration: float) -> None:
     planned = plan_run(robot, values)
     result["plan_run"] = _rss_mb("VmHWM")
     _reset_peak()
-    build_messages(planned)
+    result["message_mb"] = build_messages(planned) / 2**20
     result["messages"] = _rss_mb("VmHWM")
     json.dump(result, sys.stdout)
 
@@ -183,7 +188,8 @@ def main() -> int:
             [
                 ("after the imports (VmRSS)", rss["imports"]),
                 ("peak during plan_run (VmHWM)", rss["plan_run"]),
-                ("peak during message building (VmHWM)", rss["messages"]),
+                ("peak during message building, one message at a time (VmHWM)", rss["messages"]),
+                ("the messages' total size (the planner node's DDS histories hold it)", rss["message_mb"]),
             ],
         )
     rate = count / total

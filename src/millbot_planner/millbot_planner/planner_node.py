@@ -6,12 +6,15 @@ consecutive chunks share their boundary waypoint), the planned tool poses in the
 (nav_msgs/Path, the same chunks), the workpiece on /millbot/scene (visualization_msgs/MarkerArray, scene.py) and
 /millbot/plan_info (YAML: ``trajectory_chunks`` says how many chunks
 there are). All reliable + transient local (the chunked topics keep PLAN_DEPTH messages), so late joiners get
-every chunk. The messages are serialized from the arrays (millbot_common.messages) and published as bytes.
+every chunk. The messages are serialized from the arrays (millbot_common.messages) and published as bytes, one
+chunk at a time (the node never holds a second copy of the plan's messages beside its DDS history).
 A planning failure (unreachable point, singularity, joint limit, branch jump, bad file or parameter) is logged
 with the path point or parameter it concerns and the node exits with code 2 without publishing anything.
 """
 
 from __future__ import annotations
+
+from collections.abc import Iterator
 
 import numpy as np
 from nav_msgs.msg import Path
@@ -28,23 +31,20 @@ from millbot_dynamics.model import load_robot
 from .planner_config import PLANNER_SCHEMA, PlannedRun, plan_run
 
 
-def trajectory_messages(planned: PlannedRun, waypoints: int) -> list[bytes]:
-    """Serialized trajectory_msgs/JointTrajectory chunks of the planned joint motion."""
-    return [
-        encode_trajectory(chunk.joint_names, chunk.t, chunk.q, chunk.qd, chunk.qdd, frame_id="base")
-        for chunk in planned.trajectory.chunks(waypoints)
-    ]
+def trajectory_messages(planned: PlannedRun, waypoints: int) -> Iterator[bytes]:
+    """Serialized trajectory_msgs/JointTrajectory chunks of the planned joint motion, one at a time."""
+    for chunk in planned.trajectory.chunks(waypoints):
+        yield encode_trajectory(chunk.joint_names, chunk.t, chunk.q, chunk.qd, chunk.qdd, frame_id="base")
 
 
-def tool_path_messages(planned: PlannedRun, waypoints: int) -> list[bytes]:
-    """Serialized nav_msgs/Path chunks of the planned tool poses in the jig frame, stamped with the planned time."""
+def tool_path_messages(planned: PlannedRun, waypoints: int) -> Iterator[bytes]:
+    """Serialized nav_msgs/Path chunks of the planned tool poses in the jig frame, stamped with the planned time, one
+    at a time."""
     plan = planned.plan
-    quaternions = Rotation.from_matrix(plan.rotation).as_quat()  # (x, y, z, w)
     stamps = seconds_to_ns(plan.t)
-    return [
-        encode_path(stamps[a:b], plan.position[a:b], quaternions[a:b], "jig")
-        for a, b in chunk_bounds(len(plan.t), waypoints)
-    ]
+    for a, b in chunk_bounds(len(plan.t), waypoints):
+        quaternions = Rotation.from_matrix(plan.rotation[a:b]).as_quat()  # (x, y, z, w)
+        yield encode_path(stamps[a:b], plan.position[a:b], quaternions, "jig")
 
 
 class PlannerNode(Node):
