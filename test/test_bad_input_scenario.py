@@ -153,7 +153,7 @@ def test_nodes_stop_at_start_on_a_bad_parameter_file(ros_graph: RosGraph, tmp_pa
         params = write_params_file(tmp_path / case / f"{node}.yaml", node, values)
         started[case] = ros_graph.start(case, node_command(node, params))
     for case, process in started.items():
-        code = process.wait(timeout=60)
+        code = process.wait(timeout=180)  # all started at once on 2 cores
         output = process.output()
         assert code == 2, f"{case}: exit {code}\n{output}"
         assert re.search(BAD_PARAMETER_FILES[case][2], output), f"{case}:\n{output}"

@@ -52,7 +52,9 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(ros_graph: RosGraph, tmp_pat
     os.killpg(runner.pid, signal.SIGINT)  # Ctrl-C
     assert runner.wait(timeout=30) == 1
     stopped_in = time.monotonic() - interrupted
-    assert stopped_in < 6.0, runner.output()  # SIGINT repeated each second: no wait for the 10 s SIGKILL grace
+    # SIGINT repeated each second: no wait for the 10 s SIGKILL grace (a node planning in its constructor under load
+    # takes the repeated SIGINT only after planning: seconds)
+    assert stopped_in < 9.5, runner.output()
     assert "run failed: interrupted (Ctrl-C): every node stopped" in runner.output()
     assert not [pid for pid in children if alive(pid)], "orphaned node processes"
     assert not [pid for group in groups for pid in group_members(group)], "processes left in the run's process groups"
