@@ -119,7 +119,7 @@ def test_a_running_graph_publishes_tf_that_rclpy_receives_as_tf2_msgs(bags):
     by_topic = {topic: [line for line in lines if line.get("topic") == topic] for topic in ("/tf", "/tf_static")}
     published = np.round(read_run(bags[0]).tf.t * 1e9).astype(np.int64).tolist()
     received = [line["stamp_ns"] for line in by_topic["/tf"]]
-    assert len(published) == int(DURATION * 50) + 1 and len(received) >= len(published) // 2
+    assert len(published) == int(DURATION * 50) + 1 and received  # discovery may match it any time during the run
     assert received == published[-len(received) :] and len(by_topic["/tf_static"]) == 1
     assert {line["type"] for line in lines if "type" in line} == {"tf2_msgs/msg/TFMessage"}
     tree = FrameTree(load_robot("robot8"))
