@@ -113,11 +113,13 @@ def bad_commands(node: Node, out_of_order_at: int) -> None:
             10,
             f"the state after {answered[-1]} ns",
         )
+
+    def distinct_states() -> int:
+        return len({ns_from_stamp(s.header.stamp) for s in states})
+
     # the executor takes one message per subscription at a time: states still queued behind the finished status
-    spin_until(
-        lambda: len({ns_from_stamp(s.header.stamp) for s in states}) >= statuses[-1]["step"] + 1, 10, "the last states"
-    )
-    emit(final=statuses[-1], answered=len(answered), states=len({ns_from_stamp(s.header.stamp) for s in states}))
+    spin_until(lambda: distinct_states() >= statuses[-1]["step"] + 1, 10, "the last states")
+    emit(final=statuses[-1], answered=len(answered), states=distinct_states())
 
 
 def bad_chunks(node: Node) -> None:
