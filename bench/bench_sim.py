@@ -8,8 +8,9 @@ run's plan); the first run with its planning and one `millbot sim` command (proc
 stepping, bag) are shown beside it.
 
 Time split: one more set of runs with perf_counter timers wrapped around the cores' methods that the loop
-calls (ControllerRun.compute: trajectory sample, law, τ_d, controller-state block; PlantRun.step: RK4
-(4 ABA forward-dynamics calls), and Plant._load: the cutting wrench and Q_cut = Jᵀ W);
+calls (ControllerRun.compute: trajectory sample, law, τ_d, controller-state block; PlantRun.step: the compiled
+step of millbot_dynamics.articulated (RK4 of 4 ABA calls, Q_cut = J_relᵀ W at the end), and Plant._wrench: the
+cutting wrench of the plan's schedule, the cutting model and the disturbance);
 bookkeeping is the rest of the loop (storing the series, progress). The timers' own overhead shows as the
 instrumented loop's excess over the uninstrumented median. Prints tables; asserts nothing.
 """
@@ -78,7 +79,7 @@ def instrumented(scenario):
         for owner, attribute, label in (
             (ControllerRun, "compute", "controller"),
             (PlantRun, "step", "plant"),
-            (Plant, "_load", "cutting"),
+            (Plant, "_wrench", "cutting"),
         ):
             stack.enter_context(timers.wrap(owner, attribute, label))
         result = simulate(scenario)
@@ -164,8 +165,8 @@ def main() -> int:
     controller, plant_step, cutting = part("controller"), part("plant"), part("cutting")
     rows = [
         ("controller compute (ControllerRun.compute)", controller),
-        ("plant step without cutting load (RK4)", plant_step - cutting),
-        ("cutting load (Plant._load: wrench, Q_cut = Jᵀ W)", cutting),
+        ("plant step without the wrench (compiled RK4 + Q_cut)", plant_step - cutting),
+        ("cutting wrench (Plant._wrench: schedule, model, noise)", cutting),
         ("bookkeeping (rest of the loop)", loop - controller - plant_step),
     ]
     print_table(

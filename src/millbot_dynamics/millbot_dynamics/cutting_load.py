@@ -29,6 +29,7 @@ from millbot_common.units import MM
 from millbot_cutting import Coefficients, Cut, cutting_wrench
 from millbot_cutting.tools import Tool
 
+from .articulated import ChainArrays, generalized_force_of_tool_wrench
 from .model import RobotModel
 
 
@@ -133,6 +134,9 @@ class CuttingLoad:
     setup: CuttingSetup
     _cuts: dict[tuple[float | None, float], Cut] = field(default_factory=dict, repr=False)  # Cut per (v_f, Ω) piece
 
+    def __post_init__(self) -> None:
+        self._chain = ChainArrays.of_robot(self.robot)
+
     def tool_wrench(self, t: float) -> np.ndarray:
         """[F; M] the workpiece exerts on the tool, in frame E, at time t (seed 000 Eqs. 21–26); Mx = My = 0.
 
@@ -164,13 +168,15 @@ class CuttingLoad:
         )  # drop v_f ↔ S_z rounding
         return replace(self.setup.cut, feed_per_tooth=per_tooth)
 
+    def disturbed_wrench(self, t: float, disturbance: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+        """The tool-frame wrench at t passed through ``disturbance`` (a function of time only, like the wrench)."""
+        wrench_tool = self.tool_wrench(t)
+        return wrench_tool if disturbance is None else disturbance(wrench_tool)
+
     def evaluate(
         self, t: float, q: np.ndarray, disturbance: Callable[[np.ndarray], np.ndarray] | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(Q_cut, W_E): generalized cutting force (seed 000 Eq. 20) and the (disturbed) tool-frame wrench."""
-        wrench_tool = self.tool_wrench(t)
-        if not wrench_tool.any() and disturbance is None:
-            return np.zeros(self.robot.n_joints), wrench_tool
-        if disturbance is not None:
-            wrench_tool = disturbance(wrench_tool)
-        return self.robot.generalized_force_of_tool_wrench(q, wrench_tool), wrench_tool
+        """(Q_cut, W_E): generalized cutting force (seed 000 Eq. 20) and the (disturbed) tool-frame wrench, by the
+        compiled kernel the plant steps with (so an exact prediction equals the plant's load bit for bit)."""
+        wrench_tool = self.disturbed_wrench(t, disturbance)
+        return generalized_force_of_tool_wrench(self._chain, q, wrench_tool), wrench_tool

@@ -12,10 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from millbot_cutting.disturbance import Disturbance
 
+from .articulated import ChainArrays, generalized_force_of_tool_wrench, plant_step
 from .cutting_load import CuttingLoad
 from .model import RobotModel
 
@@ -79,22 +79,25 @@ class Plant:
         if settings.torque_limit is not None and len(settings.torque_limit) != n:
             raise ValueError(f"plant.torque_limit must have {n} entries, got {len(settings.torque_limit)}")
         self._limit = None if settings.torque_limit is None else np.asarray(settings.torque_limit, float)
+        self._chain = ChainArrays.of_robot(robot)  # the compiled kernels' copy of the model
         self.state = PlantState(0, 0.0, robot.home, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(6))
         self.feed_hold = False  # True: the feed is stopped (a safe reaction), so is the chip: no cutting load
 
     def reset(self, q: np.ndarray, qd: np.ndarray) -> PlantState:
         """Start from (q, q̇) at t = 0 (step 0)."""
         q, qd = np.array(q, float), np.array(qd, float)
-        self.state = PlantState(0, 0.0, q, qd, np.zeros(self.robot.n_joints), *self._load(0.0, q))
+        wrench = self._wrench(0.0)
+        load = generalized_force_of_tool_wrench(self._chain, q, wrench)
+        self.state = PlantState(0, 0.0, q, qd, np.zeros(self.robot.n_joints), load, wrench)
         return self.state
 
-    def _load(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(Q_cut, W_E) at time t and configuration q, disturbed."""
+    def _wrench(self, t: float) -> np.ndarray:
+        """W_E at time t, disturbed: a function of time only (the plan's spindle and feed), zero without cutting."""
         if self.cutting is None or self.feed_hold:
-            return np.zeros(self.robot.n_joints), np.zeros(6)
+            return np.zeros(6)
         if self.disturbance is None:
-            return self.cutting.evaluate(t, q)
-        return self.cutting.evaluate(t, q, lambda wrench: self.disturbance.apply(wrench, t))
+            return self.cutting.disturbed_wrench(t)
+        return self.cutting.disturbed_wrench(t, lambda wrench: self.disturbance.apply(wrench, t))
 
     def step(self, torque: np.ndarray) -> PlantState:
         """Advance one control period with τ held constant (ZOH) and return the new state."""
@@ -104,25 +107,11 @@ class Plant:
             raise ValueError(f"torque must be {n} finite values, got {torque!r}")
         if self._limit is not None:
             torque = np.clip(torque, -self._limit, self._limit)
-        state = self.state
-        q, qd, t = state.q, state.qd, state.t  # never written in place: every stage makes new arrays
-        h = self.settings.period / self.settings.substeps
-        half, h2_4, h2_2, h2_6, h_6 = h / 2, h * h / 4, h * h / 2, h * h / 6, h / 6
-        model, data, aba = self.robot.model, self.robot.data, pin.aba  # q̈ = M⁻¹(τ + Q_cut − C q̇ − G), Eq. 18
-        load, wrench = state.generalized_force, state.tool_wrench
-        for sub in range(self.settings.substeps):
-            if sub > 0:
-                load, wrench = self._load(t, q)
-            drive = torque + load
-            a1 = aba(model, data, q, qd, drive).copy()  # .copy(): ABA returns its workspace's q̈
-            q_mid = q + half * qd
-            a2 = aba(model, data, q_mid, qd + half * a1, drive).copy()
-            a3 = aba(model, data, q_mid + h2_4 * a1, qd + half * a2, drive).copy()
-            a4 = aba(model, data, q + h * qd + h2_2 * a2, qd + h * a3, drive).copy()
-            q = q + h * qd + h2_6 * (a1 + a2 + a3)
-            qd = qd + h_6 * (a1 + 2 * a2 + 2 * a3 + a4)
-            t = state.t + (sub + 1) * h
+        state, substeps = self.state, self.settings.substeps
+        h = self.settings.period / substeps
         step = state.step + 1
         t = step * self.settings.period_ns / 1e9  # the very time of the stamp on the wire
-        self.state = PlantState(step, t, q, qd, torque, *self._load(t, q))
+        wrenches = np.array([self._wrench(state.t + sub * h) for sub in range(1, substeps)] + [self._wrench(t)])
+        q, qd, load = plant_step(self._chain, state.q, state.qd, torque, state.generalized_force, h, wrenches)
+        self.state = PlantState(step, t, q, qd, torque, load, wrenches[-1])
         return self.state
