@@ -132,10 +132,15 @@ class CuttingModel:
         return out
 
     def force_at(self, spindle_angle: float) -> np.ndarray:
-        """(4,) Fx, Fy, Fz, Mz at one spindle angle (the plant's path), Eqs. 21-23."""
+        """(4,) Fx, Fy, Fz, Mz at one spindle angle, Eqs. 21-23."""
         out = np.empty((1, 4))
         _element_forces(np.array([spindle_angle], dtype=float), self.offsets, self.entry, self.exit, self.weights, out)
         return out[0]
+
+    def wrench_at(self, spindle_angle: float) -> np.ndarray:
+        """(6,) [Fx, Fy, Fz, 0, 0, Mz] in E at one spindle angle (the plant's path, seed 000 Eq. 13; Mx = My = 0)."""
+        fx, fy, fz, mz = self.force_at(spindle_angle)
+        return np.array([fx, fy, fz, 0.0, 0.0, mz])
 
 
 @functools.lru_cache(maxsize=64)
@@ -159,9 +164,4 @@ def cutting_wrench(tool: Tool, coefficients: Coefficients, cut: Cut, spindle_ang
 
     Mx = My = 0: seed 000 §6 and seed 004 §V ignore the small tilting moments of the cutting forces.
     """
-    wrench = np.zeros(6)
-    if engaged:
-        force = tool_forces_at(tool, coefficients, cut, spindle_angle)
-        wrench[:3] = force[:3]
-        wrench[5] = force[3]
-    return wrench
+    return cutting_model(tool, coefficients, cut).wrench_at(spindle_angle) if engaged else np.zeros(6)

@@ -26,7 +26,7 @@ import numpy as np
 
 from millbot_common.plan_info import PlanInfo
 from millbot_common.units import MM
-from millbot_cutting import Coefficients, Cut, cutting_wrench
+from millbot_cutting import Coefficients, Cut, CuttingModel, cutting_model
 from millbot_cutting.tools import Tool
 
 from .articulated import ChainArrays, generalized_force_of_tool_wrench
@@ -132,7 +132,7 @@ class CuttingLoad:
 
     robot: RobotModel
     setup: CuttingSetup
-    _cuts: dict[tuple[float | None, float], Cut] = field(default_factory=dict, repr=False)  # Cut per (v_f, Ω) piece
+    _models: dict[tuple[float | None, float], CuttingModel] = field(default_factory=dict, repr=False)  # per (v_f, Ω)
 
     def __post_init__(self) -> None:
         self._chain = ChainArrays.of_robot(self.robot)
@@ -148,15 +148,16 @@ class CuttingLoad:
             return np.zeros(6)
         angle, speed = schedule.spindle(t)
         key = (schedule.feed_speed(t), speed)
-        cut = self._cuts.get(key)
-        if cut is None:
-            cut = self._cuts[key] = self._cut(*key)
+        model = self._models.get(key)
+        if model is None:
+            model = self._models[key] = cutting_model(setup.tool, setup.coefficients, self._cut(*key))
         psi = schedule.heading(t)
-        wrench = cutting_wrench(setup.tool, setup.coefficients, cut, angle + psi, True)
+        wrench = model.wrench_at(angle + psi)
         if psi:
             c, s = math.cos(psi), math.sin(psi)
-            wrench[[0, 1]] = c * wrench[0] - s * wrench[1], s * wrench[0] + c * wrench[1]
-            wrench[[3, 4]] = c * wrench[3] - s * wrench[4], s * wrench[3] + c * wrench[4]
+            fx, fy, mx, my = wrench[0], wrench[1], wrench[3], wrench[4]
+            wrench[0], wrench[1] = c * fx - s * fy, s * fx + c * fy
+            wrench[3], wrench[4] = c * mx - s * my, s * mx + c * my
         return wrench
 
     def _cut(self, feed: float | None, spindle_speed: float) -> Cut:

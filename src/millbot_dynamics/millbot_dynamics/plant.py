@@ -103,7 +103,7 @@ class Plant:
         """Advance one control period with τ held constant (ZOH) and return the new state."""
         torque = np.asarray(torque, float)
         n = self.robot.n_joints
-        if torque.shape != (n,) or not np.all(np.isfinite(torque)):
+        if torque.shape != (n,) or not np.isfinite(torque).all():
             raise ValueError(f"torque must be {n} finite values, got {torque!r}")
         if self._limit is not None:
             torque = np.clip(torque, -self._limit, self._limit)
