@@ -35,6 +35,7 @@ build: deps $(BUILD_STAMP)
 
 $(BUILD_STAMP): $(REQ_STAMP) $(SRC_FILES) $(shell find config -type f)
 	cd ros2_ws && source ../scripts/env.sh && colcon --log-base log build --symlink-install --base-paths src --event-handlers console_direct- > build.log 2>&1 || { tail -40 build.log; exit 1; }
+	$(ENV) python scripts/compile_kernels.py  # numba's first-call compilation once here, not in every node
 	touch $@
 
 lint: $(REQ_STAMP)  # ruff (pyproject.toml): pycodestyle, pyflakes, import order, lines <= 120; part of `make test`
