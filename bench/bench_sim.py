@@ -12,7 +12,11 @@ calls (ControllerRun.compute: trajectory sample, law, τ_d, controller-state blo
 step of millbot_dynamics.articulated (RK4 of 4 ABA calls, Q_cut = J_relᵀ W at the end), and Plant._wrench: the
 cutting wrench of the plan's schedule, the cutting model and the disturbance);
 bookkeeping is the rest of the loop (storing the series, progress). The timers' own overhead shows as the
-instrumented loop's excess over the uninstrumented median. Prints tables; asserts nothing.
+instrumented loop's excess over the uninstrumented median.
+
+What bounds the step: one more set of runs with timers only around the compiled kernels and the Pinocchio call a
+step makes (``KERNELS``); the rest of the loop is the Python around them (checks, small numpy operations, the
+laws' and the schedule's logic, storing the series). Prints tables; asserts nothing.
 """
 
 from __future__ import annotations
@@ -86,6 +90,33 @@ def instrumented(scenario):
     return result, timers
 
 
+KERNELS = (  # (module, attribute where the cores look it up, label): the compiled and Pinocchio calls of a step
+    ("millbot_dynamics.plant", "plant_step", "plant kernel (articulated.plant_step: RK4 of 4 ABA, Q_cut)"),
+    ("millbot_dynamics.cutting_load", "generalized_force_of_tool_wrench", "Q̂_cut kernel (ID+PD prediction)"),
+    ("millbot_cutting.model", "_element_forces", "cutting model kernel"),
+    ("millbot_fuzzy_ctrl.fuzzy", "_infer", "Mamdani kernel"),
+    ("millbot_dynamics.model", "RobotModel.inverse_dynamics", "RobotModel.inverse_dynamics (pin.rnea)"),
+)
+
+
+def kernels_timed(scenario):
+    """(SimResult, Timers) of one simulate() with the compiled kernels and the Pinocchio call of a step timed."""
+    import importlib
+
+    from millbot_bringup.simulation import simulate
+
+    timers = Timers()
+    with ExitStack() as stack:
+        for module_name, attribute, label in KERNELS:
+            owner = importlib.import_module(module_name)
+            *path, name = attribute.split(".")
+            for part in path:
+                owner = getattr(owner, part)
+            stack.enter_context(timers.wrap(owner, name, label))
+        result = simulate(scenario)
+    return result, timers
+
+
 def main() -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=None, help="simulated seconds per run (default 10, quick 1)")
@@ -109,6 +140,7 @@ def main() -> int:
         first, result = timed(lambda: simulate(scenario))
         loops = [simulate(scenario).wall_time for _ in range(repeats)]  # the first run was the warm-up
         splits = [instrumented(scenario) for _ in range(max(1, repeats // 2))]
+        kernel_runs = [kernels_timed(scenario) for _ in range(max(1, repeats // 2))]
     simulated = result.simulated_time
     steps = len(result.stamps_ns)
     loop_rate = simulated / median(loops)
@@ -176,6 +208,31 @@ def main() -> int:
         + [
             ("loop total (instrumented)", loop / steps * 1e6, "100.0%"),
             ("loop total (uninstrumented median)", median(loops) / steps * 1e6, f"{median(loops) / loop:.1%}"),
+        ],
+    )
+    kernel_loop = median([r.wall_time for r, _ in kernel_runs])
+    kernel_rows = [
+        (
+            label,
+            median([t.seconds[label] for _, t in kernel_runs]) / steps,
+            median([t.calls[label] for _, t in kernel_runs]),
+        )
+        for _, _, label in KERNELS
+    ]
+    compiled = sum(seconds for _, seconds, _ in kernel_rows)
+    print_table(
+        f"What bounds the step: the compiled and Pinocchio calls vs the Python around them ({len(kernel_runs)} runs "
+        "with only these timed; each timer adds ~0.3 µs per call)",
+        ("part", "µs / step", "calls / step", "ABA-equivalents"),
+        [(label, seconds * 1e6, calls / steps, seconds / aba) for label, seconds, calls in kernel_rows if calls]
+        + [
+            ("all compiled and Pinocchio calls", compiled * 1e6, "", compiled / aba),
+            (
+                "Python around them (rest of the loop)",
+                (kernel_loop / steps - compiled) * 1e6,
+                "",
+                (kernel_loop / steps - compiled) / aba,
+            ),
         ],
     )
     for label, name in (

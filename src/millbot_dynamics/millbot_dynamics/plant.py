@@ -111,7 +111,8 @@ class Plant:
         h = self.settings.period / substeps
         step = state.step + 1
         t = step * self.settings.period_ns / 1e9  # the very time of the stamp on the wire
-        wrenches = np.array([self._wrench(state.t + sub * h) for sub in range(1, substeps)] + [self._wrench(t)])
+        ends = [self._wrench(state.t + sub * h) for sub in range(1, substeps)] + [self._wrench(t)]
+        wrenches = ends[0][np.newaxis] if substeps == 1 else np.array(ends)  # (substeps, 6)
         q, qd, load = plant_step(self._chain, state.q, state.qd, torque, state.generalized_force, h, wrenches)
         self.state = PlantState(step, t, q, qd, torque, load, wrenches[-1])
         return self.state

@@ -77,6 +77,9 @@ class JointWaypoints:
             guess = min(max(int((time - self.t[0]) / (self.t[1] - self.t[0]) + 0.5), 0), last)
             if abs(time - self.t[guess]) < 1e-12:
                 return self.q[guess], self.qd[guess], self.qdd[guess]
+        interval = self._interval  # consecutive control steps fall into the interval sampled last
+        if interval and time < interval["t1"] and time - interval["t0"] >= 1e-12:  # what the search below would find
+            return self._hermite(interval["index"], time)
         index = min(max(int(np.searchsorted(self.t, time, side="right")) - 1, 0), last)
         if index == last or time <= self.t[index] or abs(time - self.t[index]) < 1e-12:
             return self.q[index], self.qd[index], self.qdd[index]
@@ -112,7 +115,7 @@ class JointWaypoints:
                     h * h * self.qdd[index + 1],
                 ]
             )
-            interval.update(index=index, t0=float(self.t[index]), h=h, data=data)
+            interval.update(index=index, t0=float(self.t[index]), t1=float(self.t[index + 1]), h=h, data=data)
         h = interval["h"]
         s = (time - interval["t0"]) / h
         s2 = s * s

@@ -93,12 +93,13 @@ _AREA_MOMENT = _area_moment_weights()
 
 
 @numba.njit(cache=True, nogil=True)
-def _infer(x, in_scale, in_offset, take_e, take_de, u_mid, u_step, weights, u, levels):  # pragma: no cover - compiled
-    """u (n,) and clip levels (5, n) of inputs x = [e; ė] (2n,): Eqs. 36-45 (see MamdaniController)."""
+def _infer(e, de, in_scale, in_offset, take_e, take_de, u_mid, u_step, weights, u, levels):  # pragma: no cover
+    """u (n,) and clip levels (5, n) of the inputs e, ė (n,): Eqs. 36-45 (see MamdaniController); compiled."""
     n = u.size
     mu = np.empty(5 * 2 * n)
     for j in range(2 * n):
-        z = np.minimum(np.maximum(x[j] * in_scale[j] + in_offset[j], 0.0), 4.0)  # clamp: shoulders, Eqs. 36, 40
+        x = e[j] if j < n else de[j - n]
+        z = np.minimum(np.maximum(x * in_scale[j] + in_offset[j], 0.0), 4.0)  # clamp: shoulders, Eqs. 36, 40
         for term in range(5):
             mu[term * 2 * n + j] = np.maximum(1.0 - abs(z - term), 0.0)  # triangles, Eqs. 36-40
     for term in range(5):
@@ -246,10 +247,10 @@ class MamdaniController:
 
     def infer(self, e: ArrayLike, de: ArrayLike) -> FuzzyOutput:
         """Adjustment u and the output-term activation levels together (seed 000 Eqs. 43–45, Figs. 17–18)."""
-        x = np.concatenate((self._check("e", e), self._check("de", de)))
         u, levels = np.empty(self.n_joints), np.empty((5, self.n_joints))
         _infer(
-            x,
+            self._check("e", e),
+            self._check("de", de),
             self._in_scale,
             self._in_offset,
             self._take_e,
