@@ -53,6 +53,31 @@ def test_joint_states_decode_like_rosbags_even_when_names_and_frames_change_with
         assert cdr.stamp_nanoseconds(batch.arrays)[k] == k * 1_000_000_000 + 1000 * k
 
 
+def test_the_per_message_decoder_reads_what_rosbags_wrote_and_retemplates_when_the_layout_changes():
+    decoder = cdr.MessageDecoder(messages.JOINT_STATE)
+    for k in range(30):
+        n = 8 if k < 10 or k >= 20 else 6  # 8 joints, then 6, then 8 again
+        names = [f"{'ab'[k % 2]}{i}" for i in range(n)]  # same lengths, other bytes: a skeleton change
+        position, velocity, effort = RNG.normal(size=(3, n))
+        msg = T[messages.JOINT_STATE](
+            header=_header(k, 7 * k, ["", "fuzzy"][k % 2]),
+            name=names,
+            position=position,
+            velocity=velocity,
+            effort=effort,
+        )
+        fields = decoder.decode(bytes(TYPESTORE.serialize_cdr(msg, messages.JOINT_STATE)))
+        for name in ("position", "velocity", "effort"):
+            assert np.array_equal(fields[name], getattr(msg, name))
+        assert int(cdr.stamp_nanoseconds(fields)[0]) == k * 1_000_000_000 + 7 * k
+    raw = bytes(TYPESTORE.serialize_cdr(msg, messages.JOINT_STATE))
+    for bad in (raw[:-3], raw[:20], b"\x01\x00" + raw[2:]):
+        with pytest.raises(cdr.CdrError):
+            decoder.decode(bad)
+    with pytest.raises(cdr.CdrError, match="no vectorised layout"):
+        cdr.MessageDecoder("std_msgs/msg/String")
+
+
 def test_encoders_are_read_back_by_rosbags_deserializer():
     stamps = messages.seconds_to_ns(np.arange(5) * 1e-3 + 12.5)
     position, velocity, effort = RNG.normal(size=(3, 5, 2))

@@ -237,6 +237,37 @@ class MessageEncoder:
         return bytes(self._buffer)
 
 
+class MessageDecoder:
+    """One message of a fixed-layout type at a time (a node's per-step path, the mirror of ``MessageEncoder``).
+
+    The numbers are read-only numpy views into the message's bytes at the offsets of the template of the last
+    layout seen; a message whose length or non-numeric bytes differ (other joint names, another number of joints)
+    is templated afresh, and a malformed one raises CdrError. rclpy's deserialization of an 8-joint JointState into
+    its message class, with q and q̇ as arrays, costs ~20-36 µs here; this ~2-3 µs.
+    """
+
+    def __init__(self, msgtype: str) -> None:
+        if msgtype not in ROW_LAYOUTS:
+            raise CdrError(f"no vectorised layout for message type {msgtype}")
+        self.msgtype = msgtype
+        self._template: Template | None = None
+        self._skeleton_spans: tuple[tuple[int, int], ...] = ()
+
+    def decode(self, raw: bytes) -> dict[str, np.ndarray]:
+        """The numeric fields of one serialized message, each of shape (count,)."""
+        template = self._template
+        if (
+            template is None
+            or len(raw) != template.size
+            or any(raw[a:b] != template.skeleton[a:b] for a, b in self._skeleton_spans)
+        ):
+            template = self._template = template_of(self.msgtype, raw)
+            numeric = sorted((f.offset, f.offset + f.nbytes) for f in template.fields.values())
+            edges = [0, *(edge for span in numeric for edge in span), template.size]
+            self._skeleton_spans = tuple((a, b) for a, b in zip(edges[::2], edges[1::2]) if b > a)
+        return {name: np.frombuffer(raw, f.dtype, f.count, f.offset) for name, f in template.fields.items()}
+
+
 def _gather(rows: np.ndarray, template: Template) -> dict[str, np.ndarray]:
     """Numbers of every row (rows: (N, template.size) uint8) as arrays of shape (N, count)."""
     out = {}

@@ -352,6 +352,32 @@ def stamp_fields(stamp_ns: int, name: str = "stamp") -> dict[str, int]:
     return {f"{name}_sec": stamp_ns // NANOSECONDS, f"{name}_nanosec": stamp_ns % NANOSECONDS}
 
 
+@dataclass(frozen=True)
+class JointStateNumbers:
+    """The numbers of one JointState message: stamp [ns], position, velocity, effort (arrays of their own)."""
+
+    stamp_ns: int
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+class JointStateReader:
+    """Serialized JointStates (a raw subscription's bytes) → their numbers, one message at a time (cdr.MessageDecoder):
+    the nodes' per-step path for /joint_states and /millbot/command, without rclpy's message objects."""
+
+    def __init__(self) -> None:
+        self._decoder = cdr.MessageDecoder(JOINT_STATE)
+
+    def read(self, raw: bytes) -> JointStateNumbers:
+        """The numbers of one message; raises cdr.CdrError if it is malformed."""
+        fields = self._decoder.decode(raw)
+        stamp_ns = int(fields["stamp_sec"][0]) * NANOSECONDS + int(fields["stamp_nanosec"][0])
+        return JointStateNumbers(  # copies: writable arrays (numba compiles read-only ones as another type)
+            stamp_ns, fields["position"].copy(), fields["velocity"].copy(), fields["effort"].copy()
+        )
+
+
 class PlantStepMessages:
     """The plant's four stream messages of one step, serialized from templates (cdr.MessageEncoder): /joint_states,
     /clock, /millbot/cutting_wrench (frame ``tool``), /millbot/generalized_force; the bytes the series encoders

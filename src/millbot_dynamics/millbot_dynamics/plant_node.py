@@ -44,13 +44,19 @@ from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
-from millbot_common.messages import PLANT_STREAMS, PlantStepMessages, Topic, TransformMessages, encode_static_transforms
+from millbot_common.messages import (
+    PLANT_STREAMS,
+    JointStateReader,
+    PlantStepMessages,
+    Topic,
+    TransformMessages,
+    encode_static_transforms,
+)
 from millbot_common.parameters import Schema
 from millbot_common.plan_info import PlanInfo
 from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
     given_parameters,
-    ns_from_stamp,
     publisher,
     recorders_subscribed,
     run,
@@ -88,6 +94,7 @@ class PlantNode(Node):
         self.timing = {"state": [], "command": []} if self.values["latency_log"] else None
         self.progress_steps = max(int(round(PROGRESS_PERIOD * self.values["control_rate"])), 1)
         self.step_messages = PlantStepMessages(self.robot.joint_names)  # serialized once per step, published as bytes
+        self.command_reader = JointStateReader()  # /millbot/command decoded from its bytes (a raw subscription)
         self.pub_state = publisher(self, JointState, Topic.JOINT_STATES)
         self.pub_clock = publisher(self, Clock, Topic.CLOCK)
         self.pub_wrench = publisher(self, WrenchStamped, Topic.CUTTING_WRENCH)
@@ -103,7 +110,7 @@ class PlantNode(Node):
         )
         subscription(self, JointTrajectoryMsg, Topic.TRAJECTORY, self.on_trajectory, raw=True)
         subscription(self, String, Topic.PLAN_INFO, self.on_plan_info)
-        subscription(self, JointState, Topic.COMMAND, self.on_command)
+        subscription(self, JointState, Topic.COMMAND, self.on_command, raw=True)
         self.create_timer(0.05, self.on_watchdog)  # the node keeps its timers
         self.status("waiting", "waiting for the plan")
 
@@ -207,13 +214,16 @@ class PlantNode(Node):
             self.timing["state"].append((stamp_ns, time.monotonic_ns()))
 
     # --- commands ---------------------------------------------------------------------------------------
-    def on_command(self, message: JointState) -> None:
+    def on_command(self, raw: bytes) -> None:
         if self.run is None or self.done:
             return
-        stamp_ns = ns_from_stamp(message.header.stamp)
-        verdict = self.supervisor.receive(
-            np.asarray(message.effort, float), stamp_ns, self.run.time_ns(self.run.state.step)
-        )
+        try:
+            command = self.command_reader.read(raw)
+        except CdrError as exc:
+            self.get_logger().warn(f"ignored a malformed {Topic.COMMAND} message: {exc}")
+            return
+        stamp_ns = command.stamp_ns
+        verdict = self.supervisor.receive(command.effort, stamp_ns, self.run.time_ns(self.run.state.step))
         if verdict.warning is not None:
             self.get_logger().warn(verdict.warning)
         if not verdict.accepted:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
 import yaml
 from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -31,12 +30,11 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
-from millbot_common.messages import ControllerStepMessages, Topic
+from millbot_common.messages import ControllerStepMessages, JointStateReader, Topic
 from millbot_common.parameters import Parameter, ParameterError, non_negative, positive
 from millbot_common.plan_info import PlanInfo
 from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
-    ns_from_stamp,
     params_file_lines,
     publisher,
     read_parameters,
@@ -90,7 +88,8 @@ class ControllerNode(Node):
         self.exit_code, self.finished = 0, False
         self.run: ControllerRun | None = None
         self.trajectory = StreamedTrajectory(self.robot.joint_names)
-        self.waiting_state: JointStateMsg | None = None  # a state beyond the waypoints received so far
+        self.waiting_state: bytes | None = None  # a state beyond the waypoints received so far
+        self.state_reader = JointStateReader()
         self.plan_info: PlanInfo | None = None
         self.pending_config = None
         self.last_stamp: int | None = None
@@ -105,7 +104,7 @@ class ControllerNode(Node):
         subscription(self, JointTrajectoryMsg, Topic.TRAJECTORY, self.on_trajectory, raw=True)
         subscription(self, String, Topic.PLAN_INFO, self.on_plan_info)
         subscription(self, String, Topic.PLANT_STATUS, self.on_plant_status)
-        subscription(self, JointStateMsg, Topic.JOINT_STATES, self.on_state)
+        subscription(self, JointStateMsg, Topic.JOINT_STATES, self.on_state, raw=True)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.create_timer(0.2, self.on_watchdog)
         self.get_logger().info(f"law {self.config.kind} on {self.values['robot']} ({self.robot.n_joints} joints)")
@@ -135,7 +134,7 @@ class ControllerNode(Node):
             return
         self.try_start()
         if self.waiting_state is not None and self.trajectory.covers(
-            ns_from_stamp(self.waiting_state.header.stamp) / 1e9
+            self.state_reader.read(self.waiting_state).stamp_ns / 1e9
         ):
             state, self.waiting_state = self.waiting_state, None
             self.on_state(state)
@@ -162,24 +161,29 @@ class ControllerNode(Node):
             self.run = ControllerRun(self.robot, self.config, self.trajectory, self.values, self.plan_info)
 
     # --- control ----------------------------------------------------------------------------------------
-    def on_state(self, message: JointStateMsg) -> None:
+    def on_state(self, raw: bytes) -> None:
         if self.run is None:
             return
         self.last_state_time = time.monotonic()
-        stamp = ns_from_stamp(message.header.stamp)
+        try:
+            state = self.state_reader.read(raw)
+        except CdrError as exc:
+            self.get_logger().warn(f"ignored a malformed {Topic.JOINT_STATES} message: {exc}")
+            return
+        stamp = state.stamp_ns
         if stamp == self.last_stamp and self.cached is not None:
             self.pub_command.publish(self.cached[0])
             self.pub_state.publish(self.cached[1])
             return
         if not self.trajectory.covers(stamp / 1e9):
-            self.waiting_state = message  # answered when the chunk that covers it arrives
+            self.waiting_state = raw  # answered when the chunk that covers it arrives
             return
         if not self.recorders_ready:
             if not recorders_subscribed(self, COMMAND_TOPICS, self.values["wait_for_recorders"]):
                 return  # not answered yet: the plant re-sends the state of step 0
             self.recorders_ready = True
             self.get_logger().info(f"{self.values['wait_for_recorders']} recorder(s) subscribed: answering the states")
-        q, qd = np.asarray(message.position, float), np.asarray(message.velocity, float)
+        q, qd = state.position, state.velocity
         if q.shape != (self.robot.n_joints,) or qd.shape != q.shape:
             self.get_logger().warn(f"ignored a state with {q.size} positions (expected {self.robot.n_joints})")
             return
