@@ -26,7 +26,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
-from millbot_common.messages import NANOSECONDS, TOPIC_BY_NAME
+from millbot_common.cdr import CdrError
+from millbot_common.messages import NANOSECONDS, TOPIC_BY_NAME, JointStateNumbers, JointStateReader
 from millbot_common.parameters import Parameter, ParameterError, Schema, Source, at_least, read_parameters_file
 
 WAIT_FOR_RECORDERS = Parameter(
@@ -64,6 +65,15 @@ def subscription(
 def stamp_from_ns(nanoseconds: int) -> Time:
     """builtin_interfaces/Time of an integer number of nanoseconds (exact)."""
     return Time(sec=nanoseconds // NANOSECONDS, nanosec=nanoseconds % NANOSECONDS)
+
+
+def read_joint_state(node: Node, reader: JointStateReader, raw: bytes, topic: str) -> JointStateNumbers | None:
+    """The numbers of a raw JointState of ``topic``, or None after a warning naming the topic if it is malformed."""
+    try:
+        return reader.read(raw)
+    except CdrError as exc:
+        node.get_logger().warn(f"ignored a malformed {topic} message: {exc}")
+        return None
 
 
 def ns_from_stamp(stamp: Time) -> int:

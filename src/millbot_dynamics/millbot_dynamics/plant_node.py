@@ -58,6 +58,7 @@ from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
     given_parameters,
     publisher,
+    read_joint_state,
     recorders_subscribed,
     run,
     subscription,
@@ -217,10 +218,8 @@ class PlantNode(Node):
     def on_command(self, raw: bytes) -> None:
         if self.run is None or self.done:
             return
-        try:
-            command = self.command_reader.read(raw)
-        except CdrError as exc:
-            self.get_logger().warn(f"ignored a malformed {Topic.COMMAND} message: {exc}")
+        command = read_joint_state(self, self.command_reader, raw, Topic.COMMAND)
+        if command is None:
             return
         stamp_ns = command.stamp_ns
         verdict = self.supervisor.receive(command.effort, stamp_ns, self.run.time_ns(self.run.state.step))

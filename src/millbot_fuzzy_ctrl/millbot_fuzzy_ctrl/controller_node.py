@@ -37,6 +37,7 @@ from millbot_common.ros_support import (
     WAIT_FOR_RECORDERS,
     params_file_lines,
     publisher,
+    read_joint_state,
     read_parameters,
     recorders_subscribed,
     run,
@@ -165,10 +166,8 @@ class ControllerNode(Node):
         if self.run is None:
             return
         self.last_state_time = time.monotonic()
-        try:
-            state = self.state_reader.read(raw)
-        except CdrError as exc:
-            self.get_logger().warn(f"ignored a malformed {Topic.JOINT_STATES} message: {exc}")
+        state = read_joint_state(self, self.state_reader, raw, Topic.JOINT_STATES)
+        if state is None:
             return
         stamp = state.stamp_ns
         if stamp == self.last_stamp and self.cached is not None:
