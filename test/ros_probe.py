@@ -65,6 +65,9 @@ def listen(node: Node, topics: list[str]) -> None:
         rclpy.spin_once(node, timeout_sec=0.1)
 
 
+MALFORMED_COMMAND = b"\x00\x01\x00\x00\x07\x00"  # CDR header + 2 bytes (4 on the wire): a JointState stamp needs 8
+
+
 def bad_commands(node: Node, out_of_order_at: int) -> None:
     states: list[JointState] = []
     statuses: list[dict] = []
@@ -87,6 +90,7 @@ def bad_commands(node: Node, out_of_order_at: int) -> None:
 
     spin_until(lambda: states and commands.get_subscription_count() > 0, 60, "the state of step 0")
     n = len(states[0].name)
+    commands.publish(MALFORMED_COMMAND)  # not CDR of a JointState: a warning, not a command
     for stamp_ns, effort in (
         (0, [0.0] * (n - 1)),
         (0, [math.nan] + [0.0] * (n - 1)),

@@ -1,6 +1,7 @@
 """Bad commands on the wire, published to a running plant by a test process (ros_probe.py) acting as controller.
 
-For the state of step 0 the probe sends a command with 7 efforts for 8 joints, one with a NaN, one with an
+For the state of step 0 the probe sends bytes that are no JointState (ignored with a warning naming the topic),
+then a command with 7 efforts for 8 joints, one with a NaN, one with an
 inf and one stamped for a later step. Each is rejected with a counted warning that says what was wrong;
 the live /millbot/plant_status reports the four rejections while the plant keeps waiting for a valid
 answer; then the proper answer starts the run. A repeated answer for the finished step 0 is ignored (not
@@ -55,3 +56,4 @@ def test_plant_rejects_and_counts_bad_commands_and_keeps_going(ros_graph: RosGra
     for number, problem in enumerate(problems, start=1):
         assert f"rejected command ({number} so far): {problem}" in log, log
     assert f"rejected command ({rejected + 1} so far)" not in log
+    assert "ignored a malformed /millbot/command message: message ends at byte 8 inside field " in log, log
