@@ -1,5 +1,9 @@
-"""Compiled forward dynamics of the robot's kinematic tree: Featherstone's articulated-body algorithm and the plant's
-RK4 step, q̈ = M⁻¹(τ + Q_cut − C q̇ − G) (seed 004 Eq. 18, seed 000 Eq. 8), in one numba kernel.
+"""Compiled dynamics of the robot's kinematic tree (numba): Featherstone's articulated-body algorithm,
+q̈ = M⁻¹(τ + Q_cut − C q̇ − G) (seed 004 Eq. 18, seed 000 Eq. 8), the cutting load Q_cut = J_relᵀ W (seed 000
+Eq. 20), and the plant's control period (RK4 substeps under both) as one call.
+
+Model/Data split: ``ChainArrays`` is the immutable model, read once from the Pinocchio model; the kernels allocate
+their workspace inside the compiled code (no Python objects per call).
 
 Why not ``pin.aba``: Pinocchio stays the model (``ChainArrays.from_model`` reads its joint placements and link
 inertias) and the truth the tests compare with, but one RK4 step made of four ``pin.aba`` calls and the numpy
