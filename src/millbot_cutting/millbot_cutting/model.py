@@ -109,13 +109,15 @@ class CuttingModel:
         z = tool.flutes
         weights = np.tile(per_disk.transpose(0, 2, 1), (1, z, 1)).reshape(_BASIS * z * d.height.size, 4)
         pitch = (1.0 - np.arange(1, z + 1)) * _TWO_PI / z  # theta_pi of Eq. 24
-        return cls(
+        model = cls(
             flutes=z,
             offsets=(pitch[:, None] - d.lag[None, :]).ravel(),
             entry=np.tile(entry, z),
             exit=np.tile(exit_, z),
             weights=weights,
         )
+        model.force_at(0.0)  # numba loads (or compiles) the kernel now, not at a node's first step
+        return model
 
     @property
     def tooth_period(self) -> float:

@@ -136,6 +136,7 @@ class CuttingLoad:
 
     def __post_init__(self) -> None:
         self._chain = ChainArrays.of_robot(self.robot)
+        generalized_force_of_tool_wrench(self._chain, self.robot.home, np.zeros(6))  # load the kernel at start-up
 
     def tool_wrench(self, t: float) -> np.ndarray:
         """[F; M] the workpiece exerts on the tool, in frame E, at time t (seed 000 Eqs. 21–26); Mx = My = 0.

@@ -81,6 +81,11 @@ class Plant:
         self._limit = None if settings.torque_limit is None else np.asarray(settings.torque_limit, float)
         self._chain = ChainArrays.of_robot(robot)  # the compiled kernels' copy of the model
         self.state = PlantState(0, 0.0, robot.home, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(6))
+        # numba loads (or, with a cold cache, compiles) a kernel at its first call: at start-up, not at the first step,
+        # where a lockstep peer waits only its state timeout
+        zeros = np.zeros(n)
+        plant_step(self._chain, robot.home, zeros, zeros, zeros, 0.0, np.zeros((1, 6)))
+        generalized_force_of_tool_wrench(self._chain, robot.home, np.zeros(6))
         self.feed_hold = False  # True: the feed is stopped (a safe reaction), so is the chip: no cutting load
 
     def reset(self, q: np.ndarray, qd: np.ndarray) -> PlantState:

@@ -238,6 +238,7 @@ class MamdaniController:
         e_terms, de_terms = np.divmod(_RULE_GROUPS, 5)
         self._take_e = (e_terms[:, :, None] * 2 * n + joints).ravel()
         self._take_de = (de_terms[:, :, None] * 2 * n + n + joints).ravel()
+        self.infer(np.zeros(n), np.zeros(n))  # numba loads (or compiles) the kernel now, not at a node's first step
 
     def _check(self, name: str, value: ArrayLike) -> NDArray:
         arr = np.asarray(value, dtype=float)
