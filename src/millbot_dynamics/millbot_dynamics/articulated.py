@@ -91,6 +91,23 @@ def _placements(joints, bodies, q, rotation, origin):  # pragma: no cover - comp
 
 
 @numba.njit(cache=True, nogil=True)
+def _to_child(rotation, origin, i, v0, v1, v2, w0, w1, w2):  # pragma: no cover - compiled
+    """A motion [v; ω] of joint i's parent frame in joint i's frame: [Rᵀ(v − p × ω); Rᵀ ω]."""
+    p0, p1, p2 = origin[i, 0], origin[i, 1], origin[i, 2]
+    d0 = v0 - (p1 * w2 - p2 * w1)
+    d1 = v1 - (p2 * w0 - p0 * w2)
+    d2 = v2 - (p0 * w1 - p1 * w0)
+    return (
+        rotation[i, 0, 0] * d0 + rotation[i, 1, 0] * d1 + rotation[i, 2, 0] * d2,
+        rotation[i, 0, 1] * d0 + rotation[i, 1, 1] * d1 + rotation[i, 2, 1] * d2,
+        rotation[i, 0, 2] * d0 + rotation[i, 1, 2] * d1 + rotation[i, 2, 2] * d2,
+        rotation[i, 0, 0] * w0 + rotation[i, 1, 0] * w1 + rotation[i, 2, 0] * w2,
+        rotation[i, 0, 1] * w0 + rotation[i, 1, 1] * w1 + rotation[i, 2, 1] * w2,
+        rotation[i, 0, 2] * w0 + rotation[i, 1, 2] * w1 + rotation[i, 2, 2] * w2,
+    )
+
+
+@numba.njit(cache=True, nogil=True)
 def _aba(  # pragma: no cover - compiled
     joints, bodies, gravity, q, qd, tau, rotation, origin, inertia, bias, velocity, coupling, qdd
 ):
@@ -100,15 +117,11 @@ def _aba(  # pragma: no cover - compiled
     _placements(joints, bodies, q, rotation, origin)
     for i in range(n):  # pass 1: velocities, velocity-product accelerations c_i, bias forces v ×* I v
         k, parent = joints[i, 1], joints[i, 0]
-        if parent >= 0:  # v_i = [Rᵀ(v_λ − p × ω_λ); Rᵀ ω_λ]
-            w0, w1, w2 = velocity[parent, 3], velocity[parent, 4], velocity[parent, 5]
-            p0, p1, p2 = origin[i, 0], origin[i, 1], origin[i, 2]
-            d0 = velocity[parent, 0] - (p1 * w2 - p2 * w1)
-            d1 = velocity[parent, 1] - (p2 * w0 - p0 * w2)
-            d2 = velocity[parent, 2] - (p0 * w1 - p1 * w0)
-            for r in range(3):
-                velocity[i, r] = rotation[i, 0, r] * d0 + rotation[i, 1, r] * d1 + rotation[i, 2, r] * d2
-                velocity[i, 3 + r] = rotation[i, 0, r] * w0 + rotation[i, 1, r] * w1 + rotation[i, 2, r] * w2
+        if parent >= 0:  # v_i = X_i v_λ
+            v = velocity[parent]
+            moved = _to_child(rotation, origin, i, v[0], v[1], v[2], v[3], v[4], v[5])
+            for r in range(6):
+                velocity[i, r] = moved[r]
         else:
             velocity[i, :] = 0.0
         velocity[i, k] += qd[i]
@@ -211,15 +224,9 @@ def _aba(  # pragma: no cover - compiled
         else:
             b0, b1, b2 = -gravity[0], -gravity[1], -gravity[2]
             w0, w1, w2 = 0.0, 0.0, 0.0
-        p0, p1, p2 = origin[i, 0], origin[i, 1], origin[i, 2]
-        d0 = b0 - (p1 * w2 - p2 * w1)
-        d1 = b1 - (p2 * w0 - p0 * w2)
-        d2 = b2 - (p0 * w1 - p1 * w0)
-        for r in range(3):
-            velocity[i, r] = rotation[i, 0, r] * d0 + rotation[i, 1, r] * d1 + rotation[i, 2, r] * d2 + coupling[i, r]
-            velocity[i, 3 + r] = (
-                rotation[i, 0, r] * w0 + rotation[i, 1, r] * w1 + rotation[i, 2, r] * w2 + coupling[i, 3 + r]
-            )
+        moved = _to_child(rotation, origin, i, b0, b1, b2, w0, w1, w2)
+        for r in range(6):
+            velocity[i, r] = moved[r] + coupling[i, r]
         total = qdd[i]
         for r in range(6):
             total -= inertia[i, r, k] * velocity[i, r]
@@ -228,9 +235,7 @@ def _aba(  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _generalized_force(  # pragma: no cover - compiled
-    joints, bodies, frame_joints, tool_placement, q, wrench, rotation, origin, world_rotation, world_origin, out
-):
+def _generalized_force(joints, bodies, frame_joints, tool_placement, q, wrench, out):  # pragma: no cover - compiled
     """out = Q_cut = J_relᵀ [R_E F; R_E M] of a tool-frame wrench [F; M] (seed 000 Eqs. 14–20) at q.
 
     Every joint above the tool adds its column of the tool Jacobian times the base-frame wrench, every joint above
@@ -239,6 +244,12 @@ def _generalized_force(  # pragma: no cover - compiled
     out[:] = 0.0
     if not wrench.any():
         return
+    rotation, origin, world_rotation, world_origin = (
+        np.empty((n, 3, 3)),
+        np.empty((n, 3)),
+        np.empty((n, 3, 3)),
+        np.empty((n, 3)),
+    )
     _placements(joints, bodies, q, rotation, origin)
     for i in range(n):  # forward kinematics: world placements of the joint frames
         parent = joints[i, 0]
@@ -335,18 +346,6 @@ def _forward_dynamics(joints, bodies, gravity, q, qd, tau):  # pragma: no cover 
 
 
 @numba.njit(cache=True, nogil=True)
-def _tool_generalized_force(joints, bodies, frame_joints, tool_placement, q, wrench):  # pragma: no cover - compiled
-    """Q_cut of one configuration and tool-frame wrench."""
-    n = q.shape[0]
-    out = np.empty(n)
-    _generalized_force(
-        joints, bodies, frame_joints, tool_placement, q, wrench,
-        np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), out,
-    )  # fmt: skip
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
 def _plant_step(  # pragma: no cover - compiled
     joints, bodies, gravity, frame_joints, tool_placement, q, qd, torque, load, h, wrenches
 ):
@@ -355,32 +354,17 @@ def _plant_step(  # pragma: no cover - compiled
     n = q.shape[0]
     rotation, origin = np.empty((n, 3, 3)), np.empty((n, 3))
     inertia, bias, velocity, coupling = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
-    world_rotation, world_origin, stages = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((6, n))
+    stages = np.empty((6, n))
     drive, force = np.empty(n), load.copy()
     for sub in range(wrenches.shape[0]):
         if sub > 0:
-            _generalized_force(
-                joints, bodies, frame_joints, tool_placement, q, wrenches[sub - 1],
-                rotation, origin, world_rotation, world_origin, force,
-            )  # fmt: skip
+            _generalized_force(joints, bodies, frame_joints, tool_placement, q, wrenches[sub - 1], force)
         for j in range(n):
             drive[j] = torque[j] + force[j]
         q, qd = _rk4(
             joints, bodies, gravity, q, qd, drive, h, rotation, origin, inertia, bias, velocity, coupling, stages
         )
-    _generalized_force(
-        joints,
-        bodies,
-        frame_joints,
-        tool_placement,
-        q,
-        wrenches[-1],
-        rotation,
-        origin,
-        world_rotation,
-        world_origin,
-        force,
-    )
+    _generalized_force(joints, bodies, frame_joints, tool_placement, q, wrenches[-1], force)
     return q, qd, force
 
 
@@ -391,7 +375,9 @@ def forward_dynamics(chain: ChainArrays, q: np.ndarray, qd: np.ndarray, tau: np.
 
 def generalized_force_of_tool_wrench(chain: ChainArrays, q: np.ndarray, wrench_tool: np.ndarray) -> np.ndarray:
     """Q_cut = J_relᵀ [R_E F; R_E M] of a wrench [F; M] in the tool frame E (seed 000 Eq. 20); zeros for W = 0."""
-    return _tool_generalized_force(chain.joints, chain.bodies, chain.frame_joints, chain.tool_placement, q, wrench_tool)
+    out = np.empty(len(q))
+    _generalized_force(chain.joints, chain.bodies, chain.frame_joints, chain.tool_placement, q, wrench_tool, out)
+    return out
 
 
 def plant_step(
