@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from millbot_cutting import tool_forces_at
+from millbot_cutting import Disturbance, tool_forces_at
 from millbot_cutting.presets import seed004_setup
 from millbot_dynamics import load_robot
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule, CuttingSetup
-from millbot_dynamics.plant import Plant, PlantSettings
+from millbot_dynamics.plant import TAPE_STEPS, Plant, PlantSettings
 from millbot_planner.ik import solve_joint_trajectory
 from test_planner_ik import circle
 
@@ -87,3 +87,32 @@ def test_bad_torque_and_settings_are_rejected():
         PlantSettings(substeps=0)
     with pytest.raises(ValueError, match="torque_limit must have 6"):
         Plant(ROBOT6, PlantSettings(torque_limit=(1.0, 2.0)))
+
+
+def test_the_wrench_tape_equals_the_wrench_at_each_substep_time_one_at_a_time():
+    """Plant reads W_E from a tape computed TAPE_STEPS periods at a time: every substep's wrench is the one-time
+    evaluation at Plant.step's own substep times, bit for bit, across tape refills, feed and spindle pieces, a turning
+    heading and seeded noise; a feed hold gives zero without touching the tape."""
+    setup = seed004_setup()
+    omega = setup.spindle_speed
+    schedule = CuttingSchedule(
+        ((0.0, 0.0, omega), (0.05, 1.0, 1.5 * omega)),
+        ((0.0, 0.03), (0.04, 1.0)),
+        ((0.0, 0.002), (0.07, 0.004)),
+        ((0.0, 0.0), (0.2, 1.0)),
+    )
+    load = CuttingLoad(ROBOT6, CuttingSetup(setup.tool, setup.coefficients, setup.cut, schedule))
+    settings = PlantSettings(control_rate=1000.0, substeps=3)
+    plant = Plant(ROBOT6, settings, load, Disturbance(scale=1.5, noise_fraction=0.5, seed=4, noise_period=2e-3))
+    state = plant.reset(ROBOT6.home, np.zeros(6))
+    h = settings.period / settings.substeps
+    for k in range(1, 2 * TAPE_STEPS + 10):
+        times = [state.t + sub * h for sub in range(1, settings.substeps)] + [k * settings.period_ns / 1e9]
+        want = np.array([plant.disturbance.apply(load.tool_wrenches(t)[0], t) for t in times])
+        np.testing.assert_array_equal(plant._substep_wrenches(k), want)
+        state = plant.step(ROBOT6.gravity(state.q))
+        np.testing.assert_array_equal(state.tool_wrench, want[-1])
+    assert np.abs(state.tool_wrench).max() > 0  # cutting at the end
+    plant.feed_hold = True
+    assert not plant._substep_wrenches(state.step + 1).any()
+    assert not plant.step(ROBOT6.gravity(state.q)).tool_wrench.any()

@@ -75,7 +75,7 @@ def test_the_chip_load_is_the_programmed_feed_per_tooth(planned):
             True,
         )
         np.testing.assert_allclose(
-            load.tool_wrench(float(t)), expected, rtol=1e-12, atol=1e-9
+            load.tool_wrenches(float(t))[0], expected, rtol=1e-12, atol=1e-9
         )  # not the params' 0.3 mm
         checked.add((round(rpm), per_tooth))
     assert checked == {(4000, 0.1e-3), (4000, 0.05e-3), (2000, 0.1e-3)}
@@ -98,7 +98,7 @@ def test_generator_paths_keep_the_cutting_data_feed_per_tooth():
         True,
     )
     # v_f / (n Z) of the planner's v_f = n Z S_z gives S_z = 0.1 mm exactly (bit for bit), not the params' 0.3 mm
-    np.testing.assert_array_equal(CuttingLoad(load_robot("robot6"), setup).tool_wrench(0.5), expected)
+    np.testing.assert_array_equal(CuttingLoad(load_robot("robot6"), setup).tool_wrenches(0.5)[0], expected)
 
 
 def test_a_cut_with_the_spindle_reversed_is_refused_only_when_the_plant_cuts(tmp_path):

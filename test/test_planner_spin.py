@@ -109,7 +109,7 @@ def test_the_cutting_force_follows_the_feed_frame_of_the_actual_tool(square_runs
             feed_frame @ tool_forces_at(setup.tool, setup.coefficients, cut, setup.schedule.spindle_angle(t) + psi)[:3]
         )
         np.testing.assert_allclose(
-            tool @ load.tool_wrench(t)[:3], expected, atol=1e-3 * np.linalg.norm(expected) + 1e-9
+            tool @ load.tool_wrenches(t)[0, :3], expected, atol=1e-3 * np.linalg.norm(expected) + 1e-9
         )
         compared += abs(psi) > 0.1  # after the first corner, E and F differ
     assert compared > 10

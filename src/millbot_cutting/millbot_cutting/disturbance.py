@@ -103,14 +103,18 @@ class RecordedWrench:
 
     def at(self, time: float) -> np.ndarray:
         """[Fx, Fy, Fz, 0, 0, Mz] at ``time`` (s), linear between samples, zero outside the recorded span."""
-        wrench = np.zeros(6)
-        if self.time[0] <= time <= self.time[-1]:
-            i = min(int(np.searchsorted(self.time, time, side="right")) - 1, self.time.size - 2)
-            w = (time - self.time[i]) / (self.time[i + 1] - self.time[i])
-            sample = (1.0 - w) * self.forces[i] + w * self.forces[i + 1]
-            wrench[:3] = sample[:3]
-            wrench[5] = sample[3]
-        return wrench
+        return self.at_many(np.array([time], float))[0]
+
+    def at_many(self, times: np.ndarray) -> np.ndarray:
+        """(N, 6) ``at`` each of N times."""
+        times = np.asarray(times, float)
+        wrenches = np.zeros((times.size, 6))
+        inside = np.flatnonzero((self.time[0] <= times) & (times <= self.time[-1]))
+        at = times[inside]
+        i = np.minimum(np.searchsorted(self.time, at, side="right") - 1, self.time.size - 2)
+        w = ((at - self.time[i]) / (self.time[i + 1] - self.time[i]))[:, np.newaxis]
+        wrenches[inside[:, np.newaxis], [0, 1, 2, 5]] = (1.0 - w) * self.forces[i] + w * self.forces[i + 1]
+        return wrenches
 
 
 def _parse_header(path: Path, line: int, header: list[str]) -> tuple[list[int], list[float]]:
@@ -160,16 +164,33 @@ class Disturbance:
 
     def noise_index(self, time: float) -> int:
         """Index of the noise period that holds ``time`` (s >= 0), exact in whole nanoseconds."""
-        if not (math.isfinite(time) and time >= 0.0):
-            raise ValueError(f"Disturbance: time must be finite and >= 0, got {time!r}")
-        return int(round(time * 1e9)) // int(round(self.noise_period * 1e9))
+        return int(self.noise_indices(np.array([time], float))[0])
+
+    def noise_indices(self, times: np.ndarray) -> np.ndarray:
+        """``noise_index`` of each of N times."""
+        times = np.asarray(times, float)
+        bad = np.flatnonzero(~(np.isfinite(times) & (times >= 0.0)))
+        if bad.size:
+            raise ValueError(f"Disturbance: time must be finite and >= 0, got {float(times[bad[0]])!r}")
+        return np.round(times * 1e9).astype(np.int64) // int(round(self.noise_period * 1e9))
 
     def apply(self, wrench: np.ndarray, time: float) -> np.ndarray:
         """Disturbed copy of the 6-vector ``wrench`` at ``time`` (s)."""
         wrench = np.asarray(wrench, dtype=float)
         if wrench.shape != (6,):
             raise ValueError(f"Disturbance.apply: wrench must have shape (6,), got {wrench.shape}")
+        return self.apply_many(wrench[np.newaxis], np.array([time], float))[0]
+
+    def apply_many(self, wrenches: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """Disturbed copies of N wrenches (N, 6) at their N times: recorded forces, scale, then the noise factor."""
+        times = np.asarray(times, float).reshape(-1)
         if self.recorded is not None:
-            recorded = self.recorded.at(time)
-            wrench = recorded if self.recorded_mode == "replace" else wrench + recorded
-        return wrench * (self.scale * noise_factor(self.seed, self.noise_index(time), self.noise_fraction))
+            recorded = self.recorded.at_many(times)
+            wrenches = recorded if self.recorded_mode == "replace" else wrenches + recorded
+        indices = self.noise_indices(times)
+        if self.noise_fraction == 0.0:
+            factors = np.ones(times.size)
+        else:
+            periods, where = np.unique(indices, return_inverse=True)
+            factors = np.array([noise_factor(self.seed, int(k), self.noise_fraction) for k in periods])[where]
+        return wrenches * (self.scale * factors)[:, np.newaxis]

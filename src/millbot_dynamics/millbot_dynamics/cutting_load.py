@@ -17,16 +17,15 @@ coefficients), so PD1 predicts exactly what the plant applies when the disturban
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass, field, replace
-from typing import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from millbot_common.plan_info import PlanInfo
 from millbot_common.units import MM
-from millbot_cutting import Coefficients, Cut, CuttingModel, cutting_model
+from millbot_cutting import Coefficients, Cut, CuttingModel, Disturbance, cutting_model
 from millbot_cutting.tools import Tool
 
 from .articulated import ChainArrays, generalized_force_of_tool_wrench
@@ -65,10 +64,8 @@ class CuttingSchedule:
                     f"cutting schedule: {name} times must increase, entry {bad} has t = {times[bad]:g} s "
                     f"after {times[bad - 1]:g} s"
                 )
-        object.__setattr__(self, "_spindle_t", [piece[0] for piece in self.spindle_law])
-        object.__setattr__(self, "_feed_t", [piece[0] for piece in self.feed_law])
-        object.__setattr__(self, "_heading_t", np.array([t for t, _ in self.feed_heading], float))
-        object.__setattr__(self, "_heading_psi", np.array([psi for _, psi in self.feed_heading], float))
+        for name, columns in (("spindle_law", 3), ("cutting_intervals", 2), ("feed_law", 2), ("feed_heading", 2)):
+            object.__setattr__(self, f"_{name}", np.array(getattr(self, name), float).reshape(-1, columns))
 
     @classmethod
     def from_plan_info(cls, info: PlanInfo) -> CuttingSchedule:
@@ -80,35 +77,48 @@ class CuttingSchedule:
             _pieces(info.feed_heading, (1.0, 1.0)),
         )
 
-    def spindle(self, t: float) -> tuple[float, float]:
-        """(θ(t), Ω(t)) of one piece lookup: the spindle's angle relative to the tool frame E (seed 000 Eq. 24)
-        and its speed [rad/s] (negative: M4)."""
-        t_k, theta_k, omega = self.spindle_law[max(bisect.bisect_right(self._spindle_t, t) - 1, 0)]
-        return theta_k + omega * (t - t_k), omega
+    @staticmethod
+    def _piece(starts: np.ndarray, times: ArrayLike) -> np.ndarray:
+        """Index of the piece that holds each time: the last start ≤ t (the first piece before it)."""
+        return np.maximum(np.searchsorted(starts, times, side="right") - 1, 0)
 
-    def spindle_angle(self, t: float) -> float:
-        """θ(t) (seed 000 Eq. 24): the spindle's angle relative to the tool frame E."""
-        return self.spindle(t)[0]
+    def spindle_piece(self, times: ArrayLike) -> np.ndarray:
+        """Index of the spindle-law piece at each time."""
+        return self._piece(self._spindle_law[:, 0], times)
 
-    def spindle_speed(self, t: float) -> float:
+    def spindle_angle(self, times: ArrayLike) -> np.ndarray:
+        """θ(t) = θ_k + Ω_k (t − t_k) (seed 000 Eq. 24): the spindle's angle relative to the tool frame E."""
+        t_k, theta_k, omega = self._spindle_law[self.spindle_piece(times)].T
+        return theta_k + omega * (np.asarray(times, float) - t_k)
+
+    def spindle_speed(self, times: ArrayLike) -> np.ndarray:
         """Ω(t) [rad/s] (negative: M4)."""
-        return self.spindle(t)[1]
+        return self._spindle_law[self.spindle_piece(times), 2]
 
-    def engaged(self, t: float) -> bool:
+    def engaged(self, times: ArrayLike) -> np.ndarray:
         """True inside one of the plan's cutting intervals [t0, t1)."""
-        return any(t0 <= t < t1 for t0, t1 in self.cutting_intervals)
+        times = np.asarray(times, float)[..., np.newaxis]
+        return ((self._cutting_intervals[:, 0] <= times) & (times < self._cutting_intervals[:, 1])).any(axis=-1)
 
-    def feed_speed(self, t: float) -> float | None:
-        """The programmed feed v_f at t [m/s] (None without a feed law)."""
-        return self.feed_law[max(bisect.bisect_right(self._feed_t, t) - 1, 0)][1] if self.feed_law else None
+    def feed_piece(self, times: ArrayLike) -> np.ndarray | None:
+        """Index of the feed-law piece at each time (None without a feed law)."""
+        return self._piece(self._feed_law[:, 0], times) if self.feed_law else None
 
-    def heading(self, t: float) -> float:
-        """ψ(t): angle about z_E from x_E to the feed direction (millbot_planner.spin)."""
-        return float(np.interp(t, self._heading_t, self._heading_psi)) if len(self._heading_t) else 0.0
+    def feed_speed(self, times: ArrayLike) -> np.ndarray | None:
+        """The programmed feed v_f [m/s] (None without a feed law)."""
+        piece = self.feed_piece(times)
+        return None if piece is None else self._feed_law[piece, 1]
+
+    def heading(self, times: ArrayLike) -> np.ndarray:
+        """ψ(t): angle about z_E from x_E to the feed direction (millbot_planner.spin), linear between breakpoints,
+        held at the ends (0 without breakpoints)."""
+        if not self.feed_heading:
+            return np.zeros(np.shape(times))
+        return np.interp(times, self._feed_heading[:, 0], self._feed_heading[:, 1])
 
     def reversed_cut(self) -> float | None:
         """The first time the plan cuts with the spindle stopped or reversed (Ω ≤ 0, e.g. M4), or None."""
-        ends = self._spindle_t[1:] + [math.inf]
+        ends = [piece[0] for piece in self.spindle_law[1:]] + [math.inf]
         for (start, _, omega), end in zip(self.spindle_law, ends):
             cut = next((t0 for t0, t1 in self.cutting_intervals if t0 < end and t1 > start), None)
             if omega <= 0 and cut is not None:
@@ -138,28 +148,46 @@ class CuttingLoad:
         self._chain = ChainArrays.of_robot(self.robot)
         generalized_force_of_tool_wrench(self._chain, self.robot.home, np.zeros(6))  # load the kernel at start-up
 
-    def tool_wrench(self, t: float) -> np.ndarray:
-        """[F; M] the workpiece exerts on the tool, in frame E, at time t (seed 000 Eqs. 21–26); Mx = My = 0.
+    def tool_wrenches(self, times: ArrayLike) -> np.ndarray:
+        """(N, 6) [F; M] the workpiece exerts on the tool, in frame E, at each of N times (seed 000 Eqs. 21–26);
+        Mx = My = 0.
 
         Computed in the feed frame F = E·Rz(ψ) (ψ = the plan's feed heading, 0 when x_E is on the tangent): a
-        tooth at angle θ from y_E sits at θ + ψ from y_F; S_z = v_f / (n Z) of the programmed feed; the wrench
-        is then turned into E by Rz(ψ)."""
-        setup, schedule = self.setup, self.setup.schedule
-        if not schedule.engaged(t):
-            return np.zeros(6)
-        angle, speed = schedule.spindle(t)
-        key = (schedule.feed_speed(t), speed)
+        tooth at angle θ from y_E sits at θ + ψ from y_F; S_z = v_f / (n Z) of the programmed feed; the force
+        is then turned into E by Rz(ψ). The wrench depends on time only, so any set of times is one batch: one
+        compiled cutting-model call per (feed, spindle speed) piece met."""
+        schedule = self.setup.schedule
+        times = np.asarray(times, float).reshape(-1)
+        wrenches = np.zeros((times.size, 6))
+        rows = np.flatnonzero(schedule.engaged(times))
+        if not rows.size:
+            return wrenches
+        at = times[rows]
+        psi, speed = schedule.heading(at), schedule.spindle_speed(at)
+        angle = schedule.spindle_angle(at) + psi
+        feed_piece = schedule.feed_piece(at)
+        piece = schedule.spindle_piece(at)
+        if feed_piece is not None:
+            piece = piece * len(schedule.feed_law) + feed_piece
+        forces = np.empty((rows.size, 4))
+        for key in np.unique(piece):
+            group = np.flatnonzero(piece == key)
+            feed = None if feed_piece is None else float(schedule.feed_speed(at[group[0]]))
+            forces[group] = self._model(feed, float(speed[group[0]])).forces(angle[group])
+        turned = np.flatnonzero(psi)
+        c, s = np.cos(psi[turned]), np.sin(psi[turned])
+        fx, fy = forces[turned, 0], forces[turned, 1]
+        forces[turned, 0], forces[turned, 1] = c * fx - s * fy, s * fx + c * fy
+        wrenches[rows[:, np.newaxis], [0, 1, 2, 5]] = forces
+        return wrenches
+
+    def _model(self, feed: float | None, spindle_speed: float) -> CuttingModel:
+        """The cutting model of one (programmed feed, spindle speed) piece, built once."""
+        key = (feed, spindle_speed)
         model = self._models.get(key)
         if model is None:
-            model = self._models[key] = cutting_model(setup.tool, setup.coefficients, self._cut(*key))
-        psi = schedule.heading(t)
-        wrench = model.wrench_at(angle + psi)
-        if psi:
-            c, s = math.cos(psi), math.sin(psi)
-            fx, fy, mx, my = wrench[0], wrench[1], wrench[3], wrench[4]
-            wrench[0], wrench[1] = c * fx - s * fy, s * fx + c * fy
-            wrench[3], wrench[4] = c * mx - s * my, s * mx + c * my
-        return wrench
+            model = self._models[key] = cutting_model(self.setup.tool, self.setup.coefficients, self._cut(*key))
+        return model
 
     def _cut(self, feed: float | None, spindle_speed: float) -> Cut:
         """The Cut at programmed feed v_f and spindle speed Ω: S_z = 2π v_f / (|Ω| Z) (the setup's without a feed)."""
@@ -170,15 +198,14 @@ class CuttingLoad:
         )  # drop v_f ↔ S_z rounding
         return replace(self.setup.cut, feed_per_tooth=per_tooth)
 
-    def disturbed_wrench(self, t: float, disturbance: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
-        """The tool-frame wrench at t passed through ``disturbance`` (a function of time only, like the wrench)."""
-        wrench_tool = self.tool_wrench(t)
-        return wrench_tool if disturbance is None else disturbance(wrench_tool)
+    def disturbed_wrenches(self, times: ArrayLike, disturbance: Disturbance | None = None) -> np.ndarray:
+        """(N, 6) tool-frame wrenches at N times passed through ``disturbance`` (a function of time only, like the
+        wrench)."""
+        wrenches = self.tool_wrenches(times)
+        return wrenches if disturbance is None else disturbance.apply_many(wrenches, times)
 
-    def evaluate(
-        self, t: float, q: np.ndarray, disturbance: Callable[[np.ndarray], np.ndarray] | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(Q_cut, W_E): generalized cutting force (seed 000 Eq. 20) and the (disturbed) tool-frame wrench, by the
-        compiled kernel the plant steps with (so an exact prediction equals the plant's load bit for bit)."""
-        wrench_tool = self.disturbed_wrench(t, disturbance)
+    def evaluate(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Q_cut, W_E): generalized cutting force (seed 000 Eq. 20) and the tool-frame wrench, by the compiled kernel
+        the plant steps with (so an exact prediction equals the plant's load bit for bit)."""
+        wrench_tool = self.tool_wrenches(t)[0]
         return generalized_force_of_tool_wrench(self._chain, q, wrench_tool), wrench_tool

@@ -64,6 +64,9 @@ class PlantState:
     tool_wrench: np.ndarray
 
 
+TAPE_STEPS = 64  # control periods of cutting wrench computed in one batch (a few hundred µs at the seeds' tool)
+
+
 class Plant:
     """Fixed-step simulator of the robot under drive torques and the cutting load."""
 
@@ -86,23 +89,39 @@ class Plant:
         zeros = np.zeros(n)
         plant_step(self._chain, robot.home, zeros, zeros, zeros, 0.0, np.zeros((1, 6)))
         generalized_force_of_tool_wrench(self._chain, robot.home, np.zeros(6))
+        self._no_load = np.zeros((settings.substeps, 6))
+        self._tape_first, self._tape = 0, self._no_load[:0]  # wrenches of periods _tape_first.. (_substep_wrenches)
         self.feed_hold = False  # True: the feed is stopped (a safe reaction), so is the chip: no cutting load
 
     def reset(self, q: np.ndarray, qd: np.ndarray) -> PlantState:
         """Start from (q, q̇) at t = 0 (step 0)."""
         q, qd = np.array(q, float), np.array(qd, float)
-        wrench = self._wrench(0.0)
+        wrench = self._no_load[0] if self.cutting is None or self.feed_hold else self._wrenches(np.zeros(1))[0]
         load = generalized_force_of_tool_wrench(self._chain, q, wrench)
         self.state = PlantState(0, 0.0, q, qd, np.zeros(self.robot.n_joints), load, wrench)
+        self._tape_first, self._tape = 0, self._no_load[:0]
         return self.state
 
-    def _wrench(self, t: float) -> np.ndarray:
-        """W_E at time t, disturbed: a function of time only (the plan's spindle and feed), zero without cutting."""
+    def _wrenches(self, times: np.ndarray) -> np.ndarray:
+        """(N, 6) W_E at N times, disturbed: a function of time only (the plan's spindle and feed)."""
+        return self.cutting.disturbed_wrenches(times, self.disturbance)
+
+    def _substep_wrenches(self, step: int) -> np.ndarray:
+        """(substeps, 6) W_E at the substep ends of the period that ends at ``step``, zero without cutting or in a
+        feed hold; read from the tape, which holds the next TAPE_STEPS periods' wrenches computed in one batch."""
         if self.cutting is None or self.feed_hold:
-            return np.zeros(6)
-        if self.disturbance is None:
-            return self.cutting.disturbed_wrench(t)
-        return self.cutting.disturbed_wrench(t, lambda wrench: self.disturbance.apply(wrench, t))
+            return self._no_load
+        row = step - self._tape_first
+        if not 0 <= row < len(self._tape):
+            substeps, period_ns = self.settings.substeps, self.settings.period_ns
+            steps = np.arange(step, step + TAPE_STEPS)
+            starts = (steps - 1) * period_ns / 1e9  # the state times t_k − 1 of Plant.step, as it computes them
+            times = np.empty((TAPE_STEPS, substeps))
+            times[:, :-1] = starts[:, np.newaxis] + np.arange(1, substeps) * (self.settings.period / substeps)
+            times[:, -1] = steps * period_ns / 1e9
+            self._tape_first, self._tape = step, self._wrenches(times).reshape(TAPE_STEPS, substeps, 6)
+            row = 0
+        return self._tape[row]
 
     def step(self, torque: np.ndarray) -> PlantState:
         """Advance one control period with τ held constant (ZOH) and return the new state."""
@@ -112,12 +131,11 @@ class Plant:
             raise ValueError(f"torque must be {n} finite values, got {torque!r}")
         if self._limit is not None:
             torque = np.clip(torque, -self._limit, self._limit)
-        state, substeps = self.state, self.settings.substeps
-        h = self.settings.period / substeps
+        state = self.state
         step = state.step + 1
         t = step * self.settings.period_ns / 1e9  # the very time of the stamp on the wire
-        ends = [self._wrench(state.t + sub * h) for sub in range(1, substeps)] + [self._wrench(t)]
-        wrenches = ends[0][np.newaxis] if substeps == 1 else np.array(ends)  # (substeps, 6)
+        wrenches = self._substep_wrenches(step)
+        h = self.settings.period / self.settings.substeps
         q, qd, load = plant_step(self._chain, state.q, state.qd, torque, state.generalized_force, h, wrenches)
         self.state = PlantState(step, t, q, qd, torque, load, wrenches[-1])
         return self.state
