@@ -9,8 +9,9 @@ stepping, bag) are shown beside it.
 
 Time split: one more set of runs with perf_counter timers wrapped around the cores' methods that the loop
 calls (ControllerRun.compute: trajectory sample, law, τ_d, controller-state block; PlantRun.step: the compiled
-step of millbot_dynamics.articulated (RK4 of 4 ABA calls, Q_cut = J_relᵀ W at the end), and Plant._wrench: the
-cutting wrench of the plan's schedule, the cutting model and the disturbance);
+step of millbot_dynamics.articulated (RK4 of 4 ABA calls, Q_cut = J_relᵀ W at the end), and Plant._substep_wrenches: the
+cutting wrench of the plan's schedule, the cutting model and the disturbance, read from a tape filled 64 periods at a
+time);
 bookkeeping is the rest of the loop (storing the series, progress). The timers' own overhead shows as the
 instrumented loop's excess over the uninstrumented median.
 
@@ -83,7 +84,7 @@ def instrumented(scenario):
         for owner, attribute, label in (
             (ControllerRun, "compute", "controller"),
             (PlantRun, "step", "plant"),
-            (Plant, "_wrench", "cutting"),
+            (Plant, "_substep_wrenches", "cutting"),
         ):
             stack.enter_context(timers.wrap(owner, attribute, label))
         result = simulate(scenario)
@@ -198,7 +199,7 @@ def main() -> int:
     rows = [
         ("controller compute (ControllerRun.compute)", controller),
         ("plant step without the wrench (compiled RK4 + Q_cut)", plant_step - cutting),
-        ("cutting wrench (Plant._wrench: schedule, model, noise)", cutting),
+        ("cutting wrench (Plant._substep_wrenches: the tape)", cutting),
         ("bookkeeping (rest of the loop)", loop - controller - plant_step),
     ]
     print_table(

@@ -29,12 +29,15 @@ REFERENCE = Path(__file__).resolve().parents[1] / "test" / "data" / "sim_referen
 
 # (scenario, control rate Hz, duration s, relative tolerance of the test): fuzzy, fuzzy with seeded force noise,
 # ID+PD with the cutting prediction, 6 DOF. The fuzzy law's gain is about u half-width / e half-width (~1e6 N m/rad
-# on Table 6's domains), so one ulp of q (4e-16 rad at 3 rad) moves its torque by ~5e-12 of its size: 1e-10 there.
+# on Table 6's domains, far more on its narrow joints), so a few ulps of q_d move its torque by far more than its
+# state: the compiled quintic Hermite (millbot_dynamics.trajectory, 2026-12-20; another order of the same sums) moved
+# q_d by a few ulps, and with it q by 2.5e-15, q̇ by 5.7e-12, the torques by 2.7e-10 and the controller state by
+# 4.3e-10: 1e-9 there.
 # The fuzzy runs are at 4 kHz: at 1 kHz the closed loop amplifies a change of one ulp about 1e10-fold in 0.3 s (a
 # reordered sum in the cutting kernel moved q by 5e-6 of its size), at 4 and 16 kHz q stays within 1e-15.
 CASES = (
-    ("default", 4000.0, 0.15, 1e-10),
-    ("seed000_fuzzy_noise", 4000.0, 0.15, 1e-10),
+    ("default", 4000.0, 0.15, 1e-9),
+    ("seed000_fuzzy_noise", 4000.0, 0.15, 1e-9),
     ("seed000_pd1", 1000.0, 0.3, 1e-12),
     ("seed004_id_pd", 1000.0, 0.3, 1e-12),
 )

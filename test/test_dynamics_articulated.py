@@ -1,11 +1,17 @@
-"""The compiled kernels of millbot_dynamics.articulated (ABA, Q_cut = J_relᵀ W, the plant step) against Pinocchio."""
+"""The compiled kernels of millbot_dynamics.articulated (ABA, RNEA, Q_cut = J_relᵀ W, plant step) against Pinocchio."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from millbot_dynamics import load_robot
-from millbot_dynamics.articulated import ChainArrays, forward_dynamics, generalized_force_of_tool_wrench, plant_step
+from millbot_dynamics.articulated import (
+    ChainArrays,
+    forward_dynamics,
+    generalized_force_of_tool_wrench,
+    inverse_dynamics,
+    plant_step,
+)
 
 
 def random_states(robot, count, seed=7):
@@ -36,6 +42,20 @@ def test_forward_dynamics_equals_pinocchio_aba(name):
         want = pin.aba(robot.model, data, q, qd, tau)
         worst = max(worst, np.abs(forward_dynamics(chain, q, qd, tau) - want).max() / np.abs(want).max())
     assert worst < 1e-13  # measured 7e-15: the same algorithm in another order of operations
+
+
+@pytest.mark.parametrize("name", ["robot6", "robot8"])
+def test_inverse_dynamics_equals_pinocchio_rnea_and_the_model_uses_it(name):
+    robot = load_robot(name)
+    chain, data = ChainArrays.of_robot(robot), robot.model.createData()
+    worst = 0.0
+    for q, qd, tau in random_states(robot, 300, seed=5):
+        qdd = tau / 50.0  # ±10 rad/s² (m/s²)
+        want = pin.rnea(robot.model, data, q, qd, qdd)
+        got = inverse_dynamics(chain, q, qd, qdd)
+        worst = max(worst, np.abs(got - want).max() / np.abs(want).max())
+        assert np.array_equal(robot.inverse_dynamics(q, qd, qdd), got)
+    assert worst < 1e-13  # measured 7e-16
 
 
 @pytest.mark.parametrize("name", ["robot6", "robot8"])

@@ -1,12 +1,12 @@
-"""`millbot sim` gives the numbers it gave before the simulator speed work (issue 13): 1e-12 (ID+PD), 1e-10 (fuzzy).
+"""`millbot sim` gives the numbers it gave before the simulator speed work (issue 13): 1e-12 (ID+PD), 1e-9 (fuzzy).
 
 The reference (test/data/sim_reference.npz) was made by scripts/make_sim_reference.py with the cores of commit
 5234040 (2026-12-18, before any speed change); its CASES say which runs (fuzzy at 4 kHz, where its loop does not
 amplify rounding, and why). Every series of the
 run is compared: joint states, applied and commanded torques, the controller-state block, wrench and Q_cut.
 Tolerance relative to each series' largest magnitude (reordered floating-point sums in compiled kernels move
-results by a few ulps, which the fuzzy law's gain turns into ~5e-12 of its torque: CASES; a modelling change moves
-them by orders of magnitude more). The runs happen in a child process with the numeric libraries pinned to the
+results by a few ulps, which the fuzzy law's gain turns into up to 5e-10 of its torque: CASES; a modelling change
+moves them by orders of magnitude more). The runs happen in a child process with the numeric libraries pinned to the
 reference machine's AVX2 paths (scripts/make_sim_reference.py says why: native AVX-512 dispatch moved them by 4e-10).
 """
 

@@ -90,44 +90,42 @@ def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None) -> 
     config = parse_parameters(controller_values, joint_names=robot.joint_names, source=scenario.controller_file)
     controller = ControllerRun(controller_robot, config, trajectory, controller_values, info)
     steps, n = plant.n_steps + 1, robot.n_joints
-    series = {name: np.zeros((steps, n)) for name in ("q", "qd", "applied", "command", "q_d", "qd_d", "force")}
+    q, qd, applied, command, q_d, qd_d, force = np.zeros((7, steps, n))
     block, wrench = np.zeros((steps, STATE_ROWS, n)), np.zeros((steps, 6))
     transforms, tool_errors = {}, {}
     stamps = np.arange(steps, dtype=np.int64) * plant.period_ns
+    stamp_list, times = stamps.tolist(), (stamps / 1e9).tolist()  # times: the seconds the nodes decode from a stamp
     started = time.perf_counter()
     for k in range(steps):
         state = plant.state
-        tau, q_d, qd_d, block[k] = controller.compute(int(stamps[k]) / 1e9, state.q, state.qd)
-        moving, error = plant.transforms(), controller.tool_error(int(stamps[k]), state.q, q_d)
+        tau, q_d[k], qd_d[k], _ = controller.compute(times[k], state.q, state.qd, block[k])
+        moving, error = plant.transforms(), controller.tool_error(stamp_list[k], state.q, q_d[k])
         if moving is not None:
             transforms[k] = moving
         if error is not None:
             tool_errors[k] = error
-        for name, value in (
-            ("q", state.q),
-            ("qd", state.qd),
-            ("applied", state.applied_torque),
-            ("command", tau),
-            ("q_d", q_d),
-            ("qd_d", qd_d),
-            ("force", state.generalized_force),
-        ):
-            series[name][k] = value
+        q[k], qd[k], applied[k], command[k], force[k] = (
+            state.q,
+            state.qd,
+            state.applied_torque,
+            tau,
+            state.generalized_force,
+        )
         wrench[k] = state.tool_wrench
         if k + 1 < steps:
             plant.step(tau)
     return SimResult(
         planned,
         stamps,
-        series["q"],
-        series["qd"],
-        series["applied"],
-        series["command"],
-        series["q_d"],
-        series["qd_d"],
+        q,
+        qd,
+        applied,
+        command,
+        q_d,
+        qd_d,
         block,
         wrench,
-        series["force"],
+        force,
         config.kind,
         time.perf_counter() - started,
         transforms,

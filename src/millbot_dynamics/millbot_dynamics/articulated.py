@@ -21,12 +21,14 @@ of its frame: a revolute joint about z (the DH joints) or a prismatic joint alon
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 import pinocchio as pin
 
-from .model import RobotModel
+if TYPE_CHECKING:
+    from .model import RobotModel
 
 _MOTION_INDEX = {"JointModelRZ": 5, "JointModelPX": 0, "JointModelPY": 1, "JointModelPZ": 2}  # S_i = e_k in [v; ω]
 _REVOLUTE_Z = 5
@@ -65,8 +67,8 @@ class ChainArrays:
 
     @classmethod
     def of_robot(cls, robot: RobotModel) -> ChainArrays:
-        """The arrays of a RobotModel's Pinocchio model with its tool and jig frames."""
-        return cls.from_model(robot.model, robot.frames.tool, robot.frames.jig)
+        """The arrays of a RobotModel's Pinocchio model with its tool and jig frames (read once, by the RobotModel)."""
+        return robot.chain
 
 
 @numba.njit(cache=True, nogil=True)
@@ -235,6 +237,78 @@ def _aba(  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
+def _rnea(joints, bodies, gravity, q, qd, qdd, tau):  # pragma: no cover - compiled
+    """tau = M(q) q̈ + C(q, q̇) q̇ + G(q) by the recursive Newton–Euler algorithm (Featherstone 2008, Table 5.1)."""
+    n = q.shape[0]
+    rotation, origin = np.empty((n, 3, 3)), np.empty((n, 3))
+    velocity, acceleration, force = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
+    momentum = np.empty(6)
+    _placements(joints, bodies, q, rotation, origin)
+    for i in range(n):  # base to tip: v_i = X_i v_λ + e_k q̇_i, a_i = X_i a_λ + e_k q̈_i + v_i × e_k q̇_i (a_base = −g)
+        k, parent = joints[i, 1], joints[i, 0]
+        if parent >= 0:
+            v, a = velocity[parent], acceleration[parent]
+            moved = _to_child(rotation, origin, i, v[0], v[1], v[2], v[3], v[4], v[5])
+            accelerated = _to_child(rotation, origin, i, a[0], a[1], a[2], a[3], a[4], a[5])
+        else:
+            moved = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            accelerated = _to_child(rotation, origin, i, -gravity[0], -gravity[1], -gravity[2], 0.0, 0.0, 0.0)
+        for r in range(6):
+            velocity[i, r], acceleration[i, r] = moved[r], accelerated[r]
+        velocity[i, k] += qd[i]
+        acceleration[i, k] += qdd[i]
+        l0, l1, l2 = velocity[i, 0], velocity[i, 1], velocity[i, 2]
+        w0, w1, w2 = velocity[i, 3], velocity[i, 4], velocity[i, 5]
+        z = qd[i]
+        if k == _REVOLUTE_Z:  # v_i × e_k q̇_i
+            acceleration[i, 0] += l1 * z
+            acceleration[i, 1] -= l0 * z
+            acceleration[i, 3] += w1 * z
+            acceleration[i, 4] -= w0 * z
+        elif k == 0:
+            acceleration[i, 1] += w2 * z
+            acceleration[i, 2] -= w1 * z
+        elif k == 1:
+            acceleration[i, 0] -= w2 * z
+            acceleration[i, 2] += w0 * z
+        else:
+            acceleration[i, 0] += w1 * z
+            acceleration[i, 1] -= w0 * z
+        for r in range(6):  # f_i = I a_i + v_i ×* I v_i
+            total, inertial = 0.0, 0.0
+            for col in range(6):
+                value = bodies[i, 12 + 6 * r + col]
+                total += value * velocity[i, col]
+                inertial += value * acceleration[i, col]
+            momentum[r] = total
+            force[i, r] = inertial
+        force[i, 0] += w1 * momentum[2] - w2 * momentum[1]
+        force[i, 1] += w2 * momentum[0] - w0 * momentum[2]
+        force[i, 2] += w0 * momentum[1] - w1 * momentum[0]
+        force[i, 3] += w1 * momentum[5] - w2 * momentum[4] + l1 * momentum[2] - l2 * momentum[1]
+        force[i, 4] += w2 * momentum[3] - w0 * momentum[5] + l2 * momentum[0] - l0 * momentum[2]
+        force[i, 5] += w0 * momentum[4] - w1 * momentum[3] + l0 * momentum[1] - l1 * momentum[0]
+    for i in range(n - 1, -1, -1):  # tip to base: τ_i = e_kᵀ f_i, f_λ += X_iᵀ f_i
+        k, parent = joints[i, 1], joints[i, 0]
+        tau[i] = force[i, k]
+        if parent < 0:
+            continue
+        f = force[i]
+        f0 = rotation[i, 0, 0] * f[0] + rotation[i, 0, 1] * f[1] + rotation[i, 0, 2] * f[2]
+        f1 = rotation[i, 1, 0] * f[0] + rotation[i, 1, 1] * f[1] + rotation[i, 1, 2] * f[2]
+        f2 = rotation[i, 2, 0] * f[0] + rotation[i, 2, 1] * f[1] + rotation[i, 2, 2] * f[2]
+        p0, p1, p2 = origin[i, 0], origin[i, 1], origin[i, 2]
+        force[parent, 0] += f0
+        force[parent, 1] += f1
+        force[parent, 2] += f2
+        for r in range(3):
+            force[parent, 3 + r] += rotation[i, r, 0] * f[3] + rotation[i, r, 1] * f[4] + rotation[i, r, 2] * f[5]
+        force[parent, 3] += p1 * f2 - p2 * f1
+        force[parent, 4] += p2 * f0 - p0 * f2
+        force[parent, 5] += p0 * f1 - p1 * f0
+
+
+@numba.njit(cache=True, nogil=True)
 def _generalized_force(joints, bodies, frame_joints, tool_placement, q, wrench, out):  # pragma: no cover - compiled
     """out = Q_cut = J_relᵀ [R_E F; R_E M] of a tool-frame wrench [F; M] (seed 000 Eqs. 14–20) at q.
 
@@ -371,6 +445,13 @@ def _plant_step(  # pragma: no cover - compiled
 def forward_dynamics(chain: ChainArrays, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """q̈ = M(q)⁻¹(τ − C(q, q̇)q̇ − G(q)) (seed 004 Eq. 18) by the articulated-body algorithm."""
     return _forward_dynamics(chain.joints, chain.bodies, chain.gravity, q, qd, tau)
+
+
+def inverse_dynamics(chain: ChainArrays, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """τ = M(q) q̈ + C(q, q̇) q̇ + G(q) (seed 004 Eq. 18 solved for τ) by the recursive Newton–Euler algorithm."""
+    tau = np.empty(len(q))
+    _rnea(chain.joints, chain.bodies, chain.gravity, q, qd, qdd, tau)
+    return tau
 
 
 def generalized_force_of_tool_wrench(chain: ChainArrays, q: np.ndarray, wrench_tool: np.ndarray) -> np.ndarray:

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from . import articulated
 from .description import RobotDescription, load_description
 from .transforms import dh_transform
 
@@ -94,6 +95,9 @@ class RobotModel:
         self.description = description
         self.model, self.frames = build_pinocchio_model(description)
         self.data = self.model.createData()
+        self.chain = articulated.ChainArrays.from_model(
+            self.model, self.frames.tool, self.frames.jig
+        )  # for the kernels
 
     @property
     def n_joints(self) -> int:
@@ -264,9 +268,10 @@ class RobotModel:
     def inverse_dynamics(
         self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, wrench: np.ndarray | None = None
     ) -> np.ndarray:
-        """τ = M q̈ + C q̇ + G − Q_cut (seed 004 Eq. 18 solved for U), by Pinocchio's RNEA."""
+        """τ = M q̈ + C q̇ + G − Q_cut (seed 004 Eq. 18 solved for U), by the compiled RNEA (articulated; Pinocchio's
+        ``rnea`` is its test truth)."""
         q = self._q(q)
-        tau = pin.rnea(self.model, self.data, q, np.asarray(qd, float), np.asarray(qdd, float)).copy()
+        tau = articulated.inverse_dynamics(self.chain, q, np.asarray(qd, float), np.asarray(qdd, float))
         return tau if wrench is None else tau - self.generalized_force(q, wrench)
 
     def forward_dynamics(

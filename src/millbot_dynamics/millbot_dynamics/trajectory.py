@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from millbot_common.cdr import decode_joint_trajectory
@@ -41,6 +42,64 @@ _DERIVED = np.vstack(
 )
 
 
+@numba.njit(cache=True, nogil=True)
+def _sample_one(t, q, qd, qdd, time, hint, out):  # pragma: no cover - compiled
+    """out = (q_d, q̇_d, q̈_d) at ``time``: the waypoint itself at (1e-12 s of) a waypoint time, the quintic Hermite
+    of the interval around it in between, held outside; hint[0]: the interval sampled last (−1: none), tried first."""
+    last, n = t.size - 1, q.shape[1]
+    index = -1  # a waypoint to return, or the interval to interpolate (hermite)
+    hermite = False
+    if last > 0:  # uniform waypoints (the planner's): guess the index, then correct it
+        guess = min(max(int((time - t[0]) / (t[1] - t[0]) + 0.5), 0), last)
+        if abs(time - t[guess]) < 1e-12:
+            index = guess
+    if index < 0:
+        interval = hint[0]  # consecutive control steps fall into the interval sampled last
+        if 0 <= interval < last and time < t[interval + 1] and time - t[interval] >= 1e-12:
+            index, hermite = interval, True
+        else:
+            index = min(max(np.searchsorted(t, time, side="right") - 1, 0), last)
+            hermite = not (index == last or time <= t[index] or abs(time - t[index]) < 1e-12)
+    if not hermite:
+        for j in range(n):
+            out[0, j], out[1, j], out[2, j] = q[index, j], qd[index, j], qdd[index, j]
+        return
+    hint[0] = index
+    h = t[index + 1] - t[index]
+    s = (time - t[index]) / h
+    s2 = s * s
+    powers = (1.0, s, s2, s2 * s, s2 * s2, s2 * s2 * s)
+    weights = np.empty(18)
+    for r in range(18):  # weights of (q0, h q̇0, h² q̈0, q1, h q̇1, h² q̈1) in d⁰, d¹, d² (rows of _DERIVED)
+        total = 0.0
+        for c in range(6):
+            total += _DERIVED[r, c] * powers[c]
+        weights[r] = total
+    for j in range(n):
+        data = (
+            q[index, j],
+            h * qd[index, j],
+            h * h * qdd[index, j],
+            q[index + 1, j],
+            h * qd[index + 1, j],
+            h * h * qdd[index + 1, j],
+        )
+        for d in range(3):
+            total = 0.0
+            for c in range(6):
+                total += weights[6 * d + c] * data[c]
+            out[d, j] = total
+        out[1, j] /= h
+        out[2, j] /= h * h
+
+
+@numba.njit(cache=True, nogil=True)
+def _sample(t, q, qd, qdd, times, hint, out):  # pragma: no cover - compiled
+    """out[m] = _sample_one at times[m]."""
+    for m in range(times.size):
+        _sample_one(t, q, qd, qdd, times[m], hint, out[m])
+
+
 class TrajectoryChunkError(ValueError):
     """A plan chunk does not continue the plan received so far (out of order, gap, other joints)."""
 
@@ -54,7 +113,9 @@ class JointWaypoints:
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
-    _interval: dict = field(default_factory=dict, init=False, repr=False, compare=False)  # the last interval sampled
+    _hint: np.ndarray = field(  # the interval sampled last (_sample): consecutive control steps fall into it
+        default_factory=lambda: np.full(1, -1, np.int64), init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         count, n = len(self.t), len(self.joint_names)
@@ -72,56 +133,16 @@ class JointWaypoints:
     def sample(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d, q̇_d, q̈_d) at ``time``: the waypoint itself at waypoint times, quintic Hermite in between, held
         outside."""
-        last = len(self.t) - 1
-        if last > 0:  # uniform waypoints (the planner's): guess the index, then correct it
-            guess = min(max(int((time - self.t[0]) / (self.t[1] - self.t[0]) + 0.5), 0), last)
-            if abs(time - self.t[guess]) < 1e-12:
-                return self.q[guess], self.qd[guess], self.qdd[guess]
-        interval = self._interval  # consecutive control steps fall into the interval sampled last
-        if interval and time < interval["t1"] and time - interval["t0"] >= 1e-12:  # what the search below would find
-            return self._hermite(interval["index"], time)
-        index = min(max(int(np.searchsorted(self.t, time, side="right")) - 1, 0), last)
-        if index == last or time <= self.t[index] or abs(time - self.t[index]) < 1e-12:
-            return self.q[index], self.qd[index], self.qdd[index]
-        return self._hermite(index, time)
+        out = np.empty((3, len(self.joint_names)))
+        _sample_one(self.t, self.q, self.qd, self.qdd, float(time), self._hint, out)
+        return out[0], out[1], out[2]
 
     def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``sample`` at every time of ``times`` (K,) at once: arrays (K, n)."""
-        times = np.asarray(times, float)
-        last = len(self.t) - 1
-        index = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, last)
-        following = np.minimum(index + 1, last)
-        index = np.where(np.abs(times - self.t[following]) < 1e-12, following, index)
-        q, qd, qdd = (x[index].copy() for x in (self.q, self.qd, self.qdd))
-        inside = (index < last) & (times > self.t[index]) & (np.abs(times - self.t[index]) >= 1e-12)
-        for k in np.flatnonzero(inside):
-            q[k], qd[k], qdd[k] = self._hermite(int(index[k]), float(times[k]))
-        return q, qd, qdd
-
-    def _hermite(self, index: int, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Quintic Hermite (q, q̇, q̈) at ``time`` inside [t_index, t_index+1]: weights of the six end data
-        (q, h q̇, h² q̈ at both ends) times the data; the scaled data of the last interval are kept (consecutive
-        control steps fall into one interval)."""
-        interval = self._interval
-        if interval.get("index") != index:
-            h = float(self.t[index + 1] - self.t[index])
-            data = np.stack(
-                [
-                    self.q[index],
-                    h * self.qd[index],
-                    h * h * self.qdd[index],
-                    self.q[index + 1],
-                    h * self.qd[index + 1],
-                    h * h * self.qdd[index + 1],
-                ]
-            )
-            interval.update(index=index, t0=float(self.t[index]), t1=float(self.t[index + 1]), h=h, data=data)
-        h = interval["h"]
-        s = (time - interval["t0"]) / h
-        s2 = s * s
-        weights = (_DERIVED @ np.array([1.0, s, s2, s2 * s, s2 * s2, s2 * s2 * s])).reshape(3, 6)
-        values = weights @ interval["data"]
-        return values[0], values[1] / h, values[2] / (h * h)
+        times = np.asarray(times, float).reshape(-1)
+        out = np.empty((times.size, 3, len(self.joint_names)))
+        _sample(self.t, self.q, self.qd, self.qdd, times, self._hint, out)
+        return out[:, 0], out[:, 1], out[:, 2]
 
     @classmethod
     def from_message(cls, raw: bytes | memoryview) -> JointWaypoints:

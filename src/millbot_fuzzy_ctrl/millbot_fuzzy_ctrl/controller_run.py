@@ -69,20 +69,27 @@ class ControllerRun:
         (every tf_rate of simulation time, the stamps of /tf), else None; asked once per answered state."""
         return self.frame_tree.tool_position_error(q, q_d) if self.tool_error_sampler.due(stamp_ns) else None
 
-    def compute(self, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(τ, q_d, q̇_d, controller-state block 9 × n) for the measured state at time t."""
+    def compute(
+        self, t: float, q: np.ndarray, qd: np.ndarray, block: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(τ, q_d, q̇_d, controller-state block 9 × n) for the measured state at time t; the block is written into
+        ``block`` when given."""
         state = MeasuredState(q, qd)
         if not self.started:
             self.switch.reset(state)
             self.started = True
-        q_d, qd_d, qdd_d = self.trajectory.sample(t)
-        tau = self.switch.compute(t, state, JointReference(q_d, qd_d, qdd_d))
-        tau_d = getattr(self.switch.law, "last_tau_d", None)  # the fuzzy laws computed it already this step
+        reference = JointReference(*self.trajectory.sample(t))
+        tau = self.switch.compute(t, state, reference)
+        law = self.switch.law
+        tau_d = getattr(law, "last_tau_d", None)  # the fuzzy laws computed it already this step
         if tau_d is None:
-            tau_d = self.robot.inverse_dynamics(q_d, qd_d, qdd_d)
-        block = np.zeros((STATE_ROWS, self.robot.n_joints))
-        block[0], block[1], block[2], block[3] = q - q_d, qd - qd_d, tau - tau_d, tau_d
-        output = getattr(self.switch.law, "last_output", None)
-        if output is not None:
-            block[4:] = output.activation.T
-        return tau, q_d, qd_d, block
+            tau_d = self.robot.inverse_dynamics(*reference)
+        if block is None:
+            block = np.empty((STATE_ROWS, self.robot.n_joints))
+        np.subtract(q, reference.q, out=block[0])
+        np.subtract(qd, reference.qd, out=block[1])
+        np.subtract(tau, tau_d, out=block[2])
+        block[3] = tau_d
+        output = getattr(law, "last_output", None)
+        block[4:] = 0.0 if output is None else output.activation.T
+        return tau, reference.q, reference.qd, block

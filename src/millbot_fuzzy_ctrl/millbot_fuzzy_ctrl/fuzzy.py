@@ -93,13 +93,16 @@ _AREA_MOMENT = _area_moment_weights()
 
 
 @numba.njit(cache=True, nogil=True)
-def _infer(e, de, in_scale, in_offset, take_e, take_de, u_mid, u_step, weights, u, levels):  # pragma: no cover
-    """u (n,) and clip levels (5, n) of the inputs e, ė (n,): Eqs. 36-45 (see MamdaniController); compiled."""
+def _infer(e, de, inputs, take, outputs, weights, u, levels):  # pragma: no cover
+    """u (n,) and clip levels (5, n) of the inputs e, ė (n,): Eqs. 36-45 (see MamdaniController); compiled.
+
+    ``inputs`` rows: scale and offset of [e, ė] to z ∈ [0, 4]; ``take`` rows: the flat μ indices of each rule's e and
+    ė terms; ``outputs`` rows: the u domain's midpoint and quarter width."""
     n = u.size
     mu = np.empty(5 * 2 * n)
     for j in range(2 * n):
         x = e[j] if j < n else de[j - n]
-        z = np.minimum(np.maximum(x * in_scale[j] + in_offset[j], 0.0), 4.0)  # clamp: shoulders, Eqs. 36, 40
+        z = np.minimum(np.maximum(x * inputs[0, j] + inputs[1, j], 0.0), 4.0)  # clamp: shoulders, Eqs. 36, 40
         for term in range(5):
             mu[term * 2 * n + j] = np.maximum(1.0 - abs(z - term), 0.0)  # triangles, Eqs. 36-40
     for term in range(5):
@@ -107,7 +110,7 @@ def _infer(e, de, in_scale, in_offset, take_e, take_de, u_mid, u_step, weights, 
             level = 0.0
             for member in range(5):  # AND = min, aggregation = max over the five rules concluding the term (NaN stays)
                 flat = (member * 5 + term) * n + j
-                level = np.maximum(level, np.minimum(mu[take_e[flat]], mu[take_de[flat]]))
+                level = np.maximum(level, np.minimum(mu[take[0, flat]], mu[take[1, flat]]))
             levels[term, j] = level
     features = np.empty(27)
     for j in range(n):
@@ -123,7 +126,7 @@ def _infer(e, de, in_scale, in_offset, take_e, take_de, u_mid, u_step, weights, 
         for k in range(27):
             area += weights[0, k] * features[k]
             moment += weights[1, k] * features[k]
-        u[j] = u_mid[j] + u_step[j] * (moment / area)  # exact centre of area, Eq. 45
+        u[j] = outputs[0, j] + outputs[1, j] * (moment / area)  # exact centre of area, Eq. 45
 
 
 def _domain_bounds(name: str, value: ArrayLike, n_joints: int) -> tuple[NDArray, NDArray]:
@@ -229,15 +232,15 @@ class MamdaniController:
         self.n_joints = n
         lo = np.concatenate((domains.e_min, domains.de_min))
         width = np.concatenate((domains.e_max - domains.e_min, domains.de_max - domains.de_min))
-        self._in_scale = 4.0 / width  # input → normalised z ∈ [0, 4]
-        self._in_offset = -lo * self._in_scale
-        self._u_mid = 0.5 * (domains.u_min + domains.u_max)
-        self._u_step = 0.25 * (domains.u_max - domains.u_min)
+        scale = 4.0 / width  # input → normalised z ∈ [0, 4]
+        self._inputs = np.stack((scale, -lo * scale))
+        self._outputs = np.stack((0.5 * (domains.u_min + domains.u_max), 0.25 * (domains.u_max - domains.u_min)))
         joints = np.arange(n)
         # flat indices into μ of shape (5, 2n): rows = terms, columns = [e joints, ė joints]
         e_terms, de_terms = np.divmod(_RULE_GROUPS, 5)
-        self._take_e = (e_terms[:, :, None] * 2 * n + joints).ravel()
-        self._take_de = (de_terms[:, :, None] * 2 * n + n + joints).ravel()
+        self._take = np.stack(
+            ((e_terms[:, :, None] * 2 * n + joints).ravel(), (de_terms[:, :, None] * 2 * n + n + joints).ravel())
+        )
         self.infer(np.zeros(n), np.zeros(n))  # numba loads (or compiles) the kernel now, not at a node's first step
 
     def _check(self, name: str, value: ArrayLike) -> NDArray:
@@ -250,17 +253,7 @@ class MamdaniController:
         """Adjustment u and the output-term activation levels together (seed 000 Eqs. 43–45, Figs. 17–18)."""
         u, levels = np.empty(self.n_joints), np.empty((5, self.n_joints))
         _infer(
-            self._check("e", e),
-            self._check("de", de),
-            self._in_scale,
-            self._in_offset,
-            self._take_e,
-            self._take_de,
-            self._u_mid,
-            self._u_step,
-            _AREA_MOMENT,
-            u,
-            levels,
+            self._check("e", e), self._check("de", de), self._inputs, self._take, self._outputs, _AREA_MOMENT, u, levels
         )
         return FuzzyOutput(u, levels.T)
 

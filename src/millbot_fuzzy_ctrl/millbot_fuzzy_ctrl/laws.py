@@ -186,14 +186,18 @@ LawParameters = PDGains | PIDGains | FuzzyParameters | FuzzyPIDParameters
 
 
 def _state(law_n: int, state: MeasuredState) -> tuple[Vector, Vector]:
-    q, qd = (np.asarray(v, dtype=float) for v in state)
+    q, qd = np.asarray(state[0], dtype=float), np.asarray(state[1], dtype=float)
     if q.shape != (law_n,) or qd.shape != (law_n,):
         raise ValueError(f"state: expected q, qd of shape ({law_n},), got {q.shape} and {qd.shape}")
     return q, qd
 
 
 def _reference(law_n: int, reference: JointReference) -> tuple[Vector, Vector, Vector]:
-    q_d, qd_d, qdd_d = (np.asarray(v, dtype=float) for v in reference)
+    q_d, qd_d, qdd_d = (
+        np.asarray(reference[0], float),
+        np.asarray(reference[1], float),
+        np.asarray(reference[2], float),
+    )
     if not (q_d.shape == qd_d.shape == qdd_d.shape == (law_n,)):
         raise ValueError(
             f"reference: expected q_d, qd_d, qdd_d of shape ({law_n},), got {q_d.shape}, {qd_d.shape}, {qdd_d.shape}"
@@ -245,11 +249,7 @@ class InverseDynamicsPD:
     def __init__(self, model: RobotDynamics, gains: PDGains, cutting_load: CuttingLoadPredictor | None = None) -> None:
         gains.check_joints(model.n_joints)
         self.model, self.gains, self.cutting_load = model, gains, cutting_load
-
-    @property
-    def n_joints(self) -> int:
-        """Number of joints."""
-        return self.model.n_joints
+        self.n_joints: int = model.n_joints
 
     def reset(self, state: MeasuredState) -> None:
         """No internal state."""
@@ -303,27 +303,24 @@ class FuzzyLaw:
         self.fuzzy = MamdaniController(params.domains())
         self.last_output: FuzzyOutput | None = None
         self.last_tau_d: Vector | None = None  # τ_d of the last step (the controller state reports it)
-
-    @property
-    def n_joints(self) -> int:
-        """Number of joints."""
-        return self.model.n_joints
+        self.n_joints: int = model.n_joints
 
     def reset(self, state: MeasuredState) -> None:
         """Forget the last output."""
         _state(self.n_joints, state)
         self.last_output, self.last_tau_d = None, None
 
-    def _extra(self, t: float, q: Vector, qd: Vector, q_d: Vector, qd_d: Vector) -> Vector | float:
-        return 0.0
+    def _extra(self, t: float, q: Vector, qd: Vector, q_d: Vector, qd_d: Vector) -> Vector | None:
+        return None
 
     def compute(self, t: float, state: MeasuredState, reference: JointReference) -> Vector:
         """Drive torques τ = τ_d + u for one control step (Eq. 34)."""
         q, qd = _state(self.n_joints, state)
         q_d, qd_d, qdd_d = _reference(self.n_joints, reference)
-        self.last_output = self.fuzzy.infer(q - q_d, qd - qd_d)
-        self.last_tau_d = self.model.inverse_dynamics(q_d, qd_d, qdd_d)
-        return self.last_tau_d + self.last_output.u + self._extra(t, q, qd, q_d, qd_d)
+        output = self.last_output = self.fuzzy.infer(q - q_d, qd - qd_d)
+        tau_d = self.last_tau_d = self.model.inverse_dynamics(q_d, qd_d, qdd_d)
+        extra = self._extra(t, q, qd, q_d, qd_d)
+        return tau_d + output.u if extra is None else tau_d + output.u + extra
 
 
 class FuzzyPIDLaw(FuzzyLaw):
