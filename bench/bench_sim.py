@@ -7,17 +7,22 @@ controller, no planning, no bag), median over repeated runs (planned once: the r
 run's plan); the first run with its planning and one `millbot sim` command (process start, planning,
 stepping, bag) are shown beside it.
 
-Time split: one more set of runs with perf_counter timers wrapped around the cores' methods that the loop
-calls (ControllerRun.compute: trajectory sample, law, τ_d, controller-state block; PlantRun.step: the compiled
-step of millbot_dynamics.articulated (RK4 of 4 ABA calls, Q_cut = J_relᵀ W at the end), and Plant._substep_wrenches: the
-cutting wrench of the plan's schedule, the cutting model and the disturbance, read from a tape filled 64 periods at a
-time);
-bookkeeping is the rest of the loop (storing the series, progress). The timers' own overhead shows as the
-instrumented loop's excess over the uninstrumented median.
+Step cost in ABA-equivalents (issue 13): the step time over one ``pin.aba`` call on the same model in the same
+process, for the compiled loop `millbot sim` runs (millbot_bringup.compiled_loop: CHUNK steps per call) and for the
+per-step path the nodes run (ControllerRun.compute, then PlantRun.step; ``simulate(compiled=False)``), which gives the
+same numbers.
 
-What bounds the step: one more set of runs with timers only around the compiled kernels and the Pinocchio call a
-step makes (``KERNELS``); the rest of the loop is the Python around them (checks, small numpy operations, the
-laws' and the schedule's logic, storing the series). Prints tables; asserts nothing.
+Time splits, each from one more set of runs with perf_counter timers wrapped around methods the loop calls:
+- the compiled loop: its kernel (``_run_chunk``), the plant's wrench tape of a chunk (Plant.period_wrenches: the
+  plan's schedule, the cutting model, the disturbance), the /tf and tool-error sampling after the loop, and the
+  chunks' set-up (the ID laws' predicted wrenches, the arrays);
+- the per-step path: ControllerRun.compute (trajectory sample, law, τ_d, controller-state block), PlantRun.step (the
+  compiled RK4 of 4 ABA calls and Q_cut, millbot_dynamics.articulated) and Plant._substep_wrenches (the tape read);
+  bookkeeping is the rest of the loop (storing the series). The timers' own overhead shows as the instrumented
+  loop's excess over the uninstrumented median;
+- what bounds the per-step path: timers only around the compiled kernels a step calls (``KERNELS``); the rest is
+  the Python around them (checks, small numpy operations, the laws' logic, storing the series).
+Prints tables; asserts nothing.
 """
 
 from __future__ import annotations
@@ -72,8 +77,9 @@ def planned_once():
         simulation.plan_run = original
 
 
-def instrumented(scenario):
-    """(SimResult, Timers) of one simulate() with the cores' methods timed."""
+def instrumented(scenario, compiled: bool):
+    """(SimResult, Timers) of one simulate() with the methods of its loop timed (the compiled or per-step path)."""
+    from millbot_bringup import compiled_loop
     from millbot_bringup.simulation import simulate
     from millbot_dynamics.plant import Plant
     from millbot_dynamics.plant_run import PlantRun
@@ -82,26 +88,36 @@ def instrumented(scenario):
     timers = Timers()
     with ExitStack() as stack:
         for owner, attribute, label in (
-            (ControllerRun, "compute", "controller"),
-            (PlantRun, "step", "plant"),
-            (Plant, "_substep_wrenches", "cutting"),
+            (
+                (compiled_loop, "_run_chunk", "kernel"),
+                (Plant, "period_wrenches", "tape"),
+                (PlantRun, "transforms_of_run", "sampling"),
+                (ControllerRun, "tool_errors_of_run", "sampling"),
+            )
+            if compiled
+            else (
+                (ControllerRun, "compute", "controller"),
+                (PlantRun, "step", "plant"),
+                (Plant, "_substep_wrenches", "cutting"),
+            )
         ):
             stack.enter_context(timers.wrap(owner, attribute, label))
-        result = simulate(scenario)
+        result = simulate(scenario, compiled=compiled)
     return result, timers
 
 
-KERNELS = (  # (module, attribute where the cores look it up, label): the compiled and Pinocchio calls of a step
+KERNELS = (  # (module, attribute where the cores look it up, label): the compiled calls of a step
     ("millbot_dynamics.plant", "plant_step", "plant kernel (articulated.plant_step: RK4 of 4 ABA, Q_cut)"),
     ("millbot_dynamics.cutting_load", "generalized_force_of_tool_wrench", "Q̂_cut kernel (ID+PD prediction)"),
     ("millbot_cutting.model", "_element_forces", "cutting model kernel"),
     ("millbot_fuzzy_ctrl.fuzzy", "_infer", "Mamdani kernel"),
-    ("millbot_dynamics.model", "RobotModel.inverse_dynamics", "RobotModel.inverse_dynamics (pin.rnea)"),
+    ("millbot_dynamics.articulated", "inverse_dynamics", "RNEA kernel (RobotModel.inverse_dynamics)"),
+    ("millbot_dynamics.trajectory", "_sample_one", "trajectory sampler kernel (quintic Hermite)"),
 )
 
 
 def kernels_timed(scenario):
-    """(SimResult, Timers) of one simulate() with the compiled kernels and the Pinocchio call of a step timed."""
+    """(SimResult, Timers) of one per-step simulate() with the compiled kernels of a step timed."""
     import importlib
 
     from millbot_bringup.simulation import simulate
@@ -114,7 +130,7 @@ def kernels_timed(scenario):
             for part in path:
                 owner = getattr(owner, part)
             stack.enter_context(timers.wrap(owner, name, label))
-        result = simulate(scenario)
+        result = simulate(scenario, compiled=False)
     return result, timers
 
 
@@ -140,7 +156,9 @@ def main() -> int:
     with planned_once():
         first, result = timed(lambda: simulate(scenario))
         loops = [simulate(scenario).wall_time for _ in range(repeats)]  # the first run was the warm-up
-        splits = [instrumented(scenario) for _ in range(max(1, repeats // 2))]
+        step_loops = [simulate(scenario, compiled=False).wall_time for _ in range(repeats)]
+        compiled_splits = [instrumented(scenario, True) for _ in range(max(1, repeats // 2))]
+        splits = [instrumented(scenario, False) for _ in range(max(1, repeats // 2))]
         kernel_runs = [kernels_timed(scenario) for _ in range(max(1, repeats // 2))]
     simulated = result.simulated_time
     steps = len(result.stamps_ns)
@@ -167,11 +185,20 @@ def main() -> int:
     )
     print(f"  {cli_note}")
     aba = aba_seconds(plant["robot"])
-    step = median(loops) / steps
+    step, per_step = median(loops) / steps, median(step_loops) / steps
     print_table(
         "Step cost in ABA-equivalents (the figure of issue 13; absolute times drift 2-3x on this machine)",
-        ("one pin.aba call µs", "one control step µs", "ABA-equivalents per step", f"goal ≤ {ABA_GOAL:g}"),
-        [(aba * 1e6, step * 1e6, step / aba, "yes" if step / aba <= ABA_GOAL else "no")],
+        ("path", "one pin.aba call µs", "one control step µs", "ABA-equivalents per step", f"goal ≤ {ABA_GOAL:g}"),
+        [
+            (
+                "compiled loop (`millbot sim`)",
+                aba * 1e6,
+                step * 1e6,
+                step / aba,
+                "yes" if step / aba <= ABA_GOAL else "no",
+            ),
+            ("per-step path (the nodes' cores)", aba * 1e6, per_step * 1e6, per_step / aba, ""),
+        ],
     )
     record(
         args.summary,
@@ -183,11 +210,38 @@ def main() -> int:
     )
     record(
         args.summary,
+        f"per-step path (nodes' cores) step, {scenario.name} {plant['robot']}, {rate:g} Hz",
+        per_step / aba,
+        "ABA-equivalents",
+    )
+    record(
+        args.summary,
         f"in-process sim (`millbot sim`), {scenario.name} {plant['robot']} fuzzy, {rate:g} Hz",
         loop_rate,
         "sim s / wall s",
         f"≥ {GOAL:g}",
         loop_rate >= GOAL,
+    )
+
+    compiled_loop = median([r.wall_time for r, _ in compiled_splits])
+
+    def compiled_part(label: str) -> float:
+        return median([t.seconds[label] for _, t in compiled_splits])
+
+    kernel, tape, sampling = compiled_part("kernel"), compiled_part("tape"), compiled_part("sampling")
+    print_table(
+        f"Time split of the compiled loop per control step ({len(compiled_splits)} instrumented runs)",
+        ("part", "µs / step", "share of loop"),
+        [
+            (name, seconds / steps * 1e6, f"{seconds / compiled_loop:.1%}")
+            for name, seconds in (
+                ("compiled chunk kernel (_run_chunk: sample, law, τ_d, plant RK4 + Q_cut, stores)", kernel),
+                ("plant's wrench tape (Plant.period_wrenches)", tape),
+                ("/tf and tool-error sampling", sampling),
+                ("chunk set-up (predicted wrenches, arrays)", compiled_loop - kernel - tape - sampling),
+            )
+        ]
+        + [("loop total (instrumented)", compiled_loop / steps * 1e6, "100.0%")],
     )
 
     loop = median([r.wall_time for r, _ in splits])
@@ -203,12 +257,12 @@ def main() -> int:
         ("bookkeeping (rest of the loop)", loop - controller - plant_step),
     ]
     print_table(
-        f"Time split per control step ({len(splits)} instrumented runs, {steps} steps each)",
+        f"Time split of the per-step path per control step ({len(splits)} instrumented runs, {steps} steps each)",
         ("part", "µs / step", "share of loop"),
         [(name, seconds / steps * 1e6, f"{seconds / loop:.1%}") for name, seconds in rows]
         + [
             ("loop total (instrumented)", loop / steps * 1e6, "100.0%"),
-            ("loop total (uninstrumented median)", median(loops) / steps * 1e6, f"{median(loops) / loop:.1%}"),
+            ("loop total (uninstrumented median)", per_step * 1e6, f"{median(step_loops) / loop:.1%}"),
         ],
     )
     kernel_loop = median([r.wall_time for r, _ in kernel_runs])
@@ -222,12 +276,12 @@ def main() -> int:
     ]
     compiled = sum(seconds for _, seconds, _ in kernel_rows)
     print_table(
-        f"What bounds the step: the compiled and Pinocchio calls vs the Python around them ({len(kernel_runs)} runs "
+        f"What bounds the per-step path: the compiled calls vs the Python around them ({len(kernel_runs)} runs "
         "with only these timed; each timer adds ~0.3 µs per call)",
         ("part", "µs / step", "calls / step", "ABA-equivalents"),
         [(label, seconds * 1e6, calls / steps, seconds / aba) for label, seconds, calls in kernel_rows if calls]
         + [
-            ("all compiled and Pinocchio calls", compiled * 1e6, "", compiled / aba),
+            ("all compiled calls", compiled * 1e6, "", compiled / aba),
             (
                 "Python around them (rest of the loop)",
                 (kernel_loop / steps - compiled) * 1e6,

@@ -2,8 +2,9 @@
 compilation (about 10 s for millbot_dynamics.articulated here) and several nodes started at once do not compile
 the same kernels side by side. The compiled code lands in numba's cache next to the sources (``cache=True``).
 
-The objects that use the kernels load them when they are built (Plant, CuttingModel, MamdaniController), so building
-one of each compiles every kernel with the argument types the nodes use; forward_dynamics is the tests' entry."""
+The objects that use the kernels load them when they are built (Plant, CuttingModel, MamdaniController, ControllerRun),
+so building one of each compiles every kernel with the argument types the nodes use; forward_dynamics and the batch
+trajectory sampler are the tests' and the analyses' entries; a short `millbot sim` compiles its compiled loop."""
 
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ import numpy as np
 
 def main() -> None:
     started = time.perf_counter()
+    from millbot_bringup.scenario import load_scenario
+    from millbot_bringup.simulation import simulate
     from millbot_cutting import cutting_model
     from millbot_cutting.presets import seed004_setup
     from millbot_dynamics import load_robot
@@ -28,6 +31,10 @@ def main() -> None:
     cutting_model(setup.tool, setup.coefficients, setup.cut)
     MamdaniController(FuzzyDomains.from_ranges(np.ones(n), np.ones(n), np.ones(n), n, 1.0))
     forward_dynamics(ChainArrays.of_robot(robot), robot.home, np.zeros(n), np.zeros(n))
+    simulate(load_scenario("default", {"duration": 0.01}))  # ControllerRun, the compiled loop
+    simulate(load_scenario("seed000_pd1", {"duration": 0.01}))  # the ID law's cutting prediction
+    simulated = simulate(load_scenario("default", {"duration": 0.01}), compiled=False)  # the per-step path
+    simulated.planned.trajectory.sample_many(np.zeros(2))
     print(f"numba kernels compiled or loaded from the cache in {time.perf_counter() - started:.1f} s")
 
 

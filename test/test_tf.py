@@ -117,6 +117,10 @@ def test_tf_is_published_at_the_first_step_of_each_tf_period(control_rate, tf_ra
     due = [k for k in range(steps[-1] + 1 if steps else 100) if sampler.due(k * period_ns)]
     assert due == steps and sampler.count == len(steps)
     assert not sampler.due(0)  # a re-sent state of step 0 publishes nothing new
+    at_once, stamps = RateSampler(tf_rate), np.arange(steps[-1] + 1 if steps else 100) * period_ns
+    assert np.flatnonzero(at_once.due_many(stamps[:5])).tolist() + (
+        5 + np.flatnonzero(at_once.due_many(stamps[5:]))
+    ).tolist() == steps and at_once.count == len(steps)  # due_many: the same, in two batches
 
 
 def test_tf_rate_zero_writes_only_tf_static(tmp_path):

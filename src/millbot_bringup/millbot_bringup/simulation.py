@@ -38,6 +38,7 @@ from .bag_types import (
     TransformSeries,
 )
 from .bag_writer import write_run
+from .compiled_loop import CHUNK, CompiledLoop
 from .scenario import Scenario
 
 
@@ -67,9 +68,10 @@ class SimResult:
         return float(self.stamps_ns[-1]) / 1e9
 
 
-def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None) -> SimResult:
+def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None, compiled: bool = True) -> SimResult:
     """Run the scenario's planner, plant and controller cores in lockstep in this process; ``plans`` keeps the
-    plans made, by planner parameters, for the next call (studies that run many scenarios on one plan)."""
+    plans made, by planner parameters, for the next call (studies that run many scenarios on one plan); ``compiled``
+    False runs every law step by step, the nodes' path (CompiledLoop gives the same numbers for the laws it runs)."""
     params = scenario.node_parameters
     if params["plant"]["mode"] != "lockstep":
         raise ParameterError(
@@ -90,47 +92,53 @@ def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None) -> 
     config = parse_parameters(controller_values, joint_names=robot.joint_names, source=scenario.controller_file)
     controller = ControllerRun(controller_robot, config, trajectory, controller_values, info)
     steps, n = plant.n_steps + 1, robot.n_joints
-    q, qd, applied, command, q_d, qd_d, force = np.zeros((7, steps, n))
-    block, wrench = np.zeros((steps, STATE_ROWS, n)), np.zeros((steps, 6))
-    transforms, tool_errors = {}, {}
+    out = {name: np.zeros((steps, n)) for name in ("q", "qd", "applied", "command", "q_d", "qd_d", "force")}
+    out["block"], out["wrench"] = np.zeros((steps, STATE_ROWS, n)), np.zeros((steps, 6))
     stamps = np.arange(steps, dtype=np.int64) * plant.period_ns
-    stamp_list, times = stamps.tolist(), (stamps / 1e9).tolist()  # times: the seconds the nodes decode from a stamp
+    times = (stamps / 1e9).tolist()  # the seconds the nodes decode from each stamp
+    loop = CompiledLoop.of(controller, plant) if compiled else None
     started = time.perf_counter()
-    for k in range(steps):
-        state = plant.state
-        tau, q_d[k], qd_d[k], _ = controller.compute(times[k], state.q, state.qd, block[k])
-        moving, error = plant.transforms(), controller.tool_error(stamp_list[k], state.q, q_d[k])
-        if moving is not None:
-            transforms[k] = moving
-        if error is not None:
-            tool_errors[k] = error
-        q[k], qd[k], applied[k], command[k], force[k] = (
-            state.q,
-            state.qd,
-            state.applied_torque,
-            tau,
-            state.generalized_force,
-        )
-        wrench[k] = state.tool_wrench
-        if k + 1 < steps:
-            plant.step(tau)
+    if loop is None:
+        for k in range(steps):
+            _step(controller, plant, k, steps, times[k], out)
+    else:
+        for first in range(0, steps, CHUNK):
+            loop.run(first, min(first + CHUNK, steps), steps, times, out)
+    transforms = plant.transforms_of_run(out["q"])
+    tool_errors = controller.tool_errors_of_run(stamps, out["q"], out["q_d"])
+    wall_time = time.perf_counter() - started
     return SimResult(
         planned,
         stamps,
-        q,
-        qd,
-        applied,
-        command,
-        q_d,
-        qd_d,
-        block,
-        wrench,
-        force,
+        out["q"],
+        out["qd"],
+        out["applied"],
+        out["command"],
+        out["q_d"],
+        out["qd_d"],
+        out["block"],
+        out["wrench"],
+        out["force"],
         config.kind,
-        time.perf_counter() - started,
+        wall_time,
         transforms,
         tool_errors,
     )
+
+
+def _step(controller: ControllerRun, plant: PlantRun, k: int, steps: int, t: float, out: dict[str, np.ndarray]) -> None:
+    """Step k of the per-step path, the nodes' own: store the plant state, the controller's answer, step the plant."""
+    state = plant.state
+    tau, out["q_d"][k], out["qd_d"][k], _ = controller.compute(t, state.q, state.qd, out["block"][k])
+    out["q"][k], out["qd"][k], out["applied"][k], out["force"][k] = (
+        state.q,
+        state.qd,
+        state.applied_torque,
+        state.generalized_force,
+    )
+    out["command"][k], out["wrench"][k] = tau, state.tool_wrench
+    if k + 1 < steps:
+        plant.step(tau)
 
 
 def static_transforms(robot: RobotModel) -> TransformSeries:

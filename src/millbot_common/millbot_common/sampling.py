@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from millbot_common.messages import NANOSECONDS
 
 TF_RATE_DESCRIPTION = "/tf and /millbot/tool_error rate in Hz of simulated time (0: none)"
@@ -22,3 +24,13 @@ class RateSampler:
             return False
         self.last_period, self.count = stamp_ns // self.period_ns, self.count + 1
         return True
+
+    def due_many(self, stamps_ns: np.ndarray) -> np.ndarray:
+        """``due`` of each stamp of an increasing sequence in turn, at once: a bool array."""
+        stamps = np.asarray(stamps_ns, np.int64)
+        if not self.period_ns or not stamps.size:
+            return np.zeros(stamps.size, bool)
+        periods = stamps // self.period_ns
+        due = periods > np.maximum.accumulate(np.r_[self.last_period, periods[:-1]])
+        self.last_period, self.count = max(self.last_period, int(periods.max())), self.count + int(due.sum())
+        return due

@@ -81,14 +81,14 @@ class Plant:
         n = robot.n_joints
         if settings.torque_limit is not None and len(settings.torque_limit) != n:
             raise ValueError(f"plant.torque_limit must have {n} entries, got {len(settings.torque_limit)}")
-        self._limit = None if settings.torque_limit is None else np.asarray(settings.torque_limit, float)
-        self._chain = ChainArrays.of_robot(robot)  # the compiled kernels' copy of the model
+        self.limit = None if settings.torque_limit is None else np.asarray(settings.torque_limit, float)  # |τ| ≤
+        self.chain: ChainArrays = ChainArrays.of_robot(robot)  # the compiled kernels' copy of the model
         self.state = PlantState(0, 0.0, robot.home, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(6))
         # numba loads (or, with a cold cache, compiles) a kernel at its first call: at start-up, not at the first step,
         # where a lockstep peer waits only its state timeout
         zeros = np.zeros(n)
-        plant_step(self._chain, robot.home, zeros, zeros, zeros, 0.0, np.zeros((1, 6)))
-        generalized_force_of_tool_wrench(self._chain, robot.home, np.zeros(6))
+        plant_step(self.chain, robot.home, zeros, zeros, zeros, 0.0, np.zeros((1, 6)))
+        generalized_force_of_tool_wrench(self.chain, robot.home, np.zeros(6))
         self._no_load = np.zeros((settings.substeps, 6))
         self._tape_first, self._tape = 0, self._no_load[:0]  # wrenches of periods _tape_first.. (_substep_wrenches)
         self.feed_hold = False  # True: the feed is stopped (a safe reaction), so is the chip: no cutting load
@@ -97,7 +97,7 @@ class Plant:
         """Start from (q, q̇) at t = 0 (step 0)."""
         q, qd = np.array(q, float), np.array(qd, float)
         wrench = self._no_load[0] if self.cutting is None or self.feed_hold else self._wrenches(np.zeros(1))[0]
-        load = generalized_force_of_tool_wrench(self._chain, q, wrench)
+        load = generalized_force_of_tool_wrench(self.chain, q, wrench)
         self.state = PlantState(0, 0.0, q, qd, np.zeros(self.robot.n_joints), load, wrench)
         self._tape_first, self._tape = 0, self._no_load[:0]
         return self.state
@@ -106,21 +106,27 @@ class Plant:
         """(N, 6) W_E at N times, disturbed: a function of time only (the plan's spindle and feed)."""
         return self.cutting.disturbed_wrenches(times, self.disturbance)
 
+    def period_wrenches(self, first: int, count: int) -> np.ndarray:
+        """(count, substeps, 6) W_E at the substep ends of the periods that end at steps first..first + count − 1, at
+        the very times Plant.step uses, in one batch; zero without cutting or in a feed hold."""
+        substeps, period_ns = self.settings.substeps, self.settings.period_ns
+        if self.cutting is None or self.feed_hold:
+            return np.zeros((count, substeps, 6))
+        steps = np.arange(first, first + count)
+        times = np.empty((count, substeps))
+        starts = (steps - 1) * period_ns / 1e9  # the state times t_k−1 of Plant.step, as it computes them
+        times[:, :-1] = starts[:, np.newaxis] + np.arange(1, substeps) * (self.settings.period / substeps)
+        times[:, -1] = steps * period_ns / 1e9
+        return self._wrenches(times).reshape(count, substeps, 6)
+
     def _substep_wrenches(self, step: int) -> np.ndarray:
-        """(substeps, 6) W_E at the substep ends of the period that ends at ``step``, zero without cutting or in a
-        feed hold; read from the tape, which holds the next TAPE_STEPS periods' wrenches computed in one batch."""
+        """(substeps, 6) W_E at the substep ends of the period that ends at ``step`` (zero without cutting or in a
+        feed hold), read from the tape, which holds the next TAPE_STEPS periods' wrenches (period_wrenches)."""
         if self.cutting is None or self.feed_hold:
             return self._no_load
         row = step - self._tape_first
         if not 0 <= row < len(self._tape):
-            substeps, period_ns = self.settings.substeps, self.settings.period_ns
-            steps = np.arange(step, step + TAPE_STEPS)
-            starts = (steps - 1) * period_ns / 1e9  # the state times t_k − 1 of Plant.step, as it computes them
-            times = np.empty((TAPE_STEPS, substeps))
-            times[:, :-1] = starts[:, np.newaxis] + np.arange(1, substeps) * (self.settings.period / substeps)
-            times[:, -1] = steps * period_ns / 1e9
-            self._tape_first, self._tape = step, self._wrenches(times).reshape(TAPE_STEPS, substeps, 6)
-            row = 0
+            self._tape_first, self._tape, row = step, self.period_wrenches(step, TAPE_STEPS), 0
         return self._tape[row]
 
     def step(self, torque: np.ndarray) -> PlantState:
@@ -129,13 +135,13 @@ class Plant:
         n = self.robot.n_joints
         if torque.shape != (n,) or not np.isfinite(torque).all():
             raise ValueError(f"torque must be {n} finite values, got {torque!r}")
-        if self._limit is not None:
-            torque = np.clip(torque, -self._limit, self._limit)
+        if self.limit is not None:
+            torque = np.clip(torque, -self.limit, self.limit)
         state = self.state
         step = state.step + 1
         t = step * self.settings.period_ns / 1e9  # the very time of the stamp on the wire
         wrenches = self._substep_wrenches(step)
         h = self.settings.period / self.settings.substeps
-        q, qd, load = plant_step(self._chain, state.q, state.qd, torque, state.generalized_force, h, wrenches)
+        q, qd, load = plant_step(self.chain, state.q, state.qd, torque, state.generalized_force, h, wrenches)
         self.state = PlantState(step, t, q, qd, torque, load, wrenches[-1])
         return self.state

@@ -113,7 +113,7 @@ class JointWaypoints:
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
-    _hint: np.ndarray = field(  # the interval sampled last (_sample): consecutive control steps fall into it
+    hint: np.ndarray = field(  # the interval sampled last (_sample_one): consecutive control steps fall into it
         default_factory=lambda: np.full(1, -1, np.int64), init=False, repr=False, compare=False
     )
 
@@ -134,14 +134,14 @@ class JointWaypoints:
         """(q_d, q̇_d, q̈_d) at ``time``: the waypoint itself at waypoint times, quintic Hermite in between, held
         outside."""
         out = np.empty((3, len(self.joint_names)))
-        _sample_one(self.t, self.q, self.qd, self.qdd, float(time), self._hint, out)
+        _sample_one(self.t, self.q, self.qd, self.qdd, float(time), self.hint, out)
         return out[0], out[1], out[2]
 
     def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``sample`` at every time of ``times`` (K,) at once: arrays (K, n)."""
         times = np.asarray(times, float).reshape(-1)
         out = np.empty((times.size, 3, len(self.joint_names)))
-        _sample(self.t, self.q, self.qd, self.qdd, times, self._hint, out)
+        _sample(self.t, self.q, self.qd, self.qdd, times, self.hint, out)
         return out[:, 0], out[:, 1], out[:, 2]
 
     @classmethod

@@ -26,6 +26,37 @@ from .parameters import ControllerConfig
 STATE_ROWS = len(CONTROLLER_STATE_ROWS)  # e, ė, u, τ_d, μ_NB..μ_PB (the /millbot/controller_state layout)
 
 
+PREDICTION_TAPE = 64  # states' wrenches of the cutting prediction computed in one batch
+
+
+class CuttingPrediction:
+    """Q̂_cut(t, q, q̇) of an ID law: its own CuttingLoad (the configured coefficient set) at the measured q.
+
+    The wrench depends on time only, so it is read ahead: at a time not on the tape, the wrenches of the next
+    PREDICTION_TAPE stamps on the grid of the last two times asked for are computed in one batch."""
+
+    def __init__(self, load: CuttingLoad) -> None:
+        self.load = load
+        self._tape: dict[float, np.ndarray] = {}
+        self._last: float | None = None
+
+    def __call__(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The predicted generalized cutting force (seed 000 Eq. 27's Q)."""
+        wrench = self._tape.get(t)
+        if wrench is None:
+            wrench = self._read_ahead(t)
+        self._last = t
+        return self.load.generalized_force(q, wrench)
+
+    def _read_ahead(self, t: float) -> np.ndarray:
+        """W_E at t, with the tape refilled from t on the stamp grid (whole nanoseconds) of the last step."""
+        step_ns = round((t - self._last) * 1e9) if self._last is not None and t > self._last else 0
+        times = (round(t * 1e9) + step_ns * np.arange(PREDICTION_TAPE if step_ns > 0 else 1)) / 1e9
+        times[0] = t
+        self._tape = dict(zip(times.tolist(), self.load.tool_wrenches(times)))
+        return self._tape[t]
+
+
 class ControllerRun:
     """Law + reference trajectory + cutting-load predictor of one run."""
 
@@ -45,6 +76,11 @@ class ControllerRun:
         self.started = False
         self.frame_tree = FrameTree(robot)  # its own Pinocchio Data
         self.tool_error_sampler = RateSampler(cutting_values["tf_rate"])
+        # numba loads (or compiles) the sampler's and the RNEA's kernels now, not at the first step, where a lockstep
+        # peer waits only its state timeout
+        still = np.tile(robot.home, (2, 1))
+        JointWaypoints(robot.joint_names, np.array([0.0, 1.0]), still, 0.0 * still, 0.0 * still).sample(0.5)
+        robot.inverse_dynamics(robot.home, 0.0 * robot.home, 0.0 * robot.home)
 
     def build_law(self, config: ControllerConfig):
         """The law of ``config``; ID laws get their own cutting-load prediction Q̂ (PD1: case 1, PD2: case 2)."""
@@ -55,8 +91,7 @@ class ControllerRun:
                 CuttingSchedule.from_plan_info(self.plan_info),
                 coefficient_set=config.cutting_coefficients,
             )
-            load = CuttingLoad(self.robot, setup)
-            predictor = lambda t, q, qd: load.evaluate(t, q)[0]  # noqa: E731
+            predictor = CuttingPrediction(CuttingLoad(self.robot, setup))
         return config.build(self.robot, predictor)
 
     def switch_law(self, config: ControllerConfig, q: np.ndarray, qd: np.ndarray) -> None:
@@ -68,6 +103,11 @@ class ControllerRun:
         """Tool position error p(q) − p(q_d) in the jig frame [m] if /millbot/tool_error is due at ``stamp_ns``
         (every tf_rate of simulation time, the stamps of /tf), else None; asked once per answered state."""
         return self.frame_tree.tool_position_error(q, q_d) if self.tool_error_sampler.due(stamp_ns) else None
+
+    def tool_errors_of_run(self, stamps_ns: np.ndarray, q: np.ndarray, q_d: np.ndarray) -> dict[int, np.ndarray]:
+        """``tool_error`` of every step of a run at once, from its stamps, q and q_d: {step: error} of the steps due."""
+        due = self.tool_error_sampler.due_many(stamps_ns)
+        return {int(k): self.frame_tree.tool_position_error(q[k], q_d[k]) for k in np.flatnonzero(due)}
 
     def compute(
         self, t: float, q: np.ndarray, qd: np.ndarray, block: np.ndarray | None = None

@@ -223,6 +223,15 @@ class FuzzyOutput(NamedTuple):
     activation: NDArray[np.float64]
 
 
+class MamdaniTables(NamedTuple):
+    """The arrays the compiled inference ``_infer`` reads besides e, ė (its docstring says what each row holds)."""
+
+    inputs: NDArray[np.float64]
+    take: NDArray[np.int64]
+    outputs: NDArray[np.float64]
+    weights: NDArray[np.float64]
+
+
 class MamdaniController:
     """Exact Mamdani max–min controller over joints (seed 000 Eqs. 36–45, Table 3), built once per domain set."""
 
@@ -233,13 +242,16 @@ class MamdaniController:
         lo = np.concatenate((domains.e_min, domains.de_min))
         width = np.concatenate((domains.e_max - domains.e_min, domains.de_max - domains.de_min))
         scale = 4.0 / width  # input → normalised z ∈ [0, 4]
-        self._inputs = np.stack((scale, -lo * scale))
-        self._outputs = np.stack((0.5 * (domains.u_min + domains.u_max), 0.25 * (domains.u_max - domains.u_min)))
         joints = np.arange(n)
         # flat indices into μ of shape (5, 2n): rows = terms, columns = [e joints, ė joints]
         e_terms, de_terms = np.divmod(_RULE_GROUPS, 5)
-        self._take = np.stack(
-            ((e_terms[:, :, None] * 2 * n + joints).ravel(), (de_terms[:, :, None] * 2 * n + n + joints).ravel())
+        self.tables = MamdaniTables(
+            np.stack((scale, -lo * scale)),
+            np.stack(
+                ((e_terms[:, :, None] * 2 * n + joints).ravel(), (de_terms[:, :, None] * 2 * n + n + joints).ravel())
+            ),
+            np.stack((0.5 * (domains.u_min + domains.u_max), 0.25 * (domains.u_max - domains.u_min))),
+            _AREA_MOMENT,
         )
         self.infer(np.zeros(n), np.zeros(n))  # numba loads (or compiles) the kernel now, not at a node's first step
 
@@ -252,9 +264,7 @@ class MamdaniController:
     def infer(self, e: ArrayLike, de: ArrayLike) -> FuzzyOutput:
         """Adjustment u and the output-term activation levels together (seed 000 Eqs. 43–45, Figs. 17–18)."""
         u, levels = np.empty(self.n_joints), np.empty((5, self.n_joints))
-        _infer(
-            self._check("e", e), self._check("de", de), self._inputs, self._take, self._outputs, _AREA_MOMENT, u, levels
-        )
+        _infer(self._check("e", e), self._check("de", de), *self.tables, u, levels)
         return FuzzyOutput(u, levels.T)
 
     def activation(self, e: ArrayLike, de: ArrayLike) -> NDArray[np.float64]:
