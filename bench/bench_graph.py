@@ -330,7 +330,7 @@ def main() -> int:
         }
     scenario = load_scenario(args.scenario, {"duration": duration})
     period_ns = int(round(1e9 / float(scenario.node_parameters["plant"]["control_rate"])))
-    sim_result, timers = instrumented(scenario)
+    sim_result, timers = instrumented(scenario, compiled=False)  # the nodes run the per-step path
     notes = [note for note in map(failed, runs + list(realtime.values())) if note]
 
     # --- lockstep speed and per-step split ---------------------------------------------------------
