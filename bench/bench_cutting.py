@@ -60,7 +60,7 @@ def main() -> None:
     print(f"  seed000 tool_forces, 10000 angles: {batch / 1e3:.1f} ms ({batch / 1e4:.2f} us per angle)")
     noisy = Disturbance(noise_fraction=0.5, seed=1)
     wrench = np.ones(6)
-    print(f"  Disturbance.apply with noise: {per_call_us(lambda: noisy.apply(wrench, 1234, 0.0)):.1f}")
+    print(f"  Disturbance.apply with noise: {per_call_us(lambda: noisy.apply(wrench, 1.234)):.1f}")
 
 
 if __name__ == "__main__":

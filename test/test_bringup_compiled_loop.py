@@ -9,10 +9,14 @@ runs longer than one compiled chunk.
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
-from millbot_bringup.compiled_loop import CHUNK, CompiledLoop, drop_stale_cache
+from millbot_bringup import compiled_loop
+from millbot_bringup.compiled_loop import CALLEE_SOURCES, CHUNK, CompiledLoop, sources_fingerprint
 from millbot_bringup.scenario import load_scenario
 from millbot_bringup.simulation import simulate
 
@@ -36,6 +40,7 @@ LIMITS = [f"plant.torque_limit.{j}={limit}" for j, limit in zip(JOINTS, (1200, 9
     [
         ("default", 0.3, []),
         ("default", (CHUNK + 100) / 1000.0, []),  # over a chunk boundary
+        ("default", CHUNK / 1000.0, []),  # the last chunk is the one step not stepped
         ("default", 0.1, ["control_rate=4000", "plant.substeps=3"]),  # Hermite between 1 kHz waypoints, substeps
         ("seed000_fuzzy_noise", 0.2, LIMITS),
         ("seed000_fuzzy_deviation", 0.2, []),
@@ -72,20 +77,53 @@ def test_laws_with_integral_action_keep_the_per_step_path(name, monkeypatch):
     assert built == [None] and np.abs(result.command).max() > 0
 
 
-def test_a_cache_compiled_with_other_callee_sources_is_dropped(tmp_path):
-    """numba keys _run_chunk's cache by its own file: a change in a file whose kernels it calls must drop it."""
-    callee = tmp_path / "callee.py"
-    callee.write_text("kernel = 1\n")
-    cached = [tmp_path / "compiled_loop._run_chunk-40.py311.nbi", tmp_path / "compiled_loop._run_chunk-40.py311.1.nbc"]
-    other = tmp_path / "articulated._aba-93.py311.nbi"
-    for path in (*cached, other):
-        path.write_text("cache")
-    drop_stale_cache(tmp_path, [callee], "compiled_loop._run_chunk")  # no stamp yet: dropped
-    assert not any(path.exists() for path in cached) and other.exists()
-    for path in cached:
-        path.write_text("cache")
-    drop_stale_cache(tmp_path, [callee], "compiled_loop._run_chunk")  # same callees: kept
-    assert all(path.exists() for path in cached)
-    callee.write_text("kernel = 2\n")
-    drop_stale_cache(tmp_path, [callee], "compiled_loop._run_chunk")  # a callee changed: dropped
-    assert not any(path.exists() for path in cached) and other.exists()
+CALLER = """
+import sys
+import numba
+import callee
+from millbot_bringup.compiled_loop import key_cache_on
+
+@numba.njit(cache=True)
+def total():
+    return callee.value()
+
+if sys.argv[1] == "keyed":
+    key_cache_on(total, [callee.__file__])
+print(total())
+"""
+
+
+def test_the_cache_of_a_kernel_is_keyed_on_the_files_of_the_kernels_it_calls(tmp_path):
+    """numba stamps a cache with the decorated function's own file: after a change in a file whose kernel it calls,
+    an unkeyed cache still runs the old kernel (so the test can fail), a keyed one (key_cache_on) recompiles."""
+    (tmp_path / "caller.py").write_text(CALLER)
+
+    def run(mode: str, value: int) -> str:
+        (tmp_path / "callee.py").write_text(
+            f"import numba\n\n\n@numba.njit(cache=True)\ndef value():\n    return {value}\n"
+        )
+        done = subprocess.run(
+            [sys.executable, "caller.py", mode], cwd=tmp_path, capture_output=True, text=True, timeout=120
+        )
+        assert done.returncode == 0, done.stderr[-2000:]
+        return done.stdout.strip()
+
+    assert (run("unkeyed", 1), run("unkeyed", 2)) == ("1", "1")  # stale: numba's own stamp misses the change
+    assert (run("keyed", 3), run("keyed", 4), run("keyed", 4)) == ("3", "4", "4")
+
+
+def test_the_compiled_loop_is_keyed_on_its_callees():
+    index = compiled_loop._run_chunk._cache._cache_file
+    assert index._source_stamp[1] == sources_fingerprint(CALLEE_SOURCES)
+    assert {path.name for path in CALLEE_SOURCES} == {"articulated.py", "trajectory.py", "fuzzy.py"}
+
+
+def test_a_torque_that_is_not_finite_is_refused_at_the_same_step_by_both_paths():
+    """Gains of 1e308 overflow the ID+PD torque to ±inf/NaN: Plant.step refuses it, and so does the compiled loop."""
+    scenario = load_scenario("seed000_pd1", {"duration": 0.05, "controller_overrides": {"controller.kp": [1e308] * 8}})
+    errors = []
+    for compiled in (False, True):
+        with pytest.raises(ValueError, match="torque must be 8 finite values") as refused, np.errstate(all="ignore"):
+            simulate(scenario, compiled=compiled)
+        errors.append(str(refused.value))
+    assert errors[0] == errors[1]

@@ -64,7 +64,8 @@ def test_cutting_load_maps_the_tool_wrench_through_the_jacobian():
     load = CuttingLoad(ROBOT6, cutting)
     q = ROBOT6.home
     rotation = ROBOT6.tool_pose(q)[:3, :3]
-    generalized, wrench = load.evaluate(0.01, q)
+    wrench = load.tool_wrenches(0.01)[0]
+    generalized = load.generalized_force(q, wrench)
     assert np.linalg.norm(wrench[:3]) > 1.0
     np.testing.assert_allclose(
         generalized, ROBOT6.generalized_force(q, np.r_[rotation @ wrench[:3], rotation @ wrench[3:]]), atol=1e-9
@@ -74,7 +75,7 @@ def test_cutting_load_maps_the_tool_wrench_through_the_jacobian():
         wrench[[0, 1, 2, 5]], tool_forces_at(setup.tool, setup.coefficients, setup.cut, setup.spindle_speed * 0.01)
     )
     # outside the cutting interval: no load
-    assert not np.any(load.evaluate(1.5, q)[0])
+    assert not np.any(load.generalized_force(q, load.tool_wrenches(1.5)[0]))
 
 
 def test_bad_torque_and_settings_are_rejected():

@@ -6,17 +6,18 @@ its cutting prediction (seed 000 Eqs. 27–33) — this loop calls the very kern
 inference, RNEA, Q̂_cut, the plant's RK4 period) in the very order of the Python path's operations, so it gives the
 same numbers bit for bit (test_bringup_compiled_loop.py) at a fraction of the cost: no Python between the kernels.
 The time-only inputs are computed a chunk at a time beforehand: the plant's substep wrenches (Plant.period_wrenches)
-and the controller's predicted wrenches (CuttingLoad.tool_wrenches). Other laws (integral action, a switch being
-blended, a streamed plan) keep the per-step path (``CompiledLoop.of`` returns None).
+and the controller's predicted wrenches (CuttingLoad.tool_wrenches). Other runs (laws with integral action, an ID
+law with another predictor, a switch being blended, a streamed plan) keep the per-step path (``CompiledLoop.of``
+returns None). A ControllerRun stepped here keeps its switch's last torque, not its law's last output.
 
-numba's cache of ``_run_chunk`` is keyed by this file only, while it compiles in kernels of other files:
-``drop_stale_cache`` drops it when one of those files changed (a stale cache would run the old kernels).
+numba stamps the cache of ``_run_chunk`` with this file only, while it compiles in kernels of other files:
+``key_cache_on`` adds those files' fingerprint to the stamp (a stale cache would run the old kernels).
 """
 
 from __future__ import annotations
 
 import hashlib
-import os
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,7 +50,8 @@ def _run_chunk(  # pragma: no cover - compiled
 ):  # fmt: skip
     """Steps k = 0..len(times) − 1 of a chunk from the plant state (q, q̇, applied τ, Q_cut, W_E) at its first step:
     store the state, compute τ (ControllerRun.compute), step the plant (Plant.step) unless k is ``last_step``; returns
-    the state after the chunk."""
+    the state after the chunk and −1, or, at a τ that is not finite (which Plant.step refuses), the state at that
+    step and k."""
     n = q.shape[0]
     reference, e, de = np.empty((3, n)), np.empty(n), np.empty(n)
     tau_d, tau, u, acceleration, prediction = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
@@ -80,6 +82,8 @@ def _run_chunk(  # pragma: no cover - compiled
             command_out[k, j], q_d_out[k, j], qd_d_out[k, j] = tau[j], q_d[j], qd_d[j]
         if k == last_step:
             break
+        if not np.isfinite(tau).all():
+            return q, qd, applied, load, wrench, k
         applied = tau.copy()
         if limit.size:  # np.clip(τ, −limit, limit)
             for j in range(n):
@@ -88,35 +92,27 @@ def _run_chunk(  # pragma: no cover - compiled
             p_joints, p_bodies, p_gravity, p_frame_joints, p_tool_placement, q, qd, applied, load, h, plant_wrenches[k]
         )
         wrench = plant_wrenches[k, -1]
-    return q, qd, applied, load, wrench
+    return q, qd, applied, load, wrench, -1
 
 
-def drop_stale_cache(cache: Path, sources: list[Path], prefix: str) -> None:
-    """Delete the cache files ``prefix``-* in ``cache`` unless they were made with today's ``sources`` (a stamp file
-    holds their fingerprint)."""
-    fingerprint = hashlib.sha256(b"".join(path.read_bytes() for path in sources)).hexdigest()
-    stamp = cache / f"{prefix}.sources"
-    try:
-        if stamp.read_text() == fingerprint:
-            return
-    except OSError:
-        pass
-    for stale in cache.glob(f"{prefix}-*"):
-        stale.unlink(missing_ok=True)
-    try:
-        cache.mkdir(parents=True, exist_ok=True)
-        scratch = stamp.with_suffix(f".{os.getpid()}")
-        scratch.write_text(fingerprint)
-        scratch.replace(stamp)
-    except OSError:
-        pass  # a read-only tree: numba caches elsewhere or compiles in memory
+def sources_fingerprint(paths: Iterable[Path]) -> str:
+    """SHA-256 of the files' bytes, in order."""
+    digest = hashlib.sha256()
+    for path in paths:
+        digest.update(Path(path).read_bytes())
+    return digest.hexdigest()
 
 
-drop_stale_cache(  # _run_chunk's cache, unless compiled with today's kernels of the modules it calls into
-    Path(_run_chunk._cache._cache_path),
-    [Path(module.__file__) for module in (articulated, trajectory, fuzzy)],
-    f"{Path(__file__).stem}._run_chunk",
-)
+def key_cache_on(dispatcher: numba.core.registry.CPUDispatcher, paths: Iterable[Path]) -> None:
+    """Make the numba cache of ``dispatcher`` valid for today's ``paths`` only, as for its own file: numba stamps a
+    cache index with the source of the decorated function, and loads it whatever the kernels it calls into became."""
+    index = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)  # None: NUMBA_DISABLE_JIT, no cache
+    if index is not None:
+        index._source_stamp = (index._source_stamp, sources_fingerprint(paths))
+
+
+CALLEE_SOURCES = tuple(Path(module.__file__) for module in (articulated, trajectory, fuzzy))  # kernels it calls
+key_cache_on(_run_chunk, CALLEE_SOURCES)
 
 
 @dataclass
@@ -131,15 +127,19 @@ class CompiledLoop:
         """The loop of a run it supports (fuzzy or ID+PD law, no switch blending, a whole plan), else None."""
         law = controller.switch.law
         supported = type(law) in (FuzzyLaw, InverseDynamicsPD) and not controller.switch.blending
+        supported = supported and law.model is controller.robot  # the kernel takes the controller robot's chain
         if type(law) is InverseDynamicsPD:
-            supported = supported and (law.cutting_load is None or type(law.cutting_load) is CuttingPrediction)
+            prediction = law.cutting_load
+            supported = supported and (
+                prediction is None or (type(prediction) is CuttingPrediction and prediction.load.robot is law.model)
+            )
         return cls(controller, plant) if supported and type(controller.trajectory) is JointWaypoints else None
 
     def run(self, first: int, stop: int, steps: int, times: list[float], out: dict[str, np.ndarray]) -> None:
         """Steps first..stop − 1 of a run of ``steps`` (k + 1 = steps: no plant step), stored in rows of ``out``."""
         controller, plant_run = self.controller, self.plant
         plant, state, law = plant_run.plant, plant_run.state, controller.switch.law
-        if not controller.started:
+        if not controller.started:  # ControllerRun.compute's first call
             controller.switch.reset(MeasuredState(state.q, state.qd))
             controller.started = True
         count = stop - first
@@ -154,7 +154,7 @@ class CompiledLoop:
         limit = np.zeros(0) if plant.limit is None else plant.limit
         rows = {name: array[first:stop] for name, array in out.items()}
         trajectory = controller.trajectory
-        q, qd, applied, load, wrench = _run_chunk(
+        q, qd, applied, load, wrench, refused = _run_chunk(
             _FUZZY if fuzzy_law else _ID_PD, chunk_times, steps - 1 - first,
             trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd, trajectory.hint,
             *tables, *gains, predicted,
@@ -165,7 +165,10 @@ class CompiledLoop:
             rows["q"], rows["qd"], rows["applied"], rows["force"], rows["wrench"], rows["command"], rows["q_d"],
             rows["qd_d"], rows["block"],
         )  # fmt: skip
-        step = min(stop, steps - 1)
-        plant_run.state = plant.state = PlantState(
-            step, step * plant.settings.period_ns / 1e9, q, qd, applied, load, wrench
-        )
+        step = first + refused if refused >= 0 else min(stop, steps - 1)
+        time_s = step * plant.settings.period_ns / 1e9
+        plant_run.state = plant.state = PlantState(step, time_s, q, qd, applied, load, wrench)
+        last = out["command"][first + refused if refused >= 0 else stop - 1]
+        controller.switch.last_torque = last.copy()
+        if refused >= 0:  # Plant.step's own refusal
+            raise ValueError(f"torque must be {len(q)} finite values, got {last!r}")

@@ -204,12 +204,7 @@ class CuttingLoad:
         wrenches = self.tool_wrenches(times)
         return wrenches if disturbance is None else disturbance.apply_many(wrenches, times)
 
-    def evaluate(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(Q_cut, W_E): generalized cutting force (seed 000 Eq. 20) and the tool-frame wrench, by the compiled kernel
-        the plant steps with (so an exact prediction equals the plant's load bit for bit)."""
-        wrench_tool = self.tool_wrenches(t)[0]
-        return self.generalized_force(q, wrench_tool), wrench_tool
-
     def generalized_force(self, q: np.ndarray, wrench_tool: np.ndarray) -> np.ndarray:
-        """Q_cut = J_relᵀ [R_E F; R_E M] of a tool-frame wrench at q (seed 000 Eq. 20), the plant's kernel."""
+        """Q_cut = J_relᵀ [R_E F; R_E M] of a tool-frame wrench at q (seed 000 Eq. 20), by the kernel the plant steps
+        with (so an exact prediction equals the plant's load bit for bit)."""
         return generalized_force_of_tool_wrench(self._chain, q, wrench_tool)

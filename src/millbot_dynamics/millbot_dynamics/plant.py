@@ -1,10 +1,11 @@
 """Plant simulator core: M q̈ + C q̇ + G = τ + Q_cut integrated with a zero-order-hold drive torque.
 
 Seed 004 Eq. 18 / seed 000 Eq. 8 (sign convention: see model.py). The drive torque τ_k is held constant over
-each control period [t_k, t_k+1); the period is split into ``substeps`` fixed RK4 steps; the cutting wrench is
-evaluated from the actual state at the start of each substep and held over that substep (the disturbance —
-scale, seeded noise held over its own period, or a replayed series — is a function of time, so runs are
-reproducible and the same at every control rate).
+each control period [t_k, t_k+1); the period is split into ``substeps`` fixed RK4 steps; the cutting load of a
+substep is Q_cut = J_relᵀ W_E at its start: the tool-frame wrench W_E at that time mapped through the actual state
+there, held over the substep. W_E is a function of time only (the plan's spindle, feed and heading; the disturbance —
+scale, seeded noise held over its own period, or a replayed series — too), so runs are reproducible and the same at
+every control rate, and it is read from a tape computed TAPE_STEPS periods at a time.
 """
 
 from __future__ import annotations

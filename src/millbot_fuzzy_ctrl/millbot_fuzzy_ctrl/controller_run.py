@@ -7,6 +7,7 @@ dynamics of the desired motion without cutting, seed 000 Eq. 34), then the outpu
 
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping
 
 import numpy as np
@@ -26,7 +27,7 @@ from .parameters import ControllerConfig
 STATE_ROWS = len(CONTROLLER_STATE_ROWS)  # e, ė, u, τ_d, μ_NB..μ_PB (the /millbot/controller_state layout)
 
 
-PREDICTION_TAPE = 64  # states' wrenches of the cutting prediction computed in one batch
+PREDICTION_TAPE = 64  # stamps' wrenches of the cutting prediction computed in one batch
 
 
 class CuttingPrediction:
@@ -44,7 +45,7 @@ class CuttingPrediction:
         """The predicted generalized cutting force (seed 000 Eq. 27's Q)."""
         wrench = self._tape.get(t)
         if wrench is None:
-            wrench = self._read_ahead(t)
+            wrench = self._read_ahead(t) if math.isfinite(t) else self.load.tool_wrenches(t)[0]
         self._last = t
         return self.load.generalized_force(q, wrench)
 
