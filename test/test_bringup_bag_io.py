@@ -13,7 +13,7 @@ import yaml
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 
 from bringup_synthetic import make_run
-from millbot_bringup import bagio, mcap_index
+from millbot_bringup import bag_writer, bagio, mcap_index
 from millbot_common import cdr, messages
 from millbot_common.messages import TYPESTORE
 
@@ -263,6 +263,24 @@ def test_write_run_then_read_run_gives_back_every_array(synthetic):
     assert back.metadata[bagio.SCENARIO_KEY] == "synthetic-synthetic"
     assert yaml.safe_load(back.metadata[bagio.RUN_INFO_KEY]) == run.run_info
     assert back.message_counts["/joint_states"] == len(run.t)
+
+
+def test_write_run_writes_the_same_messages_in_the_same_order_window_by_window(synthetic, tmp_path, monkeypatch):
+    """write_run encodes WINDOW_STEPS joint states' worth of messages at a time: with windows of 7 steps (72 of them
+    here) the file holds the very messages, log times and order of one window over the whole run."""
+    from mcap.reader import make_reader
+
+    run, whole = synthetic
+    monkeypatch.setattr(bag_writer, "WINDOW_STEPS", 7)
+    windowed = bagio.write_run(tmp_path / "windowed", run)
+
+    def sequence(bag: Path) -> list[tuple[str, int, bytes]]:
+        with (bag / f"{bag.name}.mcap").open("rb") as handle:
+            return [
+                (c.topic, m.log_time, m.data) for _, c, m in make_reader(handle).iter_messages(log_time_order=False)
+            ]
+
+    assert len(run.t) > 70 * 7 and sequence(windowed) == sequence(whole)
 
 
 def test_bag_is_one_mcap_plus_metadata_and_log_times_are_stamps_in_order(synthetic):

@@ -188,99 +188,137 @@ class BagWriter:
             self.close(complete=False, stop_reason=f"error: {type(exc).__name__}: {exc}")
 
 
-def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reason: str = "finished") -> Path:
-    """Write a Run's arrays as a millbot bag, the inverse of ``read_run`` (tests, benchmarks, conversions).
+WINDOW_STEPS = 4096  # joint states per window of write_run: the messages of one window are encoded at a time
 
-    Messages are written in log-time order; latched topics at the first stamp, plant_status messages at
-    the first stamp except the last one, at the last stamp.
-    """
+Encoder = Callable[[int, int], list[bytes]]  # messages a..b − 1 of a series, serialized
+
+
+def _series(run: Run) -> list[tuple[str, np.ndarray, Encoder]]:
+    """Every topic of a Run as (topic, log times ns, encoder of a range of its messages), in the order ties are
+    written: latched topics at the first stamp, plant_status messages at the first stamp but the last one, at the
+    last stamp."""
     js = run.joint_states
     start = int(seconds_to_ns(js.t[0])) if len(js.t) else 0
     end = int(seconds_to_ns(js.t[-1])) if len(js.t) else 0
-    series: list[tuple[str, np.ndarray, list[bytes]]] = []
+    series: list[tuple[str, np.ndarray, Encoder]] = []
 
-    def add(topic: str, stamps: Any, raws: list[bytes]) -> None:
-        series.append((topic, np.asarray(stamps, dtype=np.int64).reshape(-1), raws))
+    def add(topic: str, stamps: Any, encode: Encoder) -> None:
+        series.append((topic, np.asarray(stamps, dtype=np.int64).reshape(-1), encode))
 
-    add(Topic.ROBOT_DESCRIPTION, start, [encode_string(run.robot_description)])
-    add(Topic.PLAN_INFO, start, [encode_string(yaml.safe_dump(run.plan_info, sort_keys=False))])
+    def each(encode_one: Callable[[int], bytes]) -> Encoder:
+        return lambda a, b: [encode_one(i) for i in range(a, b)]
+
+    add(Topic.ROBOT_DESCRIPTION, start, each(lambda i: encode_string(run.robot_description)))
+    add(Topic.PLAN_INFO, start, each(lambda i: encode_string(yaml.safe_dump(run.plan_info, sort_keys=False))))
     waypoints = int(run.plan_info.get("chunk_waypoints", 0)) or None  # the planner's chunks (whole plan: one)
     if run.trajectory is not None:
         p = run.trajectory
-        bounds = chunk_bounds(len(p.t), waypoints or max(len(p.t), 2))
+        plan_chunks = chunk_bounds(len(p.t), waypoints or max(len(p.t), 2))
         add(
             Topic.TRAJECTORY,
-            [start] * len(bounds),
-            [encode_trajectory(p.joint_names, p.t[a:b], p.q[a:b], p.qd[a:b], p.qdd[a:b]) for a, b in bounds],
+            [start] * len(plan_chunks),
+            each(
+                lambda i: encode_trajectory(
+                    p.joint_names, *(x[slice(*plan_chunks[i])] for x in (p.t, p.q, p.qd, p.qdd))
+                )
+            ),
         )
     if run.tool_path is not None:
         tp = run.tool_path
-        bounds = chunk_bounds(len(tp.t), waypoints or max(len(tp.t), 2))
-        add(
-            Topic.TOOL_PATH,
-            [start] * len(bounds),
-            [
-                encode_path(seconds_to_ns(tp.t[a:b]), tp.positions[a:b], tp.quaternions[a:b], tp.frame_id)
-                for a, b in bounds
-            ],
-        )
+        path_chunks = chunk_bounds(len(tp.t), waypoints or max(len(tp.t), 2))
+
+        def path_chunk(i: int) -> bytes:
+            part = slice(*path_chunks[i])
+            return encode_path(seconds_to_ns(tp.t[part]), tp.positions[part], tp.quaternions[part], tp.frame_id)
+
+        add(Topic.TOOL_PATH, [start] * len(path_chunks), each(path_chunk))
     statuses = run.plant_status
     add(
         Topic.PLANT_STATUS,
         [start] * (len(statuses) - 1) + [end] * bool(statuses),
-        [encode_string(yaml.safe_dump(status, sort_keys=False)) for status in statuses],
+        each(lambda i: encode_string(yaml.safe_dump(statuses[i], sort_keys=False))),
     )
-    add(Topic.CLOCK, seconds_to_ns(run.clock), encode_clock(seconds_to_ns(run.clock)))
+    clock = seconds_to_ns(run.clock)
+    add(Topic.CLOCK, clock, lambda a, b: encode_clock(clock[a:b]))
     for topic, joints in ((Topic.JOINT_STATES, js), (Topic.COMMAND, run.command)):
         stamps = seconds_to_ns(joints.t)
-        add(
-            topic,
-            stamps,
-            encode_joint_states(
-                stamps,
+
+        def joint_states(a: int, b: int, joints=joints, stamps=stamps) -> list[bytes]:
+            return encode_joint_states(
+                stamps[a:b],
                 joints.joint_names or js.joint_names,
-                joints.position,
-                joints.velocity,
-                joints.effort,
+                joints.position[a:b],
+                joints.velocity[a:b],
+                joints.effort[a:b],
                 joints.frame_ids[0] if joints.frame_ids else "",
-            ),
-        )
+            )
+
+        add(topic, stamps, joint_states)
     cs, wr, gf = run.controller_state, run.cutting_wrench, run.generalized_force
-    add(Topic.CONTROLLER_STATE, seconds_to_ns(cs.t), encode_controller_state(cs.t, cs.block))
-    add(Topic.CUTTING_WRENCH, seconds_to_ns(wr.t), encode_wrenches(seconds_to_ns(wr.t), wr.values))
-    add(Topic.GENERALIZED_FORCE, seconds_to_ns(gf.t), encode_generalized_force(gf.t, gf.values))
+    add(Topic.CONTROLLER_STATE, seconds_to_ns(cs.t), lambda a, b: encode_controller_state(cs.t[a:b], cs.block[a:b]))
+    wrench_stamps = seconds_to_ns(wr.t)
+    add(Topic.CUTTING_WRENCH, wrench_stamps, lambda a, b: encode_wrenches(wrench_stamps[a:b], wr.values[a:b]))
+    add(Topic.GENERALIZED_FORCE, seconds_to_ns(gf.t), lambda a, b: encode_generalized_force(gf.t[a:b], gf.values[a:b]))
     if run.scene is not None:
-        add(Topic.SCENE, start, [run.scene])
+        add(Topic.SCENE, start, each(lambda i: run.scene))
     if run.tool_error is not None:
-        stamps = seconds_to_ns(run.tool_error.t)
-        add(Topic.TOOL_ERROR, stamps, encode_tool_errors(stamps, run.tool_error.values))
+        error_stamps, errors = seconds_to_ns(run.tool_error.t), run.tool_error.values
+        add(Topic.TOOL_ERROR, error_stamps, lambda a, b: encode_tool_errors(error_stamps[a:b], errors[a:b]))
     if run.tf_static is not None:
         fixed = run.tf_static
         add(
             Topic.TF_STATIC,
             start,
-            [encode_static_transforms(fixed.parents, fixed.children, fixed.translations[0], fixed.quaternions[0])],
+            each(
+                lambda i: encode_static_transforms(
+                    fixed.parents, fixed.children, fixed.translations[0], fixed.quaternions[0]
+                )
+            ),
         )
     if run.tf is not None:
-        stamps = seconds_to_ns(run.tf.t)
+        tf, tf_stamps = run.tf, seconds_to_ns(run.tf.t)
         add(
             Topic.TF,
-            stamps,
-            encode_transforms(stamps, run.tf.parents, run.tf.children, run.tf.translations, run.tf.quaternions),
+            tf_stamps,
+            lambda a, b: encode_transforms(
+                tf_stamps[a:b], tf.parents, tf.children, tf.translations[a:b], tf.quaternions[a:b]
+            ),
         )
+    return series
 
-    times = np.concatenate([stamps for _, stamps, _ in series])
-    which = np.concatenate([np.full(len(stamps), i) for i, (_, stamps, _) in enumerate(series)])
-    position = np.concatenate([np.arange(len(stamps)) for _, stamps, _ in series])
+
+def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reason: str = "finished") -> Path:
+    """Write a Run's arrays as a millbot bag, the inverse of ``read_run`` (tests, benchmarks, conversions).
+
+    Messages are written in log-time order (ties in the order of ``_series``), encoded a window of WINDOW_STEPS
+    joint states at a time, so the messages held at once do not grow with the run (a series whose times do not
+    increase makes the whole run one window).
+    """
+    series = _series(run)
+    js_stamps = np.asarray(seconds_to_ns(run.joint_states.t), np.int64).reshape(-1)
+    ordered = all(np.all(np.diff(stamps) >= 0) for _, stamps, _ in series)
+    inner = js_stamps[WINDOW_STEPS::WINDOW_STEPS] if ordered else js_stamps[:0]
+    edges = np.append(inner, np.iinfo(np.int64).max)  # window k: log times [edges[k − 1], edges[k])
     extra = {
         k: v
         for k, v in run.metadata.items()
         if k not in (FORMAT_KEY, COMPLETE_KEY, STOP_REASON_KEY, SCENARIO_KEY, RUN_INFO_KEY)
     }
+    start = int(js_stamps[0]) if len(js_stamps) else 0
     with BagWriter(bag_dir, custom_data=extra) as writer:
         writer.write_run_info(yaml.safe_dump(run.run_info, sort_keys=False), start)
-        for k in np.argsort(times, kind="stable").tolist():
-            topic, _, raws = series[which[k]]
-            writer.write(topic, int(times[k]), raws[position[k]])
+        low = np.iinfo(np.int64).min
+        for high in edges.tolist():
+            times, raws, topics = [], [], []
+            for topic, stamps, encode in series:
+                a, b = np.searchsorted(stamps, [low, high]) if ordered else (0, stamps.size)
+                if b > a:
+                    times.append(stamps[a:b])
+                    raws.extend(encode(int(a), int(b)))
+                    topics.extend([topic] * int(b - a))
+            window = np.concatenate(times) if times else np.zeros(0, np.int64)
+            for k in np.argsort(window, kind="stable").tolist():
+                writer.write(topics[k], int(window[k]), raws[k])
+            low = high
         writer.close(complete=complete, stop_reason=stop_reason)
     return Path(bag_dir)
