@@ -80,10 +80,12 @@ def test_recorders_stopped_at_random_moments_keep_a_readable_prefix_of_the_run(
     ros_graph: RosGraph, tmp_path: Path, capsys
 ) -> None:
     seed = random.SystemRandom().randrange(10**6)
+    # stops 0.3-1.35 s into a 4 s run: inside it even at 3 sim s per wall s (the lockstep graph runs at about 2, bounded
+    # by its DDS round trips), so no recorder is stopped after the run ended (it would close a complete bag)
     moments = dict(
-        zip(("sigint", "sigterm", "sigkill"), random.Random(seed).sample([0.3 + 0.25 * i for i in range(8)], 3))
+        zip(("sigint", "sigterm", "sigkill"), random.Random(seed).sample([0.3 + 0.15 * i for i in range(8)], 3))
     )
-    scenario = write_scenario(tmp_path / "recorders.yaml", duration=1.5)
+    scenario = write_scenario(tmp_path / "recorders.yaml", duration=4.0)
     files = params_files(
         scenario,
         tmp_path / "reference",
@@ -115,7 +117,7 @@ def test_recorders_stopped_at_random_moments_keep_a_readable_prefix_of_the_run(
         assert recorders[name].stop(sig) == (-signal.SIGKILL if sig == signal.SIGKILL else 0)
     assert nodes["recorder"].wait(timeout=30) == 0
     reference = bagio.read_run(tmp_path / "reference" / "bag")
-    assert reference.complete and len(np.unique(reference.t)) == 1501
+    assert reference.complete and len(np.unique(reference.t)) == 4001
     whole = stream_payloads(reference.bag)
 
     counts = {}
@@ -146,8 +148,8 @@ def test_recorders_stopped_at_random_moments_keep_a_readable_prefix_of_the_run(
     assert "is incomplete (metadata.yaml is missing" in output.err and "| no |" in output.out
     with capsys.disabled():
         print(
-            f"\nseed {seed}: stop moments {moments} s after the clock start; steps kept {counts} of 1501 (clock "
-            "started once every recorder had the plan)"
+            f"\nseed {seed}: stop moments {moments} s after the clock start; steps kept {counts} of "
+            f"{len(reference.t)} (clock started once every recorder had the plan)"
         )
 
 
