@@ -91,8 +91,8 @@ def instrumented(scenario, compiled: bool):
             (
                 (compiled_loop, "_run_chunk", "kernel"),
                 (Plant, "period_wrenches", "tape"),
-                (PlantRun, "transforms_of_run", "sampling"),
-                (ControllerRun, "tool_errors_of_run", "sampling"),
+                (PlantRun, "transforms_of_states", "sampling"),
+                (ControllerRun, "tool_errors_of_states", "sampling"),
             )
             if compiled
             else (

@@ -11,7 +11,7 @@ much; the cut-off file (no summary, no footer, no metadata.yaml) is read back wi
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -193,17 +193,26 @@ WINDOW_STEPS = 4096  # joint states per window of write_run: the messages of one
 Encoder = Callable[[int, int], list[bytes]]  # messages a..b − 1 of a series, serialized
 
 
-def _series(run: Run) -> list[tuple[str, np.ndarray, Encoder]]:
+def _series(run: Run, start: int, head: bool = True, tail: bool = True) -> list[tuple[str, np.ndarray, Encoder]]:
     """Every topic of a Run as (topic, log times ns, encoder of a range of its messages), in the order ties are
-    written: latched topics at the first stamp, plant_status messages at the first stamp but the last one, at the
-    last stamp."""
+    written: latched topics at ``start`` (the run's first stamp), plant_status messages at ``start`` but the last one,
+    at the last stamp. A part of a run (write_runs) has the latched topics and the first statuses only as the ``head``,
+    the last status only as the ``tail``."""
     js = run.joint_states
-    start = int(seconds_to_ns(js.t[0])) if len(js.t) else 0
     end = int(seconds_to_ns(js.t[-1])) if len(js.t) else 0
     series: list[tuple[str, np.ndarray, Encoder]] = []
+    latched = {
+        Topic.ROBOT_DESCRIPTION,
+        Topic.PLAN_INFO,
+        Topic.TRAJECTORY,
+        Topic.TOOL_PATH,
+        Topic.SCENE,
+        Topic.TF_STATIC,
+    }
 
     def add(topic: str, stamps: Any, encode: Encoder) -> None:
-        series.append((topic, np.asarray(stamps, dtype=np.int64).reshape(-1), encode))
+        if head or topic not in latched:
+            series.append((topic, np.asarray(stamps, dtype=np.int64).reshape(-1), encode))
 
     def each(encode_one: Callable[[int], bytes]) -> Encoder:
         return lambda a, b: [encode_one(i) for i in range(a, b)]
@@ -233,10 +242,11 @@ def _series(run: Run) -> list[tuple[str, np.ndarray, Encoder]]:
 
         add(Topic.TOOL_PATH, [start] * len(path_chunks), each(path_chunk))
     statuses = run.plant_status
+    chosen = [i for i in range(len(statuses)) if (tail if i == len(statuses) - 1 else head)]
     add(
         Topic.PLANT_STATUS,
-        [start] * (len(statuses) - 1) + [end] * bool(statuses),
-        each(lambda i: encode_string(yaml.safe_dump(statuses[i], sort_keys=False))),
+        [end if i == len(statuses) - 1 else start for i in chosen],
+        each(lambda i: encode_string(yaml.safe_dump(statuses[chosen[i]], sort_keys=False))),
     )
     clock = seconds_to_ns(run.clock)
     add(Topic.CLOCK, clock, lambda a, b: encode_clock(clock[a:b]))
@@ -288,37 +298,53 @@ def _series(run: Run) -> list[tuple[str, np.ndarray, Encoder]]:
 
 
 def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reason: str = "finished") -> Path:
-    """Write a Run's arrays as a millbot bag, the inverse of ``read_run`` (tests, benchmarks, conversions).
+    """Write a Run's arrays as a millbot bag, the inverse of ``read_run`` (tests, benchmarks, conversions)."""
+    return write_runs(bag_dir, [run], complete=complete, stop_reason=stop_reason)
+
+
+def write_runs(
+    bag_dir: str | Path, parts: Iterable[Run], *, complete: bool = True, stop_reason: str = "finished"
+) -> Path:
+    """Write a run given as consecutive parts (Runs whose stream series follow each other in time, the first with the
+    run's plan, metadata and run_info, the last with its final status) as one millbot bag: the bag of the whole run.
 
     Messages are written in log-time order (ties in the order of ``_series``), encoded a window of WINDOW_STEPS
-    joint states at a time, so the messages held at once do not grow with the run (a series whose times do not
-    increase makes the whole run one window).
+    joint states at a time, so the messages held at once do not grow with the run (a part whose series' times do
+    not increase is one window).
     """
-    series = _series(run)
+    parts = iter(parts)
+    part, following = next(parts), next(parts, None)
+    extra = {
+        k: v
+        for k, v in part.metadata.items()
+        if k not in (FORMAT_KEY, COMPLETE_KEY, STOP_REASON_KEY, SCENARIO_KEY, RUN_INFO_KEY)
+    }
+    start = int(seconds_to_ns(part.joint_states.t[0])) if len(part.joint_states.t) else 0
+    with BagWriter(bag_dir, custom_data=extra) as writer:
+        writer.write_run_info(yaml.safe_dump(part.run_info, sort_keys=False), start)
+        head = True
+        while part is not None:
+            _write_windows(writer, part, _series(part, start, head=head, tail=following is None))
+            part, following, head = following, next(parts, None) if following is not None else None, False
+        writer.close(complete=complete, stop_reason=stop_reason)
+    return Path(bag_dir)
+
+
+def _write_windows(writer: BagWriter, run: Run, series: list[tuple[str, np.ndarray, Encoder]]) -> None:
+    """The messages of ``series`` in log-time order, WINDOW_STEPS of the run's joint states at a time."""
     js_stamps = np.asarray(seconds_to_ns(run.joint_states.t), np.int64).reshape(-1)
     ordered = all(np.all(np.diff(stamps) >= 0) for _, stamps, _ in series)
     inner = js_stamps[WINDOW_STEPS::WINDOW_STEPS] if ordered else js_stamps[:0]
-    edges = np.append(inner, np.iinfo(np.int64).max)  # window k: log times [edges[k − 1], edges[k])
-    extra = {
-        k: v
-        for k, v in run.metadata.items()
-        if k not in (FORMAT_KEY, COMPLETE_KEY, STOP_REASON_KEY, SCENARIO_KEY, RUN_INFO_KEY)
-    }
-    start = int(js_stamps[0]) if len(js_stamps) else 0
-    with BagWriter(bag_dir, custom_data=extra) as writer:
-        writer.write_run_info(yaml.safe_dump(run.run_info, sort_keys=False), start)
-        low = np.iinfo(np.int64).min
-        for high in edges.tolist():
-            times, raws, topics = [], [], []
-            for topic, stamps, encode in series:
-                a, b = np.searchsorted(stamps, [low, high]) if ordered else (0, stamps.size)
-                if b > a:
-                    times.append(stamps[a:b])
-                    raws.extend(encode(int(a), int(b)))
-                    topics.extend([topic] * int(b - a))
-            window = np.concatenate(times) if times else np.zeros(0, np.int64)
-            for k in np.argsort(window, kind="stable").tolist():
-                writer.write(topics[k], int(window[k]), raws[k])
-            low = high
-        writer.close(complete=complete, stop_reason=stop_reason)
-    return Path(bag_dir)
+    low = np.iinfo(np.int64).min
+    for high in np.append(inner, np.iinfo(np.int64).max).tolist():  # window: log times [low, high)
+        times, raws, topics = [], [], []
+        for topic, stamps, encode in series:
+            a, b = np.searchsorted(stamps, [low, high]) if ordered else (0, stamps.size)
+            if b > a:
+                times.append(stamps[a:b])
+                raws.extend(encode(int(a), int(b)))
+                topics.extend([topic] * int(b - a))
+        window = np.concatenate(times) if times else np.zeros(0, np.int64)
+        for k in np.argsort(window, kind="stable").tolist():
+            writer.write(topics[k], int(window[k]), raws[k])
+        low = high

@@ -111,15 +111,14 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _sim(args: argparse.Namespace) -> int:
-    from .simulation import simulate, write_bag
+    from .simulation import simulate_to_bag
 
     scenario = _scenario(args)
     out = Path(args.output or f"results/sims/{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}")
-    result = simulate(scenario)
-    bag = write_bag(result, scenario, out / "bag")
+    result = simulate_to_bag(scenario, out / "bag")
     print(
         f"simulated {result.simulated_time:.3f} s in {result.wall_time:.2f} s wall "
-        f"({result.simulated_time / result.wall_time:.1f} sim s / wall s): {bag}"
+        f"({result.simulated_time / result.wall_time:.1f} sim s / wall s): {result.bag}"
     )
     return 0
 

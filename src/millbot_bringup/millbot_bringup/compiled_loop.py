@@ -135,8 +135,11 @@ class CompiledLoop:
             )
         return cls(controller, plant) if supported and type(controller.trajectory) is JointWaypoints else None
 
-    def run(self, first: int, stop: int, steps: int, times: list[float], out: dict[str, np.ndarray]) -> None:
-        """Steps first..stop − 1 of a run of ``steps`` (k + 1 = steps: no plant step), stored in rows of ``out``."""
+    def run(
+        self, first: int, stop: int, steps: int, times: list[float], out: dict[str, np.ndarray], offset: int = 0
+    ) -> None:
+        """Steps first..stop − 1 of a run of ``steps`` (k + 1 = steps: no plant step), stored in rows k − offset of
+        ``out``."""
         controller, plant_run = self.controller, self.plant
         plant, state, law = plant_run.plant, plant_run.state, controller.switch.law
         if not controller.started:  # ControllerRun.compute's first call
@@ -152,7 +155,7 @@ class CompiledLoop:
         predicted = np.zeros((0, 6)) if predictor is None else predictor.load.tool_wrenches(chunk_times)
         c, p = controller.robot.chain, plant.chain
         limit = np.zeros(0) if plant.limit is None else plant.limit
-        rows = {name: array[first:stop] for name, array in out.items()}
+        rows = {name: array[first - offset : stop - offset] for name, array in out.items()}
         trajectory = controller.trajectory
         q, qd, applied, load, wrench, refused = _run_chunk(
             _FUZZY if fuzzy_law else _ID_PD, chunk_times, steps - 1 - first,
@@ -168,7 +171,7 @@ class CompiledLoop:
         step = first + refused if refused >= 0 else min(stop, steps - 1)
         time_s = step * plant.settings.period_ns / 1e9
         plant_run.state = plant.state = PlantState(step, time_s, q, qd, applied, load, wrench)
-        last = out["command"][first + refused if refused >= 0 else stop - 1]
+        last = rows["command"][refused if refused >= 0 else count - 1]
         controller.switch.last_torque = last.copy()
         if refused >= 0:  # Plant.step's own refusal
             raise ValueError(f"torque must be {len(q)} finite values, got {last!r}")

@@ -8,7 +8,9 @@ The result is written as a bag with the same topics as the recorder's, so `millb
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,16 +39,19 @@ from .bag_types import (
     Trajectory,
     TransformSeries,
 )
-from .bag_writer import write_run
+from .bag_writer import write_run, write_runs
 from .compiled_loop import CHUNK, CompiledLoop
 from .scenario import Scenario
+
+STREAM_STEPS = 16 * CHUNK  # steps of a part of simulate_to_bag (its series: about 1.1 KB a step)
 
 
 @dataclass(frozen=True)
 class SimResult:
-    """Time series of one simulated run (k = 0..n_steps), SI units."""
+    """Time series of one simulated run (k = 0..n_steps) or of a part of it (Simulation.run), SI units."""
 
     planned: PlannedRun
+    first_step: int  # the step of the first state
     stamps_ns: np.ndarray
     q: np.ndarray
     qd: np.ndarray
@@ -59,8 +64,8 @@ class SimResult:
     generalized_force: np.ndarray
     law: str
     wall_time: float
-    transforms: dict[int, Transforms]  # /tf by step (PlantRun.transforms)
-    tool_errors: dict[int, np.ndarray]  # /millbot/tool_error by step (ControllerRun.tool_error)
+    transforms: dict[int, Transforms]  # /tf by index into the series (PlantRun.transforms)
+    tool_errors: dict[int, np.ndarray]  # /millbot/tool_error by index into the series (ControllerRun.tool_error)
 
     @property
     def simulated_time(self) -> float:
@@ -68,75 +73,129 @@ class SimResult:
         return float(self.stamps_ns[-1]) / 1e9
 
 
-def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None, compiled: bool = True) -> SimResult:
-    """Run the scenario's planner, plant and controller cores in lockstep in this process; ``plans`` keeps the
-    plans made, by planner parameters, for the next call (studies that run many scenarios on one plan); ``compiled``
-    False runs every law step by step, the nodes' path (CompiledLoop gives the same numbers for the laws it runs)."""
-    params = scenario.node_parameters
-    if params["plant"]["mode"] != "lockstep":
-        raise ParameterError(
-            f"{scenario.source}: millbot sim runs lockstep only (scenario.mode is {params['plant']['mode']!r})"
+class Simulation:
+    """A scenario's plan with its plant and controller cores, stepped in lockstep in this process (``run``): what
+    ``simulate`` runs whole and ``simulate_to_bag`` part by part."""
+
+    def __init__(self, scenario: Scenario, plans: dict[str, PlannedRun] | None = None, compiled: bool = True) -> None:
+        """``plans`` keeps the plans made, by planner parameters, for the next simulation (studies that run many
+        scenarios on one plan); ``compiled`` False runs every law step by step, the nodes' path (CompiledLoop gives
+        the same numbers for the laws it runs)."""
+        params = scenario.node_parameters
+        if params["plant"]["mode"] != "lockstep":
+            raise ParameterError(
+                f"{scenario.source}: millbot sim runs lockstep only (scenario.mode is {params['plant']['mode']!r})"
+            )
+        robot = load_robot(params["plant"]["robot"])
+        key = yaml.safe_dump(params["planner"], sort_keys=True)
+        planned = plans.get(key) if plans is not None else None
+        if planned is None:
+            planned = plan_run(load_robot(params["planner"]["robot"]), params["planner"])
+            if plans is not None:
+                plans[key] = planned
+        trajectory = planned.trajectory.as_transmitted()
+        info = PlanInfo.from_yaml(planned.info.to_yaml())  # what the nodes decode from the message
+        plant = PlantRun(robot, params["plant"], PlanSummary.from_info(trajectory.q[0], trajectory.qd[0], info))
+        controller_robot = load_robot(params["controller"]["robot"])  # its own Pinocchio Data, as in the node graph
+        controller_values = params["controller"]
+        config = parse_parameters(controller_values, joint_names=robot.joint_names, source=scenario.controller_file)
+        self.planned, self.law, self.n_joints = planned, config.kind, robot.n_joints
+        self.plant, self.controller = (
+            plant,
+            ControllerRun(controller_robot, config, trajectory, controller_values, info),
         )
-    robot = load_robot(params["plant"]["robot"])
-    key = yaml.safe_dump(params["planner"], sort_keys=True)
-    planned = plans.get(key) if plans is not None else None
-    if planned is None:
-        planned = plan_run(load_robot(params["planner"]["robot"]), params["planner"])
-        if plans is not None:
-            plans[key] = planned
-    trajectory = planned.trajectory.as_transmitted()
-    info = PlanInfo.from_yaml(planned.info.to_yaml())  # what the nodes decode from the message
-    plant = PlantRun(robot, params["plant"], PlanSummary.from_info(trajectory.q[0], trajectory.qd[0], info))
-    controller_robot = load_robot(params["controller"]["robot"])  # its own Pinocchio Data, as in the node graph
-    controller_values = params["controller"]
-    config = parse_parameters(controller_values, joint_names=robot.joint_names, source=scenario.controller_file)
-    controller = ControllerRun(controller_robot, config, trajectory, controller_values, info)
-    steps, n = plant.n_steps + 1, robot.n_joints
-    out = {name: np.zeros((steps, n)) for name in ("q", "qd", "applied", "command", "q_d", "qd_d", "force")}
-    out["block"], out["wrench"] = np.zeros((steps, STATE_ROWS, n)), np.zeros((steps, 6))
-    stamps = np.arange(steps, dtype=np.int64) * plant.period_ns
-    times = (stamps / 1e9).tolist()  # the seconds the nodes decode from each stamp
-    loop = CompiledLoop.of(controller, plant) if compiled else None
-    started = time.perf_counter()
-    if loop is None:
-        for k in range(steps):
-            _step(controller, plant, k, steps, times[k], out)
-    else:
-        for first in range(0, steps, CHUNK):
-            loop.run(first, min(first + CHUNK, steps), steps, times, out)
-    transforms = plant.transforms_of_run(out["q"])
-    tool_errors = controller.tool_errors_of_run(stamps, out["q"], out["q_d"])
-    wall_time = time.perf_counter() - started
-    return SimResult(
-        planned,
-        stamps,
-        out["q"],
-        out["qd"],
-        out["applied"],
-        out["command"],
-        out["q_d"],
-        out["qd_d"],
-        out["block"],
-        out["wrench"],
-        out["force"],
-        config.kind,
-        wall_time,
-        transforms,
-        tool_errors,
-    )
+        self.steps = plant.n_steps + 1
+        self.stamps = np.arange(self.steps, dtype=np.int64) * plant.period_ns
+        self.times = (self.stamps / 1e9).tolist()  # the seconds the nodes decode from each stamp
+        self.loop = CompiledLoop.of(self.controller, plant) if compiled else None
+
+    def run(self, first: int, stop: int) -> SimResult:
+        """Steps first..stop − 1, after the steps before them, as a SimResult of their own (transforms and tool errors
+        keyed by the index into its series)."""
+        count, n = stop - first, self.n_joints
+        out = {name: np.zeros((count, n)) for name in ("q", "qd", "applied", "command", "q_d", "qd_d", "force")}
+        out["block"], out["wrench"] = np.zeros((count, STATE_ROWS, n)), np.zeros((count, 6))
+        stamps = self.stamps[first:stop]
+        started = time.perf_counter()
+        if self.loop is None:
+            for k in range(first, stop):
+                _step(self.controller, self.plant, k, self.steps, self.times[k], out, k - first)
+        else:
+            for chunk in range(first, stop, CHUNK):
+                self.loop.run(chunk, min(chunk + CHUNK, stop), self.steps, self.times, out, first)
+        transforms = self.plant.transforms_of_states(first, out["q"])
+        tool_errors = self.controller.tool_errors_of_states(stamps, out["q"], out["q_d"])
+        wall_time = time.perf_counter() - started
+        return SimResult(
+            self.planned,
+            first,
+            stamps,
+            out["q"],
+            out["qd"],
+            out["applied"],
+            out["command"],
+            out["q_d"],
+            out["qd_d"],
+            out["block"],
+            out["wrench"],
+            out["force"],
+            self.law,
+            wall_time,
+            transforms,
+            tool_errors,
+        )
 
 
-def _step(controller: ControllerRun, plant: PlantRun, k: int, steps: int, t: float, out: dict[str, np.ndarray]) -> None:
-    """Step k of the per-step path, the nodes' own: store the plant state, the controller's answer, step the plant."""
+def simulate(scenario: Scenario, plans: dict[str, PlannedRun] | None = None, compiled: bool = True) -> SimResult:
+    """Run the scenario's planner, plant and controller cores in lockstep in this process (Simulation), whole."""
+    simulation = Simulation(scenario, plans, compiled)
+    return simulation.run(0, simulation.steps)
+
+
+@dataclass(frozen=True)
+class StreamedSim:
+    """What ``simulate_to_bag`` did: the bag, simulated seconds, wall seconds of its stepping."""
+
+    bag: Path
+    simulated_time: float
+    wall_time: float
+
+
+def simulate_to_bag(
+    scenario: Scenario, bag_dir: str | Path, plans: dict[str, PlannedRun] | None = None, compiled: bool = True
+) -> StreamedSim:
+    """``write_bag(simulate(...))`` with STREAM_STEPS steps at a time: the run's series and messages are held one part
+    at a time (the bag is the same, message for message); the plan is held whole."""
+    simulation = Simulation(scenario, plans, compiled)
+    wall_time = 0.0
+
+    def parts() -> Iterator[Run]:
+        nonlocal wall_time
+        head = None
+        for first in range(0, simulation.steps, STREAM_STEPS):
+            part = simulation.run(first, min(first + STREAM_STEPS, simulation.steps))
+            wall_time += part.wall_time
+            head = as_run(part, scenario, head)
+            yield head
+
+    bag = write_runs(bag_dir, parts())
+    return StreamedSim(bag, float(simulation.stamps[-1]) / 1e9, wall_time)
+
+
+def _step(
+    controller: ControllerRun, plant: PlantRun, k: int, steps: int, t: float, out: dict[str, np.ndarray], row: int
+) -> None:
+    """Step k of the per-step path, the nodes' own, into ``row`` of ``out``: store the plant state, the controller's
+    answer, step the plant."""
     state = plant.state
-    tau, out["q_d"][k], out["qd_d"][k], _ = controller.compute(t, state.q, state.qd, out["block"][k])
-    out["q"][k], out["qd"][k], out["applied"][k], out["force"][k] = (
+    tau, out["q_d"][row], out["qd_d"][row], _ = controller.compute(t, state.q, state.qd, out["block"][row])
+    out["q"][row], out["qd"][row], out["applied"][row], out["force"][row] = (
         state.q,
         state.qd,
         state.applied_torque,
         state.generalized_force,
     )
-    out["command"][k], out["wrench"][k] = tau, state.tool_wrench
+    out["command"][row], out["wrench"][row] = tau, state.tool_wrench
     if k + 1 < steps:
         plant.step(tau)
 
@@ -162,13 +221,13 @@ def transform_series(t: np.ndarray, moving: list[Transforms]) -> TransformSeries
     )
 
 
-def as_run(result: SimResult, scenario: Scenario) -> Run:
-    """The simulated run as the ``Run`` that ``read_run`` gives for its bag (analysis without writing a bag)."""
+def as_run(result: SimResult, scenario: Scenario, static: Run | None = None) -> Run:
+    """The simulated run as the ``Run`` that ``read_run`` gives for its bag (analysis without writing a bag); with
+    ``static`` (a Run of the same simulation), that Run's plan, description and scene with ``result``'s series."""
     planned, stamps = result.planned, result.stamps_ns
     names = tuple(planned.trajectory.joint_names)
-    t, plan_t = ns_to_seconds(stamps), ns_to_seconds(np.round(planned.plan.t * 1e9).astype(np.int64))
+    t = ns_to_seconds(stamps)
     t_data = stamps / 1e9  # data[0] of the Float64MultiArray streams, as the nodes write it (messages.*StepMessages)
-    trajectory = planned.trajectory
     steps = len(stamps)
     counts = {
         topic: steps
@@ -185,33 +244,41 @@ def as_run(result: SimResult, scenario: Scenario) -> Run:
         {topic: 1 for topic in (Topic.PLAN_INFO, Topic.ROBOT_DESCRIPTION, Topic.PLANT_STATUS, RUN_INFO_TOPIC)}
     )
     counts.update({topic: planned.info.trajectory_chunks for topic in (Topic.TRAJECTORY, Topic.TOOL_PATH)})
-    robot = load_robot(scenario.node_parameters["plant"]["robot"])
     tf = transform_series(t[list(result.transforms)], list(result.transforms.values()))
     error_steps = list(result.tool_errors)
     sampled = {Topic.TF: len(result.transforms), Topic.TOOL_ERROR: len(error_steps)}
     counts.update({Topic.TF_STATIC: 1, Topic.SCENE: 1, **{topic: count for topic, count in sampled.items() if count}})
+    series = {
+        "joint_states": JointSeries(t, result.q, result.qd, result.applied_torque, names, ("",)),
+        "command": JointSeries(t, result.q_desired, result.qd_desired, result.command, names, (result.law,)),
+        "controller_state": ControllerState(t_data, result.controller_state),
+        "cutting_wrench": Series(t, result.tool_wrench),
+        "generalized_force": Series(t_data, result.generalized_force),
+        "clock": t,
+        # the step of the last state: the run's last step in its last part
+        "plant_status": ({"state": "finished", "step": result.first_step + steps - 1, "message": "millbot sim"},),
+        "message_counts": counts,
+        "tool_error": Series(t[error_steps], np.array(list(result.tool_errors.values()))) if error_steps else None,
+        "tf": tf,
+    }
+    if static is not None:
+        return dataclasses.replace(static, **series)
+    trajectory = planned.trajectory
+    plan_t = ns_to_seconds(np.round(planned.plan.t * 1e9).astype(np.int64))
+    robot = load_robot(scenario.node_parameters["plant"]["robot"])
     return Run(
         bag=Path(f"{scenario.name} (millbot sim)"),
-        joint_states=JointSeries(t, result.q, result.qd, result.applied_torque, names, ("",)),
-        command=JointSeries(t, result.q_desired, result.qd_desired, result.command, names, (result.law,)),
-        controller_state=ControllerState(t_data, result.controller_state),
-        cutting_wrench=Series(t, result.tool_wrench),
-        generalized_force=Series(t_data, result.generalized_force),
-        clock=t,
         trajectory=Trajectory(names, plan_t, trajectory.q, trajectory.qd, trajectory.qdd),
         tool_path=ToolPathSeries(
             "jig", plan_t, planned.plan.position, Rotation.from_matrix(planned.plan.rotation).as_quat()
         ),
         plan_info=planned.info.to_mapping(),
         run_info=yaml.safe_load(scenario.to_yaml()),
-        plant_status=({"state": "finished", "step": steps - 1, "message": "millbot sim"},),
         robot_description=to_urdf(robot),
         metadata={"millbot.source": "millbot sim", COMPLETE_KEY: "true"},
-        message_counts=counts,
         scene=planned.workpiece.message(),
-        tool_error=Series(t[error_steps], np.array(list(result.tool_errors.values()))) if error_steps else None,
-        tf=tf,
         tf_static=static_transforms(robot),
+        **series,
     )
 
 

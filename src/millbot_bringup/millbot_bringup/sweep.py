@@ -259,12 +259,12 @@ def sim_command(sweep: Sweep, point: Point, out: Path) -> list[str]:
 
 def simulate_point(scenario: str, duration: float | None, settings: tuple[str, ...]) -> tuple[dict[str, bytes], float]:
     """Run one point in this process: its bag's files (name → bytes) and the wall time; the task a Ray worker runs."""
-    from .simulation import simulate, write_bag
+    from .simulation import simulate_to_bag
 
     started = time.monotonic()
     loaded = load_scenario(scenario, None if duration is None else {"duration": duration}, settings)
     with tempfile.TemporaryDirectory(prefix="millbot-sweep-") as tmp:
-        bag = write_bag(simulate(loaded), loaded, Path(tmp) / "bag")
+        bag = simulate_to_bag(loaded, Path(tmp) / "bag").bag
         return {f.name: f.read_bytes() for f in sorted(bag.iterdir())}, time.monotonic() - started
 
 

@@ -84,10 +84,10 @@ class PlantRun:
         once per step (a re-sent state publishes nothing new)."""
         return self.frame_tree.moving(self.state.q) if self.tf_sampler.due(self.time_ns(self.state.step)) else None
 
-    def transforms_of_run(self, q: np.ndarray) -> dict[int, Transforms]:
-        """``transforms`` of every step of a run at once, from its states q (steps, n): {step: transforms} of the
-        steps due."""
-        due = self.tf_sampler.due_many(np.arange(len(q), dtype=np.int64) * self.period_ns)
+    def transforms_of_states(self, first: int, q: np.ndarray) -> dict[int, Transforms]:
+        """``transforms`` of consecutive states at once, q (K, n) of steps first..first + K − 1 (asked in order):
+        {index into q: transforms} of the steps due."""
+        due = self.tf_sampler.due_many(np.arange(first, first + len(q), dtype=np.int64) * self.period_ns)
         return {int(k): self.frame_tree.moving(q[k]) for k in np.flatnonzero(due)}
 
     def step(self, torque: np.ndarray) -> PlantState:

@@ -105,8 +105,9 @@ class ControllerRun:
         (every tf_rate of simulation time, the stamps of /tf), else None; asked once per answered state."""
         return self.frame_tree.tool_position_error(q, q_d) if self.tool_error_sampler.due(stamp_ns) else None
 
-    def tool_errors_of_run(self, stamps_ns: np.ndarray, q: np.ndarray, q_d: np.ndarray) -> dict[int, np.ndarray]:
-        """``tool_error`` of every step of a run at once, from its stamps, q and q_d: {step: error} of the steps due."""
+    def tool_errors_of_states(self, stamps_ns: np.ndarray, q: np.ndarray, q_d: np.ndarray) -> dict[int, np.ndarray]:
+        """``tool_error`` of consecutive states at once (asked in order), from their stamps, q and q_d: {index: error}
+        of the stamps due."""
         due = self.tool_error_sampler.due_many(stamps_ns)
         return {int(k): self.frame_tree.tool_position_error(q[k], q_d[k]) for k in np.flatnonzero(due)}
 
