@@ -2,8 +2,8 @@
 """Benchmark: `millbot compare` on three 60 s bags (default scenario with the fuzzy, PD1 and PD2 controllers): wall
 time.
 
-The three bags are made first with the in-process simulation (simulate + write_bag, what `millbot sim`
-does; 60 s at 1 kHz each, 60,001 steps per topic). Then the `millbot compare BAG BAG BAG -o DIR`
+The three bags are made first with the in-process simulation (simulate + write_bag: the bag `millbot sim`
+writes; 60 s at 1 kHz each, 60,001 steps per topic). Then the `millbot compare BAG BAG BAG -o DIR`
 command (process start, reading, metrics, summary, figures) is timed end to end, median over repeated
 runs, and `compare_runs` in this process is timed with its parts (load_runs: reading and decoding the
 bags; analyse_run: tool poses and errors; the figures) and without figures. Prints tables; asserts nothing.

@@ -283,6 +283,15 @@ def test_write_run_writes_the_same_messages_in_the_same_order_window_by_window(s
     assert len(run.t) > 70 * 7 and sequence(windowed) == sequence(whole)
 
 
+def test_write_runs_refuses_no_part_and_parts_out_of_order(synthetic, tmp_path):
+    run, _ = synthetic
+    with pytest.raises(bagio.BagError, match="no part"):
+        bag_writer.write_runs(tmp_path / "none", [])
+    with pytest.raises(bagio.BagError, match="not after the last one's"):
+        bag_writer.write_runs(tmp_path / "twice", [run, run])
+    assert not bagio.read_run(tmp_path / "twice").complete  # closed, incomplete, with the first part
+
+
 def test_bag_is_one_mcap_plus_metadata_and_log_times_are_stamps_in_order(synthetic):
     run, bag = synthetic
     assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", "synthetic.mcap"]

@@ -188,7 +188,7 @@ class BagWriter:
             self.close(complete=False, stop_reason=f"error: {type(exc).__name__}: {exc}")
 
 
-WINDOW_STEPS = 4096  # joint states per window of write_run: the messages of one window are encoded at a time
+WINDOW_STEPS = 4096  # joint states of a part per window (_write_windows): one window's messages are encoded at a time
 
 Encoder = Callable[[int, int], list[bytes]]  # messages a..b − 1 of a series, serialized
 
@@ -305,15 +305,19 @@ def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reas
 def write_runs(
     bag_dir: str | Path, parts: Iterable[Run], *, complete: bool = True, stop_reason: str = "finished"
 ) -> Path:
-    """Write a run given as consecutive parts (Runs whose stream series follow each other in time, the first with the
-    run's plan, metadata and run_info, the last with its final status) as one millbot bag: the bag of the whole run.
+    """Write a run given as consecutive parts as one millbot bag: the bag of the whole run. Each part is a Run whose
+    stream series follow the previous part's in time; the plan, metadata and run_info are taken from the first part,
+    the final status (the last of plant_status) from the last.
 
     Messages are written in log-time order (ties in the order of ``_series``), encoded a window of WINDOW_STEPS
     joint states at a time, so the messages held at once do not grow with the run (a part whose series' times do
-    not increase is one window).
+    not increase is one window). Two parts are held at a time (one ahead, to know the last); an exception while the
+    next part is made closes the bag incomplete (BagWriter), with the parts written so far.
     """
     parts = iter(parts)
-    part, following = next(parts), next(parts, None)
+    part = next(parts, None)
+    if part is None:
+        raise BagError(f"{bag_dir}: no part of a run to write")
     extra = {
         k: v
         for k, v in part.metadata.items()
@@ -322,10 +326,15 @@ def write_runs(
     start = int(seconds_to_ns(part.joint_states.t[0])) if len(part.joint_states.t) else 0
     with BagWriter(bag_dir, custom_data=extra) as writer:
         writer.write_run_info(yaml.safe_dump(part.run_info, sort_keys=False), start)
-        head = True
+        head, written_to = True, None
         while part is not None:
+            following = next(parts, None)
+            stamps = seconds_to_ns(part.joint_states.t)
+            if written_to is not None and len(stamps) and stamps[0] <= written_to:
+                raise BagError(f"{bag_dir}: a part starts at {stamps[0]} ns, not after the last one's {written_to} ns")
             _write_windows(writer, part, _series(part, start, head=head, tail=following is None))
-            part, following, head = following, next(parts, None) if following is not None else None, False
+            written_to = int(stamps[-1]) if len(stamps) else written_to
+            part, head = following, False
         writer.close(complete=complete, stop_reason=stop_reason)
     return Path(bag_dir)
 

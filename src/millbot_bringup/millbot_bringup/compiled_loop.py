@@ -138,15 +138,15 @@ class CompiledLoop:
     def run(
         self, first: int, stop: int, steps: int, times: list[float], out: dict[str, np.ndarray], offset: int = 0
     ) -> None:
-        """Steps first..stop − 1 of a run of ``steps`` (k + 1 = steps: no plant step), stored in rows k − offset of
-        ``out``."""
+        """Steps first..stop − 1 of a run of ``steps`` (k + 1 = steps: no plant step) at the times[k − offset], stored
+        in rows k − offset of ``out``."""
         controller, plant_run = self.controller, self.plant
         plant, state, law = plant_run.plant, plant_run.state, controller.switch.law
         if not controller.started:  # ControllerRun.compute's first call
             controller.switch.reset(MeasuredState(state.q, state.qd))
             controller.started = True
         count = stop - first
-        chunk_times = np.array(times[first:stop])
+        chunk_times = np.array(times[first - offset : stop - offset])
         fuzzy_law = type(law) is FuzzyLaw
         tables = law.fuzzy.tables if fuzzy_law else _NO_TABLES
         # writable copies of the (read-only) gains, as the dummies: one compiled signature for every law

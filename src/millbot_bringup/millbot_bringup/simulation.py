@@ -104,25 +104,32 @@ class Simulation:
             plant,
             ControllerRun(controller_robot, config, trajectory, controller_values, info),
         )
-        self.steps = plant.n_steps + 1
-        self.stamps = np.arange(self.steps, dtype=np.int64) * plant.period_ns
-        self.times = (self.stamps / 1e9).tolist()  # the seconds the nodes decode from each stamp
+        self.steps, self.next_step = plant.n_steps + 1, 0
         self.loop = CompiledLoop.of(self.controller, plant) if compiled else None
 
+    @property
+    def simulated_time(self) -> float:
+        """Simulated seconds of the whole run."""
+        return (self.steps - 1) * self.plant.period_ns / 1e9
+
     def run(self, first: int, stop: int) -> SimResult:
-        """Steps first..stop − 1, after the steps before them, as a SimResult of their own (transforms and tool errors
-        keyed by the index into its series)."""
+        """Steps first..stop − 1 as a SimResult of their own (transforms and tool errors keyed by the index into its
+        series); ``first`` is the step after the last one run."""
+        if first != self.next_step or not first < stop <= self.steps:
+            raise ValueError(f"Simulation.run({first}, {stop}): the next steps are {self.next_step}..{self.steps - 1}")
         count, n = stop - first, self.n_joints
         out = {name: np.zeros((count, n)) for name in ("q", "qd", "applied", "command", "q_d", "qd_d", "force")}
         out["block"], out["wrench"] = np.zeros((count, STATE_ROWS, n)), np.zeros((count, 6))
-        stamps = self.stamps[first:stop]
+        stamps = np.arange(first, stop, dtype=np.int64) * self.plant.period_ns
+        times = (stamps / 1e9).tolist()  # the seconds the nodes decode from each stamp
         started = time.perf_counter()
         if self.loop is None:
             for k in range(first, stop):
-                _step(self.controller, self.plant, k, self.steps, self.times[k], out, k - first)
+                _step(self.controller, self.plant, k, self.steps, times[k - first], out, k - first)
         else:
             for chunk in range(first, stop, CHUNK):
-                self.loop.run(chunk, min(chunk + CHUNK, stop), self.steps, self.times, out, first)
+                self.loop.run(chunk, min(chunk + CHUNK, stop), self.steps, times, out, first)
+        self.next_step = stop
         transforms = self.plant.transforms_of_states(first, out["q"])
         tool_errors = self.controller.tool_errors_of_states(stamps, out["q"], out["q_d"])
         wall_time = time.perf_counter() - started
@@ -164,8 +171,9 @@ class StreamedSim:
 def simulate_to_bag(
     scenario: Scenario, bag_dir: str | Path, plans: dict[str, PlannedRun] | None = None, compiled: bool = True
 ) -> StreamedSim:
-    """``write_bag(simulate(...))`` with STREAM_STEPS steps at a time: the run's series and messages are held one part
-    at a time (the bag is the same, message for message); the plan is held whole."""
+    """``write_bag(simulate(...))`` STREAM_STEPS steps at a time: the run's series and messages are held two parts at a
+    time (bag_writer.write_runs; the bag is the same, message for message), the plan whole. An error in a part closes
+    the bag incomplete with the parts before the one ahead."""
     simulation = Simulation(scenario, plans, compiled)
     wall_time = 0.0
 
@@ -179,7 +187,7 @@ def simulate_to_bag(
             yield head
 
     bag = write_runs(bag_dir, parts())
-    return StreamedSim(bag, float(simulation.stamps[-1]) / 1e9, wall_time)
+    return StreamedSim(bag, simulation.simulated_time, wall_time)
 
 
 def _step(
@@ -223,7 +231,8 @@ def transform_series(t: np.ndarray, moving: list[Transforms]) -> TransformSeries
 
 def as_run(result: SimResult, scenario: Scenario, static: Run | None = None) -> Run:
     """The simulated run as the ``Run`` that ``read_run`` gives for its bag (analysis without writing a bag); with
-    ``static`` (a Run of the same simulation), that Run's plan, description and scene with ``result``'s series."""
+    ``static`` (a Run of the same simulation), that Run's plan, description and scene with the series, message counts
+    and final status of ``result``, a part of the run (Simulation.run)."""
     planned, stamps = result.planned, result.stamps_ns
     names = tuple(planned.trajectory.joint_names)
     t = ns_to_seconds(stamps)
