@@ -172,8 +172,9 @@ def simulate_to_bag(
     scenario: Scenario, bag_dir: str | Path, plans: dict[str, PlannedRun] | None = None, compiled: bool = True
 ) -> StreamedSim:
     """``write_bag(simulate(...))`` STREAM_STEPS steps at a time: the run's series and messages are held two parts at a
-    time (bag_writer.write_runs; the bag is the same, message for message), the plan whole. An error in a part closes
-    the bag incomplete with the parts before the one ahead."""
+    time (bag_writer.write_runs; the bag is the same, message for message), the plan whole. An error (a refused
+    torque) in the first part writes no bag, in a later one it closes the bag incomplete, naming the error, with the
+    parts before the one ahead."""
     simulation = Simulation(scenario, plans, compiled)
     wall_time = 0.0
 
