@@ -120,9 +120,12 @@ def test_realtime_plant_applies_the_safe_reaction_when_the_controller_is_killed(
     assert np.abs(wrench[:k0, :3]).max() > 100.0  # it cut until the controller died ...
     assert not wrench[k0 + 1 :].any()  # ... and the feed hold stopped the cut
     assert not np.allclose(effort[k0], safe(k0 - 1))  # before: the last command, held
-    # the damping takes energy out: kinetic energy never rises above its value at the detection (+1 J) and
-    # falls to a few % of it (the heavy platform axes decay slowest: M/D = 650 kg / 200 N s/m = 3.3 s)
-    energy = np.array([robot.kinetic_energy(q_k, qd_k) for q_k, qd_k in zip(q[k0:], qd[k0:])])
+    # the damping takes energy out once the cut has stopped: the cutting load of state k0 still acts over its period
+    # (the plant holds each substep's load over the substep) with the held command gone, and at 100 Hz that one
+    # period's impulse adds energy, depending on the tooth phase at the detection (a CI run: 1.2 -> 18.9 J; in process,
+    # 7 of 145 kill steps added 1.3-6.7 J). From state k0 + 1 on, kinetic energy never rises above its value there
+    # (+1 J) and falls to a few % of it (the heavy platform axes decay slowest: M/D = 650 kg / 200 N s/m = 3.3 s)
+    energy = np.array([robot.kinetic_energy(q_k, qd_k) for q_k, qd_k in zip(q[k0 + 1 :], qd[k0 + 1 :])])
     assert np.all(np.isfinite(energy)) and energy[1:].max() <= energy[0] + 1.0, energy
     assert energy[-1] <= 0.05 * energy[0] + 1.0, (energy[0], energy[-1])
     latency = detected_at - killed_at
