@@ -3,11 +3,9 @@
 
 Part 1, the default tool path with the planner's default parameters (PLANNER_SCHEMA: feed, 1 kHz),
 through ``plan_run`` (the planner node's and `millbot plan`'s function): points per second
-of the IK alone (solve_joint_trajectory inside plan_run, timed: q by warm-started Newton at every
-``coarse_step``-th sample, the samples between interpolated and Newton-refined all at once with the batched
-kinematics; q̇ = J⁻¹ṗ, q̈ = J⁻¹(p̈ − J̇q̇), checks, condition numbers) and of the whole planner (tool path → time law → IK),
-robot6 and robot8, medians over repeated runs of the first ``--duration`` seconds of the path (and the IK
-point by point on the same plan, at most 3 runs); with
+of the IK alone (solve_joint_trajectory inside plan_run, timed: q by warm-started Newton at every sample in one
+compiled kernel, q̇ = J⁻¹ṗ, q̈ = J⁻¹(p̈ − J̇q̇), condition numbers, checks) and of the whole planner (tool path → time
+law → IK), robot6 and robot8, medians over repeated runs of the first ``--duration`` seconds of the path; with
 ``--whole-path`` one attempt at the whole path, reported with its points per second or the planner's error.
 
 Part 2, side by side on the same points (the first ``--points`` samples of the default path, planned by
@@ -20,8 +18,7 @@ both solvers solve the same 6 × 6 arm problem: rtb gets the target pose in the 
 0A_E = 0A_d(y_b, x_d) · dA_E(planned). Every rtb solution is checked in our Pinocchio model: its tool
 pose in the jig frame must reproduce the planned pose. rtb lives in .venv-bench (next to numpy 1.26;
 bench/setup_bench_venv.sh) and runs in a subprocess fed through an .npz file, returning JSON timings
-(``--reference JOB OUT``). Our solver also runs point by point (``IKSettings(coarse_step=1)``: every sample by
-warm-started Newton on Pinocchio, the solver before the batched one) as the "before" figure.
+(``--reference JOB OUT``).
 Note: our figures include q̇, q̈ and condition numbers; rtb's only q.
 Prints tables; asserts nothing.
 """
@@ -189,7 +186,7 @@ def main() -> int:
 
     from millbot_common.parameters import validate
     from millbot_dynamics import load_robot
-    from millbot_planner.ik import IKSettings, PlanningError, solve_joint_trajectory
+    from millbot_planner.ik import PlanningError
     from millbot_planner.planner_config import PLANNER_SCHEMA
 
     repeats = args.repeats or (2 if args.quick else 5)
@@ -209,12 +206,6 @@ def main() -> int:
         times, planned = planner_runs(robot, {**defaults, "robot": name, "duration": duration}, repeats)
         count = len(planned.plan.t)
         ik_rate, both_rate = count / median([ik for _, ik in times]), count / median([total for total, _ in times])
-        point_rate = count / median(
-            [
-                timed(lambda: solve_joint_trajectory(robot, planned.plan, IKSettings(coarse_step=1)))[0]
-                for _ in range(min(repeats, 3))
-            ]
-        )
         rows.append(
             (
                 name,
@@ -222,8 +213,6 @@ def main() -> int:
                 median([total - ik for total, ik in times]),
                 median([ik for _, ik in times]),
                 ik_rate,
-                point_rate,
-                ik_rate / point_rate,
                 both_rate,
                 "yes" if ik_rate >= GOAL_RATE else "no",
             )
@@ -272,26 +261,6 @@ def main() -> int:
                 0,
             )
         )
-        point_times = [
-            timed(lambda: solve_joint_trajectory(robot, subset, IKSettings(coarse_step=1))) for _ in range(repeats)
-        ]
-        point_seconds, point_q = median([seconds for seconds, _ in point_times]), point_times[-1][1][0].q
-        point_errors = pose_errors(robot, point_q, subset)
-        side_rows.append(
-            (
-                name,
-                "ours point by point (coarse_step = 1)",
-                len(subset.t),
-                point_seconds,
-                len(subset.t) / point_seconds,
-                ours_seconds / point_seconds,
-                point_errors[0] * 1e6,
-                point_errors[1] * 1e6,
-                float(np.abs(point_q - sub_trajectory.q).max()),
-                "",
-                0,
-            )
-        )
         result, solutions, note = run_reference(reference_job(robot, subset, sub_trajectory, repeats))
         notes.append(f"{name}: {note}")
         for method in RTB_METHODS if result else ():
@@ -331,8 +300,6 @@ def main() -> int:
             "path + time law s",
             "IK s",
             "IK points/s",
-            "point by point /s",
-            "speed-up",
             "planner points/s",
             "IK ≥ 20k/s",
         ),

@@ -4,7 +4,8 @@ the same kernels side by side. The compiled code lands in numba's cache next to 
 
 The objects that use the kernels load them when they are built (Plant, CuttingModel, MamdaniController, ControllerRun),
 so building one of each compiles every kernel with the argument types the nodes use; forward_dynamics and the batch
-trajectory sampler are the tests' and the analyses' entries; a short `millbot sim` compiles its compiled loop."""
+trajectory sampler are the tests' and the analyses' entries; a short `millbot sim` compiles its compiled loop and,
+through its planner, the IK kernels."""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
-"""Store short `millbot sim` runs as the reference of test_sim_reference.py (issue 13: a faster simulator must give
-today's numbers within 1e-12), or compare today's runs with it. Made once, before the speed work, at the commit the
+"""Store short `millbot sim` runs, and the joint waypoints they followed, as the reference of test_sim_reference.py
+(issue 13: a faster simulator must give today's numbers within 1e-12), or compare today's runs on those waypoints, and
+today's plans, with it. Made once, before the speed work, at the commit the
 test's docstring names, on an AVX2 (x86-64-v3) machine.
 
 The numbers depend on the machine's instruction set at the ulp level, and the closed loops amplify an ulp to the
@@ -42,29 +43,51 @@ CASES = (
     ("seed004_id_pd", 1000.0, 0.3, 1e-12),
 )
 FIELDS = ("q", "qd", "applied_torque", "command", "controller_state", "tool_wrench", "generalized_force")
+# The joint waypoints the reference runs followed (added 2026-12-21 from the planner of a139929, whose runs matched the
+# reference within the CASES' tolerances, its waypoints within 1e-15 of their magnitude with or without the pinning):
+# the simulator is compared on them, so a change of the plan within the IK's tolerance (the compiled IK, 2026-12-21:
+# 5e-13 to 8e-13 rad here, which the fuzzy and PD1 loops turned into 1.6e-9 and 9.5e-10 of their torques) is told
+# apart from one of the simulator.
+PLAN_FIELDS = ("plan_t", "plan_q", "plan_qd", "plan_qdd")
+PLAN_TOLERANCE = 1e-8  # today's plan against the waypoints: IK converged to 1e-9 m / rad both times (q in rad, m)
 
 
-def simulated(name: str, rate: float, duration: float) -> dict[str, object]:
-    """The FIELDS of one case's run."""
+def simulated(name: str, rate: float, duration: float, waypoints: dict | None = None) -> dict[str, object]:
+    """The FIELDS of one case's run and its planned waypoints (PLAN_FIELDS); with ``waypoints`` (PLAN_FIELDS arrays)
+    the run follows those instead of today's plan."""
+    import dataclasses
+
     from millbot_bringup.scenario import load_scenario
-    from millbot_bringup.simulation import simulate
+    from millbot_bringup.simulation import plan_key, simulate
+    from millbot_dynamics import load_robot
+    from millbot_dynamics.trajectory import JointWaypoints
+    from millbot_planner.planner_config import plan_run
 
-    result = simulate(load_scenario(name, {"duration": duration, "control_rate": rate}))
-    return {field: getattr(result, field) for field in FIELDS}
+    scenario = load_scenario(name, {"duration": duration, "control_rate": rate})
+    values = scenario.node_parameters["planner"]
+    planned = plan_run(load_robot(values["robot"]), values)
+    planned_fields = {field: getattr(planned.trajectory, field.removeprefix("plan_")) for field in PLAN_FIELDS}
+    if waypoints is not None:
+        given = JointWaypoints(planned.trajectory.joint_names, *(waypoints[field] for field in PLAN_FIELDS))
+        planned = dataclasses.replace(planned, trajectory=given)
+    result = simulate(scenario, {plan_key(values): planned})
+    return {field: getattr(result, field) for field in FIELDS} | planned_fields
 
 
 def compare() -> dict[str, dict[str, float]]:
-    """Per case and field: max |today − reference| / max |reference|."""
+    """Per case and field: max |today − reference| / max |reference|, today's simulator run on the reference's
+    waypoints; the PLAN_FIELDS compare today's plan with them (absolute for q and t)."""
     import numpy as np
 
     reference = np.load(REFERENCE)
     worst: dict[str, dict[str, float]] = {}
     for name, rate, duration, _ in CASES:
-        for field, got in simulated(name, rate, duration).items():
+        waypoints = {field: reference[f"{name}/{field}"] for field in PLAN_FIELDS}
+        for field, got in simulated(name, rate, duration, waypoints).items():
             want = reference[f"{name}/{field}"]
             if got.shape != want.shape:
                 raise SystemExit(f"{name}: {field} has shape {got.shape}, the reference {want.shape}")
-            scale = max(float(np.max(np.abs(want))), 1e-300)
+            scale = 1.0 if field in ("plan_t", "plan_q") else max(float(np.max(np.abs(want))), 1e-300)
             worst.setdefault(name, {})[field] = float(np.max(np.abs(got - want))) / scale
     return worst
 

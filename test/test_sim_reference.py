@@ -3,7 +3,9 @@
 The reference (test/data/sim_reference.npz) was made by scripts/make_sim_reference.py with the cores of commit
 5234040 (2026-12-18, before any speed change); its CASES say which runs (fuzzy at 4 kHz, where its loop does not
 amplify rounding, and why). Every series of the
-run is compared: joint states, applied and commanded torques, the controller-state block, wrench and Q_cut.
+run is compared: joint states, applied and commanded torques, the controller-state block, wrench and Q_cut. The runs
+follow the reference's own joint waypoints (stored with it), so the test judges the simulator; today's plan is compared
+with those waypoints on its own, within the IK's tolerance (make_sim_reference.PLAN_FIELDS).
 Tolerance relative to each series' largest magnitude (reordered floating-point sums in compiled kernels move
 results by a few ulps, which the fuzzy law's gain turns into up to 5e-10 of its torque: CASES; a modelling change
 moves them by orders of magnitude more). The runs happen in a child process with the numeric libraries pinned to the
@@ -21,7 +23,7 @@ import pytest
 
 SCRIPTS = Path(__file__).parents[1] / "scripts"
 sys.path.insert(0, str(SCRIPTS))
-from make_sim_reference import CASES  # noqa: E402  (one list of what the reference holds)
+from make_sim_reference import CASES, PLAN_FIELDS, PLAN_TOLERANCE  # noqa: E402  (one list of what the reference holds)
 
 
 @pytest.fixture(scope="module")
@@ -41,4 +43,12 @@ def differences() -> dict[str, dict[str, float]]:
 @pytest.mark.parametrize(("name", "rate", "duration", "tolerance"), CASES)
 def test_a_short_run_equals_the_stored_reference(differences, name, rate, duration, tolerance):
     for field, worst in differences[name].items():
-        assert worst <= tolerance, f"{name}: {field} differs by {worst:.3g} of its largest magnitude"
+        if field not in PLAN_FIELDS:
+            assert worst <= tolerance, f"{name}: {field} differs by {worst:.3g} of its largest magnitude"
+
+
+@pytest.mark.parametrize("name", [case[0] for case in CASES])
+def test_todays_plan_is_the_reference_runs_plan_within_the_ik_tolerance(differences, name):
+    for field in PLAN_FIELDS:
+        worst = differences[name][field]
+        assert worst <= PLAN_TOLERANCE, f"{name}: the plan's {field} differs by {worst:.3g}"

@@ -30,7 +30,7 @@ import pinocchio as pin
 
 from millbot_common.messages import decode_triangle_marker, seconds_to_ns
 from millbot_dynamics import RobotModel
-from millbot_dynamics.batch_kinematics import ARM_JOINTS
+from millbot_planner.ik_kernels import ARM_JOINTS
 
 from .bag_types import BagError, JointSeries, Run
 from .compare_metrics import Kinematics, analyse_run

@@ -13,6 +13,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -73,6 +74,11 @@ class SimResult:
         return float(self.stamps_ns[-1]) / 1e9
 
 
+def plan_key(planner_values: dict[str, Any]) -> str:
+    """The key of a plan in Simulation's ``plans``: its planner parameters, as YAML."""
+    return yaml.safe_dump(planner_values, sort_keys=True)
+
+
 class Simulation:
     """A scenario's plan with its plant and controller cores, stepped in lockstep in this process (``run``): what
     ``simulate`` runs whole and ``simulate_to_bag`` part by part."""
@@ -87,7 +93,7 @@ class Simulation:
                 f"{scenario.source}: millbot sim runs lockstep only (scenario.mode is {params['plant']['mode']!r})"
             )
         robot = load_robot(params["plant"]["robot"])
-        key = yaml.safe_dump(params["planner"], sort_keys=True)
+        key = plan_key(params["planner"])
         planned = plans.get(key) if plans is not None else None
         if planned is None:
             planned = plan_run(load_robot(params["planner"]["robot"]), params["planner"])
