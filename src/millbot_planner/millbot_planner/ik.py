@@ -21,6 +21,7 @@ computes q̇, q̈ and the Jacobian condition numbers; the first sample that fail
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,6 +31,8 @@ from millbot_dynamics.trajectory import JointWaypoints
 
 from .ik_kernels import ARM_JOINTS, SINGULAR, UNREACHABLE, robot_geometry, solve_path
 from .timelaw import Plan, describe_sample
+
+CHECK_ROWS = 65536  # samples checked at once (bounds the temporaries of the motion checks)
 
 
 class PlanningError(ValueError):
@@ -93,10 +96,9 @@ def solve_joint_trajectory(
     outcome, k = solve_path(
         *robot_geometry(robot).arrays,
         t,
-        np.ascontiguousarray(plan.rotation, float),
-        np.ascontiguousarray(plan.position, float),
-        np.hstack((plan.velocity, plan.angular_velocity)),
-        np.hstack((plan.acceleration, plan.angular_acceleration)),
+        *(np.ascontiguousarray(values, float) for values in (plan.rotation, plan.position)),
+        *(np.ascontiguousarray(values, float) for values in (plan.velocity, plan.angular_velocity)),
+        *(np.ascontiguousarray(values, float) for values in (plan.acceleration, plan.angular_acceleration)),
         robot.home,
         np.array([settings.position_tolerance, settings.orientation_tolerance]),
         np.array([settings.max_iterations, settings.first_point_iterations], np.int64),
@@ -126,21 +128,32 @@ def solve_joint_trajectory(
 
 def _check_motion(robot: RobotModel, plan: Plan, q: np.ndarray, settings: IKSettings) -> None:
     """Branch jumps (a joint moving more than max_joint_step between samples) and joint limits, first offender."""
-    jumps = np.abs(np.diff(q, axis=0)) > settings.max_joint_step
-    if jumps.any():
-        k, joint = np.argwhere(jumps)[0]
+    jump = _first_offender(
+        len(q) - 1, lambda rows: np.abs(np.diff(q[rows.start : rows.stop + 1], axis=0)) > settings.max_joint_step
+    )
+    if jump is not None:
+        k, joint = jump
         raise PlanningError(
             f"branch jump at {describe_sample(plan, k + 1)}: {robot.joint_names[joint]} moved "
             f"{q[k + 1, joint] - q[k, joint]:.4g} in one sample (limit {settings.max_joint_step})"
         )
-    outside = (q < robot.lower_limits) | (q > robot.upper_limits)
-    if outside.any():
-        k, joint = np.argwhere(outside)[0]
+    outside = _first_offender(len(q), lambda rows: (q[rows] < robot.lower_limits) | (q[rows] > robot.upper_limits))
+    if outside is not None:
+        k, joint = outside
         raise JointLimitError(
             f"joint limit violated at {describe_sample(plan, k)}: {robot.joint_names[joint]} = {q[k, joint]:.4f} "
             f"outside [{robot.lower_limits[joint]:.4f}, {robot.upper_limits[joint]:.4f}]",
-            int(joint),
+            joint,
         )
+
+
+def _first_offender(count: int, offends: Callable[[slice], np.ndarray]) -> tuple[int, int] | None:
+    """(sample, joint) of the first True of ``offends`` (rows, n) over samples 0..count − 1, CHECK_ROWS at a time."""
+    for start in range(0, count, CHECK_ROWS):
+        found = np.argwhere(offends(slice(start, min(start + CHECK_ROWS, count))))
+        if found.size:
+            return start + int(found[0, 0]), int(found[0, 1])
+    return None
 
 
 def _platform_motion(

@@ -309,7 +309,8 @@ def condition_number(matrix, basis, work):  # pragma: no cover - compiled
 @numba.njit(cache=True, nogil=True)
 def solve_path(  # pragma: no cover - compiled
     d, a, cos_alpha, sin_alpha, tool_rotation, tool_offset, base_rotation, base_origin, platform_axes,
-    t, target_rotation, target_position, twist, accel, home, tolerances, iterations,
+    t, target_rotation, target_position, velocity, angular_velocity, acceleration, angular_acceleration, home,
+    tolerances, iterations,
     q_out, qd_out, qdd_out, condition_out, residual,
 ):  # fmt: skip
     """Every sample in order by Newton on the 6 kinematic equations (seed 004 Eq. 16), then q̇ = J⁻¹(ṗ − J_p q̇_p),
@@ -366,15 +367,17 @@ def solve_path(  # pragma: no cover - compiled
             return SINGULAR, k
         q_out[k, :ARM_JOINTS] = q[:ARM_JOINTS]
         qd, qdd = qd_out[k], qdd_out[k]
+        for r in range(3):
+            rhs[r], rhs[3 + r] = velocity[k, r], angular_velocity[k, r]
         for r in range(6):
-            rhs[r] = twist[k, r]
             for j in range(ARM_JOINTS, n):
                 rhs[r] -= jacobian[r, j] * qd[j]
         lu_solve(lu, pivots, rhs, step)
         qd[:ARM_JOINTS] = step
         bias_acceleration(axes, levers, qd, bias)
+        for r in range(3):
+            rhs[r], rhs[3 + r] = acceleration[k, r] - bias[r], angular_acceleration[k, r] - bias[3 + r]
         for r in range(6):
-            rhs[r] = accel[k, r] - bias[r]
             for j in range(ARM_JOINTS, n):
                 rhs[r] -= jacobian[r, j] * qdd[j]
         lu_solve(lu, pivots, rhs, step)
