@@ -71,6 +71,8 @@ def simulated(name: str, rate: float, duration: float, waypoints: dict | None = 
         given = JointWaypoints(planned.trajectory.joint_names, *(waypoints[field] for field in PLAN_FIELDS))
         planned = dataclasses.replace(planned, trajectory=given)
     result = simulate(scenario, {plan_key(values): planned})
+    if result.planned is not planned:  # Simulation planned again: the runs would not follow the given waypoints
+        raise SystemExit(f"{name}: the simulation did not take the given plan (Simulation's plan key changed?)")
     return {field: getattr(result, field) for field in FIELDS} | planned_fields
 
 

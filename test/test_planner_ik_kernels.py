@@ -7,6 +7,8 @@ import pytest
 
 from millbot_dynamics import load_robot
 from millbot_planner.ik_kernels import (
+    CONVERGED,
+    SINGULAR,
     bias_acceleration,
     chain_geometry,
     condition_number,
@@ -15,6 +17,7 @@ from millbot_planner.ik_kernels import (
     pose_error,
     relative_kinematics,
     robot_geometry,
+    solve_path,
 )
 
 ROBOTS = {name: load_robot(name) for name in ("robot6", "robot8")}
@@ -85,11 +88,16 @@ def test_geometry_is_built_once_per_robot(robot):
     assert robot_geometry(robot).n_joints == robot.n_joints
 
 
+AXES = [sign * np.eye(3)[i] for i in range(3) for sign in (1.0, -1.0)] + list(
+    np.random.default_rng(7).normal(size=(3, 3))
+)
+
+
+@pytest.mark.parametrize("axis", AXES, ids=lambda axis: np.array2string(axis, precision=2))
 @pytest.mark.parametrize("angle", [0.0, 1e-9, 0.3, 2.0, 2.7, 3.0, np.pi - 1e-7, np.pi])
-def test_pose_error_is_the_position_difference_and_pinocchios_log3(angle):
+def test_pose_error_is_the_position_difference_and_pinocchios_log3(angle, axis):
     rng = np.random.default_rng(7)
-    axis = rng.normal(size=3)
-    axis /= np.linalg.norm(axis)
+    axis = axis / np.linalg.norm(axis)
     rotation = pin.exp3(rng.normal(size=3))
     target = pin.exp3(angle * axis) @ rotation  # R_target = exp(θ a) R: Δφ = θ a in the jig frame
     position, target_position = rng.normal(size=3), rng.normal(size=3)
@@ -98,7 +106,9 @@ def test_pose_error_is_the_position_difference_and_pinocchios_log3(angle):
     np.testing.assert_allclose(out[:3], target_position - position, rtol=0, atol=1e-15)
     expected = rotation @ pin.log3(rotation.T @ target)
     if angle < np.pi:  # at π exactly ±θa are both the logarithm
-        np.testing.assert_allclose(out[3:], expected, rtol=0, atol=1e-9 if angle > 3.1 else 1e-14)
+        np.testing.assert_allclose(
+            out[3:], expected, rtol=0, atol=1e-9 if angle > 3.1 else 1e-13 if angle > 2.6 else 1e-14
+        )
     np.testing.assert_allclose(np.abs(out[3:] @ axis), angle, rtol=0, atol=1e-9)
     np.testing.assert_allclose(pin.exp3(out[3:]) @ rotation, target, rtol=0, atol=1e-12)
 
@@ -137,3 +147,36 @@ def test_condition_number_equals_the_svd_one_cold_and_warm_started(robot):
     singular = np.random.default_rng(5).normal(size=(6, 6))
     singular[:, 3] = 0.0  # a zero column (from the identity: a zero column of W)
     assert condition_number(singular, np.eye(6), np.empty((6, 6))) == np.inf
+
+
+def solve_one(robot, target_q, home, first_iterations=200):
+    """solve_path on a one-sample path (at rest) whose target is the pose of target_q, from ``home``: (outcome, q)."""
+    rotation, position, _, _, _ = kinematics(robot, target_q)
+    n = robot.n_joints
+    q, qd, qdd = np.zeros((1, n)), np.zeros((1, n)), np.zeros((1, n))
+    q[0, 6:] = target_q[6:]
+    rest = np.zeros((1, 3))
+    outcome, sample = solve_path(
+        *robot_geometry(robot).arrays,
+        np.zeros(1),
+        rotation[None],
+        position[None],
+        rest, rest, rest, rest,
+        np.asarray(home, float),
+        np.array([1e-9, 1e-9]),
+        np.array([30, first_iterations], np.int64),
+        q, qd, qdd, np.empty(1), np.zeros(2),
+    )  # fmt: skip
+    return outcome, sample, q[0]
+
+
+def test_an_exactly_singular_solution_is_refused_and_a_singular_start_is_left_by_a_least_squares_step(robot):
+    zero = np.zeros(robot.n_joints)
+    assert not lu_factor(kinematics(robot, zero)[2][:, :6], np.empty((6, 6)), np.empty(6, np.int64))  # q = 0: singular
+    assert solve_one(robot, zero, zero)[:2] == (SINGULAR, 0)  # converged at once, on a singular J
+    outcome, _, q = solve_one(robot, robot.home, zero)  # from the singular q = 0 to the home pose
+    assert outcome == CONVERGED
+    rotation, position, _, _, _ = kinematics(robot, q)
+    target_rotation, target_position, _, _, _ = kinematics(robot, robot.home)
+    np.testing.assert_allclose(position, target_position, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(rotation, target_rotation, rtol=0, atol=1e-8)

@@ -10,6 +10,7 @@ import pytest
 from millbot_common.parameters import validate
 from millbot_dynamics import RobotModel, load_robot
 from millbot_dynamics.transforms import rot_z
+from millbot_planner import ik
 from millbot_planner.ik import ARM_JOINTS, IKSettings, PlanningError, solve_joint_trajectory
 from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
 from test_planner_ik import circle
@@ -85,6 +86,7 @@ def failing_cases():
     turned = circle(duration=1.0)
     turned.rotation[600:] = turned.rotation[600:] @ rot_z(0.3)  # the tool turns by 0.3 rad in one sample
     steps = np.abs(np.diff(trajectory.q, axis=0)).max(axis=1)
+    max_condition, max_step = 0.5 * float(condition[0] + condition.max()), float(np.quantile(steps, 0.7))
     assert (
         np.all(np.diff(trajectory.q[:, 0]) > 0) and condition[0] < condition.max()
     )  # joint_1 rises, the condition too at first
@@ -95,15 +97,15 @@ def failing_cases():
             "near-singular",
             robot6,
             motion,
-            IKSettings(max_condition=0.5 * float(condition[0] + condition.max())),
-            r"near-singular configuration at path sample [1-9]",
+            IKSettings(max_condition=max_condition),
+            rf"near-singular configuration at path sample {np.argmax(condition > max_condition)} ",
         ),
         (
             "joint step",
             robot6,
             motion,
-            IKSettings(max_joint_step=float(np.quantile(steps, 0.7))),
-            "branch jump at path sample [1-9]",
+            IKSettings(max_joint_step=max_step),
+            rf"branch jump at path sample {np.argmax(steps > max_step) + 1} ",
         ),
         (
             "joint limit",
@@ -115,8 +117,10 @@ def failing_cases():
     ]
 
 
+@pytest.mark.parametrize("check_rows", [ik.CHECK_ROWS, 7])  # 7: the motion checks cross block boundaries
 @pytest.mark.parametrize("case", failing_cases(), ids=lambda case: case[0])
-def test_a_failure_names_its_first_sample(case):
+def test_a_failure_names_its_first_sample(case, check_rows, monkeypatch):
     _, robot, motion, settings, pattern = case
+    monkeypatch.setattr(ik, "CHECK_ROWS", check_rows)
     with pytest.raises(PlanningError, match=pattern):
         solve_joint_trajectory(robot, motion, settings)

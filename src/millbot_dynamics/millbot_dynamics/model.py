@@ -168,7 +168,7 @@ class RobotModel:
         return (jig.rotation.T @ relative.reshape(2, 3, -1)).reshape(6, -1) if in_jig else relative
 
     def relative_pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """({}^dC_E, {}^dr_E, relative Jacobian in the jig frame) in one kinematics pass (for IK, seed 004 Eq. 16)."""
+        """({}^dC_E, {}^dr_E, relative Jacobian in the jig frame) in one pass (the IK kernels' test truth)."""
         q = self._q(q)
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
@@ -187,7 +187,7 @@ class RobotModel:
         return relative
 
     def relative_bias_acceleration(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """J̇_rel q̇ in the jig frame: relative tool acceleration at q̈ = 0 (for q̈ = J⁺(p̈ − J̇q̇), seed 002 Eq. 16).
+        """J̇_rel q̇ in the jig frame: relative tool acceleration at q̈ = 0 (q̈ = J⁺(p̈ − J̇q̇), seed 002 Eq. 16; test truth).
 
         Valid because the jig only translates (prismatic platform, ω_d ≡ 0), so no transport terms arise.
         """

@@ -31,7 +31,7 @@ from millbot_dynamics.description import RobotDescription
 from millbot_dynamics.model import RobotModel
 
 ARM_JOINTS = 6
-CONVERGED, UNREACHABLE, SINGULAR = 0, 1, 2  # _solve_path's outcomes
+CONVERGED, UNREACHABLE, SINGULAR = 0, 1, 2  # solve_path's outcomes
 JACOBI_TOLERANCE = 1e-15  # a column pair counts as orthogonal when |w_i·w_j| ≤ this · |w_i| |w_j|
 JACOBI_SWEEPS = 60  # at most (a cold start converges in ~6–8, a warm one in 2–3)
 
@@ -287,7 +287,7 @@ def condition_number(matrix, basis, work):  # pragma: no cover - compiled
                     continue
                 rotated = True
                 zeta = (beta - alpha) / (2.0 * gamma)
-                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                t = math.copysign(1.0, zeta) / (abs(zeta) + math.hypot(1.0, zeta))
                 c = 1.0 / math.sqrt(1.0 + t * t)
                 s = c * t
                 for r in range(m):
@@ -319,8 +319,9 @@ def solve_path(  # pragma: no cover - compiled
     Sample 0 starts from ``home`` with damped steps (|Δq|∞ ≤ 0.2) and ``iterations[1]`` iterations at most, sample k
     from the warm start q + q̇h + ½q̈h² of sample k − 1 with ``iterations[0]``; converged when |Δp| < tolerances[0]
     and |Δφ| < tolerances[1]. The platform columns of q_out, qd_out, qdd_out hold the prescribed platform motion.
-    Returns (outcome, sample): CONVERGED, or UNREACHABLE (``residual`` = |Δp|, |Δφ| of the last iteration) or SINGULAR
-    (an exactly singular arm Jacobian) at the first sample that fails.
+    Returns (outcome, sample): CONVERGED, or UNREACHABLE (``residual`` = |Δp|, |Δφ| of the last iteration: indicative
+    only, a diverging Newton iteration amplifies rounding) or SINGULAR (an exactly singular arm Jacobian at the
+    solution) at the first sample that fails.
     """
     n = q_out.shape[1]
     rotation, position, jacobian = np.empty((3, 3)), np.empty(3), np.empty((6, n))
@@ -352,9 +353,10 @@ def solve_path(  # pragma: no cover - compiled
             if iteration == limit:
                 residual[0], residual[1] = math.sqrt(error_p), math.sqrt(error_o)
                 return UNREACHABLE, k
-            if not lu_factor(jacobian[:, :ARM_JOINTS], lu, pivots):
-                return SINGULAR, k
-            lu_solve(lu, pivots, error, step)
+            if lu_factor(jacobian[:, :ARM_JOINTS], lu, pivots):
+                lu_solve(lu, pivots, error, step)
+            else:  # an exactly singular J on the way: the least-squares step (a singular root is refused below)
+                step[:] = np.linalg.lstsq(np.ascontiguousarray(jacobian[:, :ARM_JOINTS]), error)[0]
             scale = 1.0
             if k == 0:  # the first point starts far from the solution: damp the Newton step
                 largest = 0.0
