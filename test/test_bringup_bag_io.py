@@ -359,6 +359,18 @@ def test_vectorised_index_reader_returns_what_rosbags_reader_returns(synthetic, 
     assert fast["/joint_states"] == reference["/joint_states"][::-1]  # log time 10 000 - k
 
 
+def test_a_chunk_that_decompresses_to_another_size_than_its_index_says_is_not_read_by_the_index(synthetic, monkeypatch):
+    """read_indexed decompresses into one buffer sized from the chunk indexes: a chunk that does not fit is refused
+    (NotIndexedError, so raw_messages falls back to rosbags' reader) instead of landing beside its neighbours."""
+    _, bag = synthetic
+    mcap = next(bag.glob("*.mcap"))
+    zstd_chunks = mcap_index.DECOMPRESS["zstd"]
+    monkeypatch.setitem(mcap_index.DECOMPRESS, "zstd", lambda data, size: zstd_chunks(data, size) + b"\0")
+    with pytest.raises(mcap_index.NotIndexedError, match=r"decompressed to \d+ bytes, its index says \d+"):
+        mcap_index.read_indexed(mcap)
+    assert bagio.raw_messages(bag) == bagio.raw_messages(bag, vectorised=False)  # the fallback reads it all
+
+
 def test_writer_refuses_existing_bags_unknown_topics_and_writes_after_close(tmp_path):
     writer = bagio.BagWriter(tmp_path / "bag")
     with pytest.raises(bagio.BagError, match="not recorded"):

@@ -74,7 +74,9 @@ def read_indexed(path: Path) -> IndexedMcap:
     if summary is None or (not summary.chunk_indexes and summary.statistics and summary.statistics.message_count):
         raise NotIndexedError(f"{path.name}: no chunk index")
     file_bytes = np.frombuffer(data, dtype=np.uint8)
-    decompressed: list[np.ndarray] = []
+    contents = np.empty(  # every compressed chunk's records, decompressed in place: one buffer shared by the channels
+        sum(chunk.uncompressed_size for chunk in summary.chunk_indexes if chunk.compression), dtype=np.uint8
+    )
     decompressed_size = 0
     per_channel: dict[int, list[tuple[np.ndarray, int, bool]]] = {}  # (entries, base offset, in the file?)
     for chunk in summary.chunk_indexes:
@@ -93,8 +95,13 @@ def read_indexed(path: Path) -> IndexedMcap:
             content = DECOMPRESS[chunk.compression](
                 data[start : start + chunk.compressed_size], chunk.uncompressed_size
             )
-            decompressed.append(np.frombuffer(content, dtype=np.uint8))
+            if len(content) != chunk.uncompressed_size:
+                raise NotIndexedError(
+                    f"{path.name}: a chunk at byte {chunk.chunk_start_offset} decompressed to {len(content)} bytes, "
+                    f"its index says {chunk.uncompressed_size}"
+                )
             base = decompressed_size
+            contents[base : base + len(content)] = np.frombuffer(content, dtype=np.uint8)
             decompressed_size += len(content)
         for channel_id, index_offset in chunk.message_index_offsets.items():
             entries_at = index_offset + RECORD_HEADER + MESSAGE_INDEX_CHANNEL
@@ -108,7 +115,6 @@ def read_indexed(path: Path) -> IndexedMcap:
         for ch in summary.channels.values()
     }
     records: dict[str, Records] = {}
-    contents = np.concatenate(decompressed) if decompressed else file_bytes[:0]  # once, shared by every channel
     for channel_id, parts in per_channel.items():
         where = {in_file for _, _, in_file in parts}
         if len(where) != 1:
