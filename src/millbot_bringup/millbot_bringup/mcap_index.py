@@ -15,9 +15,9 @@ length, u16 channel, u32 byte length, (u64 log time, u64 offset)*.
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from backports import zstd
@@ -65,50 +65,45 @@ def read_indexed(path: Path) -> IndexedMcap:
     Why hand-written (measured 2026-12-18, 2 cores under load, medians of 5): on a 10 s ``millbot sim default
     --duration 10`` bag (11.1 MiB, zstd chunks, 60 016 messages) it takes 29 ms versus 268 ms for rosbags'
     ``Reader.messages()`` collecting the same payloads per topic: 9× faster, 0.48 instead of 4.5 µs per message.
+    The file is read chunk by chunk, each chunk's records (decompressed) into one buffer sized from the chunk indexes
+    and shared by every channel, so reading holds that buffer and one chunk, never the whole file beside it.
     """
-    data = path.read_bytes()
-    try:
-        summary = make_reader(io.BytesIO(data)).get_summary()
-    except (McapError, ValueError, EOFError) as exc:
-        raise NotIndexedError(f"{path.name}: no readable summary ({exc})") from exc
-    if summary is None or (not summary.chunk_indexes and summary.statistics and summary.statistics.message_count):
-        raise NotIndexedError(f"{path.name}: no chunk index")
-    file_bytes = np.frombuffer(data, dtype=np.uint8)
-    contents = np.empty(  # every compressed chunk's records, decompressed in place: one buffer shared by the channels
-        sum(chunk.uncompressed_size for chunk in summary.chunk_indexes if chunk.compression), dtype=np.uint8
-    )
-    decompressed_size = 0
-    per_channel: dict[int, list[tuple[np.ndarray, int, bool]]] = {}  # (entries, base offset, in the file?)
-    for chunk in summary.chunk_indexes:
-        start = (
-            chunk.chunk_start_offset
-            + RECORD_HEADER
-            + CHUNK_FIXED
-            + STRING_LENGTH
-            + len(chunk.compression)
-            + RECORDS_LENGTH
-        )  # the chunk's first record
-        if chunk.compression not in DECOMPRESS:
-            raise NotIndexedError(f"{path.name}: unsupported chunk compression {chunk.compression!r}")
-        base, in_file = start, not chunk.compression
-        if chunk.compression:
+    with path.open("rb") as file:
+        try:
+            summary = make_reader(file).get_summary()
+        except (McapError, ValueError, EOFError) as exc:
+            raise NotIndexedError(f"{path.name}: no readable summary ({exc})") from exc
+        if summary is None or (not summary.chunk_indexes and summary.statistics and summary.statistics.message_count):
+            raise NotIndexedError(f"{path.name}: no chunk index")
+        contents = np.empty(sum(chunk.uncompressed_size for chunk in summary.chunk_indexes), dtype=np.uint8)
+        filled = 0
+        per_channel: dict[int, list[tuple[np.ndarray, int]]] = {}  # (entries, offset of the chunk's records)
+        for chunk in summary.chunk_indexes:
+            start = (
+                chunk.chunk_start_offset
+                + RECORD_HEADER
+                + CHUNK_FIXED
+                + STRING_LENGTH
+                + len(chunk.compression)
+                + RECORDS_LENGTH
+            )  # the chunk's first record
+            if chunk.compression not in DECOMPRESS:
+                raise NotIndexedError(f"{path.name}: unsupported chunk compression {chunk.compression!r}")
             content = DECOMPRESS[chunk.compression](
-                data[start : start + chunk.compressed_size], chunk.uncompressed_size
+                _read_at(file, path, start, chunk.compressed_size), chunk.uncompressed_size
             )
             if len(content) != chunk.uncompressed_size:
                 raise NotIndexedError(
                     f"{path.name}: a chunk at byte {chunk.chunk_start_offset} decompressed to {len(content)} bytes, "
                     f"its index says {chunk.uncompressed_size}"
                 )
-            base = decompressed_size
-            contents[base : base + len(content)] = np.frombuffer(content, dtype=np.uint8)
-            decompressed_size += len(content)
-        for channel_id, index_offset in chunk.message_index_offsets.items():
-            entries_at = index_offset + RECORD_HEADER + MESSAGE_INDEX_CHANNEL
-            length = int(np.frombuffer(data, "<u4", 1, entries_at)[0])
-            entries = np.frombuffer(data, "<u8", length // 8, entries_at + ENTRIES_LENGTH).reshape(-1, 2)
-            entries = entries.astype(np.int64)  # (log time, offset in the chunk's records)
-            per_channel.setdefault(channel_id, []).append((entries, base, in_file))
+            contents[filled : filled + len(content)] = np.frombuffer(content, dtype=np.uint8)
+            for channel_id, index_offset in chunk.message_index_offsets.items():
+                entries_at = index_offset + RECORD_HEADER + MESSAGE_INDEX_CHANNEL
+                length = int(np.frombuffer(_read_at(file, path, entries_at, ENTRIES_LENGTH), "<u4")[0])
+                entries = np.frombuffer(_read_at(file, path, entries_at + ENTRIES_LENGTH, length), "<u8")
+                per_channel.setdefault(channel_id, []).append((entries.reshape(-1, 2).astype(np.int64), filled))
+            filled += len(content)
     topics = {cid: ch.topic for cid, ch in summary.channels.items()}
     msgtypes = {
         ch.topic: summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else ""
@@ -116,16 +111,23 @@ def read_indexed(path: Path) -> IndexedMcap:
     }
     records: dict[str, Records] = {}
     for channel_id, parts in per_channel.items():
-        where = {in_file for _, _, in_file in parts}
-        if len(where) != 1:
-            raise NotIndexedError(f"{path.name}: channel {channel_id} spans compressed and uncompressed chunks")
-        buffer = file_bytes if where == {True} else contents
-        entries = np.concatenate([e for e, _, _ in parts])
-        offsets = entries[:, 1] + np.concatenate([np.full(len(e), b) for e, b, _ in parts])
+        entries = np.concatenate([e for e, _ in parts])  # (log time, offset in the chunk's records)
+        offsets = entries[:, 1] + np.concatenate([np.full(len(e), base) for e, base in parts])
         order = np.lexsort((offsets, entries[:, 0]))  # log time, then file order
         offsets = offsets[order]
-        if offsets.size and (offsets.max() + MESSAGE_HEADER > len(buffer) or np.any(buffer[offsets] != MESSAGE_OPCODE)):
+        if offsets.size and (
+            offsets.max() + MESSAGE_HEADER > len(contents) or np.any(contents[offsets] != MESSAGE_OPCODE)
+        ):
             raise NotIndexedError(f"{path.name}: the message index of channel {channel_id} does not point at messages")
-        sizes = _u64(buffer, offsets + 1) - (MESSAGE_HEADER - RECORD_HEADER)  # record length minus the fixed fields
-        records[topics[channel_id]] = Records(buffer, offsets + MESSAGE_HEADER, sizes)
+        sizes = _u64(contents, offsets + 1) - (MESSAGE_HEADER - RECORD_HEADER)  # record length minus the fixed fields
+        records[topics[channel_id]] = Records(contents, offsets + MESSAGE_HEADER, sizes)
     return IndexedMcap(msgtypes, records)
+
+
+def _read_at(file: BinaryIO, path: Path, offset: int, size: int) -> bytes:
+    """``size`` bytes of the file at ``offset``; NotIndexedError if the file ends first (an index past a cut)."""
+    file.seek(offset)
+    data = file.read(size)
+    if len(data) != size:
+        raise NotIndexedError(f"{path.name}: the index points past the end of the file (byte {offset + size})")
+    return data

@@ -340,10 +340,12 @@ def decode_rows(msgtype: str, raws: Records | Sequence[bytes]) -> Batch:
         rows = records.rows(index, size)
         template = template_of(msgtype, rows[0].tobytes())
         ok = _skeleton_matches(rows, template)
-        pieces.append((index[ok], _gather(rows[ok], template)))
+        matched = ok.all()  # the usual case: no copy of the rows that match
+        pieces.append((index, _gather(rows, template)) if matched else (index[ok], _gather(rows[ok], template)))
         templates.append(template)
-        if not ok.all():
+        if not matched:
             pending.append((index[~ok], size))
+        del rows
     if not pieces:
         return Batch({}, ())
     names = [set(arrays) for _, arrays in pieces]
@@ -354,6 +356,8 @@ def decode_rows(msgtype: str, raws: Records | Sequence[bytes]) -> Batch:
     if any(len(c) > 1 for c in counts.values()):
         bad = sorted(name for name, c in counts.items() if len(c) > 1)
         raise CdrError(f"{msgtype}: the length of {bad} changes between messages")
+    if len(pieces) == 1 and len(order) == len(records.sizes):  # one layout: the rows are in input order already
+        return Batch(pieces[0][1], tuple(templates))
     arrays = {}
     for name in names[0]:
         stacked = np.concatenate([a[name] for _, a in pieces])
