@@ -3,9 +3,11 @@
 A complete MCAP file ends with a summary (schemas, channels, one ChunkIndex per chunk) and, after each
 chunk, one MessageIndex record per channel listing (log_time, offset) of that channel's messages in the
 chunk. Reading those few records gives the byte offset of every message, so the messages themselves are
-never walked one by one: their sizes and bodies are sliced out of the file with numpy fancy indexing
-(``cdr.Records``). Locating all 360 000 messages of a 97 MiB bag takes ~0.08 s this way versus ~1 s
-iterating rosbags' reader (bench/bench_bringup_bags.py).
+never walked one by one: the file is read chunk by chunk, each chunk's records (decompressed) into one buffer,
+and the messages' sizes and bodies are sliced out of that buffer with numpy fancy indexing (``cdr.Records``).
+Locating all 360 000 messages of a 97 MiB bag takes ~0.08 s this way versus ~1 s iterating rosbags' reader
+(bench/bench_bringup_bags.py; measured before the chunk-by-chunk reading, which is faster still: 1.34 against
+2.0 s for a whole 353 MB bag, 2026-12-21).
 
 Record layouts (MCAP specification): Chunk = op 0x06, u64 length, u64 start, u64 end, u64
 uncompressed size, u32 crc, string compression, u64 records length, records; Message = op 0x05, u64
