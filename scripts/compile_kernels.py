@@ -3,9 +3,9 @@ compilation (about 10 s for millbot_dynamics.articulated here) and several nodes
 the same kernels side by side. The compiled code lands in numba's cache next to the sources (``cache=True``).
 
 The objects that use the kernels load them when they are built (Plant, CuttingModel, MamdaniController, ControllerRun),
-so building one of each compiles every kernel with the argument types the nodes use; forward_dynamics and the batch
-trajectory sampler are the tests' and the analyses' entries; a short `millbot sim` compiles its compiled loop and,
-through its planner, the IK kernels."""
+so building one of each compiles every kernel with the argument types the nodes use; forward_dynamics, the batch
+trajectory sampler and the batch tool poses are the tests' and the analyses' entries; a short `millbot sim` compiles
+its compiled loop and, through its planner, the IK kernels."""
 
 from __future__ import annotations
 
@@ -36,6 +36,9 @@ def main() -> None:
     simulate(load_scenario("seed000_pd1", {"duration": 0.01}))  # the ID law's cutting prediction
     simulated = simulate(load_scenario("default", {"duration": 0.01}), compiled=False)  # the per-step path
     simulated.planned.trajectory.sample_many(np.zeros(2))
+    from millbot_bringup.compare_metrics import Kinematics
+
+    Kinematics().tool_poses("robot8", np.zeros((1, n)))  # compare's tool poses (ik_kernels.tool_poses)
     print(f"numba kernels compiled or loaded from the cache in {time.perf_counter() - started:.1f} s")
 
 

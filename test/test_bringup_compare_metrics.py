@@ -13,7 +13,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from bringup_synthetic import make_run
-from millbot_bringup import bagio, compare, compare_figures, compare_metrics, compare_tables
+from millbot_bringup import bagio, compare, compare_metrics, compare_tables, compare_traces
 from millbot_dynamics import load_robot
 
 DT = 1e-3
@@ -181,20 +181,51 @@ def test_orientation_error_matches_the_rotation_angle():
     assert got == pytest.approx(angles, rel=1e-6)
 
 
+def _batch_envelope(t: np.ndarray, y: np.ndarray, max_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """The envelope written for a whole series at once (the reference): buckets of ⌈n / (max_points // 2)⌉."""
+    n = len(t)
+    if n <= max_points:
+        return t, y
+    size = math.ceil(n / (max_points // 2))
+    buckets = math.ceil(n / size)
+    padded = np.concatenate([y, np.full(buckets * size - n, y[-1])]).reshape(buckets, size)
+    first = np.arange(buckets) * size
+    index = np.unique(np.concatenate([[0, n - 1], first + padded.argmin(axis=1), first + padded.argmax(axis=1)]))
+    return t[index[index < n]], y[index[index < n]]
+
+
 def test_envelope_keeps_every_bucket_extreme():
     t = np.arange(100_000) * 1e-3
     y = np.sin(t) + (np.arange(100_000) == 54_321) * 5.0
-    te, ye = compare_figures.envelope(t, y, 2000)
+    curve = compare_traces.Envelope(len(t), 2000, 1)
+    curve.add(t, y[:, None])
+    ((te, ye),) = curve.curves()
     assert len(te) <= 2002 and ye.max() == y.max() and ye.min() == y.min() and np.all(np.diff(te) > 0)
+
+
+def test_the_envelope_of_a_series_in_pieces_is_the_envelope_of_the_whole():
+    """Fed in random pieces, Envelope picks the very samples of the whole-series envelope (ties included)."""
+    rng = np.random.default_rng(1)
+    for trial in range(120):
+        n, max_points = int(rng.integers(1, 20_000)), int(rng.integers(2, 3000))
+        t, y = np.cumsum(rng.random(n)), rng.standard_normal((n, 3))
+        y = np.round(y, 1) if trial % 3 == 0 else y
+        curve = compare_traces.Envelope(n, max_points, 3)
+        cuts = np.sort(rng.integers(0, n, int(rng.integers(0, 6))))
+        for a, b in zip(np.r_[0, cuts], np.r_[cuts, n]):
+            curve.add(t[a:b], y[a:b])
+        for j, (te, ye) in enumerate(curve.curves()):
+            want_t, want_y = _batch_envelope(t, y[:, j], max_points)
+            assert np.array_equal(te, want_t) and np.array_equal(ye, want_y), (n, max_points, j)
 
 
 def test_labels_and_bad_input(bags, tmp_path):
     root, paths = bags
     runs = [bagio.read_run(paths[0])] * 2
-    renamed = [dataclasses.replace(runs[0], bag=tmp_path / "x y" / "runA"), runs[1]]
-    assert compare.run_labels(renamed) == ["x y/runA (fuzzy)", "compare0/runA (fuzzy)"]
+    renamed = [tmp_path / "x y" / "runA", paths[0]]
+    assert compare.run_labels(renamed, ["fuzzy", ""]) == ["x y/runA (fuzzy)", "compare0/runA"]
     assert compare.run_file_keys(renamed) == ["x-y-runA", "compare0-runA"]
-    assert compare.run_file_keys(runs) == ["compare0-runA-0", "compare0-runA-1"]  # same bag twice
+    assert compare.run_file_keys([paths[0]] * 2) == ["compare0-runA-0", "compare0-runA-1"]  # same bag twice
     with pytest.raises(ValueError, match="at least one bag"):
         compare.compare_runs([], tmp_path)
     with pytest.raises(ValueError, match="settling_threshold_m"):

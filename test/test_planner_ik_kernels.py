@@ -1,5 +1,5 @@
-"""The IK kernels against Pinocchio (RobotModel, one configuration at a time), finite differences and numpy: pose,
-Jacobian, J̇q̇, pose error (pin.log3, every angle up to π), LU solve, condition number (SVD)."""
+"""The IK kernels against Pinocchio (RobotModel, one configuration at a time), finite differences and numpy: pose
+(one and a batch), Jacobian, J̇q̇, pose error (pin.log3, every angle up to π), LU solve, condition number (SVD)."""
 
 import numpy as np
 import pinocchio as pin
@@ -18,6 +18,7 @@ from millbot_planner.ik_kernels import (
     relative_kinematics,
     robot_geometry,
     solve_path,
+    tool_poses,
 )
 
 ROBOTS = {name: load_robot(name) for name in ("robot6", "robot8")}
@@ -63,6 +64,15 @@ def test_pose_and_jacobian_equal_pinocchio(robot):
         np.testing.assert_allclose(rotation, expected_rotation, rtol=0, atol=1e-12)
         np.testing.assert_allclose(position, expected_position, rtol=0, atol=1e-12)
         np.testing.assert_allclose(jacobian, expected_jacobian, rtol=0, atol=1e-12)
+
+
+def test_batch_tool_poses_equal_pinocchio_tool_pose_in_jig(robot):
+    """tool_poses (compare's poses) row by row against RobotModel.tool_pose_in_jig, {}^dA_E of seed 004 Eq. 13."""
+    q, _ = configurations(robot, seed=3)
+    poses = np.full((COUNT, 4, 4), np.nan)
+    tool_poses(*robot_geometry(robot).arrays, q, poses)
+    for k in range(COUNT):
+        np.testing.assert_allclose(poses[k], robot.tool_pose_in_jig(q[k]), rtol=0, atol=1e-12)
 
 
 def test_bias_acceleration_equals_pinocchio(robot):

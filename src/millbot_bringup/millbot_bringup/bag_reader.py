@@ -8,7 +8,8 @@ fallback) and decoded in batches (``millbot_common.cdr``); ``build_run`` turns t
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ from millbot_common.messages import (
     RUN_INFO_TOPIC,
     TF_MESSAGE,
     TOPIC_BY_NAME,
+    TOPICS,
     TYPESTORE,
     Topic,
     decode_string,
@@ -45,6 +47,8 @@ from .bag_types import (
 from .mcap_index import NotIndexedError, read_indexed
 
 REQUIRED_TOPICS = (RUN_INFO_TOPIC, Topic.JOINT_STATES)
+STEP_TOPICS = tuple(spec.name for spec in TOPICS if not spec.latched)
+"""The per-step streams (one message per step or per answered state)."""
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
@@ -123,7 +127,7 @@ def _series(bag: Path, raw: RawBag, topic: str) -> cdr.Batch:
         raise BagError(f"{bag}: {topic}: {exc}") from exc
 
 
-def _order(t: np.ndarray) -> np.ndarray:
+def stamp_order(t: np.ndarray) -> np.ndarray:
     """Indices of the messages in time order, one per stamp: a state re-sent while the plant waits for its
     first command (and the controller's repeated answer) is recorded twice; the last copy is kept."""
     order = np.argsort(t, kind="stable")
@@ -146,7 +150,7 @@ def _joint_series(bag: Path, raw: RawBag, topic: str, joint_names: tuple[str, ..
         )
     (names_,) = names
     t = cdr.stamp_seconds(batch.arrays)
-    order = _order(t)
+    order = stamp_order(t)
     arrays = {}
     for key in ("position", "velocity", "effort"):
         values = batch.arrays[key]
@@ -174,7 +178,7 @@ def _data_series(bag: Path, raw: RawBag, topic: str, width: int) -> Series:
         offset = TYPESTORE.deserialize_cdr(template.skeleton, "std_msgs/msg/Float64MultiArray").layout.data_offset
         if offset != 1:
             raise BagError(f"{bag}: {topic}: layout.data_offset = {offset}, expected 1 (data[0] = t_k)")
-    order = _order(data[:, 0])
+    order = stamp_order(data[:, 0])
     return Series(data[order, 0], data[order, 1:])
 
 
@@ -206,85 +210,129 @@ def _last(items: list[Any]) -> Any:
     return items[-1] if items else None
 
 
-def _joined(bag: Path, topic: str, chunks: list[Any], time_field: str, fields: Sequence[str]) -> Any:
-    """The plan chunks of a topic as one message: chunk k+1 must start at chunk k's last time (the shared
-    waypoint, dropped once); None without chunks."""
-    if len(chunks) <= 1:
-        return chunks[0] if chunks else None
-    for k, (before, after) in enumerate(zip(chunks[:-1], chunks[1:]), start=1):
-        times = getattr(before, time_field), getattr(after, time_field)
-        if not (len(times[0]) and len(times[1])) or abs(times[1][0] - times[0][-1]) > 1e-9:
-            raise BagError(
-                f"{bag}: {topic} chunk {k} does not start where chunk {k - 1} ends (out of order or a chunk is missing)"
+@dataclass(frozen=True)
+class PlanTopic:
+    """How a chunked plan topic decodes: the codec, its time field and per-waypoint fields, and the Run field."""
+
+    decode: Callable[[bytes | memoryview], Any]
+    time_field: str
+    fields: tuple[str, ...]
+    run_field: str
+
+    def times(self, chunk: Any) -> np.ndarray:
+        return getattr(chunk, self.time_field)
+
+    def as_field(self, joined: Any) -> Trajectory | ToolPathSeries | None:
+        """A joined message as the Run's field."""
+        if joined is None:
+            return None
+        if self.run_field == "trajectory":
+            return Trajectory(
+                joined.joint_names, joined.time_from_start, joined.positions, joined.velocities, joined.accelerations
             )
+        return ToolPathSeries(joined.frame_id, joined.stamps, joined.positions, joined.quaternions)
+
+
+PLAN_TOPICS = {
+    Topic.TRAJECTORY: PlanTopic(
+        cdr.decode_joint_trajectory,
+        "time_from_start",
+        ("positions", "velocities", "accelerations"),
+        "trajectory",
+    ),
+    Topic.TOOL_PATH: PlanTopic(cdr.decode_path, "stamps", ("positions", "quaternions"), "tool_path"),
+}
+"""The plan, published in chunks: chunk k+1 starts at chunk k's last time (that waypoint is sent twice)."""
+
+
+def check_continues(bag: Path, topic: str, k: int, previous_end: float, start: float | None) -> None:
+    """Plan chunk ``k`` (``start``: its first time, None if empty) starts where chunk k − 1 ended."""
+    if start is None or math.isnan(previous_end) or abs(start - previous_end) > 1e-9:
+        raise BagError(
+            f"{bag}: {topic} chunk {k} does not start where chunk {k - 1} ends (out of order or a chunk is missing)"
+        )
+
+
+def joined_plan(bag: Path, topic: str, chunks: Sequence[Any]) -> Any:
+    """The plan chunks of a topic as one Run field (the shared waypoints once); None without chunks."""
+    spec = PLAN_TOPICS[topic]
+    for k, (before, after) in enumerate(zip(chunks[:-1], chunks[1:]), start=1):
+        end, first = spec.times(before), spec.times(after)
+        check_continues(bag, topic, k, end[-1] if len(end) else math.nan, first[0] if len(first) else None)
+    if len(chunks) <= 1:
+        return spec.as_field(chunks[0] if chunks else None)
     joined = {
         name: np.concatenate([getattr(chunks[0], name)] + [getattr(c, name)[1:] for c in chunks[1:]])
-        for name in (time_field, *fields)
+        for name in (spec.time_field, *spec.fields)
     }
-    return dataclasses.replace(chunks[0], **joined)
+    return spec.as_field(dataclasses.replace(chunks[0], **joined))
 
 
-def build_run(bag: Path, raw: RawBag, missing: Sequence[str], strict: bool) -> Run:
-    absent = [t for t in REQUIRED_TOPICS if not raw.raws.get(t)]
+def check_topics(bag: Path, msgtypes: dict[str, str], counts: dict[str, int], strict: bool) -> None:
+    """A millbot run has /millbot/run_info (and, ``strict``, /joint_states) messages, every topic its table's type."""
+    absent = [t for t in REQUIRED_TOPICS if not counts.get(t)]
     if absent and (strict or RUN_INFO_TOPIC in absent):
         raise NotAMillbotBagError(
             f"{bag} is not a millbot run: it has no {' and no '.join(absent)} messages "
-            f"(topics: {sorted(raw.msgtypes) or 'none'})"
+            f"(topics: {sorted(msgtypes) or 'none'})"
         )
-    for topic, msgtype in raw.msgtypes.items():
+    for topic, msgtype in msgtypes.items():
         spec = TOPIC_BY_NAME.get(topic)
         if spec is not None and msgtype != spec.msgtype:
             raise BagError(f"{bag}: {topic} has type {msgtype}, expected {spec.msgtype}")
-    joint_states = _joint_series(bag, raw, Topic.JOINT_STATES, None)
-    names = joint_states.joint_names
-    n = len(names)
-    clock = _series(bag, raw, Topic.CLOCK)
+
+
+def latched_fields(bag: Path, raw: RawBag) -> dict[str, Any]:
+    """The Run fields of the latched topics (plan, plan and run info, status, description, scene, /tf_static)."""
     try:
-        plan = _joined(
-            bag,
-            Topic.TRAJECTORY,
-            [cdr.decode_joint_trajectory(r) for r in raw.raws.get(Topic.TRAJECTORY, [])],
-            "time_from_start",
-            ("positions", "velocities", "accelerations"),
-        )
-        path = _joined(
-            bag,
-            Topic.TOOL_PATH,
-            [cdr.decode_path(r) for r in raw.raws.get(Topic.TOOL_PATH, [])],
-            "stamps",
-            ("positions", "quaternions"),
-        )
+        plan = {
+            spec.run_field: joined_plan(bag, topic, [spec.decode(r) for r in raw.raws.get(topic, [])])
+            for topic, spec in PLAN_TOPICS.items()
+        }
     except cdr.CdrError as exc:
         raise BagError(f"{bag}: {exc}") from exc
+    return {
+        **plan,
+        "plan_info": _yaml_mapping(bag, Topic.PLAN_INFO, _last(_strings(raw, Topic.PLAN_INFO))),
+        "run_info": _yaml_mapping(bag, RUN_INFO_TOPIC, _last(_strings(raw, RUN_INFO_TOPIC))),
+        "plant_status": tuple(_yaml_mapping(bag, Topic.PLANT_STATUS, s) for s in _strings(raw, Topic.PLANT_STATUS)),
+        "robot_description": _last(_strings(raw, Topic.ROBOT_DESCRIPTION)) or "",
+        "metadata": raw.custom,
+        "scene": _last(list(raw.raws.get(Topic.SCENE, []))),
+        "tf_static": _transforms(bag, raw, Topic.TF_STATIC),
+    }
+
+
+def step_fields(bag: Path, raw: RawBag, joint_names: tuple[str, ...] | None) -> dict[str, Any]:
+    """The Run fields of the per-step streams (``STEP_TOPICS``), in stamp order, one sample per stamp."""
+    joint_states = _joint_series(bag, raw, Topic.JOINT_STATES, joint_names)
+    names = joint_states.joint_names
+    clock = _series(bag, raw, Topic.CLOCK)
+    return {
+        "joint_states": joint_states,
+        "command": _joint_series(bag, raw, Topic.COMMAND, names or None),  # a cut bag may hold commands, no state
+        "controller_state": _controller_state(bag, raw, len(names)),
+        "cutting_wrench": _wrench(bag, raw),
+        "generalized_force": _data_series(bag, raw, Topic.GENERALIZED_FORCE, len(names)),
+        "clock": np.sort(cdr.stamp_seconds(clock.arrays, "clock")) if clock.templates else np.zeros(0),
+        "tool_error": _tool_error(bag, raw),
+        "tf": _transforms(bag, raw, Topic.TF),
+    }
+
+
+def check_plan_joints(bag: Path, plan: Trajectory | None, names: tuple[str, ...]) -> None:
     if plan is not None and names and plan.joint_names != names:
         raise BagError(f"{bag}: /millbot/trajectory joint names {plan.joint_names} differ from /joint_states {names}")
+
+
+def build_run(bag: Path, raw: RawBag, missing: Sequence[str], strict: bool) -> Run:
+    """The Run of every message of a bag (``strict``: refuse a bag without /joint_states)."""
     counts = {topic: len(raws) for topic, raws in raw.raws.items()}
-    return Run(
-        bag=bag,
-        joint_states=joint_states,
-        command=_joint_series(bag, raw, Topic.COMMAND, names or None),  # a cut bag may hold commands, no state
-        controller_state=_controller_state(bag, raw, n),
-        cutting_wrench=_wrench(bag, raw),
-        generalized_force=_data_series(bag, raw, Topic.GENERALIZED_FORCE, n),
-        clock=np.sort(cdr.stamp_seconds(clock.arrays, "clock")) if clock.templates else np.zeros(0),
-        trajectory=None
-        if plan is None
-        else Trajectory(plan.joint_names, plan.time_from_start, plan.positions, plan.velocities, plan.accelerations),
-        tool_path=None
-        if path is None
-        else ToolPathSeries(path.frame_id, path.stamps, path.positions, path.quaternions),
-        plan_info=_yaml_mapping(bag, Topic.PLAN_INFO, _last(_strings(raw, Topic.PLAN_INFO))),
-        run_info=_yaml_mapping(bag, RUN_INFO_TOPIC, _last(_strings(raw, RUN_INFO_TOPIC))),
-        plant_status=tuple(_yaml_mapping(bag, Topic.PLANT_STATUS, s) for s in _strings(raw, Topic.PLANT_STATUS)),
-        robot_description=_last(_strings(raw, Topic.ROBOT_DESCRIPTION)) or "",
-        metadata=raw.custom,
-        message_counts=counts,
-        missing=tuple(missing),
-        scene=_last(list(raw.raws.get(Topic.SCENE, []))),
-        tool_error=_tool_error(bag, raw),
-        tf=_transforms(bag, raw, Topic.TF),
-        tf_static=_transforms(bag, raw, Topic.TF_STATIC),
-    )
+    check_topics(bag, raw.msgtypes, counts, strict)
+    steps = step_fields(bag, raw, None)
+    plan = latched_fields(bag, raw)
+    check_plan_joints(bag, plan["trajectory"], steps["joint_states"].joint_names)
+    return Run(bag=bag, **steps, **plan, message_counts=counts, missing=tuple(missing))
 
 
 def _tool_error(bag: Path, raw: RawBag) -> Series | None:
@@ -293,7 +341,7 @@ def _tool_error(bag: Path, raw: RawBag) -> Series | None:
     if not batch.templates:
         return None
     t = cdr.stamp_seconds(batch.arrays)
-    order = _order(t)
+    order = stamp_order(t)
     return Series(t[order], batch.arrays["vector"][order])
 
 
@@ -313,7 +361,7 @@ def _transforms(bag: Path, raw: RawBag, topic: str) -> TransformSeries | None:
         raise BagError(f"{bag}: {topic}: a message without transforms")
     t = cdr.stamp_seconds(batch.arrays, "0/stamp")
     poses = np.stack([batch.arrays[f"{i}/transform"] for i in range(len(first))], axis=1)
-    order = _order(t)
+    order = stamp_order(t)
     return TransformSeries(
         t[order],
         tuple(transform.header.frame_id for transform in first),
@@ -328,7 +376,7 @@ def _wrench(bag: Path, raw: RawBag) -> Series:
     if not batch.templates:
         return Series(np.zeros(0), np.zeros((0, 6)))
     t = cdr.stamp_seconds(batch.arrays)
-    order = _order(t)
+    order = stamp_order(t)
     return Series(t[order], batch.arrays["wrench"][order])
 
 
@@ -341,10 +389,15 @@ def raw_messages(bag_dir: str | Path, *, vectorised: bool = True) -> dict[str, l
 def read_run(bag_dir: str | Path) -> Run:
     """Load a complete millbot bag; refuses other bags and cut-off ones (use ``recover`` for those)."""
     bag = Path(bag_dir)
+    require_complete(bag)
+    return build_run(bag, _read_complete(bag), [], strict=True)
+
+
+def require_complete(bag: Path) -> None:
+    """TruncatedBagError (saying what is missing, and how to read the rest) unless the bag was closed."""
     problems = bag_problems(bag)
     if problems:
         raise TruncatedBagError(
             f"{bag}: incomplete bag: {'; '.join(problems)}. "
             f"Read what it holds with millbot_bringup.bagio.recover('{bag}')"
         )
-    return build_run(bag, _read_complete(bag), [], strict=True)

@@ -9,7 +9,7 @@ record) holds ``millbot.complete`` ("true" only if the plant reported ``finished
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,6 +36,10 @@ class NotAMillbotBagError(BagError):
 
 class TruncatedBagError(BagError):
     """The bag was not closed (recorder killed): no metadata.yaml or no MCAP summary/footer."""
+
+
+class WindowOrderError(BagError):
+    """A bag's per-step messages are logged too far out of stamp order to be read window by window."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,6 +112,15 @@ class TransformSeries:
     quaternions: np.ndarray
 
 
+def control_law(command_frames: Iterable[str], run_info: Mapping[str, Any]) -> str:
+    """The law of a run: its commands' frame_ids, else run_info's ``controller.law``, else ''."""
+    laws = sorted(set(command_frames) - {""})
+    if laws:
+        return "+".join(laws)
+    controller = run_info.get("controller")
+    return str(controller.get("law", "")) if isinstance(controller, Mapping) else ""
+
+
 @dataclass(frozen=True, eq=False)
 class Run:
     """One recorded millbot run as numpy arrays (SI units, simulation time in seconds)."""
@@ -166,11 +179,7 @@ class Run:
     @property
     def law(self) -> str:
         """Control law: the commands' frame_id, else run_info's ``controller.law``, else ''."""
-        laws = sorted(set(self.command.frame_ids) - {""})
-        if laws:
-            return "+".join(laws)
-        controller = self.run_info.get("controller")
-        return str(controller.get("law", "")) if isinstance(controller, Mapping) else ""
+        return control_law(self.command.frame_ids, self.run_info)
 
     @property
     def empty_topics(self) -> tuple[str, ...]:

@@ -78,9 +78,13 @@ def _plan(args: argparse.Namespace) -> int:
     print(f"planned {len(trajectory.t)} samples ({trajectory.duration:.3f} s) in {elapsed:.2f} s: {out}")
     if args.plot:
         from .compare_figures import joint_trajectory_figure
+        from .compare_traces import plan_curves
 
         figure = joint_trajectory_figure(
-            trajectory, out.with_suffix(".png"), f"Joint trajectory: {planned.info.toolpath}"
+            plan_curves(trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd),
+            trajectory.joint_names,
+            out.with_suffix(".png"),
+            f"Joint trajectory: {planned.info.toolpath}",
         )
         print(f"figure: {figure}")
     return 0

@@ -1,9 +1,12 @@
-"""Figures of analysed runs (no rclpy): the seeds' figures as PNG (matplotlib, Agg backend); one colour per run."""
+"""Figures of analysed runs (no rclpy): the seeds' figures as PNG (matplotlib, Agg backend); one colour per run.
+
+They draw the decimated curves of ``compare_traces.RunTraces``, so a figure costs the same for any run length.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -15,43 +18,28 @@ import numpy as np  # noqa: E402
 from millbot_common.messages import MEMBERSHIP_TERMS  # noqa: E402
 from millbot_common.units import MM_PER_M  # noqa: E402
 
-from .compare_metrics import RunAnalysis  # noqa: E402
+from .compare_traces import RunTraces  # noqa: E402
 
 WRENCH_LABELS = (("F_x", "N"), ("F_y", "N"), ("F_z", "N"), ("M_x", "N·m"), ("M_y", "N·m"), ("M_z", "N·m"))
 
 
-def envelope(t: np.ndarray, y: np.ndarray, max_points: int) -> tuple[np.ndarray, np.ndarray]:
-    """At most ``max_points`` (+2) samples of (t, y) keeping each bucket's min and max (peaks stay visible)."""
-    n = len(t)
-    if n <= max_points:
-        return t, y
-    size = math.ceil(n / (max_points // 2))
-    buckets = math.ceil(n / size)
-    padded = np.concatenate([y, np.full(buckets * size - n, y[-1])]).reshape(buckets, size)
-    first = np.arange(buckets) * size
-    index = np.unique(np.concatenate([[0, n - 1], first + padded.argmin(axis=1), first + padded.argmax(axis=1)]))
-    index = index[index < n]
-    return t[index], y[index]
-
-
-def joint_trajectory_figure(plan, path: Path, title: str, max_points: int = 4000) -> Path:
-    """q, q̇, q̈ of every joint over time (seed 002 Fig. 4); ``plan`` has t, q, qd, qdd and joint_names."""
+def joint_trajectory_figure(
+    curves: Sequence[tuple[np.ndarray, np.ndarray]], joint_names: Sequence[str], path: Path, title: str
+) -> Path:
+    """q, q̇, q̈ of every joint over time (seed 002 Fig. 4); ``curves``: (t, y) of q of every joint, then q̇, then q̈
+    (``compare_traces.plan_curves``)."""
     fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True, layout="constrained")
     fig.suptitle(title)
-    for j, name in enumerate(plan.joint_names):
+    n = len(joint_names)
+    for j, name in enumerate(joint_names):
         unit = "m" if name.startswith("platform") else "rad"
-        for ax, values in zip(axes, (plan.q, plan.qd, plan.qdd)):
-            ax.plot(*envelope(plan.t, values[:, j], max_points), linewidth=0.9, label=f"{name} [{unit}]")
+        for row, ax in enumerate(axes):
+            ax.plot(*curves[row * n + j], linewidth=0.9, label=f"{name} [{unit}]")
     for ax, label in zip(axes, ("q [rad, m]", "q̇ [rad/s, m/s]", "q̈ [rad/s², m/s²]")):
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t [s]")
-    fig.legend(
-        *axes[0].get_legend_handles_labels(),
-        loc="outside lower center",
-        ncols=min(8, len(plan.joint_names)),
-        fontsize="small",
-    )
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=min(8, n), fontsize="small")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
@@ -60,15 +48,11 @@ def joint_trajectory_figure(plan, path: Path, title: str, max_points: int = 4000
 class Figures:
     """Writes the PNG figures; one colour per run in every figure."""
 
-    def __init__(self, analyses: Sequence[RunAnalysis], out_dir: Path, max_points: int) -> None:
-        self.analyses = analyses
+    def __init__(self, traces: Sequence[RunTraces], out_dir: Path) -> None:
+        self.traces = traces
         self.out_dir = out_dir
-        self.max_points = max_points
         cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-        self.colours = [cycle[i % len(cycle)] for i in range(len(analyses))]
-
-    def _plot(self, ax, t: np.ndarray, y: np.ndarray, **style) -> None:
-        ax.plot(*envelope(t, y, self.max_points), linewidth=0.9, **style)
+        self.colours = [cycle[i % len(cycle)] for i in range(len(traces))]
 
     def _save(self, fig, name: str) -> Path:
         path = self.out_dir / name
@@ -100,49 +84,36 @@ class Figures:
         if handles:
             fig.legend(handles, labels, loc="outside lower center", ncols=min(4, len(labels)), fontsize="small")
 
-    def per_joint(self, name: str, title: str, values, unit_of) -> Path:
-        """One panel per joint, every run overlaid: values(analysis) -> (t, (N, n))."""
-        first = self.analyses[0]
-        fig, axes = self._grid(len(first.run.joint_names), title)
-        for analysis, colour in zip(self.analyses, self.colours):
-            t, y = values(analysis)
-            for j, ax in enumerate(axes[: y.shape[1]]):
-                self._plot(ax, t, y[:, j], color=colour, label=analysis.label)
+    def per_joint(self, name: str, title: str, curve: str, units: Callable[[RunTraces], tuple[str, ...]]) -> Path:
+        """One panel per joint, every run's ``curve`` overlaid."""
+        first = self.traces[0]
+        fig, axes = self._grid(len(first.joint_names), title)
+        for traces, colour in zip(self.traces, self.colours):
+            for ax, (t, y) in zip(axes, traces.curve(curve)):
+                ax.plot(t, y, linewidth=0.9, color=colour, label=traces.label)
         for j, ax in enumerate(axes):
-            ax.set_ylabel(f"{first.run.joint_names[j]} [{unit_of(first)[j]}]")
+            ax.set_ylabel(f"{first.joint_names[j]} [{units(first)[j]}]")
         self._legend(fig, axes)
         return self._save(fig, name)
 
     def joint_errors(self) -> Path:
         """Joint position errors of every run, one panel per joint (seed 000 Figs. 11, 13)."""
         return self.per_joint(
-            "joint_position_errors.png",
-            "Joint position error e = q − q_d",
-            lambda a: (a.t, a.position_error),
-            lambda a: a.joint_units,
+            "joint_position_errors.png", "Joint position error e = q − q_d", "position_error", lambda r: r.joint_units
         )
 
     def joint_torques(self) -> Path:
         """Applied joint torques of every run (seed 004 Fig. 9)."""
-        return self.per_joint(
-            "joint_torques.png",
-            "Applied joint torque τ",
-            lambda a: (a.run.t[1:], a.run.applied_effort[1:]),
-            lambda a: a.torque_units,
-        )
+        return self.per_joint("joint_torques.png", "Applied joint torque τ", "torque", lambda r: r.torque_units)
 
     def tool_path_error(self) -> Path:
         """Tool-path error in the jig frame over time (seed 000 Figs. 12, 14, 19, 20)."""
         fig, axes = plt.subplots(5, 1, figsize=(10, 11), sharex=True, layout="constrained")
         fig.suptitle("Tool-path error in the jig frame (actual − desired)")
-        for analysis, colour in zip(self.analyses, self.colours):
-            error = analysis.tool_position_error * MM_PER_M
-            for i in range(3):
-                self._plot(axes[i], analysis.t, error[:, i], color=colour)
-            self._plot(
-                axes[3], analysis.t, analysis.tool_position_error_norm * MM_PER_M, color=colour, label=analysis.label
-            )
-            self._plot(axes[4], analysis.t, analysis.tool_orientation_error, color=colour)
+        for traces, colour in zip(self.traces, self.colours):
+            for i, (ax, (t, y)) in enumerate(zip(axes, traces.curve("tool_error"))):
+                scale = 1.0 if i == 4 else MM_PER_M
+                ax.plot(t, y * scale, linewidth=0.9, color=colour, **({"label": traces.label} if i == 3 else {}))
         for ax, label in zip(axes, ("e_x [mm]", "e_y [mm]", "e_z [mm]", "‖e‖ [mm]", "orientation error [rad]")):
             ax.set_ylabel(label)
             ax.grid(True, alpha=0.3)
@@ -156,31 +127,29 @@ class Figures:
         fig.suptitle("Tool path in the jig frame")
         ax3 = fig.add_subplot(1, 2, 1, projection="3d")
         ax2 = fig.add_subplot(1, 2, 2)
-        desired_paths: dict[bytes, tuple[str, np.ndarray]] = {}
-        for analysis, colour in zip(self.analyses, self.colours):
-            step = max(1, math.ceil(len(analysis.t) / self.max_points))
-            desired = analysis.tool_position_desired[::step] * MM_PER_M
-            desired_paths.setdefault(analysis.tool_position_desired.tobytes(), (analysis.label, desired))
-            actual = analysis.tool_position[::step] * MM_PER_M
-            ax3.plot(*actual.T, color=colour, linewidth=1.2, label=f"actual {analysis.label}")
-            ax2.plot(actual[:, 0], actual[:, 1], color=colour, linewidth=1.2, label=f"actual {analysis.label}")
+        desired_paths: dict[str, tuple[str, np.ndarray]] = {}
+        for traces, colour in zip(self.traces, self.colours):
+            desired_paths.setdefault(
+                traces.desired_digest, (traces.label, traces.path("tool_position_desired") * MM_PER_M)
+            )
+            actual = traces.path("tool_position") * MM_PER_M
+            ax3.plot(*actual.T, color=colour, linewidth=1.2, label=f"actual {traces.label}")
+            ax2.plot(actual[:, 0], actual[:, 1], color=colour, linewidth=1.2, label=f"actual {traces.label}")
         for i, (label, desired) in enumerate(desired_paths.values()):  # drawn last: dashed on top
             name = "desired" if len(desired_paths) == 1 else f"desired ({label})"
             style = {"color": "k", "linestyle": (0, (4, 3 + i)), "linewidth": 0.9, "label": name, "zorder": 5}
             ax3.plot(*desired.T, **style)
             ax2.plot(desired[:, 0], desired[:, 1], **style)
-        planned = next(
-            (a.run.tool_path for a in self.analyses if a.run.tool_path is not None and len(a.run.tool_path.t)), None
-        )
+        planned = next((r for r in self.traces if len(r.planned_poses)), None)
         if planned is not None:  # the planner's own poses: should sit on the desired line
-            points = planned.positions[:: max(1, math.ceil(len(planned.t) / 100))] * MM_PER_M
+            points = planned.planned_poses * MM_PER_M
             marker = {
                 "marker": "o",
                 "s": 9,
                 "facecolors": "none",
                 "edgecolors": "0.4",
                 "zorder": 6,
-                "label": f"planned poses (/millbot/tool_path, frame {planned.frame_id})",
+                "label": f"planned poses (/millbot/tool_path, frame {planned.planned_frame})",
             }
             ax3.scatter(*points.T, **marker)
             ax2.scatter(points[:, 0], points[:, 1], **marker)
@@ -196,16 +165,15 @@ class Figures:
 
     def cutting_wrench(self) -> Path | None:
         """Cutting forces and torques on the tool, frame E (seed 000 Fig. 10, seed 004 Fig. 8)."""
-        with_data = [(a, c) for a, c in zip(self.analyses, self.colours) if len(a.run.cutting_wrench.t)]
+        with_data = [(r, c) for r, c in zip(self.traces, self.colours) if len(r.curve("cutting_wrench")[0][0])]
         if not with_data:
             return None
         fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True, layout="constrained")
         fig.suptitle("Cutting wrench on the tool (tool frame E)")
         flat = axes.T.ravel()
-        for analysis, colour in with_data:
-            wrench = analysis.run.cutting_wrench
-            for i, ax in enumerate(flat):
-                self._plot(ax, wrench.t, wrench.values[:, i], color=colour, label=analysis.label)
+        for traces, colour in with_data:
+            for ax, (t, y) in zip(flat, traces.curve("cutting_wrench")):
+                ax.plot(t, y, linewidth=0.9, color=colour, label=traces.label)
         for ax, (name, unit) in zip(flat, WRENCH_LABELS):
             ax.set_ylabel(f"{name} [{unit}]")
             ax.grid(True, alpha=0.3)
@@ -217,18 +185,17 @@ class Figures:
     def joint_trajectories(self) -> list[Path]:
         """Planned q, q̇, q̈ of every distinct plan (seed 002 Fig. 4)."""
         paths, seen = [], set()
-        for analysis in self.analyses:
-            plan = analysis.run.trajectory
-            if plan is None or plan.q.tobytes() in seen:
+        for traces in self.traces:
+            if traces.plan is None or traces.plan_digest in seen:
                 continue
-            seen.add(plan.q.tobytes())
-            suffix = "" if not paths else f"_{analysis.key}"
+            seen.add(traces.plan_digest)
+            suffix = "" if not paths else f"_{traces.key}"
             paths.append(
                 joint_trajectory_figure(
-                    plan,
+                    traces.plan.curves(),
+                    traces.plan_joint_names,
                     self.out_dir / f"joint_trajectories{suffix}.png",
-                    f"Planned joint trajectory: {analysis.label}",
-                    self.max_points,
+                    f"Planned joint trajectory: {traces.label}",
                 )
             )
         return paths
@@ -236,18 +203,19 @@ class Figures:
     def memberships(self) -> list[Path]:
         """Output-term activations μ_NB..μ_PB of u(t) per joint, for each fuzzy run (seed 000 Figs. 17–18)."""
         paths = []
-        for analysis in self.analyses:
-            state = analysis.run.controller_state
-            if len(state.t) == 0 or not np.any(state.memberships):
+        for traces in self.traces:
+            if not traces.has_memberships:
                 continue
-            fig, axes = self._grid(len(analysis.run.joint_names), f"Output-term memberships of u(t): {analysis.label}")
+            n = len(traces.joint_names)
+            fig, axes = self._grid(n, f"Output-term memberships of u(t): {traces.label}")
+            curves = traces.curve("memberships")  # term-major: column term · n + joint
             for j, ax in enumerate(axes):
-                for term, values in zip(MEMBERSHIP_TERMS, np.moveaxis(state.memberships[:, :, j], 1, 0)):
-                    self._plot(ax, state.t, values, label=f"μ_{term}")
-                ax.set_ylabel(f"{analysis.run.joint_names[j]} μ [-]")
+                for i, term in enumerate(MEMBERSHIP_TERMS):
+                    ax.plot(*curves[i * n + j], linewidth=0.9, label=f"μ_{term}")
+                ax.set_ylabel(f"{traces.joint_names[j]} μ [-]")
                 ax.set_ylim(-0.05, 1.05)
             self._legend(fig, axes)
-            paths.append(self._save(fig, f"memberships_{analysis.key}.png"))
+            paths.append(self._save(fig, f"memberships_{traces.key}.png"))
         return paths
 
     def all(self) -> list[Path]:

@@ -19,7 +19,6 @@ Definitions (every run separately, on its /joint_states samples t_k):
 
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,8 +28,9 @@ import numpy as np
 from millbot_common.messages import seconds_to_ns
 from millbot_dynamics import RobotModel, load_robot
 from millbot_dynamics.trajectory import JointWaypoints
+from millbot_planner import ik_kernels
 
-from .bag_types import BagError, Run
+from .bag_types import BagError, Run, control_law
 
 DEFAULT_SETTLING_THRESHOLD_M = 10e-6
 
@@ -89,26 +89,6 @@ class RunMetrics:
     torque_rms: np.ndarray
 
 
-def _rms(values: np.ndarray, axis: int = 0) -> np.ndarray:
-    return np.sqrt(np.mean(np.square(values), axis=axis)) if len(values) else np.full(values.shape[1:], np.nan)
-
-
-def _max_abs(values: np.ndarray, axis: int = 0) -> np.ndarray:
-    return np.max(np.abs(values), axis=axis) if len(values) else np.full(values.shape[1:], np.nan)
-
-
-def settling_time(t: np.ndarray, error: np.ndarray, threshold: float) -> float:
-    """First time (from t[0]) after which ``error`` stays below ``threshold``; NaN if it never settles."""
-    if len(t) == 0:
-        return math.nan
-    above = np.flatnonzero(~(np.asarray(error) < threshold))
-    if len(above) == 0:
-        return 0.0
-    if above[-1] == len(t) - 1:
-        return math.nan
-    return float(t[above[-1] + 1] - t[0])
-
-
 def orientation_error(rotation: np.ndarray, rotation_desired: np.ndarray) -> np.ndarray:
     """Rotation angle θ of R_dᵀR for stacks (N, 3, 3), via ‖R − R_d‖_F = 2√2 sin(θ/2) (accurate for small θ)."""
     chord = np.linalg.norm(rotation - rotation_desired, axis=(1, 2)) / (2.0 * math.sqrt(2.0))
@@ -116,11 +96,10 @@ def orientation_error(rotation: np.ndarray, rotation_desired: np.ndarray) -> np.
 
 
 class Kinematics:
-    """Robot models by name and the tool poses of joint trajectories, cached (runs often share a plan)."""
+    """Robot models by name (each loaded once) and the tool poses of joint trajectories."""
 
     def __init__(self) -> None:
         self._robots: dict[str, RobotModel] = {}
-        self._poses: dict[tuple[str, str], np.ndarray] = {}
 
     def robot(self, name: str) -> RobotModel:
         """``millbot_dynamics.load_robot(name)``, loaded once."""
@@ -133,17 +112,11 @@ class Kinematics:
         model = self.robot(name).model
         return tuple("m" if j.shortname().startswith("JointModelP") else "rad" for j in model.joints[1:])
 
-    def tool_poses(self, name: str, q: np.ndarray, cache: bool = False) -> np.ndarray:
-        """{}^dA_E(q_k) for every row, (N, 4, 4); ``cache`` keeps the result for an identical q."""
-        key = (name, hashlib.sha1(np.ascontiguousarray(q).tobytes()).hexdigest())
-        if key in self._poses:
-            return self._poses[key]
-        robot = self.robot(name)
+    def tool_poses(self, name: str, q: np.ndarray) -> np.ndarray:
+        """{}^dA_E(q_k) for every row, (N, 4, 4) (compiled: ``ik_kernels.tool_poses``)."""
         poses = np.empty((len(q), 4, 4))
-        for k, row in enumerate(q):
-            poses[k] = robot.tool_pose_in_jig(row)
-        if cache:
-            self._poses[key] = poses
+        geometry = ik_kernels.robot_geometry(self.robot(name))
+        ik_kernels.tool_poses(*geometry.arrays, np.ascontiguousarray(q, float), poses)
         return poses
 
 
@@ -151,12 +124,19 @@ def _desired(run: Run) -> tuple[np.ndarray, np.ndarray]:
     """(mask of evaluated /joint_states samples, q_d at those samples)."""
     plan = run.trajectory
     if plan is not None and len(plan.t) >= 2:
-        if np.any(np.diff(plan.t) <= 0):
+        stamps, plan_span = seconds_to_ns(run.t), seconds_to_ns(plan.t[[0, -1]])
+        mask = (stamps >= plan_span[0]) & (stamps <= plan_span[-1])
+        times = run.t[mask]
+        if len(times) == 0:
+            return mask, np.zeros((0, len(plan.joint_names)))
+        # the waypoints around these samples only (the Hermite of a sample uses its interval's two ends)
+        first = max(int(np.searchsorted(plan.t, times.min(), side="right")) - 2, 0)
+        end = min(int(np.searchsorted(plan.t, times.max(), side="left")) + 2, len(plan.t))
+        part = slice(first, end)
+        if np.any(np.diff(plan.t[part]) <= 0):
             raise BagError(f"{run.bag}: /millbot/trajectory times are not increasing")
-        stamps, plan_stamps = seconds_to_ns(run.t), seconds_to_ns(plan.t)
-        mask = (stamps >= plan_stamps[0]) & (stamps <= plan_stamps[-1])
-        reference = JointWaypoints(plan.joint_names, plan.t, plan.q, plan.qd, plan.qdd)
-        return mask, reference.sample_many(run.t[mask])[0]  # the controller's quintic Hermite, exact at waypoints
+        reference = JointWaypoints(plan.joint_names, plan.t[part], plan.q[part], plan.qd[part], plan.qdd[part])
+        return mask, reference.sample_many(times)[0]  # the controller's quintic Hermite, exact at waypoints
     command = run.command
     if len(command.t) == 0:
         raise BagError(f"{run.bag}: neither /millbot/trajectory nor /millbot/command gives the desired q_d")
@@ -180,7 +160,7 @@ def analyse_run(run: Run, label: str, kinematics: Kinematics | None = None, key:
     mask, q_desired = _desired(run)
     q = run.q[mask]
     actual = kinematics.tool_poses(robot, q)
-    desired = kinematics.tool_poses(robot, q_desired, cache=True)
+    desired = kinematics.tool_poses(robot, q_desired)
     units = kinematics.joint_units(robot)
     return RunAnalysis(
         run,
@@ -196,27 +176,119 @@ def analyse_run(run: Run, label: str, kinematics: Kinematics | None = None, key:
     )
 
 
+class _Moments:
+    """Running RMS and max |x| of the columns of samples added in pieces (NaN without samples)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.squares: np.ndarray | float = 0.0
+        self.largest: np.ndarray | float = 0.0
+
+    def add(self, values: np.ndarray) -> None:
+        if len(values):
+            self.squares = self.squares + np.sum(np.square(values), axis=0)
+            self.largest = np.maximum(self.largest, np.max(np.abs(values), axis=0))
+            self.count += len(values)
+
+    def rms(self, columns: int) -> np.ndarray:
+        return np.sqrt(self.squares / self.count) if self.count else np.full(columns, np.nan)
+
+    def max(self, columns: int) -> np.ndarray:
+        return np.asarray(self.largest, dtype=float) if self.count else np.full(columns, np.nan)
+
+
+class _Settling:
+    """The settling time of an error added in pieces: the time of the sample after the last one not below the
+    threshold, from the first sample; 0 if none is above, NaN if the last sample is."""
+
+    def __init__(self, threshold: float) -> None:
+        self.threshold = threshold
+        self.start = math.nan
+        self.settled_at: float | None = None  # None: not settled (so far)
+        self.pending = False  # the last sample so far is above: settles at the next sample, if one comes
+
+    def add(self, t: np.ndarray, error: np.ndarray) -> None:
+        if len(t) == 0:
+            return
+        if math.isnan(self.start):
+            self.start, self.settled_at = float(t[0]), float(t[0])
+        if self.pending:
+            self.settled_at, self.pending = float(t[0]), False
+        above = np.flatnonzero(~(np.asarray(error) < self.threshold))
+        if len(above) and above[-1] == len(t) - 1:
+            self.settled_at, self.pending = None, True
+        elif len(above):
+            self.settled_at = float(t[above[-1] + 1])
+
+    def time(self) -> float:
+        return math.nan if self.settled_at is None or math.isnan(self.start) else self.settled_at - self.start
+
+
+def settling_time(t: np.ndarray, error: np.ndarray, threshold: float) -> float:
+    """First time (from t[0]) after which ``error`` stays below ``threshold``; NaN if it never settles."""
+    settling = _Settling(threshold)
+    settling.add(np.asarray(t), error)
+    return settling.time()
+
+
+class MetricsAccumulator:
+    """The summary numbers of one run analysed window by window (``add`` every window's analysis in order)."""
+
+    def __init__(self, settling_threshold_m: float = DEFAULT_SETTLING_THRESHOLD_M) -> None:
+        self.settling = _Settling(settling_threshold_m)
+        self.position_error, self.tool_error, self.orientation_error, self.torque = (_Moments() for _ in range(4))
+        self.first: RunAnalysis | None = None
+        self.span = (math.nan, math.nan)
+        self.samples = 0
+        self.law_frames: set[str] = set()
+
+    def add(self, analysis: RunAnalysis) -> None:
+        """The next window."""
+        run = analysis.run
+        skip = 0
+        if self.first is None:
+            self.first, skip = analysis, 1  # the zeros of k = 0 (no torque applied yet)
+        if len(run.t):
+            self.span = (run.t[0] if math.isnan(self.span[0]) else self.span[0], run.t[-1])
+        error_norm = analysis.tool_position_error_norm
+        self.samples += len(analysis.t)
+        self.position_error.add(analysis.position_error)
+        self.tool_error.add(error_norm[:, None])
+        self.orientation_error.add(analysis.tool_orientation_error[:, None])
+        self.torque.add(run.applied_effort[skip:])
+        self.settling.add(analysis.t, error_norm)
+        self.law_frames |= set(run.command.frame_ids)
+
+    def result(self, label: str | None = None) -> RunMetrics:
+        """The run's RunMetrics (``label``: instead of the analyses' label)."""
+        if self.first is None:
+            raise ValueError("no window was added")
+        first = self.first
+        run = first.run
+        n = len(run.joint_names)
+        return RunMetrics(
+            label=first.label if label is None else label,
+            bag=run.bag,
+            law=control_law(self.law_frames, run.run_info),
+            complete=run.complete,
+            duration_s=float(self.span[1] - self.span[0]) if not math.isnan(self.span[0]) else 0.0,
+            samples=self.samples,
+            joint_names=run.joint_names,
+            joint_units=first.joint_units,
+            position_error_rms=self.position_error.rms(n),
+            position_error_max=self.position_error.max(n),
+            tool_position_error_rms_m=float(self.tool_error.rms(1)[0]),
+            tool_position_error_max_m=float(self.tool_error.max(1)[0]),
+            tool_orientation_error_rms_rad=float(self.orientation_error.rms(1)[0]),
+            tool_orientation_error_max_rad=float(self.orientation_error.max(1)[0]),
+            settling_time_s=self.settling.time(),
+            torque_peak=self.torque.max(n),
+            torque_rms=self.torque.rms(n),
+        )
+
+
 def metrics(analysis: RunAnalysis, settling_threshold_m: float = DEFAULT_SETTLING_THRESHOLD_M) -> RunMetrics:
     """Summary numbers of one analysed run."""
-    run = analysis.run
-    torque = run.applied_effort[1:]
-    error_norm = analysis.tool_position_error_norm
-    return RunMetrics(
-        label=analysis.label,
-        bag=run.bag,
-        law=run.law,
-        complete=run.complete,
-        duration_s=float(run.t[-1] - run.t[0]) if len(run.t) else 0.0,
-        samples=len(analysis.t),
-        joint_names=run.joint_names,
-        joint_units=analysis.joint_units,
-        position_error_rms=_rms(analysis.position_error),
-        position_error_max=_max_abs(analysis.position_error),
-        tool_position_error_rms_m=float(_rms(error_norm[:, None])[0]),
-        tool_position_error_max_m=float(_max_abs(error_norm[:, None])[0]),
-        tool_orientation_error_rms_rad=float(_rms(analysis.tool_orientation_error[:, None])[0]),
-        tool_orientation_error_max_rad=float(_max_abs(analysis.tool_orientation_error[:, None])[0]),
-        settling_time_s=settling_time(analysis.t, error_norm, settling_threshold_m),
-        torque_peak=_max_abs(torque),
-        torque_rms=_rms(torque),
-    )
+    accumulator = MetricsAccumulator(settling_threshold_m)
+    accumulator.add(analysis)
+    return accumulator.result()

@@ -17,6 +17,7 @@ length, u16 channel, u32 byte length, (u64 log time, u64 offset)*.
 
 from __future__ import annotations
 
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
@@ -26,6 +27,8 @@ from backports import zstd
 from lz4.frame import decompress as lz4_decompress
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.records import ChunkIndex
+from mcap.summary import Summary
 
 from millbot_common.cdr import Records
 
@@ -57,8 +60,56 @@ class IndexedMcap:
     records: dict[str, Records]
 
 
+@dataclass(frozen=True)
+class McapSummary:
+    """What an indexed file's summary says: its chunks in file order, the topics by channel, the message counts."""
+
+    summary: Summary
+
+    @property
+    def msgtypes(self) -> dict[str, str]:
+        """Schema name of every topic."""
+        schemas = self.summary.schemas
+        return {
+            ch.topic: schemas[ch.schema_id].name if ch.schema_id in schemas else ""
+            for ch in self.summary.channels.values()
+        }
+
+    def message_counts(self) -> dict[str, int]:
+        """Messages per topic (from the message indexes' sizes, so without reading a chunk)."""
+        counts: dict[str, int] = {}
+        for chunk in self.summary.chunk_indexes:
+            for channel_id, length in chunk_message_counts(chunk).items():
+                topic = self.summary.channels[channel_id].topic
+                counts[topic] = counts.get(topic, 0) + length
+        return counts
+
+
 def _u64(buffer: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     return buffer[offsets[:, None] + np.arange(8)].view("<u8").ravel().astype(np.int64)
+
+
+def chunk_message_counts(chunk: ChunkIndex) -> dict[int, int]:
+    """Messages per channel in a chunk, from the lengths of its MessageIndex records (16 bytes an entry)."""
+    ids = sorted(chunk.message_index_offsets, key=chunk.message_index_offsets.get)
+    ends = [chunk.message_index_offsets[i] for i in ids[1:]] + [
+        chunk.chunk_start_offset + chunk.chunk_length + chunk.message_index_length
+    ]
+    return {
+        i: (end - chunk.message_index_offsets[i] - RECORD_HEADER - MESSAGE_INDEX_CHANNEL - ENTRIES_LENGTH) // 16
+        for i, end in zip(ids, ends)
+    }
+
+
+def read_summary(file: BinaryIO, path: Path) -> McapSummary:
+    """The file's summary; NotIndexedError if it has none or no chunk index."""
+    try:
+        summary = make_reader(file).get_summary()
+    except (McapError, ValueError, EOFError) as exc:
+        raise NotIndexedError(f"{path.name}: no readable summary ({exc})") from exc
+    if summary is None or (not summary.chunk_indexes and summary.statistics and summary.statistics.message_count):
+        raise NotIndexedError(f"{path.name}: no chunk index")
+    return McapSummary(summary)
 
 
 def read_indexed(path: Path) -> IndexedMcap:
@@ -71,46 +122,51 @@ def read_indexed(path: Path) -> IndexedMcap:
     and shared by every channel, so reading holds that buffer and one chunk, never the whole file beside it.
     """
     with path.open("rb") as file:
-        try:
-            summary = make_reader(file).get_summary()
-        except (McapError, ValueError, EOFError) as exc:
-            raise NotIndexedError(f"{path.name}: no readable summary ({exc})") from exc
-        if summary is None or (not summary.chunk_indexes and summary.statistics and summary.statistics.message_count):
-            raise NotIndexedError(f"{path.name}: no chunk index")
-        contents = np.empty(sum(chunk.uncompressed_size for chunk in summary.chunk_indexes), dtype=np.uint8)
-        filled = 0
-        per_channel: dict[int, list[tuple[np.ndarray, int]]] = {}  # (entries, offset of the chunk's records)
-        for chunk in summary.chunk_indexes:
-            start = (
-                chunk.chunk_start_offset
-                + RECORD_HEADER
-                + CHUNK_FIXED
-                + STRING_LENGTH
-                + len(chunk.compression)
-                + RECORDS_LENGTH
-            )  # the chunk's first record
-            if chunk.compression not in DECOMPRESS:
-                raise NotIndexedError(f"{path.name}: unsupported chunk compression {chunk.compression!r}")
-            content = DECOMPRESS[chunk.compression](
-                _read_at(file, path, start, chunk.compressed_size), chunk.uncompressed_size
+        summary = read_summary(file, path)
+        return read_chunks(file, path, summary, summary.summary.chunk_indexes)
+
+
+def read_chunks(
+    file: BinaryIO,
+    path: Path,
+    summary: McapSummary,
+    chunks: Sequence[ChunkIndex],
+    topics: Collection[str] | None = None,
+) -> IndexedMcap:
+    """The messages of ``chunks`` (of ``topics``, default all), decompressed into one buffer (see ``read_indexed``)."""
+    channels = summary.summary.channels
+    wanted = {cid for cid, ch in channels.items() if topics is None or ch.topic in topics}
+    contents = np.empty(sum(chunk.uncompressed_size for chunk in chunks), dtype=np.uint8)
+    filled = 0
+    per_channel: dict[int, list[tuple[np.ndarray, int]]] = {}  # (entries, offset of the chunk's records)
+    for chunk in chunks:
+        start = (
+            chunk.chunk_start_offset
+            + RECORD_HEADER
+            + CHUNK_FIXED
+            + STRING_LENGTH
+            + len(chunk.compression)
+            + RECORDS_LENGTH
+        )  # the chunk's first record
+        if chunk.compression not in DECOMPRESS:
+            raise NotIndexedError(f"{path.name}: unsupported chunk compression {chunk.compression!r}")
+        content = DECOMPRESS[chunk.compression](
+            _read_at(file, path, start, chunk.compressed_size), chunk.uncompressed_size
+        )
+        if len(content) != chunk.uncompressed_size:
+            raise NotIndexedError(
+                f"{path.name}: a chunk at byte {chunk.chunk_start_offset} decompressed to {len(content)} bytes, "
+                f"its index says {chunk.uncompressed_size}"
             )
-            if len(content) != chunk.uncompressed_size:
-                raise NotIndexedError(
-                    f"{path.name}: a chunk at byte {chunk.chunk_start_offset} decompressed to {len(content)} bytes, "
-                    f"its index says {chunk.uncompressed_size}"
-                )
-            contents[filled : filled + len(content)] = np.frombuffer(content, dtype=np.uint8)
-            for channel_id, index_offset in chunk.message_index_offsets.items():
-                entries_at = index_offset + RECORD_HEADER + MESSAGE_INDEX_CHANNEL
-                length = int(np.frombuffer(_read_at(file, path, entries_at, ENTRIES_LENGTH), "<u4")[0])
-                entries = np.frombuffer(_read_at(file, path, entries_at + ENTRIES_LENGTH, length), "<u8")
-                per_channel.setdefault(channel_id, []).append((entries.reshape(-1, 2).astype(np.int64), filled))
-            filled += len(content)
-    topics = {cid: ch.topic for cid, ch in summary.channels.items()}
-    msgtypes = {
-        ch.topic: summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else ""
-        for ch in summary.channels.values()
-    }
+        contents[filled : filled + len(content)] = np.frombuffer(content, dtype=np.uint8)
+        for channel_id, index_offset in chunk.message_index_offsets.items():
+            if channel_id not in wanted:
+                continue
+            entries_at = index_offset + RECORD_HEADER + MESSAGE_INDEX_CHANNEL
+            length = int(np.frombuffer(_read_at(file, path, entries_at, ENTRIES_LENGTH), "<u4")[0])
+            entries = np.frombuffer(_read_at(file, path, entries_at + ENTRIES_LENGTH, length), "<u8")
+            per_channel.setdefault(channel_id, []).append((entries.reshape(-1, 2).astype(np.int64), filled))
+        filled += len(content)
     records: dict[str, Records] = {}
     for channel_id, parts in per_channel.items():
         entries = np.concatenate([e for e, _ in parts])  # (log time, offset in the chunk's records)
@@ -122,8 +178,8 @@ def read_indexed(path: Path) -> IndexedMcap:
         ):
             raise NotIndexedError(f"{path.name}: the message index of channel {channel_id} does not point at messages")
         sizes = _u64(contents, offsets + 1) - (MESSAGE_HEADER - RECORD_HEADER)  # record length minus the fixed fields
-        records[topics[channel_id]] = Records(contents, offsets + MESSAGE_HEADER, sizes)
-    return IndexedMcap(msgtypes, records)
+        records[channels[channel_id].topic] = Records(contents, offsets + MESSAGE_HEADER, sizes)
+    return IndexedMcap(summary.msgtypes, records)
 
 
 def _read_at(file: BinaryIO, path: Path, offset: int, size: int) -> bytes:

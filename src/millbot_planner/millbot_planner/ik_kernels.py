@@ -150,6 +150,24 @@ def relative_kinematics(  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
+def tool_poses(  # pragma: no cover - compiled
+    d, a, cos_alpha, sin_alpha, tool_rotation, tool_offset, base_rotation, base_origin, platform_axes, q, poses,
+):  # fmt: skip
+    """{}^dA_E(q_k) (N, 4, 4) of every row of q (N, n), by ``relative_kinematics`` (seed 004 Eq. 13, seed 000 Eq. 5)."""
+    jacobian, axes, levers = np.empty((6, q.shape[1])), np.empty((3, ARM_JOINTS)), np.empty((3, ARM_JOINTS))
+    rotation, position = np.empty((3, 3)), np.empty(3)
+    for k in range(q.shape[0]):
+        relative_kinematics(
+            d, a, cos_alpha, sin_alpha, tool_rotation, tool_offset, base_rotation, base_origin, platform_axes, q[k],
+            rotation, position, jacobian, axes, levers,
+        )  # fmt: skip
+        poses[k, :3, :3] = rotation
+        poses[k, :3, 3] = position
+        poses[k, 3, :3] = 0.0
+        poses[k, 3, 3] = 1.0
+
+
+@numba.njit(cache=True, nogil=True)
 def bias_acceleration(axes, levers, qd, out):  # pragma: no cover - compiled
     """J̇q̇ (6,) in the jig frame into ``out``: the relative tool acceleration at q̈ = 0 [linear; angular] (seed 002
     Eq. 16), from ``relative_kinematics``' axes and levers (the platform columns are constant)."""
