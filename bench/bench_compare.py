@@ -5,8 +5,9 @@ time.
 The three bags are made first with the in-process simulation (simulate + write_bag: the bag `millbot sim`
 writes; 60 s at 1 kHz each, 60,001 steps per topic). Then the `millbot compare BAG BAG BAG -o DIR`
 command (process start, reading, metrics, summary, figures) is timed end to end, median over repeated
-runs, and `compare_runs` in this process is timed with its parts (load_runs: reading and decoding the
-bags; analyse_run: tool poses and errors; the figures) and without figures. Prints tables; asserts nothing.
+runs, and `compare_runs` in this process is timed with its parts (reading and decoding the bags' windows:
+bag_windows.read_chunks and step_fields; analyse_run: tool poses and errors; the figures) and without figures.
+Prints tables; asserts nothing.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def main() -> int:
     p.add_argument("--duration", type=float, default=None, help="simulated seconds per bag (default 60, quick 5)")
     p.add_argument("--scenario", default="default")
     args = p.parse_args()
-    from millbot_bringup import compare, compare_figures
+    from millbot_bringup import bag_windows, compare, compare_figures
 
     duration = args.duration or (2.0 if args.quick else 60.0)
     figures = not args.quick  # --quick: no PNGs (matplotlib alone takes seconds)
@@ -77,7 +78,8 @@ def main() -> int:
             timers = Timers()
             with ExitStack() as stack:
                 for owner, attribute, label in (
-                    (compare, "load_runs", "read"),
+                    (bag_windows, "read_chunks", "read"),
+                    (bag_windows, "step_fields", "read"),
                     (compare, "analyse_run", "analyse"),
                     (compare_figures.Figures, "all", "figures"),
                 ):
@@ -96,7 +98,7 @@ def main() -> int:
     rows = [
         (f"`millbot compare` command, 3 bags, {with_figures} (the figure)", median(cli), ""),
         (f"compare_runs() in-process, {with_figures}", total, "100%"),
-        ("  load_runs: read + decode the bags", part(1), f"{part(1) / total:.0%}"),
+        ("  read + decode the bags (window by window)", part(1), f"{part(1) / total:.0%}"),
         ("  analyse_run: tool poses, errors", part(2), f"{part(2) / total:.0%}"),
         ("  figures (PNG)", part(3), f"{part(3) / total:.0%}"),
         ("  metrics, summary.md/csv (rest)", part(4), f"{part(4) / total:.0%}"),

@@ -100,6 +100,16 @@ def _whole_plan(run: Run) -> tuple[list[Trajectory], int, list[ToolPathSeries], 
     )
 
 
+def bag_metrics(
+    bag_dir: str | Path, label: str | None = None, settling_threshold_m: float = DEFAULT_SETTLING_THRESHOLD_M
+) -> RunMetrics:
+    """The `millbot compare` metrics of one complete bag (read window by window), labelled ``label`` (default: the
+    bag's name)."""
+    bag = Path(bag_dir)
+    accumulator, _ = _analysed(bag, bag.name, Kinematics(), settling_threshold_m, None, False, WINDOW_STEPS)
+    return accumulator.result(label)
+
+
 def compare_runs(
     bag_dirs: Sequence[str | Path],
     out_dir: str | Path,

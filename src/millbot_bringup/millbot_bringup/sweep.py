@@ -50,9 +50,9 @@ import yaml  # noqa: E402
 
 from millbot_common.parameters import ParameterError  # noqa: E402
 
-from .bag_reader import read_run  # noqa: E402
 from .bag_types import BagError  # noqa: E402
-from .compare_metrics import analyse_run, metrics  # noqa: E402
+from .bag_windows import read_windows  # noqa: E402
+from .compare import bag_metrics  # noqa: E402
 from .scenario import load_scenario, parse_setting  # noqa: E402
 
 SWEEP_KEYS = ("scenario", "duration", "grid", "points", "heatmap")
@@ -226,8 +226,8 @@ def _heatmap(source: str, spec: Any, keys: tuple[str, ...], grid: dict) -> tuple
 
 
 def point_row(bag: Path) -> dict[str, float]:
-    """The `millbot compare` metrics of one point's bag."""
-    m = metrics(analyse_run(read_run(bag), bag.parent.name))
+    """The `millbot compare` metrics of one point's bag (``compare.bag_metrics``: read window by window)."""
+    m = bag_metrics(bag, bag.parent.name)
     return {
         "tool_rms_mm": 1e3 * m.tool_position_error_rms_m,
         "tool_max_mm": 1e3 * m.tool_position_error_max_m,
@@ -241,7 +241,7 @@ def point_row(bag: Path) -> dict[str, float]:
 def _finished(bag: Path, point: Point) -> bool:
     """The point's bag is complete and holds the point's settings (then it is not run again)."""
     try:
-        run = read_run(bag)
+        run = next(read_windows(bag))  # the first window: the bag's metadata and run_info, not the whole run
     except (BagError, OSError):
         return False
     return run.complete and run.run_info.get("settings") == list(point.settings)
