@@ -10,7 +10,8 @@ seed-000 pocket through the node graph.
    messages; the re-sent copies of step 0 collapse) and both chunked plan topics every chunk plan_info announces, that
    ``pymcap-cli doctor`` finds no error and that the run
    left no unused Fast DDS file in /dev/shm; prints wall time, bag size and each node's peak RSS (VmHWM, read
-   from /proc every 0.5 s while the node runs: the peak up to the last reading).
+   from /proc every 0.5 s while the node runs: the peak up to the last reading). ``--pocket-duration D``: only the
+   pocket's first D s (the nodes' memory against the run's length).
 
 Exit code 0 only if every test passed every run and the pocket run passed every check.
 """
@@ -161,10 +162,11 @@ def stream_stamps(run: bagio.Run) -> dict[str, np.ndarray]:
     }
 
 
-def pocket_run(out: Path) -> bool:
-    """The whole pocket through the node graph (module docstring, 2.); prints its figures; True if it passed."""
+def pocket_run(out: Path, duration: float = 0.0) -> bool:
+    """The whole pocket (``duration`` > 0: its first ``duration`` s) through the node graph (module docstring, 2.);
+    prints its figures; True if it passed."""
     scenario = out / "soak_pocket.yaml"
-    scenario.write_text(yaml.safe_dump({"scenario": POCKET}, sort_keys=False))
+    scenario.write_text(yaml.safe_dump({"scenario": {**POCKET, "duration": duration}}, sort_keys=False))
     shm_before = shm.fastdds_files()
     peaks: dict[str, int] = {}
     with RosGraph(out, shared_memory=True) as graph:
@@ -222,6 +224,9 @@ def main() -> int:
     parser.add_argument("--skip-tests", action="store_true", help="only the pocket run")
     parser.add_argument("--skip-pocket", action="store_true", help="only the repeated tests")
     parser.add_argument(
+        "--pocket-duration", type=float, default=0.0, help="simulate only this many s of the pocket (0: all of it)"
+    )
+    parser.add_argument(
         "-o", "--out", type=Path, default=None, help="logs, JUnit reports and the pocket bag (default: a temp dir)"
     )
     args = parser.parse_args()
@@ -229,7 +234,7 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     print(f"soak output in {out}", flush=True)
     ok = args.skip_tests or repeat_tests(args.runs, out, args.burn_limit)
-    ok = (args.skip_pocket or pocket_run(out)) and ok
+    ok = (args.skip_pocket or pocket_run(out, args.pocket_duration)) and ok
     return 0 if ok else 1
 
 
