@@ -106,31 +106,70 @@ def test_the_plan_index_reads_the_whole_plan_chunk_by_chunk(long_bag):
         assert plan.waypoints(Topic.TOOL_PATH) == len(whole.tool_path.t)
 
 
-def _rewritten(source: Path, target: Path, late: int) -> Path:
-    """The bag's messages again, the /joint_states message ``late`` logged at the end (a log time after every other)."""
+def _rewritten(source: Path, target: Path, topic: str, late: int) -> Path:
+    """The bag's messages again, message ``late`` of ``topic`` logged at the end (a log time after every other)."""
     from mcap.reader import make_reader
 
     with (source / f"{source.name}.mcap").open("rb") as handle:
         records = [(c.topic, m.log_time, m.data) for _, c, m in make_reader(handle).iter_messages()]
-    states = [i for i, r in enumerate(records) if r[0] == Topic.JOINT_STATES]
-    topic, _, data = records.pop(states[late])
-    records.append((topic, records[-1][1] + 1, data))
+    of_topic = [i for i, r in enumerate(records) if r[0] == topic]
+    moved, _, data = records.pop(of_topic[late])
+    records.append((moved, records[-1][1] + 1, data))
     with BagWriter(target, custom_data={}) as writer:
-        for topic, log_time, data in records:
-            writer.write(topic, log_time, data)
+        for name, log_time, data in records:
+            writer.write(name, log_time, data)
         writer.close(complete=True, stop_reason="finished")
     return target
 
 
-def test_a_state_logged_long_after_its_stamp_is_refused_and_compare_reads_that_bag_whole(long_bag, tmp_path):
-    late = _rewritten(long_bag, tmp_path / "late", late=100)
-    with pytest.raises(WindowOrderError, match="logged after the states"):
+@pytest.mark.parametrize("topic", [Topic.JOINT_STATES, Topic.CONTROLLER_STATE, Topic.CUTTING_WRENCH])
+def test_a_message_logged_long_after_its_stamp_is_refused_and_compare_reads_that_bag_whole(long_bag, tmp_path, topic):
+    late = _rewritten(long_bag, tmp_path / "late", topic, late=100)
+    stamp = r"0\.(099|100)0+"  # message 100 of the topic: states are re-sent, so the 100th state message is at 0.099 s
+    with pytest.raises(WindowOrderError, match=rf"a {topic} message stamped {stamp} s is logged after the window"):
         list(read_windows(late, 200))
-    near = _rewritten(long_bag, tmp_path / "near", late=len(bagio.read_run(long_bag).t) - HOLD_STEPS // 2)
+    near = _rewritten(long_bag, tmp_path / "near", topic, late=len(bagio.read_run(long_bag).t) - HOLD_STEPS // 2)
     assert len(list(read_windows(near, 200))) >= 5  # within the held-back states: still read in windows
-    windowed = compare.compare_runs([late], tmp_path / "cmp", figures=False, window_steps=200).runs[0]
-    whole = compare.compare_runs([late], tmp_path / "cmp_whole", figures=False, window_steps=10**6).runs[0]
+    with pytest.warns(UserWarning, match="reading it whole"):
+        windowed = compare.compare_runs([late], tmp_path / "cmp", window_steps=200).runs[0]
+    whole = compare.compare_runs([late], tmp_path / "cmp_whole", window_steps=10**6).runs[0]
     assert windowed.position_error_rms.tolist() == whole.position_error_rms.tolist()
+
+
+def test_without_a_plan_windows_without_commands_evaluate_nothing(tmp_path):
+    """q_d from the commands (no /millbot/trajectory): a window whose commands are all missing evaluates no state,
+    as the whole run does not evaluate those states."""
+    run = make_run("noplan", duration=3.0, law="fuzzy", error=_error)
+    command = run.command
+    keep = (np.arange(len(command.t)) % 3 != 0) & ((command.t < 0.4) | (command.t > 1.2))
+    run = dataclasses.replace(
+        run,
+        trajectory=None,
+        command=JointSeries(
+            command.t[keep], command.position[keep], command.velocity[keep], command.effort[keep],
+            command.joint_names, command.frame_ids,
+        ),
+    )  # fmt: skip
+    bag = bagio.write_run(tmp_path / "noplan", run)
+    whole = compare.compare_runs([bag], tmp_path / "whole", figures=False, window_steps=10**6).runs[0]
+    windowed = compare.compare_runs([bag], tmp_path / "windowed", figures=False, window_steps=64).runs[0]
+    assert windowed.samples == whole.samples == int(np.sum(keep))
+    np.testing.assert_allclose(windowed.position_error_rms, whole.position_error_rms, rtol=1e-12)
+
+
+def test_plan_times_that_do_not_increase_are_refused_beyond_the_run_too(tmp_path):
+    run = make_run("backwards", duration=1.0, law="fuzzy")
+    plan = run.trajectory
+    t = np.append(plan.t, [plan.t[-1] + 0.002, plan.t[-1] + 0.001])  # two waypoints past the last state, swapped
+    extend = lambda a: np.vstack([a, a[-1:], a[-1:]])  # noqa: E731
+    run = dataclasses.replace(
+        run, trajectory=dataclasses.replace(plan, t=t, q=extend(plan.q), qd=extend(plan.qd), qdd=extend(plan.qdd))
+    )
+    bag = bagio.write_run(tmp_path / "backwards", run)
+    with pytest.raises(bagio.BagError, match="times are not increasing"):
+        list(read_windows(bag, 200))
+    with pytest.raises(bagio.BagError, match="times are not increasing"):
+        compare.compare_runs([bag], tmp_path / "out", figures=False)
 
 
 def test_compare_does_not_depend_on_the_window_size(long_bag, tmp_path):

@@ -204,19 +204,20 @@ def test_envelope_keeps_every_bucket_extreme():
 
 
 def test_the_envelope_of_a_series_in_pieces_is_the_envelope_of_the_whole():
-    """Fed in random pieces, Envelope picks the very samples of the whole-series envelope (ties included)."""
+    """Fed in random pieces, Envelope picks the very samples of the whole-series envelope (ties and NaN included)."""
     rng = np.random.default_rng(1)
     for trial in range(120):
         n, max_points = int(rng.integers(1, 20_000)), int(rng.integers(2, 3000))
         t, y = np.cumsum(rng.random(n)), rng.standard_normal((n, 3))
         y = np.round(y, 1) if trial % 3 == 0 else y
+        y[rng.random(y.shape) < (0.01 if trial % 4 == 1 else 0.0)] = np.nan  # argmin/argmax pick the first NaN
         curve = compare_traces.Envelope(n, max_points, 3)
         cuts = np.sort(rng.integers(0, n, int(rng.integers(0, 6))))
         for a, b in zip(np.r_[0, cuts], np.r_[cuts, n]):
             curve.add(t[a:b], y[a:b])
         for j, (te, ye) in enumerate(curve.curves()):
             want_t, want_y = _batch_envelope(t, y[:, j], max_points)
-            assert np.array_equal(te, want_t) and np.array_equal(ye, want_y), (n, max_points, j)
+            assert np.array_equal(te, want_t) and np.array_equal(ye, want_y, equal_nan=True), (n, max_points, j)
 
 
 def test_labels_and_bad_input(bags, tmp_path):

@@ -4,7 +4,7 @@
 Each window holds:
 
 - the per-step streams (``bag_reader.STEP_TOPICS``) of its stamps, read from the MCAP chunks that hold them
-  (``mcap_index.read_chunks``, groups of chunks with at least ``WINDOW_STEPS`` states); the samples of the last
+  (``mcap_index.read_chunks``, groups of chunks with at least that many states); the samples of the last
   ``HOLD_STEPS`` states read (at least) are held back to the next window, so a message logged a little after a
   later state (a recorder's race) still joins its step;
 - the part of the plan (/millbot/trajectory, /millbot/tool_path) that spans its stamps, read from the file when
@@ -92,6 +92,8 @@ class PlanIndex:
                 for position, raw in enumerate(records):
                     times = spec.times(_decoded(bag, spec, raw))
                     found = chunks[topic]
+                    if np.any(np.diff(times) <= 0):
+                        raise BagError(f"{bag}: {topic} chunk {len(found)}: times are not increasing")
                     if found:
                         check_continues(bag, topic, len(found), found[-1].end, times[0] if len(times) else None)
                     start, end = (float(times[0]), float(times[-1])) if len(times) else (math.nan, math.nan)
@@ -258,15 +260,28 @@ def _select(series: Any, index: np.ndarray) -> Any:
     return dataclasses.replace(series, **{name: getattr(series, name)[index] for name in _sample_arrays(series)})
 
 
-def _after_held(bag: Path, held: dict[str, Any], fields: dict[str, Any], cut: float) -> dict[str, Any]:
-    """The held-back samples (stamps ≥ ``cut``) followed by a window's: in stamp order, one per stamp (the later
-    copy); a state or command of the window stamped before ``cut`` raises WindowOrderError."""
-    for name in ("joint_states", "command"):
-        stamps = fields[name].t
-        if len(stamps) and stamps.min() < cut:
+FIELD_TOPICS = {
+    "joint_states": Topic.JOINT_STATES,
+    "command": Topic.COMMAND,
+    "controller_state": Topic.CONTROLLER_STATE,
+    "cutting_wrench": Topic.CUTTING_WRENCH,
+    "generalized_force": Topic.GENERALIZED_FORCE,
+    "clock": Topic.CLOCK,
+    "tool_error": Topic.TOOL_ERROR,
+    "tf": Topic.TF,
+}
+"""The Run field of every per-step topic."""
+
+
+def _after_held(bag: Path, held: dict[str, Any], fields: dict[str, Any], emitted_until: float) -> dict[str, Any]:
+    """The held-back samples followed by a window's: in stamp order, one per stamp (the later copy). A message of
+    the window stamped before ``emitted_until`` (its step was yielded already) raises WindowOrderError."""
+    for name, value in fields.items():
+        stamps = _stamps(value)
+        if len(stamps) and stamps.min() < emitted_until:
             raise WindowOrderError(
-                f"{bag}: a {name} message stamped {stamps.min():.9f} s is logged after the states stamped up to "
-                f"{cut:.9f} s: read the bag whole (read_run)"
+                f"{bag}: a {FIELD_TOPICS[name]} message stamped {stamps.min():.9f} s is logged after the window "
+                f"that ends before {emitted_until:.9f} s was read: read the bag whole (read_run)"
             )
     return {name: concatenated(held[name], value) for name, value in fields.items()}
 

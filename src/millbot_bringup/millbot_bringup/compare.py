@@ -1,6 +1,6 @@
 """Compare recorded runs (no rclpy): error metrics table (Markdown + CSV) and the seeds' figures as PNG.
 
-``compare_runs`` reads each bag window by window (``bag_reader.read_windows``; ``bag_recovery`` for cut-off ones,
+``compare_runs`` reads each bag window by window (``bag_windows.read_windows``; ``bag_recovery`` for cut-off ones,
 whole), analyses every window (``compare_metrics``, where the metrics are defined) into the run's metrics and its
 figures' decimated curves (``compare_traces``), and writes the tables (``compare_tables``) and the figures
 (``compare_figures``).
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,15 +67,17 @@ def _analysed(
     windows is read whole."""
     accumulator = MetricsAccumulator(threshold)
     traces = None if max_points is None else RunTraces(bag.name, key, max_points)
-    whole = whole or (recover_truncated and bool(bag_problems(bag)))
-    windows = [(recover if bag_problems(bag) else read_run)(bag)] if whole else read_windows(bag, steps)
+    cut_off = bool(bag_problems(bag))
+    whole = whole or (recover_truncated and cut_off)
+    windows = [recover(bag) if cut_off else read_run(bag)] if whole else read_windows(bag, steps)
     try:
         for window in windows:
             analysis = analyse_run(window, bag.name, kinematics, key)
             accumulator.add(analysis)
             if traces is not None:
                 traces.add(analysis)
-    except WindowOrderError:
+    except WindowOrderError as exc:
+        warnings.warn(f"{exc}; reading it whole (its memory is not bounded)", stacklevel=2)
         return _analysed(bag, key, kinematics, threshold, max_points, recover_truncated, steps, whole=True)
     if traces is not None and whole:
         traces.add_plan(*_whole_plan(window))

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from millbot_common.messages import seconds_to_ns
+from millbot_common.messages import Topic, seconds_to_ns
 from millbot_dynamics import RobotModel, load_robot
 from millbot_dynamics.trajectory import JointWaypoints
 from millbot_planner import ik_kernels
@@ -124,6 +124,8 @@ def _desired(run: Run) -> tuple[np.ndarray, np.ndarray]:
     """(mask of evaluated /joint_states samples, q_d at those samples)."""
     plan = run.trajectory
     if plan is not None and len(plan.t) >= 2:
+        if np.any(np.diff(plan.t) <= 0):
+            raise BagError(f"{run.bag}: /millbot/trajectory times are not increasing")
         stamps, plan_span = seconds_to_ns(run.t), seconds_to_ns(plan.t[[0, -1]])
         mask = (stamps >= plan_span[0]) & (stamps <= plan_span[-1])
         times = run.t[mask]
@@ -133,11 +135,11 @@ def _desired(run: Run) -> tuple[np.ndarray, np.ndarray]:
         first = max(int(np.searchsorted(plan.t, times.min(), side="right")) - 2, 0)
         end = min(int(np.searchsorted(plan.t, times.max(), side="left")) + 2, len(plan.t))
         part = slice(first, end)
-        if np.any(np.diff(plan.t[part]) <= 0):
-            raise BagError(f"{run.bag}: /millbot/trajectory times are not increasing")
         reference = JointWaypoints(plan.joint_names, plan.t[part], plan.q[part], plan.qd[part], plan.qdd[part])
         return mask, reference.sample_many(times)[0]  # the controller's quintic Hermite, exact at waypoints
     command = run.command
+    if len(command.t) == 0 and run.message_counts.get(Topic.COMMAND):  # a window of a bag with commands elsewhere
+        return np.zeros(len(run.t), bool), np.zeros((0, len(run.joint_names)))
     if len(command.t) == 0:
         raise BagError(f"{run.bag}: neither /millbot/trajectory nor /millbot/command gives the desired q_d")
     stamps, command_stamps = seconds_to_ns(run.t), seconds_to_ns(command.t)
@@ -231,13 +233,25 @@ def settling_time(t: np.ndarray, error: np.ndarray, threshold: float) -> float:
     return settling.time()
 
 
+@dataclass(frozen=True)
+class _RunIdentity:
+    """What the summary says of a run besides its numbers (from its first window)."""
+
+    label: str
+    bag: Path
+    run_info: dict
+    complete: bool
+    joint_names: tuple[str, ...]
+    joint_units: tuple[str, ...]
+
+
 class MetricsAccumulator:
     """The summary numbers of one run analysed window by window (``add`` every window's analysis in order)."""
 
     def __init__(self, settling_threshold_m: float = DEFAULT_SETTLING_THRESHOLD_M) -> None:
         self.settling = _Settling(settling_threshold_m)
         self.position_error, self.tool_error, self.orientation_error, self.torque = (_Moments() for _ in range(4))
-        self.first: RunAnalysis | None = None
+        self.identity: _RunIdentity | None = None
         self.span = (math.nan, math.nan)
         self.samples = 0
         self.law_frames: set[str] = set()
@@ -245,9 +259,11 @@ class MetricsAccumulator:
     def add(self, analysis: RunAnalysis) -> None:
         """The next window."""
         run = analysis.run
-        skip = 0
-        if self.first is None:
-            self.first, skip = analysis, 1  # the zeros of k = 0 (no torque applied yet)
+        first = self.identity is None
+        if first:
+            self.identity = _RunIdentity(
+                analysis.label, run.bag, run.run_info, run.complete, run.joint_names, analysis.joint_units
+            )
         if len(run.t):
             self.span = (run.t[0] if math.isnan(self.span[0]) else self.span[0], run.t[-1])
         error_norm = analysis.tool_position_error_norm
@@ -255,26 +271,25 @@ class MetricsAccumulator:
         self.position_error.add(analysis.position_error)
         self.tool_error.add(error_norm[:, None])
         self.orientation_error.add(analysis.tool_orientation_error[:, None])
-        self.torque.add(run.applied_effort[skip:])
+        self.torque.add(applied_torque(analysis, first)[1])
         self.settling.add(analysis.t, error_norm)
         self.law_frames |= set(run.command.frame_ids)
 
     def result(self, label: str | None = None) -> RunMetrics:
         """The run's RunMetrics (``label``: instead of the analyses' label)."""
-        if self.first is None:
+        if self.identity is None:
             raise ValueError("no window was added")
-        first = self.first
-        run = first.run
+        run = self.identity
         n = len(run.joint_names)
         return RunMetrics(
-            label=first.label if label is None else label,
+            label=run.label if label is None else label,
             bag=run.bag,
             law=control_law(self.law_frames, run.run_info),
             complete=run.complete,
             duration_s=float(self.span[1] - self.span[0]) if not math.isnan(self.span[0]) else 0.0,
             samples=self.samples,
             joint_names=run.joint_names,
-            joint_units=first.joint_units,
+            joint_units=run.joint_units,
             position_error_rms=self.position_error.rms(n),
             position_error_max=self.position_error.max(n),
             tool_position_error_rms_m=float(self.tool_error.rms(1)[0]),
@@ -285,6 +300,12 @@ class MetricsAccumulator:
             torque_peak=self.torque.max(n),
             torque_rms=self.torque.rms(n),
         )
+
+
+def applied_torque(analysis: RunAnalysis, first_window: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(t, τ) of the applied torques of a window, without the zeros of k = 0 in the run's first window."""
+    skip = 1 if first_window else 0
+    return analysis.run.t[skip:], analysis.run.applied_effort[skip:]
 
 
 def metrics(analysis: RunAnalysis, settling_threshold_m: float = DEFAULT_SETTLING_THRESHOLD_M) -> RunMetrics:

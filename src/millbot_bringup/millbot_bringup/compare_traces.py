@@ -2,7 +2,7 @@
 
 A curve keeps at most about ``max_points`` samples: each bucket's minimum and maximum (``Envelope``, so peaks stay
 visible) or every k-th sample (``Stride``, for the tool path drawn as a line in space). The bucket size is fixed
-from the number of samples the bag's index announces, so the samples can come in windows (``bag_reader.read_windows``)
+from the number of samples the bag's index announces, so the samples can come in windows (``bag_windows.read_windows``)
 and the memory stays that of ``max_points`` samples per curve.
 """
 
@@ -12,13 +12,14 @@ import hashlib
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from millbot_common.messages import Topic
 
 from .bag_types import ToolPathSeries, Trajectory
-from .compare_metrics import RunAnalysis
+from .compare_metrics import RunAnalysis, applied_torque
 
 
 @dataclass
@@ -59,8 +60,10 @@ class _Extremes:
         position = np.clip(position, 0, n - 1)
         values = y[position, np.arange(columns)]
         rows = slice(first_bucket, first_bucket + buckets)
-        replace = inside & ((self.index[rows] < 0) | self.better(values, self.value[rows]))
-        self.value[rows] = np.where(replace, values, self.value[rows])
+        stored = self.value[rows]
+        beats = self.better(values, stored) | (np.isnan(values) & ~np.isnan(stored))  # argmin/argmax: the first NaN
+        replace = inside & ((self.index[rows] < 0) | beats)
+        self.value[rows] = np.where(replace, values, stored)
         self.index[rows] = np.where(replace, start + position, self.index[rows])
         self.t[rows] = np.where(replace, t[position], self.t[rows])
 
@@ -73,7 +76,8 @@ class Envelope:
     """Each bucket's min and max of the columns of (t, y), buckets over the sample count; first and last kept too.
 
     With ``expected`` ≤ ``max_points`` every sample is kept. Else the buckets hold ⌈expected / (max_points // 2)⌉
-    samples, so at most about ``max_points`` + 2 samples per column come out for up to ``expected`` samples.
+    samples, so at most about ``max_points`` + 2 samples per column come out for up to ``expected`` samples (more
+    samples than expected make more buckets; far fewer use fewer, coarser ones than their own count would).
     """
 
     def __init__(self, expected: int, max_points: int, columns: int) -> None:
@@ -170,8 +174,7 @@ class RunTraces:
     desired_digest: str = ""
     curves: dict[str, Envelope] = field(default_factory=dict)
     paths: dict[str, Stride] = field(default_factory=dict)
-    _states_seen: int = 0
-    _desired_hash: hashlib._Hash = field(default_factory=hashlib.sha1)
+    _desired_hash: Any = field(default_factory=hashlib.sha1)  # over the desired tool positions so far
 
     def _envelope(self, name: str, topic: str, columns: int) -> Envelope:
         if name not in self.curves:
@@ -187,7 +190,8 @@ class RunTraces:
         """The curves of the next window."""
         run = analysis.run
         n = len(run.joint_names)
-        if not self.joint_names:
+        first = not self.joint_names
+        if first:
             self.counts = run.message_counts
             self.joint_names, self.joint_units, self.torque_units = (
                 run.joint_names,
@@ -195,9 +199,7 @@ class RunTraces:
                 analysis.torque_units,
             )
         self._envelope("position_error", Topic.JOINT_STATES, n).add(analysis.t, analysis.position_error)
-        skip = 1 if self._states_seen == 0 else 0  # the zeros of k = 0 (no torque applied yet)
-        self._envelope("torque", Topic.JOINT_STATES, n).add(run.t[skip:], run.applied_effort[skip:])
-        self._states_seen += len(run.t)
+        self._envelope("torque", Topic.JOINT_STATES, n).add(*applied_torque(analysis, first))
         tool = np.column_stack(
             [analysis.tool_position_error, analysis.tool_position_error_norm, analysis.tool_orientation_error]
         )

@@ -50,8 +50,8 @@ import yaml  # noqa: E402
 
 from millbot_common.parameters import ParameterError  # noqa: E402
 
-from .bag_types import BagError  # noqa: E402
-from .bag_windows import read_windows  # noqa: E402
+from .bag_reader import bag_problems, yaml_custom_data  # noqa: E402
+from .bag_types import COMPLETE_KEY, RUN_INFO_KEY, BagError  # noqa: E402
 from .compare import bag_metrics  # noqa: E402
 from .scenario import load_scenario, parse_setting  # noqa: E402
 
@@ -241,10 +241,13 @@ def point_row(bag: Path) -> dict[str, float]:
 def _finished(bag: Path, point: Point) -> bool:
     """The point's bag is complete and holds the point's settings (then it is not run again)."""
     try:
-        run = next(read_windows(bag))  # the first window: the bag's metadata and run_info, not the whole run
-    except (BagError, OSError):
+        if bag_problems(bag):
+            return False
+        metadata = yaml_custom_data(bag)  # the writer marks the bag complete and stores run_info on closing it
+        run_info = yaml.safe_load(metadata.get(RUN_INFO_KEY, "")) or {}
+    except (BagError, OSError, yaml.YAMLError):
         return False
-    return run.complete and run.run_info.get("settings") == list(point.settings)
+    return metadata.get(COMPLETE_KEY) == "true" and run_info.get("settings") == list(point.settings)
 
 
 def sim_command(sweep: Sweep, point: Point, out: Path) -> list[str]:
