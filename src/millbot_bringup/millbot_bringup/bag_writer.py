@@ -191,6 +191,11 @@ class BagWriter:
 WINDOW_STEPS = 4096  # joint states of a part per window (_write_windows): one window's messages are encoded at a time
 
 Encoder = Callable[[int, int], list[bytes]]  # messages a..b − 1 of a series, serialized
+HEAD_TOPICS = frozenset(
+    {Topic.ROBOT_DESCRIPTION, Topic.PLAN_INFO, Topic.TRAJECTORY, Topic.TOOL_PATH, Topic.SCENE, Topic.TF_STATIC}
+)
+"""The latched topics, written once at the run's start by its first part; encoded one message at a time as they are
+written (the plan's chunks are 1.1 MB each), the streams a window at a time."""
 
 
 def _series(run: Run, start: int, head: bool = True, tail: bool = True) -> list[tuple[str, np.ndarray, Encoder]]:
@@ -201,17 +206,9 @@ def _series(run: Run, start: int, head: bool = True, tail: bool = True) -> list[
     js = run.joint_states
     end = int(seconds_to_ns(js.t[-1])) if len(js.t) else 0
     series: list[tuple[str, np.ndarray, Encoder]] = []
-    latched = {
-        Topic.ROBOT_DESCRIPTION,
-        Topic.PLAN_INFO,
-        Topic.TRAJECTORY,
-        Topic.TOOL_PATH,
-        Topic.SCENE,
-        Topic.TF_STATIC,
-    }
 
     def add(topic: str, stamps: Any, encode: Encoder) -> None:
-        if head or topic not in latched:
+        if head or topic not in HEAD_TOPICS:
             series.append((topic, np.asarray(stamps, dtype=np.int64).reshape(-1), encode))
 
     def each(encode_one: Callable[[int], bytes]) -> Encoder:
@@ -340,20 +337,33 @@ def write_runs(
 
 
 def _write_windows(writer: BagWriter, run: Run, series: list[tuple[str, np.ndarray, Encoder]]) -> None:
-    """The messages of ``series`` in log-time order, WINDOW_STEPS of the run's joint states at a time."""
+    """The messages of ``series`` in log-time order (ties in series order), WINDOW_STEPS of the run's joint states at
+    a time: each window's stream messages encoded at once, the HEAD_TOPICS messages one at a time."""
     js_stamps = np.asarray(seconds_to_ns(run.joint_states.t), np.int64).reshape(-1)
     ordered = all(np.all(np.diff(stamps) >= 0) for _, stamps, _ in series)
     inner = js_stamps[WINDOW_STEPS::WINDOW_STEPS] if ordered else js_stamps[:0]
     low = np.iinfo(np.int64).min
     for high in np.append(inner, np.iinfo(np.int64).max).tolist():  # window: log times [low, high)
-        times, raws, topics = [], [], []
-        for topic, stamps, encode in series:
+        times, owners, indices, encoded = [], [], [], {}
+        for number, (topic, stamps, encode) in enumerate(series):
             a, b = np.searchsorted(stamps, [low, high]) if ordered else (0, stamps.size)
             if b > a:
                 times.append(stamps[a:b])
-                raws.extend(encode(int(a), int(b)))
-                topics.extend([topic] * int(b - a))
-        window = np.concatenate(times) if times else np.zeros(0, np.int64)
+                owners.append(np.full(b - a, number))
+                indices.append(np.arange(a, b))
+                if topic not in HEAD_TOPICS:
+                    encoded[number] = (int(a), encode(int(a), int(b)))
+        if not times:
+            low = high
+            continue
+        window, owner, index = np.concatenate(times), np.concatenate(owners), np.concatenate(indices)
         for k in np.argsort(window, kind="stable").tolist():
-            writer.write(topics[k], int(window[k]), raws[k])
+            number, i = int(owner[k]), int(index[k])
+            topic, _, encode = series[number]
+            if number in encoded:
+                first, raws = encoded[number]
+                raw = raws[i - first]
+            else:
+                (raw,) = encode(i, i + 1)
+            writer.write(topic, int(window[k]), raw)
         low = high
