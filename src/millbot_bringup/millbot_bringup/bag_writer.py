@@ -308,8 +308,9 @@ def write_runs(
 
     Messages are written in log-time order (ties in the order of ``_series``), the streams encoded a window of
     WINDOW_STEPS joint states at a time and the latched messages one at a time, so the messages held at once do not
-    grow with the run (a part whose series' times do not increase is one window). Two parts are held at a time (one ahead, to know the last); an exception while the
-    next part is made closes the bag incomplete (BagWriter), with the parts written so far.
+    grow with the run (a part whose series' times do not increase is one window). Two parts are held at a time (one
+    ahead, to know the last); an exception while the next part is made closes the bag incomplete (BagWriter), with the
+    parts written so far.
     """
     parts = iter(parts)
     part = next(parts, None)
