@@ -160,13 +160,13 @@ def run_reference(job: dict[str, np.ndarray]) -> tuple[dict | None, dict[str, np
 
 def planner_runs(robot, values: dict, repeats: int):
     """([(plan_run s, IK s)] of repeated plan_run calls, the last PlannedRun)."""
-    from millbot_planner import planner_config
+    from millbot_planner import planning
 
     times = []
     for _ in range(repeats):
         timers = Timers()
-        with timers.wrap(planner_config, "solve_joint_trajectory", "ik"):
-            seconds, planned = timed(lambda: planner_config.plan_run(robot, values))
+        with timers.wrap(planning, "solve_part", "ik"):
+            seconds, planned = timed(lambda: planning.plan_run(robot, values))
         times.append((seconds, timers.seconds["ik"]))
     return times, planned
 

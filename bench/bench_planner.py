@@ -33,17 +33,18 @@ from benchlib import Timers, machine_note, median, parser, print_table, record, 
 
 if TYPE_CHECKING:  # the project's modules are imported where they are used (--help stays fast)
     from millbot_dynamics.model import RobotModel
-    from millbot_planner.planner_config import PlannedRun
+    from millbot_planner.planning import PlannedRun
 
 GOAL_RATE = 100_000.0  # waypoints per second end to end (issue 14)
 GOAL_RSS_MB = 500.0  # peak RSS of planning the whole pocket
 QUICK_DURATION = 20.0  # --quick: the pocket's first 20 s
-STAGES = (  # (label, module, attribute): the functions plan_run calls, timed where they are looked up
-    ("tool path", "millbot_planner.planner_config", "load_toolpath"),
-    ("time law", "millbot_planner.planner_config", "plan_time_law"),
+STAGES = (  # (label, module[:class], attribute): the functions plan_run calls, timed where they are looked up
+    ("tool path", "millbot_planner.planning", "load_toolpath"),
+    ("time law", "millbot_planner.timelaw:TimeLaw", "of"),
+    ("time law", "millbot_planner.timelaw:TimeLaw", "sample"),
     ("  of which run geometry", "millbot_planner.timelaw", "build_runs"),
-    ("tool spin", "millbot_planner.planner_config", "fix_tool_heading"),
-    ("IK alone", "millbot_planner.planner_config", "solve_joint_trajectory"),
+    ("tool spin", "millbot_planner.planning", "fix_part_heading"),
+    ("IK alone", "millbot_planner.planning", "solve_part"),
 )
 SUBSTAGES = {"  of which run geometry"}  # inside the stage above (not added again)
 
@@ -92,13 +93,15 @@ def build_messages(planned: PlannedRun) -> int:
 
 def one_run(robot: RobotModel, values: dict[str, Any]) -> tuple[dict[str, float], int]:
     """Seconds per stage of one plan_run + message building, and the number of waypoints."""
-    from millbot_planner import planner_config
+    from millbot_planner import planning
 
     timers = Timers()
     with ExitStack() as stack:
-        for label, module, attribute in STAGES:
-            stack.enter_context(timers.wrap(importlib.import_module(module), attribute, label))
-        plan_seconds, planned = timed(lambda: planner_config.plan_run(robot, values))
+        for label, owner, attribute in STAGES:
+            module, _, name = owner.partition(":")
+            found = importlib.import_module(module)
+            stack.enter_context(timers.wrap(getattr(found, name) if name else found, attribute, label))
+        plan_seconds, planned = timed(lambda: planning.plan_run(robot, values))
     message_seconds, _ = timed(lambda: build_messages(planned))
     seconds = {label: timers.seconds[label] for label, _, _ in STAGES}
     seconds["rest of plan_run (plan_info)"] = plan_seconds - sum(v for k, v in seconds.items() if k not in SUBSTAGES)
@@ -123,7 +126,7 @@ def _reset_peak() -> None:
 def rss_main(duration: float) -> None:
     """Child process: RSS (MB) after the imports and the peaks of plan_run and of message building, as JSON."""
     from millbot_dynamics import load_robot
-    from millbot_planner.planner_config import plan_run
+    from millbot_planner.planning import plan_run
 
     values = pocket_values(duration)
     robot = load_robot(values["robot"])

@@ -40,7 +40,7 @@ def cases(whole: bool) -> Iterator[tuple[str, dict[str, Any]]]:
 def planned_arrays(values: dict[str, Any]) -> dict[str, np.ndarray]:
     """The arrays of plan_run(values) by name (plan.*, trajectory.*, condition, info), or its error message."""
     from millbot_dynamics import load_robot
-    from millbot_planner.planner_config import plan_run
+    from millbot_planner.planning import plan_run
 
     try:
         run = plan_run(load_robot(values["robot"]), values)

@@ -21,7 +21,8 @@ from pathlib import Path
 
 from millbot_common.parameters import validate
 from millbot_dynamics.model import load_robot
-from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
+from millbot_planner.planner_config import PLANNER_SCHEMA
+from millbot_planner.planning import plan_run
 
 CORPUS = Path(__file__).resolve().parents[1] / "test" / "data" / "gcode"
 

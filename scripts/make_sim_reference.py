@@ -61,7 +61,7 @@ def simulated(name: str, rate: float, duration: float, waypoints: dict | None = 
     from millbot_bringup.simulation import plan_key, simulate
     from millbot_dynamics import load_robot
     from millbot_dynamics.trajectory import JointWaypoints
-    from millbot_planner.planner_config import plan_run
+    from millbot_planner.planning import plan_run
 
     scenario = load_scenario(name, {"duration": duration, "control_rate": rate})
     values = scenario.node_parameters["planner"]

@@ -11,7 +11,8 @@ import yaml
 from millbot_common.parameters import validate
 from millbot_common.plan_info import PlanInfo
 from millbot_dynamics import load_robot
-from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
+from millbot_planner.planner_config import PLANNER_SCHEMA
+from millbot_planner.planning import plan_run
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,7 +8,8 @@ import pytest
 
 from millbot_common.parameters import validate
 from millbot_dynamics import load_robot
-from millbot_planner.planner_config import PLANNER_SCHEMA, load_toolpath, plan_run
+from millbot_planner.planner_config import PLANNER_SCHEMA, load_toolpath
+from millbot_planner.planning import plan_run
 from millbot_planner.timelaw import CuttingData, TimeLawConfig, plan_time_law
 
 CASES = {

@@ -23,6 +23,7 @@ class AnalyticMotion:
     angular_velocity: np.ndarray
     acceleration: np.ndarray
     angular_acceleration: np.ndarray
+    first: int = 0  # a whole path (Plan.first)
 
 
 def circle(duration=0.5, radius=0.03, height=0.2, omega=2.0, center=(0.0, 0.0), rate=RATE):

@@ -174,8 +174,8 @@ def solve_one(robot, target_q, home, first_iterations=200):
         rest, rest, rest, rest,
         np.asarray(home, float),
         np.array([1e-9, 1e-9]),
-        np.array([30, first_iterations], np.int64),
-        q, qd, qdd, np.empty(1), np.zeros(2),
+        np.array([30, first_iterations], np.int64), 0,
+        q, qd, qdd, np.empty(1), np.zeros(2), np.eye(6),
     )  # fmt: skip
     return outcome, sample, q[0]
 

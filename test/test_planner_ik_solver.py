@@ -12,7 +12,8 @@ from millbot_dynamics import RobotModel, load_robot
 from millbot_dynamics.transforms import rot_z
 from millbot_planner import ik
 from millbot_planner.ik import ARM_JOINTS, IKSettings, PlanningError, solve_joint_trajectory
-from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
+from millbot_planner.planner_config import PLANNER_SCHEMA
+from millbot_planner.planning import plan_run
 from test_planner_ik import circle
 
 

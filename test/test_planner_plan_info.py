@@ -12,7 +12,8 @@ from millbot_cutting import cutting_wrench
 from millbot_dynamics import load_robot
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
 from millbot_dynamics.plant_config import CUTTING_SCHEMA, cutting_setup
-from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
+from millbot_planner.planner_config import PLANNER_SCHEMA
+from millbot_planner.planning import plan_run
 
 PROGRAM = """(two feeds, two spindle speeds)
 G21 G90 G17

@@ -11,7 +11,7 @@ import pytest
 from millbot_bringup.scenario import load_scenario
 from millbot_bringup.simulation import simulate
 from millbot_dynamics.model import load_robot
-from millbot_planner.planner_config import plan_run
+from millbot_planner.planning import plan_run
 
 Q_BOUND, QD_BOUND = 1e-9, 1e-6  # rad, rad/s
 

@@ -11,7 +11,8 @@ from millbot_dynamics import load_robot
 from millbot_dynamics.cutting_load import CuttingLoad, CuttingSchedule
 from millbot_dynamics.plant_config import CUTTING_SCHEMA, cutting_setup
 from millbot_planner.ik import PlanningError
-from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
+from millbot_planner.planner_config import PLANNER_SCHEMA
+from millbot_planner.planning import plan_run
 from millbot_planner.spin import HEADING_TOLERANCE, heading_breakpoints
 
 # the built-in interpreter: its path starts at the square's first point (LinuxCNC's at the machine home)

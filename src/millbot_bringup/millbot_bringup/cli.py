@@ -18,7 +18,8 @@ import numpy as np
 def _plan(args: argparse.Namespace) -> int:
     from millbot_common.parameters import validate
     from millbot_dynamics.model import load_robot
-    from millbot_planner.planner_config import PLANNER_SCHEMA, plan_run
+    from millbot_planner.planner_config import PLANNER_SCHEMA
+    from millbot_planner.planning import plan_run
 
     source = (
         "default"

@@ -22,7 +22,7 @@ import numpy as np
 from millbot_dynamics.model import load_robot
 from millbot_fuzzy_ctrl import fuzzy_adjustment
 from millbot_fuzzy_ctrl.fuzzy import FuzzyDomains
-from millbot_planner.planner_config import PlannedRun, plan_run
+from millbot_planner.planning import PlannedRun, plan_run
 
 from .animation_video import animate
 from .bag_reader import read_run

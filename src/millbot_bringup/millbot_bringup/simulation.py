@@ -28,7 +28,7 @@ from millbot_dynamics.plant_run import PlanSummary, PlantRun
 from millbot_dynamics.urdf import to_urdf
 from millbot_fuzzy_ctrl.controller_run import STATE_ROWS, ControllerRun
 from millbot_fuzzy_ctrl.parameters import parse_parameters
-from millbot_planner.planner_config import PlannedRun, plan_run
+from millbot_planner.planning import PlannedRun, plan_run
 
 from .bag_types import (
     COMPLETE_KEY,

@@ -82,17 +82,53 @@ class IKSettings:
             )
 
 
+@dataclass(frozen=True)
+class PathStart:
+    """Where a part of a path starts (``solve_part``): the solved sample before it (its row 0: q, q̇, q̈, condition
+    number), the condition numbers' warm-start basis, the whole path's first position (the platform's reference)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    condition: float
+    basis: np.ndarray
+    origin: np.ndarray
+
+
+@dataclass(frozen=True)
+class SolvedPart:
+    """A solved path or part of one: waypoints, Jacobian condition numbers, and where the next part starts."""
+
+    trajectory: JointWaypoints
+    condition: np.ndarray
+    end: PathStart
+
+
 def solve_joint_trajectory(
     robot: RobotModel, plan: Plan, settings: IKSettings = IKSettings()
 ) -> tuple[JointWaypoints, np.ndarray]:
     """(q(t), q̇(t), q̈(t), Jacobian condition numbers) for a planned tool motion (Plan, jig frame, SI)."""
+    solved = solve_part(robot, plan, settings)
+    return solved.trajectory, solved.condition
+
+
+def solve_part(
+    robot: RobotModel, plan: Plan, settings: IKSettings = IKSettings(), start: PathStart | None = None
+) -> SolvedPart:
+    """``solve_joint_trajectory`` of a plan or, from ``start`` (the ``end`` of the part before), of the next part of
+    one (TimeLaw.sample: it starts at the sample the part before ends with): the same values as the path solved
+    whole. Errors name the first failing sample of the part (describe_sample)."""
     count = len(plan.t)
     t = np.asarray(plan.t, float)
     q, qd, qdd = (np.zeros((count, robot.n_joints)) for _ in range(3))
-    platform = _platform_motion(robot, plan, settings.redundancy)
+    origin = plan.position[0] if start is None else start.origin
+    platform = _platform_motion(robot, plan, settings.redundancy, origin)
     if platform is not None:  # the prescribed platform motion; its contribution moves to the right-hand side
         q[:, ARM_JOINTS:], qd[:, ARM_JOINTS:], qdd[:, ARM_JOINTS:] = platform
     condition, residual = np.empty(count), np.zeros(2)
+    basis = np.eye(ARM_JOINTS) if start is None else start.basis.copy()
+    if start is not None:
+        q[0], qd[0], qdd[0], condition[0] = start.q, start.qd, start.qdd, start.condition
     outcome, k = solve_path(
         *robot_geometry(robot).arrays,
         t,
@@ -102,14 +138,16 @@ def solve_joint_trajectory(
         robot.home,
         np.array([settings.position_tolerance, settings.orientation_tolerance]),
         np.array([settings.max_iterations, settings.first_point_iterations], np.int64),
+        0 if start is None else 1,
         q,
         qd,
         qdd,
         condition,
         residual,
+        basis,
     )
     if outcome == UNREACHABLE:
-        limit = settings.max_iterations if k > 0 else settings.first_point_iterations
+        limit = settings.max_iterations if plan.first + k > 0 else settings.first_point_iterations
         raise PlanningError(
             f"unreachable {describe_sample(plan, k)}: inverse kinematics did not converge in {limit} iterations "
             f"(residual {residual[0] * 1e3:.3g} mm, {residual[1]:.3g} rad)"
@@ -123,7 +161,8 @@ def solve_joint_trajectory(
             f"{condition[above[0]]:.3g} > {settings.max_condition:.3g}"
         )
     _check_motion(robot, plan, q, settings)
-    return JointWaypoints(robot.joint_names, t, q, qd, qdd), condition
+    end = PathStart(q[-1].copy(), qd[-1].copy(), qdd[-1].copy(), float(condition[-1]), basis, origin)
+    return SolvedPart(JointWaypoints(robot.joint_names, t, q, qd, qdd), condition, end)
 
 
 def _check_motion(robot: RobotModel, plan: Plan, q: np.ndarray, settings: IKSettings) -> None:
@@ -157,13 +196,13 @@ def _first_offender(count: int, offends: Callable[[slice], np.ndarray]) -> tuple
 
 
 def _platform_motion(
-    robot: RobotModel, plan: Plan, redundancy: RedundancySettings
+    robot: RobotModel, plan: Plan, redundancy: RedundancySettings, start: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Prescribed platform (y_b, x_d) position, velocity, acceleration of the redundancy resolution, or None."""
+    """Prescribed platform (y_b, x_d) position, velocity, acceleration of the redundancy resolution, or None; ``start``:
+    the tool's first position in the whole path."""
     if robot.n_joints == ARM_JOINTS:
         return None
     share_y, share_x = redundancy.platform_share
-    start = plan.position[0]
     shares = np.array([share_y, share_x])
     position = -shares * (plan.position[:, [1, 0]] - start[[1, 0]])
     return position, -shares * plan.velocity[:, [1, 0]], -shares * plan.acceleration[:, [1, 0]]

@@ -328,8 +328,8 @@ def condition_number(matrix, basis, work):  # pragma: no cover - compiled
 def solve_path(  # pragma: no cover - compiled
     d, a, cos_alpha, sin_alpha, tool_rotation, tool_offset, base_rotation, base_origin, platform_axes,
     t, target_rotation, target_position, velocity, angular_velocity, acceleration, angular_acceleration, home,
-    tolerances, iterations,
-    q_out, qd_out, qdd_out, condition_out, residual,
+    tolerances, iterations, first,
+    q_out, qd_out, qdd_out, condition_out, residual, basis,
 ):  # fmt: skip
     """Every sample in order by Newton on the 6 kinematic equations (seed 004 Eq. 16), then q̇ = J⁻¹(ṗ − J_p q̇_p),
     q̈ = J⁻¹(p̈ − J̇q̇ − J_p q̈_p) (seed 002 Eqs. 12–16) and the condition number of the arm Jacobian J.
@@ -337,6 +337,9 @@ def solve_path(  # pragma: no cover - compiled
     Sample 0 starts from ``home`` with damped steps (|Δq|∞ ≤ 0.2) and ``iterations[1]`` iterations at most, sample k
     from the warm start q + q̇h + ½q̈h² of sample k − 1 with ``iterations[0]``; converged when |Δp| < tolerances[0]
     and |Δφ| < tolerances[1]. The platform columns of q_out, qd_out, qdd_out hold the prescribed platform motion.
+    ``first`` = 1 continues a path: row 0 holds its solved sample (the last of the part before) and is kept.
+    ``basis`` (6 × 6, in and out) warm-starts the condition numbers (the identity at the path's start; the part
+    before's final basis to continue it), so a path solved in parts gives the values of the path solved whole.
     Returns (outcome, sample): CONVERGED, or UNREACHABLE (``residual`` = |Δp|, |Δφ| of the last iteration: indicative
     only, a diverging Newton iteration amplifies rounding) or SINGULAR (an exactly singular arm Jacobian at the
     solution) at the first sample that fails.
@@ -346,9 +349,9 @@ def solve_path(  # pragma: no cover - compiled
     axes, levers = np.empty((3, ARM_JOINTS)), np.empty((3, ARM_JOINTS))
     error, step, rhs, bias = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
     lu, pivots = np.empty((ARM_JOINTS, ARM_JOINTS)), np.empty(ARM_JOINTS, np.int64)
-    basis, work, q = np.eye(ARM_JOINTS), np.empty((ARM_JOINTS, ARM_JOINTS)), np.empty(n)
+    work, q = np.empty((ARM_JOINTS, ARM_JOINTS)), np.empty(n)
     limit_p, limit_o = tolerances[0] * tolerances[0], tolerances[1] * tolerances[1]
-    for k in range(len(t)):
+    for k in range(first, len(t)):
         if k == 0:
             q[:] = home
             limit = iterations[1]

@@ -1,4 +1,4 @@
-"""Planner parameters → tool path → time law → joint trajectory (seed 002 §III–IV), shared by node, CLI and sim.
+"""Planner parameters (PLANNER_SCHEMA) and the tool path they name, shared by node, CLI and sim (``planning`` plans).
 
 Units at this edge follow the seeds (mm, mm/s, rpm); everything passed on is SI.
 """
@@ -6,27 +6,20 @@ Units at this edge follow the seeds (mm, mm/s, rpm); everything passed on is SI.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
 from millbot_common.config_lookup import resolve_config
-from millbot_common.messages import chunk_bounds
 from millbot_common.parameters import Parameter, at_least, non_negative, one_of, positive
-from millbot_common.plan_info import PlanInfo
 from millbot_common.units import MM
-from millbot_dynamics.model import RobotModel
-from millbot_dynamics.trajectory import JointWaypoints
 
 from .gcode import GCodeSettings, WorkOffset, read_gcode
 from .gcode_settings import DIALECTS, INTERPRETERS
 from .generators import arc_path, default_part, line_path, named_surface, pocket_path, raster_path, with_approach
-from .ik import IKSettings, JointLimitError, RedundancySettings, solve_joint_trajectory
-from .scene import Workpiece, workpiece
-from .spin import WIND_UP_HINT, ToolSpin, fix_tool_heading, heading_breakpoints
-from .timelaw import MAX_SAMPLES, CuttingData, MotionLimits, Plan, TimeLawConfig, plan_time_law
+from .spin import ToolSpin
+from .timelaw import MAX_SAMPLES
 from .tool_table import read_tool_table
 from .toolpath import ToolPath, read_csv
 
@@ -147,17 +140,6 @@ PLANNER_SCHEMA = (
 )
 
 
-@dataclass(frozen=True)
-class PlannedRun:
-    """A planned run: tool motion (jig frame), joint trajectory, condition numbers and its /millbot/plan_info."""
-
-    plan: Plan
-    trajectory: JointWaypoints
-    condition: np.ndarray
-    info: PlanInfo
-    workpiece: Workpiece
-
-
 def _file(name: str) -> Path:
     path = Path(name)
     return path if path.is_file() else resolve_config("millbot_planner", name)
@@ -246,61 +228,3 @@ def check_plan_rate(plan_rate: float, control_rate: float) -> None:
             f"parameter 'plan_rate' ({plan_rate:g} Hz) must give a whole number of nanoseconds per "
             f"waypoint, got {period_ns:.4f} ns (e.g. 1000, 2000, 4000, 5000, 8000 Hz)"
         )
-
-
-def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
-    """Tool path → jerk-limited time law sampled at the plan rate → IK (seed 002 Eqs. 10–23)."""
-    check_plan_rate(values["plan_rate"], values["control_rate"])
-    toolpath = load_toolpath(values)
-    part = workpiece(values, toolpath)  # of the whole path, before a duration shortens it
-    cutting = CuttingData(values["spindle_rpm"], values["flutes"], values["feed_per_tooth_mm"] * MM)
-    limits = MotionLimits(
-        max_acceleration=values["limits.max_acceleration"],
-        max_jerk=values["limits.max_jerk"],
-        rapid_speed=values["limits.rapid_speed_mm_s"] * MM,
-    )
-    config = TimeLawConfig(
-        cutting=cutting, limits=limits, control_rate=values["plan_rate"], max_samples=values["max_waypoints"]
-    )
-    if values["duration"] > 0:  # time-law only the part of the path reachable in the duration (plus a stopping margin)
-        top_speed = max(cutting.feed_speed, limits.rapid_speed, float(np.nanmax(toolpath.segment_feed, initial=0.0)))
-        toolpath = toolpath.prefix(top_speed * values["duration"] * PREFIX_MARGIN + PREFIX_EXTRA)
-    plan = plan_time_law(toolpath, config, until=values["duration"])
-    spin = tool_spin(values)
-    if spin is ToolSpin.FIXED:
-        plan = fix_tool_heading(plan)
-    settings = IKSettings(
-        position_tolerance=IK_TOLERANCE,
-        orientation_tolerance=IK_TOLERANCE,
-        max_condition=values["ik.max_condition"],
-        max_joint_step=values["ik.max_joint_step"],
-        redundancy=RedundancySettings(tuple(values["redundancy.platform_share"])),
-    )
-    try:
-        trajectory, condition = solve_joint_trajectory(robot, plan, settings)
-    except JointLimitError as error:
-        if spin is ToolSpin.TANGENT and error.joint in WRIST_JOINTS:
-            raise JointLimitError(f"{error} ({WIND_UP_HINT})", error.joint) from None
-        raise
-    info = PlanInfo(
-        robot=values["robot"],
-        joint_names=tuple(robot.joint_names),
-        duration=float(plan.t[-1]),
-        control_rate=float(values["control_rate"]),
-        plan_rate=float(values["plan_rate"]),
-        spindle_rpm=float(np.max(plan.spindle_speed_rpm))
-        if np.any(plan.spindle_speed_rpm)
-        else float(values["spindle_rpm"]),
-        feed_speed_mm_s=float(cutting.feed_speed / MM),
-        spindle_law=tuple((t, theta, n) for t, theta, n in plan.spindle_law()),
-        cutting_intervals=tuple(plan.cutting_intervals()),
-        feed_mm_s=tuple((t, feed / MM) for t, feed in plan.feed_law()),
-        tool_spin=spin.value,
-        feed_heading=tuple((t, psi) for t, psi in heading_breakpoints(plan.t, plan.feed_heading)),
-        toolpath=toolpath.source,
-        samples=int(len(plan.t)),
-        chunk_waypoints=int(values["chunk_waypoints"]),
-        trajectory_chunks=len(chunk_bounds(len(plan.t), values["chunk_waypoints"])),
-        max_condition_number=float(condition.max()),
-    )
-    return PlannedRun(plan, trajectory, condition, info, part)

@@ -28,7 +28,8 @@ from millbot_common.messages import PLAN_DEPTH, Topic, chunk_bounds, encode_path
 from millbot_common.ros_support import publisher, read_parameters, run
 from millbot_dynamics.model import load_robot
 
-from .planner_config import PLANNER_SCHEMA, PlannedRun, plan_run
+from .planner_config import PLANNER_SCHEMA
+from .planning import PlannedRun, plan_run
 
 
 def trajectory_messages(planned: PlannedRun, waypoints: int) -> Iterator[bytes]:

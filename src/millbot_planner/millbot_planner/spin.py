@@ -97,6 +97,13 @@ def fix_tool_heading(plan: Plan) -> Plan:
     Angular velocity and acceleration follow from the frame's time derivatives: ω = vee(Ṙ Rᵀ), ω̇ = vee(R̈ Rᵀ) (the
     symmetric part [ω]² of R̈ Rᵀ drops out). Computed SAMPLE_CHUNK samples at a time.
     """
+    return fix_part_heading(plan, plan.rotation[0, :, 0], 0.0)[0]
+
+
+def fix_part_heading(plan: Plan, heading: np.ndarray, correction: float) -> tuple[Plan, float]:
+    """``fix_tool_heading`` of a part of a plan (TimeLaw.sample) with the whole plan's heading h (x_F at its first
+    sample) and the unwrapping ``correction`` of ψ at the part's first sample (0 for the first part): (the part, the
+    correction at its last sample, for the next part, which starts there). The parts give the whole plan's values."""
     count = len(plan.t)
     out = {
         "rotation": np.empty((count, 3, 3)),
@@ -105,11 +112,26 @@ def fix_tool_heading(plan: Plan) -> Plan:
         "feed_heading": np.empty(count),
     }
     for first in range(0, count, SAMPLE_CHUNK):
-        _fix_window(plan, plan.rotation[0, :, 0], slice(first, min(first + SAMPLE_CHUNK, count)), out)
-    out["feed_heading"] = np.unwrap(out["feed_heading"])
+        _fix_window(plan, heading, slice(first, min(first + SAMPLE_CHUNK, count)), out)
+    out["feed_heading"], correction = _unwrap(out["feed_heading"], correction, plan.first == 0)
     for value in out.values():
         value.setflags(write=False)
-    return dataclasses.replace(plan, **out)
+    return dataclasses.replace(plan, **out), correction
+
+
+def _unwrap(psi: np.ndarray, correction: float, first_part: bool) -> tuple[np.ndarray, float]:
+    """``np.unwrap(ψ)`` continued from ``correction`` (the sum of the 2π corrections up to ψ[0]), numpy's formula term
+    for term, its cumulative sum carried across parts in the same order: (unwrapped ψ, the correction at ψ[-1])."""
+    step = np.diff(psi)
+    wrapped = np.mod(step + np.pi, 2.0 * np.pi) - np.pi
+    np.copyto(wrapped, np.pi, where=(wrapped == -np.pi) & (step > 0))
+    jumps = wrapped - step
+    np.copyto(jumps, 0.0, where=np.abs(step) < np.pi)
+    total = np.cumsum(np.r_[correction, jumps])
+    unwrapped = psi + total
+    if first_part:
+        unwrapped[0] = psi[0]  # np.unwrap leaves the first sample as it is
+    return unwrapped, float(total[-1])
 
 
 def heading_breakpoints(t: np.ndarray, psi: np.ndarray, tolerance: float = HEADING_TOLERANCE) -> list[list[float]]:

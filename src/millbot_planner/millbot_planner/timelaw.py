@@ -131,11 +131,10 @@ class TimeLawConfig:
 
 
 def describe_sample(plan: Plan, k: int) -> str:
-    """Sample k of a plan for error messages: index, time and position in mm in the jig frame."""
-    return (
-        f"path sample {k} (t = {plan.t[k]:.4f} s, position {np.round(plan.position[k] * 1e3, 3).tolist()} mm "
-        f"in the jig frame)"
-    )
+    """Sample k of a plan (or of a part of it) for error messages: index in the whole plan, time and position in mm
+    in the jig frame."""
+    position = np.round(plan.position[k] * 1e3, 3).tolist()
+    return f"path sample {plan.first + k} (t = {plan.t[k]:.4f} s, position {position} mm in the jig frame)"
 
 
 @dataclass(frozen=True)
@@ -157,29 +156,80 @@ class Plan:
     cutting: np.ndarray
     feed_heading: np.ndarray  # ψ(t): angle about z_E from x_E to the feed direction (``spin``); 0 on the tangent
     metadata: dict
+    first: int = 0  # the index of sample 0 in the whole plan (a part of it: TimeLaw.sample)
 
     def spindle_law(self) -> list[list[float]]:
-        """[[t_k, θ_k, n_k], …] at the first sample and wherever the spindle speed n [rpm] changes: between two
-        entries θ(t) = θ_k + 2π n_k (t − t_k)/60 (seed 000 Eq. 24), exact at every sample time."""
-        starts = np.r_[0, np.flatnonzero(np.diff(self.spindle_speed_rpm)) + 1]
-        return [[float(self.t[k]), float(self.spindle_angle[k]), float(self.spindle_speed_rpm[k])] for k in starts]
+        """PlanLaws.spindle of this plan."""
+        return PlanLaws.of(self).spindle
 
     def feed_law(self) -> list[list[float]]:
-        """[[t_k, v_f,k], …]: the programmed feed v_f [m/s] (the cutting data's or a G-code F word) from the first
-        cutting sample and wherever it changes while cutting, held in between (for S_z = v_f/(nZ), seed 000 Eq. 26)."""
-        cutting = np.flatnonzero(self.cutting)
-        changes = np.r_[0, np.flatnonzero(np.diff(self.programmed_feed[cutting])) + 1] if cutting.size else []
-        return [[float(self.t[cutting[i]]), float(self.programmed_feed[cutting[i]])] for i in changes]
+        """PlanLaws.feed of this plan."""
+        return PlanLaws.of(self).feed
 
     def cutting_intervals(self) -> list[tuple[float, float]]:
-        """[(t_start, t_end)) of the maximal sample runs with ``cutting`` True; t_end is the first sample that
-        does not cut (one period after the last one at the end of the plan), so [t_start, t_end) holds every
-        cutting sample."""
-        flags = np.r_[False, self.cutting, False].astype(np.int8)
-        edges = np.flatnonzero(np.diff(flags))
-        step = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
-        end = lambda b: float(self.t[b]) if b < len(self.t) else float(self.t[-1]) + step  # noqa: E731
-        return [(float(self.t[a]), end(b)) for a, b in zip(edges[::2], edges[1::2])]
+        """PlanLaws.intervals of this plan."""
+        return PlanLaws.of(self).intervals
+
+
+@dataclass
+class PlanLaws:
+    """The piecewise laws /millbot/plan_info carries, gathered from a plan's parts in order (``add``; a part after the
+    first starts with the sample the one before ends with, as TimeLaw.sample's chunks do), then ``finish``:
+
+    - ``spindle``: [[t_k, θ_k, n_k], …] at the first sample and wherever the spindle speed n [rpm] changes; between
+      two entries θ(t) = θ_k + 2π n_k (t − t_k)/60 (seed 000 Eq. 24), exact at every sample time;
+    - ``feed``: [[t_k, v_f,k], …] the programmed feed v_f [m/s] (the cutting data's or a G-code F word) from the
+      first cutting sample and wherever it changes while cutting, held in between (S_z = v_f/(nZ), seed 000 Eq. 26);
+    - ``intervals``: [(t_start, t_end)) of the maximal sample runs that cut; t_end is the first sample that does not
+      cut (one period after the last one at the end of the plan), so [t_start, t_end) holds every cutting sample.
+    """
+
+    spindle: list[list[float]] = field(default_factory=list)
+    feed: list[list[float]] = field(default_factory=list)
+    intervals: list[tuple[float, float]] = field(default_factory=list)
+    _last: tuple[float, float, bool] | None = None  # (t, n, cutting) of the last sample added
+    _feed: float | None = None  # v_f of the last cutting sample added
+    _cut_from: float | None = None  # start of the cutting run still open
+    _period: float = 0.0
+
+    @classmethod
+    def of(cls, plan: Plan) -> PlanLaws:
+        """The laws of a whole plan."""
+        laws = cls()
+        laws.add(plan)
+        laws.finish()
+        return laws
+
+    def add(self, plan: Plan) -> None:
+        """Take the next part of the plan."""
+        new = 0 if self._last is None else 1  # the rows this part adds
+        t, rpm, angle, cutting = plan.t, plan.spindle_speed_rpm, plan.spindle_angle, plan.cutting
+        if self._last is None and len(t) > 1:
+            self._period = float(t[1] - t[0])
+        changes = np.flatnonzero(np.diff(rpm)) + 1
+        for k in ([0] if new == 0 else []) + changes.tolist():
+            self.spindle.append([float(t[k]), float(angle[k]), float(rpm[k])])
+        cut = np.flatnonzero(cutting[new:]) + new
+        if cut.size:
+            feeds = plan.programmed_feed[cut]
+            before = np.r_[np.nan if self._feed is None else self._feed, feeds[:-1]]
+            self.feed += [[float(t[k]), float(plan.programmed_feed[k])] for k in cut[feeds != before].tolist()]
+            self._feed = float(feeds[-1])
+        flags = np.r_[self._last is not None and self._last[2], cutting[new:]].astype(np.int8)
+        for edge in np.flatnonzero(np.diff(flags)).tolist():
+            k = edge + new  # the row of the first sample after the edge
+            if flags[edge + 1]:
+                self._cut_from = float(t[k])
+            else:
+                self.intervals.append((self._cut_from, float(t[k])))
+                self._cut_from = None
+        self._last = (float(t[-1]), float(rpm[-1]), bool(cutting[-1]))
+
+    def finish(self) -> None:
+        """Close the cutting run still open at the plan's end, one period after its last sample."""
+        if self._cut_from is not None:
+            self.intervals.append((self._cut_from, self._last[0] + self._period))
+            self._cut_from = None
 
 
 @dataclass(frozen=True)
@@ -370,68 +420,102 @@ def _sample_motion(
     out["cutting"][window] = path.segment_kind[segment] == SegmentKind.CUT
 
 
+_VECTORS = ("position", "velocity", "angular_velocity", "acceleration", "angular_acceleration")
+_SCALARS = ("arc_length", "feed_speed", "programmed_feed", "spindle_angle", "spindle_speed_rpm", "feed_heading")
+
+
+@dataclass(frozen=True)
+class TimeLaw:
+    """The jerk-limited motion along a path (its timeline blocks) and its samples t_k = k/rate, k < ``count``
+    (module docstring); ``sample`` evaluates any range of them, so a plan can be made a part at a time."""
+
+    path: ToolPath
+    config: TimeLawConfig
+    blocks: tuple[_Block, ...]
+    runs: tuple[RunGeometry, ...]
+    feed: np.ndarray
+    count: int
+    phases: np.ndarray  # spindle angle at each block's start
+    bounds: np.ndarray  # block i owns the samples bounds[i]..bounds[i+1] − 1
+
+    @classmethod
+    def of(cls, path: ToolPath, config: TimeLawConfig = TimeLawConfig(), until: float = 0.0) -> TimeLaw:
+        """The motion along ``path``, sampled at ``config.control_rate``: all of it or only the samples t_k ≤
+        ``until`` (> 0; the motion is still planned over the whole path); refuses more than config.max_samples."""
+        blocks, runs = _timeline(path, config)
+        feed, _ = _segment_values(path, config)
+        duration = blocks[-1].t0 + blocks[-1].duration
+        dt = 1.0 / config.control_rate
+        count = int(math.ceil(duration / dt - 1e-9)) + 1
+        if 0 < until < (count - 1) * dt:
+            count = int(np.searchsorted(np.arange(count) * dt, until + 1e-9, side="right"))
+        if count > config.max_samples:
+            raise ToolPathError(
+                f"{path.source}: the plan has {count:,} waypoints ({(count - 1) * dt:.0f} s of motion at "
+                f"{config.control_rate:g} Hz), more than max_waypoints = {config.max_samples:,} (about "
+                f"{SAMPLE_BYTES * count / 2**30:.0f} GiB to plan): plan its first seconds (duration), at a lower "
+                "plan_rate, or raise max_waypoints"
+            )
+        ends = np.array([b.t0 + b.duration for b in blocks])
+        owner = np.minimum(np.searchsorted(ends, np.arange(count) * dt, side="right"), len(blocks) - 1)
+        bounds = np.searchsorted(owner, np.arange(len(blocks) + 1))
+        phases, phase = np.zeros(len(blocks)), 0.0
+        for index, block in enumerate(blocks):
+            phases[index] = phase
+            phase += 2.0 * math.pi * block.spindle_rpm / 60.0 * block.duration
+        return cls(path, config, tuple(blocks), tuple(runs), feed, count, phases, bounds)
+
+    @property
+    def metadata(self) -> dict:
+        """Plan.metadata: source, duration and length of the motion, runs, rate, cutting data, limits, geometry."""
+        config = self.config
+        return {
+            "source": self.path.source,
+            "duration": self.blocks[-1].t0 + self.blocks[-1].duration,
+            "length": float(sum(r.length for r in self.runs)),
+            "runs": len(self.runs),
+            "control_rate": config.control_rate,
+            "feed_speed": config.cutting.feed_speed,
+            "spindle_speed_rpm": config.cutting.spindle_speed_rpm,
+            "limits": asdict(config.limits),
+            "geometry": asdict(config.geometry),
+        }
+
+    def sample(self, first: int = 0, stop: int | None = None) -> Plan:
+        """Samples first..stop − 1 (default: all) as a Plan (its ``first`` = ``first``); each block is evaluated
+        SAMPLE_CHUNK samples at a time counted from its start, whatever the range, so a sample has the same value in
+        every range that holds it."""
+        stop = self.count if stop is None else stop
+        if not 0 <= first < stop <= self.count:
+            raise ValueError(f"TimeLaw.sample({first}, {stop}): the samples are 0..{self.count - 1}")
+        t = np.arange(first, stop) * (1.0 / self.config.control_rate)
+        count = stop - first
+        out = {name: np.zeros((count, 3)) for name in _VECTORS}
+        out["rotation"] = np.zeros((count, 3, 3))
+        out.update({name: np.zeros(count) for name in _SCALARS})
+        out["cutting"] = np.zeros(count, bool)
+        for index, block in enumerate(self.blocks):
+            begin, end = int(self.bounds[index]), int(self.bounds[index + 1])
+            if end <= first or begin >= stop:
+                continue
+            for start in range(begin, end, SAMPLE_CHUNK):
+                a, b = max(start, first), min(start + SAMPLE_CHUNK, end, stop)
+                if a >= b:
+                    continue
+                window = slice(a - first, b - first)
+                local = t[window] - block.t0
+                out["spindle_speed_rpm"][window] = block.spindle_rpm
+                out["spindle_angle"][window] = self.phases[index] + 2.0 * math.pi * block.spindle_rpm / 60.0 * local
+                if block.run is None:
+                    _sample_rest(block, local, out, window)
+                else:
+                    _sample_motion(block, local, out, window, self.path, self.feed)
+        for value in (t, *out.values()):
+            value.setflags(write=False)
+        return Plan(metadata=self.metadata, t=t, first=first, **out)
+
+
 def plan_time_law(path: ToolPath, config: TimeLawConfig = TimeLawConfig(), until: float = 0.0) -> Plan:
     """Sample the jerk-limited motion along ``path`` at ``config.control_rate`` (module docstring), all of it or only
     the samples t_k ≤ ``until`` (> 0; the motion is still planned over the whole path)."""
-    blocks, runs = _timeline(path, config)
-    feed, _ = _segment_values(path, config)
-    duration = blocks[-1].t0 + blocks[-1].duration
-    dt = 1.0 / config.control_rate
-    t = np.arange(int(math.ceil(duration / dt - 1e-9)) + 1) * dt
-    if 0 < until < t[-1]:
-        t = t[: int(np.searchsorted(t, until + 1e-9, side="right"))]
-    count = len(t)
-    if count > config.max_samples:
-        raise ToolPathError(
-            f"{path.source}: the plan has {count:,} waypoints ({t[-1]:.0f} s of motion at {config.control_rate:g} Hz), "
-            f"more than max_waypoints = {config.max_samples:,} (about {SAMPLE_BYTES * count / 2**30:.0f} GiB to plan): "
-            "plan its first seconds (duration), at a lower plan_rate, or raise max_waypoints"
-        )
-    out = {
-        name: np.zeros((count, 3))
-        for name in ("position", "velocity", "angular_velocity", "acceleration", "angular_acceleration")
-    }
-    out["rotation"] = np.zeros((count, 3, 3))
-    out.update(
-        {
-            name: np.zeros(count)
-            for name in (
-                "arc_length",
-                "feed_speed",
-                "programmed_feed",
-                "spindle_angle",
-                "spindle_speed_rpm",
-                "feed_heading",
-            )
-        }
-    )
-    out["cutting"] = np.zeros(count, bool)
-    ends = np.array([b.t0 + b.duration for b in blocks])
-    owner = np.minimum(np.searchsorted(ends, t, side="right"), len(blocks) - 1)
-    bounds = np.searchsorted(owner, np.arange(len(blocks) + 1))  # block i owns the samples bounds[i]..bounds[i+1]−1
-    spindle_phase = 0.0
-    for index, block in enumerate(blocks):
-        for first in range(bounds[index], bounds[index + 1], SAMPLE_CHUNK):
-            window = slice(first, min(first + SAMPLE_CHUNK, bounds[index + 1]))
-            local = t[window] - block.t0
-            out["spindle_speed_rpm"][window] = block.spindle_rpm
-            out["spindle_angle"][window] = spindle_phase + 2.0 * math.pi * block.spindle_rpm / 60.0 * local
-            if block.run is None:
-                _sample_rest(block, local, out, window)
-            else:
-                _sample_motion(block, local, out, window, path, feed)
-        spindle_phase += 2.0 * math.pi * block.spindle_rpm / 60.0 * block.duration
-    metadata = {
-        "source": path.source,
-        "duration": duration,
-        "length": float(sum(r.length for r in runs)),
-        "runs": len(runs),
-        "control_rate": config.control_rate,
-        "feed_speed": config.cutting.feed_speed,
-        "spindle_speed_rpm": config.cutting.spindle_speed_rpm,
-        "limits": asdict(config.limits),
-        "geometry": asdict(config.geometry),
-    }
-    for value in (t, *out.values()):
-        value.setflags(write=False)
-    return Plan(metadata=metadata, t=t, **out)
+    return TimeLaw.of(path, config, until).sample()
