@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -54,6 +55,8 @@ from .bag_types import (
     STOP_REASON_KEY,
     BagError,
     Run,
+    ToolPathSeries,
+    Trajectory,
 )
 
 BAG_VERSION = 9
@@ -198,11 +201,64 @@ HEAD_TOPICS = frozenset(
 written (the plan's chunks are 1.1 MB each), the streams a window at a time."""
 
 
-def _series(run: Run, start: int, head: bool = True, tail: bool = True) -> list[tuple[str, np.ndarray, Encoder]]:
+def trajectory_message(trajectory: Trajectory) -> bytes:
+    """A /millbot/trajectory message of (a chunk of) a bag's trajectory."""
+    p = trajectory
+    return encode_trajectory(p.joint_names, p.t, p.q, p.qd, p.qdd)
+
+
+def tool_path_message(tool_path: ToolPathSeries) -> bytes:
+    """A /millbot/tool_path message of (a chunk of) a bag's planned tool poses."""
+    tp = tool_path
+    return encode_path(seconds_to_ns(tp.t), tp.positions, tp.quaternions, tp.frame_id)
+
+
+@dataclass(frozen=True)
+class PlanMessages:
+    """A bag's plan chunks: (count, encoder of message i) for /millbot/trajectory and for /millbot/tool_path, each
+    message encoded when it is written (None: the bag has no such topic)."""
+
+    trajectory: tuple[int, Callable[[int], bytes]] | None
+    tool_path: tuple[int, Callable[[int], bytes]] | None
+
+    @classmethod
+    def of_run(cls, run: Run) -> PlanMessages:
+        """The chunks of a Run's whole trajectory and tool path, in its plan_info's chunk_waypoints (none: one)."""
+        waypoints = int(run.plan_info.get("chunk_waypoints", 0)) or None  # the planner's chunks (whole plan: one)
+        p, tp = run.trajectory, run.tool_path
+
+        def chunks(count: int) -> list[tuple[int, int]]:
+            return chunk_bounds(count, waypoints or max(count, 2))
+
+        trajectory = tool_path = None
+        if p is not None:
+            bounds = chunks(len(p.t))
+            trajectory = (
+                len(bounds),
+                lambda i: trajectory_message(
+                    Trajectory(p.joint_names, *(x[slice(*bounds[i])] for x in (p.t, p.q, p.qd, p.qdd)))
+                ),
+            )
+        if tp is not None:
+            path_bounds = chunks(len(tp.t))
+            tool_path = (
+                len(path_bounds),
+                lambda i: tool_path_message(
+                    ToolPathSeries(
+                        tp.frame_id, *(x[slice(*path_bounds[i])] for x in (tp.t, tp.positions, tp.quaternions))
+                    )
+                ),
+            )
+        return cls(trajectory, tool_path)
+
+
+def _series(
+    run: Run, start: int, head: bool = True, tail: bool = True, plan: PlanMessages | None = None
+) -> list[tuple[str, np.ndarray, Encoder]]:
     """Every topic of a Run as (topic, log times ns, encoder of a range of its messages), in the order ties are
     written: latched topics at ``start`` (the run's first stamp), plant_status messages at ``start`` but the last one,
     at the last stamp. A part of a run (write_runs) has the latched topics and the first statuses only as the ``head``,
-    the last status only as the ``tail``."""
+    the last status only as the ``tail``. The plan's chunks are ``plan``'s, by default the Run's own."""
     js = run.joint_states
     end = int(seconds_to_ns(js.t[-1])) if len(js.t) else 0
     series: list[tuple[str, np.ndarray, Encoder]] = []
@@ -216,28 +272,11 @@ def _series(run: Run, start: int, head: bool = True, tail: bool = True) -> list[
 
     add(Topic.ROBOT_DESCRIPTION, start, each(lambda i: encode_string(run.robot_description)))
     add(Topic.PLAN_INFO, start, each(lambda i: encode_string(yaml.safe_dump(run.plan_info, sort_keys=False))))
-    waypoints = int(run.plan_info.get("chunk_waypoints", 0)) or None  # the planner's chunks (whole plan: one)
-    if run.trajectory is not None:
-        p = run.trajectory
-        plan_chunks = chunk_bounds(len(p.t), waypoints or max(len(p.t), 2))
-        add(
-            Topic.TRAJECTORY,
-            [start] * len(plan_chunks),
-            each(
-                lambda i: encode_trajectory(
-                    p.joint_names, *(x[slice(*plan_chunks[i])] for x in (p.t, p.q, p.qd, p.qdd))
-                )
-            ),
-        )
-    if run.tool_path is not None:
-        tp = run.tool_path
-        path_chunks = chunk_bounds(len(tp.t), waypoints or max(len(tp.t), 2))
-
-        def path_chunk(i: int) -> bytes:
-            part = slice(*path_chunks[i])
-            return encode_path(seconds_to_ns(tp.t[part]), tp.positions[part], tp.quaternions[part], tp.frame_id)
-
-        add(Topic.TOOL_PATH, [start] * len(path_chunks), each(path_chunk))
+    if plan is None:
+        plan = PlanMessages.of_run(run)
+    for topic, messages in ((Topic.TRAJECTORY, plan.trajectory), (Topic.TOOL_PATH, plan.tool_path)):
+        if messages is not None:
+            add(topic, [start] * messages[0], each(messages[1]))
     statuses = run.plant_status
     chosen = [i for i in range(len(statuses)) if (tail if i == len(statuses) - 1 else head)]
     add(
@@ -300,11 +339,17 @@ def write_run(bag_dir: str | Path, run: Run, *, complete: bool = True, stop_reas
 
 
 def write_runs(
-    bag_dir: str | Path, parts: Iterable[Run], *, complete: bool = True, stop_reason: str = "finished"
+    bag_dir: str | Path,
+    parts: Iterable[Run],
+    *,
+    complete: bool = True,
+    stop_reason: str = "finished",
+    plan: PlanMessages | None = None,
 ) -> Path:
     """Write a run given as consecutive parts as one millbot bag: the bag of the whole run. Each part is a Run whose
     stream series follow the previous part's in time; the plan, metadata and run_info are taken from the first part,
-    the final status (the last of plant_status) from the last.
+    the final status (the last of plant_status) from the last; ``plan`` gives the plan's chunks instead of the first
+    part's arrays (a plan made again chunk by chunk as it is written).
 
     Messages are written in log-time order (ties in the order of ``_series``), the streams encoded a window of
     WINDOW_STEPS joint states at a time and the latched messages one at a time, so the messages held at once do not
@@ -330,7 +375,7 @@ def write_runs(
             stamps = seconds_to_ns(part.joint_states.t)
             if written_to is not None and len(stamps) and stamps[0] <= written_to:
                 raise BagError(f"{bag_dir}: a part starts at {stamps[0]} ns, not after the last one's {written_to} ns")
-            _write_windows(writer, part, _series(part, start, head=head, tail=following is None))
+            _write_windows(writer, part, _series(part, start, head=head, tail=following is None, plan=plan))
             written_to = int(stamps[-1]) if len(stamps) else written_to
             part, head = following, False
         writer.close(complete=complete, stop_reason=stop_reason)

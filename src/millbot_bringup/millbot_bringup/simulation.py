@@ -25,10 +25,12 @@ from millbot_common.plan_info import PlanInfo
 from millbot_dynamics.frame_tree import FrameTree, Transforms
 from millbot_dynamics.model import RobotModel, load_robot
 from millbot_dynamics.plant_run import PlanSummary, PlantRun
+from millbot_dynamics.trajectory import JointWaypoints
 from millbot_dynamics.urdf import to_urdf
 from millbot_fuzzy_ctrl.controller_run import STATE_ROWS, ControllerRun
 from millbot_fuzzy_ctrl.parameters import parse_parameters
-from millbot_planner.planning import PlannedRun, plan_run
+from millbot_planner.planning import PlannedRun, StreamedPlan, plan_run, plan_stream
+from millbot_planner.timelaw import Plan
 
 from .bag_types import (
     COMPLETE_KEY,
@@ -40,18 +42,19 @@ from .bag_types import (
     Trajectory,
     TransformSeries,
 )
-from .bag_writer import write_run, write_runs
+from .bag_writer import PlanMessages, tool_path_message, trajectory_message, write_run, write_runs
 from .compiled_loop import CHUNK, CompiledLoop
 from .scenario import Scenario
 
 STREAM_STEPS = 16 * CHUNK  # steps of a part of simulate_to_bag (its series: about 1.1 KB a step)
+WINDOW_MARGIN = 1e-9  # s: a plan chunk whose waypoints reach this close to a part's times is in its window
 
 
 @dataclass(frozen=True)
 class SimResult:
     """Time series of one simulated run (k = 0..n_steps) or of a part of it (Simulation.run), SI units."""
 
-    planned: PlannedRun
+    planned: PlannedRun | StreamedPlan
     first_step: int  # the step of the first state
     stamps_ns: np.ndarray
     q: np.ndarray
@@ -79,33 +82,83 @@ def plan_key(planner_values: dict[str, Any]) -> str:
     return yaml.safe_dump(planner_values, sort_keys=True)
 
 
+class WholePlan:
+    """A PlannedRun as a Simulation's plan: its whole trajectory, as the nodes receive it, for every part."""
+
+    def __init__(self, planned: PlannedRun) -> None:
+        self.planned, self.info = planned, planned.info
+        self.trajectory = planned.trajectory.as_transmitted()
+
+    def window(self, first: float, last: float) -> JointWaypoints:
+        """The waypoints the steps at times first..last [s] sample: all of them."""
+        return self.trajectory
+
+
+class PlanWindows:
+    """A StreamedPlan as a Simulation's plan: for each part, only the chunks whose waypoints span its times, as the
+    nodes receive them (made again; the chunks the part before made and this one still spans are kept)."""
+
+    def __init__(self, planned: StreamedPlan) -> None:
+        self.planned, self.info = planned, planned.info
+        self.spans = planned.chunk_times
+        self.kept: dict[int, JointWaypoints] = {}
+
+    def window(self, first: float, last: float) -> JointWaypoints:
+        """The waypoints the steps at times first..last [s] sample: the chunks that reach into [first, last], joined
+        (the last chunk after the plan's end: the reference holds its last waypoint)."""
+        spans = self.spans
+        wanted = np.flatnonzero((spans[:, 1] >= first - WINDOW_MARGIN) & (spans[:, 0] <= last + WINDOW_MARGIN))
+        indices = wanted.tolist() or [len(spans) - 1]
+        self.kept = {
+            i: self.kept[i] if i in self.kept else self.planned.chunk(i).trajectory.as_transmitted() for i in indices
+        }
+        chunks = [self.kept[i] for i in indices]
+        joined = [
+            np.concatenate([getattr(chunks[0], x), *(getattr(c, x)[1:] for c in chunks[1:])])
+            for x in ("t", "q", "qd", "qdd")
+        ]
+        return JointWaypoints(chunks[0].joint_names, *joined)
+
+
 class Simulation:
     """A scenario's plan with its plant and controller cores, stepped in lockstep in this process (``run``): what
     ``simulate`` runs whole and ``simulate_to_bag`` part by part."""
 
-    def __init__(self, scenario: Scenario, plans: dict[str, PlannedRun] | None = None, compiled: bool = True) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        plans: dict[str, PlannedRun] | None = None,
+        compiled: bool = True,
+        streamed: bool = False,
+    ) -> None:
         """``plans`` keeps the plans made, by planner parameters, for the next simulation (studies that run many
         scenarios on one plan); ``compiled`` False runs every law step by step, the nodes' path (CompiledLoop gives
-        the same numbers for the laws it runs)."""
+        the same numbers for the laws it runs); ``streamed`` makes the plan a chunk at a time (StreamedPlan), so its
+        memory does not grow with the run (the same numbers)."""
         params = scenario.node_parameters
         if params["plant"]["mode"] != "lockstep":
             raise ParameterError(
                 f"{scenario.source}: millbot sim runs lockstep only (scenario.mode is {params['plant']['mode']!r})"
             )
         robot = load_robot(params["plant"]["robot"])
-        key = plan_key(params["planner"])
-        planned = plans.get(key) if plans is not None else None
-        if planned is None:
-            planned = plan_run(load_robot(params["planner"]["robot"]), params["planner"])
-            if plans is not None:
-                plans[key] = planned
-        trajectory = planned.trajectory.as_transmitted()
-        info = PlanInfo.from_yaml(planned.info.to_yaml())  # what the nodes decode from the message
+        planner_robot = load_robot(params["planner"]["robot"])
+        if streamed:
+            self.plan: WholePlan | PlanWindows = PlanWindows(plan_stream(planner_robot, params["planner"]))
+        else:
+            key = plan_key(params["planner"])
+            planned = plans.get(key) if plans is not None else None
+            if planned is None:
+                planned = plan_run(planner_robot, params["planner"])
+                if plans is not None:
+                    plans[key] = planned
+            self.plan = WholePlan(planned)
+        trajectory = self.plan.window(0.0, 0.0)
+        info = PlanInfo.from_yaml(self.plan.info.to_yaml())  # what the nodes decode from the message
         plant = PlantRun(robot, params["plant"], PlanSummary.from_info(trajectory.q[0], trajectory.qd[0], info))
         controller_robot = load_robot(params["controller"]["robot"])  # its own Pinocchio Data, as in the node graph
         controller_values = params["controller"]
         config = parse_parameters(controller_values, joint_names=robot.joint_names, source=scenario.controller_file)
-        self.planned, self.law, self.n_joints = planned, config.kind, robot.n_joints
+        self.planned, self.law, self.n_joints = self.plan.planned, config.kind, robot.n_joints
         self.plant, self.controller = (
             plant,
             ControllerRun(controller_robot, config, trajectory, controller_values, info),
@@ -128,6 +181,7 @@ class Simulation:
         out["block"], out["wrench"] = np.zeros((count, STATE_ROWS, n)), np.zeros((count, 6))
         stamps = np.arange(first, stop, dtype=np.int64) * self.plant.period_ns
         times = (stamps / 1e9).tolist()  # the seconds the nodes decode from each stamp
+        self.controller.trajectory = self.plan.window(times[0], times[-1])
         started = time.perf_counter()
         if self.loop is None:
             for k in range(first, stop):
@@ -174,14 +228,13 @@ class StreamedSim:
     wall_time: float
 
 
-def simulate_to_bag(
-    scenario: Scenario, bag_dir: str | Path, plans: dict[str, PlannedRun] | None = None, compiled: bool = True
-) -> StreamedSim:
-    """``write_bag(simulate(...))`` STREAM_STEPS steps at a time: the run's series and messages are held two parts at a
-    time (bag_writer.write_runs; the bag is the same, message for message), the plan whole. An error (a refused
-    torque) in the first part writes no bag, in a later one it closes the bag incomplete, naming the error, with the
-    parts before the one ahead."""
-    simulation = Simulation(scenario, plans, compiled)
+def simulate_to_bag(scenario: Scenario, bag_dir: str | Path, compiled: bool = True) -> StreamedSim:
+    """``write_bag(simulate(...))`` STREAM_STEPS steps at a time, the same bag message for message: the run's series
+    and messages are held two parts at a time (bag_writer.write_runs), the plan a few chunks at a time (a
+    StreamedPlan: its chunks are made again as the bag's plan messages are written and as the parts step), so the
+    memory does not grow with the run. An error (a refused torque) in the first part writes no bag, in a later one it
+    closes the bag incomplete, naming the error, with the parts before the one ahead."""
+    simulation = Simulation(scenario, compiled=compiled, streamed=True)
     wall_time = 0.0
 
     def parts() -> Iterator[Run]:
@@ -193,8 +246,33 @@ def simulate_to_bag(
             head = as_run(part, scenario, head)
             yield head
 
-    bag = write_runs(bag_dir, parts())
+    bag = write_runs(bag_dir, parts(), plan=plan_messages(simulation.plan.planned))
     return StreamedSim(bag, simulation.simulated_time, wall_time)
+
+
+def plan_messages(planned: StreamedPlan) -> PlanMessages:
+    """The bag's plan chunks of a StreamedPlan, each made again when it is written (the tool path without IK)."""
+    count = planned.chunk_count
+
+    def trajectory(index: int) -> bytes:
+        chunk = planned.chunk(index)
+        return trajectory_message(trajectory_series(chunk.plan, chunk.trajectory))
+
+    return PlanMessages(
+        (count, trajectory), (count, lambda index: tool_path_message(tool_path_series(planned.motion(index))))
+    )
+
+
+def trajectory_series(plan: Plan, trajectory: JointWaypoints) -> Trajectory:
+    """The planned trajectory (or a chunk of it) as its bag holds it: times in whole nanoseconds."""
+    times = ns_to_seconds(np.round(plan.t * 1e9).astype(np.int64))
+    return Trajectory(tuple(trajectory.joint_names), times, trajectory.q, trajectory.qd, trajectory.qdd)
+
+
+def tool_path_series(plan: Plan) -> ToolPathSeries:
+    """The planned tool poses (or a chunk of them) as their bag holds them: jig frame, times in whole nanoseconds."""
+    times = ns_to_seconds(np.round(plan.t * 1e9).astype(np.int64))
+    return ToolPathSeries("jig", times, plan.position, Rotation.from_matrix(plan.rotation).as_quat())
 
 
 def _step(
@@ -241,7 +319,7 @@ def as_run(result: SimResult, scenario: Scenario, static: Run | None = None) -> 
     ``static`` (a Run of the same simulation), that Run's plan, description and scene with the series, message counts
     and final status of ``result``, a part of the run (Simulation.run)."""
     planned, stamps = result.planned, result.stamps_ns
-    names = tuple(planned.trajectory.joint_names)
+    names = tuple(planned.info.joint_names)
     t = ns_to_seconds(stamps)
     t_data = stamps / 1e9  # data[0] of the Float64MultiArray streams, as the nodes write it (messages.*StepMessages)
     steps = len(stamps)
@@ -279,15 +357,12 @@ def as_run(result: SimResult, scenario: Scenario, static: Run | None = None) -> 
     }
     if static is not None:
         return dataclasses.replace(static, **series)
-    trajectory = planned.trajectory
-    plan_t = ns_to_seconds(np.round(planned.plan.t * 1e9).astype(np.int64))
+    whole = isinstance(planned, PlannedRun)  # a StreamedPlan's chunks are written by plan_messages
     robot = load_robot(scenario.node_parameters["plant"]["robot"])
     return Run(
         bag=Path(f"{scenario.name} (millbot sim)"),
-        trajectory=Trajectory(names, plan_t, trajectory.q, trajectory.qd, trajectory.qdd),
-        tool_path=ToolPathSeries(
-            "jig", plan_t, planned.plan.position, Rotation.from_matrix(planned.plan.rotation).as_quat()
-        ),
+        trajectory=trajectory_series(planned.plan, planned.trajectory) if whole else None,
+        tool_path=tool_path_series(planned.plan) if whole else None,
         plan_info=planned.info.to_mapping(),
         run_info=yaml.safe_load(scenario.to_yaml()),
         robot_description=to_urdf(robot),

@@ -104,12 +104,16 @@ class _Setup:
         bounds = chunk_bounds(law.count, values["chunk_waypoints"])
         return cls(robot, values, law, spin, heading, settings, part, toolpath.source, bounds)
 
+    def motion(self, index: int, start: _ChunkStart) -> tuple[Plan, float]:
+        """The tool motion of chunk ``index`` from ``start``: (its Plan, ψ's unwrapping correction at its end)."""
+        plan = self.law.sample(*self.bounds[index])
+        if self.heading is None:
+            return plan, start.heading_correction
+        return fix_part_heading(plan, self.heading, start.heading_correction)
+
     def chunk(self, index: int, start: _ChunkStart) -> tuple[PlanChunk, _ChunkStart]:
         """Chunk ``index`` made from ``start`` (the chunk before's end): (the chunk, where the next one starts)."""
-        plan = self.law.sample(*self.bounds[index])
-        correction = start.heading_correction
-        if self.heading is not None:
-            plan, correction = fix_part_heading(plan, self.heading, correction)
+        plan, correction = self.motion(index, start)
         try:
             solved = solve_part(self.robot, plan, self.settings, start.path)
         except JointLimitError as error:
@@ -197,6 +201,10 @@ class StreamedPlan:
     def chunk(self, index: int) -> PlanChunk:
         """Chunk ``index``, made again from where it starts."""
         return self.first if index == 0 else self._setup.chunk(index, self._starts[index])[0]
+
+    def motion(self, index: int) -> Plan:
+        """The tool motion of chunk ``index`` alone (no IK), made again."""
+        return self.first.plan if index == 0 else self._setup.motion(index, self._starts[index])[0]
 
 
 def plan_stream(robot: RobotModel, values: Mapping[str, Any]) -> StreamedPlan:
