@@ -3,13 +3,14 @@
 
 The case is soak.py's whole-pocket run: robot8, ``toolpath.source: pocket`` without approach, fixed tool spin,
 the seed-000 cutting data (spindle speed, Z, S_z) through the scenario's preset, 1 kHz, the whole path. One
-``plan_run`` call (the planner node's function) is timed end to end and by stage, the stages timed where
-plan_run looks them up: tool path (load_toolpath), time law (plan_time_law; of which the run geometry,
-path_geometry.build_runs), tool spin (fix_tool_heading), IK alone (solve_joint_trajectory) and the rest of plan_run
-(plan_info). Then the message building stage (``build_messages``): the planner node's serialized /millbot/trajectory
-and /millbot/tool_path chunks (``chunk_waypoints`` waypoints each, from the arrays, one at a time as the node publishes
-them). End to end = plan_run + message building. Every rate is waypoints (plan samples) per second of that stage;
-medians over repeated runs.
+``plan_run`` call (the planner's whole-plan function; the node's first pass, plan_stream, costs the same) is timed
+end to end and by stage, the stages timed where the planning looks them up: tool path (load_toolpath), time law
+(TimeLaw.of and TimeLaw.sample; of which the run geometry, path_geometry.build_runs), tool spin (fix_part_heading),
+IK alone (solve_part) and the rest of plan_run (plan_info, the copies into the whole arrays). Then the message
+building stage (``build_messages``): the planner node's publishing pass, each chunk of a ``plan_stream`` made again and
+serialized as its /millbot/trajectory and /millbot/tool_path messages (``chunk_waypoints`` waypoints each, one chunk
+at a time as the node publishes them). End to end = plan_run + message building: the node's two passes. Every rate
+is waypoints (plan samples) per second of that stage; medians over repeated runs.
 
 Peak RSS: a child process (this script with ``--rss``) imports everything, plans the pocket once, then builds the
 messages; it reports its resident set after the imports (VmRSS) and the kernel's high-water mark of its resident set
@@ -22,7 +23,6 @@ the node's own peak is about the message-building peak plus that. Prints tables;
 from __future__ import annotations
 
 import importlib
-import itertools
 import json
 import subprocess
 import sys
@@ -33,7 +33,7 @@ from benchlib import Timers, machine_note, median, parser, print_table, record, 
 
 if TYPE_CHECKING:  # the project's modules are imported where they are used (--help stays fast)
     from millbot_dynamics.model import RobotModel
-    from millbot_planner.planning import PlannedRun
+    from millbot_planner.planning import StreamedPlan
 
 GOAL_RATE = 100_000.0  # waypoints per second end to end (issue 14)
 GOAL_RSS_MB = 500.0  # peak RSS of planning the whole pocket
@@ -77,15 +77,17 @@ def pocket_values(duration: float = 0.0) -> dict[str, Any]:
 # message building hook: what turns a planned run into messages (timed as its own stage)
 
 
-def build_messages(planned: PlannedRun) -> int:
-    """The planner node's messages: /millbot/trajectory and /millbot/tool_path chunks (``chunk_waypoints`` each), built
-    one at a time as the node publishes them; returns their total size in bytes (what the node's transient-local DDS
-    histories then hold)."""
-    from millbot_planner.planner_node import tool_path_messages, trajectory_messages
+def build_messages(planned: StreamedPlan) -> int:
+    """The planner node's publishing pass: each chunk of a StreamedPlan made again and serialized as its
+    /millbot/trajectory and /millbot/tool_path messages, one chunk at a time; returns their total size in bytes (what
+    the node's transient-local DDS histories then hold)."""
+    from millbot_planner.planner_node import tool_path_message, trajectory_message
 
-    waypoints = planned.info.chunk_waypoints
-    messages = itertools.chain(trajectory_messages(planned, waypoints), tool_path_messages(planned, waypoints))
-    return sum(len(message) for message in messages)
+    total = 0
+    for index in range(planned.chunk_count):
+        chunk = planned.chunk(index)
+        total += len(trajectory_message(chunk)) + len(tool_path_message(chunk))
+    return total
 
 
 # ------------------------------------------------------------------------------------------------
@@ -102,7 +104,8 @@ def one_run(robot: RobotModel, values: dict[str, Any]) -> tuple[dict[str, float]
             found = importlib.import_module(module)
             stack.enter_context(timers.wrap(getattr(found, name) if name else found, attribute, label))
         plan_seconds, planned = timed(lambda: planning.plan_run(robot, values))
-    message_seconds, _ = timed(lambda: build_messages(planned))
+    streamed = planning.plan_stream(robot, values)  # the node's first pass (as long as plan_run), not timed again
+    message_seconds, _ = timed(lambda: build_messages(streamed))
     seconds = {label: timers.seconds[label] for label, _, _ in STAGES}
     seconds["rest of plan_run (plan_info)"] = plan_seconds - sum(v for k, v in seconds.items() if k not in SUBSTAGES)
     seconds["message building"] = message_seconds
@@ -126,7 +129,7 @@ def _reset_peak() -> None:
 def rss_main(duration: float) -> None:
     """Child process: RSS (MB) after the imports and the peaks of plan_run and of message building, as JSON."""
     from millbot_dynamics import load_robot
-    from millbot_planner.planning import plan_run
+    from millbot_planner.planning import plan_run, plan_stream
 
     values = pocket_values(duration)
     robot = load_robot(values["robot"])
@@ -134,8 +137,9 @@ def rss_main(duration: float) -> None:
     _reset_peak()
     planned = plan_run(robot, values)
     result["plan_run"] = _rss_mb("VmHWM")
+    del planned
     _reset_peak()
-    result["message_mb"] = build_messages(planned) / 2**20
+    result["message_mb"] = build_messages(plan_stream(robot, values)) / 2**20
     result["messages"] = _rss_mb("VmHWM")
     json.dump(result, sys.stdout)
 
@@ -191,7 +195,7 @@ def main() -> int:
             [
                 ("after the imports (VmRSS)", rss["imports"]),
                 ("peak during plan_run (VmHWM)", rss["plan_run"]),
-                ("peak during message building, one message at a time (VmHWM)", rss["messages"]),
+                ("peak during plan_stream + message building, one chunk at a time (VmHWM)", rss["messages"]),
                 ("the messages' total size (the planner node's DDS histories hold it)", rss["message_mb"]),
             ],
         )
