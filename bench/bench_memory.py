@@ -4,8 +4,8 @@
 For each duration D, `millbot sim SCENARIO --duration D` writes a bag, then `millbot compare BAG --no-figures` and
 `millbot compare BAG` (with figures) read it; each command runs in its own process and its peak RSS (ru_maxrss of
 the child, from os.wait4) and wall time are printed. The ratio column is each peak over the shortest run's. The
-default scenario's plan is the whole seed-000 pocket (411.3 s), so a longer D simulates that much. Prints tables;
-asserts nothing.
+default scenario's plan is the whole seed-000 pocket (411.3 s), so a longer D simulates that much; ``--set
+planner.spindle_rpm=200`` slows its feed so that the plan lasts 986.8 s. Prints tables; asserts nothing.
 """
 
 from __future__ import annotations
@@ -36,15 +36,22 @@ def main() -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--durations", type=float, nargs="+", default=None, help="simulated seconds (default 60 300 600)")
     p.add_argument("--scenario", default="default")
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="change a scenario key (millbot sim)"
+    )
     args = p.parse_args()
     durations = args.durations or ([5.0, 20.0] if args.quick else [60.0, 300.0, 600.0])
-    print(f"{__doc__.splitlines()[0]}\n{machine_note()}\nscenario {args.scenario}, durations {durations}")
+    settings = [item for setting in args.set for item in ("--set", setting)]
+    print(
+        f"{__doc__.splitlines()[0]}\n{machine_note()}\nscenario {args.scenario} {' '.join(args.set)}, "
+        f"durations {durations}"
+    )
     rows = []
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         for duration in durations:
             out = tmp / f"d{duration:g}"
-            sim = peak_rss(["millbot", "sim", args.scenario, "--duration", f"{duration:g}", "-o", str(out)])
+            sim = peak_rss(["millbot", "sim", args.scenario, "--duration", f"{duration:g}", *settings, "-o", str(out)])
             bag = out / "bag"
             size = sum(f.stat().st_size for f in bag.rglob("*") if f.is_file()) / 1e6
             tables = peak_rss(["millbot", "compare", str(bag), "-o", str(tmp / "tables"), "--no-figures"])

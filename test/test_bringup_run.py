@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from mcap.reader import make_reader
 
 from millbot_bringup.bag_reader import read_run
 from millbot_bringup.compare import compare_runs
@@ -172,3 +173,32 @@ def test_chunked_plan_at_a_lower_rate_than_control_runs_bit_identical_to_sim(tmp
     step = np.r_[True, np.diff(run.t) > 0]  # the re-sent copies of step 0 collapse
     np.testing.assert_array_equal(run.q[step], sim.q)
     np.testing.assert_array_equal(run.command.effort[np.r_[True, np.diff(run.command.t) > 0]], sim.command.effort)
+
+
+def test_a_paced_plan_reaches_the_controller_chunk_by_chunk_and_runs_bit_identical_to_sim(tmp_path):
+    """13 chunks of 0.25 s published 1 s ahead of the plant (planner.plan_lead_s): the first five at once, the others
+    as the plant's progress reports come, so the recorder logs them through the run; the controller, which keeps only
+    the chunks ahead of its states, answers every state as the in-process simulation (whole plan) does."""
+    settings = ["planner.chunk_waypoints=250", "planner.plan_lead_s=1"]
+    with RosGraph(tmp_path) as graph:
+        runner = graph.start("millbot_run", millbot_run(tmp_path / "run", 3.0, settings))
+        assert runner.wait(timeout=180) == 0, runner.output()
+    bag = tmp_path / "run" / "bag"
+    scenario = load_scenario("default", {"duration": 3.0}, settings)
+    run, sim = read_run(bag), read_run(write_bag(simulate(scenario), scenario, tmp_path / "sim"))
+    assert run.complete and run.plan_info["trajectory_chunks"] == 13
+    assert run.message_counts["/millbot/trajectory"] == run.message_counts["/millbot/tool_path"] == 13
+    assert np.array_equal(run.trajectory.q, sim.trajectory.q) and len(run.trajectory.t) == 3001
+    step = np.r_[True, np.diff(run.t) > 0]  # the re-sent copies of step 0 collapse
+    np.testing.assert_array_equal(run.q[step], sim.q)
+    np.testing.assert_array_equal(run.command.effort[np.r_[True, np.diff(run.command.t) > 0]], sim.command.effort)
+    with next(bag.glob("*.mcap")).open("rb") as handle:
+        logged = [
+            message.log_time / 1e9
+            for _, channel, message in make_reader(handle).iter_messages(log_time_order=False)
+            if channel.topic == "/millbot/trajectory"
+        ]
+    starts = np.arange(13) * 0.249
+    assert logged == sorted(logged) and sum(t == 0 for t in logged) <= 5  # not all at once
+    assert all(t >= start - 1.0 - 0.25 - 1e-9 for t, start in zip(logged, starts))  # not before the plant's report
+    assert logged[-1] >= 1.5

@@ -87,6 +87,27 @@ def test_chunks_reassemble_into_the_same_trajectory(polynomial):
     assert all(np.array_equal(a, b) for a, b in zip(stream.sample(4.5e-3), trajectory.sample(4.5e-3)))
 
 
+def test_a_streamed_trajectory_sampled_in_time_order_drops_the_waypoints_it_passed(polynomial):
+    """Chunks appended while the plan is sampled: each append keeps the waypoints from the interval sampled last on,
+    the samples equal the whole trajectory's bit for bit, and sampling before the waypoints kept is refused."""
+    _, trajectory = polynomial
+    chunks = trajectory.chunks(4)
+    stream = StreamedTrajectory(NAMES)
+    stream.append(chunks[0])
+    times = np.linspace(0.0, float(trajectory.t[-1]), 41)
+    appended = 1
+    for time in times:
+        while not stream.covers(time):
+            stream.append(chunks[appended])
+            appended += 1
+            assert stream.trajectory.t[0] <= stream.sampled  # the interval sampled last is kept
+        for a, b in zip(stream.sample(time), trajectory.sample(time)):
+            np.testing.assert_array_equal(a, b)
+    assert appended == len(chunks) and len(stream.trajectory.t) < len(trajectory.t)
+    with pytest.raises(TrajectoryChunkError, match="before the waypoints kept"):
+        stream.sample(0.0)
+
+
 @pytest.mark.parametrize(
     "order, message",
     [

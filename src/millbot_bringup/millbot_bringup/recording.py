@@ -43,6 +43,7 @@ import yaml
 from millbot_common import cdr
 from millbot_common.messages import (
     CONTROLLER_STREAMS,
+    PLANT_END_STATES,
     PLANT_STREAMS,
     TOPIC_BY_NAME,
     Topic,
@@ -53,7 +54,6 @@ from millbot_common.plan_info import PlanInfo
 
 from .bag_writer import BagWriter
 
-END_STATES = ("finished", "fault", "stopped")  # the plant's end states on /millbot/plant_status
 # A bag short of one answer on a controller stream after the wait is still complete: a controller that ends (is
 # killed) between its sends of one answer (command, then state; to the plant, then to the recorder) never sends the
 # rest, and the plant steps on in realtime mode. Two or more short is a loss.
@@ -145,7 +145,7 @@ class Recorder:
         return None
 
     def _status(self, status: dict) -> None:
-        if status.get("state") in END_STATES and self.end_state is None:
+        if status.get("state") in PLANT_END_STATES and self.end_state is None:
             self.end_state = status
 
     @property

@@ -30,6 +30,7 @@ TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 VECTOR3_STAMPED = "geometry_msgs/msg/Vector3Stamped"
 MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 PLAN_DEPTH = 10_000  # plan chunks kept for late joiners (5000 waypoints each: 13.9 h of plan at 1 kHz)
+PLANT_END_STATES = ("finished", "fault", "stopped")  # the plant's end states on /millbot/plant_status
 # Stream samples a reliable writer and reader keep: a reader (the recorder) that stops taking messages for longer than
 # STREAM_DEPTH / rate loses the oldest silently (1000 lost 212-403 per topic in a loaded whole-pocket run); 20 000 is
 # 10-20 s of a lockstep graph (scripts/reader_stall_probe.py: 0 of 20 000 lost after an 8 s stall, +7 MiB RSS).

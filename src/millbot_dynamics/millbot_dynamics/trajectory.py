@@ -4,7 +4,8 @@ The planner samples waypoints (q, q̇, q̈) at the plan rate; consumers evaluate
 by quintic Hermite interpolation of the two waypoints around it (the convention of ros2_controllers'
 joint_trajectory_controller): q, q̇, q̈ are consistent derivatives of one quintic per interval, exact at the
 waypoints, C² across them. The plan travels in chunks (``JointWaypoints.chunks``): consecutive pieces that
-share their boundary waypoint; ``StreamedTrajectory`` re-assembles them in order and refuses gaps.
+share their boundary waypoint; ``StreamedTrajectory`` re-assembles them in order, refuses gaps and drops the
+waypoints its sampling has passed.
 """
 
 from __future__ import annotations
@@ -169,12 +170,17 @@ class JointWaypoints:
 
 
 class StreamedTrajectory:
-    """The plan re-assembled from its chunks in order (``JointWaypoints.chunks``); samples like the whole plan."""
+    """The plan re-assembled from its chunks in order (``JointWaypoints.chunks``); samples like the whole plan.
+
+    Sampled in time order (a controller's states), it keeps only the waypoints from the interval sampled last on:
+    each chunk appended drops those before it, so a plan that arrives chunk by chunk (the planner's ``plan_lead_s``)
+    is held a few chunks at a time. Sampling before the waypoints kept is refused."""
 
     def __init__(self, joint_names: tuple[str, ...]) -> None:
         self.joint_names = tuple(joint_names)
         self.trajectory: JointWaypoints | None = None
         self.chunk_count = 0
+        self.sampled = -math.inf  # the latest time sampled
 
     @property
     def end_time(self) -> float:
@@ -206,9 +212,13 @@ class StreamedTrajectory:
                     f"{where} starts at t = {chunk.t[0]:.9f} s but the plan received so far ends "
                     f"at t = {previous.duration:.9f} s: {kind}"
                 )
+            keep = max(int(np.searchsorted(previous.t, self.sampled, side="right")) - 1, 0)  # the interval sampled last
             self.trajectory = JointWaypoints(
                 self.joint_names,
-                *(np.concatenate([getattr(previous, x), getattr(chunk, x)[1:]]) for x in ("t", "q", "qd", "qdd")),
+                *(
+                    np.concatenate([getattr(previous, x)[keep:], getattr(chunk, x)[1:]])
+                    for x in ("t", "q", "qd", "qdd")
+                ),
             )
         self.chunk_count += 1
 
@@ -220,4 +230,11 @@ class StreamedTrajectory:
         """``JointWaypoints.sample`` of the plan received so far."""
         if self.trajectory is None:
             raise TrajectoryChunkError("no plan chunk received yet")
+        first = float(self.trajectory.t[0])
+        if time < first - 1e-12:
+            raise TrajectoryChunkError(
+                f"t = {time:.9f} s is before the waypoints kept (from t = {first:.9f} s): "
+                "the plan is sampled in time order"
+            )
+        self.sampled = max(self.sampled, time)
         return self.trajectory.sample(time)

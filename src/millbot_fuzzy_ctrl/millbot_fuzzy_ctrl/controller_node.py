@@ -30,7 +30,7 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from millbot_common.cdr import CdrError
-from millbot_common.messages import ControllerStepMessages, JointStateReader, Topic
+from millbot_common.messages import PLANT_END_STATES, ControllerStepMessages, JointStateReader, Topic
 from millbot_common.parameters import Parameter, ParameterError, non_negative, positive
 from millbot_common.plan_info import PlanInfo
 from millbot_common.ros_support import (
@@ -155,7 +155,7 @@ class ControllerNode(Node):
 
     def on_plant_status(self, message: String) -> None:
         status = yaml.safe_load(message.data)
-        self.plant_finished = isinstance(status, dict) and status.get("state") in ("finished", "fault", "stopped")
+        self.plant_finished = isinstance(status, dict) and status.get("state") in PLANT_END_STATES
 
     def try_start(self) -> None:
         if self.run is None and self.trajectory.chunk_count and self.plan_info is not None:

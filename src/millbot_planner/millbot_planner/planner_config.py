@@ -28,7 +28,16 @@ PREFIX_MARGIN, PREFIX_EXTRA = 1.5, 0.02  # planned prefix: 1.5 × the reachable 
 # IK convergence (m, rad) of the planned waypoints: consumers interpolate q between waypoints with their q̇, so an IK
 # error δ in q becomes ≈ 1.9 δ / h in q̇ between waypoints (h = 1 ms: 1e-9 gave 1.9e-6 rad/s, 1e-12 gives 3.6e-8)
 IK_TOLERANCE = 1e-12
+MIN_PLAN_LEAD = 1.0  # s: a paced chunk must leave the plant's 0.25 s progress reports time to ask for it
 SOURCES = ("default", "csv", "gcode", "line", "arc", "pocket", "raster")
+
+
+def _plan_lead(value: float) -> str | None:
+    """Check of plan_lead_s: 0 or at least MIN_PLAN_LEAD."""
+    if value == 0 or (math.isfinite(value) and value >= MIN_PLAN_LEAD):
+        return None
+    return f"must be 0 (every chunk at once) or >= {MIN_PLAN_LEAD:g} s (four of the plant's 0.25 s progress reports)"
+
 
 PLANNER_SCHEMA = (
     Parameter("robot", "robot8", "robot description: robot6, robot8 or a YAML path"),
@@ -48,9 +57,16 @@ PLANNER_SCHEMA = (
     ),
     Parameter("duration", 0.0, "plan only the first seconds of the path (0: all of it)", non_negative),
     Parameter(
+        "plan_lead_s",
+        10.0,
+        "the planner node publishes each plan chunk once the plant's time (/millbot/plant_status t) is within this "
+        "many sim seconds of the chunk's first waypoint, the rest at the plant's end (0: every chunk at once)",
+        _plan_lead,
+    ),
+    Parameter(
         "max_waypoints",
         MAX_SAMPLES,
-        "refuse a plan of more waypoints than this (it is held whole in memory, about 1 KB a waypoint)",
+        "refuse a plan of more waypoints than this (a whole plan, millbot plan's, takes about 1 KB a waypoint)",
         at_least(2),
     ),
     Parameter(
