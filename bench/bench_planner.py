@@ -81,12 +81,12 @@ def build_messages(planned: StreamedPlan) -> int:
     """The planner node's publishing pass: each chunk of a StreamedPlan made again and serialized as its
     /millbot/trajectory and /millbot/tool_path messages, one chunk at a time; returns their total size in bytes (what
     the node's transient-local DDS histories then hold)."""
-    from millbot_planner.planner_node import tool_path_message, trajectory_message
+    from millbot_planner.planner_node import chunk_tool_path_message, chunk_trajectory_message
 
     total = 0
     for index in range(planned.chunk_count):
         chunk = planned.chunk(index)
-        total += len(trajectory_message(chunk)) + len(tool_path_message(chunk))
+        total += len(chunk_trajectory_message(chunk)) + len(chunk_tool_path_message(chunk))
     return total
 
 

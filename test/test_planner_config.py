@@ -128,7 +128,8 @@ def test_millbot_plan_cli_reports_a_bad_file(tmp_path):
 
 
 def test_a_plan_longer_than_max_waypoints_is_refused_before_it_is_sampled():
-    """A plan is held whole in memory: LinuxCNC's stellabee1.ngc would be 103,751,817 waypoints (28.8 h, ~99 GiB)."""
+    """A plan made whole takes about 1 KB a waypoint: LinuxCNC's stellabee1.ngc would be 103,751,817 waypoints (28.8 h,
+    ~99 GiB)."""
     values = validate(PLANNER_SCHEMA, {"robot": "robot6", "max_waypoints": 5000}, "test")
     pattern = r"generator:raster: the plan has [\d,]+ waypoints \(\d+ s of motion at 1000 Hz\), more than max_waypoints"
     with pytest.raises(ValueError, match=pattern):

@@ -13,7 +13,7 @@ from millbot_planner.gcode import GCodeSettings, WorkOffset, read_gcode
 from millbot_planner.generators import default_part, default_toolpath, line_path, pocket_corners, raster_path
 from millbot_planner.profile import build_profile, transition_distance, transition_time
 from millbot_planner.surfaces import Plane, drape
-from millbot_planner.timelaw import CuttingData, MotionLimits, TimeLawConfig, plan_time_law
+from millbot_planner.timelaw import CuttingData, MotionLimits, TimeLaw, TimeLawConfig, plan_time_law
 from millbot_planner.toolpath import read_csv
 
 SEED000 = seed000_setup()
@@ -285,3 +285,22 @@ def test_arc_length_inversion_against_adaptive_quadrature():
             np.testing.assert_allclose(arc, s, rtol=0, atol=1e-13, err_msg=type(piece).__name__)
             kinds.add(type(piece).__name__)
     assert kinds == {"_Line", "_Spline", "_Blend"}, kinds
+
+
+@pytest.mark.parametrize("rate", [1000.0, 250.0, 16000.0, 333.0])
+@pytest.mark.parametrize("name", ["arc", "cam_pocket"])  # 3 and 8 timeline blocks
+def test_the_time_law_finds_its_samples_blocks_as_a_search_of_every_sample_would(name, rate):
+    """TimeLaw.of counts the samples and gives each block its first sample without the array of every sample time:
+    the same as searchsorted over t_k = k·dt (the plan's own t), whole and cut short by ``until``."""
+    path = read_gcode(CONFIG / f"{name}.ngc")
+    config = TimeLawConfig(control_rate=rate)
+    law = TimeLaw.of(path, config)
+    t = np.arange(law.count) * (1.0 / rate)
+    ends = np.array([b.t0 + b.duration for b in law.blocks])
+    assert len(law.blocks) >= 3
+    owner = np.minimum(np.searchsorted(ends, t, side="right"), len(law.blocks) - 1)
+    np.testing.assert_array_equal(law.bounds, np.searchsorted(owner, np.arange(len(law.blocks) + 1)))
+    for until in (t[len(t) // 3], t[len(t) // 3] + 0.4 / rate, 1e-4):
+        cut = TimeLaw.of(path, config, until=until)
+        assert cut.count == int(np.searchsorted(t, until + 1e-9, side="right"))
+        np.testing.assert_array_equal(cut.sample().t, t[: cut.count])

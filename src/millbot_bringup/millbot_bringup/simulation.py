@@ -265,14 +265,17 @@ def plan_messages(planned: StreamedPlan) -> PlanMessages:
 
 def trajectory_series(plan: Plan, trajectory: JointWaypoints) -> Trajectory:
     """The planned trajectory (or a chunk of it) as its bag holds it: times in whole nanoseconds."""
-    times = ns_to_seconds(np.round(plan.t * 1e9).astype(np.int64))
-    return Trajectory(tuple(trajectory.joint_names), times, trajectory.q, trajectory.qd, trajectory.qdd)
+    return Trajectory(tuple(trajectory.joint_names), _bag_times(plan), trajectory.q, trajectory.qd, trajectory.qdd)
 
 
 def tool_path_series(plan: Plan) -> ToolPathSeries:
     """The planned tool poses (or a chunk of them) as their bag holds them: jig frame, times in whole nanoseconds."""
-    times = ns_to_seconds(np.round(plan.t * 1e9).astype(np.int64))
-    return ToolPathSeries("jig", times, plan.position, Rotation.from_matrix(plan.rotation).as_quat())
+    return ToolPathSeries("jig", _bag_times(plan), plan.position, Rotation.from_matrix(plan.rotation).as_quat())
+
+
+def _bag_times(plan: Plan) -> np.ndarray:
+    """The plan's times as a bag holds them: rounded to whole nanoseconds, in seconds."""
+    return ns_to_seconds(np.round(plan.t * 1e9).astype(np.int64))
 
 
 def _step(

@@ -1,11 +1,12 @@
 """Node `controller` (ros2 run millbot_fuzzy_ctrl controller --ros-args --params-file config/controllers/X.yaml).
 
-Thin shell around ControllerRun. The plan arrives in chunks on /millbot/trajectory (transient local, in order;
-re-assembled by StreamedTrajectory: a chunk out of order or after a gap ends the node with exit code 1, naming
-it; so does an invalid /millbot/plan_info, naming the key). For every new /joint_states message it samples the plan
-at the state's stamp (quintic Hermite between waypoints), computes τ and publishes /millbot/command (stamp = the
-state's stamp, effort = τ) and /millbot/controller_state (layout in docs/ARCHITECTURE.md), and every ``tf_rate`` of
-simulation time /millbot/tool_error (p − p_d in the jig frame). A repeated stamp is
+Thin shell around ControllerRun. The plan arrives in chunks on /millbot/trajectory (transient local, in order, ahead
+of the plant: the planner's plan_lead_s; re-assembled by StreamedTrajectory, which drops the waypoints the states
+have passed: a chunk out of order or after a gap ends the node with exit code 1, naming it; so do a state before the
+waypoints kept and an invalid /millbot/plan_info, naming the key). For every new /joint_states message it samples
+the plan at the state's stamp (quintic Hermite between waypoints), computes τ and publishes /millbot/command (stamp =
+the state's stamp, effort = τ) and /millbot/controller_state (layout in docs/ARCHITECTURE.md), and every ``tf_rate``
+of simulation time /millbot/tool_error (p − p_d in the jig frame). A repeated stamp is
 answered with the cached command (the law is not stepped twice); a state beyond the waypoints received so far waits
 for the chunk that covers it. ``controller.*`` parameters can be changed at run time through the standard parameter
 services: the new set is validated as a whole and the law switches bumplessly at the next
@@ -46,7 +47,7 @@ from millbot_common.ros_support import (
 from millbot_common.sampling import TF_RATE_DESCRIPTION
 from millbot_dynamics.model import load_robot
 from millbot_dynamics.plant_config import CUTTING_SCHEMA
-from millbot_dynamics.trajectory import JointWaypoints, StreamedTrajectory
+from millbot_dynamics.trajectory import JointWaypoints, StreamedTrajectory, TrajectoryChunkError
 
 from .controller_run import ControllerRun
 from .parameters import PARAMETER_SCHEMA, parse_parameters
@@ -190,7 +191,11 @@ class ControllerNode(Node):
             self.run.switch_law(self.pending_config, q, qd)
             self.get_logger().info(f"switched to law {self.pending_config.kind} at t = {stamp / 1e9:.6f} s")
             self.pending_config = None
-        tau, q_d, qd_d, block = self.run.compute(stamp / 1e9, q, qd)
+        try:
+            tau, q_d, qd_d, block = self.run.compute(stamp / 1e9, q, qd)
+        except TrajectoryChunkError as exc:  # a state before the waypoints kept (StreamedTrajectory)
+            self.stop_on_error(f"/joint_states: {exc}")
+            return
         command, state = self.step_messages.encode(stamp, self.run.config.kind, q_d, qd_d, tau, block)
         self.last_stamp, self.cached = stamp, (command, state)
         self.pub_command.publish(command)

@@ -7,11 +7,14 @@ velocities, accelerations, time_from_start; consecutive chunks share their bound
 poses in the jig frame on /millbot/tool_path (nav_msgs/Path, the same chunks), chunk by chunk ahead of the plant:
 a chunk goes out once the plant's time (``t`` on /millbot/plant_status, every 0.25 sim s) is within ``plan_lead_s``
 of its first waypoint (those within it of t = 0 at once; the rest when the plant reports its end; 0: all at once),
-so the subscribers never take the whole plan in one burst. All reliable + transient local (the chunked topics keep
-PLAN_DEPTH messages), so late joiners get every chunk published so far. The plan is made twice a chunk at a time
-(``planning.plan_stream``): a first pass for plan_info, then each chunk again as it is published, serialized from
-its arrays (millbot_common.messages) as bytes and dropped, so the node holds its DDS history and one chunk, never
-the whole plan's arrays.
+so the subscribers never take the whole plan in one burst (a plant killed without reporting its end leaves the
+chunks after its last report unpublished). A chunk must be made and sent within the lead: about 8 µs a waypoint
+here (5000: 38 ms; the whole pocket, 411,267 waypoints, planned in 3.2 s on 2026-12-21). All reliable + transient
+local (the chunked topics keep PLAN_DEPTH messages), so late joiners get every chunk published so far. The plan is
+made twice a chunk at a time (``planning.plan_stream``): a first pass for plan_info, then each chunk again as it is
+published, serialized from its arrays (millbot_common.messages) as bytes and dropped: the node holds no plan arrays
+but one chunk, while its DDS history grows to every message published (1.4 MB a chunk of 5000 waypoints on 8
+joints; 126 MB for the whole seed-000 pocket).
 A planning failure (unreachable point, singularity, joint limit, branch jump, bad file or parameter) is logged
 with the path point or parameter it concerns and the node exits with code 2 without publishing anything.
 """
@@ -36,7 +39,7 @@ from .planner_config import PLANNER_SCHEMA
 from .planning import PlanChunk, plan_stream
 
 
-def trajectory_message(chunk: PlanChunk) -> bytes:
+def chunk_trajectory_message(chunk: PlanChunk) -> bytes:
     """A serialized trajectory_msgs/JointTrajectory of a plan chunk's joint motion."""
     waypoints = chunk.trajectory
     return encode_trajectory(
@@ -44,7 +47,7 @@ def trajectory_message(chunk: PlanChunk) -> bytes:
     )
 
 
-def tool_path_message(chunk: PlanChunk) -> bytes:
+def chunk_tool_path_message(chunk: PlanChunk) -> bytes:
     """A serialized nav_msgs/Path of a plan chunk's tool poses in the jig frame, stamped with the planned time."""
     plan = chunk.plan
     quaternions = Rotation.from_matrix(plan.rotation).as_quat()  # (x, y, z, w)
@@ -70,14 +73,15 @@ class PlannerNode(Node):
         publisher(self, MarkerArray, Topic.SCENE).publish(self.planned.workpiece.message())
         self.trajectory = publisher(self, JointTrajectory, Topic.TRAJECTORY)
         self.tool_path = publisher(self, Path, Topic.TOOL_PATH)
-        self.published = 0
+        self.published, self.status = 0, None
         self.publish_until(0.0)
         if self.published < chunks:
-            subscription(self, String, Topic.PLANT_STATUS, self.on_plant_status)
+            self.status = subscription(self, String, Topic.PLANT_STATUS, self.on_plant_status)
+        rest = f", the rest {self.lead:g} s ahead of the plant" if self.published < chunks else ""
         self.get_logger().info(
             f"planned {self.planned.info.samples} waypoints at {values['plan_rate']:g} Hz in {chunks} chunks, "
             f"{self.planned.info.duration:.3f} s, max condition {self.planned.info.max_condition_number:.1f}; "
-            f"{self.published} chunk(s) published, the rest {self.lead:g} s ahead of the plant"
+            f"{self.published} chunk(s) published{rest}"
         )
 
     def publish_until(self, now: float) -> None:
@@ -85,9 +89,12 @@ class PlannerNode(Node):
         each made again (plan_stream kept where it starts), serialized and dropped."""
         while self.published < len(self.starts) and self.starts[self.published] <= now + self.lead:
             chunk = self.planned.chunk(self.published)
-            self.trajectory.publish(trajectory_message(chunk))
-            self.tool_path.publish(tool_path_message(chunk))
+            self.trajectory.publish(chunk_trajectory_message(chunk))
+            self.tool_path.publish(chunk_tool_path_message(chunk))
             self.published += 1
+        if self.published == len(self.starts) and self.status is not None:  # the whole plan is out
+            self.destroy_subscription(self.status)
+            self.status = None
 
     def on_plant_status(self, message: String) -> None:
         """The plant's progress (t, sim s) paces the chunks; at its end (finished, fault, stopped) the rest follow."""

@@ -141,7 +141,8 @@ class _InfoPass:
 
     def __init__(self, setup: _Setup) -> None:
         self.setup, self.laws = setup, PlanLaws()
-        self.max_condition, self.max_rpm, self.headings = -np.inf, 0.0, []
+        self.max_condition, self.max_rpm, self.spinning = -np.inf, -np.inf, False  # rpm < 0: M4
+        self.headings: list[np.ndarray] = []  # ψ of a fixed heading, whole: heading_breakpoints is a global fit
 
     def add(self, chunk: PlanChunk) -> None:
         """Take the next chunk."""
@@ -149,6 +150,7 @@ class _InfoPass:
         self.laws.add(plan)
         self.max_condition = max(self.max_condition, float(chunk.condition.max()))
         self.max_rpm = max(self.max_rpm, float(np.max(plan.spindle_speed_rpm)))
+        self.spinning = self.spinning or bool(np.any(plan.spindle_speed_rpm))
         if self.setup.heading is not None:  # ψ ≡ 0 on the tangent
             self.headings.append(plan.feed_heading[1 if chunk.index else 0 :])
 
@@ -156,21 +158,22 @@ class _InfoPass:
         """The plan's PlanInfo."""
         setup, values, law = self.setup, self.setup.values, self.setup.law
         self.laws.finish()
-        t = np.arange(law.count) * (1.0 / law.config.control_rate)
+        period = 1.0 / law.config.control_rate
         psi = np.concatenate(self.headings) if self.headings else np.zeros(0)
+        breakpoints = heading_breakpoints(np.arange(law.count) * period, psi) if psi.size else []
         return PlanInfo(
             robot=values["robot"],
             joint_names=tuple(setup.robot.joint_names),
-            duration=float(t[-1]),
+            duration=(law.count - 1) * period,  # t[-1] of TimeLaw.sample
             control_rate=float(values["control_rate"]),
             plan_rate=float(values["plan_rate"]),
-            spindle_rpm=self.max_rpm if self.max_rpm != 0 else float(values["spindle_rpm"]),
+            spindle_rpm=self.max_rpm if self.spinning else float(values["spindle_rpm"]),
             feed_speed_mm_s=float(_cutting(values).feed_speed / MM),
             spindle_law=tuple((t, theta, n) for t, theta, n in self.laws.spindle),
             cutting_intervals=tuple(self.laws.intervals),
             feed_mm_s=tuple((t, feed / MM) for t, feed in self.laws.feed),
             tool_spin=setup.spin.value,
-            feed_heading=tuple((t, psi) for t, psi in heading_breakpoints(t, psi)) if psi.size else (),
+            feed_heading=tuple((t, psi) for t, psi in breakpoints),
             toolpath=setup.source,
             samples=int(law.count),
             chunk_waypoints=int(values["chunk_waypoints"]),
@@ -195,8 +198,8 @@ class StreamedPlan:
     @property
     def chunk_times(self) -> np.ndarray:
         """(chunks, 2): the times of each chunk's first and last waypoint [s]."""
-        last = np.array([(a, b - 1) for a, b in self._setup.bounds], float)
-        return last * (1.0 / self._setup.law.config.control_rate)
+        ends = np.array([(a, b - 1) for a, b in self._setup.bounds], float)
+        return ends * (1.0 / self._setup.law.config.control_rate)
 
     def chunk(self, index: int) -> PlanChunk:
         """Chunk ``index``, made again from where it starts."""
@@ -209,7 +212,8 @@ class StreamedPlan:
 
 def plan_stream(robot: RobotModel, values: Mapping[str, Any]) -> StreamedPlan:
     """The plan of the planner parameters ``values`` as a StreamedPlan: every chunk made once (its errors raised, its
-    plan_info gathered) and dropped but the first."""
+    plan_info gathered) and dropped but the first. A plan that fails is refused with the first error of the first
+    chunk that fails (as plan_run)."""
     setup = _Setup.of(robot, values)
     gathered, starts, first = _InfoPass(setup), [], None
     for chunk, start in setup.chunks():
@@ -221,7 +225,8 @@ def plan_stream(robot: RobotModel, values: Mapping[str, Any]) -> StreamedPlan:
 
 def plan_run(robot: RobotModel, values: Mapping[str, Any]) -> PlannedRun:
     """Tool path → jerk-limited time law sampled at the plan rate → IK (seed 002 Eqs. 10–23), the whole plan, its
-    chunks copied into the whole arrays as they are made."""
+    chunks copied into the whole arrays as they are made. A plan that fails is refused with the first error of the
+    first chunk that fails (heading, IK, condition number, branch jump, joint limit, in that order in a chunk)."""
     setup = _Setup.of(robot, values)
     count, n = setup.law.count, robot.n_joints
     plan_fields = {name: None for name in Plan.__dataclass_fields__ if name not in ("metadata", "first")}

@@ -104,9 +104,9 @@ class MotionLimits:
         return self.tangential_jerk_share * self.max_jerk
 
 
-MAX_SAMPLES = 10_000_000  # waypoints of one plan at most (2.8 h at 1 kHz): a plan is held whole in memory
+MAX_SAMPLES = 10_000_000  # waypoints of one plan at most (2.8 h at 1 kHz): millbot plan holds a plan whole
 SAMPLE_BYTES = (
-    1024  # memory of planning one waypoint, about (bench_planner: 448 MB peak for the 447,711-waypoint pocket)
+    1024  # memory of planning one waypoint whole, about (bench_planner: 448 MB peak for the 447,711-waypoint pocket)
 )
 
 
@@ -448,17 +448,17 @@ class TimeLaw:
         dt = 1.0 / config.control_rate
         count = int(math.ceil(duration / dt - 1e-9)) + 1
         if 0 < until < (count - 1) * dt:
-            count = int(np.searchsorted(np.arange(count) * dt, until + 1e-9, side="right"))
+            count = _first_sample_after(until + 1e-9, dt, count, inclusive=True)
         if count > config.max_samples:
             raise ToolPathError(
                 f"{path.source}: the plan has {count:,} waypoints ({(count - 1) * dt:.0f} s of motion at "
                 f"{config.control_rate:g} Hz), more than max_waypoints = {config.max_samples:,} (about "
-                f"{SAMPLE_BYTES * count / 2**30:.0f} GiB to plan): plan its first seconds (duration), at a lower "
-                "plan_rate, or raise max_waypoints"
+                f"{SAMPLE_BYTES * count / 2**30:.0f} GiB to plan whole): plan its first seconds (duration), at a "
+                "lower plan_rate, or raise max_waypoints"
             )
-        ends = np.array([b.t0 + b.duration for b in blocks])
-        owner = np.minimum(np.searchsorted(ends, np.arange(count) * dt, side="right"), len(blocks) - 1)
-        bounds = np.searchsorted(owner, np.arange(len(blocks) + 1))
+        # block i owns the samples from the first one at or after the end of block i − 1 (the last block: the rest)
+        starts = [_first_sample_after(b.t0 + b.duration, dt, count, inclusive=False) for b in blocks[:-1]]
+        bounds = np.array([0, *starts, count], np.int64)
         phases, phase = np.zeros(len(blocks)), 0.0
         for index, block in enumerate(blocks):
             phases[index] = phase
@@ -513,6 +513,15 @@ class TimeLaw:
         for value in (t, *out.values()):
             value.setflags(write=False)
         return Plan(metadata=self.metadata, t=t, first=first, **out)
+
+
+def _first_sample_after(time: float, dt: float, count: int, inclusive: bool) -> int:
+    """The index of the first sample t_k = k·dt (k < count, else count) with t_k > ``time`` (``inclusive``) or t_k ≥
+    ``time``: the searchsorted of ``time`` in the samples (side right or left), computed without them."""
+    k = min(max(int(math.floor(time / dt)) - 1, 0), count)
+    while k < count and (k * dt <= time if inclusive else k * dt < time):
+        k += 1
+    return k
 
 
 def plan_time_law(path: ToolPath, config: TimeLawConfig = TimeLawConfig(), until: float = 0.0) -> Plan:
