@@ -106,7 +106,9 @@ def test_a_cut_with_the_spindle_reversed_is_refused_only_when_the_plant_cuts(tmp
     path = tmp_path / "m4.ngc"
     path.write_text(PROGRAM.replace("S4000 M3", "S4000 M4"))
     values = validate(PLANNER_SCHEMA, {**BUILTIN, "robot": "robot6", "toolpath.file": str(path)}, "test")
-    info = plan_run(load_robot("robot6"), values).info  # plans
+    planned = plan_run(load_robot("robot6"), values)  # plans
+    info, rpm = planned.info, planned.plan.spindle_speed_rpm
+    assert info.spindle_rpm == float(np.max(rpm)) == 0.0 and rpm.min() == -4000.0  # the largest: M4, then M5
     schedule = CuttingSchedule.from_plan_info(info)
     assert cutting_setup(validate(CUTTING_SCHEMA, {"cutting.enabled": False}, "test"), schedule) is None
     with pytest.raises(
