@@ -73,7 +73,7 @@ def test_a_streamed_simulation_holds_only_the_plan_chunks_its_part_spans():
 def test_millbot_sim_memory_does_not_grow_with_the_run(tmp_path, monkeypatch):
     """issue 13: the traced peak of simulate_to_bag (plan, parts, bag writing) for a 20 s and a 200 s run of a cheap
     scenario (100 Hz, a 10-minute path) are within 20 % of each other, with parts, writer windows and plan chunks of
-    a few seconds so that both runs reach the steady state. Made whole, the plan alone would add 8 MB at 200 s."""
+    a few seconds so that both runs reach the steady state. Made whole, the plan alone would add 9 MB at 200 s."""
     monkeypatch.setattr(simulation, "STREAM_STEPS", 1024)
     monkeypatch.setattr(bag_writer, "WINDOW_STEPS", 1024)
     cheap = (
