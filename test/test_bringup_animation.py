@@ -18,7 +18,7 @@ import pytest
 from PIL import Image
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from millbot_bringup import animation, animation_video, bagio
+from millbot_bringup import animation, animation_video, bag_windows, bagio
 from millbot_bringup.cli import main as millbot
 from millbot_bringup.compare_metrics import analyse_run
 from millbot_common.messages import RUN_INFO_TOPIC, TYPESTORE
@@ -181,3 +181,27 @@ def test_a_failed_render_leaves_no_file(runs, tmp_path: Path, monkeypatch) -> No
     with pytest.raises(KeyboardInterrupt):
         animation_video.write_video(scene, tmp_path / "run.mp4", 192, 128)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_scene_gathered_window_by_window_is_the_scene_of_the_whole_run(tmp_path: Path) -> None:
+    """millbot animate's way (the bag read twice in windows of 37 states, the tool path chunk by chunk from a plan in
+    chunks of 100 waypoints) gives the Scene of the run read whole, array for array."""
+    scenario = write_scenario(tmp_path / "chunked.yaml", duration=DURATION, planner={"chunk_waypoints": 100})
+    assert millbot(["sim", str(scenario), "-o", str(tmp_path / "sim")]) == 0
+    bag = tmp_path / "sim" / "bag"
+    run = bagio.read_run(bag)
+    assert run.plan_info["trajectory_chunks"] == 6
+    spec = animation.timing(run.t, fps=10.0, speed=0.1)  # 51 frames over 5 windows of plan
+    whole = animation.build_scene(run, spec)
+    t = np.concatenate([window.t for window in bag_windows.read_windows(bag, 37)])
+    np.testing.assert_array_equal(t, run.t)
+    windowed = animation.scene_of_windows(
+        lambda: bag_windows.read_windows(bag, 37), lambda: animation_video._tool_path_chunks(bag), t, spec
+    )
+    for field in dataclasses.fields(animation.Scene):
+        a, b = getattr(whole, field.name), getattr(windowed, field.name)
+        if isinstance(a, np.ndarray):
+            np.testing.assert_array_equal(a, b, err_msg=field.name)
+        else:
+            assert a == b, field.name
+    assert whole.frames == 51 and len(whole.planned) == 501 and np.isfinite(whole.error).all()

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,7 +33,7 @@ from millbot_common.messages import decode_triangle_marker, seconds_to_ns
 from millbot_dynamics import RobotModel
 from millbot_planner.ik_kernels import ARM_JOINTS
 
-from .bag_types import BagError, JointSeries, Run
+from .bag_types import BagError, JointSeries, Run, ToolPathSeries, control_law
 from .compare_metrics import Kinematics, analyse_run
 
 DEFAULT_FPS = 20.0
@@ -166,14 +167,24 @@ def part_polygons(run: Run) -> tuple[str, np.ndarray]:
     return namespace, triangles
 
 
-def _planned(run: Run, start: float, end: float) -> np.ndarray:
-    """The planned tool path (jig frame) over [start, end], through at most MAX_PATH_POINTS of its poses."""
-    path = run.tool_path
-    if path is None:
-        return np.zeros((0, 3))
-    window = np.flatnonzero((path.t >= start) & (path.t <= end))
-    stride = max(1, math.ceil(len(window) / MAX_PATH_POINTS))
-    return path.positions[np.union1d(window[::stride], window[-1:])]
+def _planned(chunks: Callable[[], Iterable[ToolPathSeries]], start: float, end: float) -> np.ndarray:
+    """The planned tool path (jig frame) over [start, end], through at most MAX_PATH_POINTS of its poses: every k-th
+    and the last; ``chunks`` gives the plan's tool path chunk by chunk (consecutive chunks share a pose), twice."""
+
+    def in_span() -> Iterator[np.ndarray]:
+        for number, chunk in enumerate(chunks()):
+            shared = 1 if number else 0  # the pose the chunk before ends with
+            inside = (chunk.t[shared:] >= start) & (chunk.t[shared:] <= end)
+            yield chunk.positions[shared:][inside]
+
+    count = sum(len(positions) for positions in in_span())
+    stride = max(1, math.ceil(count / MAX_PATH_POINTS))
+    picked, seen = [], 0
+    for positions in in_span():
+        index = seen + np.arange(len(positions))
+        picked.append(positions[(index % stride == 0) | (index == count - 1)])
+        seen += len(positions)
+    return np.concatenate(picked) if picked else np.zeros((0, 3))
 
 
 def _subset(run: Run, rows: np.ndarray) -> Run:
@@ -203,16 +214,39 @@ def _scenario_name(run: Run) -> str:
 
 def build_scene(run: Run, spec: Timing, kinematics: Kinematics | None = None) -> Scene:
     """The Scene of a run at the frame times of ``spec`` (module docstring)."""
+    tool_paths = [run.tool_path] if run.tool_path is not None else []
+    return scene_of_windows(lambda: [run], lambda: tool_paths, run.t, spec, kinematics)
+
+
+def scene_of_windows(
+    windows: Callable[[], Iterable[Run]],
+    tool_paths: Callable[[], Iterable[ToolPathSeries]],
+    t: np.ndarray,
+    spec: Timing,
+    kinematics: Kinematics | None = None,
+) -> Scene:
+    """``build_scene`` of a run given as consecutive windows (``bag_windows.read_windows``, each with the plan part it
+    spans; read twice: the stamps ``t`` of the whole run first) and its planned tool path chunk by chunk: the frames'
+    q and tool-path errors are taken window by window, so the memory is that of the frames, not of the run."""
     kinematics = kinematics or Kinematics()
     times = spec.times()
     grid = spec.start + (spec.step / TRAIL_SUBSTEPS) * np.arange((len(times) - 1) * TRAIL_SUBSTEPS + 1)
-    grid_rows = sample_indices(run.t, grid)
+    grid_rows = sample_indices(t, grid)
     frame_of = np.arange(len(times)) * TRAIL_SUBSTEPS  # frame f is grid point f·S
     rows = grid_rows[frame_of]
-    error = tool_path_error(run, rows, kinematics)  # also checks plan_info's robot against /joint_states
-    name = run.plan_info["robot"]
+    first, q, error, frame_ids, offset = None, [], [], [], 0
+    for window in windows():
+        first = window if first is None else first
+        span = offset + len(window.t)
+        q.append(window.q[grid_rows[(grid_rows >= offset) & (grid_rows < span)] - offset])
+        mine = rows[(rows >= offset) & (rows < span)] - offset
+        if mine.size:  # also checks plan_info's robot against /joint_states
+            error.append(tool_path_error(window, mine, kinematics))
+        frame_ids += [f for f in window.command.frame_ids if f not in frame_ids]
+        offset = span
+    name = first.plan_info["robot"]
     robot = kinematics.robot(name)
-    frames = placements(robot, run.q[grid_rows])
+    frames = placements(robot, np.concatenate(q))
     tool, jig = frames.tool[frame_of], frames.jig[frame_of]
     tip = tool[:, :3, 3]
     arm = np.concatenate((frames.joints[frame_of, :ARM_JOINTS], frames.flange[frame_of, None], tip[:, None]), axis=1)
@@ -223,12 +257,13 @@ def build_scene(run: Run, spec: Timing, kinematics: Kinematics | None = None) ->
     )
     relative = frames.tool[:, :3, 3] - frames.jig[:, :3, 3]
     trail = np.einsum("gji,gj->gi", frames.jig[:, :3, :3], relative)  # {}^dr_E = R_dᵀ (r_E − r_d)
-    kind, faces = part_polygons(run)
+    kind, faces = part_polygons(first)
+    law = control_law(tuple(frame_ids), first.run_info)
     return Scene(
-        title=f"{_scenario_name(run)}: {name}, {run.law or 'no law'}",
+        title=f"{_scenario_name(first)}: {name}, {law or 'no law'}",
         fps=spec.fps,
         times=times,
-        sample_times=run.t[rows],
+        sample_times=t[rows],
         samples=rows,
         arm=arm,
         tool=np.stack((tip, tip + TOOL_LENGTH * tool[:, :3, 2]), axis=1),
@@ -236,8 +271,8 @@ def build_scene(run: Run, spec: Timing, kinematics: Kinematics | None = None) ->
         jig=jig,
         trail=trail,
         trail_end=frame_of + 1,
-        planned=_planned(run, spec.start, spec.end),
+        planned=_planned(tool_paths, spec.start, spec.end),
         part=faces,
         part_kind=kind,
-        error=error,
+        error=np.concatenate(error),
     )

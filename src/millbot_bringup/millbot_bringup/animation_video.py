@@ -13,6 +13,8 @@ import math
 import os
 import tempfile
 import time
+import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,8 +25,13 @@ from matplotlib.animation import FFMpegWriter, MovieWriter, PillowWriter
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from .animation import DEFAULT_FPS, Scene, build_scene, in_frame, timing
+from millbot_common.messages import Topic
+
+from .animation import DEFAULT_FPS, Scene, in_frame, scene_of_windows, timing
 from .bag_reader import read_run
+from .bag_types import ToolPathSeries, WindowOrderError
+from .bag_windows import BagPlan, read_windows
+from .mcap_index import NotIndexedError
 
 FORMATS = (".mp4", ".gif")
 CLOSE_UP_MARGIN = 0.03  # m around the planned path and the tool in the close-up
@@ -206,12 +213,33 @@ def animate(
     height: int = 540,
     dpi: int = 100,
 ) -> Video:
-    """`millbot animate`: read a bag, build its Scene (``animation.timing`` options) and write the video."""
+    """`millbot animate`: read a bag window by window (``bag_windows.read_windows``, twice: the stamps, then the frames'
+    samples), build its Scene (``animation.timing`` options) and write the video. A bag without indexes is one
+    window; one whose per-step messages are logged too far out of order for windows is read whole."""
     output = Path(output)
     video_format(output)  # refuse a wrong name before reading the bag
-    run = read_run(bag)
+    bag = Path(bag)
     try:
-        spec = timing(run.t, fps, speed, start, end)
+        t = np.concatenate([window.t for window in read_windows(bag)])
+        windows, tool_paths = (lambda: read_windows(bag)), (lambda: _tool_path_chunks(bag))
+    except WindowOrderError as exc:
+        warnings.warn(f"{exc}; reading it whole (its memory is not bounded)", stacklevel=2)
+        run = read_run(bag)
+        t, windows, tool_paths = run.t, (lambda: [run]), (lambda: [run.tool_path] if run.tool_path is not None else [])
+    try:
+        spec = timing(t, fps, speed, start, end)
     except ValueError as exc:
-        raise ValueError(f"{run.bag}: {exc}") from None
-    return write_video(build_scene(run, spec), output, width, height, dpi)
+        raise ValueError(f"{bag}: {exc}") from None
+    return write_video(scene_of_windows(windows, tool_paths, t, spec), output, width, height, dpi)
+
+
+def _tool_path_chunks(bag: Path) -> Iterator[ToolPathSeries]:
+    """A closed bag's /millbot/tool_path chunk by chunk (none in a bag without indexes: read it whole)."""
+    try:
+        plan = BagPlan(bag)
+    except NotIndexedError:
+        tool_path = read_run(bag).tool_path
+        yield from [tool_path] if tool_path is not None else []
+        return
+    with plan as index:
+        yield from index.messages(Topic.TOOL_PATH)
