@@ -234,9 +234,10 @@ def scene_of_windows(
     grid_rows = sample_indices(t, grid)
     frame_of = np.arange(len(times)) * TRAIL_SUBSTEPS  # frame f is grid point f·S
     rows = grid_rows[frame_of]
-    first, q, error, frame_ids, offset = None, [], [], [], 0
+    latched, q, error, frame_ids, offset = None, [], [], [], 0
     for window in windows():
-        first = window if first is None else first
+        if latched is None:  # what every window holds alike (not the window itself: its arrays would stay)
+            latched = (window.plan_info, window.run_info, part_polygons(window), _scenario_name(window))
         span = offset + len(window.t)
         q.append(window.q[grid_rows[(grid_rows >= offset) & (grid_rows < span)] - offset])
         mine = rows[(rows >= offset) & (rows < span)] - offset
@@ -244,7 +245,8 @@ def scene_of_windows(
             error.append(tool_path_error(window, mine, kinematics))
         frame_ids += [f for f in window.command.frame_ids if f not in frame_ids]
         offset = span
-    name = first.plan_info["robot"]
+    plan_info, run_info, (kind, faces), scenario = latched
+    name = plan_info["robot"]
     robot = kinematics.robot(name)
     frames = placements(robot, np.concatenate(q))
     tool, jig = frames.tool[frame_of], frames.jig[frame_of]
@@ -257,10 +259,9 @@ def scene_of_windows(
     )
     relative = frames.tool[:, :3, 3] - frames.jig[:, :3, 3]
     trail = np.einsum("gji,gj->gi", frames.jig[:, :3, :3], relative)  # {}^dr_E = R_dᵀ (r_E − r_d)
-    kind, faces = part_polygons(first)
-    law = control_law(tuple(frame_ids), first.run_info)
+    law = control_law(tuple(frame_ids), run_info)
     return Scene(
-        title=f"{_scenario_name(first)}: {name}, {law or 'no law'}",
+        title=f"{scenario}: {name}, {law or 'no law'}",
         fps=spec.fps,
         times=times,
         sample_times=t[rows],

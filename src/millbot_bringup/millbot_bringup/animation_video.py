@@ -28,10 +28,10 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from millbot_common.messages import Topic
 
 from .animation import DEFAULT_FPS, Scene, in_frame, scene_of_windows, timing
-from .bag_reader import read_run
+from .bag_reader import mcap_file, read_run
 from .bag_types import ToolPathSeries, WindowOrderError
 from .bag_windows import BagPlan, read_windows
-from .mcap_index import NotIndexedError
+from .mcap_index import indexed
 
 FORMATS = (".mp4", ".gif")
 CLOSE_UP_MARGIN = 0.03  # m around the planned path and the tool in the close-up
@@ -220,10 +220,14 @@ def animate(
     video_format(output)  # refuse a wrong name before reading the bag
     bag = Path(bag)
     try:
-        t = np.concatenate([window.t for window in read_windows(bag)])
-        windows, tool_paths = (lambda: read_windows(bag)), (lambda: _tool_path_chunks(bag))
+        t = np.concatenate([window.t for window in read_windows(bag)])  # the readers' own errors, as before
+        windowed = indexed(mcap_file(bag))
     except WindowOrderError as exc:
         warnings.warn(f"{exc}; reading it whole (its memory is not bounded)", stacklevel=2)
+        windowed = False
+    if windowed:
+        windows, tool_paths = (lambda: read_windows(bag)), (lambda: _tool_path_chunks(bag))
+    else:  # no indexes (read_windows gave the whole run as one window) or messages out of order: read once, whole
         run = read_run(bag)
         t, windows, tool_paths = run.t, (lambda: [run]), (lambda: [run.tool_path] if run.tool_path is not None else [])
     try:
@@ -234,12 +238,6 @@ def animate(
 
 
 def _tool_path_chunks(bag: Path) -> Iterator[ToolPathSeries]:
-    """A closed bag's /millbot/tool_path chunk by chunk (none in a bag without indexes: read it whole)."""
-    try:
-        plan = BagPlan(bag)
-    except NotIndexedError:
-        tool_path = read_run(bag).tool_path
-        yield from [tool_path] if tool_path is not None else []
-        return
-    with plan as index:
+    """An indexed bag's /millbot/tool_path, chunk by chunk."""
+    with BagPlan(bag) as index:
         yield from index.messages(Topic.TOOL_PATH)

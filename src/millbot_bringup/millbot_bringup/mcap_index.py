@@ -101,6 +101,16 @@ def chunk_message_counts(chunk: ChunkIndex) -> dict[int, int]:
     }
 
 
+def indexed(path: Path) -> bool:
+    """True if the MCAP file ``path`` has a readable summary with a chunk index (``read_summary`` succeeds)."""
+    with path.open("rb") as file:
+        try:
+            read_summary(file, path)
+        except NotIndexedError:
+            return False
+    return True
+
+
 def read_summary(file: BinaryIO, path: Path) -> McapSummary:
     """The file's summary; NotIndexedError if it has none or no chunk index."""
     try:
