@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import dataclasses
 import tracemalloc
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from bringup_synthetic import make_run
-from millbot_bringup import bagio, compare
+from millbot_bringup import animation, animation_video, bagio, compare
 from millbot_bringup.bag_reader import STEP_TOPICS
 from millbot_bringup.bag_types import JointSeries, WindowOrderError
 from millbot_bringup.bag_windows import HOLD_STEPS, BagPlan, concatenated, read_windows
@@ -213,3 +214,27 @@ def test_compare_memory_does_not_grow_with_the_run(tmp_path, monkeypatch):
             compare.compare_runs([bag], tmp_path / "warm", window_steps=1000)  # imports and caches, once
         peaks.append(_traced_peak(bag, tmp_path / f"out{duration:g}"))
     assert peaks[1] < 1.2 * peaks[0], [p / 1e6 for p in peaks]
+
+
+def test_animate_draws_the_frames_of_the_run_read_whole_in_windows_or_after_a_late_message(long_bag, tmp_path):
+    """millbot animate in windows of 200 states (the trajectory in 9 chunks, states re-sent across window boundaries)
+    and, for a bag with a state logged long after its stamp, read whole with a warning: both the Scene of read_run's
+    Run."""
+    near = _rewritten(long_bag, tmp_path / "near", Topic.JOINT_STATES, late=len(bagio.read_run(long_bag).t) - 10)
+    late = _rewritten(long_bag, tmp_path / "late", Topic.JOINT_STATES, late=100)
+    scenes = []
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(animation_video, "read_windows", lambda bag: read_windows(bag, 200))
+        patch.setattr(animation_video, "write_video", lambda scene, *args: scenes.append(scene))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # in windows: no warning
+            animation_video.animate(near, tmp_path / "near.gif", fps=10.0, speed=1.0)
+        with pytest.warns(UserWarning, match="reading it whole"):
+            animation_video.animate(late, tmp_path / "late.gif", fps=10.0, speed=1.0)
+    for bag, scene in zip((near, late), scenes):
+        run = bagio.read_run(bag)
+        whole = animation.build_scene(run, animation.timing(run.t, fps=10.0, speed=1.0))
+        assert scene.frames == 60 and len(scene.planned) == len(run.tool_path.t)  # 50 poses: all drawn
+        for field in dataclasses.fields(animation.Scene):
+            a, b = getattr(whole, field.name), getattr(scene, field.name)
+            assert np.array_equal(a, b, equal_nan=True) if isinstance(a, np.ndarray) else a == b, field.name
