@@ -141,14 +141,14 @@ class Simulation:
                 f"{scenario.source}: millbot sim runs lockstep only (scenario.mode is {params['plant']['mode']!r})"
             )
         robot = load_robot(params["plant"]["robot"])
-        planner_robot = load_robot(params["planner"]["robot"])
         if streamed:
+            planner_robot = load_robot(params["planner"]["robot"])
             self.plan: WholePlan | PlanWindows = PlanWindows(plan_stream(planner_robot, params["planner"]))
         else:
             key = plan_key(params["planner"])
             planned = plans.get(key) if plans is not None else None
-            if planned is None:
-                planned = plan_run(planner_robot, params["planner"])
+            if planned is None:  # the planner's robot is built only to plan
+                planned = plan_run(load_robot(params["planner"]["robot"]), params["planner"])
                 if plans is not None:
                     plans[key] = planned
             self.plan = WholePlan(planned)
