@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The full performance table (issue 7): every benchmark in one go, so all figures come from one machine
 # state, then a Markdown table of the headline figures against their goals (for the README).
-#   bash bench/bench_all.sh           full length (about 13 minutes, plus 2.5 for bench_memory; realtime runs of 60 s at 500 Hz and 1 kHz, normal and SCHED_FIFO 50)
+#   bash bench/bench_all.sh           full length (about 13 minutes, plus 2.5 for bench_memory and 2 for bench_bag_size; realtime runs of 60 s at 500 Hz and 1 kHz, normal and SCHED_FIFO 50)
 #   bash bench/bench_all.sh --quick   the few-second versions (checks that everything runs)
 # Each benchmark's own tables go to results/bench/<name>.txt; the table to results/bench/summary.md.
 # The reference libraries (scikit-fuzzy, pyfuzzylite, roboticstoolbox) need .venv-bench: bench/setup_bench_venv.sh.
@@ -32,6 +32,7 @@ run bench_sim python bench/bench_sim.py "${quick[@]}" --summary "$summary"
 run bench_graph python bench/bench_graph.py "${quick[@]}" "${graph[@]}" --summary "$summary"
 run bench_compare python bench/bench_compare.py "${quick[@]}" --summary "$summary"
 run bench_memory python bench/bench_memory.py "${quick[@]}" --summary "$summary"
+run bench_bag_size python bench/bench_bag_size.py "${quick[@]}" --summary "$summary"
 run bench_cutting python bench/bench_cutting.py
 {
   echo "Performance figures: \`bash bench/bench_all.sh ${quick[*]}\` on $(date -u +%Y-%m-%d), $(nproc) cores,"
