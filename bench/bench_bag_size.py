@@ -5,16 +5,18 @@ them), for ``--duration`` simulated seconds. The same messages are then written 
 without compression (``BagWriter(compression="none")``): the ratio of the two files is the figure of issue 13
 item 4 (goal ≥ 3×).
 
-What bounds it: the message payloads of all the scenarios, grouped by topic (more favourable to a compressor than
+What bounds it: each bag's message payloads, grouped by topic (more favourable to a compressor than
 the bag's chunks, where topics interleave), compressed by
 - zstd at level 3 (the bags' level) and 19, and xz at its strongest preset (LZMA2 -9e);
 - "shuffle + delta", a lossless coder that knows the data are fixed-size records of float64: for a topic whose
   messages all have one size, the 8-byte words at each alignment (the best of the 8 kept) are differenced from
   one message to the next as integers, their bytes transposed into planes (byte k of every word together), then
   zstd level 19. It is what float-array compressors (Blosc's shuffle, Gorilla-style deltas) exploit; no MCAP
-  reader could undo it, so it is a bound, not an option.
-zstd and lz4, the chunk codecs MCAP readers accept, see only bytes in order; where even the float-aware
-coder stays below 3×, the float64 values' low mantissa bytes (noise) bound any lossless bag. Prints tables; asserts nothing.
+  reader could undo it, so it is a bound, not an option;
+- and the best of these for each topic.
+zstd and lz4, the chunk codecs MCAP readers accept, see only bytes in order; where even the float-aware coder
+stays below 3×, the float64 values' low mantissa bytes (noise) bound any lossless bag. Prints tables; asserts
+nothing.
 """
 
 from __future__ import annotations
