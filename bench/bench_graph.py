@@ -17,6 +17,11 @@ rclpy executor overhead ("DDS round trip").
 The lockstep step is also given in loopback round trips: a ping-pong of one serialized 8-joint JointState
 between two processes (EventsExecutor, raw subscriptions, the stream QoS), median RTT.
 
+The graph's CPU per lockstep step: every node process's CPU time (utime + stime from /proc, sampled every 0.2 s
+while the graph runs) over the steps of the stepping window (state 1 published + 0.5 s to the last state − 0.5 s),
+summed over the processes and divided by the cores: a step cannot take less wall time than that while the graph
+keeps the cores busy.
+
 The cost of one publish() as a function of the number of subscriber processes (a small publisher and
 readers of this script, in their own network namespace) shows where the plant side's rest goes.
 
@@ -66,8 +71,43 @@ def first_times(log: np.ndarray) -> dict[int, int]:
     return dict(zip(stamps.tolist(), log[index, 1].tolist()))
 
 
+CPU_SAMPLE_S = 0.2  # period of the /proc CPU samples of the node processes
+NODE_NAMES = ("recorder", "plant", "controller", "planner")
+CLOCK_TICK_S = 1.0 / os.sysconf("SC_CLK_TCK")
+
+
+def process_table() -> dict[int, tuple[int, str, float]]:
+    """pid → (parent pid, command name, CPU seconds: utime + stime) of every process, from /proc."""
+    table = {}
+    for entry in os.scandir("/proc"):
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = Path(entry.path, "stat").read_text()
+        except OSError:  # ended meanwhile
+            continue
+        name_end = stat.rindex(")")
+        fields = stat[name_end + 2 :].split()
+        cpu = (int(fields[11]) + int(fields[12])) * CLOCK_TICK_S
+        table[int(entry.name)] = (int(fields[1]), stat[stat.index("(") + 1 : name_end], cpu)
+    return table
+
+
+def node_cpu(root: int) -> dict[int, tuple[str, float]]:
+    """pid → (node name, CPU seconds) of the node processes below ``root`` (their command names are NODE_NAMES)."""
+    table = process_table()
+    below, todo = set(), [root]
+    while todo:
+        parent = todo.pop()
+        children = [pid for pid, (ppid, _, _) in table.items() if ppid == parent and pid not in below]
+        below.update(children)
+        todo += children
+    return {pid: (table[pid][1], table[pid][2]) for pid in below if table[pid][1] in NODE_NAMES}
+
+
 def run_graph(directory: Path, label: str, scenario: str, overrides: dict, domain: int, priority: int = 0) -> dict:
-    """One `millbot run` in a fresh network namespace: exit code, output tail, the plant's timing log, final status."""
+    """One `millbot run` in a fresh network namespace: exit code, output tail, the plant's timing log, final status,
+    and the node processes' CPU samples (CLOCK_MONOTONIC ns, {pid: (name, CPU s)})."""
     from millbot_bringup.bag_reader import read_run
 
     timing = directory / f"{label}.npz"
@@ -76,12 +116,23 @@ def run_graph(directory: Path, label: str, scenario: str, overrides: dict, domai
     script = f"ip link set lo up || exit 97\nexec {shlex.join(command)}\n"
     started = time.monotonic()
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), **({REALTIME_PRIORITY_ENV: str(priority)} if priority else {})}
-    proc = subprocess.run(["unshare", "-n", "bash", "-c", script], env=env, capture_output=True, text=True, check=False)
+    logs = directory / f"{label}.log"
+    with open(logs, "w+") as output:
+        proc = subprocess.Popen(
+            ["unshare", "-n", "bash", "-c", script], env=env, stdout=output, stderr=output, text=True
+        )
+        cpu_samples = []
+        while proc.poll() is None:
+            cpu_samples.append((time.monotonic_ns(), node_cpu(proc.pid)))
+            time.sleep(CPU_SAMPLE_S)
+        output.seek(0)
+        text = output.read()
     result = {
         "label": label,
         "wall": time.monotonic() - started,
         "code": proc.returncode,
-        "output": (proc.stdout + proc.stderr)[-2000:],
+        "output": text[-2000:],
+        "cpu": cpu_samples,
     }
     if timing.exists():
         with np.load(timing) as log:
@@ -150,6 +201,29 @@ def subscribe_main(seconds: float) -> None:
     while time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
     rclpy.try_shutdown()
+
+
+def cpu_per_step(run: dict, margin_ns: int = 500_000_000) -> dict[str, float] | None:
+    """Node name → µs of CPU per step in the stepping window of a run (module docstring), or None if it is too
+    short for two CPU samples."""
+    state = np.array(sorted(run["state"].values()))
+    start, end = state[1] + margin_ns, state[-1] - margin_ns
+    inside = [(t, cpu) for t, cpu in run["cpu"] if start <= t <= end]
+    if len(inside) < 2:
+        return None
+    (t0, first), (t1, last) = inside[0], inside[-1]
+    steps = int(np.count_nonzero((state >= t0) & (state < t1)))
+    per_step: dict[str, float] = {}
+    for pid, (name, seconds) in last.items():
+        if pid in first:
+            per_step[name] = per_step.get(name, 0.0) + (seconds - first[pid][1]) / steps * 1e6
+    return per_step
+
+
+def cpu_load(run: dict, period_us: float) -> str:
+    """The node processes' CPU per step as a share of the cores' time in one period ("" if the run was too short)."""
+    per_step = cpu_per_step(run)
+    return "" if not per_step else f"{sum(per_step.values()) / (period_us * (os.cpu_count() or 1)):.0%}"
 
 
 def _pingpong_node(name: str, listen: str, answer: str):
@@ -417,6 +491,23 @@ def main() -> int:
             "µs",
         )
 
+    cpu_rows = []
+    for run in runs:
+        per_step = None if failed(run) else cpu_per_step(run)
+        if per_step:
+            total = sum(per_step.values())
+            cores = os.cpu_count() or 1
+            cpu_rows.append((run["label"], *(per_step.get(name, 0.0) for name in NODE_NAMES), total, total / cores))
+    if cpu_rows:
+        cpu_rows.append(("median", *(median([r[i] for r in cpu_rows]) for i in range(1, len(cpu_rows[0])))))
+        print_table(
+            f"Lockstep CPU per step of each node process (/proc, stepping window); ÷ {os.cpu_count()} cores = the "
+            "shortest step the machine allows",
+            ("run", *(f"{name} µs" for name in NODE_NAMES), "all µs", f"÷ {os.cpu_count()} cores µs"),
+            cpu_rows,
+        )
+        record(args.summary, "node graph lockstep: CPU per step, all node processes", cpu_rows[-1][-2], "µs")
+
     rtt = round_trip(300 if args.quick else 3000, domain)
     if isinstance(rtt, str):
         notes.append(f"ping-pong failed: {rtt}")
@@ -428,6 +519,15 @@ def main() -> int:
             ("ping-pong RTT median µs", "p90 µs", "lockstep µs / step", "RTTs per step", f"goal ≤ {RTT_GOAL:g}"),
             [(rtt[0], rtt[1], step_us, step_us / rtt[0], "yes" if step_us / rtt[0] <= RTT_GOAL else "no")],
         )
+        if cpu_rows:
+            floor = cpu_rows[-1][-1]
+            print(
+                f"(the CPU floor above, {floor:,.0f} µs a step, is {floor / rtt[0]:.2f} RTT: "
+                "no step can be shorter while the node processes need that much CPU)"
+            )
+            record(
+                args.summary, "node graph lockstep: CPU floor per step (all CPU ÷ cores) in RTTs", floor / rtt[0], "RTT"
+            )
         record(
             args.summary,
             "node graph lockstep step in ping-pong RTTs",
@@ -481,6 +581,7 @@ def main() -> int:
                 float(latency.max()),
                 f"{np.mean(latency > period_us):.2%}",
                 float(np.percentile(np.abs(ticks - period_us), 99)),
+                cpu_load(run, period_us),
             )
         )
         goal = f"≤ {MISS_GOAL:.1%}" if rate == 500.0 else "(≤ 0.1 % at 500 Hz)"
@@ -512,6 +613,7 @@ def main() -> int:
             "max",
             "> 1 period",
             "tick jitter p99",
+            "node CPU ÷ cores",
         ),
         rt_rows,
     )
@@ -520,7 +622,8 @@ def main() -> int:
         "periods);\n"
         "missed deadline: a tick ran more than one period late; stale command: the command of the current state had\n"
         "not arrived at the tick (the previous one was applied); timeouts: ticks with the safe reaction (no command\n"
-        "younger than command_timeout); tick jitter: |interval between state publishes − period|"
+        "younger than command_timeout); tick jitter: |interval between state publishes − period|; node CPU ÷ cores:\n"
+        "the node processes' CPU per period over the cores' time (1 = the machine full)"
     )
     for note in notes:
         print(note)
