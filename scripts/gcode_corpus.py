@@ -5,7 +5,8 @@ the outcome is ``planned`` (with air cuts noted), ``refused`` (a clean error nam
 sample: the message) or ``crashed`` (anything else: a defect). Prints a Markdown table and the totals; exits 1
 if any program crashed.
 
-    source scripts/env.sh && python scripts/gcode_corpus.py [--robot robot6] [--duration 0] [FILE|DIR ...]
+    source scripts/env.sh && python scripts/gcode_corpus.py [--robot robot6] [--duration 0] [--plan-rate HZ] \
+        [FILE|DIR ...]
 """
 
 from __future__ import annotations
@@ -62,9 +63,15 @@ class AirCuts(logging.Handler):
 
 
 def plan_program(
-    program: Path, robot: str, duration: float, tool_spin: str, air_cuts: AirCuts, dialect: str = "rs274ngc"
+    program: Path,
+    robot: str,
+    duration: float,
+    tool_spin: str,
+    air_cuts: AirCuts,
+    dialect: str = "rs274ngc",
+    plan_rate: float | None = None,
 ) -> Outcome:
-    """Plan one program; never raises."""
+    """Plan one program (waypoints at ``plan_rate``, default the planner's); never raises."""
     values = validate(
         PLANNER_SCHEMA,
         {
@@ -74,6 +81,7 @@ def plan_program(
             "duration": duration,
             "redundancy.tool_spin": tool_spin,
             "toolpath.dialect": dialect,
+            **({} if plan_rate is None else {"plan_rate": plan_rate}),
         },
         "gcode_corpus",
     )
@@ -106,12 +114,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robot", default="robot6")
     parser.add_argument("--duration", type=float, default=0.0, help="plan only the first seconds (0: all)")
     parser.add_argument("--tool-spin", choices=("auto", "tangent", "fixed"), default="auto", help="as `millbot plan`")
+    parser.add_argument("--plan-rate", type=float, default=None, help="waypoints per second (default the planner's)")
     args = parser.parse_args(argv)
     print("| program | result | detail | s |\n|---|---|---|---|")
     outcomes = []
     with AirCuts.installed() as air_cuts:
         for program in programs(args.paths):
-            outcome = plan_program(program, args.robot, args.duration, args.tool_spin, air_cuts)
+            outcome = plan_program(
+                program, args.robot, args.duration, args.tool_spin, air_cuts, plan_rate=args.plan_rate
+            )
             outcomes.append(outcome)
             name = program.resolve().relative_to(CORPUS) if program.resolve().is_relative_to(CORPUS) else program
             detail = outcome.detail.replace("|", "/")

@@ -35,7 +35,11 @@ def _report(outcomes: list[Outcome], capsys, title: str) -> None:
 
 
 def test_the_quick_test_programs_plan_whole_on_robot6(air_cuts, capsys):
-    outcomes = [plan_program(program, "robot6", 0.0, "auto", air_cuts) for program in programs([str(QUICK)])]
+    """Waypoints at 250 Hz: the same programs through the same code, a quarter of the IK (49 → 28 s here; at
+    1 kHz the 56 programs plan too, 2026-12-21)."""
+    outcomes = [
+        plan_program(program, "robot6", 0.0, "auto", air_cuts, plan_rate=250.0) for program in programs([str(QUICK)])
+    ]
     _report(outcomes, capsys, "LinuxCNC quick-tests on robot6 (whole programs)")
     assert len(outcomes) == 56
     assert not [o for o in outcomes if o.result == "crashed"]
