@@ -12,6 +12,7 @@ import struct
 from pathlib import Path
 
 import yaml
+import zstandard
 from mcap.exceptions import EndOfFile, McapError
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
@@ -67,7 +68,7 @@ def _read_stream(bag: Path, mcap_path: Path) -> RawBag:
                 raw.custom = dict(info.get("custom_data") or {})
     except EndOfFile:
         pass  # no footer: every whole record has been read (the cut-off tail is reported above)
-    except (McapError, struct.error, ValueError) as exc:
+    except (McapError, struct.error, ValueError, zstandard.ZstdError, RuntimeError) as exc:  # RuntimeError: lz4
         raw.problems.append(f"{mcap_path.name}: reading stopped at a damaged record: {exc}")
     raw.custom = raw.custom or yaml_custom_data(bag)
     return raw

@@ -38,6 +38,10 @@ class TruncatedBagError(BagError):
     """The bag was not closed (recorder killed): no metadata.yaml or no MCAP summary/footer."""
 
 
+class DamagedBagError(BagError):
+    """A closed bag's file is damaged: a chunk does not decompress, or its records fail the chunk's CRC."""
+
+
 class WindowOrderError(BagError):
     """A bag's per-step messages are logged too far out of stamp order to be read window by window."""
 

@@ -19,7 +19,7 @@ from millbot_common.messages import Topic
 
 from .bag_reader import bag_problems, read_run
 from .bag_recovery import recover
-from .bag_types import Run, ToolPathSeries, Trajectory, WindowOrderError
+from .bag_types import DamagedBagError, Run, ToolPathSeries, Trajectory, WindowOrderError
 from .bag_windows import WINDOW_STEPS, BagPlan, read_windows
 from .compare_figures import Figures
 from .compare_metrics import DEFAULT_SETTLING_THRESHOLD_M, Kinematics, MetricsAccumulator, RunMetrics, analyse_run
@@ -61,13 +61,14 @@ def _analysed(
     recover_truncated: bool,
     steps: int,
     whole: bool = False,
+    damaged: bool = False,
 ) -> tuple[MetricsAccumulator, RunTraces | None]:
-    """A bag's windows analysed into its metrics and (``max_points``) its figures' curves. A cut-off bag
-    (``recover_truncated``) is recovered whole; a bag whose per-step messages are logged too far out of order for
-    windows is read whole."""
+    """A bag's windows analysed into its metrics and (``max_points``) its figures' curves. A cut-off or damaged bag
+    (``recover_truncated``) is recovered whole (up to the damage); a bag whose per-step messages are logged too far
+    out of order for windows is read whole."""
     accumulator = MetricsAccumulator(threshold)
     traces = None if max_points is None else RunTraces(bag.name, key, max_points)
-    cut_off = bool(bag_problems(bag))
+    cut_off = damaged or bool(bag_problems(bag))
     whole = whole or (recover_truncated and cut_off)
     windows = [recover(bag) if cut_off else read_run(bag)] if whole else read_windows(bag, steps)
     try:
@@ -79,6 +80,11 @@ def _analysed(
     except WindowOrderError as exc:
         warnings.warn(f"{exc}; reading it whole (its memory is not bounded)", stacklevel=2)
         return _analysed(bag, key, kinematics, threshold, max_points, recover_truncated, steps, whole=True)
+    except DamagedBagError as exc:
+        if not recover_truncated or damaged:
+            raise
+        warnings.warn(f"{exc}; comparing the messages before it", stacklevel=2)
+        return _analysed(bag, key, kinematics, threshold, max_points, True, steps, whole=True, damaged=True)
     if traces is not None and whole:
         traces.add_plan(*_whole_plan(window))
     elif traces is not None:

@@ -17,6 +17,7 @@ length, u16 channel, u32 byte length, (u64 log time, u64 offset)*.
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +33,8 @@ from mcap.summary import Summary
 
 from millbot_common.cdr import Records
 
+from .bag_types import DamagedBagError
+
 RECORD_HEADER = 1 + 8  # opcode u8, record length u64 (every MCAP record)
 MESSAGE_OPCODE = 0x05
 FOOTER_OPCODE = 0x02
@@ -46,6 +49,8 @@ DECOMPRESS = {
     "zstd": lambda data, size: zstd.decompress(data),
     "lz4": lambda data, size: lz4_decompress(data),
 }
+DECOMPRESS_ERRORS = (zstd.ZstdError, RuntimeError)  # what backports.zstd and lz4.frame raise on damaged data
+CRC_AT = 8 + 8 + 8  # in a chunk record, after the header: start u64, end u64, uncompressed size u64, then crc u32
 
 
 class NotIndexedError(ValueError):
@@ -160,9 +165,7 @@ def read_chunks(
         )  # the chunk's first record
         if chunk.compression not in DECOMPRESS:
             raise NotIndexedError(f"{path.name}: unsupported chunk compression {chunk.compression!r}")
-        content = DECOMPRESS[chunk.compression](
-            _read_at(file, path, start, chunk.compressed_size), chunk.uncompressed_size
-        )
+        content = _chunk_records(file, path, chunk, start)
         if len(content) != chunk.uncompressed_size:
             raise NotIndexedError(
                 f"{path.name}: a chunk at byte {chunk.chunk_start_offset} decompressed to {len(content)} bytes, "
@@ -190,6 +193,26 @@ def read_chunks(
         sizes = _u64(contents, offsets + 1) - (MESSAGE_HEADER - RECORD_HEADER)  # record length minus the fixed fields
         records[channels[channel_id].topic] = Records(contents, offsets + MESSAGE_HEADER, sizes)
     return IndexedMcap(summary.msgtypes, records)
+
+
+def _chunk_records(file: BinaryIO, path: Path, chunk: ChunkIndex, start: int) -> bytes:
+    """The decompressed records of one chunk (they start at byte ``start``); DamagedBagError if they do not
+    decompress or fail the CRC the chunk record gives (0: none, as rosbags writes)."""
+    where = (
+        f"{path}: the chunk at byte {chunk.chunk_start_offset} (messages logged "
+        f"{chunk.message_start_time / 1e9:.3f}–{chunk.message_end_time / 1e9:.3f} s) is damaged"
+    )
+    remedy = "the messages before it can be read with --recover (millbot compare) or millbot_bringup.bagio.recover"
+    data = _read_at(file, path, start, chunk.compressed_size)
+    try:
+        content = DECOMPRESS[chunk.compression](data, chunk.uncompressed_size)
+    except DECOMPRESS_ERRORS as exc:
+        raise DamagedBagError(f"{where}: it does not decompress ({chunk.compression}: {exc}); {remedy}") from exc
+    crc_at = chunk.chunk_start_offset + RECORD_HEADER + CRC_AT
+    crc = int.from_bytes(_read_at(file, path, crc_at, 4), "little")
+    if crc and zlib.crc32(content) != crc:
+        raise DamagedBagError(f"{where}: its records fail the chunk's CRC; {remedy}")
+    return content
 
 
 def _read_at(file: BinaryIO, path: Path, offset: int, size: int) -> bytes:
