@@ -124,6 +124,8 @@ def test_a_bag_with_a_damaged_chunk_is_refused_naming_it_and_recovered_up_to_it(
     where = f"the chunk at byte {chunk.chunk_start_offset} (messages logged"
     with pytest.raises(bagio.DamagedBagError, match=re.escape(where) + r".*is damaged: it does not decompress"):
         bagio.read_run(bag)
+    with pytest.raises(bagio.BagError, match="unreadable bag: .*decompress"):  # rosbags' reader, the fallback
+        bagio.raw_messages(bag, vectorised=False)
     code, _, err = compare(capsys, str(bag), "-o", str(tmp_path / "refused"))
     assert code == 2 and where in err and "--recover" in err, err
     assert not (tmp_path / "refused" / "summary.md").exists()

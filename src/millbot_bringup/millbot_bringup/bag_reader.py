@@ -44,7 +44,7 @@ from .bag_types import (
     TransformSeries,
     TruncatedBagError,
 )
-from .mcap_index import NotIndexedError, read_indexed
+from .mcap_index import DECOMPRESS_ERRORS, NotIndexedError, read_indexed
 
 REQUIRED_TOPICS = (RUN_INFO_TOPIC, Topic.JOINT_STATES)
 STEP_TOPICS = tuple(spec.name for spec in TOPICS if not spec.latched)
@@ -114,7 +114,7 @@ def _read_complete(bag: Path, vectorised: bool = True) -> RawBag:
                 raw.msgtypes = {c.topic: c.msgtype for c in reader.connections}
                 for connection, _, data in reader.messages():
                     raw.add(connection.topic, data)
-        except (ReaderError, OSError) as exc:
+        except (ReaderError, OSError, *DECOMPRESS_ERRORS) as exc:  # rosbags decompresses with backports.zstd too
             raise BagError(f"{bag}: unreadable bag: {exc}") from exc
     raw.custom = yaml_custom_data(bag)
     return raw
