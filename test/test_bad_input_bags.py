@@ -13,8 +13,10 @@ with or without --recover.
 
 from __future__ import annotations
 
+import io
 import re
 import shutil
+import warnings
 import zlib
 from pathlib import Path
 
@@ -164,3 +166,85 @@ def test_a_chunk_crc_is_checked_when_the_writer_gave_one(sim_bag: Path, tmp_path
         else:
             with pytest.raises(bagio.DamagedBagError, match="fail the chunk's CRC"):
                 bagio.read_run(bag)
+
+
+def uncompressed_copy(bag: Path, target: Path) -> Path:
+    """The messages of ``bag`` written again without chunk compression (so their bytes can be damaged in place)."""
+    (mcap,) = bag.glob("*.mcap")
+    writer = bagio.BagWriter(target, compression="none")
+    with mcap.open("rb") as file:
+        for _, channel, message in make_reader(file).iter_messages(log_time_order=False):
+            writer.write(channel.topic, message.log_time, message.data)
+    writer.close(complete=True, stop_reason="finished")
+    return target
+
+
+def damage_message_index(data: bytearray) -> None:
+    """The first /joint_states entry of the first chunk's message index points 2^64 - 1 bytes on."""
+    summary = make_reader(io.BytesIO(bytes(data))).get_summary()
+    (channel,) = [cid for cid, c in summary.channels.items() if c.topic == "/joint_states"]
+    chunk = next(c for c in summary.chunk_indexes if channel in c.message_index_offsets)
+    entries = chunk.message_index_offsets[channel] + mcap_index.RECORD_HEADER + 2 + 4
+    data[entries + 8 : entries + 16] = b"\xff" * 8
+
+
+def damage_summary(data: bytearray) -> None:
+    """64 bytes of the summary section (where the footer says it starts) set to 0xff."""
+    footer = len(data) - 8 - (1 + 8 + 8 + 8 + 4)  # before the closing magic: op, length, 2 offsets, crc
+    start = int.from_bytes(data[footer + 9 : footer + 17], "little")
+    data[start + 40 : start + 104] = b"\xff" * 64
+
+
+def damage_plan_info(data: bytearray) -> None:
+    """/millbot/plan_info's string claims 2^32 - 16 bytes (an uncompressed bag: its payload is in the file as is)."""
+    payload = next(
+        m.data for _, c, m in make_reader(io.BytesIO(bytes(data))).iter_messages() if c.topic == "/millbot/plan_info"
+    )
+    at = bytes(data).index(payload)
+    data[at + 4 : at + 8] = (2**32 - 16).to_bytes(4, "little")
+
+
+@pytest.mark.parametrize("damage", [damage_message_index, damage_summary, damage_plan_info])
+def test_a_bag_with_a_damaged_index_summary_or_string_is_refused_or_read_never_a_traceback(
+    sim_bag: Path, tmp_path: Path, capsys, damage
+):
+    """Each once ended in a traceback (IndexError of a message index offset past 2^63, struct.error of a summary
+    that does not parse, rosbags' SerdeError of a String): now `compare` reads the bag (through rosbags' reader when
+    the indexes cannot be trusted) or exits 2 naming it, with and without --recover."""
+    bag = uncompressed_copy(sim_bag, tmp_path / "bag")
+    (mcap,) = bag.glob("*.mcap")
+    data = bytearray(mcap.read_bytes())
+    damage(data)
+    mcap.write_bytes(bytes(data))
+    for extra in ((), ("--recover",)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # --recover warns about what it reads instead
+            code, _, err = compare(capsys, str(bag), "-o", str(tmp_path / f"out{len(extra)}"), *extra)
+        assert code == 0 or (code == 2 and str(bag) in err), (extra, err)
+
+
+def test_compare_never_crashes_on_a_bag_with_random_bytes_overwritten(sim_bag: Path, tmp_path: Path, capsys):
+    """Bytes overwritten at random places (anywhere, or in the summary at the end): `compare` exits 0 (the damage hit
+    bytes no reader checks) or 2 with its error line, with and without --recover, and never raises. Before, 6 of 40
+    such cases of a seed-004 bag ended in a traceback (a message index pointing before its chunk, a summary that
+    does not parse, a String that does not decode)."""
+    (mcap,) = sim_bag.glob("*.mcap")
+    data = mcap.read_bytes()
+    rng = np.random.default_rng(7)
+    codes = []
+    for case in range(10):
+        bag = tmp_path / f"case{case}"
+        shutil.copytree(sim_bag, bag)
+        damaged = bytearray(data)
+        low = len(data) - 20_000 if case % 2 else 0  # odd cases: the summary and its offsets
+        at = int(rng.integers(low, len(data) - 64))
+        count = int(rng.choice([1, 4, 16, 64]))
+        damaged[at : at + count] = rng.integers(0, 256, count, dtype=np.uint8).tobytes()
+        (bag / mcap.name).write_bytes(bytes(damaged))
+        for extra in ((), ("--recover",)):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # --recover warns about what it reads instead
+                code, _, err = compare(capsys, str(bag), "-o", str(tmp_path / f"out{case}{len(extra)}"), *extra)
+            assert code in (0, 2) and (code == 0 or "millbot compare: error:" in err), (case, at, count, extra, err)
+            codes.append(code)
+    assert 2 in codes  # some damage is found (the CRC-less chunks let other bytes pass unseen)

@@ -83,6 +83,19 @@ def test_malformed_messages_are_reported_and_skipped(tmp_path):
         bagio.recover(tmp_path / "bag")  # the reader names the bad topic instead of guessing
 
 
+def test_a_string_topic_message_that_is_not_a_string_is_reported_kept_and_named_by_the_reader(tmp_path):
+    """Bytes that do not decode as a std_msgs/String on /millbot/plant_status or /millbot/plan_info (once rosbags'
+    SerdeError: the recorder's callback raised)."""
+    recorder = Recorder(tmp_path / "bag", clock=FakeClock())
+    not_a_string = b"\x00\x01\x00\x00\xf0\xff\xff\xffstate"  # its length claims 2^32 - 16 bytes
+    for topic in ("/millbot/plant_status", "/millbot/plan_info"):
+        assert "not a serialized std_msgs/String" in recorder.on_message(topic, not_a_string)
+    recorder.close()
+    assert bagio.raw_messages(tmp_path / "bag")["/millbot/plan_info"] == [not_a_string]  # kept as sent
+    with pytest.raises(bagio.BagError, match="/millbot/plan_info: not a serialized std_msgs/String"):
+        bagio.recover(tmp_path / "bag")
+
+
 @pytest.mark.parametrize(
     ("end", "complete", "reason"), [("finished", "true", "finished"), ("fault", "false", "fault: command timeout")]
 )

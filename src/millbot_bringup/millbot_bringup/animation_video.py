@@ -31,7 +31,7 @@ from .animation import DEFAULT_FPS, Scene, in_frame, scene_of_windows, timing
 from .bag_reader import mcap_file, read_run
 from .bag_types import ToolPathSeries, WindowOrderError
 from .bag_windows import BagPlan, read_windows
-from .mcap_index import indexed
+from .mcap_index import NotIndexedError, indexed
 
 FORMATS = (".mp4", ".gif")
 CLOSE_UP_MARGIN = 0.03  # m around the planned path and the tool in the close-up
@@ -215,14 +215,15 @@ def animate(
 ) -> Video:
     """`millbot animate`: read a bag window by window (``bag_windows.read_windows``, twice: the stamps, then the frames'
     samples), build its Scene (``animation.timing`` options) and write the video. A bag without indexes is one
-    window; one whose per-step messages are logged too far out of order for windows is read whole."""
+    window; one whose per-step messages are logged too far out of order for windows, or whose indexes cannot be
+    trusted, is read whole."""
     output = Path(output)
     video_format(output)  # refuse a wrong name before reading the bag
     bag = Path(bag)
     try:
         t = np.concatenate([window.t for window in read_windows(bag)])  # the readers' own errors, as before
         windowed = indexed(mcap_file(bag))
-    except WindowOrderError as exc:
+    except (WindowOrderError, NotIndexedError) as exc:  # out of order, or indexes that cannot be trusted
         warnings.warn(f"{exc}; reading it whole (its memory is not bounded)", stacklevel=2)
         windowed = False
     if windowed:

@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 import yaml
 from rosbags.rosbag2 import Reader
-from rosbags.rosbag2.errors import ReaderError
 
 from millbot_common import cdr
 from millbot_common.messages import (
@@ -44,7 +43,7 @@ from .bag_types import (
     TransformSeries,
     TruncatedBagError,
 )
-from .mcap_index import DECOMPRESS_ERRORS, NotIndexedError, read_indexed
+from .mcap_index import NotIndexedError, read_indexed
 
 REQUIRED_TOPICS = (RUN_INFO_TOPIC, Topic.JOINT_STATES)
 STEP_TOPICS = tuple(spec.name for spec in TOPICS if not spec.latched)
@@ -114,8 +113,8 @@ def _read_complete(bag: Path, vectorised: bool = True) -> RawBag:
                 raw.msgtypes = {c.topic: c.msgtype for c in reader.connections}
                 for connection, _, data in reader.messages():
                     raw.add(connection.topic, data)
-        except (ReaderError, OSError, *DECOMPRESS_ERRORS) as exc:  # rosbags decompresses with backports.zstd too
-            raise BagError(f"{bag}: unreadable bag: {exc}") from exc
+        except Exception as exc:  # noqa: BLE001 (rosbags' reader on a damaged file raises many kinds: all unreadable)
+            raise BagError(f"{bag}: unreadable bag: {type(exc).__name__}: {exc}") from exc
     raw.custom = yaml_custom_data(bag)
     return raw
 
@@ -188,8 +187,11 @@ def _controller_state(bag: Path, raw: RawBag, n: int) -> ControllerState:
     return ControllerState(series.t, series.values.reshape(len(series.t), rows, n))
 
 
-def _strings(raw: RawBag, topic: str) -> list[str]:
-    return [decode_string(r) for r in raw.raws.get(topic, [])]
+def _strings(bag: Path, raw: RawBag, topic: str) -> list[str]:
+    try:
+        return [decode_string(r) for r in raw.raws.get(topic, [])]
+    except cdr.CdrError as exc:
+        raise BagError(f"{bag}: {topic}: {exc}") from exc
 
 
 def _yaml_mapping(bag: Path, topic: str, text: str | None) -> dict[str, Any]:
@@ -293,10 +295,12 @@ def latched_fields(bag: Path, raw: RawBag) -> dict[str, Any]:
         raise BagError(f"{bag}: {exc}") from exc
     return {
         **plan,
-        "plan_info": _yaml_mapping(bag, Topic.PLAN_INFO, _last(_strings(raw, Topic.PLAN_INFO))),
-        "run_info": _yaml_mapping(bag, RUN_INFO_TOPIC, _last(_strings(raw, RUN_INFO_TOPIC))),
-        "plant_status": tuple(_yaml_mapping(bag, Topic.PLANT_STATUS, s) for s in _strings(raw, Topic.PLANT_STATUS)),
-        "robot_description": _last(_strings(raw, Topic.ROBOT_DESCRIPTION)) or "",
+        "plan_info": _yaml_mapping(bag, Topic.PLAN_INFO, _last(_strings(bag, raw, Topic.PLAN_INFO))),
+        "run_info": _yaml_mapping(bag, RUN_INFO_TOPIC, _last(_strings(bag, raw, RUN_INFO_TOPIC))),
+        "plant_status": tuple(
+            _yaml_mapping(bag, Topic.PLANT_STATUS, s) for s in _strings(bag, raw, Topic.PLANT_STATUS)
+        ),
+        "robot_description": _last(_strings(bag, raw, Topic.ROBOT_DESCRIPTION)) or "",
         "metadata": raw.custom,
         "scene": _last(list(raw.raws.get(Topic.SCENE, []))),
         "tf_static": _transforms(bag, raw, Topic.TF_STATIC),

@@ -68,7 +68,9 @@ def _read_stream(bag: Path, mcap_path: Path) -> RawBag:
                 raw.custom = dict(info.get("custom_data") or {})
     except EndOfFile:
         pass  # no footer: every whole record has been read (the cut-off tail is reported above)
-    except (McapError, struct.error, ValueError, zstandard.ZstdError, RuntimeError) as exc:  # RuntimeError: lz4
+    except (McapError, struct.error, ValueError, OverflowError, MemoryError, zstandard.ZstdError, RuntimeError) as exc:
+        # damaged bytes: a record or chunk that does not parse, a size beyond memory, data that do not decompress (lz4
+        # raises RuntimeError)
         raw.problems.append(f"{mcap_path.name}: reading stopped at a damaged record: {exc}")
     raw.custom = raw.custom or yaml_custom_data(bag)
     return raw

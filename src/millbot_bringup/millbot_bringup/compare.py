@@ -25,6 +25,7 @@ from .compare_figures import Figures
 from .compare_metrics import DEFAULT_SETTLING_THRESHOLD_M, Kinematics, MetricsAccumulator, RunMetrics, analyse_run
 from .compare_tables import write_csv, write_markdown
 from .compare_traces import RunTraces
+from .mcap_index import NotIndexedError
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,7 +66,7 @@ def _analysed(
 ) -> tuple[MetricsAccumulator, RunTraces | None]:
     """A bag's windows analysed into its metrics and (``max_points``) its figures' curves. A cut-off or damaged bag
     (``recover_truncated``) is recovered whole (up to the damage); a bag whose per-step messages are logged too far
-    out of order for windows is read whole."""
+    out of order for windows, or whose indexes cannot be trusted, is read whole."""
     accumulator = MetricsAccumulator(threshold)
     traces = None if max_points is None else RunTraces(bag.name, key, max_points)
     cut_off = damaged or bool(bag_problems(bag))
@@ -77,7 +78,9 @@ def _analysed(
             accumulator.add(analysis)
             if traces is not None:
                 traces.add(analysis)
-    except WindowOrderError as exc:
+    except (WindowOrderError, NotIndexedError) as exc:  # out of order, or indexes that cannot be trusted
+        if whole:
+            raise
         warnings.warn(f"{exc}; reading it whole (its memory is not bounded)", stacklevel=2)
         return _analysed(bag, key, kinematics, threshold, max_points, recover_truncated, steps, whole=True)
     except DamagedBagError as exc:

@@ -17,6 +17,7 @@ length, u16 channel, u32 byte length, (u64 log time, u64 offset)*.
 
 from __future__ import annotations
 
+import struct
 import zlib
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
@@ -50,6 +51,7 @@ DECOMPRESS = {
     "lz4": lambda data, size: lz4_decompress(data),
 }
 DECOMPRESS_ERRORS = (zstd.ZstdError, RuntimeError)  # what backports.zstd and lz4.frame raise on damaged data
+MAX_CHUNK_BYTES = 1 << 30  # a chunk index claiming more decompressed bytes is damaged (rosbags' chunks: ~1 MiB)
 CRC_AT = 8 + 8 + 8  # in a chunk record, after the header: start u64, end u64, uncompressed size u64, then crc u32
 
 
@@ -117,13 +119,22 @@ def indexed(path: Path) -> bool:
 
 
 def read_summary(file: BinaryIO, path: Path) -> McapSummary:
-    """The file's summary; NotIndexedError if it has none or no chunk index."""
+    """The file's summary; NotIndexedError if it has none, no chunk index, or one that cannot be the file's (a chunk
+    beyond its end, of more than MAX_CHUNK_BYTES decompressed, or indexing a channel the summary lacks)."""
     try:
         summary = make_reader(file).get_summary()
-    except (McapError, ValueError, EOFError) as exc:
-        raise NotIndexedError(f"{path.name}: no readable summary ({exc})") from exc
+    except (McapError, ValueError, EOFError, struct.error, OverflowError, IndexError, KeyError) as exc:
+        raise NotIndexedError(f"{path}: no readable summary ({type(exc).__name__}: {exc})") from exc
     if summary is None or (not summary.chunk_indexes and summary.statistics and summary.statistics.message_count):
-        raise NotIndexedError(f"{path.name}: no chunk index")
+        raise NotIndexedError(f"{path}: no chunk index")
+    size = file.seek(0, 2)
+    for chunk in summary.chunk_indexes:
+        if (
+            chunk.chunk_start_offset + chunk.chunk_length > size
+            or not 0 <= chunk.uncompressed_size <= MAX_CHUNK_BYTES
+            or not set(chunk.message_index_offsets) <= set(summary.channels)
+        ):
+            raise NotIndexedError(f"{path}: the chunk index at byte {chunk.chunk_start_offset} is not the file's")
     return McapSummary(summary)
 
 
@@ -164,11 +175,11 @@ def read_chunks(
             + RECORDS_LENGTH
         )  # the chunk's first record
         if chunk.compression not in DECOMPRESS:
-            raise NotIndexedError(f"{path.name}: unsupported chunk compression {chunk.compression!r}")
+            raise NotIndexedError(f"{path}: unsupported chunk compression {chunk.compression!r}")
         content = _chunk_records(file, path, chunk, start)
         if len(content) != chunk.uncompressed_size:
             raise NotIndexedError(
-                f"{path.name}: a chunk at byte {chunk.chunk_start_offset} decompressed to {len(content)} bytes, "
+                f"{path}: a chunk at byte {chunk.chunk_start_offset} decompressed to {len(content)} bytes, "
                 f"its index says {chunk.uncompressed_size}"
             )
         contents[filled : filled + len(content)] = np.frombuffer(content, dtype=np.uint8)
@@ -187,9 +198,11 @@ def read_chunks(
         order = np.lexsort((offsets, entries[:, 0]))  # log time, then file order
         offsets = offsets[order]
         if offsets.size and (
-            offsets.max() + MESSAGE_HEADER > len(contents) or np.any(contents[offsets] != MESSAGE_OPCODE)
+            offsets.min() < 0
+            or offsets.max() + MESSAGE_HEADER > len(contents)
+            or np.any(contents[offsets] != MESSAGE_OPCODE)
         ):
-            raise NotIndexedError(f"{path.name}: the message index of channel {channel_id} does not point at messages")
+            raise NotIndexedError(f"{path}: the message index of channel {channel_id} does not point at messages")
         sizes = _u64(contents, offsets + 1) - (MESSAGE_HEADER - RECORD_HEADER)  # record length minus the fixed fields
         records[channels[channel_id].topic] = Records(contents, offsets + MESSAGE_HEADER, sizes)
     return IndexedMcap(summary.msgtypes, records)
@@ -220,5 +233,5 @@ def _read_at(file: BinaryIO, path: Path, offset: int, size: int) -> bytes:
     file.seek(offset)
     data = file.read(size)
     if len(data) != size:
-        raise NotIndexedError(f"{path.name}: the index points past the end of the file (byte {offset + size})")
+        raise NotIndexedError(f"{path}: the index points past the end of the file (byte {offset + size})")
     return data

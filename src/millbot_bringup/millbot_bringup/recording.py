@@ -138,7 +138,7 @@ class Recorder:
         elif topic == Topic.PLANT_STATUS:
             try:
                 value = yaml.safe_load(decode_string(raw))
-            except yaml.YAMLError as exc:
+            except (yaml.YAMLError, cdr.CdrError) as exc:
                 return f"{topic}: not YAML ({exc})"
             if isinstance(value, dict):
                 self._status(value)

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
 from . import cdr
@@ -499,8 +500,11 @@ def encode_string(text: str) -> bytes:
 
 
 def decode_string(raw: bytes | memoryview) -> str:
-    """Text of a serialized std_msgs/String."""
-    return TYPESTORE.deserialize_cdr(raw, STRING).data
+    """Text of a serialized std_msgs/String; CdrError if the bytes are not one."""
+    try:
+        return TYPESTORE.deserialize_cdr(raw, STRING).data
+    except SerdeError as exc:
+        raise cdr.CdrError(f"not a serialized std_msgs/String ({exc})") from exc
 
 
 def chunk_bounds(count: int, waypoints: int) -> list[tuple[int, int]]:
