@@ -232,7 +232,7 @@ def test_compare_never_crashes_on_a_bag_with_random_bytes_overwritten(sim_bag: P
     data = mcap.read_bytes()
     rng = np.random.default_rng(7)
     codes = []
-    for case in range(10):
+    for case in range(40):
         bag = tmp_path / f"case{case}"
         shutil.copytree(sim_bag, bag)
         damaged = bytearray(data)
