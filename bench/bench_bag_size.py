@@ -12,11 +12,11 @@ the bag's chunks, where topics interleave), compressed by
   messages all have one size, the 8-byte words at each alignment (the best of the 8 kept) are differenced from
   one message to the next as integers, their bytes transposed into planes (byte k of every word together), then
   zstd level 19. It is what float-array compressors (Blosc's shuffle, Gorilla-style deltas) exploit; no MCAP
-  reader could undo it, so it is a bound, not an option;
+  reader could undo it, so it shows what is within reach, not an option;
 - and the best of these for each topic.
-zstd and lz4, the chunk codecs MCAP readers accept, see only bytes in order; where even the float-aware coder
-stays below 3×, the float64 values' low mantissa bytes (noise) bound any lossless bag. Prints tables; asserts
-nothing.
+zstd and lz4, the chunk codecs MCAP readers accept, see only bytes in order; where even the best of the coders
+tried stays below 3×, that is the float64 values' low mantissa bytes (noise), which no coder here compresses.
+Prints tables; asserts nothing.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def messages(bag_file: Path) -> list[tuple[str, int, bytes]]:
     with open(bag_file, "rb") as stream:
         return [
             (channel.topic, message.log_time, message.data)
-            for _, channel, message in make_reader(stream).iter_messages()
+            for _, channel, message in make_reader(stream).iter_messages(log_time_order=False)
         ]
 
 

@@ -19,8 +19,9 @@ between two processes (EventsExecutor, raw subscriptions, the stream QoS), media
 
 The graph's CPU per lockstep step: every node process's CPU time (utime + stime from /proc, sampled every 0.2 s
 while the graph runs) over the steps of the stepping window (state 1 published + 0.5 s to the last state − 0.5 s),
-summed over the processes and divided by the cores: a step cannot take less wall time than that while the graph
-keeps the cores busy.
+summed over the processes and divided by the cores: an estimate of the shortest step two cores allow while the
+nodes need that CPU (it includes their time-driven work, timers and DDS heartbeats, small against a step; it leaves
+out the `millbot run` monitor; the sampler's own scans of /proc load the machine a little).
 
 The cost of one publish() as a function of the number of subscriber processes (a small publisher and
 readers of this script, in their own network namespace) shows where the plant side's rest goes.
@@ -501,8 +502,8 @@ def main() -> int:
     if cpu_rows:
         cpu_rows.append(("median", *(median([r[i] for r in cpu_rows]) for i in range(1, len(cpu_rows[0])))))
         print_table(
-            f"Lockstep CPU per step of each node process (/proc, stepping window); ÷ {os.cpu_count()} cores = the "
-            "shortest step the machine allows",
+            f"Lockstep CPU per step of each node process (/proc, stepping window); ÷ {os.cpu_count()} cores: the "
+            "CPU bound on a step (an estimate, module docstring)",
             ("run", *(f"{name} µs" for name in NODE_NAMES), "all µs", f"÷ {os.cpu_count()} cores µs"),
             cpu_rows,
         )
@@ -522,8 +523,8 @@ def main() -> int:
         if cpu_rows:
             floor = cpu_rows[-1][-1]
             print(
-                f"(the CPU floor above, {floor:,.0f} µs a step, is {floor / rtt[0]:.2f} RTT: "
-                "no step can be shorter while the node processes need that much CPU)"
+                f"(the CPU bound above, {floor:,.0f} µs a step, is {floor / rtt[0]:.2f} RTT: while the node processes "
+                "need that much CPU per step, the cores cannot run a step much faster)"
             )
             record(
                 args.summary, "node graph lockstep: CPU floor per step (all CPU ÷ cores) in RTTs", floor / rtt[0], "RTT"

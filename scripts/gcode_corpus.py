@@ -72,22 +72,22 @@ def plan_program(
     plan_rate: float | None = None,
 ) -> Outcome:
     """Plan one program (waypoints at ``plan_rate``, default the planner's); never raises."""
-    values = validate(
-        PLANNER_SCHEMA,
-        {
-            "robot": robot,
-            "toolpath.source": "gcode",
-            "toolpath.file": str(program),
-            "duration": duration,
-            "redundancy.tool_spin": tool_spin,
-            "toolpath.dialect": dialect,
-            **({} if plan_rate is None else {"plan_rate": plan_rate}),
-        },
-        "gcode_corpus",
-    )
     air_cuts.lines.clear()
     started = time.perf_counter()
     try:
+        values = validate(
+            PLANNER_SCHEMA,
+            {
+                "robot": robot,
+                "toolpath.source": "gcode",
+                "toolpath.file": str(program),
+                "duration": duration,
+                "redundancy.tool_spin": tool_spin,
+                "toolpath.dialect": dialect,
+                **({} if plan_rate is None else {"plan_rate": plan_rate}),
+            },
+            "gcode_corpus",
+        )
         planned = plan_run(load_robot(robot), values)
     except ValueError as exc:  # GCodeError, PlanningError, ParameterError: clean, named refusals
         return Outcome(program, "refused", str(exc).splitlines()[0], time.perf_counter() - started)

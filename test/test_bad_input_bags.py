@@ -33,7 +33,7 @@ from millbot_graph import write_scenario
 
 @pytest.fixture(scope="module")
 def sim_bag(tmp_path_factory) -> Path:
-    """A complete millbot bag of 1 s (in-process simulation; about 2.4 MB, so several 1 MiB MCAP chunks)."""
+    """A complete millbot bag of 1 s (in-process simulation; about 1.2 MB in zstd chunks of about 0.5 MB)."""
     root = tmp_path_factory.mktemp("sim")
     assert millbot(["sim", str(write_scenario(root / "bags.yaml", duration=1.0)), "-o", str(root / "run")]) == 0
     return root / "run" / "bag"
@@ -107,6 +107,12 @@ def test_a_directory_without_a_bag_and_a_file_that_is_not_mcap_are_refused(tmp_p
     assert not (tmp_path / "out" / "summary.md").exists()
 
 
+def records_start(chunk) -> int:
+    """Byte of the file where a chunk's (compressed) records start."""
+    header = mcap_index.RECORD_HEADER + mcap_index.CHUNK_FIXED + mcap_index.STRING_LENGTH
+    return chunk.chunk_start_offset + header + len(chunk.compression) + mcap_index.RECORDS_LENGTH
+
+
 def step_chunks(mcap: Path) -> list:
     """The chunk indexes of the per-step messages (after the latched ones at t = 0), in file order."""
     with mcap.open("rb") as file:
@@ -120,9 +126,9 @@ def test_a_bag_with_a_damaged_chunk_is_refused_naming_it_and_recovered_up_to_it(
     (mcap,) = bag.glob("*.mcap")
     chunk = step_chunks(mcap)[1]
     data = bytearray(mcap.read_bytes())
-    middle = chunk.chunk_start_offset + chunk.chunk_length // 2
-    data[middle : middle + 64] = bytes(64)
-    mcap.write_bytes(bytes(data))
+    records = records_start(chunk)
+    data[records : records + 4] = bytes(4)  # the zstd frame's magic number: never decompresses (bytes further in
+    mcap.write_bytes(bytes(data))  # may: the frames carry no checksum and rosbags writes CRC 0)
     where = f"the chunk at byte {chunk.chunk_start_offset} (messages logged"
     with pytest.raises(bagio.DamagedBagError, match=re.escape(where) + r".*is damaged: it does not decompress"):
         bagio.read_run(bag)
@@ -152,20 +158,23 @@ def test_a_chunk_crc_is_checked_when_the_writer_gave_one(sim_bag: Path, tmp_path
         (mcap,) = bag.glob("*.mcap")
         chunk = step_chunks(mcap)[0]
         with mcap.open("rb") as file:
-            start = chunk.chunk_start_offset + mcap_index.RECORD_HEADER + mcap_index.CHUNK_FIXED
-            start += mcap_index.STRING_LENGTH + len(chunk.compression) + mcap_index.RECORDS_LENGTH
-            file.seek(start)
+            file.seek(records_start(chunk))
             records = mcap_index.DECOMPRESS[chunk.compression](file.read(chunk.compressed_size), None)
         data = bytearray(mcap.read_bytes())
         at = chunk.chunk_start_offset + mcap_index.RECORD_HEADER + mcap_index.CRC_AT
         assert data[at : at + 4] == bytes(4)  # as rosbags writes it
         data[at : at + 4] = crc_of(records).to_bytes(4, "little")
         mcap.write_bytes(bytes(data))
+        whole = bagio.read_run(sim_bag)
         if label == "right":
-            np.testing.assert_array_equal(bagio.read_run(bag).q, bagio.read_run(sim_bag).q)
+            np.testing.assert_array_equal(bagio.read_run(bag).q, whole.q)
+            np.testing.assert_array_equal(bagio.recover(bag).q, whole.q)
         else:
             with pytest.raises(bagio.DamagedBagError, match="fail the chunk's CRC"):
                 bagio.read_run(bag)
+            recovered = bagio.recover(bag)  # --recover: the messages before the chunk, not the chunk
+            assert any("crc validation failed" in m for m in recovered.missing), recovered.missing
+            assert len(recovered.t) < len(whole.t)
 
 
 def uncompressed_copy(bag: Path, target: Path) -> Path:
@@ -204,13 +213,39 @@ def damage_plan_info(data: bytearray) -> None:
     data[at + 4 : at + 8] = (2**32 - 16).to_bytes(4, "little")
 
 
-@pytest.mark.parametrize("damage", [damage_message_index, damage_summary, damage_plan_info])
+def damage_compressed_size(data: bytearray) -> None:
+    """The first chunk index of the summary claims 2^62 compressed bytes."""
+    footer = len(data) - 8 - (1 + 8 + 8 + 8 + 4)
+    at = int.from_bytes(data[footer + 9 : footer + 17], "little")  # the summary's first record
+    while data[at] != 0x08:  # ChunkIndex
+        at += mcap_index.RECORD_HEADER + int.from_bytes(data[at + 1 : at + 9], "little")
+    at += mcap_index.RECORD_HEADER + 4 * 8  # start, end, chunk offset, chunk length
+    at += 4 + int.from_bytes(data[at : at + 4], "little") + 8  # the message index offsets, their length
+    at += 4 + int.from_bytes(data[at : at + 4], "little")  # the compression's name
+    data[at : at + 8] = (2**62).to_bytes(8, "little")
+
+
+def damage_message_length(data: bytearray) -> None:
+    """The last /joint_states message record claims 100 000 bytes more than it has (an uncompressed bag)."""
+    payload = [
+        m.data for _, c, m in make_reader(io.BytesIO(bytes(data))).iter_messages() if c.topic == "/joint_states"
+    ][-1]
+    length_at = bytes(data).rindex(payload) - mcap_index.MESSAGE_HEADER + 1
+    length = int.from_bytes(data[length_at : length_at + 8], "little")
+    data[length_at : length_at + 8] = (length + 100_000).to_bytes(8, "little")
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [damage_message_index, damage_summary, damage_plan_info, damage_compressed_size, damage_message_length],
+)
 def test_a_bag_with_a_damaged_index_summary_or_string_is_refused_or_read_never_a_traceback(
     sim_bag: Path, tmp_path: Path, capsys, damage
 ):
     """Each once ended in a traceback (IndexError of a message index offset past 2^63, struct.error of a summary
-    that does not parse, rosbags' SerdeError of a String): now `compare` reads the bag (through rosbags' reader when
-    the indexes cannot be trusted) or exits 2 naming it, with and without --recover."""
+    that does not parse, rosbags' SerdeError of a String, MemoryError of a chunk index's compressed size, IndexError
+    of a message longer than its chunk): now `compare` reads the bag (through rosbags' reader when the indexes cannot
+    be trusted) or exits 2 naming it, with and without --recover."""
     bag = uncompressed_copy(sim_bag, tmp_path / "bag")
     (mcap,) = bag.glob("*.mcap")
     data = bytearray(mcap.read_bytes())

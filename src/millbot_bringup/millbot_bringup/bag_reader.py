@@ -34,6 +34,7 @@ from millbot_common.messages import (
 from .bag_types import (
     BagError,
     ControllerState,
+    DamagedBagError,
     JointSeries,
     NotAMillbotBagError,
     Run,
@@ -114,7 +115,7 @@ def _read_complete(bag: Path, vectorised: bool = True) -> RawBag:
                 for connection, _, data in reader.messages():
                     raw.add(connection.topic, data)
         except Exception as exc:  # noqa: BLE001 (rosbags' reader on a damaged file raises many kinds: all unreadable)
-            raise BagError(f"{bag}: unreadable bag: {type(exc).__name__}: {exc}") from exc
+            raise DamagedBagError(f"{bag}: unreadable bag: {type(exc).__name__}: {exc}") from exc
     raw.custom = yaml_custom_data(bag)
     return raw
 

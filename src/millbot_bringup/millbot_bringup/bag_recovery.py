@@ -55,7 +55,7 @@ def _read_stream(bag: Path, mcap_path: Path) -> RawBag:
     schemas: dict[int, str] = {}
     channels: dict[int, str] = {}
     try:
-        for record in StreamReader(io.BytesIO(data[:usable])).records:
+        for record in StreamReader(io.BytesIO(data[:usable]), validate_crcs=True).records:  # CRC 0: none
             if isinstance(record, Schema):
                 schemas[record.id] = record.name
             elif isinstance(record, Channel):

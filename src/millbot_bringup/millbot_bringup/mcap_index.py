@@ -120,7 +120,8 @@ def indexed(path: Path) -> bool:
 
 def read_summary(file: BinaryIO, path: Path) -> McapSummary:
     """The file's summary; NotIndexedError if it has none, no chunk index, or one that cannot be the file's (a chunk
-    beyond its end, of more than MAX_CHUNK_BYTES decompressed, or indexing a channel the summary lacks)."""
+    or its message indexes beyond its end, more compressed bytes than the chunk holds, more than MAX_CHUNK_BYTES
+    decompressed, a message index outside the chunk's, of a channel the summary lacks)."""
     try:
         summary = make_reader(file).get_summary()
     except (McapError, ValueError, EOFError, struct.error, OverflowError, IndexError, KeyError) as exc:
@@ -129,10 +130,16 @@ def read_summary(file: BinaryIO, path: Path) -> McapSummary:
         raise NotIndexedError(f"{path}: no chunk index")
     size = file.seek(0, 2)
     for chunk in summary.chunk_indexes:
+        indexes_start = chunk.chunk_start_offset + chunk.chunk_length  # the message indexes follow the chunk
         if (
-            chunk.chunk_start_offset + chunk.chunk_length > size
+            indexes_start + chunk.message_index_length > size
             or not 0 <= chunk.uncompressed_size <= MAX_CHUNK_BYTES
+            or chunk.compressed_size > chunk.chunk_length
             or not set(chunk.message_index_offsets) <= set(summary.channels)
+            or not all(
+                indexes_start <= at < indexes_start + chunk.message_index_length
+                for at in chunk.message_index_offsets.values()
+            )
         ):
             raise NotIndexedError(f"{path}: the chunk index at byte {chunk.chunk_start_offset} is not the file's")
     return McapSummary(summary)
@@ -204,6 +211,8 @@ def read_chunks(
         ):
             raise NotIndexedError(f"{path}: the message index of channel {channel_id} does not point at messages")
         sizes = _u64(contents, offsets + 1) - (MESSAGE_HEADER - RECORD_HEADER)  # record length minus the fixed fields
+        if np.any(sizes < 0) or np.any(offsets + MESSAGE_HEADER + sizes > len(contents)):
+            raise NotIndexedError(f"{path}: a message of channel {channel_id} is longer than its chunk")
         records[channels[channel_id].topic] = Records(contents, offsets + MESSAGE_HEADER, sizes)
     return IndexedMcap(summary.msgtypes, records)
 
