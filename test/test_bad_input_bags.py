@@ -6,7 +6,7 @@ the --recover option, and no summary is written; with --recover the comparison r
 bag is incomplete and what it lacks, marks it incomplete in the table and holds fewer messages than the
 whole bag (the cut-off last chunk), the kept ones exact. A closed bag with a damaged chunk (bytes overwritten: it
 no longer decompresses; or records that fail the chunk's CRC) is refused the same way, naming the chunk, by
-`compare`, `animate` and ``read_run``; with --recover `compare` reads the messages before it. A well-formed rosbag2
+`compare`, `animate` and ``read_run``; with --recover `compare` reads all the others. A well-formed rosbag2
 bag with other topics, a directory without a bag and a file that is not MCAP are refused (exit 2, naming the bag),
 with or without --recover.
 """
@@ -140,14 +140,21 @@ def test_a_bag_with_a_damaged_chunk_is_refused_naming_it_and_recovered_up_to_it(
     code = millbot(["animate", str(bag), "-o", str(tmp_path / "a.gif"), "--width", "64", "--height", "48"])
     assert code == 2 and where in capsys.readouterr().err and not (tmp_path / "a.gif").exists()
 
-    with pytest.warns(UserWarning, match="comparing the messages before it"):
+    with pytest.warns(UserWarning, match="comparing what the rest of the bag holds"):
         code, out, err = compare(capsys, str(bag), str(sim_bag), "-o", str(tmp_path / "recovered"), "--recover")
     assert code == 0, err
     assert any(line.startswith("| damaged") and "| no |" in line for line in out.splitlines()), out
     recovered, whole = bagio.recover(bag), bagio.read_run(sim_bag)
-    assert any("damaged record" in m for m in recovered.missing), recovered.missing
-    assert 0 < len(recovered.t) < len(whole.t)  # the states of the chunks before the damaged one
-    np.testing.assert_array_equal(recovered.q, whole.q[: len(recovered.t)])
+    assert any("a damaged chunk was skipped" in m for m in recovered.missing), recovered.missing
+    assert_the_states_but_one_chunk(recovered, whole)
+
+
+def assert_the_states_but_one_chunk(recovered, whole) -> None:
+    """The recovered states are the whole run's but a stretch (one chunk's), exact, up to the run's last one."""
+    kept = np.isin(whole.t, recovered.t)
+    assert 0 < len(recovered.t) < len(whole.t) and recovered.t[-1] == whole.t[-1]  # the states after it kept
+    assert np.count_nonzero(np.diff(np.r_[0, (~kept).astype(int)]) == 1) == 1  # one stretch lost
+    np.testing.assert_array_equal(recovered.q, whole.q[kept])
 
 
 def test_a_chunk_crc_is_checked_when_the_writer_gave_one(sim_bag: Path, tmp_path: Path):
@@ -172,9 +179,9 @@ def test_a_chunk_crc_is_checked_when_the_writer_gave_one(sim_bag: Path, tmp_path
         else:
             with pytest.raises(bagio.DamagedBagError, match="fail the chunk's CRC"):
                 bagio.read_run(bag)
-            recovered = bagio.recover(bag)  # --recover: the messages before the chunk, not the chunk
+            recovered = bagio.recover(bag)  # --recover: all but the chunk
             assert any("crc validation failed" in m for m in recovered.missing), recovered.missing
-            assert len(recovered.t) < len(whole.t)
+            assert_the_states_but_one_chunk(recovered, whole)
 
 
 def uncompressed_copy(bag: Path, target: Path) -> Path:

@@ -274,9 +274,7 @@ def parser() -> argparse.ArgumentParser:
     compare.add_argument("bags", nargs="+")
     compare.add_argument("-o", "--output", default="results/compare")
     compare.add_argument("--no-figures", action="store_true")
-    compare.add_argument(
-        "--recover", action="store_true", help="read what truncated or damaged bags still hold (up to the damage)"
-    )
+    compare.add_argument("--recover", action="store_true", help="read what truncated or damaged bags still hold")
     compare.set_defaults(func=_compare)
     animate = sub.add_parser("animate", help="3-D animation of a recorded run (robot, part, tool path) -> .mp4 or .gif")
     animate.add_argument("bag")

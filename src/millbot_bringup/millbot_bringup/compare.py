@@ -65,8 +65,8 @@ def _analysed(
     damaged: bool = False,
 ) -> tuple[MetricsAccumulator, RunTraces | None]:
     """A bag's windows analysed into its metrics and (``max_points``) its figures' curves. A cut-off or damaged bag
-    (``recover_truncated``) is recovered whole (up to the damage); a bag whose per-step messages are logged too far
-    out of order for windows, or whose indexes cannot be trusted, is read whole."""
+    (``recover_truncated``) is recovered whole (without what is damaged); a bag whose per-step messages are logged
+    too far out of order for windows, or whose indexes cannot be trusted, is read whole."""
     accumulator = MetricsAccumulator(threshold)
     traces = None if max_points is None else RunTraces(bag.name, key, max_points)
     cut_off = damaged or bool(bag_problems(bag))
@@ -86,7 +86,7 @@ def _analysed(
     except DamagedBagError as exc:
         if not recover_truncated or damaged:
             raise
-        warnings.warn(f"{exc}; comparing the messages before it", stacklevel=2)
+        warnings.warn(f"{exc}; comparing what the rest of the bag holds", stacklevel=2)
         return _analysed(bag, key, kinematics, threshold, max_points, True, steps, whole=True, damaged=True)
     if traces is not None and whole:
         traces.add_plan(*_whole_plan(window))

@@ -224,7 +224,7 @@ def _chunk_records(file: BinaryIO, path: Path, chunk: ChunkIndex, start: int) ->
         f"{path}: the chunk at byte {chunk.chunk_start_offset} (messages logged "
         f"{chunk.message_start_time / 1e9:.3f}–{chunk.message_end_time / 1e9:.3f} s) is damaged"
     )
-    remedy = "the messages before it can be read with --recover (millbot compare) or millbot_bringup.bagio.recover"
+    remedy = "the rest can be read with --recover (millbot compare) or millbot_bringup.bagio.recover"
     data = _read_at(file, path, start, chunk.compressed_size)
     try:
         content = DECOMPRESS[chunk.compression](data, chunk.uncompressed_size)
