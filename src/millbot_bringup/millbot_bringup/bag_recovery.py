@@ -121,7 +121,7 @@ def _read_stream(bag: Path, mcap_path: Path) -> RawBag:
 
 
 def recover(bag_dir: str | Path) -> Run:
-    """Read whatever a bag holds (metadata.yaml or MCAP summary/footer missing, file cut off mid-record, damaged chunks).
+    """Read whatever a bag holds (metadata.yaml or MCAP summary/footer missing, file cut off mid-record, bad chunks).
 
     Returns a Run whose ``missing`` lists what was missing or lost; ``complete`` is then False.
     """
