@@ -21,7 +21,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 
 from .bag_reader import MCAP_MAGIC, RawBag, bag_problems, build_run, mcap_file, yaml_custom_data
 from .bag_types import BagError, Run
-from .mcap_index import FOOTER_OPCODE, RECORD_HEADER
+from .mcap_index import FOOTER_OPCODE, RECORD_HEADER, SUMMARY_ERRORS
 
 DAMAGED = (McapError, struct.error, ValueError, OverflowError, MemoryError, zstandard.ZstdError, RuntimeError)
 # what damaged bytes raise in mcap's reader: a record or chunk that does not parse (ValueError includes a failed
@@ -53,7 +53,7 @@ def _summary_channels(data: bytes) -> dict[int, tuple[str, str]]:
     """Channel id → (topic, schema name) from the summary of a closed file; empty if it has none or it is damaged."""
     try:
         summary = make_reader(io.BytesIO(data)).get_summary()
-    except (*DAMAGED, EOFError, IndexError, KeyError):
+    except (*DAMAGED, *SUMMARY_ERRORS):
         return {}
     if summary is None:
         return {}

@@ -52,6 +52,8 @@ DECOMPRESS = {
 }
 DECOMPRESS_ERRORS = (zstd.ZstdError, RuntimeError)  # what backports.zstd and lz4.frame raise on damaged data
 MAX_CHUNK_BYTES = 1 << 30  # a chunk index claiming more decompressed bytes is damaged (rosbags' chunks: ~1 MiB)
+SUMMARY_ERRORS = (McapError, ValueError, EOFError, struct.error, OverflowError, IndexError, KeyError)  # of mcap's
+# reader on a summary that does not parse
 CRC_AT = 8 + 8 + 8  # in a chunk record, after the header: start u64, end u64, uncompressed size u64, then crc u32
 
 
@@ -124,7 +126,7 @@ def read_summary(file: BinaryIO, path: Path) -> McapSummary:
     decompressed, a message index outside the chunk's, of a channel the summary lacks)."""
     try:
         summary = make_reader(file).get_summary()
-    except (McapError, ValueError, EOFError, struct.error, OverflowError, IndexError, KeyError) as exc:
+    except SUMMARY_ERRORS as exc:
         raise NotIndexedError(f"{path}: no readable summary ({type(exc).__name__}: {exc})") from exc
     if summary is None or (not summary.chunk_indexes and summary.statistics and summary.statistics.message_count):
         raise NotIndexedError(f"{path}: no chunk index")
@@ -225,13 +227,13 @@ def _chunk_records(file: BinaryIO, path: Path, chunk: ChunkIndex, start: int) ->
         f"{chunk.message_start_time / 1e9:.3f}–{chunk.message_end_time / 1e9:.3f} s) is damaged"
     )
     remedy = "the rest can be read with --recover (millbot compare) or millbot_bringup.bagio.recover"
-    data = _read_at(file, path, start, chunk.compressed_size)
+    crc_at = chunk.chunk_start_offset + RECORD_HEADER + CRC_AT
+    record = _read_at(file, path, crc_at, start - crc_at + chunk.compressed_size)  # the CRC, ..., the records
+    crc = int.from_bytes(record[:4], "little")
     try:
-        content = DECOMPRESS[chunk.compression](data, chunk.uncompressed_size)
+        content = DECOMPRESS[chunk.compression](record[start - crc_at :], chunk.uncompressed_size)
     except DECOMPRESS_ERRORS as exc:
         raise DamagedBagError(f"{where}: it does not decompress ({chunk.compression}: {exc}); {remedy}") from exc
-    crc_at = chunk.chunk_start_offset + RECORD_HEADER + CRC_AT
-    crc = int.from_bytes(_read_at(file, path, crc_at, 4), "little")
     if crc and zlib.crc32(content) != crc:
         raise DamagedBagError(f"{where}: its records fail the chunk's CRC; {remedy}")
     return content
