@@ -1,10 +1,12 @@
 """`millbot run` (node graph, separate processes) vs `millbot sim` (same cores in-process) and `millbot compare`."""
 
 import json
+import math
 import subprocess
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -18,6 +20,8 @@ from millbot_bringup.simulation import simulate, write_bag
 from millbot_dynamics.frame_tree import FrameTree
 from millbot_dynamics.model import load_robot
 from millbot_graph import STREAMS, raw_payloads
+from millbot_planner import planner_node
+from millbot_planner.planner_node import PlannerNode
 from rosproc import RosGraph
 
 DURATION = 0.3
@@ -176,9 +180,12 @@ def test_chunked_plan_at_a_lower_rate_than_control_runs_bit_identical_to_sim(tmp
 
 
 def test_a_paced_plan_reaches_the_controller_chunk_by_chunk_and_runs_bit_identical_to_sim(tmp_path):
-    """13 chunks of 0.25 s published 1 s ahead of the plant (planner.plan_lead_s): the first five at once, the others
-    as the plant's progress reports come, so the recorder logs them through the run; the controller, which keeps only
-    the chunks ahead of its states, answers every state as the in-process simulation (whole plan) does."""
+    """13 chunks of 0.25 s published 1 s ahead of the plant (planner.plan_lead_s): the first at once, the others as
+    the plant's progress reports come, so the recorder logs them through the run; the controller, which keeps only
+    the chunks ahead of its states, answers every state as the in-process simulation (whole plan) does. The log times
+    are the recorder's latest stamp, which lags the plant under load (a recorder behind by a few hundred steps once
+    logged a chunk "early" under a CPU burner), so only their order and spread are checked here; the pacing rule
+    itself is `test_the_planner_publishes_each_chunk_once_the_plant_is_within_the_lead`."""
     settings = ["planner.chunk_waypoints=250", "planner.plan_lead_s=1"]
     with RosGraph(tmp_path) as graph:
         runner = graph.start("millbot_run", millbot_run(tmp_path / "run", 3.0, settings))
@@ -198,7 +205,39 @@ def test_a_paced_plan_reaches_the_controller_chunk_by_chunk_and_runs_bit_identic
             for _, channel, message in make_reader(handle).iter_messages(log_time_order=False)
             if channel.topic == "/millbot/trajectory"
         ]
-    starts = np.arange(13) * 0.249
-    assert logged == sorted(logged) and sum(t == 0 for t in logged) <= 5  # not all at once
-    assert all(t >= start - 1.0 - 0.25 - 1e-9 for t, start in zip(logged, starts))  # not before the plant's report
-    assert logged[-1] >= 1.5
+    assert logged == sorted(logged) and logged[0] == 0.0 and logged[-1] > 0.0  # not all at once
+
+
+def test_the_planner_publishes_each_chunk_once_the_plant_is_within_the_lead(monkeypatch):
+    """PlannerNode's pacing on a stand-in node (no DDS): chunks starting every 0.25 s, a 1 s lead; the chunks up to
+    t + lead at each progress report, every one at the plant's end, then the status subscription is dropped."""
+    sent, dropped = [], []
+    node = SimpleNamespace(
+        starts=np.arange(13) * 0.25,
+        lead=1.0,
+        published=0,
+        status="subscription",
+        planned=SimpleNamespace(chunk=lambda index: index),
+        destroy_subscription=dropped.append,
+    )
+    node.trajectory = node.tool_path = SimpleNamespace(publish=sent.append)
+    node.publish_until = lambda now: PlannerNode.publish_until(node, now)
+    for builder in ("chunk_trajectory_message", "chunk_tool_path_message"):
+        monkeypatch.setattr(planner_node, builder, lambda chunk, name=builder: (name, chunk))
+    PlannerNode.publish_until(node, 0.0)
+    assert node.published == 5  # starts 0 … 1.0 at once
+    for t, count in ((0.25, 6), (0.25, 6), (0.6, 7), ("not a time", 7), (2.0, 13)):
+        PlannerNode.on_plant_status(node, SimpleNamespace(data=yaml.safe_dump({"state": "running", "t": t})))
+        assert node.published == count, (t, node.published)
+    assert sent[::2] == [("chunk_trajectory_message", k) for k in range(13)]
+    assert sent[1::2] == [("chunk_tool_path_message", k) for k in range(13)]
+    assert dropped == ["subscription"] and node.status is None
+
+
+def test_the_planner_publishes_the_rest_when_the_plant_ends():
+    node = SimpleNamespace(starts=np.arange(13) * 0.25, lead=1.0, published=5, status="subscription")
+    calls = []
+    node.publish_until = calls.append
+    for state in ("finished", "fault", "stopped"):
+        PlannerNode.on_plant_status(node, SimpleNamespace(data=yaml.safe_dump({"state": state, "t": 0.5})))
+    assert calls == [math.inf] * 3
